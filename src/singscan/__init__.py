@@ -1,0 +1,15 @@
+"""singscan: find and classify the singularities of robot manipulators.
+
+>>> import singscan
+>>> robot = singscan.load_robot()            # built-in planar 2R
+>>> singscan.analyze(robot, [0.3, 0.0]).classification.kind
+'boundary'
+"""
+
+from .analysis import Analysis, Settings, analyze, generic_rank
+from .exceptions import SingscanError
+from .robot import Robot, load_robot
+
+__version__ = "0.1.0"
+__all__ = ["Analysis", "Robot", "Settings", "SingscanError", "analyze", "generic_rank",
+           "load_robot", "__version__"]

@@ -1,0 +1,161 @@
+"""Complete analysis of one configuration: ``analyze(robot, q) -> Analysis``."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from . import metrics
+from .classify import Classification, classify
+from .euler import DEFAULT_GIMBAL_TOL, EulerReport, check_convention, euler_report
+from .exceptions import OptionError
+from .reach import ProbeSettings
+from .robot import Robot
+
+
+@dataclass(frozen=True)
+class Settings:
+    """Thresholds shared by ``check``, ``sweep`` and ``path``.
+
+    tol: relative rank tolerance (σ_i > tol·σ_1 counts).
+    kappa: condition number above which pseudoinverse IK is ill-conditioned.
+    euler: Euler convention for the representation check; gimbal_tol: |det T| threshold.
+    """
+
+    tol: float = metrics.DEFAULT_TOL
+    kappa: float = metrics.DEFAULT_KAPPA
+    euler: str = "ZYX"
+    gimbal_tol: float = DEFAULT_GIMBAL_TOL
+    dls_epsilon: float = metrics.DEFAULT_DLS_EPSILON
+    dls_lambda_max: float = metrics.DEFAULT_DLS_LAMBDA_MAX
+    probe: ProbeSettings = field(default_factory=ProbeSettings)
+
+    def __post_init__(self) -> None:
+        for name in ("tol", "kappa", "gimbal_tol", "dls_epsilon", "dls_lambda_max"):
+            value = getattr(self, name)
+            if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
+                raise OptionError(f"--{name.replace('_', '-')} must be a positive number, "
+                                  f"got {value!r}")
+        if self.tol >= 1:
+            raise OptionError(f"--tol must be below 1 (it is relative to σ_max), got {self.tol}")
+        check_convention(self.euler)
+
+
+def generic_rank(robot: Robot, tol: float = metrics.DEFAULT_TOL) -> int:
+    """The robot's generic rank for its task, estimated once and cached on the robot."""
+    key = ("generic_rank", tuple(robot.rows), tol)
+    if key not in robot.cache:
+        rng = np.random.default_rng(12345)
+        robot.cache[key] = metrics.generic_rank(
+            robot.jacobian, robot.n, lambda k: robot.sample(rng, k), tol)
+    return robot.cache[key]
+
+
+def finite(x: float) -> float | None:
+    """JSON-safe number: ``None`` for inf/NaN."""
+    return float(x) if math.isfinite(x) else None
+
+
+@dataclass
+class Analysis:
+    """Everything singscan knows about one configuration (unit-free Jacobian)."""
+
+    robot: Robot
+    q: np.ndarray
+    jacobian: np.ndarray
+    singular_values: np.ndarray
+    rank: int
+    generic_rank: int
+    sigma_min: float
+    condition_number: float
+    manipulability: float
+    classification: Classification
+    null_space: np.ndarray              # (n, k) columns: self-motion directions
+    euler: EulerReport
+    pinv_norm: float                    # 1/σ_{r_g}
+    pinv_truncated_norm: float          # ‖J⁺‖₂ = 1/σ_r
+    ill_conditioned: bool
+    damping: float
+    damped_norm: float
+    position: np.ndarray
+    settings: Settings
+
+    @property
+    def singular(self) -> bool:
+        return self.rank < self.generic_rank
+
+    @property
+    def flags(self) -> list[str]:
+        """Names of the conditions met: singular, ill-conditioned, gimbal-lock."""
+        out = []
+        if self.singular:
+            out.append("singular")
+        if self.ill_conditioned:
+            out.append("ill-conditioned")
+        if self.euler.gimbal_lock:
+            out.append("gimbal-lock")
+        return out
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``singscan.check/1`` object (see ``singscan schema check``)."""
+        c = self.classification
+        return {
+            "schema": "singscan.check/1",
+            "robot": self.robot.summary(),
+            "q": self.q.tolist(),
+            "position": self.position.tolist(),
+            "rank": self.rank,
+            "generic_rank": self.generic_rank,
+            "singular_values": self.singular_values.tolist(),
+            "sigma_min": self.sigma_min,
+            "condition_number": finite(self.condition_number),
+            "manipulability": self.manipulability,
+            "classification": c.kind,
+            "singular": self.singular,
+            "reason": c.reason,
+            "method": c.method,
+            "null_space": self.null_space.T.tolist(),
+            "lost_directions": c.lost_directions.tolist(),
+            "hessian_eigenvalues": c.hessian_eigenvalues,
+            "euler": self.euler.to_json(),
+            "pseudoinverse": {
+                "norm": finite(self.pinv_norm),
+                "truncated_norm": finite(self.pinv_truncated_norm),
+                "ill_conditioned": self.ill_conditioned,
+                "kappa": self.settings.kappa,
+                "damping": self.damping,
+                "damped_norm": finite(self.damped_norm),
+            },
+            "settings": {"tol": self.settings.tol, "kappa": self.settings.kappa,
+                         "euler": self.settings.euler, "gimbal_tol": self.settings.gimbal_tol},
+            "flags": self.flags,
+        }
+
+
+def analyze(robot: Robot, q, settings: Settings | None = None) -> Analysis:
+    """Analyse configuration ``q`` (one value per moving joint, rad / m)."""
+    settings = settings or Settings()
+    q = robot.check_q(q)
+    J = robot.jacobian(q)
+    U, s, Vt = np.linalg.svd(J)
+    rg = generic_rank(robot, settings.tol)
+    rank = metrics.numerical_rank(s, settings.tol)
+    cls = classify(robot, q, U, Vt, rank, rg, settings.probe)
+    smin = metrics.sigma_min(s, rg)
+    kappa = metrics.condition_number(s, rg)
+    lam = metrics.dls_damping(smin, settings.dls_epsilon, settings.dls_lambda_max)
+    M = robot.placement(q)
+    return Analysis(
+        robot=robot, q=q, jacobian=J, singular_values=s, rank=rank, generic_rank=rg,
+        sigma_min=smin, condition_number=kappa,
+        manipulability=metrics.manipulability(s, rg), classification=cls,
+        null_space=Vt[rank:].T, euler=euler_report(M.rotation, settings.euler,
+                                                   settings.gimbal_tol),
+        pinv_norm=1.0 / smin if smin > 0 else math.inf,
+        pinv_truncated_norm=1.0 / s[rank - 1] if rank > 0 else math.inf,
+        ill_conditioned=not kappa <= settings.kappa,
+        damping=lam, damped_norm=metrics.damped_norm(s[:rg], lam),
+        position=M.translation.copy(), settings=settings)

@@ -1,0 +1,237 @@
+"""Command-line interface: a thin layer over the Python API.
+
+Exit codes: 0 ran; 1 a ``--fail-on`` condition was met; 2 bad input.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import sys
+from pathlib import Path
+from typing import List, Optional
+
+import typer
+
+try:  # typer >= 0.20 vendors click; older releases depend on it.
+    from typer._click import exceptions as click_exc
+except ImportError:  # pragma: no cover
+    from click import exceptions as click_exc
+from rich.console import Console
+
+from . import __version__
+from .analysis import Settings, analyze, generic_rank
+from .exceptions import OptionError, SingscanError
+from .robot import Robot, builtin_specs, load_robot
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
+                  help="Find and classify the singularities of robot manipulators.")
+out = Console()
+err = Console(stderr=True)
+
+#: Options that take several values: `--q -1.57 0.3 0` is rewritten to `--q=-1.57,0.3,0`.
+MULTI_VALUE = ("--q", "--grid", "--joints", "--limits")
+FAIL_ON = ("singular", "ill-conditioned", "gimbal-lock")
+_NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|nan)$", re.I)
+
+ROBOT_HELP = ("Robot: a .yaml spec, a .urdf or .xml (MJCF) file, a built-in spec name, or an "
+              "example-robot-data name (default: the built-in planar 2R, l1 = l2 = 1).")
+
+
+def gather_multi_values(argv: list[str]) -> list[str]:
+    """Join the values after a multi-value option into one comma-separated value.
+
+    Values run until the next option (a token starting with ``-`` that is not
+    a number), so negative numbers are values, not option names.
+    """
+    result: list[str] = []
+    i = 0
+    while i < len(argv):
+        tok = argv[i]
+        if tok in MULTI_VALUE:
+            values = []
+            i += 1
+            while i < len(argv) and not (argv[i].startswith("-") and not _NUMBER.match(argv[i])):
+                values.append(argv[i])
+                i += 1
+            result.append(f"{tok}={','.join(values)}")
+            continue
+        result.append(tok)
+        i += 1
+    return result
+
+
+def parse_numbers(text: str, what: str) -> list[float]:
+    """Comma/space-separated finite numbers, or a one-line error naming the bad one."""
+    items = [t for t in re.split(r"[,\s]+", text.strip()) if t]
+    if not items:
+        raise OptionError(f"{what} needs at least one value")
+    values = []
+    for t in items:
+        try:
+            v = float(t)
+        except ValueError:
+            raise OptionError(f"{what} value {t!r} is not a number"
+                              + (" (give ROBOT before the option)" if "/" in t or "." in t
+                                 and not _NUMBER.match(t) else "")) from None
+        if not math.isfinite(v):
+            raise OptionError(f"{what} value {t!r} is not finite")
+        values.append(v)
+    return values
+
+
+def parse_q(text: str, robot: Robot, deg: bool) -> list[float]:
+    values = parse_numbers(text, "--q")
+    if deg:
+        values = [math.radians(v) if not robot.prismatic[k] else v
+                  for k, v in enumerate(values[:robot.n])] + values[robot.n:]
+    return robot.check_q(values).tolist()
+
+
+def parse_fail_on(text: Optional[str]) -> set[str]:
+    if not text:
+        return set()
+    items = {t.strip() for t in text.split(",") if t.strip()}
+    bad = sorted(items - set(FAIL_ON))
+    if bad:
+        raise OptionError(f"--fail-on: unknown condition {', '.join(bad)} "
+                          f"(use {', '.join(FAIL_ON)}, comma-separated)")
+    return items
+
+
+def robot_from_options(robot: Optional[str], frame: Optional[str], task: Optional[str],
+                       joints: Optional[str], length_scale: Optional[float]) -> Robot:
+    names = [j for j in re.split(r"[,\s]+", joints) if j] if joints else None
+    return load_robot(robot, frame=frame, task=task, joints=names, length_scale=length_scale)
+
+
+# Shared option definitions (typer reads the defaults as declarations).
+RobotArg = typer.Argument(None, help=ROBOT_HELP, show_default=False)
+FrameOpt = typer.Option(None, "--frame", help="End-effector frame (default: the spec's, or "
+                        "the model's last frame).")
+TaskOpt = typer.Option(None, "--task", help="Jacobian rows: planar (x y), position, "
+                       "orientation, full, or a list such as x,y,wz.")
+JointsOpt = typer.Option(None, "--joints", help="Moving joints by name (space- or "
+                         "comma-separated); the others stay at the reference posture.")
+ScaleOpt = typer.Option(None, "--length-scale", help="Metres per radian used to make "
+                        "linear rows unit-free (default: the arm's reach).")
+TolOpt = typer.Option(Settings.tol, "--tol", help="Relative rank tolerance: σ_i counts "
+                      "when σ_i > tol·σ_max.")
+KappaOpt = typer.Option(Settings.kappa, "--kappa", help="Condition number above which "
+                        "pseudoinverse IK is flagged ill-conditioned.")
+EulerOpt = typer.Option(Settings.euler, "--euler", help="Euler convention for the gimbal-lock "
+                        "check (XYZ…ZYX, XYX…ZYZ; lower case = extrinsic).")
+GimbalOpt = typer.Option(Settings.gimbal_tol, "--gimbal-tol", help="Gimbal lock when "
+                         "|det T| is below this.")
+JsonOpt = typer.Option(False, "--json", help="Print one JSON object instead of tables.")
+FailOpt = typer.Option(None, "--fail-on", help="Exit 1 when met: singular, ill-conditioned, "
+                       "gimbal-lock (comma-separated).")
+DegOpt = typer.Option(False, "--deg", help="Joint values in degrees (revolute joints).")
+
+
+def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Settings:
+    return Settings(tol=tol, kappa=kappa, euler=euler, gimbal_tol=gimbal_tol)
+
+
+@app.command()
+def check(robot: Optional[str] = RobotArg,
+          q: str = typer.Option(..., "--q", help="One value per moving joint, space- or "
+                                "comma-separated; negative values are fine: --q -1.57 0.3"),
+          deg: bool = DegOpt, frame: Optional[str] = FrameOpt, task: Optional[str] = TaskOpt,
+          joints: Optional[str] = JointsOpt, length_scale: Optional[float] = ScaleOpt,
+          tol: float = TolOpt, kappa: float = KappaOpt, euler: str = EulerOpt,
+          gimbal_tol: float = GimbalOpt, json: bool = JsonOpt,
+          fail_on: Optional[str] = FailOpt) -> None:
+    """Analyse one configuration: rank, classification, conditioning, gimbal lock."""
+    from .report import dumps, render_check
+    settings = settings_from(tol, kappa, euler, gimbal_tol)
+    conditions = parse_fail_on(fail_on)
+    r = robot_from_options(robot, frame, task, joints, length_scale)
+    a = analyze(r, parse_q(q, r, deg), settings)
+    if json:
+        print(dumps(a.to_json()))
+    else:
+        render_check(a, out, deg)
+    if conditions & set(a.flags):
+        raise typer.Exit(1)
+
+
+@app.command()
+def info(robot: Optional[str] = RobotArg, frame: Optional[str] = FrameOpt,
+         task: Optional[str] = TaskOpt, joints: Optional[str] = JointsOpt,
+         length_scale: Optional[float] = ScaleOpt, tol: float = TolOpt,
+         json: bool = JsonOpt) -> None:
+    """Joints, limits, frames, task, generic rank and length scale of a robot."""
+    from .report import dumps, info_json, render_info
+    Settings(tol=tol)
+    r = robot_from_options(robot, frame, task, joints, length_scale)
+    rg = generic_rank(r, tol)
+    if json:
+        print(dumps(info_json(r, rg)))
+    else:
+        render_info(r, rg, out)
+
+
+@app.command()
+def robots(json: bool = JsonOpt) -> None:
+    """The built-in robot specs and the example-robot-data names."""
+    from .report import dumps, render_robots
+    from .robot import _example_robot_data_names
+    builtin = {}
+    for name, path in builtin_specs().items():
+        first = path.read_text().splitlines()[0].lstrip("# ").strip()
+        builtin[name] = first
+    erd = _example_robot_data_names()
+    if json:
+        print(dumps({"schema": "singscan.robots/1", "builtin": builtin,
+                     "example_robot_data": erd}))
+    else:
+        render_robots(builtin, erd, out)
+
+
+def _version(value: bool) -> None:
+    if value:
+        print(f"singscan {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(version: bool = typer.Option(False, "--version", callback=_version,
+                                       is_eager=True, help="Print the version.")) -> None:
+    """Find and classify the singularities of robot manipulators.
+
+    Exit codes: 0 ran, 1 a --fail-on condition was met, 2 bad input.
+    """
+
+
+def main(argv: Optional[List[str]] = None) -> None:
+    """Entry point: maps bad input to one line on stderr and exit code 2."""
+    args = gather_multi_values(list(sys.argv[1:] if argv is None else argv))
+    command = typer.main.get_command(app)
+    try:
+        code = command.main(args, prog_name="singscan", standalone_mode=False)
+    except SingscanError as exc:
+        err.print(f"error: {exc}", markup=False, highlight=False, soft_wrap=True)
+        sys.exit(2)
+    except click_exc.NoArgsIsHelpError as exc:
+        print(exc.ctx.get_help() if exc.ctx else str(exc))
+        sys.exit(0)
+    except click_exc.UsageError as exc:
+        hint = f" (see `singscan {exc.ctx.info_name} --help`)" if exc.ctx and \
+            exc.ctx.info_name != "singscan" else " (see `singscan --help`)"
+        err.print(f"error: {exc.format_message()}{hint}", markup=False, highlight=False,
+                  soft_wrap=True)
+        sys.exit(2)
+    except typer.Exit as exc:
+        sys.exit(exc.exit_code)
+    except typer.Abort:
+        err.print("aborted", markup=False)
+        sys.exit(130)
+    except KeyboardInterrupt:
+        err.print("interrupted", markup=False)
+        sys.exit(130)
+    sys.exit(code if isinstance(code, int) else 0)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,91 @@
+"""Singular-value measures of a task Jacobian, one definition for every command.
+
+All measures use the unit-free Jacobian (see :mod:`singscan.robot`) and the
+robot's *generic rank* ``r_g``: the rank at almost every configuration.  Only
+the first ``r_g`` singular values ``σ_1 ≥ … ≥ σ_{r_g}`` can be non-zero
+generically (a planar 2R asked for a full 6-D task has ``r_g = 2``), so:
+
+* numerical rank ``r = #{σ_i > tol · σ_1}`` (``tol`` relative: unit-free);
+* singular ⇔ ``r < r_g``;
+* ``σ_min = σ_{r_g}``; condition number ``κ = σ_1 / σ_{r_g}`` (∞ when σ_{r_g} = 0);
+* Yoshikawa manipulability ``w = Π_{i ≤ r_g} σ_i``, which is ``√det(J Jᵀ)``
+  whenever ``r_g = m`` (J of full row rank generically);
+* undamped pseudoinverse norm ``1/σ_{r_g}`` (what an IK step that trusts the
+  generic rank sees) and the rank-truncated ``‖J⁺‖₂ = 1/σ_r``;
+* damped least squares, variable damping (Nakamura & Hanafusa 1986;
+  Chiaverini 1997): ``λ² = 0`` if ``σ_min ≥ ε`` else ``λ² = (1 - (σ_min/ε)²) λ_max²``;
+  the damped inverse ``Σ_λ⁺ = diag(σ_i / (σ_i² + λ²))`` has norm
+  ``max_i σ_i / (σ_i² + λ²)`` (at most ``1/(2λ)``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+#: Relative rank tolerance: σ_i counts when σ_i > tol · σ_1.
+DEFAULT_TOL = 1e-6
+#: Condition number above which a configuration is ill-conditioned for pseudoinverse IK.
+DEFAULT_KAPPA = 100.0
+#: Width ε of the singular region for variable damping (unit-free σ).
+DEFAULT_DLS_EPSILON = 0.05
+#: Largest damping λ_max for variable damping (unit-free σ).
+DEFAULT_DLS_LAMBDA_MAX = 0.05
+#: Samples used to estimate the generic rank.
+GENERIC_RANK_SAMPLES = 64
+
+
+def numerical_rank(s: np.ndarray, tol: float = DEFAULT_TOL) -> np.ndarray | int:
+    """Count of singular values above ``tol · σ_1`` (works on ``(..., k)`` arrays)."""
+    s = np.asarray(s)
+    top = s[..., :1]
+    out = np.sum(s > tol * top, axis=-1)
+    return int(out) if out.ndim == 0 else out
+
+
+def sigma_min(s: np.ndarray, generic_rank: int) -> float:
+    """``σ_{r_g}``, the smallest generically non-zero singular value."""
+    return float(s[generic_rank - 1]) if generic_rank > 0 else 0.0
+
+
+def condition_number(s: np.ndarray, generic_rank: int) -> float:
+    """``σ_1 / σ_{r_g}``; ``inf`` when that is zero."""
+    smin = sigma_min(s, generic_rank)
+    return float(s[0] / smin) if smin > 0 else math.inf
+
+
+def manipulability(s: np.ndarray, generic_rank: int) -> float:
+    """Yoshikawa's ``w = Π_{i ≤ r_g} σ_i``."""
+    return float(np.prod(s[:generic_rank]))
+
+
+def dls_damping(smin: float, epsilon: float = DEFAULT_DLS_EPSILON,
+                lambda_max: float = DEFAULT_DLS_LAMBDA_MAX) -> float:
+    """Variable damping λ for a smallest singular value ``smin``."""
+    if smin >= epsilon:
+        return 0.0
+    return float(lambda_max * math.sqrt(1.0 - (smin / epsilon) ** 2))
+
+
+def damped_norm(s: np.ndarray, lam: float) -> float:
+    """``‖V Σ_λ⁺ Uᵀ‖₂ = max_i σ_i / (σ_i² + λ²)`` over the given σ (pass the first r_g);
+    ``1/σ_min`` for λ = 0 (∞ when a σ is zero)."""
+    s = np.asarray(s, dtype=float)
+    if lam == 0.0:
+        return float(1.0 / s.min()) if s.min() > 0 else math.inf
+    return float(np.max(s / (s * s + lam * lam)))
+
+
+def generic_rank(jacobian, n: int, sampler, tol: float = DEFAULT_TOL,
+                 samples: int = GENERIC_RANK_SAMPLES) -> int:
+    """Generic rank: the maximum numerical rank over ``samples`` random configurations.
+
+    Singular sets have measure zero, so random configurations are regular
+    with probability one; the maximum guards against an unlucky draw.
+    ``jacobian(q)`` returns the task Jacobian, ``sampler(k)`` k configurations.
+    """
+    best = 0
+    for q in sampler(samples):
+        best = max(best, numerical_rank(np.linalg.svd(jacobian(q), compute_uv=False), tol))
+    return best

@@ -1,0 +1,156 @@
+"""Presenting results: rich tables for people, strict JSON for machines."""
+
+from __future__ import annotations
+
+import json
+import math
+from typing import Any, Iterable
+
+import numpy as np
+from rich.console import Console
+from rich.panel import Panel
+from rich.table import Table
+from rich.text import Text
+
+from .analysis import Analysis
+from .robot import Robot
+
+CLASS_STYLE = {"regular": "bold green", "boundary": "bold red", "interior": "bold magenta"}
+
+
+def json_safe(obj: Any) -> Any:
+    """Recursively replace non-finite floats by ``None`` and numpy types by Python ones."""
+    if isinstance(obj, dict):
+        return {str(k): json_safe(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [json_safe(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return json_safe(obj.tolist())
+    if isinstance(obj, (np.bool_,)):
+        return bool(obj)
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, (float, np.floating)):
+        return float(obj) if math.isfinite(obj) else None
+    return obj
+
+
+def dumps(obj: Any) -> str:
+    """JSON text with no NaN/Infinity (``allow_nan=False`` guards the guarantee)."""
+    return json.dumps(json_safe(obj), allow_nan=False, indent=2)
+
+
+def fmt(x: float | None, digits: int = 4) -> str:
+    """Compact number for tables: ``∞`` for infinity, ``–`` for missing."""
+    if x is None:
+        return "–"
+    if not math.isfinite(x):
+        return "∞"
+    return f"{x:.{digits}g}"
+
+
+def vec(v: Iterable[float], digits: int = 3) -> str:
+    return "[" + ", ".join(fmt(0.0 if abs(x) < 5e-13 else x, digits) for x in v) + "]"
+
+
+def _q_text(robot: Robot, q: np.ndarray, deg: bool) -> str:
+    parts = []
+    for k, name in enumerate(robot.joints):
+        value = q[k]
+        if deg and not robot.prismatic[k]:
+            parts.append(f"{name}={math.degrees(value):.4g}°")
+        else:
+            parts.append(f"{name}={value:.4g}")
+    return "  ".join(parts)
+
+
+def render_check(a: Analysis, console: Console, deg: bool = False) -> None:
+    """The ``check`` panel: verdict first, then the numbers behind it."""
+    c = a.classification
+    head = Text()
+    head.append(f"{c.kind.upper()}", style=CLASS_STYLE[c.kind])
+    head.append(f"  rank {a.rank} of generic {a.generic_rank}\n")
+    head.append(c.reason + "\n")
+    # Algorithmic singularities, stated apart so they are never mistaken for kinematic ones.
+    e = a.euler
+    if e.gimbal_lock:
+        head.append(f"representation: GIMBAL LOCK in {e.convention} Euler angles "
+                    f"(|det T| = {abs(e.det_T):.2g} < {a.settings.gimbal_tol:g})"
+                    f"{' — the mechanism itself is regular' if not a.singular else ''}\n",
+                    style="bold yellow")
+    else:
+        head.append(f"representation: {e.convention} Euler angles regular "
+                    f"(det T = {e.det_T:.3g})\n")
+    if a.ill_conditioned:
+        head.append(f"numerics: ILL-CONDITIONED for pseudoinverse IK (κ = "
+                    f"{fmt(a.condition_number)} > {a.settings.kappa:g}); use damping "
+                    f"λ = {a.damping:.3g}\n", style="bold yellow")
+    else:
+        head.append(f"numerics: well conditioned (κ = {fmt(a.condition_number)} ≤ "
+                    f"{a.settings.kappa:g})\n")
+    r = a.robot
+    title = f"{r.name} · frame {r.frame} · task {' '.join(r.task)}"
+    console.print(Panel(head, title=title, subtitle=_q_text(r, a.q, deg), expand=False))
+
+    t = Table(show_header=False, box=None, padding=(0, 2))
+    t.add_column(style="cyan")
+    t.add_column()
+    t.add_row("singular values", vec(a.singular_values, 4))
+    t.add_row("σ_min (σ_rg)", fmt(a.sigma_min))
+    t.add_row("condition number κ", fmt(a.condition_number))
+    t.add_row("manipulability w", fmt(a.manipulability))
+    t.add_row("‖J⁺‖₂ = 1/σ_rg", fmt(a.pinv_norm))
+    t.add_row("‖J⁺‖₂ truncated 1/σ_r", fmt(a.pinv_truncated_norm))
+    t.add_row("DLS damping λ", f"{a.damping:.3g}  → damped norm {fmt(a.damped_norm)}")
+    t.add_row(f"Euler {e.convention} (rad)", vec(e.angles, 4))
+    t.add_row("position (m)", vec(a.position, 4))
+    for k, u in enumerate(c.lost_directions):
+        t.add_row("lost direction" + (f" {k + 1}" if len(c.lost_directions) > 1 else ""),
+                  vec(u))
+    for k in range(a.null_space.shape[1]):
+        t.add_row("null space" + (f" {k + 1}" if a.null_space.shape[1] > 1 else ""),
+                  vec(a.null_space[:, k]))
+    t.add_row("length scale", f"{r.length_scale:.4g} m/rad (linear rows divided by it)")
+    console.print(t)
+
+
+def info_json(robot: Robot, generic_rank: int) -> dict[str, Any]:
+    """The ``singscan.info/1`` object."""
+    model = robot.model
+    return {
+        "schema": "singscan.info/1",
+        "robot": robot.summary(),
+        "joints": [{"name": n, "type": "prismatic" if p else ("continuous" if c else "revolute"),
+                    "lower": float(lo), "upper": float(hi)}
+                   for n, p, c, (lo, hi) in zip(robot.joints, robot.prismatic,
+                                                robot.continuous, robot.limits)],
+        "frames": [f.name for f in model.frames],
+        "generic_rank": generic_rank,
+    }
+
+
+def render_info(robot: Robot, generic_rank: int, console: Console) -> None:
+    t = Table(title=f"{robot.name}  ({robot.source})")
+    t.add_column("#", justify="right")
+    t.add_column("joint")
+    t.add_column("type")
+    t.add_column("lower", justify="right")
+    t.add_column("upper", justify="right")
+    for k, j in enumerate(info_json(robot, generic_rank)["joints"]):
+        t.add_row(str(k + 1), j["name"], j["type"], f"{j['lower']:.4g}", f"{j['upper']:.4g}")
+    console.print(t)
+    console.print(f"frame [cyan]{robot.frame}[/]  task [cyan]{' '.join(robot.task)}[/]  "
+                  f"generic rank [cyan]{generic_rank}[/]  length scale "
+                  f"[cyan]{robot.length_scale:.4g}[/] m/rad")
+    frames = [f.name for f in robot.model.frames]
+    console.print(f"frames ({len(frames)}): " + ", ".join(frames))
+
+
+def render_robots(builtin: dict[str, str], erd: list[str], console: Console) -> None:
+    t = Table(title="built-in specs")
+    t.add_column("name")
+    t.add_column("description")
+    for name, desc in builtin.items():
+        t.add_row(name, desc)
+    console.print(t)
+    console.print("[bold]example-robot-data[/] (use the name as ROBOT): " + ", ".join(erd))
