@@ -23,6 +23,7 @@ from . import __version__
 from .analysis import Settings, analyze, generic_rank
 from .exceptions import OptionError, SingscanError
 from .robot import Robot, builtin_specs, load_robot
+from .sweep import SweepSettings
 
 app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
                   help="Find and classify the singularities of robot manipulators.")
@@ -154,6 +155,81 @@ def check(robot: Optional[str] = RobotArg,
         render_check(a, out, deg)
     if conditions & set(a.flags):
         raise typer.Exit(1)
+
+
+@app.command()
+def sweep(robot: Optional[str] = RobotArg,
+          method: Optional[str] = typer.Option(None, "--method", help="grid, random or sobol "
+                                               "(default: grid for ≤ 3 moving joints, else sobol)."),
+          samples: Optional[str] = typer.Option(None, "--samples", help="Total samples "
+                                                "(default: 101 per joint on grids, 100000 otherwise)."),
+          grid: Optional[str] = typer.Option(None, "--grid", help="Grid points per joint: one "
+                                             "value, or one per moving joint."),
+          seed: int = typer.Option(0, "--seed", help="Same seed, same samples, same results."),
+          band: float = typer.Option(SweepSettings.band, "--band", help="Samples with "
+                                     "σ_min/σ_max below this are refined onto the singular set."),
+          workers: str = typer.Option("1", "--workers", help="Processes: a positive integer "
+                                      "or auto (the machine's cores)."),
+          q: Optional[str] = typer.Option(None, "--q", help="Values of all default moving "
+                                          "joints; joints not in --joints are held there."),
+          deg: bool = DegOpt, frame: Optional[str] = FrameOpt, task: Optional[str] = TaskOpt,
+          joints: Optional[str] = JointsOpt, length_scale: Optional[float] = ScaleOpt,
+          tol: float = TolOpt, kappa: float = KappaOpt, euler: str = EulerOpt,
+          gimbal_tol: float = GimbalOpt, json: bool = JsonOpt,
+          out_file: Optional[str] = typer.Option(None, "--out", help="Write per-sample results "
+                                                 "to FILE.npz or FILE.csv."),
+          quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+          fail_on: Optional[str] = FailOpt) -> None:
+    """Cover joint space; find, describe and classify every singular family."""
+    from .report import dumps, render_sweep, write_samples
+    from .sampling import make_plan
+    from .sweep import resolve_workers, run_sweep
+    settings = settings_from(tol, kappa, euler, gimbal_tol)
+    conditions = parse_fail_on(fail_on)
+    n_samples = parse_count(samples, "--samples") if samples is not None else None
+    counts = [parse_count(t, "--grid") for t in re.split(r"[,\s]+", grid.strip()) if t] \
+        if grid is not None else None
+    if counts is not None and not counts:
+        raise OptionError("--grid needs at least one value")
+    n_workers = resolve_workers(workers)
+    if out_file is not None and not out_file.endswith((".npz", ".csv")):
+        raise OptionError(f"--out must end in .npz or .csv, got {out_file!r}")
+    r = robot_from_options(robot, frame, task, joints, length_scale)
+    if q is not None:
+        held = robot_from_options(robot, frame, task, None, length_scale)
+        r.q_ref = held.to_pinocchio(parse_q(q, held, deg))
+    plan = make_plan(r.limits, method, n_samples, counts, seed)
+    sweep_settings = SweepSettings(band=band, keep_samples=out_file is not None)
+    show = not quiet and err.is_terminal and plan.chunks > 1
+    if show:
+        from rich.progress import Progress
+        with Progress(console=err, transient=True) as bar:
+            task_id = bar.add_task("sweeping", total=plan.chunks)
+            res = run_sweep(r, plan, settings, sweep_settings, n_workers,
+                            progress=lambda done, total: bar.update(task_id, completed=done))
+    else:
+        res = run_sweep(r, plan, settings, sweep_settings, n_workers)
+    if out_file is not None:
+        write_samples(res, out_file)
+    if json:
+        print(dumps(res.to_json()))
+    else:
+        render_sweep(res, out, deg)
+    if conditions & res.flags():
+        raise typer.Exit(1)
+    if res.partial:
+        raise typer.Exit(130)
+
+
+def parse_count(text: str, what: str) -> int:
+    """A positive integer option value (``1e6`` is accepted when it is whole)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise OptionError(f"{what} must be a positive integer, got {text!r}") from None
+    if not math.isfinite(value) or value != int(value) or value <= 0:
+        raise OptionError(f"{what} must be a positive integer, got {text!r}")
+    return int(value)
 
 
 @app.command()

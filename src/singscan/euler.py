@@ -132,3 +132,18 @@ def euler_report(R: np.ndarray, convention: str = "ZYX",
     angles = matrix_to_euler(convention, R)
     det = float(np.linalg.det(rate_matrix(convention, angles)))
     return EulerReport(convention, angles, det, abs(det) < tol)
+
+
+def abs_det_T(convention: str, R: np.ndarray) -> np.ndarray:
+    """``|det T|`` for a stack of rotations ``(N, 3, 3)``, without extracting angles.
+
+    Tait–Bryan ``ijk``: ``|det T| = |cos β| = √(1 - R_ik²)``; proper ``iji``:
+    ``|det T| = |sin β| = √(1 - R_ii²)`` (the middle angle's sine or cosine is
+    read off one matrix entry, see :func:`matrix_to_euler`).
+    """
+    conv = check_convention(convention)
+    seq = conv.upper() if conv.isupper() else conv.upper()[::-1]
+    i, j = _AXIS[seq[0]], _AXIS[seq[1]]
+    k = 3 - i - j
+    entry = R[:, i, k] if seq[0] != seq[2] else R[:, i, i]
+    return np.sqrt(np.clip(1.0 - entry * entry, 0.0, 1.0))

@@ -30,8 +30,8 @@ class ProbeSettings:
 
     epsilon: float = 2e-3      # distance of the probed targets from x*
     accept: float = 0.1        # reached when residual < accept · epsilon
-    random_starts: int = 24
-    iterations: int = 60
+    random_starts: int = 300
+    iterations: int = 100
     damping: float = 1e-3
     max_step: float = 0.5      # rad (or unit-free m) per iteration
     seed: int = 0

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any, Iterable
+from typing import TYPE_CHECKING, Any, Iterable
 
 import numpy as np
 from rich.console import Console
@@ -14,6 +14,9 @@ from rich.text import Text
 
 from .analysis import Analysis
 from .robot import Robot
+
+if TYPE_CHECKING:
+    from .sweep import SweepResult
 
 CLASS_STYLE = {"regular": "bold green", "boundary": "bold red", "interior": "bold magenta"}
 
@@ -154,3 +157,91 @@ def render_robots(builtin: dict[str, str], erd: list[str], console: Console) -> 
         t.add_row(name, desc)
     console.print(t)
     console.print("[bold]example-robot-data[/] (use the name as ROBOT): " + ", ".join(erd))
+
+
+def render_sweep(res: "SweepResult", console: Console, deg: bool = False) -> None:
+    """The ``sweep`` report: coverage, counts, statistics, families, worst samples."""
+    j = res.to_json()
+    r = res.robot
+    sm = j["summary"]
+    st = j["settings"]
+    title = f"{r.name} · frame {r.frame} · task {' '.join(r.task)} · generic rank {res.generic_rank}"
+    cov = Table(title=title + ("  [PARTIAL: interrupted]" if res.partial else ""),
+                show_header=False, box=None, padding=(0, 2))
+    cov.add_column(style="cyan")
+    cov.add_column()
+    grid = f" ({'×'.join(map(str, st['grid']))})" if st["grid"] else ""
+    cov.add_row("coverage", f"{st['method']}{grid}, {sm['samples']:,} samples, seed {st['seed']}, "
+                f"{res.workers} worker{'s' if res.workers > 1 else ''}")
+    cps = sm["configs_per_s"]
+    cov.add_row("time", f"{sm['elapsed_s']:.2f} s ({fmt(cps, 3)} configs/s)")
+    c = sm["counts"]
+    cov.add_row("classes", Text.assemble(
+        (f"regular {c['regular']:,}", CLASS_STYLE["regular"]), "   ",
+        (f"boundary {c['boundary']:,}", CLASS_STYLE["boundary"]), "   ",
+        (f"interior {c['interior']:,}", CLASS_STYLE["interior"])))
+    cov.add_row("flags", f"ill-conditioned (κ > {st['kappa']:g}) {sm['ill_conditioned']:,}   "
+                f"gimbal lock ({st['euler']}) {sm['gimbal_lock']:,}   "
+                f"in band (σ ratio < {st['band']:g}) {sm['in_band']:,}")
+    console.print(cov)
+
+    qt = Table(title="distribution", box=None)
+    qt.add_column("")
+    keys = list(sm["sigma_min_quantiles"])
+    for k in keys:
+        qt.add_column(k, justify="right")
+    qt.add_row("σ_min", *[fmt(sm["sigma_min_quantiles"][k], 3) for k in keys])
+    qt.add_row("condition number", *[fmt(sm["condition_number_quantiles"][k], 3) for k in keys])
+    console.print(qt)
+
+    ft = Table(title=f"singular families ({len(j['families'])}; "
+                     f"{sm['classified_points']} points classified)")
+    ft.add_column("family")
+    ft.add_column("class")
+    ft.add_column("refined", justify="right")
+    ft.add_column("band fraction", justify="right")
+    ft.add_column("example q")
+    for f in j["families"]:
+        kind = f["classification"]
+        detail = (f" (mixed: " + ", ".join(f"{k} {v}" for k, v in f["kinds"].items()) + ")"
+                  if f["mixed"] else "")
+        ft.add_row(f["label"], Text(kind + detail, style=CLASS_STYLE.get(kind, "")),
+                   f"{f['count']:,}", f"{f['band_fraction']:.2%}",
+                   vec(np.degrees(f["example_q"]) if deg else f["example_q"], 3))
+    if not j["families"]:
+        ft.add_row("none found", "", "", "", "")
+    console.print(ft)
+
+    wt = Table(title="worst-conditioned samples")
+    wt.add_column("q" + (" (deg)" if deg else ""))
+    wt.add_column("σ_min", justify="right")
+    wt.add_column("κ", justify="right")
+    for w in j["worst"][:5]:
+        wt.add_row(vec(np.degrees(w["q"]) if deg else w["q"], 4), fmt(w["sigma_min"], 3),
+                   fmt(w["condition_number"], 3))
+    console.print(wt)
+
+
+def write_samples(res: "SweepResult", path: str) -> None:
+    """Per-sample results for users' own plots: ``.npz`` arrays or ``.csv`` rows."""
+    data = res.per_sample
+    if data is None:
+        return
+    if path.endswith(".npz"):
+        np.savez_compressed(path, joints=np.array(res.robot.joints), **data)
+        return
+    import csv
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(list(res.robot.joints) + ["x", "y", "z", "sigma_min", "condition_number",
+                                             "manipulability", "classification", "singular",
+                                             "ill_conditioned", "gimbal_lock"])
+        for k in range(len(data["q"])):
+            kappa = data["condition_number"][k]
+            w.writerow([f"{v:.10g}" for v in data["q"][k]]
+                       + [f"{v:.10g}" for v in data["position"][k]]
+                       + [f"{data['sigma_min'][k]:.10g}",
+                          f"{kappa:.10g}" if math.isfinite(kappa) else "",
+                          f"{data['manipulability'][k]:.10g}", data["classification"][k],
+                          int(data["singular"][k]), int(data["ill_conditioned"][k]),
+                          int(data["gimbal_lock"][k])])

@@ -506,7 +506,7 @@ def load_robot(source: str | Path | None = None, *, frame: str | None = None,
         name = src
         spec = {"type": "example-robot-data"}
     default_task = "planar" if spec.get("type") == "planar" else "full"
-    return build_robot(
+    robot = build_robot(
         model, name=name, source=src,
         frame=frame if frame is not None else spec.get("frame"),
         task=task if task is not None else spec.get("task"),
@@ -514,3 +514,7 @@ def load_robot(source: str | Path | None = None, *, frame: str | None = None,
         limits=limits if limits is not None else spec.get("limits"),
         length_scale=length_scale if length_scale is not None else spec.get("length_scale"),
         default_task=default_task)
+    # Worker processes of a parallel sweep rebuild the robot from these.
+    robot.cache["load_args"] = dict(source=source, frame=frame, task=task, joints=joints,
+                                    limits=limits, length_scale=length_scale)
+    return robot

@@ -1,0 +1,205 @@
+"""Singular families: refine near-singular samples onto the singular set and
+group the refined points by what defines them.
+
+Refinement.  ``s(q) = σ_{r_g}(q)`` (unit-free) vanishes exactly on the
+singular set and grows linearly away from it (``|det J|``-like for a
+codimension-1 set, cone-like for higher codimension), so the Newton
+projection ``q ← q − s ∇s / ‖∇s‖²`` lands on the set in a few steps.  ``∇s``
+is taken by forward differences.  A point counts as refined when
+``σ_{r_g}/σ_1 < tol / 10``; samples whose σ ratio has a positive local
+minimum (near-singular but no singular set nearby) are dropped.
+
+Grouping.  At a refined point the normal of the singular set has components
+``|∂s/∂q_j|``.  Joints with a normalised component above ``DEPENDS_TOL`` are the
+ones the singular condition *depends on*.  When that is a single joint, the
+set is ``q_j = c`` locally: a *fixed-joint* family, keyed by ``(j, c)`` with
+revolute values wrapped to (-π, π] and ±π merged.  Otherwise the family is a
+surface keyed by the set of joints it depends on.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .jacobian import evaluate
+from .robot import Robot
+
+#: Normalised normal components above this mark a joint the family depends on.
+DEPENDS_TOL = 0.05
+#: A set is ``q_j = c`` when every other normal component is below this (exact
+#: zeros up to finite-difference noise).
+FIXED_TOL = 1e-3
+#: Fixed-joint values closer than this (rad or m) belong to one family.
+VALUE_TOL = 0.02
+NEWTON_ITERATIONS = 30
+FD_STEP = 1e-7
+
+
+@dataclass
+class Refined:
+    """A point on the singular set, found from a sample."""
+
+    q: np.ndarray
+    normal: np.ndarray        # |∂s/∂q_j|, normalised to unit length
+    sample: int               # index of the sample it came from
+    singular_sample: bool     # the sample itself was singular (no refinement needed)
+
+
+def _ratio_and_sigma(robot: Robot, Q: np.ndarray, rg: int, tol: float) -> tuple[np.ndarray, np.ndarray]:
+    b = evaluate(robot, Q, rg, tol)
+    return b.ratio, b.sigma_min
+
+
+def normal_magnitudes(robot: Robot, q: np.ndarray, rg: int, tol: float) -> np.ndarray:
+    """``|∂s/∂q_j|`` at a point of the singular set, normalised (one-sided differences)."""
+    h = 1e-5
+    Q = np.vstack([q, q + h * np.eye(robot.n)])
+    _, s = _ratio_and_sigma(robot, Q, rg, tol)
+    g = np.abs(s[1:] - s[0]) / h
+    norm = np.linalg.norm(g)
+    return g / norm if norm > 0 else g
+
+
+def refine(robot: Robot, q0: np.ndarray, rg: int, tol: float) -> np.ndarray | None:
+    """Newton projection of ``q0`` onto ``σ_{r_g} = 0``; ``None`` if it does not get there."""
+    q = q0.copy()
+    eye = np.eye(robot.n)
+    for _ in range(NEWTON_ITERATIONS):
+        Q = np.vstack([q, q + FD_STEP * eye])
+        ratio, s = _ratio_and_sigma(robot, Q, rg, tol)
+        if ratio[0] < tol / 10:
+            return robot.clip(q) if np.all(q == robot.clip(q)) else None
+        g = (s[1:] - s[0]) / FD_STEP
+        gg = float(g @ g)
+        if gg == 0.0:
+            return None
+        step = s[0] * g / gg
+        # A long step means the linear model is poor here: no singular set is close.
+        if np.linalg.norm(step) > 0.5:
+            return None
+        q = q - step
+    return None
+
+
+@dataclass
+class Family:
+    """A connected piece of the singular set, as the sweep saw it."""
+
+    key: tuple
+    fixed: list[dict]                         # [{index, joint, value}]
+    depends_on: list[str]
+    members: list[Refined] = field(default_factory=list)
+    band_samples: int = 0
+    kinds: dict[str, int] = field(default_factory=dict)   # classified: kind -> count
+    classified: int = 0
+    classes: list[str] = field(default_factory=list)       # per member
+
+    @property
+    def classification(self) -> str:
+        if not self.kinds:
+            return "unclassified"
+        return max(sorted(self.kinds), key=lambda k: self.kinds[k])
+
+    @property
+    def mixed(self) -> bool:
+        return sum(1 for v in self.kinds.values() if v) > 1
+
+    def label(self, robot: Robot) -> str:
+        if self.fixed:
+            return ", ".join(f"{f['joint']} = {value_text(f['value'], f['periodic'])}"
+                             for f in self.fixed)
+        return "surface depending on " + ", ".join(self.depends_on)
+
+
+def value_text(value: float, periodic: bool) -> str:
+    if periodic and abs(abs(value) - math.pi) < VALUE_TOL:
+        return "±π"
+    return f"{value + 0.0:.3f}" if abs(value) >= 5e-4 else "0.000"
+
+
+def _wrap(value: float) -> float:
+    w = math.atan2(math.sin(value), math.cos(value))
+    return math.pi if abs(w - (-math.pi)) < 1e-12 else w
+
+
+def family_key(robot: Robot, r: Refined) -> tuple[tuple, list[dict], list[str]]:
+    """The key that groups a refined point, its fixed joints and dependencies."""
+    dep = [j for j in range(robot.n) if r.normal[j] > DEPENDS_TOL]
+    names = [robot.joints[j] for j in dep]
+    if len(dep) == 1 and np.sort(r.normal)[-2] < FIXED_TOL:
+        j = dep[0]
+        periodic = not robot.prismatic[j]
+        value = _wrap(float(r.q[j])) if periodic else float(r.q[j])
+        if periodic and abs(abs(value) - math.pi) < VALUE_TOL:
+            value = math.pi
+        return (("fixed", j, value), [{"index": j, "joint": robot.joints[j],
+                                       "value": value, "periodic": periodic}], names)
+    return (("surface", tuple(dep)), [], names)
+
+
+def group(robot: Robot, refined: list[Refined]) -> list[Family]:
+    """Group refined points into families (fixed-joint values within ``VALUE_TOL``)."""
+    families: list[Family] = []
+    for r in refined:
+        key, fixed, names = family_key(robot, r)
+        target = None
+        for f in families:
+            if key[0] == "fixed" and f.key[0] == "fixed" and f.key[1] == key[1]:
+                d = abs(f.key[2] - key[2])
+                if fixed[0]["periodic"]:
+                    d = min(d, 2 * math.pi - d)
+                if d < VALUE_TOL:
+                    target = f
+                    break
+            elif key == f.key:
+                target = f
+                break
+        if target is None:
+            target = Family(key, fixed, names)
+            families.append(target)
+        target.members.append(r)
+    # One surface seen from different points can show a smaller dependency set
+    # where a component of its normal happens to be small: merge nested sets.
+    merged = True
+    while merged:
+        merged = False
+        surfaces = [f for f in families if f.key[0] == "surface"]
+        for a in surfaces:
+            for b in surfaces:
+                if a is not b and set(a.key[1]) <= set(b.key[1]):
+                    b.members.extend(a.members)
+                    families.remove(a)
+                    merged = True
+                    break
+            if merged:
+                break
+    # A surface point whose normal is dominated by one joint, next to that
+    # joint's fixed family, is that family seen from an imperfect refinement.
+    for a in [f for f in families if f.key[0] == "surface" and len(f.key[1]) == 1]:
+        j = a.key[1][0]
+        for b in families:
+            if b.key[0] == "fixed" and b.key[1] == j:
+                d = abs(_wrap(float(a.members[0].q[j]) - b.key[2]))
+                if d < 10 * VALUE_TOL:
+                    b.members.extend(a.members)
+                    families.remove(a)
+                    break
+    # Most populated first; ties by key so the order is deterministic.
+    families.sort(key=lambda f: (-len(f.members), repr(f.key)))
+    return families
+
+
+def spread(points: np.ndarray, count: int) -> list[int]:
+    """Indices of up to ``count`` points chosen to cover the set (farthest-point order)."""
+    if len(points) <= count:
+        return list(range(len(points)))
+    chosen = [0]
+    d = np.linalg.norm(points - points[0], axis=1)
+    while len(chosen) < count:
+        nxt = int(np.argmax(d))
+        chosen.append(nxt)
+        d = np.minimum(d, np.linalg.norm(points - points[nxt], axis=1))
+    return chosen

@@ -1,0 +1,115 @@
+"""Coverage of joint space: grid, uniform random and Sobol samples, in chunks.
+
+Every chunk is a pure function of ``(method, seed, chunk index)``, so a sweep
+gives the same samples whatever the chunk order or the number of workers.
+Samples lie within the joint limits (continuous and unlimited revolute joints
+were given [-π, π] by the loader).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Iterator, Sequence
+
+import numpy as np
+
+from .exceptions import OptionError
+
+METHODS = ("grid", "random", "sobol")
+#: Largest grid a sweep accepts (points); beyond it, suggest --samples.
+MAX_GRID_POINTS = 10**10
+
+
+@dataclass(frozen=True)
+class Plan:
+    """What to sample: ``total`` points by ``method``, in chunks of ``chunk``."""
+
+    method: str
+    total: int
+    seed: int
+    lower: tuple[float, ...]
+    upper: tuple[float, ...]
+    grid: tuple[int, ...] = ()
+    chunk: int = 16_384
+
+    @property
+    def chunks(self) -> int:
+        return (self.total + self.chunk - 1) // self.chunk
+
+
+def make_plan(limits: np.ndarray, method: str | None, samples: int | None,
+              grid: Sequence[int] | None, seed: int, chunk: int = 16_384) -> Plan:
+    """Validate the coverage options and fix the plan.
+
+    Default method: grid for ≤ 3 joints, sobol otherwise.  Grid size: ``grid``
+    points per joint (one value for all or one per joint), or the per-joint
+    count that gives about ``samples`` points; default 101 per joint for grids
+    (4 joints or more: 10⁵ samples).
+    """
+    n = limits.shape[0]
+    method = method or ("grid" if n <= 3 or (grid and not samples) else "sobol")
+    if method not in METHODS:
+        raise OptionError(f"unknown --method {method!r} (use {', '.join(METHODS)})")
+    if samples is not None and (not isinstance(samples, int) or samples <= 0):
+        raise OptionError(f"--samples must be a positive integer, got {samples!r}")
+    lower = tuple(float(x) for x in limits[:, 0])
+    upper = tuple(float(x) for x in limits[:, 1])
+    if method == "grid":
+        if grid is not None:
+            counts = list(grid)
+            if len(counts) == 1:
+                counts = counts * n
+            if len(counts) != n:
+                raise OptionError(f"--grid takes one value or one per moving joint ({n}), "
+                                  f"got {len(counts)}")
+            for c in counts:
+                if not isinstance(c, int) or c <= 0:
+                    raise OptionError(f"--grid values must be positive integers, got {c!r}")
+        elif samples is not None:
+            per = max(2, int(round(samples ** (1.0 / n))))
+            counts = [per] * n
+        else:
+            counts = [101 if n <= 3 else 10] * n
+        total = math.prod(counts)
+        if total > MAX_GRID_POINTS:
+            raise OptionError(f"a {'×'.join(map(str, counts))} grid has {total:.3g} points, "
+                              f"more than {MAX_GRID_POINTS:.0e}; use --method sobol "
+                              "--samples N instead")
+        return Plan("grid", total, seed, lower, upper, tuple(counts), chunk)
+    if grid is not None:
+        raise OptionError("--grid goes with --method grid; use --samples for random/sobol")
+    total = samples if samples is not None else 100_000
+    return Plan(method, total, seed, lower, upper, (), chunk)
+
+
+def chunk(plan: Plan, index: int) -> np.ndarray:
+    """Samples ``[index·chunk, (index+1)·chunk)`` of the plan, ``(k, n)``."""
+    start = index * plan.chunk
+    stop = min(plan.total, start + plan.chunk)
+    lo, hi = np.array(plan.lower), np.array(plan.upper)
+    if plan.method == "grid":
+        # Both endpoints of every range are on the grid (θ2 = 0 and ±π for the 2R).
+        idx = np.unravel_index(np.arange(start, stop), plan.grid)
+        cols = [lo[j] + (hi[j] - lo[j]) * (idx[j] / (c - 1) if c > 1 else 0.5)
+                for j, c in enumerate(plan.grid)]
+        return np.stack(cols, axis=1)
+    if plan.method == "random":
+        rng = np.random.default_rng(np.random.SeedSequence([plan.seed, index]))
+        return lo + (hi - lo) * rng.random((stop - start, len(lo)))
+    import warnings
+
+    from scipy.stats import qmc
+    engine = qmc.Sobol(d=len(lo), scramble=True, seed=plan.seed)
+    with warnings.catch_warnings():
+        # Chunks are powers of two except the last: the balance warning does not apply.
+        warnings.simplefilter("ignore", UserWarning)
+        if start:
+            engine.fast_forward(start)
+        return lo + (hi - lo) * engine.random(stop - start)
+
+
+def chunks(plan: Plan) -> Iterator[tuple[int, np.ndarray]]:
+    """All chunks in order."""
+    for i in range(plan.chunks):
+        yield i, chunk(plan, i)

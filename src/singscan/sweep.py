@@ -1,0 +1,379 @@
+"""Sweeps: cover joint space, measure every sample, find and name the singular families.
+
+Pipeline (one way): sample (:mod:`singscan.sampling`) → evaluate in chunks
+(:mod:`singscan.jacobian`) → refine and group band samples
+(:mod:`singscan.families`) → classify a bounded number of points per family
+(:mod:`singscan.classify`, the same test as ``check``) → aggregate.
+
+Per-sample definitions are those of :mod:`singscan.metrics`: rank against the
+generic rank, σ_min = σ_{r_g}, κ = σ_1/σ_{r_g}, manipulability, gimbal lock
+(|det T| < gimbal_tol) and ill-conditioning (κ > kappa).  A sample whose
+Jacobian is rank-deficient is singular; its class (boundary/interior) is the
+class of the family it belongs to, computed exactly for up to
+``classify_per_family`` members chosen to cover the family, and inherited by
+every other member from the nearest classified one.
+
+Memory is bounded: a chunk of samples is evaluated at a time and only
+counters, fixed-size histograms, the worst few samples and the (capped) refined
+points are kept — unless per-sample output (``--out``) is asked for.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Optional
+
+import numpy as np
+
+from .analysis import Settings, finite, generic_rank
+from .classify import classify
+from .euler import abs_det_T
+from .exceptions import OptionError
+from .families import Family, Refined, group, normal_magnitudes, refine, spread, value_text
+from .jacobian import evaluate
+from .robot import Robot, load_robot
+from .sampling import Plan, chunk
+
+#: σ_min/σ_max below this marks a sample for refinement onto the singular set.
+DEFAULT_BAND = 1e-2
+#: Non-singular band samples refined per sweep, at most (spread evenly over chunks).
+DEFAULT_REFINE_MAX = 1000
+#: Members of each family classified exactly (chosen to cover the family).
+DEFAULT_CLASSIFY_PER_FAMILY = 6
+#: Histogram of log10(σ ratio) and log10 σ_min: bins over [-17, 1].
+HIST_EDGES = np.linspace(-17.0, 1.0, 1801)
+WORST = 10
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    """How a sweep treats its samples (on top of the per-configuration Settings)."""
+
+    band: float = DEFAULT_BAND
+    refine_max: int = DEFAULT_REFINE_MAX
+    classify_per_family: int = DEFAULT_CLASSIFY_PER_FAMILY
+    keep_samples: bool = False
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.band) and 0 < self.band < 1):
+            raise OptionError(f"--band must be in (0, 1), got {self.band!r}")
+
+
+@dataclass
+class ChunkResult:
+    """What one chunk contributes; merged in chunk order, so results do not
+    depend on how many workers computed them."""
+
+    index: int
+    count: int
+    singular: int
+    ill: int
+    gimbal: int
+    band: int
+    hist_ratio: np.ndarray
+    hist_smin: np.ndarray
+    worst: list[tuple[float, float, float, list[float]]]  # (ratio, σ_min, κ, q)
+    refined: list[Refined]
+    samples: Optional[dict[str, np.ndarray]] = None
+
+
+def _hist(values: np.ndarray) -> np.ndarray:
+    with np.errstate(divide="ignore"):
+        logs = np.log10(np.maximum(values, 1e-300))
+    return np.histogram(np.clip(logs, HIST_EDGES[0], HIST_EDGES[-1]), bins=HIST_EDGES)[0]
+
+
+def run_chunk(robot: Robot, plan: Plan, index: int, settings: Settings,
+              sweep: SweepSettings, rg: int) -> ChunkResult:
+    """Evaluate one chunk: counters, histograms, worst samples, refined points."""
+    Q = chunk(plan, index)
+    b = evaluate(robot, Q, rg, settings.tol)
+    ratio = b.ratio
+    with np.errstate(divide="ignore"):
+        kappa = np.where(b.sigma_min > 0, b.sigma_max / np.maximum(b.sigma_min, 1e-300), np.inf)
+    singular = b.rank < rg
+    ill = ~(kappa <= settings.kappa)
+    gimbal = abs_det_T(settings.euler, b.rotation) < settings.gimbal_tol
+    in_band = ratio < sweep.band
+    order = np.argsort(ratio, kind="stable")[:WORST]
+    worst = [(float(ratio[i]), float(b.sigma_min[i]), float(kappa[i]), Q[i].tolist())
+             for i in order]
+    start = index * plan.chunk
+    refined: list[Refined] = []
+    for i in np.flatnonzero(singular):
+        refined.append(Refined(Q[i].copy(), normal_magnitudes(robot, Q[i], rg, settings.tol),
+                               start + int(i), True))
+    near = np.flatnonzero(in_band & ~singular)
+    quota = max(1, math.ceil(sweep.refine_max / plan.chunks))
+    if near.size > quota:
+        near = near[np.linspace(0, near.size - 1, quota).round().astype(int)]
+    for i in near:
+        q = refine(robot, Q[i], rg, settings.tol)
+        if q is not None:
+            refined.append(Refined(q, normal_magnitudes(robot, q, rg, settings.tol),
+                                   start + int(i), False))
+    samples = None
+    if sweep.keep_samples:
+        samples = {"q": Q, "sigma_min": b.sigma_min, "condition_number": kappa,
+                   "manipulability": b.manipulability, "singular": singular,
+                   "ill_conditioned": ill, "gimbal_lock": gimbal, "position": b.position}
+    return ChunkResult(index, len(Q), int(singular.sum()), int(ill.sum()), int(gimbal.sum()),
+                       int(in_band.sum()), _hist(ratio), _hist(b.sigma_min), worst, refined,
+                       samples)
+
+
+# -- parallel workers -------------------------------------------------------------
+_WORKER: dict[str, Any] = {}
+
+
+def _worker_init(load_args: dict, q_ref: np.ndarray, settings: Settings, sweep: SweepSettings,
+                 plan: Plan, rg: int) -> None:
+    # Each process rebuilds the robot: Pinocchio models are cheap to load, and
+    # nothing is shared between processes but the plan.
+    robot = load_robot(**load_args)
+    robot.q_ref = q_ref
+    robot.cache[("generic_rank", tuple(robot.rows), settings.tol)] = rg
+    _WORKER.update(robot=robot, settings=settings, sweep=sweep, plan=plan, rg=rg)
+
+
+def _worker_run(index: int) -> ChunkResult:
+    w = _WORKER
+    return run_chunk(w["robot"], w["plan"], index, w["settings"], w["sweep"], w["rg"])
+
+
+def resolve_workers(value: str | int | None) -> int:
+    """``--workers``: a positive integer or ``auto`` (the machine's cores)."""
+    if value is None:
+        return 1
+    if isinstance(value, str):
+        if value.strip().lower() == "auto":
+            return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
+                       else (os.cpu_count() or 1))
+        try:
+            value = int(value)
+        except ValueError:
+            raise OptionError(f"--workers must be a positive integer or 'auto', "
+                              f"got {value!r}") from None
+    if value <= 0:
+        raise OptionError(f"--workers must be a positive integer or 'auto', got {value!r}")
+    return value
+
+
+@dataclass
+class SweepResult:
+    """Aggregated sweep: counts, statistics, families, worst samples."""
+
+    robot: Robot
+    plan: Plan
+    settings: Settings
+    sweep: SweepSettings
+    generic_rank: int
+    workers: int
+    samples: int
+    counts: dict[str, int]
+    ill_conditioned: int
+    gimbal_lock: int
+    band: int
+    hist_ratio: np.ndarray
+    hist_smin: np.ndarray
+    families: list[Family]
+    worst: list[tuple[float, float, float, list[float]]]
+    elapsed: float
+    partial: bool
+    per_sample: Optional[dict[str, np.ndarray]] = None
+    classified_points: int = 0
+
+    def quantiles(self, hist: np.ndarray,
+                  probs=(0.0, 0.01, 0.05, 0.5, 0.95, 0.99, 1.0)) -> dict:
+        """Quantiles from a log10 histogram (bin resolution 0.01 decades)."""
+        total = hist.sum()
+        out = {}
+        if total == 0:
+            return {f"q{int(p * 100)}": None for p in probs}
+        cdf = np.cumsum(hist) / total
+        centers = 0.5 * (HIST_EDGES[:-1] + HIST_EDGES[1:])
+        for p in probs:
+            k = int(np.searchsorted(cdf, max(p, 1e-12)))
+            k = min(k, len(centers) - 1)
+            out[{0.0: "min", 1.0: "max"}.get(p, f"p{int(round(p * 100))}")] = 10.0 ** centers[k]
+        return out
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``singscan.sweep/1`` object (see ``singscan schema sweep``)."""
+        r = self.robot
+        cps = self.samples / self.elapsed if self.elapsed > 0 else None
+        ratio_q = self.quantiles(self.hist_ratio)
+        return {
+            "schema": "singscan.sweep/1",
+            "robot": r.summary(),
+            "settings": {
+                "method": self.plan.method, "samples": self.plan.total, "seed": self.plan.seed,
+                "grid": list(self.plan.grid) or None, "tol": self.settings.tol,
+                "band": self.sweep.band, "kappa": self.settings.kappa,
+                "euler": self.settings.euler, "gimbal_tol": self.settings.gimbal_tol,
+                "refine_max": self.sweep.refine_max,
+                "classify_per_family": self.sweep.classify_per_family,
+                "workers": self.workers, "limits": r.limits.tolist(),
+            },
+            "summary": {
+                "samples": self.samples, "partial": self.partial,
+                "generic_rank": self.generic_rank,
+                "counts": dict(self.counts), "singular": self.samples - self.counts["regular"],
+                "ill_conditioned": self.ill_conditioned, "gimbal_lock": self.gimbal_lock,
+                "in_band": self.band, "classified_points": self.classified_points,
+                "elapsed_s": self.elapsed, "configs_per_s": cps,
+                "sigma_ratio_quantiles": ratio_q,
+                "sigma_min_quantiles": self.quantiles(self.hist_smin),
+                # κ = 1/ratio: its p-quantile is the (1-p)-quantile of the ratio.
+                "condition_number_quantiles": {
+                    k: (1.0 / ratio_q[m] if ratio_q[m] else None)
+                    for k, m in zip(ratio_q, reversed(list(ratio_q)))},
+            },
+            "families": [family_json(r, f, self.samples) for f in self.families],
+            "worst": [{"q": q, "sigma_min": smin, "condition_number": finite(kappa),
+                       "sigma_ratio": ratio} for ratio, smin, kappa, q in self.worst],
+        }
+
+    def flags(self) -> set[str]:
+        """Conditions met anywhere in the sweep (for ``--fail-on``)."""
+        out = set()
+        if self.families or self.counts["regular"] < self.samples:
+            out.add("singular")
+        if self.ill_conditioned:
+            out.add("ill-conditioned")
+        if self.gimbal_lock:
+            out.add("gimbal-lock")
+        return out
+
+
+def family_json(robot: Robot, f: Family, total: int) -> dict[str, Any]:
+    example = f.members[0].q
+    return {
+        "label": f.label(robot),
+        "classification": f.classification,
+        "mixed": f.mixed,
+        "kinds": dict(f.kinds),
+        "classified": f.classified,
+        "fixed": [{"index": x["index"], "joint": x["joint"], "value": x["value"],
+                   "text": value_text(x["value"], x["periodic"])} for x in f.fixed],
+        "depends_on": list(f.depends_on),
+        "count": len(f.members),
+        "band_fraction": f.band_samples / total if total else 0.0,
+        "example_q": example.tolist(),
+    }
+
+
+def _circular_mean(values: np.ndarray) -> float:
+    return math.atan2(float(np.mean(np.sin(values))), float(np.mean(np.cos(values))))
+
+
+def classify_families(robot: Robot, families: list[Family], rg: int, settings: Settings,
+                      sweep: SweepSettings) -> int:
+    """Classify up to ``classify_per_family`` members of each family; members
+    inherit the class of the nearest classified member.  Returns points classified."""
+    done = 0
+    for f in families:
+        Q = np.array([m.q for m in f.members])
+        picks = spread(Q, sweep.classify_per_family)
+        kinds = []
+        for i in picks:
+            q = Q[i]
+            U, s, Vt = np.linalg.svd(robot.jacobian(q))
+            rank = int(np.sum(s > settings.tol * s[0]))
+            kinds.append(classify(robot, q, U, Vt, rank, rg, settings.probe).kind
+                         if rank < rg else "regular")
+        done += len(picks)
+        f.classified = len(picks)
+        f.kinds = {k: kinds.count(k) for k in ("boundary", "interior") if kinds.count(k)}
+        P = Q[picks]
+        nearest = np.argmin(((Q[:, None, :] - P[None, :, :]) ** 2).sum(-1), axis=1) \
+            if len(Q) else np.zeros(0, int)
+        f.classes = [kinds[k] for k in nearest]
+        for x in f.fixed:
+            vals = Q[:, x["index"]]
+            x["value"] = _circular_mean(vals) if x["periodic"] else float(np.mean(vals))
+            if x["periodic"] and abs(abs(x["value"]) - math.pi) < 0.02:
+                x["value"] = math.pi
+    return done
+
+
+def run_sweep(robot: Robot, plan: Plan, settings: Settings | None = None,
+              sweep: SweepSettings | None = None, workers: int = 1,
+              progress: Optional[Callable[[int, int], None]] = None) -> SweepResult:
+    """Run a sweep; Ctrl-C stops it and returns what was covered, marked partial."""
+    settings = settings or Settings()
+    sweep = sweep or SweepSettings()
+    rg = generic_rank(robot, settings.tol)
+    t0 = time.perf_counter()
+    results: list[ChunkResult] = []
+    partial = False
+    pool = None
+    try:
+        if workers > 1 and plan.chunks > 1:
+            import multiprocessing as mp
+            ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
+            pool = ctx.Pool(workers, initializer=_worker_init,
+                            initargs=(robot.cache["load_args"], robot.q_ref, settings, sweep, plan,
+                                      rg))
+            iterator = pool.imap(_worker_run, range(plan.chunks))
+        else:
+            iterator = (run_chunk(robot, plan, i, settings, sweep, rg) for i in range(plan.chunks))
+        for res in iterator:
+            results.append(res)
+            if progress:
+                progress(len(results), plan.chunks)
+    except KeyboardInterrupt:
+        partial = True
+    finally:
+        if pool is not None:
+            pool.terminate()
+            pool.join()
+    elapsed = time.perf_counter() - t0
+    return aggregate(robot, plan, settings, sweep, rg, results, elapsed, partial, workers)
+
+
+def aggregate(robot: Robot, plan: Plan, settings: Settings, sweep: SweepSettings, rg: int,
+              results: list[ChunkResult], elapsed: float, partial: bool,
+              workers: int) -> SweepResult:
+    """Merge chunk results (in chunk order), build and classify the families."""
+    results = sorted(results, key=lambda r: r.index)
+    samples = sum(r.count for r in results)
+    refined = [x for r in results for x in r.refined]
+    families = group(robot, refined)
+    classified = classify_families(robot, families, rg, settings, sweep)
+    # Band samples per family: refinement is capped per chunk, so each refined
+    # point stands for an equal share of its chunk's band samples.
+    share = {r.index: r.band / len(r.refined) for r in results if r.refined}
+    for f in families:
+        f.band_samples = int(round(sum(share[m.sample // plan.chunk] for m in f.members)))
+    counts = {"regular": samples, "boundary": 0, "interior": 0}
+    sample_class: dict[int, str] = {}
+    for f in families:
+        for m, kind in zip(f.members, f.classes):
+            if m.singular_sample:
+                sample_class[m.sample] = kind
+    for kind in sample_class.values():
+        if kind in ("boundary", "interior"):
+            counts[kind] += 1
+            counts["regular"] -= 1
+    worst = sorted((w for r in results for w in r.worst), key=lambda w: w[0])[:WORST]
+    per_sample = None
+    if sweep.keep_samples and results:
+        per_sample = {k: np.concatenate([r.samples[k] for r in results])
+                      for k in results[0].samples}
+        cls = np.full(samples, "regular", dtype=object)
+        for i, kind in sample_class.items():
+            cls[i] = kind
+        per_sample["classification"] = cls.astype(str)
+    return SweepResult(
+        robot=robot, plan=plan, settings=settings, sweep=sweep, generic_rank=rg,
+        workers=workers, samples=samples, counts=counts,
+        ill_conditioned=sum(r.ill for r in results),
+        gimbal_lock=sum(r.gimbal for r in results), band=sum(r.band for r in results),
+        hist_ratio=sum((r.hist_ratio for r in results), np.zeros(len(HIST_EDGES) - 1, int)),
+        hist_smin=sum((r.hist_smin for r in results), np.zeros(len(HIST_EDGES) - 1, int)),
+        families=families, worst=worst, elapsed=elapsed, partial=partial,
+        per_sample=per_sample, classified_points=classified)
