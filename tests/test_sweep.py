@@ -1,0 +1,210 @@
+"""Sweeps: the singular families of known arms, reproducibility, per-sample classes."""
+
+import json
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import singscan
+from singscan.analysis import Settings
+from singscan.sampling import make_plan
+from singscan.sweep import SweepSettings, run_sweep
+
+SINGSCAN = [sys.executable, "-m", "singscan.cli"]
+
+
+def run_cli(*args, check_rc=None):
+    proc = subprocess.run(SINGSCAN + list(args), capture_output=True, text=True, timeout=300)
+    if check_rc is not None:
+        assert proc.returncode == check_rc, proc.stderr
+    return proc
+
+
+def families_by_label(res, robot):
+    return {f.label(robot): f for f in res.families}
+
+
+def angle_close(a, b, tol=1e-3):
+    return abs(math.atan2(math.sin(a - b), math.cos(a - b))) < tol
+
+
+def fixed_families(res):
+    """[(joint index, value, classification)] of the fixed-joint families."""
+    out = []
+    for f in res.families:
+        assert len(f.fixed) <= 1
+        if f.fixed:
+            out.append((f.fixed[0]["index"], f.fixed[0]["value"], f.classification))
+    return out
+
+
+@pytest.fixture(scope="module")
+def r2():
+    return singscan.load_robot()
+
+
+@pytest.fixture(scope="module")
+def r2_unequal():
+    return singscan.load_robot("robots/planar_2r_unequal.yaml")
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return singscan.load_robot("robots/ur5.yaml")
+
+
+def assert_2r_families(res, folded_kind):
+    fams = fixed_families(res)
+    # det J = l1 l2 sin θ2: the singular set is θ2 ∈ {0, ±π}, whatever θ1.
+    assert len(res.families) == 2, [f.label(res.robot) for f in res.families]
+    assert all(j == 1 for j, _, _ in fams)
+    stretched = [k for j, v, k in fams if angle_close(v, 0.0)]
+    folded = [k for j, v, k in fams if angle_close(v, math.pi)]
+    assert stretched == ["boundary"]
+    assert folded == [folded_kind]
+    for f in res.families:
+        assert not f.mixed
+        assert f.depends_on == ["joint2"]
+
+
+def test_2r_grid_families(r2):
+    res = run_sweep(r2, make_plan(r2.limits, None, None, None, 0))
+    assert_2r_families(res, "interior")
+    # The 101-point grid hits θ2 = -π, 0, π exactly: 3 rows of 101 singular samples.
+    assert res.counts["boundary"] == 101 and res.counts["interior"] == 202
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_2r_random_families_several_seeds(r2, seed):
+    res = run_sweep(r2, make_plan(r2.limits, "random", 4000, None, seed))
+    assert_2r_families(res, "interior")
+
+
+@pytest.mark.parametrize("method, seed", [("grid", 0), ("random", 5)])
+def test_2r_unequal_links_folded_is_boundary(r2_unequal, method, seed):
+    samples = None if method == "grid" else 4000
+    res = run_sweep(r2_unequal, make_plan(r2_unequal.limits, method, samples, None, seed))
+    assert_2r_families(res, "boundary")
+
+
+def test_ur5_random_sweep_finds_wrist_elbow_and_shoulder(ur5):
+    res = run_sweep(ur5, make_plan(ur5.limits, "random", 3000, None, 0))
+    fams = fixed_families(res)
+    wrist = [v for j, v, _ in fams if j == 4]        # wrist_2_joint
+    elbow = [v for j, v, _ in fams if j == 2]        # elbow_joint
+    # UR5: sin θ5 = 0 (wrist axes 4 and 6 parallel), sin θ3 = 0 (elbow stretched/folded).
+    assert any(angle_close(v, 0.0) for v in wrist)
+    assert any(angle_close(v, math.pi) for v in wrist)
+    assert any(angle_close(v, 0.0) for v in elbow)
+    assert {j for j, _, _ in fams} <= {2, 4}
+    # The shoulder singularity is a surface through joints 2-4, no joint fixed.
+    surfaces = [f for f in res.families if not f.fixed]
+    assert any({"shoulder_lift_joint", "elbow_joint", "wrist_1_joint"} <= set(f.depends_on)
+               for f in surfaces)
+    for f in res.families:
+        if f.fixed and f.fixed[0]["index"] == 4:
+            assert f.classification == "interior"
+
+
+def strip_timing(obj):
+    obj = json.loads(json.dumps(obj))
+    for key in ("elapsed_s", "configs_per_s"):
+        obj["summary"].pop(key)
+    obj["settings"].pop("workers")
+    return obj
+
+
+def test_same_seed_same_json_for_one_and_two_workers(ur5):
+    plan = make_plan(ur5.limits, "sobol", 3 * 2048, None, 4, chunk=2048)
+    one = run_sweep(ur5, plan, workers=1)
+    two = run_sweep(ur5, plan, workers=2)
+    again = run_sweep(ur5, plan, workers=1)
+    assert strip_timing(one.to_json()) == strip_timing(two.to_json())
+    assert strip_timing(one.to_json()) == strip_timing(again.to_json())
+
+
+def test_cli_json_identical_across_workers():
+    args = ["sweep", "robots/planar_2r_unequal.yaml", "--method", "random", "--samples",
+            "40000", "--seed", "3", "--json"]
+    a = json.loads(run_cli(*args, "--workers", "1", check_rc=0).stdout)
+    b = json.loads(run_cli(*args, "--workers", "2", check_rc=0).stdout)
+    assert strip_timing(a) == strip_timing(b)
+    assert a["schema"] == "singscan.sweep/1"
+
+
+def test_per_sample_classes_equal_check(r2, r2_unequal):
+    for robot in (r2, r2_unequal):
+        res = run_sweep(robot, make_plan(robot.limits, "grid", None, [9], 0),
+                        sweep=SweepSettings(keep_samples=True))
+        data = res.per_sample
+        singular = np.flatnonzero(data["singular"])
+        assert singular.size == 3 * 9
+        rng = np.random.default_rng(0)
+        regular = rng.choice(np.flatnonzero(~data["singular"]), 5, replace=False)
+        for i in list(singular) + list(regular):
+            a = singscan.analyze(robot, data["q"][i])
+            assert a.classification.kind == data["classification"][i]
+            assert a.sigma_min == pytest.approx(data["sigma_min"][i], rel=1e-6, abs=1e-12)
+
+
+def test_sweep_statistics_match_the_analytic_2r(r2):
+    # For l1 = l2 = 1 (L = 2) the unit-free J has σ1 σ2 = det/L² = |sin θ2| / 4.
+    res = run_sweep(r2, make_plan(r2.limits, "grid", None, [41], 0),
+                    sweep=SweepSettings(keep_samples=True))
+    d = res.per_sample
+    assert np.allclose(d["manipulability"], np.abs(np.sin(d["q"][:, 1])) / 4, atol=1e-12)
+    assert res.samples == 41 * 41
+
+
+def test_ill_conditioned_and_gimbal_counts_follow_settings(ur5):
+    plan = make_plan(ur5.limits, "random", 2000, None, 1)
+    loose = run_sweep(ur5, plan, Settings(kappa=1e12))
+    strict = run_sweep(ur5, plan, Settings(kappa=5.0))
+    assert loose.ill_conditioned < strict.ill_conditioned <= 2000
+    lock = run_sweep(ur5, plan, Settings(gimbal_tol=0.5))
+    # |cos β| < 0.5 for a uniform-ish orientation happens often, < 1e-2 rarely.
+    assert lock.gimbal_lock > loose.gimbal_lock
+
+
+def test_out_files(tmp_path):
+    npz = tmp_path / "s.npz"
+    csv = tmp_path / "s.csv"
+    run_cli("sweep", "--grid", "11", "--out", str(npz), "--quiet", check_rc=0)
+    run_cli("sweep", "--grid", "11", "--out", str(csv), "--json", check_rc=0)
+    data = np.load(npz)
+    assert data["q"].shape == (121, 2)
+    assert set(data["classification"]) == {"regular", "boundary", "interior"}
+    lines = csv.read_text().splitlines()
+    assert len(lines) == 122
+    assert lines[0].startswith("joint1,joint2,x,y,z,sigma_min,condition_number")
+
+
+def test_fail_on_and_exit_codes():
+    assert run_cli("sweep", "--grid", "11", "--fail-on", "singular").returncode == 1
+    assert run_cli("sweep", "--grid", "11", "--fail-on", "gimbal-lock").returncode == 0
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--samples", "0"], "--samples must be a positive integer"),
+    (["--samples", "-3"], "--samples must be a positive integer"),
+    (["--samples", "2.5"], "--samples must be a positive integer"),
+    (["--samples", "many"], "--samples must be a positive integer"),
+    (["--grid", "0"], "--grid must be a positive integer"),
+    (["--grid", "4", "5", "6"], "one value or one per moving joint"),
+    (["--method", "halton"], "unknown --method"),
+    (["--workers", "0"], "--workers must be a positive integer or 'auto'"),
+    (["--workers", "lots"], "--workers must be a positive integer or 'auto'"),
+    (["--joints", "elbow"], "unknown joint 'elbow'"),
+    (["robots/ur5.yaml", "--method", "grid", "--grid", "100000"], "use --method sobol --samples"),
+    (["--out", "x.txt"], "--out must end in .npz or .csv"),
+    (["--band", "2"], "--band must be in (0, 1)"),
+])
+def test_bad_sweep_input(args, message):
+    proc = run_cli("sweep", *args)
+    assert proc.returncode == 2
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and message in lines[0], proc.stderr
+    assert "Traceback" not in proc.stderr
