@@ -228,7 +228,22 @@ def write_samples(res: "SweepResult", path: str) -> None:
     if data is None:
         return
     if path.endswith(".npz"):
-        np.savez_compressed(path, joints=np.array(res.robot.joints), **data)
+        r = res.robot
+        fam_q = [m.q for f in res.families for m in f.members]
+        fam_id = [k for k, f in enumerate(res.families) for _ in f.members]
+        fam_class = [c for f in res.families for c in f.classes]
+        np.savez_compressed(
+            path, schema=np.array("singscan.sweep-samples/1"), robot=np.array(r.name),
+            frame=np.array(r.frame), task=np.array(list(r.task)), joints=np.array(r.joints),
+            limits=r.limits, prismatic=r.prismatic, generic_rank=np.array(res.generic_rank),
+            method=np.array(res.plan.method), grid=np.array(res.plan.grid, dtype=int),
+            kappa=np.array(res.settings.kappa), gimbal_tol=np.array(res.settings.gimbal_tol),
+            euler=np.array(res.settings.euler),
+            # The refined points of every family: the singular set itself, for overlays.
+            family_q=np.array(fam_q).reshape(-1, r.n), family_index=np.array(fam_id, dtype=int),
+            family_class=np.array(fam_class, dtype=str),
+            family_label=np.array([f.label(r) for f in res.families], dtype=str),
+            **data)
         return
     import csv
     with open(path, "w", newline="") as fh:
@@ -245,3 +260,112 @@ def write_samples(res: "SweepResult", path: str) -> None:
                           f"{data['manipulability'][k]:.10g}", data["classification"][k],
                           int(data["singular"][k]), int(data["ill_conditioned"][k]),
                           int(data["gimbal_lock"][k])])
+
+
+# ---------------------------------------------------------------------------
+# singscan path
+# ---------------------------------------------------------------------------
+if TYPE_CHECKING:
+    from .path import PathPoint, PathResult
+
+KIND_STYLE = {"singular": "bold red", "near-singular": "red", "ill-conditioned": "yellow",
+              "gimbal-lock": "yellow"}
+
+
+def _where(p: "PathPoint") -> str:
+    if p.waypoint is not None:
+        return f"waypoint {p.waypoint}"
+    return f"segment {p.segment}, t = {p.t:.6f}"
+
+
+def _q_vec(q: np.ndarray, robot: Robot, deg: bool) -> str:
+    if deg:
+        q = np.where(robot.prismatic, q, np.degrees(q))
+    return vec(q, 4)
+
+
+def render_path(res: "PathResult", console: Console, deg: bool = False) -> None:
+    """The ``path`` report: verdict, worst point, then waypoints and events."""
+    r = res.robot
+    traj = res.trajectory
+    K = len(traj)
+    head = Text()
+    head.append(f"{K} waypoint{'s' if K != 1 else ''}, {max(K - 1, 0)} segment"
+                f"{'s' if K != 2 else ''}, {res.checked_points:,} points checked "
+                f"(step {res.step:g} rad, path length {res.length:.4g} rad)\n")
+    if res.events:
+        counts: dict[str, int] = {}
+        for e in res.events:
+            counts[e.kind] = counts.get(e.kind, 0) + 1
+        head.append(f"{len(res.events)} EVENT{'S' if len(res.events) != 1 else ''}: ",
+                    style="bold")
+        for k, (kind, n) in enumerate(counts.items()):
+            head.append(("" if k == 0 else ", ") + f"{n} {kind}", style=KIND_STYLE[kind])
+        head.append("\n")
+    else:
+        head.append("no singular, near-singular, ill-conditioned or gimbal-lock point on "
+                    "the path\n", style="bold green")
+    w = res.worst
+    head.append(f"worst: σ_min/σ_max = {w.ratio:.3g} (κ = {fmt(w.analysis.condition_number)}) "
+                f"at {_where(w)}, {w.analysis.classification.kind}\n")
+    head.append(f"ill-conditioned (κ > {res.settings.kappa:g}) over "
+                f"{res.ill_conditioned_fraction:.1%} of the path; near-singular below "
+                f"σ_min/σ_max = {res.near:g}\n")
+    if res.margin is not None:
+        if res.below_margin:
+            head.append(f"margin {res.margin:g}: BELOW (σ_min/σ_max reaches {w.ratio:.3g})\n",
+                        style="bold red")
+        else:
+            head.append(f"margin {res.margin:g}: kept (σ_min/σ_max ≥ {w.ratio:.3g})\n",
+                        style="green")
+    title = f"{r.name} · frame {r.frame} · task {' '.join(r.task)}"
+    console.print(Panel(head, title=title, subtitle=traj.source or "", expand=False))
+
+    unit = " (deg)" if deg else ""
+    wt = Table(title="waypoints")
+    wt.add_column("#", justify="right")
+    if traj.times is not None:
+        wt.add_column("time (s)", justify="right")
+    wt.add_column("q" + unit)
+    wt.add_column("σ_min", justify="right")
+    wt.add_column("κ", justify="right")
+    wt.add_column("class")
+    wt.add_column("det T", justify="right")
+    wt.add_column("flags")
+    for p in res.waypoints:
+        a = p.analysis
+        kind = a.classification.kind
+        row = [str(p.waypoint)]
+        if traj.times is not None:
+            row.append(f"{p.time:.4g}")
+        row += [_q_vec(a.q, r, deg), fmt(a.sigma_min, 3), fmt(a.condition_number, 3),
+                Text(kind, style=CLASS_STYLE[kind]),
+                Text(f"{a.euler.det_T:.3g}", style="yellow" if a.euler.gimbal_lock else ""),
+                ", ".join(a.flags)]
+        wt.add_row(*row)
+    console.print(wt)
+
+    if not res.events:
+        return
+    et = Table(title="events (lowest point of each dip)")
+    et.add_column("kind")
+    et.add_column("where")
+    if traj.times is not None:
+        et.add_column("time (s)", justify="right")
+    et.add_column("q" + unit)
+    et.add_column("σ_min", justify="right")
+    et.add_column("κ", justify="right")
+    et.add_column("classification")
+    for e in res.events:
+        a = e.analysis
+        kind = a.classification.kind
+        row = [Text(e.kind, style=KIND_STYLE[e.kind]), _where(e)]
+        if traj.times is not None:
+            row.append(f"{e.time:.4g}")
+        row += [_q_vec(a.q, r, deg), fmt(a.sigma_min, 3), fmt(a.condition_number, 3),
+                Text(kind, style=CLASS_STYLE[kind])]
+        et.add_row(*row)
+    console.print(et)
+    for e in res.events:
+        if e.analysis.singular:
+            console.print(f"  {_where(e)}: {e.analysis.classification.reason}")

@@ -96,7 +96,8 @@ def run_chunk(robot: Robot, plan: Plan, index: int, settings: Settings,
         kappa = np.where(b.sigma_min > 0, b.sigma_max / np.maximum(b.sigma_min, 1e-300), np.inf)
     singular = b.rank < rg
     ill = ~(kappa <= settings.kappa)
-    gimbal = abs_det_T(settings.euler, b.rotation) < settings.gimbal_tol
+    det_t = abs_det_T(settings.euler, b.rotation)
+    gimbal = det_t < settings.gimbal_tol
     in_band = ratio < sweep.band
     order = np.argsort(ratio, kind="stable")[:WORST]
     worst = [(float(ratio[i]), float(b.sigma_min[i]), float(kappa[i]), Q[i].tolist())
@@ -117,9 +118,11 @@ def run_chunk(robot: Robot, plan: Plan, index: int, settings: Settings,
                                    start + int(i), False))
     samples = None
     if sweep.keep_samples:
-        samples = {"q": Q, "sigma_min": b.sigma_min, "condition_number": kappa,
+        samples = {"q": Q, "sigma_min": b.sigma_min, "sigma_ratio": ratio,
+                   "condition_number": kappa,
                    "manipulability": b.manipulability, "singular": singular,
-                   "ill_conditioned": ill, "gimbal_lock": gimbal, "position": b.position}
+                   "ill_conditioned": ill, "gimbal_lock": gimbal, "abs_det_T": det_t,
+                   "position": b.position}
     return ChunkResult(index, len(Q), int(singular.sum()), int(ill.sum()), int(gimbal.sum()),
                        int(in_band.sum()), _hist(ratio), _hist(b.sigma_min), worst, refined,
                        samples)
