@@ -145,7 +145,7 @@ def analyze(robot: Robot, q, settings: Settings | None = None) -> Analysis:
     rank = metrics.numerical_rank(s, settings.tol)
     cls = classify(robot, q, U, Vt, rank, rg, settings.probe)
     smin = metrics.sigma_min(s, rg)
-    kappa = metrics.condition_number(s, rg)
+    kappa = metrics.condition_number(s, rg, settings.tol)
     lam = metrics.dls_damping(smin, settings.dls_epsilon, settings.dls_lambda_max)
     M = robot.placement(q)
     return Analysis(
@@ -154,7 +154,7 @@ def analyze(robot: Robot, q, settings: Settings | None = None) -> Analysis:
         manipulability=metrics.manipulability(s, rg), classification=cls,
         null_space=Vt[rank:].T, euler=euler_report(M.rotation, settings.euler,
                                                    settings.gimbal_tol),
-        pinv_norm=1.0 / smin if smin > 0 else math.inf,
+        pinv_norm=1.0 / smin if rank >= rg and smin > 0 else math.inf,
         pinv_truncated_norm=1.0 / s[rank - 1] if rank > 0 else math.inf,
         ill_conditioned=not kappa <= settings.kappa,
         damping=lam, damped_norm=metrics.damped_norm(s[:rg], lam),

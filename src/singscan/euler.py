@@ -9,9 +9,11 @@ Euler ones (first axis = last axis).
 
 The angular velocity (world axes) is ``ω = T(α, β, γ) [α̇, β̇, γ̇]ᵀ`` with, for
 intrinsic ``abc``, ``T = [e_a, R_a(α) e_b, R_a(α) R_b(β) e_c]``.  Its
-determinant is ``±cos β`` for Tait–Bryan and ``±sin β`` for proper sequences
-(for ZYX, ``det T = cos β``): the rates are undefined when it vanishes, even
-though the rotation itself is perfectly regular.
+determinant is ``±cos β`` for Tait–Bryan and ``±sin β`` for proper sequences;
+singscan reports it times the parity of the axis order (:func:`parity`), which
+makes it exactly ``cos β`` (Tait–Bryan; ZYX gives the lesson's ``cos θ``) or
+``sin β`` (proper).  The rates are undefined when it vanishes, even though the
+rotation itself is perfectly regular.
 """
 
 from __future__ import annotations
@@ -130,8 +132,23 @@ def euler_report(R: np.ndarray, convention: str = "ZYX",
                  tol: float = DEFAULT_GIMBAL_TOL) -> EulerReport:
     """Angles of ``R`` in ``convention``, ``det T`` there, and ``|det T| < tol``."""
     angles = matrix_to_euler(convention, R)
-    det = float(np.linalg.det(rate_matrix(convention, angles)))
+    det = parity(convention) * float(np.linalg.det(rate_matrix(convention, angles)))
     return EulerReport(convention, angles, det, abs(det) < tol)
+
+
+def parity(convention: str) -> float:
+    """Sign that turns ``det T`` into ``cos β`` (Tait–Bryan) or ``sin β`` (proper).
+
+    For an intrinsic sequence it is +1 when the axis order ``i j k`` is cyclic
+    (XYZ, YZX, ZXY) and -1 otherwise; an extrinsic sequence is the intrinsic
+    one reversed, whose ``T`` has its columns reversed, which flips the sign.
+    (ZYX: the lesson's ``cos θ``, angles ordered yaw, pitch, roll as returned here.)
+    """
+    conv = check_convention(convention)
+    seq = conv.upper() if conv.isupper() else conv.upper()[::-1]
+    i, j = _AXIS[seq[0]], _AXIS[seq[1]]
+    sign = 1.0 if (j - i) % 3 == 1 else -1.0
+    return sign if conv.isupper() else -sign
 
 
 def abs_det_T(convention: str, R: np.ndarray) -> np.ndarray:

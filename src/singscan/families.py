@@ -46,6 +46,10 @@ class Refined:
     normal: np.ndarray        # |∂s/∂q_j|, normalised to unit length
     sample: int               # index of the sample it came from
     singular_sample: bool     # the sample itself was singular (no refinement needed)
+    # Singular samples of the chunk this point stands for (itself included):
+    # their count always, their indices only when per-sample output is kept.
+    weight: int = 1
+    represents: np.ndarray | None = None
 
 
 def _ratio_and_sigma(robot: Robot, Q: np.ndarray, rg: int, tol: float) -> tuple[np.ndarray, np.ndarray]:

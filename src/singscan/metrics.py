@@ -7,11 +7,11 @@ generically (a planar 2R asked for a full 6-D task has ``r_g = 2``), so:
 
 * numerical rank ``r = #{σ_i > tol · σ_1}`` (``tol`` relative: unit-free);
 * singular ⇔ ``r < r_g``;
-* ``σ_min = σ_{r_g}``; condition number ``κ = σ_1 / σ_{r_g}`` (∞ when σ_{r_g} = 0);
+* ``σ_min = σ_{r_g}``; condition number ``κ = σ_1 / σ_{r_g}`` (∞ when singular);
 * Yoshikawa manipulability ``w = Π_{i ≤ r_g} σ_i``, which is ``√det(J Jᵀ)``
   whenever ``r_g = m`` (J of full row rank generically);
 * undamped pseudoinverse norm ``1/σ_{r_g}`` (what an IK step that trusts the
-  generic rank sees) and the rank-truncated ``‖J⁺‖₂ = 1/σ_r``;
+  generic rank sees; ∞ when singular) and the rank-truncated ``‖J⁺‖₂ = 1/σ_r``;
 * damped least squares, variable damping (Nakamura & Hanafusa 1986;
   Chiaverini 1997): ``λ² = 0`` if ``σ_min ≥ ε`` else ``λ² = (1 - (σ_min/ε)²) λ_max²``;
   the damped inverse ``Σ_λ⁺ = diag(σ_i / (σ_i² + λ²))`` has norm
@@ -49,10 +49,16 @@ def sigma_min(s: np.ndarray, generic_rank: int) -> float:
     return float(s[generic_rank - 1]) if generic_rank > 0 else 0.0
 
 
-def condition_number(s: np.ndarray, generic_rank: int) -> float:
-    """``σ_1 / σ_{r_g}``; ``inf`` when that is zero."""
+def condition_number(s: np.ndarray, generic_rank: int, tol: float = DEFAULT_TOL) -> float:
+    """``σ_1 / σ_{r_g}``; ``inf`` when the configuration is singular (rank < r_g).
+
+    At a singular configuration σ_{r_g} is rounding noise (~1e-17), so its
+    inverse would be a meaningless, unit-dependent huge number.
+    """
     smin = sigma_min(s, generic_rank)
-    return float(s[0] / smin) if smin > 0 else math.inf
+    if smin <= tol * float(s[0]) or smin <= 0:
+        return math.inf
+    return float(s[0] / smin)
 
 
 def manipulability(s: np.ndarray, generic_rank: int) -> float:

@@ -261,6 +261,8 @@ def _check_xml(path: Path) -> None:
 
 
 def _load_file_model(path: Path, kind: str) -> pin.Model:
+    if path.is_dir():
+        raise RobotSpecError(f"robot file {path} is a directory, not a file")
     if not path.is_file():
         raise RobotSpecError(f"robot file not found: {path}")
     _check_xml(path)
@@ -484,6 +486,8 @@ def load_robot(source: str | Path | None = None, *, frame: str | None = None,
     suffix = path.suffix.lower()
     builtins = builtin_specs()
     if suffix in (".yaml", ".yml"):
+        if path.is_dir():
+            raise RobotSpecError(f"robot spec {src} is a directory, not a file")
         if not path.is_file():
             raise RobotSpecError(f"robot spec not found: {src}")
         spec = _read_spec(path)
@@ -506,6 +510,16 @@ def load_robot(source: str | Path | None = None, *, frame: str | None = None,
         name = src
         spec = {"type": "example-robot-data"}
     default_task = "planar" if spec.get("type") == "planar" else "full"
+    if joints is not None and limits is None and spec.get("limits") is not None:
+        # The spec's limits belong to the spec's joints: carry them over by name.
+        spec_robot = build_robot(model, name=name, frame=frame or spec.get("frame"),
+                                 joints=spec.get("joints"), limits=spec["limits"],
+                                 length_scale=1.0, task="full")
+        known = dict(zip(spec_robot.joints, spec_robot.limits.tolist()))
+        spec = dict(spec, limits=None)
+        inherited = known
+    else:
+        inherited = {}
     robot = build_robot(
         model, name=name, source=src,
         frame=frame if frame is not None else spec.get("frame"),
@@ -514,6 +528,9 @@ def load_robot(source: str | Path | None = None, *, frame: str | None = None,
         limits=limits if limits is not None else spec.get("limits"),
         length_scale=length_scale if length_scale is not None else spec.get("length_scale"),
         default_task=default_task)
+    for k, jname in enumerate(robot.joints):
+        if jname in inherited:
+            robot.limits[k] = inherited[jname]
     # Worker processes of a parallel sweep rebuild the robot from these.
     robot.cache["load_args"] = dict(source=source, frame=frame, task=task, joints=joints,
                                     limits=limits, length_scale=length_scale)
