@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import math
 import os
+import signal
 import time
 from dataclasses import dataclass, field
 from typing import Any, Callable, Optional
@@ -92,9 +93,10 @@ def run_chunk(robot: Robot, plan: Plan, index: int, settings: Settings,
     Q = chunk(plan, index)
     b = evaluate(robot, Q, rg, settings.tol)
     ratio = b.ratio
-    with np.errstate(divide="ignore"):
-        kappa = np.where(b.sigma_min > 0, b.sigma_max / np.maximum(b.sigma_min, 1e-300), np.inf)
     singular = b.rank < rg
+    with np.errstate(divide="ignore"):
+        # κ = ∞ at singular samples, as metrics.condition_number defines it.
+        kappa = np.where(singular, np.inf, b.sigma_max / np.maximum(b.sigma_min, 1e-300))
     ill = ~(kappa <= settings.kappa)
     det_t = abs_det_T(settings.euler, b.rotation)
     gimbal = det_t < settings.gimbal_tol
@@ -104,11 +106,24 @@ def run_chunk(robot: Robot, plan: Plan, index: int, settings: Settings,
              for i in order]
     start = index * plan.chunk
     refined: list[Refined] = []
-    for i in np.flatnonzero(singular):
-        refined.append(Refined(Q[i].copy(), normal_magnitudes(robot, Q[i], rg, settings.tol),
-                               start + int(i), True))
-    near = np.flatnonzero(in_band & ~singular)
     quota = max(1, math.ceil(sweep.refine_max / plan.chunks))
+    # Singular samples (a grid can hold millions) are represented by at most
+    # `quota` of them; each other one counts for its nearest representative.
+    sing = np.flatnonzero(singular)
+    reps = sing if sing.size <= quota else \
+        sing[np.linspace(0, sing.size - 1, quota).round().astype(int)]
+    owner = np.arange(sing.size)
+    if reps.size < sing.size:
+        owner = np.empty(sing.size, dtype=int)
+        for lo in range(0, sing.size, 4096):
+            d = ((Q[sing[lo:lo + 4096], None, :] - Q[None, reps, :]) ** 2).sum(-1)
+            owner[lo:lo + 4096] = np.argmin(d, axis=1)
+    for k, i in enumerate(reps):
+        mine = sing[owner == k]
+        refined.append(Refined(Q[i].copy(), normal_magnitudes(robot, Q[i], rg, settings.tol),
+                               start + int(i), True, weight=int(mine.size),
+                               represents=start + mine if sweep.keep_samples else None))
+    near = np.flatnonzero(in_band & ~singular)
     if near.size > quota:
         near = near[np.linspace(0, near.size - 1, quota).round().astype(int)]
     for i in near:
@@ -136,6 +151,8 @@ def _worker_init(load_args: dict, q_ref: np.ndarray, settings: Settings, sweep: 
                  plan: Plan, rg: int) -> None:
     # Each process rebuilds the robot: Pinocchio models are cheap to load, and
     # nothing is shared between processes but the plan.
+    # Ctrl-C is the parent's to handle: it stops the pool and reports what was covered.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
     robot = load_robot(**load_args)
     robot.q_ref = q_ref
     robot.cache[("generic_rank", tuple(robot.rows), settings.tol)] = rg
@@ -303,6 +320,43 @@ def classify_families(robot: Robot, families: list[Family], rg: int, settings: S
     return done
 
 
+class Accumulator:
+    """Running totals of chunk results, merged in chunk order.
+
+    Only fixed-size state grows with the sweep (counters, histograms, the
+    worst samples); refined points are capped per chunk.
+    """
+
+    def __init__(self, keep_samples: bool) -> None:
+        self.chunks = 0
+        self.samples = 0
+        self.singular = self.ill = self.gimbal = self.band = 0
+        self.hist_ratio = np.zeros(len(HIST_EDGES) - 1, dtype=np.int64)
+        self.hist_smin = np.zeros(len(HIST_EDGES) - 1, dtype=np.int64)
+        self.worst: list[tuple[float, float, float, list[float]]] = []
+        self.refined: list[Refined] = []
+        self.share: dict[int, float] = {}
+        self.per_sample: Optional[list[dict[str, np.ndarray]]] = [] if keep_samples else None
+
+    def add(self, r: ChunkResult) -> None:
+        self.chunks += 1
+        self.samples += r.count
+        self.singular += r.singular
+        self.ill += r.ill
+        self.gimbal += r.gimbal
+        self.band += r.band
+        self.hist_ratio += r.hist_ratio
+        self.hist_smin += r.hist_smin
+        self.worst = sorted(self.worst + r.worst, key=lambda w: w[0])[:WORST]
+        self.refined.extend(r.refined)
+        if r.refined:
+            # Refinement is capped per chunk: each refined point stands for an
+            # equal share of its chunk's band samples.
+            self.share[r.index] = r.band / len(r.refined)
+        if self.per_sample is not None and r.samples is not None:
+            self.per_sample.append(r.samples)
+
+
 def run_sweep(robot: Robot, plan: Plan, settings: Settings | None = None,
               sweep: SweepSettings | None = None, workers: int = 1,
               progress: Optional[Callable[[int, int], None]] = None) -> SweepResult:
@@ -311,7 +365,7 @@ def run_sweep(robot: Robot, plan: Plan, settings: Settings | None = None,
     sweep = sweep or SweepSettings()
     rg = generic_rank(robot, settings.tol)
     t0 = time.perf_counter()
-    results: list[ChunkResult] = []
+    acc = Accumulator(sweep.keep_samples)
     partial = False
     pool = None
     try:
@@ -319,15 +373,16 @@ def run_sweep(robot: Robot, plan: Plan, settings: Settings | None = None,
             import multiprocessing as mp
             ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
             pool = ctx.Pool(workers, initializer=_worker_init,
-                            initargs=(robot.cache["load_args"], robot.q_ref, settings, sweep, plan,
-                                      rg))
+                            initargs=(robot.cache["load_args"], robot.q_ref, settings, sweep,
+                                      plan, rg))
+            # Ordered results keep the merge, and so the output, independent of workers.
             iterator = pool.imap(_worker_run, range(plan.chunks))
         else:
             iterator = (run_chunk(robot, plan, i, settings, sweep, rg) for i in range(plan.chunks))
         for res in iterator:
-            results.append(res)
+            acc.add(res)
             if progress:
-                progress(len(results), plan.chunks)
+                progress(acc.chunks, plan.chunks)
     except KeyboardInterrupt:
         partial = True
     finally:
@@ -335,48 +390,36 @@ def run_sweep(robot: Robot, plan: Plan, settings: Settings | None = None,
             pool.terminate()
             pool.join()
     elapsed = time.perf_counter() - t0
-    return aggregate(robot, plan, settings, sweep, rg, results, elapsed, partial, workers)
+    return aggregate(robot, plan, settings, sweep, rg, acc, elapsed, partial, workers)
 
 
 def aggregate(robot: Robot, plan: Plan, settings: Settings, sweep: SweepSettings, rg: int,
-              results: list[ChunkResult], elapsed: float, partial: bool,
-              workers: int) -> SweepResult:
-    """Merge chunk results (in chunk order), build and classify the families."""
-    results = sorted(results, key=lambda r: r.index)
-    samples = sum(r.count for r in results)
-    refined = [x for r in results for x in r.refined]
-    families = group(robot, refined)
+              acc: Accumulator, elapsed: float, partial: bool, workers: int) -> SweepResult:
+    """Build and classify the families; count per-sample classes."""
+    families = group(robot, acc.refined)
     classified = classify_families(robot, families, rg, settings, sweep)
-    # Band samples per family: refinement is capped per chunk, so each refined
-    # point stands for an equal share of its chunk's band samples.
-    share = {r.index: r.band / len(r.refined) for r in results if r.refined}
     for f in families:
-        f.band_samples = int(round(sum(share[m.sample // plan.chunk] for m in f.members)))
-    counts = {"regular": samples, "boundary": 0, "interior": 0}
-    sample_class: dict[int, str] = {}
+        f.band_samples = int(round(sum(acc.share[m.sample // plan.chunk] for m in f.members)))
+    counts = {"regular": acc.samples - acc.singular, "boundary": 0, "interior": 0}
     for f in families:
         for m, kind in zip(f.members, f.classes):
             if m.singular_sample:
-                sample_class[m.sample] = kind
-    for kind in sample_class.values():
-        if kind in ("boundary", "interior"):
-            counts[kind] += 1
-            counts["regular"] -= 1
-    worst = sorted((w for r in results for w in r.worst), key=lambda w: w[0])[:WORST]
+                # Singular members are classified (or inherit) boundary/interior;
+                # "regular" cannot occur for a rank-deficient sample.
+                counts[kind if kind in counts else "interior"] += m.weight
     per_sample = None
-    if sweep.keep_samples and results:
-        per_sample = {k: np.concatenate([r.samples[k] for r in results])
-                      for k in results[0].samples}
-        cls = np.full(samples, "regular", dtype=object)
-        for i, kind in sample_class.items():
-            cls[i] = kind
+    if acc.per_sample:
+        per_sample = {k: np.concatenate([c[k] for c in acc.per_sample])
+                      for k in acc.per_sample[0]}
+        cls = np.full(acc.samples, "regular", dtype=object)
+        for f in families:
+            for m, kind in zip(f.members, f.classes):
+                if m.singular_sample and m.represents is not None:
+                    cls[m.represents] = kind
         per_sample["classification"] = cls.astype(str)
     return SweepResult(
         robot=robot, plan=plan, settings=settings, sweep=sweep, generic_rank=rg,
-        workers=workers, samples=samples, counts=counts,
-        ill_conditioned=sum(r.ill for r in results),
-        gimbal_lock=sum(r.gimbal for r in results), band=sum(r.band for r in results),
-        hist_ratio=sum((r.hist_ratio for r in results), np.zeros(len(HIST_EDGES) - 1, int)),
-        hist_smin=sum((r.hist_smin for r in results), np.zeros(len(HIST_EDGES) - 1, int)),
-        families=families, worst=worst, elapsed=elapsed, partial=partial,
-        per_sample=per_sample, classified_points=classified)
+        workers=workers, samples=acc.samples, counts=counts, ill_conditioned=acc.ill,
+        gimbal_lock=acc.gimbal, band=acc.band, hist_ratio=acc.hist_ratio,
+        hist_smin=acc.hist_smin, families=families, worst=acc.worst, elapsed=elapsed,
+        partial=partial, per_sample=per_sample, classified_points=classified)
