@@ -208,3 +208,21 @@ def test_bad_sweep_input(args, message):
     lines = proc.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error:") and message in lines[0], proc.stderr
     assert "Traceback" not in proc.stderr
+
+
+@pytest.mark.parametrize("workers", ["1", "2"])
+def test_ctrl_c_reports_what_was_covered(workers):
+    import signal
+    import time
+    proc = subprocess.Popen(SINGSCAN + ["sweep", "robots/ur5.yaml", "--samples", "100000000",
+                                        "--json", "--workers", workers],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    time.sleep(4)
+    proc.send_signal(signal.SIGINT)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 130
+    assert "Traceback" not in err
+    data = json.loads(out)
+    assert data["summary"]["partial"] is True
+    assert data["summary"]["samples"] < 100_000_000
+    assert data["settings"]["samples"] == 100_000_000

@@ -178,6 +178,8 @@ def sweep(robot: Optional[str] = RobotArg,
           gimbal_tol: float = GimbalOpt, json: bool = JsonOpt,
           out_file: Optional[str] = typer.Option(None, "--out", help="Write per-sample results "
                                                  "to FILE.npz or FILE.csv."),
+          plot_file: Optional[str] = typer.Option(None, "--plot", help="Draw the maps of "
+                                                  "this sweep to FILE.png or FILE.svg."),
           quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
           fail_on: Optional[str] = FailOpt) -> None:
     """Cover joint space; find, describe and classify every singular family."""
@@ -194,12 +196,17 @@ def sweep(robot: Optional[str] = RobotArg,
     n_workers = resolve_workers(workers)
     if out_file is not None and not out_file.endswith((".npz", ".csv")):
         raise OptionError(f"--out must end in .npz or .csv, got {out_file!r}")
+    if plot_file is not None:
+        from . import plot
+        plot.require_matplotlib()
+        plot.check_options(plot_file)
     r = robot_from_options(robot, frame, task, joints, length_scale)
     if q is not None:
         held = robot_from_options(robot, frame, task, None, length_scale)
         r.q_ref = held.to_pinocchio(parse_q(q, held, deg))
     plan = make_plan(r.limits, method, n_samples, counts, seed)
-    sweep_settings = SweepSettings(band=band, keep_samples=out_file is not None)
+    sweep_settings = SweepSettings(band=band, keep_samples=out_file is not None
+                                   or plot_file is not None)
     show = not quiet and err.is_terminal and plan.chunks > 1
     if show:
         from rich.progress import Progress
@@ -211,6 +218,8 @@ def sweep(robot: Optional[str] = RobotArg,
         res = run_sweep(r, plan, settings, sweep_settings, n_workers)
     if out_file is not None:
         write_samples(res, out_file)
+    if plot_file is not None and res.per_sample is not None:
+        plot.plot_maps(plot.sweep_arrays(res), plot_file, deg=deg)
     if json:
         print(dumps(res.to_json()))
     else:
@@ -218,6 +227,94 @@ def sweep(robot: Optional[str] = RobotArg,
     if conditions & res.flags():
         raise typer.Exit(1)
     if res.partial:
+        raise typer.Exit(130)
+
+
+@app.command("plot")
+def plot_command(
+        robot: Optional[str] = RobotArg,
+        joints: Optional[str] = typer.Option(
+            None, "--joints", help="The two joints of the joint-plane map (space- or "
+            "comma-separated); the others are held at --q or the reference posture."),
+        q: Optional[str] = typer.Option(None, "--q", help="Values of all default moving "
+                                        "joints; joints not in --joints are held there."),
+        grid: Optional[str] = typer.Option(None, "--grid", help="Grid points per swept joint "
+                                           "(default 201 for two joints)."),
+        samples: Optional[str] = typer.Option(
+            None, "--samples", help="Sobol samples of a workspace map over more than two "
+            "joints (default 20000)."),
+        metric: str = typer.Option("ratio", "--metric", help="Colour by ratio "
+                                   "(log10 σ_min/σ_max), manipulability or condition (log10 κ)."),
+        kind: Optional[str] = typer.Option(
+            None, "--kind", help="joint, workspace or both (default: both for two joints, "
+            "else the workspace)."),
+        projection: Optional[str] = typer.Option(
+            None, "--projection", help="Workspace projection: xy, xz, yz or all (default: xy "
+            "for planar arms, else all)."),
+        deg: bool = typer.Option(False, "--deg", help="Joint axes (and --q) in degrees."),
+        out_file: Optional[str] = typer.Option(None, "--out", help="FILE.png or FILE.svg "
+                                               "(default: ROBOTNAME_map.png)."),
+        size: Optional[str] = typer.Option(None, "--size", help="WIDTHxHEIGHT in pixels "
+                                           "(default 700x580, wider for more panels)."),
+        dpi: float = typer.Option(100.0, "--dpi", help="Pixels per inch: scales the default "
+                                  "size; with --size, it scales the text."),
+        from_file: Optional[str] = typer.Option(
+            None, "--from", help="Draw a sweep saved by `singscan sweep --out FILE.npz` "
+            "instead of sweeping."),
+        frame: Optional[str] = FrameOpt, task: Optional[str] = TaskOpt,
+        length_scale: Optional[float] = ScaleOpt, tol: float = TolOpt,
+        kappa: float = KappaOpt, euler: str = EulerOpt,
+        gimbal_tol: float = GimbalOpt) -> None:
+    """Draw singularity maps (PNG or SVG): joint plane and workspace, from a sweep."""
+    from . import plot
+    plot.require_matplotlib()
+    plot.check_options(out_file, metric, kind, projection, dpi)
+    pixels = plot.parse_size(size) if size is not None else None
+    if from_file is not None:
+        given = [name for name, value in (("ROBOT", robot), ("--joints", joints), ("--q", q),
+                                          ("--grid", grid), ("--samples", samples),
+                                          ("--frame", frame), ("--task", task),
+                                          ("--length-scale", length_scale)) if value is not None]
+        if given:
+            raise OptionError(f"--from draws a saved sweep, and {', '.join(given)} would "
+                              "choose a new one: give one or the other")
+        data = plot.load_arrays(from_file)
+        partial = False
+    else:
+        from .sampling import make_plan
+        from .sweep import run_sweep
+        settings = settings_from(tol, kappa, euler, gimbal_tol)
+        held = r = robot_from_options(robot, frame, task, None, length_scale)
+        if joints is not None:
+            names = [j for j in re.split(r"[,\s]+", joints) if j]
+            # A spec's limits are those of its default joints: keep the chosen ones'.
+            lim = held.limits[[held.joints.index(n) for n in names]] \
+                if set(names) <= set(held.joints) else None
+            r = load_robot(robot, frame=frame, task=task, joints=names, limits=lim,
+                           length_scale=length_scale)
+        if q is not None:
+            r.q_ref = held.to_pinocchio(parse_q(q, held, deg))
+        plot.resolve_kind(kind, r.joints, r.name)     # before sweeping: fail fast
+        n_samples = parse_count(samples, "--samples") if samples is not None else None
+        counts = [parse_count(t, "--grid") for t in re.split(r"[,\s]+", grid.strip()) if t] \
+            if grid is not None else None
+        if counts is not None and not counts:
+            raise OptionError("--grid needs at least one value")
+        if counts is None and n_samples is None:
+            counts, n_samples = ([plot.DEFAULT_GRID], None) if r.n <= 2 \
+                else (None, plot.DEFAULT_SAMPLES)
+        method = "grid" if counts is not None or r.n <= 2 else "sobol"
+        res = run_sweep(r, make_plan(r.limits, method, n_samples, counts, 0), settings,
+                        SweepSettings(keep_samples=True))
+        if res.per_sample is None:          # interrupted before any chunk was done
+            raise typer.Exit(130)
+        data = plot.sweep_arrays(res)
+        partial = res.partial
+    target = out_file or re.sub(r"[^\w.-]+", "_", str(data["robot"])) + "_map.png"
+    fig = plot.plot_maps(data, target, kind=kind, metric=metric, projection=projection,
+                         deg=deg, size=pixels, dpi=dpi)
+    print(f"wrote {target} ({plot.describe(fig)})")
+    if partial:
         raise typer.Exit(130)
 
 
@@ -263,6 +360,72 @@ def robots(json: bool = JsonOpt) -> None:
                      "example_robot_data": erd}))
     else:
         render_robots(builtin, erd, out)
+
+
+# `path` and `schema` (issue 4).  The defaults come from singscan.path, which is
+# light to import (scipy is imported only when a search runs).
+from .path import DEFAULT_STEP, NEAR_SINGULAR  # noqa: E402
+
+
+@app.command("path")
+def path_command(
+        first: Optional[str] = typer.Argument(
+            None, metavar="ROBOT", show_default=False,
+            help=ROBOT_HELP + " With a single argument, that argument is TRAJECTORY."),
+        second: Optional[str] = typer.Argument(
+            None, metavar="TRAJECTORY", show_default=False,
+            help="Waypoints: .csv (header of joint names with an optional time/t column, or "
+                 "one column per moving joint), .json or .yaml (a list of lists, or "
+                 "{joint_names, points[, times]})."),
+        step: float = typer.Option(DEFAULT_STEP, "--step", help="Largest joint move (rad, or "
+                                   "m) between checked points along each straight segment."),
+        margin: Optional[float] = typer.Option(
+            None, "--margin", help="Exit 1 when σ_min/σ_max drops below this anywhere on the "
+            f"path; also the near-singular threshold (default {NEAR_SINGULAR:g})."),
+        deg: bool = typer.Option(False, "--deg", help="Trajectory values in degrees "
+                                 "(revolute joints)."),
+        frame: Optional[str] = FrameOpt, task: Optional[str] = TaskOpt,
+        joints: Optional[str] = JointsOpt, length_scale: Optional[float] = ScaleOpt,
+        tol: float = TolOpt, kappa: float = KappaOpt, euler: str = EulerOpt,
+        gimbal_tol: float = GimbalOpt, json: bool = JsonOpt,
+        fail_on: Optional[str] = FailOpt) -> None:
+    """Check a joint trajectory: waypoints and the straight segments between them.
+
+    Usage: singscan path [ROBOT] TRAJECTORY.  Exit 1 when a --fail-on condition is met
+    anywhere on the path, or σ_min/σ_max drops below --margin.
+    """
+    from .path import check_margin, check_path, check_step
+    from .report import dumps, render_path
+    from .trajectory import read_trajectory
+    if first is None:
+        raise OptionError("path needs a TRAJECTORY file: singscan path [ROBOT] TRAJECTORY")
+    robot, trajectory = (None, first) if second is None else (first, second)
+    settings = settings_from(tol, kappa, euler, gimbal_tol)
+    conditions = parse_fail_on(fail_on)
+    check_step(step)
+    check_margin(margin)
+    r = robot_from_options(robot, frame, task, joints, length_scale)
+    traj = read_trajectory(trajectory, r, deg)
+    res = check_path(r, traj, settings, step=step, margin=margin)
+    if json:
+        print(dumps(res.to_json()))
+    else:
+        render_path(res, out, deg)
+    if conditions & set(res.flags) or res.below_margin:
+        raise typer.Exit(1)
+
+
+@app.command("schema")
+def schema_command(name: Optional[str] = typer.Argument(
+        None, metavar="NAME", show_default=False,
+        help="check, path, info, robots, … (or singscan.check/1); omit to list them.")) -> None:
+    """Print the JSON Schema (draft 2020-12) of a --json output, or list the schemas."""
+    from .schema import available, schema_id, schema_text
+    if name is None:
+        for n in available():
+            print(f"{n}\t{schema_id(n)}")
+        return
+    print(schema_text(name), end="")
 
 
 def _version(value: bool) -> None:
