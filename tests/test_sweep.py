@@ -226,3 +226,21 @@ def test_ctrl_c_reports_what_was_covered(workers):
     assert data["summary"]["partial"] is True
     assert data["summary"]["samples"] < 100_000_000
     assert data["settings"]["samples"] == 100_000_000
+
+
+def test_slice_sweep_varies_two_joints_of_the_whole_arm(ur5):
+    base = np.array([0.3, -1.0, 0.5, 0.2, 0.7, 0.1])
+    plan = make_plan(ur5.limits, "grid", None, [41], 0, axes=[2, 4], base=base)
+    res = run_sweep(ur5, plan, sweep=SweepSettings(keep_samples=True))
+    Q = res.per_sample["q"]
+    held = [0, 1, 3, 5]
+    assert np.array_equal(Q[:, held], np.tile(base[held], (len(Q), 1)))
+    assert np.unique(Q[:, 2]).size == 41 and np.unique(Q[:, 4]).size == 41
+    # Refinement stays in the slice.
+    for f in res.families:
+        for m in f.members:
+            assert np.allclose(m.q[held], base[held], atol=0)
+    fams = fixed_families(res)
+    assert any(j == 4 and angle_close(v, 0.0) for j, v, _ in fams)     # wrist
+    assert any(j == 2 and angle_close(v, 0.0) for j, v, _ in fams)     # elbow
+    assert res.to_json()["settings"]["axes"] == ["elbow_joint", "wrist_2_joint"]

@@ -11,6 +11,7 @@ import sys
 from pathlib import Path
 from typing import List, Optional
 
+import numpy as np
 import typer
 
 try:  # typer >= 0.20 vendors click; older releases depend on it.
@@ -284,28 +285,32 @@ def plot_command(
         from .sampling import make_plan
         from .sweep import run_sweep
         settings = settings_from(tol, kappa, euler, gimbal_tol)
-        held = r = robot_from_options(robot, frame, task, None, length_scale)
+        r = robot_from_options(robot, frame, task, None, length_scale)
+        base = r.clip(np.array(parse_q(q, r, deg)) if q is not None else np.zeros(r.n))
+        axes = None
         if joints is not None:
             names = [j for j in re.split(r"[,\s]+", joints) if j]
-            # A spec's limits are those of its default joints: keep the chosen ones'.
-            lim = held.limits[[held.joints.index(n) for n in names]] \
-                if set(names) <= set(held.joints) else None
-            r = load_robot(robot, frame=frame, task=task, joints=names, limits=lim,
-                           length_scale=length_scale)
-        if q is not None:
-            r.q_ref = held.to_pinocchio(parse_q(q, held, deg))
-        plot.resolve_kind(kind, r.joints, r.name)     # before sweeping: fail fast
+            unknown = [n for n in names if n not in r.joints]
+            if unknown:
+                raise OptionError(f"--joints: {', '.join(unknown)} is not a moving joint of "
+                                  f"{r.name} ({', '.join(r.joints)})")
+            # A slice of the whole arm: its full Jacobian, two coordinates varied.
+            axes = [r.joints.index(n) for n in names]
+        plot.resolve_kind(kind, [r.joints[a] for a in axes] if axes else r.joints,
+                          r.name)     # before sweeping: fail fast
         n_samples = parse_count(samples, "--samples") if samples is not None else None
         counts = [parse_count(t, "--grid") for t in re.split(r"[,\s]+", grid.strip()) if t] \
             if grid is not None else None
         if counts is not None and not counts:
             raise OptionError("--grid needs at least one value")
+        swept_n = len(axes) if axes else r.n
         if counts is None and n_samples is None:
-            counts, n_samples = ([plot.DEFAULT_GRID], None) if r.n <= 2 \
+            counts, n_samples = ([plot.DEFAULT_GRID], None) if swept_n <= 2 \
                 else (None, plot.DEFAULT_SAMPLES)
-        method = "grid" if counts is not None or r.n <= 2 else "sobol"
-        res = run_sweep(r, make_plan(r.limits, method, n_samples, counts, 0), settings,
-                        SweepSettings(keep_samples=True))
+        method = "grid" if counts is not None or swept_n <= 2 else "sobol"
+        res = run_sweep(r, make_plan(r.limits, method, n_samples, counts, 0, axes=axes,
+                                     base=base if axes else None),
+                        settings, SweepSettings(keep_samples=True))
         if res.per_sample is None:          # interrupted before any chunk was done
             raise typer.Exit(130)
         data = plot.sweep_arrays(res)

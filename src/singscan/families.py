@@ -67,10 +67,14 @@ def normal_magnitudes(robot: Robot, q: np.ndarray, rg: int, tol: float) -> np.nd
     return g / norm if norm > 0 else g
 
 
-def refine(robot: Robot, q0: np.ndarray, rg: int, tol: float) -> np.ndarray | None:
-    """Newton projection of ``q0`` onto ``σ_{r_g} = 0``; ``None`` if it does not get there."""
+def refine(robot: Robot, q0: np.ndarray, rg: int, tol: float,
+           axes: tuple[int, ...] = ()) -> np.ndarray | None:
+    """Newton projection of ``q0`` onto ``σ_{r_g} = 0``; ``None`` if it does not get there.
+
+    With ``axes`` only those joints move (a sweep over a slice stays in it).
+    """
     q = q0.copy()
-    eye = np.eye(robot.n)
+    eye = np.eye(robot.n)[list(axes)] if axes else np.eye(robot.n)
     for _ in range(NEWTON_ITERATIONS):
         Q = np.vstack([q, q + FD_STEP * eye])
         ratio, s = _ratio_and_sigma(robot, Q, rg, tol)
@@ -80,7 +84,7 @@ def refine(robot: Robot, q0: np.ndarray, rg: int, tol: float) -> np.ndarray | No
         gg = float(g @ g)
         if gg == 0.0:
             return None
-        step = s[0] * g / gg
+        step = (s[0] / gg) * (g @ eye)
         # A long step means the linear model is poor here: no singular set is close.
         if np.linalg.norm(step) > 0.5:
             return None
@@ -191,6 +195,13 @@ def group(robot: Robot, refined: list[Refined]) -> list[Family]:
                     b.members.extend(a.members)
                     families.remove(a)
                     break
+    # A surface's dependencies: joints whose normal component is large at most of
+    # its points (points near another singular set have noisy normals).
+    for f in families:
+        if f.key[0] == "surface":
+            med = np.median(np.array([m.normal for m in f.members]), axis=0)
+            dep = [j for j in f.key[1] if med[j] > DEPENDS_TOL] or list(f.key[1])
+            f.depends_on = [robot.joints[j] for j in dep]
     # Most populated first; ties by key so the order is deterministic.
     families.sort(key=lambda f: (-len(f.members), repr(f.key)))
     return families

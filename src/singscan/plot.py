@@ -49,7 +49,6 @@ if TYPE_CHECKING:
     from .sweep import SweepResult
 
 #: The ``schema`` entry of the ``.npz`` files written by ``sweep --out``.
-SAMPLES_SCHEMA = "singscan.sweep-samples/1"
 METRICS = ("ratio", "manipulability", "condition")
 KINDS = ("joint", "workspace", "both")
 PROJECTIONS = ("xy", "xz", "yz", "all")
@@ -104,29 +103,29 @@ def require_matplotlib() -> None:
 # Sweep results as arrays
 # ---------------------------------------------------------------------------
 def sweep_arrays(res: "SweepResult") -> dict[str, np.ndarray]:
-    """The arrays ``write_samples`` stores in a ``.npz``, for a sweep run with
-    ``SweepSettings(keep_samples=True)`` (same keys, same types)."""
-    if res.per_sample is None:
-        raise ValueError("the sweep kept no per-sample arrays: run it with "
-                         "SweepSettings(keep_samples=True)")
-    r = res.robot
-    return dict(
-        schema=np.array(SAMPLES_SCHEMA), robot=np.array(r.name), frame=np.array(r.frame),
-        task=np.array(list(r.task)), joints=np.array(r.joints), limits=r.limits,
-        prismatic=r.prismatic, generic_rank=np.array(res.generic_rank),
-        method=np.array(res.plan.method), grid=np.array(res.plan.grid, dtype=int),
-        kappa=np.array(res.settings.kappa), gimbal_tol=np.array(res.settings.gimbal_tol),
-        euler=np.array(res.settings.euler),
-        family_q=np.array([m.q for f in res.families for m in f.members]).reshape(-1, r.n),
-        family_index=np.array([k for k, f in enumerate(res.families) for _ in f.members],
-                              dtype=int),
-        family_class=np.array([c for f in res.families for c in f.classes], dtype=str),
-        family_label=np.array([f.label(r) for f in res.families], dtype=str),
-        **res.per_sample)
+    """The arrays ``write_samples`` stores in a ``.npz`` (one definition, in report)."""
+    from .report import sample_arrays
+    return sample_arrays(res)
+
+
+def swept(data: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The sweep restricted to the joints it varied (a slice of a larger arm):
+    q, joints, limits, prismatic and family points keep only those columns."""
+    n = data["q"].shape[1]
+    axes = data["axes"].astype(int).reshape(-1) if "axes" in data else np.arange(n)
+    if len(axes) == n:
+        return data
+    out = dict(data)
+    out["q"] = data["q"][:, axes]
+    out["family_q"] = data["family_q"].reshape(-1, n)[:, axes]
+    for key in ("joints", "limits", "prismatic"):
+        out[key] = data[key][axes]
+    return out
 
 
 def load_arrays(path: str | Path) -> dict[str, np.ndarray]:
     """Read a sweep file written by ``singscan sweep --out FILE.npz``."""
+    from .report import SAMPLES_SCHEMA
     p = Path(path)
     if p.suffix.lower() != ".npz":
         raise OptionError(f"--from takes a sweep file written by `singscan sweep --out "
@@ -379,7 +378,9 @@ def _family_markers(ax: "Axes", data: dict[str, np.ndarray], factor: np.ndarray,
                        linewidths=1.3, clip_on=False, zorder=3)
             handles.append(Line2D([], [], linestyle="none", marker="o", markersize=6,
                                   markerfacecolor="none", markeredgecolor=colour,
-                                  markeredgewidth=1.3, label=f"{label}: {kind}"))
+                                  markeredgewidth=1.3,
+                                  label=f"{label.replace('surface depending on', 'surface in')}: "
+                                        f"{kind}"))
     return handles
 
 
@@ -456,6 +457,7 @@ def render(data: dict[str, np.ndarray], *, kind: str | None = None, metric: str 
     require_matplotlib()
     from matplotlib.figure import Figure
     check_options(None, metric, kind, projection, dpi)
+    data = swept(data)
     joints = [str(j) for j in data["joints"]]
     panels = resolve_kind(kind, joints, _text(data["robot"]))
     pairs = resolve_projection(projection, data["position"]) if "workspace" in panels else []
@@ -491,7 +493,10 @@ def render(data: dict[str, np.ndarray], *, kind: str | None = None, metric: str 
                  shrink=0.9)
     fig.suptitle(title(data))
     if handles:
-        fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 3),
+        # Long labels (surfaces name their joints) need fewer columns to fit.
+        longest = max(len(h.get_label()) for h in handles)
+        cols = 1 if longest * 7 * 2 > width else (2 if longest * 7 * 3 > width else 3)
+        fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), cols),
                    frameon=False, fontsize="small")
     return fig
 

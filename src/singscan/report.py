@@ -222,28 +222,40 @@ def render_sweep(res: "SweepResult", console: Console, deg: bool = False) -> Non
     console.print(wt)
 
 
+SAMPLES_SCHEMA = "singscan.sweep-samples/1"
+
+
+def sample_arrays(res: "SweepResult") -> dict[str, np.ndarray]:
+    """Per-sample arrays of a sweep run with ``keep_samples``, plus what a drawing
+    needs: robot metadata, the swept joints (``axes``) and the refined points of
+    every family (the singular set itself).  This is the ``.npz`` of ``--out``."""
+    if res.per_sample is None:
+        raise ValueError("the sweep kept no per-sample arrays: run it with "
+                         "SweepSettings(keep_samples=True)")
+    r = res.robot
+    return dict(
+        schema=np.array(SAMPLES_SCHEMA), robot=np.array(r.name), frame=np.array(r.frame),
+        task=np.array(list(r.task)), joints=np.array(r.joints), limits=r.limits,
+        prismatic=r.prismatic, generic_rank=np.array(res.generic_rank),
+        method=np.array(res.plan.method), grid=np.array(res.plan.grid, dtype=int),
+        axes=np.array(res.plan.axes or range(r.n), dtype=int),
+        kappa=np.array(res.settings.kappa), gimbal_tol=np.array(res.settings.gimbal_tol),
+        euler=np.array(res.settings.euler),
+        family_q=np.array([m.q for f in res.families for m in f.members]).reshape(-1, r.n),
+        family_index=np.array([k for k, f in enumerate(res.families) for _ in f.members],
+                              dtype=int),
+        family_class=np.array([c for f in res.families for c in f.classes], dtype=str),
+        family_label=np.array([f.label(r) for f in res.families], dtype=str),
+        **res.per_sample)
+
+
 def write_samples(res: "SweepResult", path: str) -> None:
     """Per-sample results for users' own plots: ``.npz`` arrays or ``.csv`` rows."""
     data = res.per_sample
     if data is None:
         return
     if path.endswith(".npz"):
-        r = res.robot
-        fam_q = [m.q for f in res.families for m in f.members]
-        fam_id = [k for k, f in enumerate(res.families) for _ in f.members]
-        fam_class = [c for f in res.families for c in f.classes]
-        np.savez_compressed(
-            path, schema=np.array("singscan.sweep-samples/1"), robot=np.array(r.name),
-            frame=np.array(r.frame), task=np.array(list(r.task)), joints=np.array(r.joints),
-            limits=r.limits, prismatic=r.prismatic, generic_rank=np.array(res.generic_rank),
-            method=np.array(res.plan.method), grid=np.array(res.plan.grid, dtype=int),
-            kappa=np.array(res.settings.kappa), gimbal_tol=np.array(res.settings.gimbal_tol),
-            euler=np.array(res.settings.euler),
-            # The refined points of every family: the singular set itself, for overlays.
-            family_q=np.array(fam_q).reshape(-1, r.n), family_index=np.array(fam_id, dtype=int),
-            family_class=np.array(fam_class, dtype=str),
-            family_label=np.array([f.label(r) for f in res.families], dtype=str),
-            **data)
+        np.savez_compressed(path, **sample_arrays(res))
         return
     import csv
     with open(path, "w", newline="") as fh:

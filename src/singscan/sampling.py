@@ -32,6 +32,10 @@ class Plan:
     upper: tuple[float, ...]
     grid: tuple[int, ...] = ()
     chunk: int = 16_384
+    # A slice: only the joints `axes` vary (within lower/upper, which are theirs);
+    # every sample holds the others at `base` (one value per moving joint).
+    axes: tuple[int, ...] = ()
+    base: tuple[float, ...] = ()
 
     @property
     def chunks(self) -> int:
@@ -39,14 +43,23 @@ class Plan:
 
 
 def make_plan(limits: np.ndarray, method: str | None, samples: int | None,
-              grid: Sequence[int] | None, seed: int, chunk: int = 16_384) -> Plan:
+              grid: Sequence[int] | None, seed: int, chunk: int = 16_384,
+              axes: Sequence[int] | None = None, base: Sequence[float] | None = None) -> Plan:
     """Validate the coverage options and fix the plan.
 
     Default method: grid for ≤ 3 joints, sobol otherwise.  Grid size: ``grid``
     points per joint (one value for all or one per joint), or the per-joint
     count that gives about ``samples`` points; default 101 per joint for grids
-    (4 joints or more: 10⁵ samples).
+    (4 joints or more: 10⁵ samples).  With ``axes``, only those joints are
+    covered and the others are held at ``base`` (default: 0 clipped to the limits).
     """
+    if axes is not None:
+        axes = tuple(int(a) for a in axes)
+        base = tuple(float(b) for b in base) if base is not None else tuple(
+            float(np.clip(0.0, lo, hi)) for lo, hi in limits)
+        limits = limits[list(axes)]
+    else:
+        axes, base = (), ()
     n = limits.shape[0]
     method = method or ("grid" if n <= 3 or (grid and not samples) else "sobol")
     if method not in METHODS:
@@ -76,15 +89,25 @@ def make_plan(limits: np.ndarray, method: str | None, samples: int | None,
             raise OptionError(f"a {'×'.join(map(str, counts))} grid has {total:.3g} points, "
                               f"more than {MAX_GRID_POINTS:.0e}; use --method sobol "
                               "--samples N instead")
-        return Plan("grid", total, seed, lower, upper, tuple(counts), chunk)
+        return Plan("grid", total, seed, lower, upper, tuple(counts), chunk, axes, base)
     if grid is not None:
         raise OptionError("--grid goes with --method grid; use --samples for random/sobol")
     total = samples if samples is not None else 100_000
-    return Plan(method, total, seed, lower, upper, (), chunk)
+    return Plan(method, total, seed, lower, upper, (), chunk, axes, base)
 
 
 def chunk(plan: Plan, index: int) -> np.ndarray:
-    """Samples ``[index·chunk, (index+1)·chunk)`` of the plan, ``(k, n)``."""
+    """Samples ``[index·chunk, (index+1)·chunk)`` of the plan, ``(k, n)`` (all moving
+    joints, also for a slice)."""
+    Q = _coverage(plan, index)
+    if not plan.axes:
+        return Q
+    full = np.tile(np.array(plan.base), (len(Q), 1))
+    full[:, list(plan.axes)] = Q
+    return full
+
+
+def _coverage(plan: Plan, index: int) -> np.ndarray:
     start = index * plan.chunk
     stop = min(plan.total, start + plan.chunk)
     lo, hi = np.array(plan.lower), np.array(plan.upper)

@@ -127,7 +127,7 @@ def run_chunk(robot: Robot, plan: Plan, index: int, settings: Settings,
     if near.size > quota:
         near = near[np.linspace(0, near.size - 1, quota).round().astype(int)]
     for i in near:
-        q = refine(robot, Q[i], rg, settings.tol)
+        q = refine(robot, Q[i], rg, settings.tol, plan.axes)
         if q is not None:
             refined.append(Refined(q, normal_magnitudes(robot, q, rg, settings.tol),
                                    start + int(i), False))
@@ -237,6 +237,9 @@ class SweepResult:
                 "refine_max": self.sweep.refine_max,
                 "classify_per_family": self.sweep.classify_per_family,
                 "workers": self.workers, "limits": r.limits.tolist(),
+                # A slice: the joints that vary; the others are held at `held_q`.
+                "axes": [r.joints[a] for a in self.plan.axes] or None,
+                "held_q": list(self.plan.base) or None,
             },
             "summary": {
                 "samples": self.samples, "partial": self.partial,
