@@ -810,6 +810,17 @@ def prepare(robot: Robot) -> str:
     return name
 
 
+def jacobians(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Unit-free task Jacobians ``(N, m, n)``, rotations and positions (m) of many
+    configurations: the chain kernel when the robot allows, Pinocchio otherwise."""
+    Q = np.asarray(Q, dtype=float)
+    name = backend()
+    kernel = chain_kernel(robot) if name != "pinocchio" else None
+    if kernel is None or (name == "numpy" and Q.shape[0] < NUMPY_MIN_BATCH):
+        return jacobians_pinocchio(robot, Q)
+    return kernel.jacobians(Q)
+
+
 def evaluate(robot: Robot, Q: np.ndarray, generic_rank: int, tol: float) -> Batch:
     """Measures of every row of ``Q`` (``(N, n)``, rad / m).
 

@@ -68,7 +68,7 @@ import numpy as np
 from .analysis import Analysis, Settings, analyze, finite, generic_rank
 from .euler import euler_report
 from .exceptions import OptionError, TrajectoryError
-from .jacobian import jacobians_pinocchio
+from .jacobian import jacobians
 from .robot import Robot
 from .trajectory import Trajectory
 
@@ -272,7 +272,7 @@ def _jacobians_and_rotations(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, n
     The dense checks need the Jacobians themselves (for ``‖ΔJ‖₂``), not only
     their singular values, so they take them from :mod:`singscan.jacobian`.
     """
-    J, R, _ = jacobians_pinocchio(robot, Q)
+    J, R, _ = jacobians(robot, Q)
     return J, R
 
 

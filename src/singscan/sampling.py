@@ -123,13 +123,25 @@ def _coverage(plan: Plan, index: int) -> np.ndarray:
     import warnings
 
     from scipy.stats import qmc
-    engine = qmc.Sobol(d=len(lo), scramble=True, seed=plan.seed)
+    # Skipping ahead costs time linear in the distance, so each process keeps
+    # its engine and moves forward from where its previous chunk ended.
+    key = (plan.seed, len(lo))
+    cached = _SOBOL.get(key)
+    if cached is None or cached[0] > start:
+        cached = (0, qmc.Sobol(d=len(lo), scramble=True, seed=plan.seed))
+    position, engine = cached
     with warnings.catch_warnings():
         # Chunks are powers of two except the last: the balance warning does not apply.
         warnings.simplefilter("ignore", UserWarning)
-        if start:
-            engine.fast_forward(start)
-        return lo + (hi - lo) * engine.random(stop - start)
+        if start > position:
+            engine.fast_forward(start - position)
+        unit = engine.random(stop - start)
+    _SOBOL.clear()
+    _SOBOL[key] = (stop, engine)
+    return lo + (hi - lo) * unit
+
+
+_SOBOL: dict = {}
 
 
 def chunks(plan: Plan) -> Iterator[tuple[int, np.ndarray]]:

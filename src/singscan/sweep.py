@@ -34,13 +34,13 @@ from .classify import classify
 from .euler import abs_det_T
 from .exceptions import OptionError
 from .families import Family, Refined, group, normal_magnitudes, refine, spread, value_text
-from .jacobian import evaluate
+from .jacobian import evaluate, prepare
 from .robot import Robot, load_robot
 from .sampling import Plan, chunk
 
 #: σ_min/σ_max below this marks a sample for refinement onto the singular set.
 DEFAULT_BAND = 1e-2
-#: Non-singular band samples refined per sweep, at most (spread evenly over chunks).
+#: Non-singular band samples refined per sweep (each chunk refines its share).
 DEFAULT_REFINE_MAX = 1000
 #: Members of each family classified exactly (chosen to cover the family).
 DEFAULT_CLASSIFY_PER_FAMILY = 6
@@ -106,10 +106,12 @@ def run_chunk(robot: Robot, plan: Plan, index: int, settings: Settings,
              for i in order]
     start = index * plan.chunk
     refined: list[Refined] = []
-    quota = max(1, math.ceil(sweep.refine_max / plan.chunks))
+    # Chunk i refines its share of refine_max: the shares add up to refine_max.
+    share = (index + 1) * sweep.refine_max // plan.chunks - index * sweep.refine_max // plan.chunks
     # Singular samples (a grid can hold millions) are represented by at most
     # `quota` of them; each other one counts for its nearest representative.
     sing = np.flatnonzero(singular)
+    quota = max(1, share)
     reps = sing if sing.size <= quota else \
         sing[np.linspace(0, sing.size - 1, quota).round().astype(int)]
     owner = np.arange(sing.size)
@@ -124,8 +126,9 @@ def run_chunk(robot: Robot, plan: Plan, index: int, settings: Settings,
                                start + int(i), True, weight=int(mine.size),
                                represents=start + mine if sweep.keep_samples else None))
     near = np.flatnonzero(in_band & ~singular)
-    if near.size > quota:
-        near = near[np.linspace(0, near.size - 1, quota).round().astype(int)]
+    if near.size > share:
+        near = near[np.linspace(0, near.size - 1, share).round().astype(int)] if share \
+            else near[:0]
     for i in near:
         q = refine(robot, Q[i], rg, settings.tol, plan.axes)
         if q is not None:
@@ -147,12 +150,13 @@ def run_chunk(robot: Robot, plan: Plan, index: int, settings: Settings,
 _WORKER: dict[str, Any] = {}
 
 
-def _worker_init(load_args: dict, q_ref: np.ndarray, settings: Settings, sweep: SweepSettings,
-                 plan: Plan, rg: int) -> None:
-    # Each process rebuilds the robot: Pinocchio models are cheap to load, and
-    # nothing is shared between processes but the plan.
+def _worker_init(load_args: dict | None, q_ref: np.ndarray | None, settings: Settings,
+                 sweep: SweepSettings, plan: Plan, rg: int) -> None:
     # Ctrl-C is the parent's to handle: it stops the pool and reports what was covered.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if load_args is None:
+        return      # forked: the parent's robot and kernel are already in _WORKER
+    # Spawned: rebuild the robot (Pinocchio models are cheap to load).
     robot = load_robot(**load_args)
     robot.q_ref = q_ref
     robot.cache[("generic_rank", tuple(robot.rows), settings.tol)] = rg
@@ -372,12 +376,19 @@ def run_sweep(robot: Robot, plan: Plan, settings: Settings | None = None,
     partial = False
     pool = None
     try:
+        # Build the kernel (and load compiled code) once, before forking, so
+        # that workers inherit it instead of each compiling their own.
+        prepare(robot)
         if workers > 1 and plan.chunks > 1:
             import multiprocessing as mp
-            ctx = mp.get_context("fork" if "fork" in mp.get_all_start_methods() else "spawn")
-            pool = ctx.Pool(workers, initializer=_worker_init,
-                            initargs=(robot.cache["load_args"], robot.q_ref, settings, sweep,
-                                      plan, rg))
+            fork = "fork" in mp.get_all_start_methods()
+            ctx = mp.get_context("fork" if fork else "spawn")
+            if fork:
+                _WORKER.update(robot=robot, settings=settings, sweep=sweep, plan=plan, rg=rg)
+                initargs = (None, None, settings, sweep, plan, rg)
+            else:
+                initargs = (robot.cache["load_args"], robot.q_ref, settings, sweep, plan, rg)
+            pool = ctx.Pool(workers, initializer=_worker_init, initargs=initargs)
             # Ordered results keep the merge, and so the output, independent of workers.
             iterator = pool.imap(_worker_run, range(plan.chunks))
         else:
