@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 import pytest
+import singscan
 
 from singscan.exceptions import ConfigurationError, RobotSpecError, SingscanError
 from singscan.robot import load_robot
@@ -411,3 +412,38 @@ def test_bad_sources_raise_singscan_error(tmp_path):
         load_robot(ROBOTS / "planar_2r.yaml", joints=["no_such_joint"])
     with pytest.raises(SingscanError):
         load_robot(ROBOTS / "planar_2r.yaml", joints=["joint1", "joint1"])
+
+
+MJCF_FLOATING = """<mujoco model="floating">
+  <worldbody>
+    <body name="base" pos="0 0 1">
+      <freejoint name="root"/>
+      <geom type="box" size="0.1 0.1 0.1" mass="1"/>
+      <body name="l1" pos="0 0 0">
+        <joint name="hip" type="hinge" axis="0 1 0"/>
+        <geom type="capsule" fromto="0 0 0 0 0 -0.4" size="0.02" mass="0.2"/>
+        <body name="l2" pos="0 0 -0.4">
+          <joint name="knee" type="hinge" axis="0 1 0"/>
+          <geom type="capsule" fromto="0 0 0 0 0 -0.4" size="0.02" mass="0.2"/>
+          <site name="foot" pos="0 0 -0.4"/>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+
+
+def test_floating_base_is_never_a_moving_joint(tmp_path):
+    path = tmp_path / "floating.xml"
+    path.write_text(MJCF_FLOATING)
+    robot = singscan.load_robot(str(path), frame="foot", task="position")
+    # The free joint (nq = 7, nv = 6) carries the chain but never moves in the analysis.
+    assert robot.model.nq == 7 + 2
+    assert robot.joints == ["hip", "knee"]
+    with pytest.raises(singscan.SingscanError, match="degrees of freedom"):
+        singscan.load_robot(str(path), frame="foot", joints=["root", "hip"])
+    # The leg is a planar 2R in the xz plane (0.4 m links): stretched knee is singular.
+    a = singscan.analyze(robot, [0.3, 0.0])
+    assert a.rank == 1 and a.generic_rank == 2
+    assert a.classification.kind == "boundary"
