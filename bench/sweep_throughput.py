@@ -151,20 +151,28 @@ def run_big(name: str, total: int, chunk: int, backend: str) -> dict:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
+def sweep_child(samples: int, workers: int) -> None:
+    """Child process: one end-to-end ``run_sweep`` of the UR5; rate and memory."""
+    from singscan.sampling import make_plan
+    from singscan.sweep import run_sweep
+    robot = load_robot(ROBOTS["ur5"])
+    plan = make_plan(robot.limits, "sobol", samples, None, 1)
+    dt, res = timed(lambda: run_sweep(robot, plan, workers=workers))
+    children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+    print(json.dumps({"workers": workers, "samples": samples, "seconds": dt,
+                      "rate": samples / dt, "families": [f.label(robot) for f in res.families],
+                      "peak_rss_mb": vm_hwm_mb(), "worker_peak_rss_mb": children}))
+
+
 def sweep_rates(samples: int) -> list[dict]:
     """End-to-end ``singscan.sweep.run_sweep`` (sampling, evaluate, refinement,
-    families, classification) with 1 and 2 workers, when the module offers it."""
-    try:
-        from singscan.sampling import make_plan
-        from singscan.sweep import run_sweep
-    except ImportError as exc:
-        return [{"note": f"singscan.sweep not usable ({exc})"}]
-    robot = load_robot(ROBOTS["ur5"])
-    plan = make_plan(robot.limits, "random", samples, None, 1, chunk=65_536)
+    families, classification) with 1 and 2 workers, each in a fresh process so
+    that its peak RSS (and its workers') is its own."""
     rows = []
     for workers in (1, 2):
-        dt, _ = timed(lambda w=workers: run_sweep(robot, plan, workers=w))
-        rows.append({"workers": workers, "samples": samples, "seconds": dt, "rate": samples / dt})
+        cmd = [sys.executable, __file__, "--sweep-child", str(samples), str(workers)]
+        out = subprocess.run(cmd, capture_output=True, text=True, check=True)
+        rows.append(json.loads(out.stdout.strip().splitlines()[-1]))
     return rows
 
 
@@ -177,7 +185,11 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, help="interleaved timing rounds (best kept)")
     ap.add_argument("--no-sweep", action="store_true", help="skip the singscan.sweep figures")
     ap.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
+    ap.add_argument("--sweep-child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()
+    if args.sweep_child:
+        sweep_child(int(args.sweep_child[0]), int(args.sweep_child[1]))
+        return
     if args.child:
         name, total, chunk, backend = args.child
         big_child(name, int(total), int(chunk), backend)
@@ -237,15 +249,18 @@ def main() -> None:
         if res["peak_rss_mb"] >= 500:
             print("  !! peak RSS above the 500 MB budget")
     if not args.no_sweep:
-        n_sweep = 10**6 if args.quick else 8 * 10**6
-        print(f"\nsingscan.sweep.run_sweep, UR5, {n_sweep:.0e} random samples (end to end: "
-              "sampling, evaluate, refinement, families, classification; default backend):")
+        n_sweep = 10**6 if args.quick else 10**7
+        print(f"\nsingscan.sweep.run_sweep, UR5, {n_sweep:.0e} Sobol samples (end to end: "
+              "sampling, evaluate, refinement, families, classification; default backend; "
+              "one fresh process per run):")
         for row in sweep_rates(n_sweep):
-            if "note" in row:
-                print("  " + row["note"])
-            else:
-                print(f"  workers {row['workers']}: {row['rate']:10,.0f} samples/s "
-                      f"({row['seconds']:.1f} s)")
+            print(f"  workers {row['workers']}: {row['rate']:10,.0f} samples/s "
+                  f"({row['seconds']:.1f} s)  peak RSS {row['peak_rss_mb']:.0f} MB"
+                  + (f", each worker ≤ {row['worker_peak_rss_mb']:.0f} MB"
+                     if row["workers"] > 1 else "")
+                  + f"  families: {'; '.join(row['families'])}")
+            if row["peak_rss_mb"] >= 500 or row["worker_peak_rss_mb"] >= 500:
+                print("  !! peak RSS above the 500 MB budget")
 
 
 if __name__ == "__main__":

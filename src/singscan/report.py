@@ -61,10 +61,10 @@ def _q_text(robot: Robot, q: np.ndarray, deg: bool) -> str:
     for k, name in enumerate(robot.joints):
         value = q[k]
         if deg and not robot.prismatic[k]:
-            parts.append(f"{name}={math.degrees(value):.4g}°")
+            parts.append(f"{name} {math.degrees(value):.4g}°")
         else:
-            parts.append(f"{name}={value:.4g}")
-    return "  ".join(parts)
+            parts.append(f"{name} {value:.4g}")
+    return ", ".join(parts)
 
 
 def render_check(a: Analysis, console: Console, deg: bool = False) -> None:
@@ -93,11 +93,13 @@ def render_check(a: Analysis, console: Console, deg: bool = False) -> None:
                     f"{a.settings.kappa:g})\n")
     r = a.robot
     title = f"{r.name} · frame {r.frame} · task {' '.join(r.task)}"
-    console.print(Panel(head, title=title, subtitle=_q_text(r, a.q, deg), expand=False))
+    head.rstrip()
+    console.print(Panel(head, title=title, expand=False))
 
     t = Table(show_header=False, box=None, padding=(0, 2))
     t.add_column(style="cyan")
     t.add_column()
+    t.add_row("q" + (" (deg)" if deg else ""), _q_text(r, a.q, deg))
     t.add_row("singular values", vec(a.singular_values, 4))
     t.add_row("σ_min (σ_rg)", fmt(a.sigma_min))
     t.add_row("condition number κ", fmt(a.condition_number))
