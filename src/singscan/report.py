@@ -219,8 +219,9 @@ def render_sweep(res: "SweepResult", console: Console, deg: bool = False) -> Non
     wt.add_column("σ_min", justify="right")
     wt.add_column("κ", justify="right")
     for w in j["worst"][:5]:
+        kappa = w["condition_number"]
         wt.add_row(vec(np.degrees(w["q"]) if deg else w["q"], 4), fmt(w["sigma_min"], 3),
-                   fmt(w["condition_number"], 3))
+                   fmt(math.inf if kappa is None else kappa, 3))
     console.print(wt)
 
 
