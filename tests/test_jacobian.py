@@ -22,6 +22,8 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from singscan.exceptions import MissingExtraError, OptionError
+
 from conftest import ROBOTS
 from singscan import jacobian as jac
 from singscan.robot import build_robot, load_robot
@@ -365,6 +367,9 @@ def test_evaluate_rejects_wrong_shapes(shipped):
 def test_backend_selection(monkeypatch):
     with pytest.raises(ValueError):
         jac.set_backend("fortran")
+    monkeypatch.setenv("SINGSCAN_BACKEND", "fortran")
+    with pytest.raises(OptionError, match="SINGSCAN_BACKEND"):
+        jac.backend()
     monkeypatch.setenv("SINGSCAN_BACKEND", "pinocchio")
     assert jac.backend() == "pinocchio"
     monkeypatch.setenv("SINGSCAN_BACKEND", "numpy")
@@ -385,7 +390,7 @@ def test_without_numba_auto_is_numpy(monkeypatch, shipped):
     assert jac.backend() == "numpy"
     jac.set_backend("numba")
     try:
-        with pytest.raises(RuntimeError, match="singscan\\[fast\\]"):
+        with pytest.raises(MissingExtraError, match="singscan\\[fast\\]"):
             jac.backend()
     finally:
         jac.set_backend(None)

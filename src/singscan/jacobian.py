@@ -58,6 +58,7 @@ from typing import Any, Optional, Union
 import numpy as np
 import pinocchio as pin
 
+from .exceptions import MissingExtraError, OptionError
 from .robot import Robot
 
 #: Relative accuracy demanded of the Gram-matrix eigenvalue λ_{r_g} before the
@@ -144,12 +145,12 @@ def backend() -> str:
     """The backend :func:`evaluate` uses now (``auto`` resolved)."""
     name = _backend_choice or os.environ.get("SINGSCAN_BACKEND", "auto").strip().lower() or "auto"
     if name not in BACKENDS:
-        raise ValueError(f"SINGSCAN_BACKEND={name!r}: one of {', '.join(BACKENDS)}")
+        raise OptionError(f"SINGSCAN_BACKEND={name!r}: use one of {', '.join(BACKENDS)}")
     if name == "auto":
         return "numba" if numba_kernels() is not None else "numpy"
     if name == "numba" and numba_kernels() is None:
-        raise RuntimeError(f"backend numba asked for but numba is not usable ({_numba_error}); "
-                           "install singscan[fast]")
+        raise MissingExtraError(f"backend numba asked for but numba is not usable "
+                                f"({_numba_error}): pip install 'singscan[fast]'")
     return name
 
 
