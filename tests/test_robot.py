@@ -31,11 +31,13 @@ def assert_jacobian_matches_fd(robot, q):
     assert J.shape == (len(robot.task), robot.n)
     J_fd = fd_jacobian(robot, q)[task_rows(robot)]
     np.testing.assert_allclose(J, J_fd, rtol=0, atol=_fd_tol(J_fd))
-    # And the scaled one only divides the linear rows by the length scale.
-    scale = np.array([1.0 / robot.length_scale if r in ("x", "y", "z") else 1.0
-                      for r in robot.task])
-    np.testing.assert_allclose(robot.jacobian(q), J_fd * scale[:, None], rtol=0,
-                               atol=_fd_tol(J_fd))
+    # The scaled one is d(x/L)/d(q̃) with q̃ = q for revolute and q/L for prismatic
+    # joints: linear rows divided by L, prismatic columns multiplied by L.
+    L = robot.length_scale
+    rows = np.array([1.0 / L if r in ("x", "y", "z") else 1.0 for r in robot.task])
+    cols = np.array([L if p else 1.0 for p in robot.prismatic])
+    np.testing.assert_allclose(robot.jacobian(q), J_fd * rows[:, None] * cols[None, :],
+                               rtol=0, atol=_fd_tol(J_fd) * max(1.0, L))
 
 
 # ---------------------------------------------------------------------------

@@ -172,7 +172,6 @@ def _block_kinematics(Q, start, nb, CR, Cp, kinds, cols, tipR, tipp, rowpos, L,
     for e in range(J.shape[0]):
         for ln in range(nb):
             J[e, ln] = 0.0
-    invL = 1.0 / L
     for i in range(s):
         c = cols[i]
         if kinds[i] == 0:
@@ -195,7 +194,7 @@ def _block_kinematics(Q, start, nb, CR, Cp, kinds, cols, tipR, tipp, rowpos, L,
                 if row >= 0:
                     e = row * n + c
                     for ln in range(nb):
-                        J[e, ln] = Z[i, r, ln] * invL
+                        J[e, ln] = Z[i, r, ln]     # unit-free q/L and x/L: the column is z
 
 
 @_jit

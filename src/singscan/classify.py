@@ -70,7 +70,8 @@ def lost_directions(robot: Robot, q: np.ndarray, U: np.ndarray, rank: int,
         return U[:, rank:generic_rank].T.copy()
     rng = np.random.default_rng(seed)
     w = rng.standard_normal(robot.n)
-    Un, _, _ = np.linalg.svd(robot.jacobian(q + NEARBY_STEP * w / np.linalg.norm(w)))
+    step = NEARBY_STEP * robot.joint_scale * w / np.linalg.norm(w)
+    Un, _, _ = np.linalg.svd(robot.jacobian(q + step))
     near = Un[:, :generic_rank]
     here = U[:, :rank]
     residual = near - here @ (here.T @ near)
@@ -88,11 +89,13 @@ def reduced_hessian(robot: Robot, q: np.ndarray, x_star: pin.SE3, u: np.ndarray,
     """``Nᵀ ∇²(u·f) N`` at ``q`` by central differences (g(q) = 0 there)."""
     k = null_space.shape[1]
     H = np.zeros((k, k))
+    # Null vectors are in unit-free joint coordinates: step h·joint_scale·v in q.
+    N = null_space * robot.joint_scale[:, None]
     for a in range(k):
-        va = h * null_space[:, a]
+        va = h * N[:, a]
         H[a, a] = (_g(robot, q + va, x_star, u) + _g(robot, q - va, x_star, u)) / h**2
         for b in range(a + 1, k):
-            vb = h * null_space[:, b]
+            vb = h * N[:, b]
             H[a, b] = H[b, a] = (
                 _g(robot, q + va + vb, x_star, u) - _g(robot, q + va - vb, x_star, u)
                 - _g(robot, q - va + vb, x_star, u) + _g(robot, q - va - vb, x_star, u)

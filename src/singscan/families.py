@@ -60,7 +60,8 @@ def _ratio_and_sigma(robot: Robot, Q: np.ndarray, rg: int, tol: float) -> tuple[
 def normal_magnitudes(robot: Robot, q: np.ndarray, rg: int, tol: float) -> np.ndarray:
     """``|∂s/∂q_j|`` at a point of the singular set, normalised (one-sided differences)."""
     h = 1e-5
-    Q = np.vstack([q, q + h * np.eye(robot.n)])
+    # Steps and derivatives in unit-free joint coordinates (prismatic q / L).
+    Q = np.vstack([q, q + h * np.diag(robot.joint_scale)])
     _, s = _ratio_and_sigma(robot, Q, rg, tol)
     g = np.abs(s[1:] - s[0]) / h
     norm = np.linalg.norm(g)
@@ -74,19 +75,21 @@ def refine(robot: Robot, q0: np.ndarray, rg: int, tol: float,
     With ``axes`` only those joints move (a sweep over a slice stays in it).
     """
     q = q0.copy()
-    eye = np.eye(robot.n)[list(axes)] if axes else np.eye(robot.n)
+    # Rows: unit steps of the unit-free joint coordinates that may move.
+    eye = np.diag(robot.joint_scale)
+    eye = eye[list(axes)] if axes else eye
     for _ in range(NEWTON_ITERATIONS):
         Q = np.vstack([q, q + FD_STEP * eye])
         ratio, s = _ratio_and_sigma(robot, Q, rg, tol)
         if ratio[0] < tol / 10:
             return robot.clip(q) if np.all(q == robot.clip(q)) else None
-        g = (s[1:] - s[0]) / FD_STEP
+        g = (s[1:] - s[0]) / FD_STEP          # gradient in unit-free coordinates
         gg = float(g @ g)
         if gg == 0.0:
             return None
-        step = (s[0] / gg) * (g @ eye)
+        step = (s[0] / gg) * (g @ eye)        # back to q
         # A long step means the linear model is poor here: no singular set is close.
-        if np.linalg.norm(step) > 0.5:
+        if np.linalg.norm(step / robot.joint_scale) > 0.5:
             return None
         q = q - step
     return None
@@ -156,7 +159,7 @@ def group(robot: Robot, refined: list[Refined]) -> list[Family]:
         target = None
         for f in families:
             if key[0] == "fixed" and f.key[0] == "fixed" and f.key[1] == key[1]:
-                d = abs(f.key[2] - key[2])
+                d = abs(f.key[2] - key[2]) / robot.joint_scale[key[1]]
                 if fixed[0]["periodic"]:
                     d = min(d, 2 * math.pi - d)
                 if d < VALUE_TOL:

@@ -191,7 +191,8 @@ def jacobians_pinocchio(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.nda
         R[k] = M.rotation
         p[k] = M.translation
     # Task rows and moving-joint columns, unit-free (selection vectorised, not per row).
-    J = J6[:, robot.rows][:, :, robot.idx_v] * robot.row_scale[:, None]
+    J = J6[:, robot.rows][:, :, robot.idx_v] * robot.row_scale[:, None] \
+        * robot.joint_scale[None, None, :]
     return J, R, p
 
 
@@ -451,7 +452,6 @@ class ChainKernel:
         # Columns of the 6-row frame Jacobian (LOCAL_WORLD_ALIGNED, unit-free).
         zero = 0.0
         col6: list = [[zero] * 6 for _ in range(self.n)]
-        inv_L = 1.0 / self.length_scale
         for i in range(self.steps):
             z, o = axes[i], origins[i]
             if self.kinds[i] == 0:
@@ -461,7 +461,8 @@ class ChainKernel:
                      _sub(_mul(z[0], d[1]), _mul(z[1], d[0]))]
                 col6[self.cols[i]] = v + list(z)
             else:
-                col6[self.cols[i]] = [_mul(inv_L, z[r]) for r in range(3)] + [zero] * 3
+                # Unit-free joint coordinate q/L and unit-free rows x/L: the column is z.
+                col6[self.cols[i]] = list(z) + [zero] * 3
         J = [[col6[c][r] for c in range(self.n)] for r in self.rows]
         return Re, pe, J
 

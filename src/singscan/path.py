@@ -87,9 +87,11 @@ CHUNK = 2048
 KINDS = ("singular", "near-singular", "ill-conditioned", "gimbal-lock")
 
 
-def joint_distance(a: np.ndarray, b: np.ndarray) -> float:
-    """``max_k |a_k - b_k|``: the largest single-joint move (rad / m)."""
-    return float(np.max(np.abs(np.asarray(b, float) - np.asarray(a, float)))) if len(a) else 0.0
+def joint_distance(a: np.ndarray, b: np.ndarray, scale: np.ndarray | float = 1.0) -> float:
+    """``max_k |a_k - b_k| / scale_k``: the largest single-joint move in unit-free
+    joint coordinates (rad; prismatic moves in units of the length scale)."""
+    d = np.abs(np.asarray(b, float) - np.asarray(a, float)) / scale
+    return float(np.max(d)) if len(d) else 0.0
 
 
 def check_step(step: float) -> float:
@@ -223,10 +225,12 @@ class PathResult:
 class _Line:
     """The piecewise-linear joint path through the waypoints ``P`` (``(K, n)``)."""
 
-    def __init__(self, P: np.ndarray) -> None:
+    def __init__(self, P: np.ndarray, scale: np.ndarray) -> None:
         self.P = P
         self.K = P.shape[0]
-        self.seg_len = np.array([joint_distance(P[i], P[i + 1]) for i in range(self.K - 1)])
+        self.scale = scale
+        self.seg_len = np.array([joint_distance(P[i], P[i + 1], scale)
+                                 for i in range(self.K - 1)])
 
     def segment(self, s: np.ndarray | float) -> np.ndarray | int:
         """Index of the segment holding ``s`` (the last one for ``s = K - 1``)."""
@@ -556,7 +560,7 @@ def check_path(robot: Robot, points: Any, settings: Settings | None = None,
     step = check_step(step)
     margin = check_margin(margin)
     traj = _as_trajectory(robot, points, times)
-    line = _Line(traj.points)
+    line = _Line(traj.points, robot.joint_scale)
     near = margin if margin is not None else NEAR_SINGULAR
     threshold = max(near, 1.0 / settings.kappa)
     rg = generic_rank(robot, settings.tol)
@@ -576,7 +580,7 @@ def check_path(robot: Robot, points: Any, settings: Settings | None = None,
 
     def point(s: float, kind: str | None = None) -> PathPoint:
         k = int(round(s))
-        if joint_distance(line.q(s), line.P[k]) <= 10 * SEARCH_TOL:
+        if joint_distance(line.q(s), line.P[k], line.scale) <= 10 * SEARCH_TOL:
             s = float(k)            # a waypoint the search could only approach
         if s not in cache:
             i = line.segment(s)

@@ -115,7 +115,7 @@ def solve_batch(robot: Robot, target: pin.SE3, Q0: np.ndarray, settings: ProbeSe
         dq = np.einsum("smn,sm->sn", Jg, np.linalg.solve(JJt, eg[..., None])[..., 0])
         step = np.linalg.norm(dq, axis=1, keepdims=True)
         dq *= np.minimum(1.0, settings.max_step / np.maximum(step, 1e-300))
-        Q[idx[go]] = robot.clip(Q[idx[go]] + dq)
+        Q[idx[go]] = robot.clip(Q[idx[go]] + dq * robot.joint_scale)   # q̃ step → q
     return Q, res
 
 
@@ -124,7 +124,7 @@ def starts(robot: Robot, q: np.ndarray, null_space: np.ndarray,
     """Start configurations: q, self-motions of q, random configurations."""
     out = [q]
     for k in range(null_space.shape[1]):
-        v = null_space[:, k]
+        v = null_space[:, k] * robot.joint_scale
         for t in (0.05, 0.5, 1.5):
             out.extend([q + t * v, q - t * v])
     rng = np.random.default_rng(settings.seed)

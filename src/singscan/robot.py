@@ -8,9 +8,14 @@ Conventions, used everywhere in singscan:
 * The task Jacobian is the frame Jacobian in ``LOCAL_WORLD_ALIGNED``
   (rows ``x y z wx wy wz``: linear velocity of the frame origin, then angular
   velocity, both in world axes), restricted to the task rows, with the linear
-  rows divided by ``length_scale`` (m/rad) so that the matrix is unit-free:
-  a robot in millimetres has the same scaled Jacobian as the same robot in
-  metres, and ranks, condition numbers and tolerances do not depend on units.
+  rows divided by ``length_scale`` L (length units per radian) and the
+  prismatic columns multiplied by L, so that the matrix is unit-free: it is
+  the Jacobian of ``x/L`` with respect to the unit-free joint coordinates
+  ``q̃ = q / joint_scale`` (``joint_scale`` = L for prismatic joints, 1 for
+  revolute ones).  A robot in millimetres has the same scaled Jacobian as the
+  same robot in metres, and ranks, condition numbers and tolerances do not
+  depend on units.  Null-space vectors are in ``q̃``; a step ``v`` in them is
+  ``joint_scale · v`` in ``q``.
 """
 
 from __future__ import annotations
@@ -82,6 +87,8 @@ class Robot:
         # Row weights turn the physical Jacobian into the unit-free one.
         self.row_scale = np.array(
             [1.0 / self.length_scale if r < 3 else 1.0 for r in self.rows])
+        # Prismatic joints move in units of L: their columns become unit-free too.
+        self.joint_scale = np.where(self.prismatic, self.length_scale, 1.0)
 
     # -- sizes ------------------------------------------------------------
     @property
@@ -145,7 +152,7 @@ class Robot:
         J6 = pin.computeFrameJacobian(self.model, self.data, self.to_pinocchio(q),
                                       self.frame_id, pin.LOCAL_WORLD_ALIGNED)
         J = J6[np.ix_(self.rows, self.idx_v)]
-        return J * self.row_scale[:, None] if scaled else J
+        return J * self.row_scale[:, None] * self.joint_scale[None, :] if scaled else J
 
     def task_error(self, q: np.ndarray, target: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
         """Unit-free task-space error ``target ⊖ f(q)`` and the scaled Jacobian.
@@ -162,7 +169,8 @@ class Robot:
         e6 = np.concatenate([target.translation - M.translation,
                              pin.log3(target.rotation @ M.rotation.T)])
         return (e6[self.rows] * self.row_scale,
-                J6[np.ix_(self.rows, self.idx_v)] * self.row_scale[:, None])
+                J6[np.ix_(self.rows, self.idx_v)] * self.row_scale[:, None]
+                * self.joint_scale[None, :])
 
     def displaced(self, pose: pin.SE3, u: np.ndarray) -> pin.SE3:
         """The pose ``pose ⊕ u`` for a unit-free task displacement ``u`` (task rows)."""
