@@ -147,5 +147,5 @@ def test_generic_rank_function_takes_maximum():
         return np.diag([1.0, float(q[0])])
 
     seq = iter([[0.0], [0.0], [1.0], [0.0]])
-    assert metrics.generic_rank(jac, 1, lambda k: [next(seq) for _ in range(k)], samples=4) == 2
+    assert metrics.generic_rank(jac, lambda k: [next(seq) for _ in range(k)], samples=4) == 2
     assert len(calls) == 4

@@ -11,7 +11,7 @@ import numpy as np
 from . import metrics
 from .classify import Classification, classify
 from .euler import DEFAULT_GIMBAL_TOL, EulerReport, check_convention, euler_report
-from .exceptions import OptionError
+from .exceptions import OptionError, RobotSpecError
 from .reach import ProbeSettings
 from .robot import Robot
 
@@ -49,8 +49,12 @@ def generic_rank(robot: Robot, tol: float = metrics.DEFAULT_TOL) -> int:
     key = ("generic_rank", tuple(robot.rows), tol)
     if key not in robot.cache:
         rng = np.random.default_rng(12345)
-        robot.cache[key] = metrics.generic_rank(
-            robot.jacobian, robot.n, lambda k: robot.sample(rng, k), tol)
+        rank = metrics.generic_rank(robot.jacobian, lambda k: robot.sample(rng, k), tol)
+        if rank == 0:
+            raise RobotSpecError(f"{robot.name}: the joints {', '.join(robot.joints)} never move "
+                                 f"the task rows {' '.join(robot.task)} of frame {robot.frame} "
+                                 "(generic rank 0): choose another task, frame or joints")
+        robot.cache[key] = rank
     return robot.cache[key]
 
 
@@ -82,6 +86,7 @@ class Analysis:
     damped_norm: float
     position: np.ndarray
     settings: Settings
+    outside_limits: bool = False        # q is outside the joint limits
 
     @property
     def singular(self) -> bool:
@@ -132,6 +137,7 @@ class Analysis:
             "settings": {"tol": self.settings.tol, "kappa": self.settings.kappa,
                          "euler": self.settings.euler, "gimbal_tol": self.settings.gimbal_tol},
             "flags": self.flags,
+            "outside_limits": self.outside_limits,
         }
 
 
@@ -158,4 +164,5 @@ def analyze(robot: Robot, q, settings: Settings | None = None) -> Analysis:
         pinv_truncated_norm=1.0 / s[rank - 1] if rank > 0 else math.inf,
         ill_conditioned=not kappa <= settings.kappa,
         damping=lam, damped_norm=metrics.damped_norm(s[:rg], lam),
-        position=M.translation.copy(), settings=settings)
+        position=M.translation.copy(), settings=settings,
+        outside_limits=bool(np.any(q < robot.limits[:, 0]) or np.any(q > robot.limits[:, 1])))

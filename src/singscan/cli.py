@@ -197,6 +197,9 @@ def sweep(robot: Optional[str] = RobotArg,
     n_workers = resolve_workers(workers)
     if out_file is not None and not out_file.endswith((".npz", ".csv")):
         raise OptionError(f"--out must end in .npz or .csv, got {out_file!r}")
+    if out_file is not None and not Path(out_file).resolve().parent.is_dir():
+        raise OptionError(f"cannot write {out_file}: directory {Path(out_file).parent} "
+                          "does not exist")
     if plot_file is not None:
         from . import plot
         plot.require_matplotlib()
@@ -290,6 +293,8 @@ def plot_command(
         axes = None
         if joints is not None:
             names = [j for j in re.split(r"[,\s]+", joints) if j]
+            if len(set(names)) != len(names):
+                raise OptionError(f"--joints: {', '.join(names)} names a joint twice")
             unknown = [n for n in names if n not in r.joints]
             if unknown:
                 raise OptionError(f"--joints: {', '.join(unknown)} is not a moving joint of "

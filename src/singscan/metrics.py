@@ -83,7 +83,7 @@ def damped_norm(s: np.ndarray, lam: float) -> float:
     return float(np.max(s / (s * s + lam * lam)))
 
 
-def generic_rank(jacobian, n: int, sampler, tol: float = DEFAULT_TOL,
+def generic_rank(jacobian, sampler, tol: float = DEFAULT_TOL,
                  samples: int = GENERIC_RANK_SAMPLES) -> int:
     """Generic rank: the maximum numerical rank over ``samples`` random configurations.
 

@@ -264,7 +264,7 @@ def _checked_parameters(line: _Line, step: float) -> np.ndarray:
     counts = [max(1, math.ceil(d / step)) for d in line.seg_len]
     total = sum(counts) + 1
     if total > MAX_CHECKED_POINTS:
-        raise OptionError(f"--step {step:g} would check {total} points along the path "
+        raise OptionError(f"--step {step:g} would check {total:.3g} points along the path "
                           f"(more than {MAX_CHECKED_POINTS}); use a larger --step")
     parts = [np.zeros(1)] + [i + np.arange(1, n + 1) / n for i, n in enumerate(counts)]
     return np.concatenate(parts)

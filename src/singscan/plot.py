@@ -135,7 +135,7 @@ def load_arrays(path: str | Path) -> dict[str, np.ndarray]:
     try:
         with np.load(p, allow_pickle=False) as f:
             data = {k: f[k] for k in f.files}
-    except (OSError, ValueError, zipfile.BadZipFile):
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
         # numpy's own message for a non-zip file talks about pickles: not helpful.
         raise OptionError(f"--from: {path} is not a readable .npz file") from None
     if str(data.get("schema", "")) != SAMPLES_SCHEMA:

@@ -56,6 +56,12 @@ def vec(v: Iterable[float], digits: int = 3) -> str:
     return "[" + ", ".join(fmt(0.0 if abs(x) < 5e-13 else x, digits) for x in v) + "]"
 
 
+def _q_vec(q: np.ndarray, robot: Robot, deg: bool) -> str:
+    if deg:
+        q = np.where(robot.prismatic, q, np.degrees(q))
+    return vec(q, 4)
+
+
 def _q_text(robot: Robot, q: np.ndarray, deg: bool) -> str:
     parts = []
     for k, name in enumerate(robot.joints):
@@ -91,6 +97,10 @@ def render_check(a: Analysis, console: Console, deg: bool = False) -> None:
     else:
         head.append(f"numerics: well conditioned (κ = {fmt(a.condition_number)} ≤ "
                     f"{a.settings.kappa:g})\n")
+    if a.outside_limits:
+        # The boundary test searches within the limits: say it when q is not.
+        head.append("q is OUTSIDE the joint limits: the boundary/interior verdict "
+                    "considers configurations within the limits only\n", style="bold yellow")
     r = a.robot
     title = f"{r.name} · frame {r.frame} · task {' '.join(r.task)}"
     head.rstrip()
@@ -108,14 +118,15 @@ def render_check(a: Analysis, console: Console, deg: bool = False) -> None:
     t.add_row("‖J⁺‖₂ truncated 1/σ_r", fmt(a.pinv_truncated_norm))
     t.add_row("DLS damping λ", f"{a.damping:.3g}  → damped norm {fmt(a.damped_norm)}")
     t.add_row(f"Euler {e.convention} (rad)", vec(e.angles, 4))
-    t.add_row("position (m)", vec(a.position, 4))
+    t.add_row("position", vec(a.position, 4))
     for k, u in enumerate(c.lost_directions):
         t.add_row("lost direction" + (f" {k + 1}" if len(c.lost_directions) > 1 else ""),
                   vec(u))
     for k in range(a.null_space.shape[1]):
         t.add_row("null space" + (f" {k + 1}" if a.null_space.shape[1] > 1 else ""),
                   vec(a.null_space[:, k]))
-    t.add_row("length scale", f"{r.length_scale:.4g} m/rad (linear rows divided by it)")
+    t.add_row("length scale L", f"{r.length_scale:.4g} length units per radian (linear rows "
+              "divided by L, prismatic columns multiplied by L)")
     console.print(t)
 
 
@@ -146,7 +157,7 @@ def render_info(robot: Robot, generic_rank: int, console: Console) -> None:
     console.print(t)
     console.print(f"frame [cyan]{robot.frame}[/]  task [cyan]{' '.join(robot.task)}[/]  "
                   f"generic rank [cyan]{generic_rank}[/]  length scale "
-                  f"[cyan]{robot.length_scale:.4g}[/] m/rad")
+                  f"[cyan]{robot.length_scale:.4g}[/] length units per radian")
     frames = [f.name for f in robot.model.frames]
     console.print(f"frames ({len(frames)}): " + ", ".join(frames))
 
@@ -193,7 +204,8 @@ def render_sweep(res: "SweepResult", console: Console, deg: bool = False) -> Non
     for k in keys:
         qt.add_column(k, justify="right")
     qt.add_row("σ_min", *[fmt(sm["sigma_min_quantiles"][k], 3) for k in keys])
-    qt.add_row("condition number", *[fmt(sm["condition_number_quantiles"][k], 3) for k in keys])
+    kq = sm["condition_number_quantiles"]
+    qt.add_row("condition number", *[fmt(math.inf if kq[k] is None else kq[k], 3) for k in keys])
     console.print(qt)
 
     ft = Table(title=f"singular families ({len(j['families'])}; "
@@ -209,7 +221,7 @@ def render_sweep(res: "SweepResult", console: Console, deg: bool = False) -> Non
                   if f["mixed"] else "")
         ft.add_row(f["label"], Text(kind + detail, style=CLASS_STYLE.get(kind, "")),
                    f"{f['count']:,}", f"{f['band_fraction']:.2%}",
-                   vec(np.degrees(f["example_q"]) if deg else f["example_q"], 3))
+                   _q_vec(np.array(f["example_q"]), r, deg))
     if not j["families"]:
         ft.add_row("none found", "", "", "", "")
     console.print(ft)
@@ -220,7 +232,7 @@ def render_sweep(res: "SweepResult", console: Console, deg: bool = False) -> Non
     wt.add_column("κ", justify="right")
     for w in j["worst"][:5]:
         kappa = w["condition_number"]
-        wt.add_row(vec(np.degrees(w["q"]) if deg else w["q"], 4), fmt(w["sigma_min"], 3),
+        wt.add_row(_q_vec(np.array(w["q"]), r, deg), fmt(w["sigma_min"], 3),
                    fmt(math.inf if kappa is None else kappa, 3))
     console.print(wt)
 
@@ -291,12 +303,6 @@ def _where(p: "PathPoint") -> str:
     if p.waypoint is not None:
         return f"waypoint {p.waypoint}"
     return f"segment {p.segment}, t = {p.t:.6f}"
-
-
-def _q_vec(q: np.ndarray, robot: Robot, deg: bool) -> str:
-    if deg:
-        q = np.where(robot.prismatic, q, np.degrees(q))
-    return vec(q, 4)
 
 
 def render_path(res: "PathResult", console: Console, deg: bool = False) -> None:

@@ -309,12 +309,14 @@ def _read_spec(path: Path) -> dict:
 
 
 def _float(value: Any, what: str) -> float:
+    if isinstance(value, bool):
+        raise RobotSpecError(f"{what} must be a number, got {value!r}")
     try:
         out = float(value)
     except (TypeError, ValueError):
         raise RobotSpecError(f"{what} must be a number, got {value!r}") from None
-    if not math.isfinite(out):
-        raise RobotSpecError(f"{what} must be finite, got {value!r}")
+    if not math.isfinite(out) or abs(out) > 1e12:
+        raise RobotSpecError(f"{what} must be a finite number of sensible size, got {value!r}")
     return out
 
 
@@ -365,7 +367,7 @@ def _resolve_task(task: Any, where: str) -> tuple[str, ...]:
         if task in TASKS:
             return TASKS[task]
         task = [t.strip() for t in task.split(",") if t.strip()]
-        if len(task) == 1:
+        if len(task) == 1 and task[0] not in ROW_NAMES:
             raise RobotSpecError(f"{where}: unknown task {task[0]!r} "
                                  f"(one of {', '.join(TASKS)}, or a list of rows)")
     if not isinstance(task, (list, tuple)) or not task:
@@ -417,6 +419,10 @@ def build_robot(model: pin.Model, *, name: str, source: str = "builtin",
     the first moving joint to the frame).
     """
     where = name
+    if frame is not None and not isinstance(frame, str):
+        raise RobotSpecError(f"{where}: frame must be a frame name, got {frame!r}")
+    if joints is not None and (isinstance(joints, str) or not isinstance(joints, (list, tuple))):
+        raise RobotSpecError(f"{where}: joints must be a list of joint names, got {joints!r}")
     frame_name = frame if frame is not None else model.frames[len(model.frames) - 1].name
     if not model.existFrame(frame_name):
         raise RobotSpecError(f"{where}: unknown frame {frame_name!r}")
@@ -469,11 +475,20 @@ def build_robot(model: pin.Model, *, name: str, source: str = "builtin",
         if length_scale <= 0:
             raise RobotSpecError(f"{where}: length_scale must be positive, got {length_scale}")
     q_ref = pin.neutral(model)
-    return Robot(name=name, model=model, frame=frame_name, frame_id=frame_id,
-                 joints=[model.names[j] for j in ids], joint_ids=list(ids),
-                 idx_q=np.array([m.idx_q for m in jm]), idx_v=np.array([m.idx_v for m in jm]),
-                 continuous=continuous, prismatic=prismatic, limits=lim, task=rows,
-                 length_scale=float(length_scale), q_ref=q_ref, source=source)
+    robot = Robot(name=name, model=model, frame=frame_name, frame_id=frame_id,
+                  joints=[model.names[j] for j in ids], joint_ids=list(ids),
+                  idx_q=np.array([m.idx_q for m in jm]), idx_v=np.array([m.idx_v for m in jm]),
+                  continuous=continuous, prismatic=prismatic, limits=lim, task=rows,
+                  length_scale=float(length_scale), q_ref=q_ref, source=source)
+    # A model can parse yet not evaluate (a zero joint axis, absurd sizes): say so now.
+    try:
+        J = robot.jacobian(robot.clip(np.zeros(robot.n)))
+    except Exception as exc:
+        raise RobotSpecError(f"{where}: the kinematics cannot be evaluated "
+                             f"({type(exc).__name__}: {exc})") from None
+    if not np.all(np.isfinite(J)):
+        raise RobotSpecError(f"{where}: the kinematics give non-finite Jacobians")
+    return robot
 
 
 def load_robot(source: str | Path | None = None, *, frame: str | None = None,

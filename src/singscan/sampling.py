@@ -66,6 +66,8 @@ def make_plan(limits: np.ndarray, method: str | None, samples: int | None,
         raise OptionError(f"unknown --method {method!r} (use {', '.join(METHODS)})")
     if samples is not None and (not isinstance(samples, int) or samples <= 0):
         raise OptionError(f"--samples must be a positive integer, got {samples!r}")
+    if not isinstance(seed, int) or seed < 0:
+        raise OptionError(f"--seed must be a non-negative integer, got {seed!r}")
     lower = tuple(float(x) for x in limits[:, 0])
     upper = tuple(float(x) for x in limits[:, 1])
     if method == "grid":
@@ -114,7 +116,9 @@ def _coverage(plan: Plan, index: int) -> np.ndarray:
     if plan.method == "grid":
         # Both endpoints of every range are on the grid (θ2 = 0 and ±π for the 2R).
         idx = np.unravel_index(np.arange(start, stop), plan.grid)
-        cols = [lo[j] + (hi[j] - lo[j]) * (idx[j] / (c - 1) if c > 1 else 0.5)
+        # One point on a joint: the middle of its range.
+        cols = [lo[j] + (hi[j] - lo[j]) * (idx[j] / (c - 1) if c > 1 else
+                                           np.full(stop - start, 0.5))
                 for j, c in enumerate(plan.grid)]
         return np.stack(cols, axis=1)
     if plan.method == "random":

@@ -141,9 +141,12 @@ def run_chunk(robot: Robot, plan: Plan, index: int, settings: Settings,
                    "manipulability": b.manipulability, "singular": singular,
                    "ill_conditioned": ill, "gimbal_lock": gimbal, "abs_det_T": det_t,
                    "position": b.position}
+    # Singular samples (σ ratio 0 up to rounding) are counted apart from the
+    # histograms: their σ_min is noise and their κ is ∞.
+    regular = ~singular
     return ChunkResult(index, len(Q), int(singular.sum()), int(ill.sum()), int(gimbal.sum()),
-                       int(in_band.sum()), _hist(ratio), _hist(b.sigma_min), worst, refined,
-                       samples)
+                       int(in_band.sum()), _hist(ratio[regular]), _hist(b.sigma_min[regular]),
+                       worst, refined, samples)
 
 
 # -- parallel workers -------------------------------------------------------------
@@ -212,17 +215,23 @@ class SweepResult:
 
     def quantiles(self, hist: np.ndarray,
                   probs=(0.0, 0.01, 0.05, 0.5, 0.95, 0.99, 1.0)) -> dict:
-        """Quantiles from a log10 histogram (bin resolution 0.01 decades)."""
-        total = hist.sum()
-        out = {}
+        """Quantiles of a measure from its log10 histogram (0.01-decade bins) over
+        the regular samples, with the singular samples as a mass at 0."""
+        zeros = self.samples - self.counts["regular"]
+        total = int(hist.sum()) + zeros
+        names = [{0.0: "min", 1.0: "max"}.get(p, f"p{int(round(p * 100))}") for p in probs]
         if total == 0:
-            return {f"q{int(p * 100)}": None for p in probs}
-        cdf = np.cumsum(hist) / total
+            return {name: None for name in names}
+        cdf = (zeros + np.cumsum(hist)) / total
         centers = 0.5 * (HIST_EDGES[:-1] + HIST_EDGES[1:])
-        for p in probs:
-            k = int(np.searchsorted(cdf, max(p, 1e-12)))
-            k = min(k, len(centers) - 1)
-            out[{0.0: "min", 1.0: "max"}.get(p, f"p{int(round(p * 100))}")] = 10.0 ** centers[k]
+        out: dict = {}
+        for name, p in zip(names, probs):
+            rank = max(p, 1e-12)
+            if zeros and rank <= zeros / total:
+                out[name] = 0.0
+                continue
+            k = min(int(np.searchsorted(cdf, rank)), len(centers) - 1)
+            out[name] = float(10.0 ** centers[k])
         return out
 
     def to_json(self) -> dict[str, Any]:
@@ -255,6 +264,7 @@ class SweepResult:
                 "sigma_ratio_quantiles": ratio_q,
                 "sigma_min_quantiles": self.quantiles(self.hist_smin),
                 # κ = 1/ratio: its p-quantile is the (1-p)-quantile of the ratio.
+                # (null where the quantile falls among the singular samples: κ = ∞).
                 "condition_number_quantiles": {
                     k: (1.0 / ratio_q[m] if ratio_q[m] else None)
                     for k, m in zip(ratio_q, reversed(list(ratio_q)))},
@@ -418,9 +428,9 @@ def aggregate(robot: Robot, plan: Plan, settings: Settings, sweep: SweepSettings
     for f in families:
         for m, kind in zip(f.members, f.classes):
             if m.singular_sample:
-                # Singular members are classified (or inherit) boundary/interior;
-                # "regular" cannot occur for a rank-deficient sample.
-                counts[kind if kind in counts else "interior"] += m.weight
+                # A member whose SVD in classify_families finds it regular (a rank
+                # disagreement right at the tolerance) counts as regular.
+                counts[kind] += m.weight
     per_sample = None
     if acc.per_sample:
         per_sample = {k: np.concatenate([c[k] for c in acc.per_sample])
