@@ -169,9 +169,9 @@ def test_ur5_wrist_singularity(ur5, base):
 def test_ur5_elbow_singularity(ur5, base, kind):
     """elbow = 0: upper arm and forearm aligned (rank 5).  The UR5 wrist is not
     spherical, so whether the pose is on the SE(3) workspace boundary depends on the
-    other joints: at (b) another IK branch reaches both sides of the lost direction
-    (checked here with an independent IK); at (a) none does (checked offline with
-    200 independent IK starts, residual stays at epsilon)."""
+    other joints: at (b) another IK branch reaches both sides of the lost direction;
+    at (a) the independent IK reaches one side and, from 80 random starts, never the
+    other (evidence, not proof: a search that fails proves nothing by itself)."""
     q = with_joint(base, 2, 0.0)
     a = analyze(ur5, q)
     assert a.rank == 5 and a.singular
@@ -179,6 +179,11 @@ def test_ur5_elbow_singularity(ur5, base, kind):
     assert a.classification.kind == kind
     if kind == "interior":
         _assert_both_sides_reachable(ur5, q, u)
+    else:
+        x = ur5.placement(q)
+        reached = [ik_reaches(ur5, displaced_pose(ur5, x, sign * u, 2e-3), seed=3, starts=80)
+                   for sign in (1, -1)]
+        assert sorted(reached) == [False, True]
 
 
 def _ur5_shoulder_offset(ur5):

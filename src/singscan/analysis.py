@@ -46,7 +46,8 @@ class Settings:
 
 def generic_rank(robot: Robot, tol: float = metrics.DEFAULT_TOL) -> int:
     """The robot's generic rank for its task, estimated once and cached on the robot."""
-    key = ("generic_rank", tuple(robot.rows), tol)
+    # The held joints (q_ref) can change the rank the moving ones reach.
+    key = ("generic_rank", tuple(robot.rows), tol, robot.q_ref.tobytes())
     if key not in robot.cache:
         rng = np.random.default_rng(12345)
         rank = metrics.generic_rank(robot.jacobian, lambda k: robot.sample(rng, k), tol)

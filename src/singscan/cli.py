@@ -32,7 +32,7 @@ out = Console()
 err = Console(stderr=True)
 
 #: Options that take several values: `--q -1.57 0.3 0` is rewritten to `--q=-1.57,0.3,0`.
-MULTI_VALUE = ("--q", "--grid", "--joints", "--limits")
+MULTI_VALUE = ("--q", "--grid", "--joints")
 FAIL_ON = ("singular", "ill-conditioned", "gimbal-lock")
 _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|nan)$", re.I)
 
@@ -101,9 +101,35 @@ def parse_fail_on(text: Optional[str]) -> set[str]:
     return items
 
 
+def parse_count(text: str, what: str) -> int:
+    """A positive integer option value (``1e6`` is accepted when it is whole)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise OptionError(f"{what} must be a positive integer, got {text!r}") from None
+    if not math.isfinite(value) or value != int(value) or value <= 0:
+        raise OptionError(f"{what} must be a positive integer, got {text!r}")
+    return int(value)
+
+
+def split_names(text: str) -> list[str]:
+    """Names given space- or comma-separated (``--joints A B`` arrives as ``A,B``)."""
+    return [t for t in re.split(r"[,\s]+", text.strip()) if t]
+
+
+def parse_grid(text: Optional[str]) -> Optional[list[int]]:
+    """``--grid``: one positive integer, or one per joint."""
+    if text is None:
+        return None
+    counts = [parse_count(t, "--grid") for t in split_names(text)]
+    if not counts:
+        raise OptionError("--grid needs at least one value")
+    return counts
+
+
 def robot_from_options(robot: Optional[str], frame: Optional[str], task: Optional[str],
                        joints: Optional[str], length_scale: Optional[float]) -> Robot:
-    names = [j for j in re.split(r"[,\s]+", joints) if j] if joints else None
+    names = split_names(joints) if joints else None
     return load_robot(robot, frame=frame, task=task, joints=names, length_scale=length_scale)
 
 
@@ -190,10 +216,7 @@ def sweep(robot: Optional[str] = RobotArg,
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     conditions = parse_fail_on(fail_on)
     n_samples = parse_count(samples, "--samples") if samples is not None else None
-    counts = [parse_count(t, "--grid") for t in re.split(r"[,\s]+", grid.strip()) if t] \
-        if grid is not None else None
-    if counts is not None and not counts:
-        raise OptionError("--grid needs at least one value")
+    counts = parse_grid(grid)
     n_workers = resolve_workers(workers)
     if out_file is not None and not out_file.endswith((".npz", ".csv")):
         raise OptionError(f"--out must end in .npz or .csv, got {out_file!r}")
@@ -292,7 +315,7 @@ def plot_command(
         base = r.clip(np.array(parse_q(q, r, deg)) if q is not None else np.zeros(r.n))
         axes = None
         if joints is not None:
-            names = [j for j in re.split(r"[,\s]+", joints) if j]
+            names = split_names(joints)
             if len(set(names)) != len(names):
                 raise OptionError(f"--joints: {', '.join(names)} names a joint twice")
             unknown = [n for n in names if n not in r.joints]
@@ -304,10 +327,7 @@ def plot_command(
         plot.resolve_kind(kind, [r.joints[a] for a in axes] if axes else r.joints,
                           r.name)     # before sweeping: fail fast
         n_samples = parse_count(samples, "--samples") if samples is not None else None
-        counts = [parse_count(t, "--grid") for t in re.split(r"[,\s]+", grid.strip()) if t] \
-            if grid is not None else None
-        if counts is not None and not counts:
-            raise OptionError("--grid needs at least one value")
+        counts = parse_grid(grid)
         swept_n = len(axes) if axes else r.n
         if counts is None and n_samples is None:
             counts, n_samples = ([plot.DEFAULT_GRID], None) if swept_n <= 2 \
@@ -326,17 +346,6 @@ def plot_command(
     print(f"wrote {target} ({plot.describe(fig)})")
     if partial:
         raise typer.Exit(130)
-
-
-def parse_count(text: str, what: str) -> int:
-    """A positive integer option value (``1e6`` is accepted when it is whole)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise OptionError(f"{what} must be a positive integer, got {text!r}") from None
-    if not math.isfinite(value) or value != int(value) or value <= 0:
-        raise OptionError(f"{what} must be a positive integer, got {text!r}")
-    return int(value)
 
 
 @app.command()

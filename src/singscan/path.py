@@ -66,7 +66,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from .analysis import Analysis, Settings, analyze, finite, generic_rank
-from .euler import euler_report
+from .euler import abs_det_T, euler_report
 from .exceptions import OptionError, TrajectoryError
 from .jacobian import jacobians
 from .robot import Robot
@@ -325,8 +325,7 @@ def _sample(robot: Robot, line: _Line, S: np.ndarray, rg: int, settings: Setting
         smin[start:stop] = sv[:, rg - 1] if rg > 0 else 0.0
         if square:
             det[start:stop] = np.linalg.det(J)
-        gim[start:stop] = [abs(euler_report(r, settings.euler, settings.gimbal_tol).det_T)
-                           for r in R]
+        gim[start:stop] = abs_det_T(settings.euler, R)
         # Differences with the previous point, across the chunk boundary too.
         if prev is not None:
             J, R = np.concatenate([prev[0][None], J]), np.concatenate([prev[1][None], R])

@@ -50,7 +50,8 @@ def make_plan(limits: np.ndarray, method: str | None, samples: int | None,
     Default method: grid for ≤ 3 joints, sobol otherwise.  Grid size: ``grid``
     points per joint (one value for all or one per joint), or the per-joint
     count that gives about ``samples`` points; default 101 per joint for grids
-    (4 joints or more: 10⁵ samples).  With ``axes``, only those joints are
+    of up to 3 joints, 10 per joint beyond (10⁶ points for 6 joints); default
+    10⁵ samples for random and Sobol.  With ``axes``, only those joints are
     covered and the others are held at ``base`` (default: 0 clipped to the limits).
     """
     if axes is not None:

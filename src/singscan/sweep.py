@@ -33,7 +33,9 @@ from .analysis import Settings, finite, generic_rank
 from .classify import classify
 from .euler import abs_det_T
 from .exceptions import OptionError
-from .families import Family, Refined, group, normal_magnitudes, refine, spread, value_text
+from .families import (VALUE_TOL, Family, Refined, group, normal_magnitudes, refine, spread,
+                       value_text)
+from .metrics import numerical_rank
 from .jacobian import evaluate, prepare
 from .robot import Robot, load_robot
 from .sampling import Plan, chunk
@@ -162,7 +164,7 @@ def _worker_init(load_args: dict | None, q_ref: np.ndarray | None, settings: Set
     # Spawned: rebuild the robot (Pinocchio models are cheap to load).
     robot = load_robot(**load_args)
     robot.q_ref = q_ref
-    robot.cache[("generic_rank", tuple(robot.rows), settings.tol)] = rg
+    robot.cache[("generic_rank", tuple(robot.rows), settings.tol, robot.q_ref.tobytes())] = rg
     _WORKER.update(robot=robot, settings=settings, sweep=sweep, plan=plan, rg=rg)
 
 
@@ -319,7 +321,7 @@ def classify_families(robot: Robot, families: list[Family], rg: int, settings: S
         for i in picks:
             q = Q[i]
             U, s, Vt = np.linalg.svd(robot.jacobian(q))
-            rank = int(np.sum(s > settings.tol * s[0]))
+            rank = numerical_rank(s, settings.tol)
             kinds.append(classify(robot, q, U, Vt, rank, rg, settings.probe).kind
                          if rank < rg else "regular")
         done += len(picks)
@@ -332,7 +334,7 @@ def classify_families(robot: Robot, families: list[Family], rg: int, settings: S
         for x in f.fixed:
             vals = Q[:, x["index"]]
             x["value"] = _circular_mean(vals) if x["periodic"] else float(np.mean(vals))
-            if x["periodic"] and abs(abs(x["value"]) - math.pi) < 0.02:
+            if x["periodic"] and abs(abs(x["value"]) - math.pi) < VALUE_TOL:
                 x["value"] = math.pi
     return done
 
