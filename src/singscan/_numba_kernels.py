@@ -198,6 +198,17 @@ def _block_kinematics(Q, start, nb, CR, Cp, kinds, cols, tipR, tipp, rowpos, L,
 
 
 @_jit
+def _store_pose(R, p, L, start, nb, Rout, pout):
+    """Copy a block's lane arrays out: rotations and positions (back to metres)."""
+    for ln in range(nb):
+        k = start + ln
+        for r in range(3):
+            pout[k, r] = p[r, ln] * L
+            for c in range(3):
+                Rout[k, r, c] = R[3 * r + c, ln]
+
+
+@_jit
 def chain_jacobians(Q, CR, Cp, kinds, cols, tipR, tipp, rowpos, L, Jout, Rout, pout):
     """Jacobians ``(N, m, n)``, rotations and positions (metres) of the rows of ``Q``."""
     N, n = Q.shape
@@ -216,12 +227,9 @@ def chain_jacobians(Q, CR, Cp, kinds, cols, tipR, tipp, rowpos, L, Jout, Rout, p
         nb = min(B, N - start)
         _block_kinematics(Q, start, nb, CR, Cp, kinds, cols, tipR, tipp, rowpos, L,
                           SN, CS, R, T, p, Z, Og, J)
+        _store_pose(R, p, L, start, nb, Rout, pout)
         for ln in range(nb):
             k = start + ln
-            for r in range(3):
-                pout[k, r] = p[r, ln] * L
-                for c in range(3):
-                    Rout[k, r, c] = R[3 * r + c, ln]
             for r in range(m):
                 for c in range(n):
                     Jout[k, r, c] = J[r * n + c, ln]
@@ -381,12 +389,7 @@ def _chain_evaluate(Q, CR, Cp, kinds, cols, tipR, tipp, rowpos, L, m, rg, tol, t
         nb = min(B, N - start)
         _block_kinematics(Q, start, nb, CR, Cp, kinds, cols, tipR, tipp, rowpos, L,
                           SN, CS, R, T, p, Z, Og, J)
-        for ln in range(nb):
-            j = start + ln
-            for r in range(3):
-                pout[j, r] = p[r, ln] * L
-                for c in range(3):
-                    Rout[j, r, c] = R[3 * r + c, ln]
+        _store_pose(R, p, L, start, nb, Rout, pout)
         _block_measures(J, m, n, nb, rg, tol, A, tri, X, D, lam, smax, smin, manip, rank,
                         ok, start)
 
