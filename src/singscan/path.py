@@ -68,7 +68,7 @@ import numpy as np
 from .analysis import Analysis, Settings, analyze, finite, generic_rank
 from .euler import abs_det_T, euler_report
 from .exceptions import OptionError, TrajectoryError
-from .jacobian import jacobians
+from .jacobian import fast_measures, jacobians
 from .robot import Robot
 from .trajectory import Trajectory
 
@@ -320,9 +320,8 @@ def _sample(robot: Robot, line: _Line, S: np.ndarray, rg: int, settings: Setting
     for start in range(0, M, CHUNK):
         stop = min(M, start + CHUNK)
         J, R = _jacobians_and_rotations(robot, line.q_many(S[start:stop]))
-        sv = np.linalg.svd(J, compute_uv=False)
-        smax[start:stop] = sv[:, 0]
-        smin[start:stop] = sv[:, rg - 1] if rg > 0 else 0.0
+        # σ_1 and σ_{r_g} through the Gram screen (the full SVD only where needed).
+        smax[start:stop], smin[start:stop], _, _ = fast_measures(J, rg, settings.tol)
         if square:
             det[start:stop] = np.linalg.det(J)
         gim[start:stop] = abs_det_T(settings.euler, R)
