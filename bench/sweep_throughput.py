@@ -48,7 +48,7 @@ TOL = 1e-6
 
 
 def peak_rss_mb() -> float:
-    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0   # Linux: KiB
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # Linux: KiB
 
 
 def baseline(robot, Q: np.ndarray, rg: int) -> tuple[np.ndarray, ...]:
@@ -72,13 +72,13 @@ def throughput(name: str, samples: int, repeat: int, backends: list[str]) -> dic
     robot = load_robot(ROBOTS[name])
     rg = min(robot.m, robot.n)
     Q = robot.sample(np.random.default_rng(2024), samples)
-    nbase = min(samples, 40_000)            # the baseline is slow: time it on fewer rows
-    for b in backends:                      # warm-up (numba: load or compile, kernel build)
+    nbase = min(samples, 40_000)  # the baseline is slow: time it on fewer rows
+    for b in backends:  # warm-up (numba: load or compile, kernel build)
         jac.set_backend(b)
         jac.evaluate(robot, Q[:2000], rg, TOL)
     best = {k: float("inf") for k in ["baseline"] + backends}
     results = {}
-    for _ in range(repeat):                 # interleaved rounds: noise hits everyone alike
+    for _ in range(repeat):  # interleaved rounds: noise hits everyone alike
         dt, ref = timed(lambda: baseline(robot, Q[:nbase], rg))
         best["baseline"] = min(best["baseline"], dt / nbase)
         for b in backends:
@@ -97,9 +97,14 @@ def throughput(name: str, samples: int, repeat: int, backends: list[str]) -> dic
             "rank_mismatches": int(np.sum(out.rank[:nbase] != rank)),
             "singular": int(np.sum(out.rank < rg)),
         }
-    return {"robot": name, "shape": f"{robot.m}x{robot.n}", "samples": samples,
-            "baseline_samples": nbase,
-            "rate": {k: 1.0 / v for k, v in best.items()}, "accuracy": accuracy}
+    return {
+        "robot": name,
+        "shape": f"{robot.m}x{robot.n}",
+        "samples": samples,
+        "baseline_samples": nbase,
+        "rate": {k: 1.0 / v for k, v in best.items()},
+        "accuracy": accuracy,
+    }
 
 
 def vm_hwm_mb() -> float:
@@ -120,8 +125,9 @@ def big_child(name: str, total: int, chunk: int, backend: str) -> None:
     robot = load_robot(ROBOTS[name])
     rg = min(robot.m, robot.n)
     lo, hi = robot.limits[:, 0], robot.limits[:, 1]
-    t_warm, _ = timed(lambda: jac.evaluate(robot, robot.sample(np.random.default_rng(0), 256),
-                                           rg, TOL))     # numba: load the cached machine code
+    t_warm, _ = timed(
+        lambda: jac.evaluate(robot, robot.sample(np.random.default_rng(0), 256), rg, TOL)
+    )  # numba: load the cached machine code
     rss0 = peak_rss_mb()
     seq = np.random.SeedSequence(7)
     count = singular = 0
@@ -138,11 +144,24 @@ def big_child(name: str, total: int, chunk: int, backend: str) -> None:
         for edge in below:
             below[edge] += int(np.count_nonzero(ratio < edge))
     elapsed = time.perf_counter() - t0
-    print(json.dumps({"robot": name, "backend": backend, "samples": count, "chunk": chunk,
-                      "seconds": elapsed, "rate": count / elapsed, "warmup_seconds": t_warm,
-                      "singular": singular, "below": {f"{e:g}": v for e, v in below.items()},
-                      "rss_before_mb": rss0, "peak_rss_mb": peak_rss_mb(),
-                      "vm_hwm_mb": vm_hwm_mb()}))
+    print(
+        json.dumps(
+            {
+                "robot": name,
+                "backend": backend,
+                "samples": count,
+                "chunk": chunk,
+                "seconds": elapsed,
+                "rate": count / elapsed,
+                "warmup_seconds": t_warm,
+                "singular": singular,
+                "below": {f"{e:g}": v for e, v in below.items()},
+                "rss_before_mb": rss0,
+                "peak_rss_mb": peak_rss_mb(),
+                "vm_hwm_mb": vm_hwm_mb(),
+            }
+        )
+    )
 
 
 def run_big(name: str, total: int, chunk: int, backend: str) -> dict:
@@ -155,13 +174,24 @@ def sweep_child(samples: int, workers: int) -> None:
     """Child process: one end-to-end ``run_sweep`` of the UR5; rate and memory."""
     from singscan.sampling import make_plan
     from singscan.sweep import run_sweep
+
     robot = load_robot(ROBOTS["ur5"])
     plan = make_plan(robot.limits, "sobol", samples, None, 1)
     dt, res = timed(lambda: run_sweep(robot, plan, workers=workers))
     children = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
-    print(json.dumps({"workers": workers, "samples": samples, "seconds": dt,
-                      "rate": samples / dt, "families": [f.label(robot) for f in res.families],
-                      "peak_rss_mb": vm_hwm_mb(), "worker_peak_rss_mb": children}))
+    print(
+        json.dumps(
+            {
+                "workers": workers,
+                "samples": samples,
+                "seconds": dt,
+                "rate": samples / dt,
+                "families": [f.label(robot) for f in res.families],
+                "peak_rss_mb": vm_hwm_mb(),
+                "worker_peak_rss_mb": children,
+            }
+        )
+    )
 
 
 def sweep_rates(samples: int) -> list[dict]:
@@ -204,10 +234,12 @@ def main() -> None:
     bigs = [run_big("ur5", big, args.chunk, b) for b in backends]
     if have_numba and jac.numba_kernels() is None:
         backends.remove("numba")
-    print(f"singscan evaluate throughput  (python {sys.version.split()[0]}, numpy "
-          f"{np.__version__}, pinocchio {pin.__version__}, "
-          f"numba {'yes' if have_numba else 'not installed'}, cpus {os.cpu_count()}, "
-          f"OPENBLAS_CORETYPE={os.environ.get('OPENBLAS_CORETYPE', '-')})")
+    print(
+        f"singscan evaluate throughput  (python {sys.version.split()[0]}, numpy "
+        f"{np.__version__}, pinocchio {pin.__version__}, "
+        f"numba {'yes' if have_numba else 'not installed'}, cpus {os.cpu_count()}, "
+        f"OPENBLAS_CORETYPE={os.environ.get('OPENBLAS_CORETYPE', '-')})"
+    )
     print("rates in configurations/s, best of interleaved rounds; ratio = evaluate / baseline\n")
     head = f"{'robot':6} {'J':4} {'baseline':>10}"
     for b in backends:
@@ -221,8 +253,10 @@ def main() -> None:
         for b in backends:
             line += f" {r['rate'][b]:10,.0f} {r['rate'][b] / r['rate']['baseline']:5.1f}x"
         print(line, flush=True)
-    print("\ntargets (single process): evaluate ≥ 3× the baseline of the same run, "
-          "≥ 500,000 configs/s on the UR5:")
+    print(
+        "\ntargets (single process): evaluate ≥ 3× the baseline of the same run, "
+        "≥ 500,000 configs/s on the UR5:"
+    )
     for r in reports:
         for b in backends:
             ratio = r["rate"][b] / r["rate"]["baseline"]
@@ -234,31 +268,44 @@ def main() -> None:
     print("\naccuracy of evaluate vs the baseline SVD (same configurations):")
     for r in reports:
         for b, a in r["accuracy"].items():
-            print(f"  {r['robot']:6} {b:6} max rel err σ_min {a['sigma_min_rel']:.1e}  "
-                  f"σ_max {a['sigma_max_rel']:.1e}  manipulability {a['manip_rel']:.1e}  "
-                  f"rank mismatches {a['rank_mismatches']} / {r['baseline_samples']}")
-    print(f"\nchunked evaluation of {big:.0e} UR5 samples (chunks of {args.chunk}, "
-          "random configurations generated per chunk, counters only), one child process "
-          "per backend (ru_maxrss; VmHWM in brackets):")
+            print(
+                f"  {r['robot']:6} {b:6} max rel err σ_min {a['sigma_min_rel']:.1e}  "
+                f"σ_max {a['sigma_max_rel']:.1e}  manipulability {a['manip_rel']:.1e}  "
+                f"rank mismatches {a['rank_mismatches']} / {r['baseline_samples']}"
+            )
+    print(
+        f"\nchunked evaluation of {big:.0e} UR5 samples (chunks of {args.chunk}, "
+        "random configurations generated per chunk, counters only), one child process "
+        "per backend (ru_maxrss; VmHWM in brackets):"
+    )
     for res in bigs:
-        print(f"  {res['backend']:6} {res['rate']:10,.0f} configs/s  {res['seconds']:6.1f} s  "
-              f"peak RSS {res['peak_rss_mb']:6.1f} MB [{res['vm_hwm_mb']:.1f}] "
-              f"(before the loop {res['rss_before_mb']:.1f} MB)  singular {res['singular']}  "
-              f"σ ratio < 1e-2 / 1e-4 / 1e-6: "
-              + " / ".join(str(v) for v in res["below"].values()), flush=True)
+        print(
+            f"  {res['backend']:6} {res['rate']:10,.0f} configs/s  {res['seconds']:6.1f} s  "
+            f"peak RSS {res['peak_rss_mb']:6.1f} MB [{res['vm_hwm_mb']:.1f}] "
+            f"(before the loop {res['rss_before_mb']:.1f} MB)  singular {res['singular']}  "
+            f"σ ratio < 1e-2 / 1e-4 / 1e-6: " + " / ".join(str(v) for v in res["below"].values()),
+            flush=True,
+        )
         if res["peak_rss_mb"] >= 500:
             print("  !! peak RSS above the 500 MB budget")
     if not args.no_sweep:
         n_sweep = 10**6 if args.quick else 10**7
-        print(f"\nsingscan.sweep.run_sweep, UR5, {n_sweep:.0e} Sobol samples (end to end: "
-              "sampling, evaluate, refinement, families, classification; default backend; "
-              "one fresh process per run):")
+        print(
+            f"\nsingscan.sweep.run_sweep, UR5, {n_sweep:.0e} Sobol samples (end to end: "
+            "sampling, evaluate, refinement, families, classification; default backend; "
+            "one fresh process per run):"
+        )
         for row in sweep_rates(n_sweep):
-            print(f"  workers {row['workers']}: {row['rate']:10,.0f} samples/s "
-                  f"({row['seconds']:.1f} s)  peak RSS {row['peak_rss_mb']:.0f} MB"
-                  + (f", each worker ≤ {row['worker_peak_rss_mb']:.0f} MB"
-                     if row["workers"] > 1 else "")
-                  + f"  families: {'; '.join(row['families'])}")
+            print(
+                f"  workers {row['workers']}: {row['rate']:10,.0f} samples/s "
+                f"({row['seconds']:.1f} s)  peak RSS {row['peak_rss_mb']:.0f} MB"
+                + (
+                    f", each worker ≤ {row['worker_peak_rss_mb']:.0f} MB"
+                    if row["workers"] > 1
+                    else ""
+                )
+                + f"  families: {'; '.join(row['families'])}"
+            )
             if row["peak_rss_mb"] >= 500 or row["worker_peak_rss_mb"] >= 500:
                 print("  !! peak RSS above the 500 MB budget")
 

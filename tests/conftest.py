@@ -43,8 +43,11 @@ PUMA_DH = [  # (a, alpha, d, theta offset)
 def write_planar_spec(directory: Path, links, name: str = "planar", **extra) -> Path:
     """A ``type: planar`` YAML spec with the given link lengths."""
     path = directory / f"{name}.yaml"
-    lines = [f"name: {name}", "type: planar",
-             "links: [" + ", ".join(repr(float(v)) for v in links) + "]"]
+    lines = [
+        f"name: {name}",
+        "type: planar",
+        "links: [" + ", ".join(repr(float(v)) for v in links) + "]",
+    ]
     for key, value in extra.items():
         lines.append(f"{key}: {value}")
     path.write_text("\n".join(lines) + "\n")
@@ -91,25 +94,29 @@ def task_rows(robot) -> list[int]:
 
 def planar_2r_fk(q, l1, l2) -> np.ndarray:
     t1, t2 = q
-    return np.array([l1 * math.cos(t1) + l2 * math.cos(t1 + t2),
-                     l1 * math.sin(t1) + l2 * math.sin(t1 + t2)])
+    return np.array(
+        [l1 * math.cos(t1) + l2 * math.cos(t1 + t2), l1 * math.sin(t1) + l2 * math.sin(t1 + t2)]
+    )
 
 
 def planar_2r_jacobian(q, l1, l2) -> np.ndarray:
     t1, t2 = q
     s1, c1 = math.sin(t1), math.cos(t1)
     s12, c12 = math.sin(t1 + t2), math.cos(t1 + t2)
-    return np.array([[-l1 * s1 - l2 * s12, -l2 * s12],
-                     [l1 * c1 + l2 * c12, l2 * c12]])
+    return np.array([[-l1 * s1 - l2 * s12, -l2 * s12], [l1 * c1 + l2 * c12, l2 * c12]])
 
 
 def dh_matrix(a, alpha, d, theta) -> np.ndarray:
     """Standard DH homogeneous transform Rz(theta) Tz(d) Tx(a) Rx(alpha)."""
     ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
-    return np.array([[ct, -st * ca, st * sa, a * ct],
-                     [st, ct * ca, -ct * sa, a * st],
-                     [0.0, sa, ca, d],
-                     [0.0, 0.0, 0.0, 1.0]])
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, a * ct],
+            [st, ct * ca, -ct * sa, a * st],
+            [0.0, sa, ca, d],
+            [0.0, 0.0, 0.0, 1.0],
+        ]
+    )
 
 
 def dh_fk(rows, q) -> list[np.ndarray]:
@@ -124,8 +131,7 @@ def dh_fk(rows, q) -> list[np.ndarray]:
 
 def puma_rho(t2, t3) -> float:
     """In-plane horizontal coordinate of the PUMA wrist centre (frame-1 x)."""
-    return (PUMA_A2 * math.cos(t2) + PUMA_A3 * math.cos(t2 + t3)
-            - PUMA_D4 * math.sin(t2 + t3))
+    return PUMA_A2 * math.cos(t2) + PUMA_A3 * math.cos(t2 + t3) - PUMA_D4 * math.sin(t2 + t3)
 
 
 # ---------------------------------------------------------------------------
@@ -198,7 +204,9 @@ def panda():
 def ur5_urdf_path() -> Path:
     from os.path import join
 
-    from example_robot_data.robots_loader import ROBOTS as ERD, getModelPath
+    from example_robot_data.robots_loader import ROBOTS as ERD
+    from example_robot_data.robots_loader import getModelPath
+
     loader = ERD["ur5"]
     rel = join(loader.path, loader.urdf_subpath, loader.urdf_filename)
     path = Path(getModelPath(rel)) / rel
@@ -213,8 +221,14 @@ def run_cli(*args, cwd: Path | None = None, timeout: float = 60) -> subprocess.C
     env = dict(os.environ)
     env.setdefault("COLUMNS", "200")
     env["NO_COLOR"] = "1"
-    return subprocess.run([str(SINGSCAN), *map(str, args)], capture_output=True, text=True,
-                          cwd=str(cwd or REPO), timeout=timeout, env=env)
+    return subprocess.run(
+        [str(SINGSCAN), *map(str, args)],
+        capture_output=True,
+        text=True,
+        cwd=str(cwd or REPO),
+        timeout=timeout,
+        env=env,
+    )
 
 
 @pytest.fixture(scope="session")
@@ -232,10 +246,14 @@ UR5_BASE_Q = np.array([0.3, -1.0, 1.2, -0.7, 0.9, 0.4])
 def roots_on_grid(f, lo, hi, count=361, xtol=1e-15):
     """All sign changes of ``f`` on a grid, refined with brentq."""
     from scipy.optimize import brentq
+
     grid = np.linspace(lo, hi, count)
     values = [f(x) for x in grid]
-    return [brentq(f, grid[i], grid[i + 1], xtol=xtol)
-            for i in range(count - 1) if values[i] * values[i + 1] < 0]
+    return [
+        brentq(f, grid[i], grid[i + 1], xtol=xtol)
+        for i in range(count - 1)
+        if values[i] * values[i + 1] < 0
+    ]
 
 
 def with_joint(q, k, value):
@@ -252,6 +270,7 @@ def ur5_gimbal_q(ur5):
     Step 2: wrist_3, which turns the tool x axis in the vertical plane normal to
     that axis, so that the tool y axis is horizontal, i.e. x vertical (down).
     """
+
     def R(q):
         return ur5.placement(q).rotation
 
@@ -266,25 +285,29 @@ def ur5_gimbal_q(ur5):
     assert R(q)[2, 0] == pytest.approx(-1.0, abs=1e-12)
     # Well conditioned: the physical 6x6 Jacobian (straight from pinocchio) is far from rank loss.
     data = ur5.model.createData()
-    J = pin.computeFrameJacobian(ur5.model, data, ur5.to_pinocchio(q), ur5.frame_id,
-                                 pin.LOCAL_WORLD_ALIGNED)
+    J = pin.computeFrameJacobian(
+        ur5.model, data, ur5.to_pinocchio(q), ur5.frame_id, pin.LOCAL_WORLD_ALIGNED
+    )
     assert np.linalg.svd(J, compute_uv=False)[-1] > 0.05
     return q
 
 
-def ik_reaches(robot, target: pin.SE3, seed: int = 0, starts: int = 60,
-               accept: float = 1e-9) -> bool:
+def ik_reaches(
+    robot, target: pin.SE3, seed: int = 0, starts: int = 60, accept: float = 1e-9
+) -> bool:
     """Independent IK (scipy least squares within the joint limits, random starts):
     True when some configuration puts the frame on ``target`` (task rows only)."""
     from scipy.optimize import least_squares
+
     rows = task_rows(robot)
     L = robot.length_scale
     lo, hi = robot.limits[:, 0], robot.limits[:, 1]
 
     def residual(q):
         M = robot.placement(q)
-        e = np.concatenate([(M.translation - target.translation) / L,
-                            pin.log3(M.rotation @ target.rotation.T)])
+        e = np.concatenate(
+            [(M.translation - target.translation) / L, pin.log3(M.rotation @ target.rotation.T)]
+        )
         return e[rows]
 
     rng = np.random.default_rng(seed)

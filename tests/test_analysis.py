@@ -8,12 +8,20 @@ import math
 import numpy as np
 import pytest
 
+from conftest import (
+    PUMA_A3,
+    PUMA_D4,
+    fd_jacobian,
+    planar_2r_fk,
+    planar_2r_jacobian,
+    puma_rho,
+    roots_on_grid,
+    task_rows,
+    with_joint,
+)
 from singscan import Settings, analyze
 from singscan.exceptions import ConfigurationError, OptionError, SingscanError
 from singscan.report import dumps
-
-from conftest import (PUMA_A3, PUMA_D4, fd_jacobian, planar_2r_fk, planar_2r_jacobian,
-                      puma_rho, roots_on_grid, task_rows, with_joint)
 
 LINKS = [(1.0, 1.0), (1.0, 0.5), (0.3, 2.0)]
 
@@ -28,6 +36,7 @@ def scaled_fd_jacobian(robot, q):
 def strict_loads(text: str):
     def refuse(name):
         raise ValueError(f"non-standard JSON constant {name}")
+
     return json.loads(text, parse_constant=refuse)
 
 
@@ -41,13 +50,13 @@ def test_2r_null_space_at_stretched(planar_robot, l1, l2, t1):
     J = planar_2r_jacobian([t1, 0.0], l1, l2)
     expected = np.array([l2, -(l1 + l2)])
     np.testing.assert_allclose(J @ expected, 0, atol=1e-12 * (l1 + l2) ** 2)
-    assert np.linalg.norm(J @ np.array([1.0, -1.0])) > 0.1 * l1   # the lesson's answer is wrong
+    assert np.linalg.norm(J @ np.array([1.0, -1.0])) > 0.1 * l1  # the lesson's answer is wrong
     a = analyze(planar_robot(l1, l2), [t1, 0.0])
     assert a.null_space.shape == (2, 1)
     v = a.null_space[:, 0]
     assert np.linalg.norm(v) == pytest.approx(1.0, abs=1e-12)
     expected /= np.linalg.norm(expected)
-    assert abs(v @ expected) == pytest.approx(1.0, abs=1e-12)   # same line, either sign
+    assert abs(v @ expected) == pytest.approx(1.0, abs=1e-12)  # same line, either sign
 
 
 @pytest.mark.parametrize("l1,l2", LINKS)
@@ -60,8 +69,9 @@ def test_2r_singular_values_condition_manipulability(planar_robot, l1, l2):
         s = np.linalg.svd(Js, compute_uv=False)
         np.testing.assert_allclose(a.singular_values, s, rtol=1e-10, atol=1e-14)
         assert a.condition_number == pytest.approx(s[0] / s[1], rel=1e-9)
-        assert a.manipulability == pytest.approx(l1 * l2 * abs(math.sin(q[1])) / (l1 + l2) ** 2,
-                                                 abs=1e-14)
+        assert a.manipulability == pytest.approx(
+            l1 * l2 * abs(math.sin(q[1])) / (l1 + l2) ** 2, abs=1e-14
+        )
         assert a.sigma_min == pytest.approx(s[1], rel=1e-10)
         np.testing.assert_allclose(a.position[:2], planar_2r_fk(q, l1, l2), atol=1e-12)
         assert a.ill_conditioned == (s[0] / s[1] > 100.0)
@@ -82,11 +92,18 @@ def test_2r_singular_numbers(robot_2r):
 # Pseudoinverse norms
 # ---------------------------------------------------------------------------
 def _cases(robot_2r, robot_3r, ur5, puma):
-    return [(robot_2r, [0.3, 1.2]), (robot_2r, [0.3, 0.0]), (robot_2r, [0.3, 0.02]),
-            (robot_3r, [0.2, 0.7, -1.1]), (robot_3r, [0.0, 0.0, 0.0]),
-            (ur5, [0.3, -1.0, 1.2, -0.7, 0.9, 0.4]), (ur5, [0.3, -1.0, 1.2, -0.7, 0.0, 0.4]),
-            (puma, [0.4, 0.8, -0.5, 0.5, 0.7, -0.3]), (puma, [0.4, 0.8, -0.5, 0.5, 0.0, -0.3]),
-            (puma, [0.4, 0.8, -0.5, 0.5, 0.01, -0.3])]
+    return [
+        (robot_2r, [0.3, 1.2]),
+        (robot_2r, [0.3, 0.0]),
+        (robot_2r, [0.3, 0.02]),
+        (robot_3r, [0.2, 0.7, -1.1]),
+        (robot_3r, [0.0, 0.0, 0.0]),
+        (ur5, [0.3, -1.0, 1.2, -0.7, 0.9, 0.4]),
+        (ur5, [0.3, -1.0, 1.2, -0.7, 0.0, 0.4]),
+        (puma, [0.4, 0.8, -0.5, 0.5, 0.7, -0.3]),
+        (puma, [0.4, 0.8, -0.5, 0.5, 0.0, -0.3]),
+        (puma, [0.4, 0.8, -0.5, 0.5, 0.01, -0.3]),
+    ]
 
 
 def test_jacobian_in_analysis_is_the_scaled_fd_jacobian(robot_2r, robot_3r, ur5, puma):
@@ -103,20 +120,28 @@ def test_truncated_pinv_norm_is_one_over_sigma_r(robot_2r, robot_3r, ur5, puma):
         s = np.linalg.svd(a.jacobian, compute_uv=False)
         assert a.pinv_truncated_norm == pytest.approx(1 / s[a.rank - 1], rel=1e-9)
         if a.rank == a.generic_rank:
-            assert a.pinv_norm == pytest.approx(np.linalg.norm(np.linalg.pinv(a.jacobian), 2),
-                                                rel=1e-9)
+            assert a.pinv_norm == pytest.approx(
+                np.linalg.norm(np.linalg.pinv(a.jacobian), 2), rel=1e-9
+            )
 
 
-SINGULAR_CASES = [("2r", [0.0, 0.0]), ("2r", [0.3, 0.0]), ("2r", [-2.1, 0.0]),
-                  ("2r", [0.3, math.pi]), ("3r", [0.3, 0.0, math.pi]),
-                  ("ur5", [0.3, -1.0, 1.2, -0.7, 0.0, 0.4]),
-                  ("puma", [0.4, 0.8, -0.5, 0.5, 0.0, -0.3])]
+SINGULAR_CASES = [
+    ("2r", [0.0, 0.0]),
+    ("2r", [0.3, 0.0]),
+    ("2r", [-2.1, 0.0]),
+    ("2r", [0.3, math.pi]),
+    ("3r", [0.3, 0.0, math.pi]),
+    ("ur5", [0.3, -1.0, 1.2, -0.7, 0.0, 0.4]),
+    ("puma", [0.4, 0.8, -0.5, 0.5, 0.0, -0.3]),
+]
 
 
-@pytest.mark.parametrize("which,q", SINGULAR_CASES,
-                         ids=[f"{w}-{i}" for i, (w, _) in enumerate(SINGULAR_CASES)])
+@pytest.mark.parametrize(
+    "which,q", SINGULAR_CASES, ids=[f"{w}-{i}" for i, (w, _) in enumerate(SINGULAR_CASES)]
+)
 def test_condition_number_is_infinite_at_singular_configurations(
-        which, q, robot_2r, robot_3r, ur5, puma):
+    which, q, robot_2r, robot_3r, ur5, puma
+):
     """rank < generic rank means sigma_rg is zero to working precision: kappa = inf,
     1/sigma_rg = inf, and the JSON says null (not 1e16, a rounding-noise ratio)."""
     robot = {"2r": robot_2r, "3r": robot_3r, "ur5": ur5, "puma": puma}[which]
@@ -179,7 +204,7 @@ def test_rank_tolerance_is_relative(robot_2r):
 def test_ur5_gimbal_lock_is_not_a_kinematic_singularity(ur5, ur5_gimbal_q):
     a = analyze(ur5, ur5_gimbal_q)
     R = ur5.placement(ur5_gimbal_q).rotation
-    assert -R[2, 0] == pytest.approx(1.0, abs=1e-12)                  # ZYX pitch = +pi/2
+    assert -R[2, 0] == pytest.approx(1.0, abs=1e-12)  # ZYX pitch = +pi/2
     assert a.euler.convention == "ZYX"
     assert a.euler.angles[1] == pytest.approx(math.pi / 2, abs=1e-6)
     assert abs(a.euler.det_T) < 1e-6
@@ -189,7 +214,7 @@ def test_ur5_gimbal_lock_is_not_a_kinematic_singularity(ur5, ur5_gimbal_q):
     assert a.sigma_min > 0.01
     # Another chart is regular at the same pose.
     b = analyze(ur5, ur5_gimbal_q, Settings(euler="ZYZ"))
-    sb = math.sqrt(max(0.0, 1 - R[2, 2] ** 2))                            # |sin beta_ZYZ|
+    sb = math.sqrt(max(0.0, 1 - R[2, 2] ** 2))  # |sin beta_ZYZ|
     assert abs(b.euler.det_T) == pytest.approx(sb, abs=1e-9)
     assert b.euler.gimbal_lock == (sb < 1e-2)
 
@@ -211,8 +236,7 @@ def _assert_same(a, b):
     assert a.classification.kind == b.classification.kind
     assert a.rank == b.rank and a.generic_rank == b.generic_rank
     top = a.singular_values[0]
-    np.testing.assert_allclose(b.singular_values, a.singular_values, rtol=1e-9,
-                               atol=1e-12 * top)
+    np.testing.assert_allclose(b.singular_values, a.singular_values, rtol=1e-9, atol=1e-12 * top)
     if a.rank == a.generic_rank:
         assert b.condition_number == pytest.approx(a.condition_number, rel=1e-9)
     # (at singular configurations kappa must be inf in both units, see
@@ -237,13 +261,17 @@ def _puma_shoulder_q():
     return with_joint(base, 1, t2)
 
 
-@pytest.mark.parametrize("q", [
-    (0.4, 0.8, -0.5, 0.5, 0.7, -0.3),                                       # regular
-    (0.4, 0.8, -0.5, 0.5, 0.0, -0.3),                                       # wrist
-    (0.4, 0.8, -math.pi / 2 + math.atan2(PUMA_A3, PUMA_D4), 0.5, 0.7, -0.3),  # elbow
-    tuple(_puma_shoulder_q()),                                              # shoulder
-    (0.4, 0.8, -0.5, 0.5, 0.02, -0.3),                                      # near wrist
-], ids=["regular", "wrist", "elbow", "shoulder", "near-wrist"])
+@pytest.mark.parametrize(
+    "q",
+    [
+        (0.4, 0.8, -0.5, 0.5, 0.7, -0.3),  # regular
+        (0.4, 0.8, -0.5, 0.5, 0.0, -0.3),  # wrist
+        (0.4, 0.8, -math.pi / 2 + math.atan2(PUMA_A3, PUMA_D4), 0.5, 0.7, -0.3),  # elbow
+        tuple(_puma_shoulder_q()),  # shoulder
+        (0.4, 0.8, -0.5, 0.5, 0.02, -0.3),  # near wrist
+    ],
+    ids=["regular", "wrist", "elbow", "shoulder", "near-wrist"],
+)
 def test_puma_in_millimetres_classifies_identically(puma, puma_mm, q):
     assert puma_mm.length_scale == pytest.approx(1000 * puma.length_scale, rel=1e-12)
     a, b = analyze(puma, q), analyze(puma_mm, q)
@@ -254,9 +282,23 @@ def test_puma_in_millimetres_classifies_identically(puma, puma_mm, q):
 # ---------------------------------------------------------------------------
 # JSON
 # ---------------------------------------------------------------------------
-REQUIRED = {"schema", "robot", "q", "rank", "generic_rank", "singular_values",
-            "condition_number", "manipulability", "classification", "singular", "null_space",
-            "lost_directions", "euler", "pseudoinverse", "flags"}
+REQUIRED = {
+    "schema",
+    "robot",
+    "q",
+    "rank",
+    "generic_rank",
+    "singular_values",
+    "condition_number",
+    "manipulability",
+    "classification",
+    "singular",
+    "null_space",
+    "lost_directions",
+    "euler",
+    "pseudoinverse",
+    "flags",
+}
 
 
 def _check_json(a):
@@ -320,9 +362,20 @@ def test_json_for_arms(ur5, puma, robot_3r, ur5_gimbal_q):
 # ---------------------------------------------------------------------------
 # Input validation
 # ---------------------------------------------------------------------------
-@pytest.mark.parametrize("kwargs", [{"tol": 0}, {"tol": -1e-6}, {"tol": 1.5}, {"kappa": 0},
-                                    {"kappa": -3}, {"tol": math.nan},
-                                    {"gimbal_tol": 0}, {"euler": "ZYx"}, {"euler": "QQQ"}])
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"tol": 0},
+        {"tol": -1e-6},
+        {"tol": 1.5},
+        {"kappa": 0},
+        {"kappa": -3},
+        {"tol": math.nan},
+        {"gimbal_tol": 0},
+        {"euler": "ZYx"},
+        {"euler": "QQQ"},
+    ],
+)
 def test_settings_refuse_bad_values(kwargs):
     with pytest.raises(OptionError):
         Settings(**kwargs)

@@ -12,8 +12,9 @@ SINGSCAN = [sys.executable, "-m", "singscan.cli"]
 
 
 def run(*args, cwd=None):
-    return subprocess.run(SINGSCAN + list(args), capture_output=True, text=True, timeout=120,
-                          cwd=cwd)
+    return subprocess.run(
+        SINGSCAN + list(args), capture_output=True, text=True, timeout=120, cwd=cwd
+    )
 
 
 def assert_one_line_error(proc, text):
@@ -32,6 +33,7 @@ def spec(tmp_path, text, name="r.yaml"):
 
 def test_grid_of_one_point_is_the_middle_of_the_range():
     from singscan.sampling import chunk, make_plan
+
     plan = make_plan(np.array([[-1.0, 3.0], [0.0, 2.0]]), "grid", None, [1, 3], 0)
     Q = chunk(plan, 0)
     assert Q.shape == (3, 2)
@@ -39,21 +41,27 @@ def test_grid_of_one_point_is_the_middle_of_the_range():
     assert run("sweep", "--grid", "1", "--quiet").returncode == 0
 
 
-@pytest.mark.parametrize("args, text", [
-    (["sweep", "--seed", "-1", "--method", "random", "--samples", "10"], "--seed must be"),
-    (["sweep", "--grid", "5", "--out", "/nonexistent-dir/x.npz"], "does not exist"),
-    (["check", "--q", "0", "0", "--task", "wx"], "generic rank 0"),
-])
+@pytest.mark.parametrize(
+    "args, text",
+    [
+        (["sweep", "--seed", "-1", "--method", "random", "--samples", "10"], "--seed must be"),
+        (["sweep", "--grid", "5", "--out", "/nonexistent-dir/x.npz"], "does not exist"),
+        (["check", "--q", "0", "0", "--task", "wx"], "generic rank 0"),
+    ],
+)
 def test_cli_refusals(args, text):
     assert_one_line_error(run(*args), text)
 
 
-@pytest.mark.parametrize("body, text", [
-    ("type: planar\nlinks: [1, 1]\nframe: 5\n", "frame must be a frame name"),
-    ("type: planar\nlinks: [1, 1]\njoints: joint1\n", "joints must be a list"),
-    ("type: planar\nlinks: [true, 1]\n", "must be a number"),
-    ("type: planar\nlinks: [1e308, 1e308]\n", "sensible size"),
-])
+@pytest.mark.parametrize(
+    "body, text",
+    [
+        ("type: planar\nlinks: [1, 1]\nframe: 5\n", "frame must be a frame name"),
+        ("type: planar\nlinks: [1, 1]\njoints: joint1\n", "joints must be a list"),
+        ("type: planar\nlinks: [true, 1]\n", "must be a number"),
+        ("type: planar\nlinks: [1e308, 1e308]\n", "sensible size"),
+    ],
+)
 def test_spec_refusals(tmp_path, body, text):
     assert_one_line_error(run("check", spec(tmp_path, body), "--q", "0", "0"), text)
 
@@ -90,6 +98,6 @@ def test_plot_refuses_the_same_joint_twice():
 
 def test_q_outside_the_limits_is_said():
     robot = singscan.load_robot("robots/puma560_dh.yaml")
-    a = singscan.analyze(robot, [0, 0, 0, 0, 3.0, 0])      # joint 5 is limited to ±100°
+    a = singscan.analyze(robot, [0, 0, 0, 0, 3.0, 0])  # joint 5 is limited to ±100°
     assert a.outside_limits and a.to_json()["outside_limits"] is True
     assert not singscan.analyze(robot, [0, 0, 0, 0, 1.0, 0]).outside_limits

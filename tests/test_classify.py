@@ -9,13 +9,24 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from conftest import (
+    PUMA_A3,
+    PUMA_D3,
+    PUMA_D4,
+    PUMA_DH,
+    UR5_BASE_Q,
+    dh_fk,
+    displaced_pose,
+    fd_jacobian,
+    ik_reaches,
+    planar_2r_fk,
+    puma_rho,
+    roots_on_grid,
+    with_joint,
+)
 from singscan import analyze
 from singscan.analysis import generic_rank
 from singscan.classify import classify
-
-from conftest import (PUMA_A3, PUMA_D3, PUMA_D4, PUMA_DH, UR5_BASE_Q, dh_fk, displaced_pose,
-                      fd_jacobian, ik_reaches, planar_2r_fk, puma_rho, roots_on_grid,
-                      with_joint)
 
 THETA1 = [-2.5, -0.4, 0.0, 0.9, 2.2]
 
@@ -34,9 +45,9 @@ def single_lost_direction(a):
 
 def _assert_both_sides_reachable(robot, q, u, eps=2e-3):
     """Interior check with an independent IK: x* ± eps u are both reachable."""
-    J = fd_jacobian(robot, q)   # full 6-D task
+    J = fd_jacobian(robot, q)  # full 6-D task
     J[:3] /= robot.length_scale
-    assert np.linalg.norm(u @ J) < 1e-7                  # u is a lost direction
+    assert np.linalg.norm(u @ J) < 1e-7  # u is a lost direction
     x = robot.placement(q)
     for sign in (1, -1):
         assert ik_reaches(robot, displaced_pose(robot, x, sign * u, eps), seed=2)
@@ -118,8 +129,7 @@ def test_3r_stretched_is_boundary(robot_3r):
     np.testing.assert_allclose(single_lost_direction(a), [1.0, 0.0], atol=1e-9)
     a = analyze(robot_3r, [1.1, 0.0, 0.0])
     assert a.classification.kind == "boundary"
-    np.testing.assert_allclose(single_lost_direction(a), [math.cos(1.1), math.sin(1.1)],
-                               atol=1e-9)
+    np.testing.assert_allclose(single_lost_direction(a), [math.cos(1.1), math.sin(1.1)], atol=1e-9)
 
 
 @pytest.mark.parametrize("q", [(0.3, 0.0, math.pi), (0.3, math.pi, 0.0), (-1.0, math.pi, math.pi)])
@@ -139,7 +149,7 @@ def test_3r_random_configuration_is_regular(robot_3r):
     for q in rng.uniform(-math.pi, math.pi, (5, 3)):
         a = analyze(robot_3r, q)
         assert a.rank == 2 and a.classification.kind == "regular"
-        assert a.null_space.shape == (3, 1)          # one self-motion direction
+        assert a.null_space.shape == (3, 1)  # one self-motion direction
 
 
 # ---------------------------------------------------------------------------
@@ -164,8 +174,9 @@ def test_ur5_wrist_singularity(ur5, base):
     _assert_both_sides_reachable(ur5, q, single_lost_direction(a))
 
 
-@pytest.mark.parametrize("base,kind", [(UR5_GENERIC[0], "boundary"), (UR5_GENERIC[1], "interior")],
-                         ids=["a", "b"])
+@pytest.mark.parametrize(
+    "base,kind", [(UR5_GENERIC[0], "boundary"), (UR5_GENERIC[1], "interior")], ids=["a", "b"]
+)
 def test_ur5_elbow_singularity(ur5, base, kind):
     """elbow = 0: upper arm and forearm aligned (rank 5).  The UR5 wrist is not
     spherical, so whether the pose is on the SE(3) workspace boundary depends on the
@@ -181,8 +192,10 @@ def test_ur5_elbow_singularity(ur5, base, kind):
         _assert_both_sides_reachable(ur5, q, u)
     else:
         x = ur5.placement(q)
-        reached = [ik_reaches(ur5, displaced_pose(ur5, x, sign * u, 2e-3), seed=3, starts=80)
-                   for sign in (1, -1)]
+        reached = [
+            ik_reaches(ur5, displaced_pose(ur5, x, sign * u, 2e-3), seed=3, starts=80)
+            for sign in (1, -1)
+        ]
         assert sorted(reached) == [False, True]
 
 
@@ -190,10 +203,16 @@ def _ur5_shoulder_offset(ur5):
     """Signed distance of the axis-5/axis-6 intersection from the plane through the
     base z axis parallel to the shoulder_lift axis (pinocchio FK, no singscan)."""
     model, data = ur5.model, ur5.model.createData()
-    j1, j2, j5, j6 = (model.getJointId(n) for n in ("shoulder_pan_joint", "shoulder_lift_joint",
-                                                     "wrist_2_joint", "wrist_3_joint"))
-    assert [model.joints[j].shortname() for j in (j1, j2, j5, j6)] == \
-        ["JointModelRZ", "JointModelRY", "JointModelRZ", "JointModelRY"]
+    j1, j2, j5, j6 = (
+        model.getJointId(n)
+        for n in ("shoulder_pan_joint", "shoulder_lift_joint", "wrist_2_joint", "wrist_3_joint")
+    )
+    assert [model.joints[j].shortname() for j in (j1, j2, j5, j6)] == [
+        "JointModelRZ",
+        "JointModelRY",
+        "JointModelRZ",
+        "JointModelRY",
+    ]
 
     def offset(q):
         pin.forwardKinematics(model, data, ur5.to_pinocchio(q))
@@ -226,8 +245,10 @@ def test_ur5_shoulder_singularity(ur5, base):
 # ---------------------------------------------------------------------------
 # PUMA 560 (standard DH)
 # ---------------------------------------------------------------------------
-PUMA_GENERIC = [np.array([0.4, 0.8, -0.5, 0.5, 0.7, -0.3]),
-                np.array([-1.3, 0.2, -2.4, -0.9, -1.1, 1.7])]
+PUMA_GENERIC = [
+    np.array([0.4, 0.8, -0.5, 0.5, 0.7, -0.3]),
+    np.array([-1.3, 0.2, -2.4, -0.9, -1.1, 1.7]),
+]
 
 
 def _puma_frames(q):
@@ -257,7 +278,9 @@ ELBOW_T3 = -math.pi / 2 + math.atan2(PUMA_A3, PUMA_D4)
 
 @pytest.mark.parametrize("base", PUMA_GENERIC, ids=["a", "b"])
 def test_puma_elbow_singularity_is_boundary(puma, base):
-    assert PUMA_A3 * math.sin(ELBOW_T3) + PUMA_D4 * math.cos(ELBOW_T3) == pytest.approx(0, abs=1e-15)
+    assert PUMA_A3 * math.sin(ELBOW_T3) + PUMA_D4 * math.cos(ELBOW_T3) == pytest.approx(
+        0, abs=1e-15
+    )
     q = with_joint(base, 2, ELBOW_T3)
     F = _puma_frames(q)
     wc, o1, z1 = F[4][:3, 3], F[1][:3, 3], F[1][:3, 2]
@@ -294,8 +317,7 @@ def test_puma_shoulder_singularity_is_boundary(puma, base):
         assert a.classification.kind == "boundary"
         # ... and the blocked direction moves it into the cylinder (pure translation).
         u = single_lost_direction(a)
-        np.testing.assert_allclose(u, np.concatenate([-unit(horizontal), np.zeros(3)]),
-                                   atol=1e-7)
+        np.testing.assert_allclose(u, np.concatenate([-unit(horizontal), np.zeros(3)]), atol=1e-7)
 
 
 def test_puma_wrist_centre_never_inside_the_shoulder_cylinder(puma):
@@ -304,6 +326,7 @@ def test_puma_wrist_centre_never_inside_the_shoulder_cylinder(puma):
         wc = _puma_frames(q)[4][:3, 3]
         # |wc_horizontal|^2 = rho^2 + d3^2 >= d3^2
         assert math.hypot(wc[0], wc[1]) ** 2 == pytest.approx(
-            puma_rho(q[1], q[2]) ** 2 + PUMA_D3**2, abs=1e-12)
+            puma_rho(q[1], q[2]) ** 2 + PUMA_D3**2, abs=1e-12
+        )
         # ... and singscan's FK puts the tool origin there.
         np.testing.assert_allclose(puma.placement(q).translation, wc, atol=1e-12)

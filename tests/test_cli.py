@@ -15,6 +15,7 @@ from conftest import ROBOTS, planar_2r_jacobian
 def strict_json(text: str):
     def refuse(name):
         raise ValueError(f"non-standard JSON constant {name}")
+
     return json.loads(text, parse_constant=refuse)
 
 
@@ -59,9 +60,23 @@ def test_check_degrees(cli):
 @pytest.mark.parametrize("t1", ["0", "0.3"])
 def test_check_json_at_singular_configuration(cli, t1):
     data = ok_json(cli, "check", "--q", t1, "0")
-    for key in ("schema", "robot", "q", "rank", "generic_rank", "singular_values",
-                "condition_number", "manipulability", "classification", "singular",
-                "null_space", "lost_directions", "euler", "pseudoinverse", "flags"):
+    for key in (
+        "schema",
+        "robot",
+        "q",
+        "rank",
+        "generic_rank",
+        "singular_values",
+        "condition_number",
+        "manipulability",
+        "classification",
+        "singular",
+        "null_space",
+        "lost_directions",
+        "euler",
+        "pseudoinverse",
+        "flags",
+    ):
         assert key in data
     assert data["classification"] == "boundary" and data["singular"] is True
     assert data["condition_number"] is None
@@ -72,8 +87,9 @@ def test_check_json_at_singular_configuration(cli, t1):
 
 
 def test_check_other_robots(cli):
-    data = ok_json(cli, "check", ROBOTS / "puma560_dh.yaml", "--q", "0.4", "0.8", "-0.5",
-                   "0.5", "0", "-0.3")
+    data = ok_json(
+        cli, "check", ROBOTS / "puma560_dh.yaml", "--q", "0.4", "0.8", "-0.5", "0.5", "0", "-0.3"
+    )
     assert data["rank"] == 5 and data["robot"]["nq"] == 6
     data = ok_json(cli, "check", "planar_3r", "--q", "0.3", "0", "3.141592653589793")
     assert data["classification"] == "interior"
@@ -98,27 +114,34 @@ def test_fail_on_ill_conditioned(cli):
 
 def test_fail_on_gimbal_lock(cli):
     # The planar tool turns about z only: the ZYZ middle angle is always 0.
-    assert cli("check", "--q", "0.3", "1.2", "--euler", "ZYZ",
-               "--fail-on", "gimbal-lock").returncode == 1
+    assert (
+        cli("check", "--q", "0.3", "1.2", "--euler", "ZYZ", "--fail-on", "gimbal-lock").returncode
+        == 1
+    )
     assert cli("check", "--q", "0.3", "1.2", "--fail-on", "gimbal-lock").returncode == 0
 
 
 def test_fail_on_gimbal_lock_ur5(cli, ur5_gimbal_q):
     q = [repr(float(v)) for v in ur5_gimbal_q]
-    proc = cli("check", ROBOTS / "ur5.yaml", "--q", *q, "--json",
-               "--fail-on", "gimbal-lock,singular")
+    proc = cli(
+        "check", ROBOTS / "ur5.yaml", "--q", *q, "--json", "--fail-on", "gimbal-lock,singular"
+    )
     assert proc.returncode == 1, proc.stderr
     data = strict_json(proc.stdout)
     assert data["classification"] == "regular" and data["flags"] == ["gimbal-lock"]
-    assert cli("check", ROBOTS / "ur5.yaml", "--q", *q, "--fail-on",
-               "singular,ill-conditioned").returncode == 0
+    assert (
+        cli(
+            "check", ROBOTS / "ur5.yaml", "--q", *q, "--fail-on", "singular,ill-conditioned"
+        ).returncode
+        == 0
+    )
 
 
 def test_fail_on_several_conditions(cli):
-    assert cli("check", "--q", "0.3", "1.2", "--fail-on",
-               "singular,ill-conditioned").returncode == 0
-    assert cli("check", "--q", "0.3", "0", "--fail-on",
-               "gimbal-lock,singular").returncode == 1
+    assert (
+        cli("check", "--q", "0.3", "1.2", "--fail-on", "singular,ill-conditioned").returncode == 0
+    )
+    assert cli("check", "--q", "0.3", "0", "--fail-on", "gimbal-lock,singular").returncode == 1
 
 
 # ---------------------------------------------------------------------------
@@ -146,8 +169,17 @@ def test_version(cli):
 
 
 def test_joints_option_on_ur5_spec(cli):
-    proc = cli("check", ROBOTS / "ur5.yaml", "--joints", "shoulder_lift_joint", "elbow_joint",
-               "--q", "-1.1", "0.7", "--json")
+    proc = cli(
+        "check",
+        ROBOTS / "ur5.yaml",
+        "--joints",
+        "shoulder_lift_joint",
+        "elbow_joint",
+        "--q",
+        "-1.1",
+        "0.7",
+        "--json",
+    )
     assert proc.returncode == 0, proc.stderr
     assert strict_json(proc.stdout)["robot"]["joints"] == ["shoulder_lift_joint", "elbow_joint"]
 
@@ -172,7 +204,7 @@ def bad_dir(tmp_path_factory):
     d = tmp_path_factory.mktemp("bad")
     for name, text in BAD_SPECS.items():
         (d / name).write_text(text)
-    (d / "x.yaml").mkdir()          # exists but is not a readable file
+    (d / "x.yaml").mkdir()  # exists but is not a readable file
     return d
 
 
@@ -212,6 +244,7 @@ def run_main(capsys, args):
     """In-process `singscan.cli.main(args)`: (exit code, stdout, stderr).  Any exception
     other than SystemExit escaping main would be a traceback for the user."""
     from singscan.cli import main
+
     capsys.readouterr()
     with pytest.raises(SystemExit) as exc:
         main([str(a) for a in args])
@@ -235,9 +268,19 @@ def test_bad_input_is_one_error_line_and_exit_2(capsys, bad_dir, case):
     _assert_one_error_line(*run_main(capsys, args))
 
 
-@pytest.mark.parametrize("case", ["too-many-q", "nan-q", "directory-as-file", "malformed-yaml",
-                                  "unknown-erd-name", "urdf-not-xml", "tol-negative",
-                                  "unknown-fail-on"])
+@pytest.mark.parametrize(
+    "case",
+    [
+        "too-many-q",
+        "nan-q",
+        "directory-as-file",
+        "malformed-yaml",
+        "unknown-erd-name",
+        "urdf-not-xml",
+        "tol-negative",
+        "unknown-fail-on",
+    ],
+)
 def test_bad_input_through_the_installed_command(cli, bad_dir, case):
     # ... and a sample of it through the real entry point.
     args = [a.format(bad=bad_dir) for a in BAD_CASES[case]]
@@ -256,8 +299,10 @@ def test_unreadable_spec_file(capsys, tmp_path):
     path.chmod(0)
     try:
         if os.access(path, os.R_OK):
-            pytest.skip("running as root: chmod 000 does not stop reading "
-                        "(the directory-as-file case covers an unreadable path)")
+            pytest.skip(
+                "running as root: chmod 000 does not stop reading "
+                "(the directory-as-file case covers an unreadable path)"
+            )
         _assert_one_error_line(*run_main(capsys, ["check", path, "--q", "0", "0"]))
     finally:
         path.chmod(0o644)

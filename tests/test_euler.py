@@ -12,8 +12,16 @@ import math
 import numpy as np
 import pytest
 
-from singscan.euler import (CONVENTIONS, PROPER, TAIT_BRYAN, check_convention, euler_report,
-                            euler_to_matrix, matrix_to_euler, rate_matrix)
+from singscan.euler import (
+    CONVENTIONS,
+    PROPER,
+    TAIT_BRYAN,
+    check_convention,
+    euler_report,
+    euler_to_matrix,
+    matrix_to_euler,
+    rate_matrix,
+)
 from singscan.exceptions import OptionError
 
 ALL = list(CONVENTIONS) + [c.lower() for c in CONVENTIONS]
@@ -85,8 +93,9 @@ def test_euler_to_matrix_matches_elementary_rotations(conv):
 
 def test_extrinsic_is_intrinsic_reversed():
     ang = np.array([0.3, -0.7, 1.9])
-    np.testing.assert_allclose(euler_to_matrix("xyz", ang), euler_to_matrix("ZYX", ang[::-1]),
-                               atol=1e-15)
+    np.testing.assert_allclose(
+        euler_to_matrix("xyz", ang), euler_to_matrix("ZYX", ang[::-1]), atol=1e-15
+    )
 
 
 @pytest.mark.parametrize("conv", ALL)

@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import yaml
+
 from conftest import REPO, fd_jacobian, task_rows
 
 CI = REPO / "examples" / "ci"
@@ -32,8 +33,14 @@ def environment(**extra) -> dict:
 
 
 def sh(command: str, cwd: Path = REPO, **extra) -> subprocess.CompletedProcess:
-    return subprocess.run(["bash", "-c", command], capture_output=True, text=True,
-                          cwd=str(cwd), env=environment(**extra), timeout=120)
+    return subprocess.run(
+        ["bash", "-c", command],
+        capture_output=True,
+        text=True,
+        cwd=str(cwd),
+        env=environment(**extra),
+        timeout=120,
+    )
 
 
 def read_rows(path: Path) -> tuple[list[str], np.ndarray]:
@@ -68,7 +75,7 @@ def test_sample_trajectories_are_what_they_claim(ur5):
     header, clear = read_rows(CLEAR)
     assert header[1:] == ur5.joints
     q_clear = clear[:, 1:]
-    assert np.all(q_clear[:, 4] >= 0.6)          # linear segments keep it ≥ 0.6
+    assert np.all(q_clear[:, 4] >= 0.6)  # linear segments keep it ≥ 0.6
     # Stays clear of the 0.01 margin all along (independent dense check).
     for a, b in zip(q_clear[:-1], q_clear[1:]):
         for t in np.linspace(0.0, 1.0, 21):
@@ -129,7 +136,7 @@ def workflow() -> dict:
 
 
 def test_workflow_shape(workflow):
-    triggers = workflow.get("on", workflow.get(True))     # YAML 1.1 reads `on` as True
+    triggers = workflow.get("on", workflow.get(True))  # YAML 1.1 reads `on` as True
     assert "push" in triggers and "pull_request" in triggers
     steps = workflow["jobs"]["gate"]["steps"]
     uses = [s.get("uses", "") for s in steps]
@@ -143,8 +150,11 @@ def test_workflow_run_steps_really_run(workflow, tmp_path):
     (bash, the workflow's env, from the repository root: here a copy)."""
     shutil.copytree(CI, tmp_path / "examples" / "ci")
     env = {k: str(v) for k, v in workflow.get("env", {}).items()}
-    steps = [s["run"] for s in workflow["jobs"]["gate"]["steps"]
-             if "run" in s and ("singscan path" in s["run"] or "gate.sh" in s["run"])]
+    steps = [
+        s["run"]
+        for s in workflow["jobs"]["gate"]["steps"]
+        if "run" in s and ("singscan path" in s["run"] or "gate.sh" in s["run"])
+    ]
     assert any("gate.sh" in r for r in steps) and len(steps) >= 2
     for command in steps:
         proc = sh(command, cwd=tmp_path, **env)
@@ -152,4 +162,5 @@ def test_workflow_run_steps_really_run(workflow, tmp_path):
     report = tmp_path / "singscan-path.json"
     if report.exists():
         import json
+
         assert json.loads(report.read_text())["schema"] == "singscan.path/1"

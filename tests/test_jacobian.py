@@ -22,10 +22,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from singscan.exceptions import MissingExtraError, OptionError
-
 from conftest import ROBOTS
 from singscan import jacobian as jac
+from singscan.exceptions import MissingExtraError, OptionError
 from singscan.robot import build_robot, load_robot
 
 SHIPPED = ["planar_2r", "planar_2r_unequal", "planar_3r", "puma560_dh", "ur5", "panda"]
@@ -108,8 +107,15 @@ def all_robots(shipped, mixed):
 
 
 def generic_rank(robot, J):
-    return int(np.max(np.sum(np.linalg.svd(J, compute_uv=False) >
-                             TOL * np.linalg.svd(J, compute_uv=False)[:, :1], axis=1)))
+    return int(
+        np.max(
+            np.sum(
+                np.linalg.svd(J, compute_uv=False)
+                > TOL * np.linalg.svd(J, compute_uv=False)[:, :1],
+                axis=1,
+            )
+        )
+    )
 
 
 def kernel_jacobians(robot, Q, backend):
@@ -125,8 +131,7 @@ def assert_measures_equal(got, J, rg, tol=TOL, where=""):
     np.testing.assert_array_equal(rank, np.sum(s > tol * s[:, :1], axis=1), err_msg=where)
     np.testing.assert_allclose(smax, s[:, 0], rtol=RTOL, atol=0, err_msg=where)
     np.testing.assert_allclose(smin, s[:, rg - 1], rtol=RTOL, atol=0, err_msg=where)
-    np.testing.assert_allclose(manip, np.prod(s[:, :rg], axis=1), rtol=RTOL, atol=0,
-                               err_msg=where)
+    np.testing.assert_allclose(manip, np.prod(s[:, :rg], axis=1), rtol=RTOL, atol=0, err_msg=where)
 
 
 # ---------------------------------------------------------------------------
@@ -147,7 +152,7 @@ def test_kernel_equals_pinocchio(shipped, mixed, backend):
     rng = np.random.default_rng(7)
     for name, robot in all_robots(shipped, mixed):
         Q = robot.sample(rng, 300)
-        Q[:50] *= 3.0                                  # beyond the limits too
+        Q[:50] *= 3.0  # beyond the limits too
         J0, R0, p0 = jac.jacobians_pinocchio(robot, Q)
         J1, R1, p1 = kernel_jacobians(robot, Q, backend)
         np.testing.assert_allclose(J1, J0, rtol=0, atol=1e-10, err_msg=name)
@@ -164,7 +169,7 @@ def test_zero_column_for_a_joint_that_does_not_move_the_frame(mixed, backend):
 
 def test_kernel_handles_a_single_and_no_configuration(shipped, backend):
     robot = shipped["ur5"]
-    for N in (0, 1, 65):                               # 65: a partial numba block
+    for N in (0, 1, 65):  # 65: a partial numba block
         Q = robot.sample(np.random.default_rng(N), N)
         J0, R0, p0 = jac.jacobians_pinocchio(robot, Q)
         J1, R1, p1 = kernel_jacobians(robot, Q, backend)
@@ -174,8 +179,13 @@ def test_kernel_handles_a_single_and_no_configuration(shipped, backend):
 
 
 def test_sincos_matches_libm():
-    x = np.concatenate([np.random.default_rng(0).uniform(-50, 50, 20000),
-                        np.arange(-40, 41) * (math.pi / 4), [0.0, -0.0, 1e-300, 3e5, -2e7]])
+    x = np.concatenate(
+        [
+            np.random.default_rng(0).uniform(-50, 50, 20000),
+            np.arange(-40, 41) * (math.pi / 4),
+            [0.0, -0.0, 1e-300, 3e5, -2e7],
+        ]
+    )
     s, c = jac.sincos(x)
     np.testing.assert_allclose(s, np.sin(x), rtol=0, atol=4e-16)
     np.testing.assert_allclose(c, np.cos(x), rtol=0, atol=4e-16)
@@ -191,8 +201,9 @@ def test_unsupported_joint_falls_back_to_pinocchio(backend):
     j = model.addJoint(0, pin.JointModelRZ(), pin.SE3.Identity(), "a")
     j = model.addJoint(j, pin.JointModelHZ(0.1), pin.SE3(np.eye(3), np.array([0.3, 0, 0])), "h")
     j = model.addJoint(j, pin.JointModelRY(), pin.SE3(np.eye(3), np.array([0.2, 0, 0.1])), "b")
-    model.addFrame(pin.Frame("ee", j, pin.SE3(np.eye(3), np.array([0.2, 0, 0])),
-                             pin.FrameType.OP_FRAME))
+    model.addFrame(
+        pin.Frame("ee", j, pin.SE3(np.eye(3), np.array([0.2, 0, 0])), pin.FrameType.OP_FRAME)
+    )
     robot = build_robot(model, name="helical", frame="ee", task="position")
     assert jac.chain_kernel(robot) is None
     assert "JointModelHZ" in robot.cache["jacobian.unsupported"]
@@ -214,12 +225,17 @@ def test_evaluate_equals_reference_on_random_configurations(shipped, mixed, back
         J0, R0, p0 = jac.jacobians_pinocchio(robot, Q)
         rg = generic_rank(robot, J0)
         b = jac.evaluate(robot, Q, rg, TOL)
-        assert_measures_equal((b.sigma_max, b.sigma_min, b.manipulability, b.rank), J0, rg,
-                              where=name)
+        assert_measures_equal(
+            (b.sigma_max, b.sigma_min, b.manipulability, b.rank), J0, rg, where=name
+        )
         np.testing.assert_allclose(b.rotation, R0, atol=1e-10, err_msg=name)
         np.testing.assert_allclose(b.position, p0, atol=1e-10, err_msg=name)
-    assert generic_rank(mixed["side"], jac.jacobians_pinocchio(
-        mixed["side"], mixed["side"].sample(rng, 64))[0]) == 4   # < min(m, n) = 5
+    assert (
+        generic_rank(
+            mixed["side"], jac.jacobians_pinocchio(mixed["side"], mixed["side"].sample(rng, 64))[0]
+        )
+        == 4
+    )  # < min(m, n) = 5
 
 
 def test_screen_accepts_almost_everything(shipped, backend):
@@ -230,24 +246,42 @@ def test_screen_accepts_almost_everything(shipped, backend):
     if backend == "numba":
         N = len(Q)
         out, ok = jac._empty_batch(N), np.empty(N, dtype=bool)
-        jac.numba_kernels().chain_evaluate(Q, *kernel.numba_args(), 6, TOL, out.sigma_max,
-                                           out.sigma_min, out.manipulability, out.rank,
-                                           out.rotation, out.position, ok)
+        jac.numba_kernels().chain_evaluate(
+            Q,
+            *kernel.numba_args(),
+            6,
+            TOL,
+            out.sigma_max,
+            out.sigma_min,
+            out.manipulability,
+            out.rank,
+            out.rotation,
+            out.position,
+            ok,
+        )
         rejected = np.mean(~ok)
     else:
         Re, pe, Je = kernel._entries(np.ascontiguousarray(Q.T))
-        lam, off = jac._jacobi_numpy(jac._gram(Je, len(Q), 6, 6), len(Q),
-                                     jac.NUMPY_JACOBI_SWEEPS)
+        lam, off = jac._jacobi_numpy(jac._gram(Je, len(Q), 6, 6), len(Q), jac.NUMPY_JACOBI_SWEEPS)
         out = jac._empty_batch(len(Q))
-        rejected = np.mean(~jac._screen(lam, off, 6, TOL, 6, out.sigma_max, out.sigma_min,
-                                        out.manipulability, out.rank))
+        rejected = np.mean(
+            ~jac._screen(
+                lam, off, 6, TOL, 6, out.sigma_max, out.sigma_min, out.manipulability, out.rank
+            )
+        )
     assert rejected < 0.03
 
 
 def ur5_configs(rng, count, **fixed):
     Q = rng.uniform(-math.pi, math.pi, (count, 6))
-    names = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
-             "wrist_2_joint", "wrist_3_joint"]
+    names = [
+        "shoulder_pan_joint",
+        "shoulder_lift_joint",
+        "elbow_joint",
+        "wrist_1_joint",
+        "wrist_2_joint",
+        "wrist_3_joint",
+    ]
     for joint, value in fixed.items():
         Q[:, names.index(joint)] = value
     return Q
@@ -256,10 +290,14 @@ def ur5_configs(rng, count, **fixed):
 def test_exactly_singular_ur5(shipped, backend):
     robot = shipped["ur5"]
     rng = np.random.default_rng(5)
-    Q = np.vstack([ur5_configs(rng, 200, wrist_2_joint=0.0),
-                   ur5_configs(rng, 200, elbow_joint=0.0),
-                   ur5_configs(rng, 100, wrist_2_joint=math.pi),
-                   ur5_configs(rng, 100, elbow_joint=0.0, wrist_2_joint=0.0)])
+    Q = np.vstack(
+        [
+            ur5_configs(rng, 200, wrist_2_joint=0.0),
+            ur5_configs(rng, 200, elbow_joint=0.0),
+            ur5_configs(rng, 100, wrist_2_joint=math.pi),
+            ur5_configs(rng, 100, elbow_joint=0.0, wrist_2_joint=0.0),
+        ]
+    )
     b = jac.evaluate(robot, Q, 6, TOL)
     ref = jac.evaluate_reference(robot, Q, 6, TOL)
     assert np.all(ref.rank < 6)
@@ -285,7 +323,7 @@ def test_near_singular_ur5(shipped, backend, joint):
     assert ref.ratio.min() < 1e-9 and ref.ratio.max() > 1e-4
     b = jac.evaluate(robot, Q, 6, TOL)
     ratio_to_tol = ref.ratio / TOL
-    clear = np.abs(ratio_to_tol - 1.0) > 1e-6          # not sitting on the rank threshold
+    clear = np.abs(ratio_to_tol - 1.0) > 1e-6  # not sitting on the rank threshold
     np.testing.assert_array_equal(b.rank[clear], ref.rank[clear])
     np.testing.assert_allclose(b.sigma_max, ref.sigma_max, rtol=RTOL)
     # Reference σ_min itself is only good to ~1e-16·σ_max absolute (LAPACK):
@@ -315,9 +353,13 @@ def synthetic(rng, count, m, n, ratios):
 def test_fast_measures_on_prescribed_singular_values(shape, backend):
     m, n = shape
     rng = np.random.default_rng(m * 10 + n)
-    ratios = np.concatenate([np.geomspace(1.0, 1e-9, 28),
-                             [3e-3, 2e-3, 1.5e-3, 1e-3, 7e-4, 5e-4, 3e-4, 2e-4, 1e-4],
-                             TOL * np.array([0.5, 0.9, 0.99, 1.01, 1.1, 2.0])])
+    ratios = np.concatenate(
+        [
+            np.geomspace(1.0, 1e-9, 28),
+            [3e-3, 2e-3, 1.5e-3, 1e-3, 7e-4, 5e-4, 3e-4, 2e-4, 1e-4],
+            TOL * np.array([0.5, 0.9, 0.99, 1.01, 1.1, 2.0]),
+        ]
+    )
     J = synthetic(rng, 12, m, n, ratios)
     k = min(m, n)
     assert_measures_equal(jac.fast_measures(J, k, TOL), J, k, where=str(shape))
@@ -330,9 +372,9 @@ def test_generic_rank_below_min_m_n(backend):
     """r_g < k: σ_{r_g} is not the smallest singular value; the zero ones must not count."""
     rng = np.random.default_rng(2)
     J = synthetic(rng, 40, 6, 6, [1e-1, 1e-2])
-    J[:, :, 5] = J[:, :, 4]                             # rank 5 exactly
+    J[:, :, 5] = J[:, :, 4]  # rank 5 exactly
     assert_measures_equal(jac.fast_measures(J, 5, TOL), J, 5)
-    assert_measures_equal(jac.fast_measures(J, 5, 0.0), J, 5, tol=0.0)   # all to SVD
+    assert_measures_equal(jac.fast_measures(J, 5, 0.0), J, 5, tol=0.0)  # all to SVD
     empty = jac.fast_measures(np.zeros((0, 6, 6)), 6, TOL)
     assert all(len(a) == 0 for a in empty)
 
@@ -396,8 +438,9 @@ def test_without_numba_auto_is_numpy(monkeypatch, shipped):
         jac.set_backend(None)
     robot = shipped["ur5"]
     Q = robot.sample(np.random.default_rng(0), 500)
-    np.testing.assert_array_equal(jac.evaluate(robot, Q, 6, TOL).rank,
-                                  jac.evaluate_reference(robot, Q, 6, TOL).rank)
+    np.testing.assert_array_equal(
+        jac.evaluate(robot, Q, 6, TOL).rank, jac.evaluate_reference(robot, Q, 6, TOL).rank
+    )
 
 
 def test_module_imports_without_numba(tmp_path):
@@ -414,10 +457,12 @@ def test_module_imports_without_numba(tmp_path):
         "assert jac.backend() == 'numpy', jac.backend()\n"
         "assert (b.rank == ref.rank).all()\n"
         "assert np.allclose(b.sigma_min, ref.sigma_min, rtol=1e-6, atol=0)\n"
-        "print('ok')\n")
+        "print('ok')\n"
+    )
     env = {k: v for k, v in os.environ.items() if k != "SINGSCAN_BACKEND"}
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                         timeout=120, env=env)
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=120, env=env
+    )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
 

@@ -7,23 +7,22 @@ import math
 import numpy as np
 import pytest
 
+from conftest import planar_2r_jacobian
 from singscan import metrics
 from singscan.analysis import generic_rank
-
-from conftest import planar_2r_jacobian
 
 
 def random_matrix_with_singular_values(rng, m, n, s):
     U, _ = np.linalg.qr(rng.standard_normal((m, m)))
     V, _ = np.linalg.qr(rng.standard_normal((n, n)))
     S = np.zeros((m, n))
-    S[:len(s), :len(s)] = np.diag(s)
+    S[: len(s), : len(s)] = np.diag(s)
     return U @ S @ V.T
 
 
 def test_numerical_rank_is_relative():
     s = np.array([2.0, 0.5, 1e-3, 1e-7, 0.0])
-    assert metrics.numerical_rank(s) == 3              # 1e-7 < 1e-6 * 2
+    assert metrics.numerical_rank(s) == 3  # 1e-7 < 1e-6 * 2
     assert metrics.numerical_rank(s, tol=1e-2) == 2
     assert metrics.numerical_rank(s, tol=1e-8) == 4
     # Same answer in any unit.
@@ -52,10 +51,12 @@ def test_condition_number_and_manipulability_full_rank():
         J = rng.standard_normal((3, 5))
         s = np.linalg.svd(J, compute_uv=False)
         assert metrics.condition_number(s, 3) == pytest.approx(np.linalg.cond(J), rel=1e-12)
-        assert metrics.manipulability(s, 3) == pytest.approx(math.sqrt(np.linalg.det(J @ J.T)),
-                                                             rel=1e-10)
-        assert metrics.sigma_min(s, 3) == pytest.approx(1 / np.linalg.norm(np.linalg.pinv(J), 2),
-                                                        rel=1e-10)
+        assert metrics.manipulability(s, 3) == pytest.approx(
+            math.sqrt(np.linalg.det(J @ J.T)), rel=1e-10
+        )
+        assert metrics.sigma_min(s, 3) == pytest.approx(
+            1 / np.linalg.norm(np.linalg.pinv(J), 2), rel=1e-10
+        )
 
 
 def test_measures_use_the_generic_rank_not_m():
@@ -79,8 +80,9 @@ def test_2r_manipulability_is_abs_det(l1, l2):
     for q in rng.uniform(-math.pi, math.pi, (10, 2)):
         J = planar_2r_jacobian(q, l1, l2)
         s = np.linalg.svd(J, compute_uv=False)
-        assert metrics.manipulability(s, 2) == pytest.approx(l1 * l2 * abs(math.sin(q[1])),
-                                                             abs=1e-12 * (l1 + l2) ** 2)
+        assert metrics.manipulability(s, 2) == pytest.approx(
+            l1 * l2 * abs(math.sin(q[1])), abs=1e-12 * (l1 + l2) ** 2
+        )
 
 
 def test_dls_damping_variable_profile():
@@ -103,8 +105,9 @@ def test_damped_norm_matches_explicit_damped_inverse():
             J = random_matrix_with_singular_values(rng, 3, 5, s_true)
             s = np.linalg.svd(J, compute_uv=False)
             explicit = J.T @ np.linalg.inv(J @ J.T + lam**2 * np.eye(3))
-            assert metrics.damped_norm(s, lam) == pytest.approx(np.linalg.norm(explicit, 2),
-                                                                rel=1e-9)
+            assert metrics.damped_norm(s, lam) == pytest.approx(
+                np.linalg.norm(explicit, 2), rel=1e-9
+            )
             assert metrics.damped_norm(s, lam) <= 1 / (2 * lam) * (1 + 1e-12)
 
 
@@ -112,29 +115,30 @@ def test_damped_norm_undamped_is_pinv_norm():
     rng = np.random.default_rng(34)
     J = rng.standard_normal((3, 4))
     s = np.linalg.svd(J, compute_uv=False)
-    assert metrics.damped_norm(s, 0.0) == pytest.approx(np.linalg.norm(np.linalg.pinv(J), 2),
-                                                        rel=1e-10)
+    assert metrics.damped_norm(s, 0.0) == pytest.approx(
+        np.linalg.norm(np.linalg.pinv(J), 2), rel=1e-10
+    )
     assert metrics.damped_norm(np.array([1.0, 0.0]), 0.0) == math.inf
 
 
 def test_generic_rank_of_known_robots(robot_2r, robot_3r, puma, ur5, panda):
     assert generic_rank(robot_2r) == 2
-    assert generic_rank(robot_3r) == 2          # redundant: 3 joints, 2 task rows
+    assert generic_rank(robot_3r) == 2  # redundant: 3 joints, 2 task rows
     assert generic_rank(puma) == 6
     assert generic_rank(ur5) == 6
-    assert generic_rank(panda) == 6             # 7 joints, 6-D task
+    assert generic_rank(panda) == 6  # 7 joints, 6-D task
 
 
 def test_generic_rank_below_task_dimension(tmp_path):
+    from conftest import write_planar_spec
     from singscan.robot import load_robot
 
-    from conftest import write_planar_spec
     path = write_planar_spec(tmp_path, [1.0, 0.5], name="p2full", task="full")
     robot = load_robot(path)
     assert robot.m == 6
-    assert generic_rank(robot) == 2             # a planar 2R spans 2 of 6 directions
+    assert generic_rank(robot) == 2  # a planar 2R spans 2 of 6 directions
     robot = load_robot(path, task="orientation")
-    assert generic_rank(robot) == 1             # only wz moves
+    assert generic_rank(robot) == 1  # only wz moves
     robot = load_robot(path, task="x,y,wz")
     assert generic_rank(robot) == 2
 

@@ -15,22 +15,32 @@ import math
 
 import numpy as np
 import pytest
-from conftest import fd_jacobian, planar_2r_jacobian, task_rows
 from scipy.optimize import brentq
 
+from conftest import fd_jacobian, planar_2r_jacobian, task_rows
 from singscan import Settings, load_robot
 from singscan.cli import main
 from singscan.path import DEFAULT_STEP, NEAR_SINGULAR, SEARCH_TOL, check_path
 
 # UR5 waypoints (robot joint order).  Segment 1 takes wrist_2_joint from 0.735
 # to -0.5: it crosses 0 at t* = 0.735 / 1.235, and no waypoint is singular.
-UR5_CROSSING = np.array([[0.0, -1.6, 1.6, -1.2, 1.0, 0.0],
-                         [0.4, -1.3, 1.4, -1.0, 0.735, 0.2],
-                         [0.8, -1.1, 1.3, -0.9, -0.5, 0.4],
-                         [1.1, -1.2, 1.5, -1.1, -0.9, 0.5]])
+UR5_CROSSING = np.array(
+    [
+        [0.0, -1.6, 1.6, -1.2, 1.0, 0.0],
+        [0.4, -1.3, 1.4, -1.0, 0.735, 0.2],
+        [0.8, -1.1, 1.3, -0.9, -0.5, 0.4],
+        [1.1, -1.2, 1.5, -1.1, -0.9, 0.5],
+    ]
+)
 UR5_T_STAR = 0.735 / 1.235
-UR5_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
-              "wrist_2_joint", "wrist_3_joint"]
+UR5_JOINTS = [
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+]
 
 
 def run(capsys, *args) -> tuple[int, str, str]:
@@ -78,12 +88,12 @@ def test_ur5_wrist_crossing_found_between_waypoints(ur5, step):
     e = singular[0]
     assert e.waypoint is None and e.segment == 1
     q = e.analysis.q
-    assert abs(q[4]) <= SEARCH_TOL                       # wrist_2_joint = 0
+    assert abs(q[4]) <= SEARCH_TOL  # wrist_2_joint = 0
     # On the straight segment, at the parameter where wrist_2 crosses 0.
     assert abs(e.t - UR5_T_STAR) <= 2 * SEARCH_TOL / 1.235
     expected_q = UR5_CROSSING[1] + UR5_T_STAR * (UR5_CROSSING[2] - UR5_CROSSING[1])
     np.testing.assert_allclose(q, expected_q, atol=2 * SEARCH_TOL)
-    assert fd_ratio(ur5, q) < 1e-6                       # rank lost, independently
+    assert fd_ratio(ur5, q) < 1e-6  # rank lost, independently
     assert e.analysis.rank == 5
     assert res.worst.s == pytest.approx(1 + UR5_T_STAR, abs=1e-8)
     assert "singular" in res.flags
@@ -98,7 +108,7 @@ def test_ur5_cli_fail_on_singular_exits_1(capsys, tmp_path):
     assert j["events"][0]["segment"] == 1
     assert abs(j["events"][0]["q"][4]) <= SEARCH_TOL
     assert all(w["classification"] == "regular" for w in j["waypoints"])
-    code, _, _ = run(capsys, "path", "ur5", path)          # no --fail-on: ran, exit 0
+    code, _, _ = run(capsys, "path", "ur5", path)  # no --fail-on: ran, exit 0
     assert code == 0
 
 
@@ -107,8 +117,7 @@ def test_ur5_cli_fail_on_singular_exits_1(capsys, tmp_path):
 # ---------------------------------------------------------------------------
 def test_2r_through_theta2_zero_is_a_boundary_event(capsys, tmp_path):
     # θ2 from 0.805 to -0.7: zero at t* = 0.805 / 1.505, between checked points.
-    path = write_csv(tmp_path / "through.csv", ["joint1", "joint2"],
-                     [[0.3, 0.805], [0.3, -0.7]])
+    path = write_csv(tmp_path / "through.csv", ["joint1", "joint2"], [[0.3, 0.805], [0.3, -0.7]])
     code, out, _ = run(capsys, "path", path, "--json", "--fail-on", "singular")
     assert code == 1
     j = json.loads(out)
@@ -117,8 +126,7 @@ def test_2r_through_theta2_zero_is_a_boundary_event(capsys, tmp_path):
     assert e["segment"] == 0 and e["t"] == pytest.approx(0.805 / 1.505, abs=1e-8)
     assert abs(e["q"][1]) <= SEARCH_TOL
     # Fully stretched: the tip at distance l1 + l2 = 2 along θ1.
-    np.testing.assert_allclose(e["position"][:2], [2 * math.cos(0.3), 2 * math.sin(0.3)],
-                               atol=1e-8)
+    np.testing.assert_allclose(e["position"][:2], [2 * math.cos(0.3), 2 * math.sin(0.3)], atol=1e-8)
     assert [w["classification"] for w in j["waypoints"]] == ["regular", "regular"]
 
 
@@ -140,8 +148,9 @@ def test_2r_position_task_non_square_found_by_minimisation(robot_2r):
 def test_2r_clear_path_no_event_exit_0(capsys, tmp_path, robot_2r):
     pts = [[0.0, 0.5], [1.0, 1.5], [-0.5, 2.5], [0.2, 1.0]]
     path = write_csv(tmp_path / "clear.csv", ["joint2", "joint1"], [[b, a] for a, b in pts])
-    code, out, _ = run(capsys, "path", path, "--json", "--fail-on",
-                       "singular,ill-conditioned,gimbal-lock")
+    code, out, _ = run(
+        capsys, "path", path, "--json", "--fail-on", "singular,ill-conditioned,gimbal-lock"
+    )
     assert code == 0
     j = json.loads(out)
     assert j["events"] == [] and j["flags"] == []
@@ -229,8 +238,11 @@ def test_singular_waypoint_and_degenerate_paths(robot_2r):
 
 
 def test_times_are_interpolated(capsys, tmp_path):
-    path = write_csv(tmp_path / "timed.csv", ["time", "joint1", "joint2"],
-                     [[10.0, 0.3, 0.805], [13.0, 0.3, -0.7]])
+    path = write_csv(
+        tmp_path / "timed.csv",
+        ["time", "joint1", "joint2"],
+        [[10.0, 0.3, 0.805], [13.0, 0.3, -0.7]],
+    )
     code, out, _ = run(capsys, "path", path, "--json")
     j = json.loads(out)
     assert j["events"][0]["time"] == pytest.approx(10.0 + 3.0 * 0.805 / 1.505, abs=1e-7)

@@ -36,8 +36,11 @@ GRID = 41
 
 
 def sweep(robot, grid=None, method="grid", samples=None):
-    res = run_sweep(robot, make_plan(robot.limits, method, samples, grid, 0),
-                    sweep=SweepSettings(keep_samples=True))
+    res = run_sweep(
+        robot,
+        make_plan(robot.limits, method, samples, grid, 0),
+        sweep=SweepSettings(keep_samples=True),
+    )
     return res, plot.sweep_arrays(res)
 
 
@@ -91,7 +94,7 @@ def joint_row(img: np.ndarray, ax, theta2: float) -> np.ndarray:
     (x0, x1), H = ax.get_xlim(), img.shape[0]
     row, c0 = to_pixel(ax, x0, theta2, H)
     _, c1 = to_pixel(ax, x1, theta2, H)
-    return img[row, c0 + 3:c1 - 2]
+    return img[row, c0 + 3 : c1 - 2]
 
 
 # -- files ------------------------------------------------------------------------
@@ -138,10 +141,10 @@ def test_2r_joint_map_is_dark_on_the_singular_lines(r2_sweep, tmp_path, metric):
     assert ax.get_xlim() == pytest.approx((-math.pi, math.pi))
     assert ax.get_ylim() == pytest.approx((-math.pi, math.pi))
     cell = 2 * math.pi / (GRID - 1)
-    for theta2 in (0.0, math.pi - cell / 4, -math.pi + cell / 4):   # θ2 = 0 and ±π
+    for theta2 in (0.0, math.pi - cell / 4, -math.pi + cell / 4):  # θ2 = 0 and ±π
         t = scale_position(joint_row(img, ax, theta2))
         assert np.mean(t <= 0.02) > 0.6, (theta2, np.round(t[:40], 2))
-    for theta2 in (math.pi / 2, -math.pi / 2 + 0.1):                # regular
+    for theta2 in (math.pi / 2, -math.pi / 2 + 0.1):  # regular
         t = scale_position(joint_row(img, ax, theta2))
         assert np.mean(t <= 0.2) == 0.0 and np.all(np.isfinite(t)), theta2
 
@@ -156,16 +159,19 @@ def test_joint_map_marks_families_by_class_and_labels_axes(r2_sweep, tmp_path):
     legend = [t.get_text() for t in fig.legends[0].get_texts()]
     assert "joint2 = 0.000: boundary" in legend and "joint2 = ±π: interior" in legend
     assert fig.get_suptitle() == "planar-2r · frame ee · task x y"
-    assert "sigma_{\\min}" in fig.axes[-1].get_ylabel()            # the colour bar
+    assert "sigma_{\\min}" in fig.axes[-1].get_ylabel()  # the colour bar
     # Boundary markers (red) sit on θ2 = 0, none on the regular θ2 = π/2 row.
     img = rgb(path)
     red = np.array(matplotlib.colors.to_rgb(plot.CLASS_COLOURS["boundary"]))
 
     def reds(theta2):
         return np.sum(np.linalg.norm(joint_row(img, ax, theta2) - red, axis=-1) < 0.15)
+
     assert reds(0.0) > 20 and reds(90.0) == 0
-    assert plot.plot_maps(data, tmp_path / "rad.png", kind="joint").axes[0].get_xlabel() \
+    assert (
+        plot.plot_maps(data, tmp_path / "rad.png", kind="joint").axes[0].get_xlabel()
         == "joint1 (rad)"
+    )
 
 
 def test_random_samples_are_drawn_as_points(r2, tmp_path):
@@ -184,9 +190,11 @@ def test_random_samples_are_drawn_as_points(r2, tmp_path):
 def test_gimbal_lock_is_outlined(tmp_path):
     # R = Rz(q1) Rx(π/2) Rz(q2): the ZYX pitch is -q2, gimbal lock at q2 = ±π/2.
     spec = tmp_path / "wrist.yaml"
-    spec.write_text("name: wrist\ntype: dh\ndh:\n  - {a: 0.0, alpha: 1.5707963267948966}\n"
-                    "  - {a: 1.0}\nlimits: [[-3.141592653589793, 3.141592653589793], "
-                    "[-3.141592653589793, 3.141592653589793]]\n")
+    spec.write_text(
+        "name: wrist\ntype: dh\ndh:\n  - {a: 0.0, alpha: 1.5707963267948966}\n"
+        "  - {a: 1.0}\nlimits: [[-3.141592653589793, 3.141592653589793], "
+        "[-3.141592653589793, 3.141592653589793]]\n"
+    )
     _, data = sweep(load_robot(spec), [GRID])
     path = tmp_path / "g.png"
     fig = plot.plot_maps(data, path, kind="joint", size=(800, 600))
@@ -195,6 +203,7 @@ def test_gimbal_lock_is_outlined(tmp_path):
 
     def share(theta2):
         return np.mean(np.linalg.norm(joint_row(img, ax, theta2) - orange, axis=-1) < 0.2)
+
     assert share(math.pi / 2) > 0.5 and share(-math.pi / 2) > 0.5
     assert share(math.pi / 4) == 0.0 and share(0.3) == 0.0
     assert any("gimbal lock" in t.get_text() for t in fig.legends[0].get_texts())
@@ -210,11 +219,11 @@ def test_unequal_2r_workspace_shows_both_circles(unequal_data, tmp_path):
     red = np.array(matplotlib.colors.to_rgb(plot.CLASS_COLOURS["boundary"]))
     (x0, _), (y0, _) = ax.get_xlim(), ax.get_ylim()
     r_corner, c_corner = to_pixel(ax, x0, y0, H)
-    background = img[r_corner - 4, c_corner + 4]        # an axes corner: nothing reaches it
+    background = img[r_corner - 4, c_corner + 4]  # an axes corner: nothing reaches it
 
     def window(x, y, k=2):
         r, c = to_pixel(ax, x, y, H)
-        return img[r - k:r + k + 1, c - k:c + k + 1].reshape(-1, 3)
+        return img[r - k : r + k + 1, c - k : c + k + 1].reshape(-1, 3)
 
     def boundary_marker_near(x, y):
         return bool(np.any(np.linalg.norm(window(x, y) - red, axis=-1) < 0.15))
@@ -226,8 +235,7 @@ def test_unequal_2r_workspace_shows_both_circles(unequal_data, tmp_path):
     angles = np.linspace(0, 2 * math.pi, 90, endpoint=False)
     for radius in (0.5, 1.5):
         # Both circles are drawn as boundary singular samples...
-        hits = [boundary_marker_near(radius * math.cos(a), radius * math.sin(a))
-                for a in angles]
+        hits = [boundary_marker_near(radius * math.cos(a), radius * math.sin(a)) for a in angles]
         assert np.mean(hits) > 0.95, radius
     # ... and the regular samples in between are neither marked nor dark.
     assert not any(boundary_marker_near(math.cos(a), math.sin(a)) for a in angles)
@@ -242,15 +250,20 @@ def test_unequal_2r_workspace_shows_both_circles(unequal_data, tmp_path):
 
 def test_projections(tmp_path):
     # A spatial arm draws the three projections; planar positions give one panel.
-    robot = load_robot(ROBOTS / "puma560_dh.yaml", joints=["joint2", "joint3"],
-                       limits=[[-math.pi, math.pi]] * 2)
+    robot = load_robot(
+        ROBOTS / "puma560_dh.yaml", joints=["joint2", "joint3"], limits=[[-math.pi, math.pi]] * 2
+    )
     _, data = sweep(robot, [21])
     fig = plot.plot_maps(data, tmp_path / "p.png", kind="workspace", projection="all")
     assert [ax.get_xlabel() for ax in fig.axes[:3]] == ["x (m)", "x (m)", "y (m)"]
-    assert plot.resolve_projection(None, np.c_[np.ones(5), np.arange(5), np.arange(5.0)]) \
-        == [(1, 2)]
-    assert plot.resolve_projection(None, np.random.default_rng(0).random((5, 3))) \
-        == [(0, 1), (0, 2), (1, 2)]
+    assert plot.resolve_projection(None, np.c_[np.ones(5), np.arange(5), np.arange(5.0)]) == [
+        (1, 2)
+    ]
+    assert plot.resolve_projection(None, np.random.default_rng(0).random((5, 3))) == [
+        (0, 1),
+        (0, 2),
+        (1, 2),
+    ]
 
 
 # -- one data path: live sweep and saved file -------------------------------------------
@@ -284,30 +297,49 @@ def test_from_npz_round_trip(capsys, tmp_path):
 
 def test_cli_plot_for_a_chosen_joint_pair(capsys, tmp_path):
     out_file = tmp_path / "3r.svg"
-    code, out, err = cli(capsys, "plot", ROBOTS / "planar_3r.yaml", "--joints", "joint2",
-                         "joint3", "--q", "30", "0", "0", "--deg", "--grid", "21",
-                         "--size", "900x400", "--out", out_file)
+    code, out, err = cli(
+        capsys,
+        "plot",
+        ROBOTS / "planar_3r.yaml",
+        "--joints",
+        "joint2",
+        "joint3",
+        "--q",
+        "30",
+        "0",
+        "0",
+        "--deg",
+        "--grid",
+        "21",
+        "--size",
+        "900x400",
+        "--out",
+        out_file,
+    )
     assert code == 0, err
     assert "joint, workspace xy" in out
     root = ET.parse(out_file).getroot()
     assert (root.get("width"), root.get("height")) == ("900px", "400px")
 
 
-@pytest.mark.parametrize("args, words", [
-    (["plot", ROBOTS / "planar_3r.yaml", "--kind", "joint"], "--joints A B"),
-    (["plot", ROBOTS / "planar_3r.yaml", "--kind", "both", "--joints", "joint1"], "--joints"),
-    (["plot", "--out", "map.jpg"], ".png or .svg"),
-    (["plot", "--metric", "speed"], "--metric"),
-    (["plot", "--kind", "3d"], "--kind"),
-    (["plot", "--projection", "xw"], "--projection"),
-    (["plot", "--size", "80x60"], "--size"),
-    (["plot", "--size", "big"], "--size"),
-    (["plot", "--from", "sweep.csv"], "--from"),
-    (["plot", "--from", "missing.npz"], "not found"),
-    (["plot", ROBOTS / "planar_2r.yaml", "--from", "x.npz"], "give one or the other"),
-    (["plot", "--out", "/nonexistent-singscan-dir/m.png"], "does not exist"),
-    (["sweep", "--grid", "5", "--plot", "m.pdf"], ".png or .svg"),
-])
+@pytest.mark.parametrize(
+    "args, words",
+    [
+        (["plot", ROBOTS / "planar_3r.yaml", "--kind", "joint"], "--joints A B"),
+        (["plot", ROBOTS / "planar_3r.yaml", "--kind", "both", "--joints", "joint1"], "--joints"),
+        (["plot", "--out", "map.jpg"], ".png or .svg"),
+        (["plot", "--metric", "speed"], "--metric"),
+        (["plot", "--kind", "3d"], "--kind"),
+        (["plot", "--projection", "xw"], "--projection"),
+        (["plot", "--size", "80x60"], "--size"),
+        (["plot", "--size", "big"], "--size"),
+        (["plot", "--from", "sweep.csv"], "--from"),
+        (["plot", "--from", "missing.npz"], "not found"),
+        (["plot", ROBOTS / "planar_2r.yaml", "--from", "x.npz"], "give one or the other"),
+        (["plot", "--out", "/nonexistent-singscan-dir/m.png"], "does not exist"),
+        (["sweep", "--grid", "5", "--plot", "m.pdf"], ".png or .svg"),
+    ],
+)
 def test_cli_errors_are_one_line(capsys, tmp_path, args, words):
     code, out, err = cli(capsys, *args)
     assert code == 2
@@ -339,17 +371,20 @@ def test_require_matplotlib_without_it(monkeypatch):
         plot.require_matplotlib()
     with pytest.raises(MissingExtraError):
         plot.render({})
-    assert issubclass(MissingExtraError, SingscanError)      # the CLI's exit code 2
+    assert issubclass(MissingExtraError, SingscanError)  # the CLI's exit code 2
 
 
 @pytest.mark.parametrize("command", [["plot"], ["sweep", "--grid", "5", "--plot"]])
 def test_cli_without_matplotlib_exits_2(tmp_path, command):
     target = tmp_path / "m.png"
-    code = ("import sys; sys.modules['matplotlib'] = None\n"
-            "from singscan.cli import main\n"
-            f"main({command + [str(target)] if command[0] == 'sweep' else command + ['--out', str(target)]!r})")
-    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          timeout=60, cwd=tmp_path)
+    argv = command + [str(target)] if command[0] == "sweep" else command + ["--out", str(target)]
+    code = (
+        "import sys; sys.modules['matplotlib'] = None\n"
+        f"from singscan.cli import main\nmain({argv!r})"
+    )
+    proc = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, timeout=60, cwd=tmp_path
+    )
     assert proc.returncode == 2, proc.stderr
     assert proc.stdout == ""
     lines = proc.stderr.splitlines()

@@ -10,13 +10,20 @@ import math
 
 import numpy as np
 import pytest
-import singscan
 
+import singscan
+from conftest import (
+    PUMA_DH,
+    ROBOTS,
+    dh_fk,
+    fd_jacobian,
+    planar_2r_fk,
+    planar_2r_jacobian,
+    task_rows,
+    write_planar_spec,
+)
 from singscan.exceptions import ConfigurationError, RobotSpecError, SingscanError
 from singscan.robot import load_robot
-
-from conftest import (PUMA_DH, ROBOTS, dh_fk, fd_jacobian, planar_2r_fk, planar_2r_jacobian,
-                      task_rows, write_planar_spec)
 
 LINKS_2R = [(1.0, 1.0), (1.0, 0.5), (0.3, 2.0), (0.7, 0.7)]
 
@@ -36,8 +43,12 @@ def assert_jacobian_matches_fd(robot, q):
     L = robot.length_scale
     rows = np.array([1.0 / L if r in ("x", "y", "z") else 1.0 for r in robot.task])
     cols = np.array([L if p else 1.0 for p in robot.prismatic])
-    np.testing.assert_allclose(robot.jacobian(q), J_fd * rows[:, None] * cols[None, :],
-                               rtol=0, atol=_fd_tol(J_fd) * max(1.0, L))
+    np.testing.assert_allclose(
+        robot.jacobian(q),
+        J_fd * rows[:, None] * cols[None, :],
+        rtol=0,
+        atol=_fd_tol(J_fd) * max(1.0, L),
+    )
 
 
 # ---------------------------------------------------------------------------
@@ -52,10 +63,10 @@ def test_2r_det_j_is_l1_l2_sin_theta2(planar_robot, l1, l2):
     for q in rng.uniform(-math.pi, math.pi, size=(25, 2)):
         J = robot.jacobian(q, scaled=False)
         assert J.shape == (2, 2)
-        assert np.linalg.det(J) == pytest.approx(l1 * l2 * math.sin(q[1]),
-                                                 abs=1e-12 * (l1 + l2) ** 2)
-        np.testing.assert_allclose(J, planar_2r_jacobian(q, l1, l2), rtol=0,
-                                   atol=1e-12 * (l1 + l2))
+        assert np.linalg.det(J) == pytest.approx(
+            l1 * l2 * math.sin(q[1]), abs=1e-12 * (l1 + l2) ** 2
+        )
+        np.testing.assert_allclose(J, planar_2r_jacobian(q, l1, l2), rtol=0, atol=1e-12 * (l1 + l2))
 
 
 @pytest.mark.parametrize("l1,l2", LINKS_2R)
@@ -64,11 +75,12 @@ def test_2r_scaled_jacobian_divides_linear_rows_by_reach(planar_robot, l1, l2):
     assert robot.length_scale == pytest.approx(l1 + l2, rel=1e-12)
     rng = np.random.default_rng(2)
     for q in rng.uniform(-math.pi, math.pi, size=(10, 2)):
-        np.testing.assert_allclose(robot.jacobian(q),
-                                   planar_2r_jacobian(q, l1, l2) / (l1 + l2),
-                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            robot.jacobian(q), planar_2r_jacobian(q, l1, l2) / (l1 + l2), rtol=0, atol=1e-12
+        )
         assert np.linalg.det(robot.jacobian(q)) == pytest.approx(
-            l1 * l2 * math.sin(q[1]) / (l1 + l2) ** 2, abs=1e-12)
+            l1 * l2 * math.sin(q[1]) / (l1 + l2) ** 2, abs=1e-12
+        )
 
 
 @pytest.mark.parametrize("l1,l2", LINKS_2R)
@@ -77,13 +89,15 @@ def test_2r_forward_kinematics_closed_form(planar_robot, l1, l2):
     rng = np.random.default_rng(3)
     for q in rng.uniform(-math.pi, math.pi, size=(10, 2)):
         M = robot.placement(q)
-        np.testing.assert_allclose(M.translation[:2], planar_2r_fk(q, l1, l2), rtol=0,
-                                   atol=1e-12 * (l1 + l2))
+        np.testing.assert_allclose(
+            M.translation[:2], planar_2r_fk(q, l1, l2), rtol=0, atol=1e-12 * (l1 + l2)
+        )
         assert M.translation[2] == pytest.approx(0.0, abs=1e-12 * (l1 + l2))
         # The planar tool orientation is a rotation about z by theta1 + theta2.
         c, s = math.cos(q[0] + q[1]), math.sin(q[0] + q[1])
-        np.testing.assert_allclose(M.rotation, [[c, -s, 0], [s, c, 0], [0, 0, 1]],
-                                   rtol=0, atol=1e-12)
+        np.testing.assert_allclose(
+            M.rotation, [[c, -s, 0], [s, c, 0], [0, 0, 1]], rtol=0, atol=1e-12
+        )
 
 
 @pytest.mark.parametrize("l1,l2", LINKS_2R)
@@ -96,13 +110,16 @@ def test_2r_workspace_annulus(planar_robot, l1, l2):
         r = np.linalg.norm(robot.placement(q).translation)
         assert inner - eps <= r <= outer + eps
         # r^2 = l1^2 + l2^2 + 2 l1 l2 cos(theta2)
-        assert r**2 == pytest.approx(l1**2 + l2**2 + 2 * l1 * l2 * math.cos(q[1]),
-                                     abs=1e-12 * outer**2)
+        assert r**2 == pytest.approx(
+            l1**2 + l2**2 + 2 * l1 * l2 * math.cos(q[1]), abs=1e-12 * outer**2
+        )
     for t1 in (-2.0, 0.0, 0.7, 3.0):
         assert np.linalg.norm(robot.placement([t1, 0.0]).translation) == pytest.approx(
-            outer, abs=eps)
+            outer, abs=eps
+        )
         assert np.linalg.norm(robot.placement([t1, math.pi]).translation) == pytest.approx(
-            inner, abs=eps)
+            inner, abs=eps
+        )
 
 
 def test_builtin_2r_is_the_default_robot():
@@ -110,8 +127,9 @@ def test_builtin_2r_is_the_default_robot():
     assert robot.n == 2 and robot.task == ("x", "y")
     assert robot.length_scale == pytest.approx(2.0)
     q = np.array([0.4, -1.1])
-    np.testing.assert_allclose(robot.placement(q).translation[:2], planar_2r_fk(q, 1, 1),
-                               atol=1e-12)
+    np.testing.assert_allclose(
+        robot.placement(q).translation[:2], planar_2r_fk(q, 1, 1), atol=1e-12
+    )
 
 
 def test_3r_forward_kinematics(robot_3r):
@@ -121,10 +139,11 @@ def test_3r_forward_kinematics(robot_3r):
     rng = np.random.default_rng(5)
     for q in rng.uniform(-math.pi, math.pi, size=(10, 3)):
         angles = np.cumsum(q)
-        expected = [sum(l * math.cos(a) for l, a in zip(links, angles)),
-                    sum(l * math.sin(a) for l, a in zip(links, angles))]
-        np.testing.assert_allclose(robot_3r.placement(q).translation[:2], expected,
-                                   atol=1e-12)
+        expected = [
+            sum(l * math.cos(a) for l, a in zip(links, angles)),
+            sum(l * math.sin(a) for l, a in zip(links, angles)),
+        ]
+        np.testing.assert_allclose(robot_3r.placement(q).translation[:2], expected, atol=1e-12)
 
 
 # ---------------------------------------------------------------------------
@@ -141,9 +160,11 @@ def test_puma_dh_forward_kinematics_matches_numpy_dh(puma):
 
 
 def test_puma_limits_from_spec(puma):
-    np.testing.assert_allclose(np.degrees(puma.limits),
-                               [[-160, 160], [-45, 225], [-225, 45], [-110, 170],
-                                [-100, 100], [-266, 266]], atol=1e-9)
+    np.testing.assert_allclose(
+        np.degrees(puma.limits),
+        [[-160, 160], [-45, 225], [-225, 45], [-110, 170], [-100, 100], [-266, 266]],
+        atol=1e-9,
+    )
 
 
 # ---------------------------------------------------------------------------
@@ -218,8 +239,9 @@ def _configs(robot, count, seed):
     return lo + margin + (hi - lo - 2 * margin) * rng.random((count, robot.n))
 
 
-@pytest.mark.parametrize("name", ["planar_2r.yaml", "planar_2r_unequal.yaml",
-                                  "planar_3r.yaml", "puma560_dh.yaml"])
+@pytest.mark.parametrize(
+    "name", ["planar_2r.yaml", "planar_2r_unequal.yaml", "planar_3r.yaml", "puma560_dh.yaml"]
+)
 def test_yaml_spec_jacobian_matches_finite_differences(name):
     robot = load_robot(ROBOTS / name)
     for q in _configs(robot, 5, 7):
@@ -248,8 +270,9 @@ def test_urdf_file_jacobian_matches_finite_differences(tmp_path):
     q = _configs(robot, 1, 10)[0]
     q2 = q.copy()
     q2[3] += 2 * math.pi
-    np.testing.assert_allclose(robot.placement(q).homogeneous,
-                               robot.placement(q2).homogeneous, atol=1e-12)
+    np.testing.assert_allclose(
+        robot.placement(q).homogeneous, robot.placement(q2).homogeneous, atol=1e-12
+    )
 
 
 def test_urdf_file_frame_and_task_options(tmp_path):
@@ -282,15 +305,22 @@ def test_ur5_urdf_file_jacobian_matches_finite_differences(ur5_urdf_path):
 
 def _erd_spec(directory, robot, frame=None):
     path = directory / f"erd_{robot}.yaml"
-    path.write_text(f"type: example-robot-data\nrobot: {robot}\n"
-                    + (f"frame: {frame}\n" if frame else ""))
+    path.write_text(
+        f"type: example-robot-data\nrobot: {robot}\n" + (f"frame: {frame}\n" if frame else "")
+    )
     return path
 
 
 def test_example_robot_data_ur5_through_a_spec(tmp_path):
     robot = load_robot(_erd_spec(tmp_path, "ur5", "tool0"))
-    assert robot.joints == ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint",
-                            "wrist_1_joint", "wrist_2_joint", "wrist_3_joint"]
+    assert robot.joints == [
+        "shoulder_pan_joint",
+        "shoulder_lift_joint",
+        "elbow_joint",
+        "wrist_1_joint",
+        "wrist_2_joint",
+        "wrist_3_joint",
+    ]
     for q in _configs(robot, 4, 14):
         assert_jacobian_matches_fd(robot, q)
 
@@ -334,8 +364,11 @@ def test_example_robot_data_panda_through_a_spec(tmp_path):
 
 
 def test_joints_option_selects_and_orders_moving_joints(tmp_path, ur5):
-    robot = load_robot(_erd_spec(tmp_path, "ur5", "tool0"),
-                       joints=["elbow_joint", "shoulder_lift_joint"], task="position")
+    robot = load_robot(
+        _erd_spec(tmp_path, "ur5", "tool0"),
+        joints=["elbow_joint", "shoulder_lift_joint"],
+        task="position",
+    )
     assert robot.joints == ["elbow_joint", "shoulder_lift_joint"]
     q = np.array([0.7, -1.1])
     J = robot.jacobian(q, scaled=False)
@@ -354,41 +387,46 @@ def test_joints_option_on_a_spec_with_limits(ur5):
     q = np.array([-1.1, 0.7])
     full = np.zeros(6)
     full[1:3] = q
-    np.testing.assert_allclose(robot.jacobian(q, scaled=False), fd_jacobian(ur5, full)[:, 1:3],
-                               atol=1e-7)
+    np.testing.assert_allclose(
+        robot.jacobian(q, scaled=False), fd_jacobian(ur5, full)[:, 1:3], atol=1e-7
+    )
 
 
 # ---------------------------------------------------------------------------
 # Bad input is refused with a SingscanError (the CLI maps it to exit 2)
 # ---------------------------------------------------------------------------
-@pytest.mark.parametrize("q", [[0.0], [0.0, 0.0, 0.0], [], [0.0, math.nan], [math.inf, 0.0],
-                               ["a", 0.0], [None, 1.0]])
+@pytest.mark.parametrize(
+    "q", [[0.0], [0.0, 0.0, 0.0], [], [0.0, math.nan], [math.inf, 0.0], ["a", 0.0], [None, 1.0]]
+)
 def test_check_q_rejects_bad_configurations(robot_2r, q):
     with pytest.raises(ConfigurationError):
         robot_2r.check_q(q)
 
 
-@pytest.mark.parametrize("text", [
-    "type: planar\nlinks: [1.0, -0.5]\n",
-    "type: planar\nlinks: [1.0, 0.0]\n",
-    "type: planar\nlinks: []\n",
-    "type: planar\n",
-    "type: planar\nlinks: [1.0, abc]\n",
-    "type: planar\nlinks: [1.0, .nan]\n",
-    "type: planar\nlinks: [1, 1]\ncolour: red\n",
-    "type: spaceship\nlinks: [1, 1]\n",
-    "links: [1, 1]\n",
-    "type: planar\nlinks: [1, 1\n",
-    "- just\n- a list\n",
-    "type: planar\nlinks: [1, 1]\ntask: nonsense\n",
-    "type: planar\nlinks: [1, 1]\nlength_scale: 0\n",
-    "type: planar\nlinks: [1, 1]\nlimits: [[1, -1], [0, 1]]\n",
-    "type: planar\nlinks: [1, 1]\nlimits: [[-1, 1]]\n",
-    "type: dh\ndh: [{a: 1, alpha: 0, d: 0, theta: 0, bogus: 1}]\n",
-    "type: dh\ndh: [{a: 1, joint: spherical}]\n",
-    "type: example-robot-data\nrobot: no_such_robot_xyz\n",
-    "type: urdf\npath: does_not_exist.urdf\n",
-])
+@pytest.mark.parametrize(
+    "text",
+    [
+        "type: planar\nlinks: [1.0, -0.5]\n",
+        "type: planar\nlinks: [1.0, 0.0]\n",
+        "type: planar\nlinks: []\n",
+        "type: planar\n",
+        "type: planar\nlinks: [1.0, abc]\n",
+        "type: planar\nlinks: [1.0, .nan]\n",
+        "type: planar\nlinks: [1, 1]\ncolour: red\n",
+        "type: spaceship\nlinks: [1, 1]\n",
+        "links: [1, 1]\n",
+        "type: planar\nlinks: [1, 1\n",
+        "- just\n- a list\n",
+        "type: planar\nlinks: [1, 1]\ntask: nonsense\n",
+        "type: planar\nlinks: [1, 1]\nlength_scale: 0\n",
+        "type: planar\nlinks: [1, 1]\nlimits: [[1, -1], [0, 1]]\n",
+        "type: planar\nlinks: [1, 1]\nlimits: [[-1, 1]]\n",
+        "type: dh\ndh: [{a: 1, alpha: 0, d: 0, theta: 0, bogus: 1}]\n",
+        "type: dh\ndh: [{a: 1, joint: spherical}]\n",
+        "type: example-robot-data\nrobot: no_such_robot_xyz\n",
+        "type: urdf\npath: does_not_exist.urdf\n",
+    ],
+)
 def test_bad_specs_raise_singscan_error(tmp_path, text):
     path = tmp_path / "bad.yaml"
     path.write_text(text)

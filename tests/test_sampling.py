@@ -23,7 +23,7 @@ def test_grid_default_includes_endpoints_and_zero():
     assert Q.shape == (101 * 101, 2)
     values = np.unique(Q[:, 1])
     assert values[0] == -math.pi and values[-1] == math.pi
-    assert np.min(np.abs(values)) < 1e-15      # θ2 = 0 is on the grid exactly
+    assert np.min(np.abs(values)) < 1e-15  # θ2 = 0 is on the grid exactly
 
 
 def test_grid_per_joint_counts_and_samples_rounding():
@@ -63,14 +63,17 @@ def test_chunk_is_a_pure_function_of_its_index():
     assert plan.chunks == 4 and len(chunk(plan, 3)) == 10
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    (dict(method="bogus"), "unknown --method"),
-    (dict(samples=0), "--samples must be a positive integer"),
-    (dict(samples=-4), "--samples must be a positive integer"),
-    (dict(method="grid", grid=[3, 4, 5]), "one value or one per moving joint"),
-    (dict(method="grid", grid=[0]), "positive integers"),
-    (dict(method="random", grid=[4]), "--grid goes with --method grid"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(method="bogus"), "unknown --method"),
+        (dict(samples=0), "--samples must be a positive integer"),
+        (dict(samples=-4), "--samples must be a positive integer"),
+        (dict(method="grid", grid=[3, 4, 5]), "one value or one per moving joint"),
+        (dict(method="grid", grid=[0]), "positive integers"),
+        (dict(method="random", grid=[4]), "--grid goes with --method grid"),
+    ],
+)
 def test_bad_plans(kwargs, message):
     args = dict(method=None, samples=None, grid=None)
     args.update(kwargs)

@@ -25,8 +25,10 @@ def run(capsys, *args) -> tuple[int, str, str]:
 
 def strict_json(text: str):
     """Parse, refusing the NaN / Infinity / -Infinity tokens Python would accept."""
+
     def refuse(token):
         raise AssertionError(f"non-standard JSON constant {token} in output")
+
     return json.loads(text, parse_constant=refuse)
 
 
@@ -69,7 +71,7 @@ def test_shipped_schemas_are_valid_draft_2020_12():
         schema = json.loads((SCHEMA_DIR / f"{name}.json").read_text())
         assert schema["title"] == f"singscan.{name}/1"
         assert schema["properties"]["schema"] == {"const": schema["title"]}
-        assert schema.get("additionalProperties", True) is True   # adding fields is allowed
+        assert schema.get("additionalProperties", True) is True  # adding fields is allowed
 
 
 def test_schema_command_lists_every_shipped_schema(capsys):
@@ -81,8 +83,9 @@ def test_schema_command_lists_every_shipped_schema(capsys):
     assert all(title.startswith(f"singscan.{n}/") for n, title in listed)
 
 
-@pytest.mark.parametrize("name", ["path", "singscan.path/1", "singscan.check", "CHECK", "info",
-                                  "robots"])
+@pytest.mark.parametrize(
+    "name", ["path", "singscan.path/1", "singscan.check", "CHECK", "info", "robots"]
+)
 def test_schema_command_prints_the_shipped_file(capsys, name):
     code, out, _ = run(capsys, "schema", name)
     assert code == 0
@@ -105,8 +108,7 @@ def test_check_outputs_validate(capsys):
 
 
 def test_check_output_ur5_validates(capsys):
-    assert_valid("check", output(capsys, "check", "ur5", "--q", "0", "-1", "1", "0.5", "0",
-                                 "0.3"))
+    assert_valid("check", output(capsys, "check", "ur5", "--q", "0", "-1", "1", "0.5", "0", "0.3"))
 
 
 def test_info_and_robots_outputs_validate(capsys):
@@ -157,6 +159,7 @@ def test_schemas_reject_a_removed_or_renamed_field(capsys, trajectories):
 
 def test_python_validate_helper(capsys):
     from singscan.schema import validate
+
     validate(output(capsys, "check", "--q", "0.3", "1.2"))
     with pytest.raises(jsonschema.ValidationError):
         validate({"schema": "singscan.check/1"})

@@ -93,8 +93,8 @@ def test_2r_unequal_links_folded_is_boundary(r2_unequal, method, seed):
 def test_ur5_random_sweep_finds_wrist_elbow_and_shoulder(ur5):
     res = run_sweep(ur5, make_plan(ur5.limits, "random", 3000, None, 0))
     fams = fixed_families(res)
-    wrist = [v for j, v, _ in fams if j == 4]        # wrist_2_joint
-    elbow = [v for j, v, _ in fams if j == 2]        # elbow_joint
+    wrist = [v for j, v, _ in fams if j == 4]  # wrist_2_joint
+    elbow = [v for j, v, _ in fams if j == 2]  # elbow_joint
     # UR5: sin θ5 = 0 (wrist axes 4 and 6 parallel), sin θ3 = 0 (elbow stretched/folded).
     assert any(angle_close(v, 0.0) for v in wrist)
     assert any(angle_close(v, math.pi) for v in wrist)
@@ -102,8 +102,10 @@ def test_ur5_random_sweep_finds_wrist_elbow_and_shoulder(ur5):
     assert {j for j, _, _ in fams} <= {2, 4}
     # The shoulder singularity is a surface through joints 2-4, no joint fixed.
     surfaces = [f for f in res.families if not f.fixed]
-    assert any({"shoulder_lift_joint", "elbow_joint", "wrist_1_joint"} <= set(f.depends_on)
-               for f in surfaces)
+    assert any(
+        {"shoulder_lift_joint", "elbow_joint", "wrist_1_joint"} <= set(f.depends_on)
+        for f in surfaces
+    )
     for f in res.families:
         if f.fixed and f.fixed[0]["index"] == 4:
             assert f.classification == "interior"
@@ -127,8 +129,17 @@ def test_same_seed_same_json_for_one_and_two_workers(ur5):
 
 
 def test_cli_json_identical_across_workers():
-    args = ["sweep", "robots/planar_2r_unequal.yaml", "--method", "random", "--samples",
-            "40000", "--seed", "3", "--json"]
+    args = [
+        "sweep",
+        "robots/planar_2r_unequal.yaml",
+        "--method",
+        "random",
+        "--samples",
+        "40000",
+        "--seed",
+        "3",
+        "--json",
+    ]
     a = json.loads(run_cli(*args, "--workers", "1", check_rc=0).stdout)
     b = json.loads(run_cli(*args, "--workers", "2", check_rc=0).stdout)
     assert strip_timing(a) == strip_timing(b)
@@ -137,8 +148,11 @@ def test_cli_json_identical_across_workers():
 
 def test_per_sample_classes_equal_check(r2, r2_unequal):
     for robot in (r2, r2_unequal):
-        res = run_sweep(robot, make_plan(robot.limits, "grid", None, [9], 0),
-                        sweep=SweepSettings(keep_samples=True))
+        res = run_sweep(
+            robot,
+            make_plan(robot.limits, "grid", None, [9], 0),
+            sweep=SweepSettings(keep_samples=True),
+        )
         data = res.per_sample
         singular = np.flatnonzero(data["singular"])
         assert singular.size == 3 * 9
@@ -152,8 +166,9 @@ def test_per_sample_classes_equal_check(r2, r2_unequal):
 
 def test_sweep_statistics_match_the_analytic_2r(r2):
     # For l1 = l2 = 1 (L = 2) the unit-free J has σ1 σ2 = det/L² = |sin θ2| / 4.
-    res = run_sweep(r2, make_plan(r2.limits, "grid", None, [41], 0),
-                    sweep=SweepSettings(keep_samples=True))
+    res = run_sweep(
+        r2, make_plan(r2.limits, "grid", None, [41], 0), sweep=SweepSettings(keep_samples=True)
+    )
     d = res.per_sample
     assert np.allclose(d["manipulability"], np.abs(np.sin(d["q"][:, 1])) / 4, atol=1e-12)
     assert res.samples == 41 * 41
@@ -187,21 +202,27 @@ def test_fail_on_and_exit_codes():
     assert run_cli("sweep", "--grid", "11", "--fail-on", "gimbal-lock").returncode == 0
 
 
-@pytest.mark.parametrize("args, message", [
-    (["--samples", "0"], "--samples must be a positive integer"),
-    (["--samples", "-3"], "--samples must be a positive integer"),
-    (["--samples", "2.5"], "--samples must be a positive integer"),
-    (["--samples", "many"], "--samples must be a positive integer"),
-    (["--grid", "0"], "--grid must be a positive integer"),
-    (["--grid", "4", "5", "6"], "one value or one per moving joint"),
-    (["--method", "halton"], "unknown --method"),
-    (["--workers", "0"], "--workers must be a positive integer or 'auto'"),
-    (["--workers", "lots"], "--workers must be a positive integer or 'auto'"),
-    (["--joints", "elbow"], "unknown joint 'elbow'"),
-    (["robots/ur5.yaml", "--method", "grid", "--grid", "100000"], "use --method sobol --samples"),
-    (["--out", "x.txt"], "--out must end in .npz or .csv"),
-    (["--band", "2"], "--band must be in (0, 1)"),
-])
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["--samples", "0"], "--samples must be a positive integer"),
+        (["--samples", "-3"], "--samples must be a positive integer"),
+        (["--samples", "2.5"], "--samples must be a positive integer"),
+        (["--samples", "many"], "--samples must be a positive integer"),
+        (["--grid", "0"], "--grid must be a positive integer"),
+        (["--grid", "4", "5", "6"], "one value or one per moving joint"),
+        (["--method", "halton"], "unknown --method"),
+        (["--workers", "0"], "--workers must be a positive integer or 'auto'"),
+        (["--workers", "lots"], "--workers must be a positive integer or 'auto'"),
+        (["--joints", "elbow"], "unknown joint 'elbow'"),
+        (
+            ["robots/ur5.yaml", "--method", "grid", "--grid", "100000"],
+            "use --method sobol --samples",
+        ),
+        (["--out", "x.txt"], "--out must end in .npz or .csv"),
+        (["--band", "2"], "--band must be in (0, 1)"),
+    ],
+)
 def test_bad_sweep_input(args, message):
     proc = run_cli("sweep", *args)
     assert proc.returncode == 2
@@ -214,9 +235,14 @@ def test_bad_sweep_input(args, message):
 def test_ctrl_c_reports_what_was_covered(workers):
     import signal
     import time
-    proc = subprocess.Popen(SINGSCAN + ["sweep", "robots/ur5.yaml", "--samples", "100000000",
-                                        "--json", "--workers", workers],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+
+    proc = subprocess.Popen(
+        SINGSCAN
+        + ["sweep", "robots/ur5.yaml", "--samples", "100000000", "--json", "--workers", workers],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
     time.sleep(4)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
@@ -241,6 +267,6 @@ def test_slice_sweep_varies_two_joints_of_the_whole_arm(ur5):
         for m in f.members:
             assert np.allclose(m.q[held], base[held], atol=0)
     fams = fixed_families(res)
-    assert any(j == 4 and angle_close(v, 0.0) for j, v, _ in fams)     # wrist
-    assert any(j == 2 and angle_close(v, 0.0) for j, v, _ in fams)     # elbow
+    assert any(j == 4 and angle_close(v, 0.0) for j, v, _ in fams)  # wrist
+    assert any(j == 2 and angle_close(v, 0.0) for j, v, _ in fams)  # elbow
     assert res.to_json()["settings"]["axes"] == ["elbow_joint", "wrist_2_joint"]

@@ -16,8 +16,14 @@ from singscan.cli import main
 from singscan.exceptions import TrajectoryError
 from singscan.trajectory import from_table, read_trajectory
 
-UR5_JOINTS = ["shoulder_pan_joint", "shoulder_lift_joint", "elbow_joint", "wrist_1_joint",
-              "wrist_2_joint", "wrist_3_joint"]
+UR5_JOINTS = [
+    "shoulder_pan_joint",
+    "shoulder_lift_joint",
+    "elbow_joint",
+    "wrist_1_joint",
+    "wrist_2_joint",
+    "wrist_3_joint",
+]
 
 
 def write(tmp_path, name: str, text: str):
@@ -58,8 +64,11 @@ def test_csv_header_is_matched_to_joint_names_and_reordered(tmp_path, ur5):
         vals = {j: UR5_JOINTS.index(j) + r / 10 for j in UR5_JOINTS}
         cells = [vals[j] for j in names[:3]] + [2.0 * r] + [vals[j] for j in names[3:]]
         rows.append(",".join(repr(v) for v in cells))
-    path = write(tmp_path, "shuffled.csv", "# a comment line\n" + ",".join(header) + "\n"
-                 + "\n".join(rows) + "\n\n")
+    path = write(
+        tmp_path,
+        "shuffled.csv",
+        "# a comment line\n" + ",".join(header) + "\n" + "\n".join(rows) + "\n\n",
+    )
     traj = read_trajectory(path, ur5)
     expected = np.array([[k + r / 10 for k in range(6)] for r in range(3)])
     assert traj.joint_names == UR5_JOINTS
@@ -83,15 +92,32 @@ def test_csv_t_column_tabs_and_degrees(tmp_path, robot_2r):
 def test_json_list_mapping_and_yaml_agree(tmp_path, robot_2r):
     pts = [[0.1, 0.2], [0.3, -0.4], [0.5, 0.6]]
     a = read_trajectory(write(tmp_path, "list.json", json.dumps(pts)), robot_2r)
-    b = read_trajectory(write(tmp_path, "map.json", json.dumps(
-        {"joint_names": ["joint2", "joint1"], "points": [[q2, q1] for q1, q2 in pts],
-         "times": [0, 1, 2]})), robot_2r)
-    c = read_trajectory(write(tmp_path, "map.yaml",
-                              "joint_names: [joint1, joint2, time]\npoints:\n"
-                              + "".join(f"  - [{q1}, {q2}, {k}]\n"
-                                        for k, (q1, q2) in enumerate(pts))), robot_2r)
-    d = read_trajectory(write(tmp_path, "list.yml", "".join(f"- [{q1}, {q2}]\n"
-                                                           for q1, q2 in pts)), robot_2r)
+    b = read_trajectory(
+        write(
+            tmp_path,
+            "map.json",
+            json.dumps(
+                {
+                    "joint_names": ["joint2", "joint1"],
+                    "points": [[q2, q1] for q1, q2 in pts],
+                    "times": [0, 1, 2],
+                }
+            ),
+        ),
+        robot_2r,
+    )
+    c = read_trajectory(
+        write(
+            tmp_path,
+            "map.yaml",
+            "joint_names: [joint1, joint2, time]\npoints:\n"
+            + "".join(f"  - [{q1}, {q2}, {k}]\n" for k, (q1, q2) in enumerate(pts)),
+        ),
+        robot_2r,
+    )
+    d = read_trajectory(
+        write(tmp_path, "list.yml", "".join(f"- [{q1}, {q2}]\n" for q1, q2 in pts)), robot_2r
+    )
     for t in (a, b, c, d):
         np.testing.assert_array_equal(t.points, pts)
     np.testing.assert_array_equal(b.times, [0, 1, 2])
@@ -117,85 +143,111 @@ def test_directory_and_unknown_format(capsys, tmp_path):
     assert_refused(capsys, write(tmp_path, "t.txt", "0,0\n"), contains="format")
 
 
-@pytest.mark.parametrize("name,text", [
-    ("empty.csv", ""),
-    ("comments.csv", "# nothing but a comment\n\n"),
-    ("header_only.csv", "joint1,joint2\n"),
-    ("empty.json", "[]"),
-    ("no_points.json", '{"joint_names": ["joint1", "joint2"], "points": []}'),
-    ("empty.yaml", ""),
-    ("blank.yaml", "# only a comment\n"),
-])
+@pytest.mark.parametrize(
+    "name,text",
+    [
+        ("empty.csv", ""),
+        ("comments.csv", "# nothing but a comment\n\n"),
+        ("header_only.csv", "joint1,joint2\n"),
+        ("empty.json", "[]"),
+        ("no_points.json", '{"joint_names": ["joint1", "joint2"], "points": []}'),
+        ("empty.yaml", ""),
+        ("blank.yaml", "# only a comment\n"),
+    ],
+)
 def test_empty_trajectory(capsys, tmp_path, name, text):
     assert_refused(capsys, write(tmp_path, name, text), contains="empty trajectory")
 
 
-@pytest.mark.parametrize("name,text", [
-    ("ragged.csv", "0.1,0.2\n0.3\n"),
-    ("ragged_header.csv", "joint1,joint2\n0.1,0.2\n0.3,0.4,0.5\n"),
-    ("ragged.json", "[[0.1, 0.2], [0.3, 0.4, 0.5]]"),
-    ("ragged.yaml", "joint_names: [joint1, joint2]\npoints:\n  - [0.1, 0.2]\n  - [0.3]\n"),
-])
+@pytest.mark.parametrize(
+    "name,text",
+    [
+        ("ragged.csv", "0.1,0.2\n0.3\n"),
+        ("ragged_header.csv", "joint1,joint2\n0.1,0.2\n0.3,0.4,0.5\n"),
+        ("ragged.json", "[[0.1, 0.2], [0.3, 0.4, 0.5]]"),
+        ("ragged.yaml", "joint_names: [joint1, joint2]\npoints:\n  - [0.1, 0.2]\n  - [0.3]\n"),
+    ],
+)
 def test_ragged_rows(capsys, tmp_path, name, text):
     assert_refused(capsys, write(tmp_path, name, text), contains="ragged")
 
 
-@pytest.mark.parametrize("name,text,contains", [
-    ("word.csv", "joint1,joint2\n0.1,abc\n", "'abc' is not a number"),
-    ("empty_cell.csv", "0.1,0.2\n0.3,\n", "is not a number"),
-    ("mixed_header.csv", "joint1,0.5\n0.1,0.2\n", "is not a number"),
-    ("word.json", '[[0.1, "abc"]]', "is not a number"),
-    ("bool.json", "[[0.1, true]]", "is not a number"),
-    ("nested.json", "[[0.1, [0.2]]]", "is not a number"),
-    ("row.json", "[0.1, 0.2]", "must be a list"),
-    ("nan.csv", "0.1,nan\n", "not finite"),
-    ("inf.csv", "joint1,joint2\ninf,0\n", "not finite"),
-    ("nan.json", "[[0.1, NaN]]", "not finite"),
-    ("inf.json", "[[0.1, -Infinity]]", "not finite"),
-    ("inf.yaml", "- [0.1, .inf]\n", "not finite"),
-    ("time.csv", "time,joint1,joint2\n0,0.1,0.2\nnan,0.1,0.2\n", "not finite"),
-])
+@pytest.mark.parametrize(
+    "name,text,contains",
+    [
+        ("word.csv", "joint1,joint2\n0.1,abc\n", "'abc' is not a number"),
+        ("empty_cell.csv", "0.1,0.2\n0.3,\n", "is not a number"),
+        ("mixed_header.csv", "joint1,0.5\n0.1,0.2\n", "is not a number"),
+        ("word.json", '[[0.1, "abc"]]', "is not a number"),
+        ("bool.json", "[[0.1, true]]", "is not a number"),
+        ("nested.json", "[[0.1, [0.2]]]", "is not a number"),
+        ("row.json", "[0.1, 0.2]", "must be a list"),
+        ("nan.csv", "0.1,nan\n", "not finite"),
+        ("inf.csv", "joint1,joint2\ninf,0\n", "not finite"),
+        ("nan.json", "[[0.1, NaN]]", "not finite"),
+        ("inf.json", "[[0.1, -Infinity]]", "not finite"),
+        ("inf.yaml", "- [0.1, .inf]\n", "not finite"),
+        ("time.csv", "time,joint1,joint2\n0,0.1,0.2\nnan,0.1,0.2\n", "not finite"),
+    ],
+)
 def test_non_numeric_or_non_finite(capsys, tmp_path, name, text, contains):
     assert_refused(capsys, write(tmp_path, name, text), contains=contains)
 
 
-@pytest.mark.parametrize("name,text", [
-    ("three.csv", "0.1,0.2,0.3\n0.4,0.5,0.6\n"),
-    ("one.csv", "0.1\n0.2\n"),
-    ("three.json", "[[0.1, 0.2, 0.3]]"),
-])
+@pytest.mark.parametrize(
+    "name,text",
+    [
+        ("three.csv", "0.1,0.2,0.3\n0.4,0.5,0.6\n"),
+        ("one.csv", "0.1\n0.2\n"),
+        ("three.json", "[[0.1, 0.2, 0.3]]"),
+    ],
+)
 def test_wrong_column_count(capsys, tmp_path, name, text):
     err = assert_refused(capsys, write(tmp_path, name, text), contains="moving joints")
     assert "joint1, joint2" in err
 
 
 def test_wrong_column_count_ur5(capsys, tmp_path):
-    assert_refused(capsys, "ur5", write(tmp_path, "five.csv", "0,0,0,0,0\n"),
-                   contains="6 moving joints")
+    assert_refused(
+        capsys, "ur5", write(tmp_path, "five.csv", "0,0,0,0,0\n"), contains="6 moving joints"
+    )
 
 
-@pytest.mark.parametrize("name,text,contains", [
-    ("unknown.csv", "joint1,elbow\n0.1,0.2\n", "unknown joint elbow"),
-    ("missing.csv", "joint1,time\n0.1,0\n", "missing joint joint2"),
-    ("twice.csv", "joint1,joint1\n0.1,0.2\n", "listed twice"),
-    ("two_times.csv", "time,t,joint1,joint2\n0,0,0.1,0.2\n", "more than one time column"),
-    ("unknown.json", '{"joint_names": ["a", "b"], "points": [[0.1, 0.2]]}', "unknown joints a, b"),
-    ("unknown.yaml", "joint_names: [joint1, wrist]\npoints: [[0.1, 0.2]]\n", "wrist"),
-])
+@pytest.mark.parametrize(
+    "name,text,contains",
+    [
+        ("unknown.csv", "joint1,elbow\n0.1,0.2\n", "unknown joint elbow"),
+        ("missing.csv", "joint1,time\n0.1,0\n", "missing joint joint2"),
+        ("twice.csv", "joint1,joint1\n0.1,0.2\n", "listed twice"),
+        ("two_times.csv", "time,t,joint1,joint2\n0,0,0.1,0.2\n", "more than one time column"),
+        (
+            "unknown.json",
+            '{"joint_names": ["a", "b"], "points": [[0.1, 0.2]]}',
+            "unknown joints a, b",
+        ),
+        ("unknown.yaml", "joint_names: [joint1, wrist]\npoints: [[0.1, 0.2]]\n", "wrist"),
+    ],
+)
 def test_joint_names_that_do_not_match(capsys, tmp_path, name, text, contains):
     assert_refused(capsys, write(tmp_path, name, text), contains=contains)
 
 
-@pytest.mark.parametrize("name,text,contains", [
-    ("backwards.csv", "time,joint1,joint2\n1,0.1,0.2\n0,0.1,0.2\n", "time goes backwards"),
-    ("bad.json", "[[0.1, 0.2],", "malformed JSON"),
-    ("bad.yaml", "points: [[0.1, 0.2]\n", "malformed YAML"),
-    ("keys.json", '{"points": [[0.1, 0.2]], "speed": 1}', "unknown key speed"),
-    ("nopoints.json", '{"joint_names": ["joint1", "joint2"]}', "missing key 'points'"),
-    ("scalar.yaml", "3\n", "expected a list"),
-    ("times.json", '{"joint_names": ["joint1", "joint2"], "points": [[0, 0]], "times": [0, 1]}',
-     "one time per point"),
-])
+@pytest.mark.parametrize(
+    "name,text,contains",
+    [
+        ("backwards.csv", "time,joint1,joint2\n1,0.1,0.2\n0,0.1,0.2\n", "time goes backwards"),
+        ("bad.json", "[[0.1, 0.2],", "malformed JSON"),
+        ("bad.yaml", "points: [[0.1, 0.2]\n", "malformed YAML"),
+        ("keys.json", '{"points": [[0.1, 0.2]], "speed": 1}', "unknown key speed"),
+        ("nopoints.json", '{"joint_names": ["joint1", "joint2"]}', "missing key 'points'"),
+        ("scalar.yaml", "3\n", "expected a list"),
+        (
+            "times.json",
+            '{"joint_names": ["joint1", "joint2"], "points": [[0, 0]], "times": [0, 1]}',
+            "one time per point",
+        ),
+    ],
+)
 def test_other_malformed_files(capsys, tmp_path, name, text, contains):
     assert_refused(capsys, write(tmp_path, name, text), contains=contains)
 

@@ -24,8 +24,9 @@ task: position
 
 def rpr(tmp_path, k):
     unit = "m" if k == 1 else "mm"
-    text = RPR.format(unit=unit, a1=0.1 * k, d1=0.3 * k, d2=0.2 * k, a3=0.25 * k,
-                      lo=-0.2 * k, hi=0.4 * k)
+    text = RPR.format(
+        unit=unit, a1=0.1 * k, d1=0.3 * k, d2=0.2 * k, a3=0.25 * k, lo=-0.2 * k, hi=0.4 * k
+    )
     path = tmp_path / f"rpr_{unit}.yaml"
     path.write_text(text)
     return singscan.load_robot(str(path))
@@ -59,11 +60,13 @@ def test_sweep_is_unit_free_with_a_prismatic_joint(pair):
     b = run_sweep(mm, make_plan(mm.limits, "grid", None, [21], 0)).to_json()
     assert a["summary"]["counts"] == b["summary"]["counts"]
     assert a["summary"]["ill_conditioned"] == b["summary"]["ill_conditioned"]
-    assert [f["label"] for f in a["families"] if f["fixed"] and f["fixed"][0]["index"] != 1] \
-        == [f["label"] for f in b["families"] if f["fixed"] and f["fixed"][0]["index"] != 1]
+    assert [f["label"] for f in a["families"] if f["fixed"] and f["fixed"][0]["index"] != 1] == [
+        f["label"] for f in b["families"] if f["fixed"] and f["fixed"][0]["index"] != 1
+    ]
     assert len(a["families"]) == len(b["families"])
-    assert [f["classification"] for f in a["families"]] == \
-        [f["classification"] for f in b["families"]]
+    assert [f["classification"] for f in a["families"]] == [
+        f["classification"] for f in b["families"]
+    ]
 
 
 def test_path_is_unit_free_with_a_prismatic_joint(pair):

@@ -11,5 +11,13 @@ from .exceptions import SingscanError
 from .robot import Robot, load_robot
 
 __version__ = "0.1.0"
-__all__ = ["Analysis", "Robot", "Settings", "SingscanError", "analyze", "generic_rank",
-           "load_robot", "__version__"]
+__all__ = [
+    "Analysis",
+    "Robot",
+    "Settings",
+    "SingscanError",
+    "analyze",
+    "generic_rank",
+    "load_robot",
+    "__version__",
+]

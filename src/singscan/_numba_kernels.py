@@ -46,7 +46,7 @@ SKIP = 1e-19
 
 # fdlibm (k_sin.c, k_cos.c, e_rem_pio2.c): |error| ≤ ~1 ulp on |r| ≤ π/4.
 INVPIO2 = 6.36619772367581382433e-01
-PIO2_1 = 1.57079632673412561417e+00
+PIO2_1 = 1.57079632673412561417e00
 PIO2_2 = 6.07710050630396597660e-11
 PIO2_3 = 2.02226624871116645580e-21
 S1, S2, S3 = -1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04
@@ -99,8 +99,9 @@ def _libm_beyond(x, s, c):
 
 
 @_jit
-def _block_kinematics(Q, start, nb, CR, Cp, kinds, cols, tipR, tipp, rowpos, L,
-                      SN, CS, R, T, p, Z, Og, J):
+def _block_kinematics(
+    Q, start, nb, CR, Cp, kinds, cols, tipR, tipp, rowpos, L, SN, CS, R, T, p, Z, Og, J
+):
     """Kinematics of rows ``start … start+nb`` of ``Q`` into lane arrays:
     ``R[3r+c, ln]`` frame rotation, ``p[r, ln]`` position (units of L), and the
     unit-free task Jacobian ``J[row·n + col, ln]``."""
@@ -146,8 +147,9 @@ def _block_kinematics(Q, start, nb, CR, Cp, kinds, cols, tipR, tipp, rowpos, L,
             for c in range(3):
                 b0, b1, b2 = C[0, c], C[1, c], C[2, c]
                 for ln in range(nb):
-                    T[3 * r + c, ln] = (R[3 * r, ln] * b0 + R[3 * r + 1, ln] * b1
-                                        + R[3 * r + 2, ln] * b2)
+                    T[3 * r + c, ln] = (
+                        R[3 * r, ln] * b0 + R[3 * r + 1, ln] * b1 + R[3 * r + 2, ln] * b2
+                    )
         for e in range(9):
             for ln in range(nb):
                 R[e, ln] = T[e, ln]
@@ -184,17 +186,18 @@ def _block_kinematics(Q, start, nb, CR, Cp, kinds, cols, tipR, tipp, rowpos, L,
                     for ln in range(nb):
                         J[e, ln] = Z[i, r - 3, ln]
                 else:
-                    u, w = (r + 1) % 3, (r + 2) % 3     # (z × d)_r = z_u d_w − z_w d_u
+                    u, w = (r + 1) % 3, (r + 2) % 3  # (z × d)_r = z_u d_w − z_w d_u
                     for ln in range(nb):
-                        J[e, ln] = (Z[i, u, ln] * (p[w, ln] - Og[i, w, ln])
-                                   - Z[i, w, ln] * (p[u, ln] - Og[i, u, ln]))
+                        J[e, ln] = Z[i, u, ln] * (p[w, ln] - Og[i, w, ln]) - Z[i, w, ln] * (
+                            p[u, ln] - Og[i, u, ln]
+                        )
         else:
             for r in range(3):
                 row = rowpos[r]
                 if row >= 0:
                     e = row * n + c
                     for ln in range(nb):
-                        J[e, ln] = Z[i, r, ln]     # unit-free q/L and x/L: the column is z
+                        J[e, ln] = Z[i, r, ln]  # unit-free q/L and x/L: the column is z
 
 
 @_jit
@@ -225,8 +228,9 @@ def chain_jacobians(Q, CR, Cp, kinds, cols, tipR, tipp, rowpos, L, Jout, Rout, p
     J = np.empty((m * n, B))
     for start in range(0, N, B):
         nb = min(B, N - start)
-        _block_kinematics(Q, start, nb, CR, Cp, kinds, cols, tipR, tipp, rowpos, L,
-                          SN, CS, R, T, p, Z, Og, J)
+        _block_kinematics(
+            Q, start, nb, CR, Cp, kinds, cols, tipR, tipp, rowpos, L, SN, CS, R, T, p, Z, Og, J
+        )
         _store_pose(R, p, L, start, nb, Rout, pout)
         for ln in range(nb):
             k = start + ln
@@ -272,7 +276,7 @@ def _block_measures(J, m, n, nb, rg, tol, A, tri, X, D, lam, smax, smin, manip, 
                 epq, epp, eqq = tri[pp, qq], tri[pp, pp], tri[qq, qq]
                 # Late sweeps: skip a rotation that no lane needs (saves ~1 sweep).
                 need = 0
-                for ln in range(nb):       # integer OR: vectorises, a float max would not
+                for ln in range(nb):  # integer OR: vectorises, a float max would not
                     need |= abs(A[epq, ln]) > SKIP * D[0, ln]
                 if need == 0:
                     continue
@@ -367,8 +371,28 @@ TRI = [_tri(k) for k in range(7)]
 
 
 @_jit
-def _chain_evaluate(Q, CR, Cp, kinds, cols, tipR, tipp, rowpos, L, m, rg, tol, tri,
-                    smax, smin, manip, rank, Rout, pout, ok):
+def _chain_evaluate(
+    Q,
+    CR,
+    Cp,
+    kinds,
+    cols,
+    tipR,
+    tipp,
+    rowpos,
+    L,
+    m,
+    rg,
+    tol,
+    tri,
+    smax,
+    smin,
+    manip,
+    rank,
+    Rout,
+    pout,
+    ok,
+):
     N, n = Q.shape
     s = kinds.shape[0]
     k = min(m, n)
@@ -387,20 +411,41 @@ def _chain_evaluate(Q, CR, Cp, kinds, cols, tipR, tipp, rowpos, L, m, rg, tol, t
     lam = np.empty(max(k, 1))
     for start in range(0, N, B):
         nb = min(B, N - start)
-        _block_kinematics(Q, start, nb, CR, Cp, kinds, cols, tipR, tipp, rowpos, L,
-                          SN, CS, R, T, p, Z, Og, J)
+        _block_kinematics(
+            Q, start, nb, CR, Cp, kinds, cols, tipR, tipp, rowpos, L, SN, CS, R, T, p, Z, Og, J
+        )
         _store_pose(R, p, L, start, nb, Rout, pout)
-        _block_measures(J, m, n, nb, rg, tol, A, tri, X, D, lam, smax, smin, manip, rank,
-                        ok, start)
+        _block_measures(J, m, n, nb, rg, tol, A, tri, X, D, lam, smax, smin, manip, rank, ok, start)
 
 
-def chain_evaluate(Q, CR, Cp, kinds, cols, tipR, tipp, rowpos, L, rg, tol,
-                   smax, smin, manip, rank, Rout, pout, ok):
+def chain_evaluate(
+    Q, CR, Cp, kinds, cols, tipR, tipp, rowpos, L, rg, tol, smax, smin, manip, rank, Rout, pout, ok
+):
     """Kinematics and screened measures of the rows of ``Q``; ``ok[k]`` is False
     where the caller must redo sample k with a full SVD."""
     m = int(np.sum(rowpos >= 0))
-    _chain_evaluate(Q, CR, Cp, kinds, cols, tipR, tipp, rowpos, L, m, int(rg), float(tol),
-                    TRI[min(m, Q.shape[1])], smax, smin, manip, rank, Rout, pout, ok)
+    _chain_evaluate(
+        Q,
+        CR,
+        Cp,
+        kinds,
+        cols,
+        tipR,
+        tipp,
+        rowpos,
+        L,
+        m,
+        int(rg),
+        float(tol),
+        TRI[min(m, Q.shape[1])],
+        smax,
+        smin,
+        manip,
+        rank,
+        Rout,
+        pout,
+        ok,
+    )
 
 
 @_jit
@@ -419,11 +464,11 @@ def _gram_measures(J3, rg, tol, tri, smax, smin, manip, rank, ok):
             for c in range(n):
                 for ln in range(nb):
                     J[r * n + c, ln] = J3[start + ln, r, c]
-        _block_measures(J, m, n, nb, rg, tol, A, tri, X, D, lam, smax, smin, manip, rank,
-                        ok, start)
+        _block_measures(J, m, n, nb, rg, tol, A, tri, X, D, lam, smax, smin, manip, rank, ok, start)
 
 
 def gram_measures(J, rg, tol, smax, smin, manip, rank, ok):
     """The screen on a stack of Jacobians ``(N, m, n)`` computed elsewhere."""
-    _gram_measures(J, int(rg), float(tol), TRI[min(J.shape[1], J.shape[2])],
-                   smax, smin, manip, rank, ok)
+    _gram_measures(
+        J, int(rg), float(tol), TRI[min(J.shape[1], J.shape[2])], smax, smin, manip, rank, ok
+    )

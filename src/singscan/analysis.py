@@ -37,8 +37,9 @@ class Settings:
         for name in ("tol", "kappa", "gimbal_tol", "dls_epsilon", "dls_lambda_max"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise OptionError(f"--{name.replace('_', '-')} must be a positive number, "
-                                  f"got {value!r}")
+                raise OptionError(
+                    f"--{name.replace('_', '-')} must be a positive number, got {value!r}"
+                )
         if self.tol >= 1:
             raise OptionError(f"--tol must be below 1 (it is relative to σ_max), got {self.tol}")
         check_convention(self.euler)
@@ -52,9 +53,11 @@ def generic_rank(robot: Robot, tol: float = metrics.DEFAULT_TOL) -> int:
         rng = np.random.default_rng(12345)
         rank = metrics.generic_rank(robot.jacobian, lambda k: robot.sample(rng, k), tol)
         if rank == 0:
-            raise RobotSpecError(f"{robot.name}: the joints {', '.join(robot.joints)} never move "
-                                 f"the task rows {' '.join(robot.task)} of frame {robot.frame} "
-                                 "(generic rank 0): choose another task, frame or joints")
+            raise RobotSpecError(
+                f"{robot.name}: the joints {', '.join(robot.joints)} never move "
+                f"the task rows {' '.join(robot.task)} of frame {robot.frame} "
+                "(generic rank 0): choose another task, frame or joints"
+            )
         robot.cache[key] = rank
     return robot.cache[key]
 
@@ -78,16 +81,16 @@ class Analysis:
     condition_number: float
     manipulability: float
     classification: Classification
-    null_space: np.ndarray              # (n, k) columns: self-motion directions
+    null_space: np.ndarray  # (n, k) columns: self-motion directions
     euler: EulerReport
-    pinv_norm: float                    # 1/σ_{r_g}
-    pinv_truncated_norm: float          # ‖J⁺‖₂ = 1/σ_r
+    pinv_norm: float  # 1/σ_{r_g}
+    pinv_truncated_norm: float  # ‖J⁺‖₂ = 1/σ_r
     ill_conditioned: bool
     damping: float
     damped_norm: float
     position: np.ndarray
     settings: Settings
-    outside_limits: bool = False        # q is outside the joint limits
+    outside_limits: bool = False  # q is outside the joint limits
 
     @property
     def singular(self) -> bool:
@@ -135,8 +138,12 @@ class Analysis:
                 "damping": self.damping,
                 "damped_norm": finite(self.damped_norm),
             },
-            "settings": {"tol": self.settings.tol, "kappa": self.settings.kappa,
-                         "euler": self.settings.euler, "gimbal_tol": self.settings.gimbal_tol},
+            "settings": {
+                "tol": self.settings.tol,
+                "kappa": self.settings.kappa,
+                "euler": self.settings.euler,
+                "gimbal_tol": self.settings.gimbal_tol,
+            },
             "flags": self.flags,
             "outside_limits": self.outside_limits,
         }
@@ -156,14 +163,24 @@ def analyze(robot: Robot, q, settings: Settings | None = None) -> Analysis:
     lam = metrics.dls_damping(smin, settings.dls_epsilon, settings.dls_lambda_max)
     M = robot.placement(q)
     return Analysis(
-        robot=robot, q=q, jacobian=J, singular_values=s, rank=rank, generic_rank=rg,
-        sigma_min=smin, condition_number=kappa,
-        manipulability=metrics.manipulability(s, rg), classification=cls,
-        null_space=Vt[rank:].T, euler=euler_report(M.rotation, settings.euler,
-                                                   settings.gimbal_tol),
+        robot=robot,
+        q=q,
+        jacobian=J,
+        singular_values=s,
+        rank=rank,
+        generic_rank=rg,
+        sigma_min=smin,
+        condition_number=kappa,
+        manipulability=metrics.manipulability(s, rg),
+        classification=cls,
+        null_space=Vt[rank:].T,
+        euler=euler_report(M.rotation, settings.euler, settings.gimbal_tol),
         pinv_norm=1.0 / smin if rank >= rg and smin > 0 else math.inf,
         pinv_truncated_norm=1.0 / s[rank - 1] if rank > 0 else math.inf,
         ill_conditioned=not kappa <= settings.kappa,
-        damping=lam, damped_norm=metrics.damped_norm(s[:rg], lam),
-        position=M.translation.copy(), settings=settings,
-        outside_limits=bool(np.any(q < robot.limits[:, 0]) or np.any(q > robot.limits[:, 1])))
+        damping=lam,
+        damped_norm=metrics.damped_norm(s[:rg], lam),
+        position=M.translation.copy(),
+        settings=settings,
+        outside_limits=bool(np.any(q < robot.limits[:, 0]) or np.any(q > robot.limits[:, 1])),
+    )

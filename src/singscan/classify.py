@@ -48,11 +48,11 @@ NEARBY_STEP = 1e-5
 class Classification:
     """How a configuration is classified, and why."""
 
-    kind: str                                 # regular | boundary | interior
-    lost_directions: np.ndarray               # (k, m), rows are unit vectors
-    method: str                               # rank | second-order | reachability
+    kind: str  # regular | boundary | interior
+    lost_directions: np.ndarray  # (k, m), rows are unit vectors
+    method: str  # rank | second-order | reachability
     hessian_eigenvalues: list[list[float]] = field(default_factory=list)
-    blocked: list[str] = field(default_factory=list)   # per direction: none|+|-|both
+    blocked: list[str] = field(default_factory=list)  # per direction: none|+|-|both
     reason: str = ""
 
     @property
@@ -60,8 +60,9 @@ class Classification:
         return self.kind != "regular"
 
 
-def lost_directions(robot: Robot, q: np.ndarray, U: np.ndarray, rank: int,
-                    generic_rank: int, seed: int = 0) -> np.ndarray:
+def lost_directions(
+    robot: Robot, q: np.ndarray, U: np.ndarray, rank: int, generic_rank: int, seed: int = 0
+) -> np.ndarray:
     """Orthonormal lost task directions as rows, ``(r_g - r, m)``."""
     k = generic_rank - rank
     if k <= 0:
@@ -81,11 +82,17 @@ def lost_directions(robot: Robot, q: np.ndarray, U: np.ndarray, rank: int,
 
 def _g(robot: Robot, q: np.ndarray, x_star: pin.SE3, u: np.ndarray) -> float:
     e, _ = robot.task_error(q, x_star)
-    return float(-u @ e)    # task_error is x* ⊖ f(q); g wants f(q) ⊖ x*
+    return float(-u @ e)  # task_error is x* ⊖ f(q); g wants f(q) ⊖ x*
 
 
-def reduced_hessian(robot: Robot, q: np.ndarray, x_star: pin.SE3, u: np.ndarray,
-                    null_space: np.ndarray, h: float = HESSIAN_STEP) -> np.ndarray:
+def reduced_hessian(
+    robot: Robot,
+    q: np.ndarray,
+    x_star: pin.SE3,
+    u: np.ndarray,
+    null_space: np.ndarray,
+    h: float = HESSIAN_STEP,
+) -> np.ndarray:
     """``Nᵀ ∇²(u·f) N`` at ``q`` by central differences (g(q) = 0 there)."""
     k = null_space.shape[1]
     H = np.zeros((k, k))
@@ -97,8 +104,10 @@ def reduced_hessian(robot: Robot, q: np.ndarray, x_star: pin.SE3, u: np.ndarray,
         for b in range(a + 1, k):
             vb = h * N[:, b]
             H[a, b] = H[b, a] = (
-                _g(robot, q + va + vb, x_star, u) - _g(robot, q + va - vb, x_star, u)
-                - _g(robot, q - va + vb, x_star, u) + _g(robot, q - va - vb, x_star, u)
+                _g(robot, q + va + vb, x_star, u)
+                - _g(robot, q + va - vb, x_star, u)
+                - _g(robot, q - va + vb, x_star, u)
+                + _g(robot, q - va - vb, x_star, u)
             ) / (4 * h**2)
     return H
 
@@ -112,12 +121,20 @@ def _self_motion(robot: Robot, null_space: np.ndarray) -> str:
     return f"; self-motion of {', '.join(names)}" if names else ""
 
 
-def _describe(robot: Robot, q: np.ndarray, x_star: pin.SE3, kind: str,
-              lost: np.ndarray, blocked: list[str], null_space: np.ndarray) -> str:
+def _describe(
+    robot: Robot,
+    q: np.ndarray,
+    x_star: pin.SE3,
+    kind: str,
+    lost: np.ndarray,
+    blocked: list[str],
+    null_space: np.ndarray,
+) -> str:
     fmt = ", ".join
     motion = _self_motion(robot, null_space)
-    dirs = "; ".join("[" + fmt(f"{v:.3g}" for v in np.where(np.abs(u) < 5e-13, 0.0, u)) + "]"
-                     for u in lost)
+    dirs = "; ".join(
+        "[" + fmt(f"{v:.3g}" for v in np.where(np.abs(u) < 5e-13, 0.0, u)) + "]" for u in lost
+    )
     word = "direction" if len(lost) == 1 else "directions"
     if kind == "interior":
         where = "end effector inside the workspace, reached all around by other configurations"
@@ -142,12 +159,23 @@ def _describe(robot: Robot, q: np.ndarray, x_star: pin.SE3, kind: str,
     return f"boundary singularity: {detail}; lost {word} {dirs}{motion}"
 
 
-def classify(robot: Robot, q: np.ndarray, U: np.ndarray, Vt: np.ndarray, rank: int,
-             generic_rank: int, probe: ProbeSettings = ProbeSettings()) -> Classification:
+def classify(
+    robot: Robot,
+    q: np.ndarray,
+    U: np.ndarray,
+    Vt: np.ndarray,
+    rank: int,
+    generic_rank: int,
+    probe: ProbeSettings = ProbeSettings(),
+) -> Classification:
     """Classify ``q`` given the SVD ``J = U Σ Vᵀ`` of its task Jacobian."""
     if rank >= generic_rank:
-        return Classification("regular", np.zeros((0, robot.m)), "rank",
-                              reason="regular: Jacobian has its generic rank")
+        return Classification(
+            "regular",
+            np.zeros((0, robot.m)),
+            "rank",
+            reason="regular: Jacobian has its generic rank",
+        )
     lost = lost_directions(robot, q, U, rank, generic_rank, probe.seed)
     null_space = Vt[rank:].T
     x_star = robot.placement(q)
@@ -161,19 +189,25 @@ def classify(robot: Robot, q: np.ndarray, U: np.ndarray, Vt: np.ndarray, rank: i
         eigs.append(lam.tolist())
         big = lam[np.abs(lam) > HESSIAN_TOL]
         if big.size and big.min() < 0 < big.max():
-            blocked.append("none")          # indefinite: both sides covered locally
+            blocked.append("none")  # indefinite: both sides covered locally
             continue
         if big.size == lam.size and lam.size:
-            sides = ["+"] if lam[0] < 0 else ["-"]   # definite: one side blocked locally
+            sides = ["+"] if lam[0] < 0 else ["-"]  # definite: one side blocked locally
         else:
-            sides = ["+", "-"]                       # degenerate
+            sides = ["+", "-"]  # degenerate
         method = "reachability"
         if start_list is None:
             start_list = starts(robot, q, null_space, probe)
-        unreached = [s for s in sides
-                     if not reachable(robot, robot.displaced(x_star, (1 if s == "+" else -1)
-                                                             * probe.epsilon * u),
-                                      start_list, probe)]
+        unreached = [
+            s
+            for s in sides
+            if not reachable(
+                robot,
+                robot.displaced(x_star, (1 if s == "+" else -1) * probe.epsilon * u),
+                start_list,
+                probe,
+            )
+        ]
         blocked.append("both" if len(unreached) == 2 else (unreached[0] if unreached else "none"))
     # Report a boundary direction pointing to its unreachable side.
     for k, side in enumerate(blocked):
@@ -181,5 +215,11 @@ def classify(robot: Robot, q: np.ndarray, U: np.ndarray, Vt: np.ndarray, rank: i
             lost[k] = -lost[k]
             blocked[k] = "+"
     kind = "boundary" if any(b != "none" for b in blocked) else "interior"
-    return Classification(kind, lost, method, eigs, blocked,
-                          _describe(robot, q, x_star, kind, lost, blocked, null_space))
+    return Classification(
+        kind,
+        lost,
+        method,
+        eigs,
+        blocked,
+        _describe(robot, q, x_star, kind, lost, blocked, null_space),
+    )

@@ -9,7 +9,6 @@ import math
 import re
 import sys
 from pathlib import Path
-from typing import List, Optional
 
 import numpy as np
 import typer
@@ -26,8 +25,12 @@ from .exceptions import OptionError, SingscanError
 from .robot import Robot, builtin_specs, load_robot
 from .sweep import SweepSettings
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, rich_markup_mode=None,
-                  help="Find and classify the singularities of robot manipulators.")
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    rich_markup_mode=None,
+    help="Find and classify the singularities of robot manipulators.",
+)
 out = Console()
 err = Console(stderr=True)
 
@@ -36,8 +39,10 @@ MULTI_VALUE = ("--q", "--grid", "--joints")
 FAIL_ON = ("singular", "ill-conditioned", "gimbal-lock")
 _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|nan)$", re.I)
 
-ROBOT_HELP = ("Robot: a .yaml spec, a .urdf or .xml (MJCF) file, a built-in spec name, or an "
-              "example-robot-data name (default: the built-in planar 2R, l1 = l2 = 1).")
+ROBOT_HELP = (
+    "Robot: a .yaml spec, a .urdf or .xml (MJCF) file, a built-in spec name, or an "
+    "example-robot-data name (default: the built-in planar 2R, l1 = l2 = 1)."
+)
 
 
 def gather_multi_values(argv: list[str]) -> list[str]:
@@ -73,9 +78,14 @@ def parse_numbers(text: str, what: str) -> list[float]:
         try:
             v = float(t)
         except ValueError:
-            raise OptionError(f"{what} value {t!r} is not a number"
-                              + (" (give ROBOT before the option)" if "/" in t or "." in t
-                                 and not _NUMBER.match(t) else "")) from None
+            raise OptionError(
+                f"{what} value {t!r} is not a number"
+                + (
+                    " (give ROBOT before the option)"
+                    if "/" in t or "." in t and not _NUMBER.match(t)
+                    else ""
+                )
+            ) from None
         if not math.isfinite(v):
             raise OptionError(f"{what} value {t!r} is not finite")
         values.append(v)
@@ -85,19 +95,23 @@ def parse_numbers(text: str, what: str) -> list[float]:
 def parse_q(text: str, robot: Robot, deg: bool) -> list[float]:
     values = parse_numbers(text, "--q")
     if deg:
-        values = [math.radians(v) if not robot.prismatic[k] else v
-                  for k, v in enumerate(values[:robot.n])] + values[robot.n:]
+        values = [
+            math.radians(v) if not robot.prismatic[k] else v
+            for k, v in enumerate(values[: robot.n])
+        ] + values[robot.n :]
     return robot.check_q(values).tolist()
 
 
-def parse_fail_on(text: Optional[str]) -> set[str]:
+def parse_fail_on(text: str | None) -> set[str]:
     if not text:
         return set()
     items = {t.strip() for t in text.split(",") if t.strip()}
     bad = sorted(items - set(FAIL_ON))
     if bad:
-        raise OptionError(f"--fail-on: unknown condition {', '.join(bad)} "
-                          f"(use {', '.join(FAIL_ON)}, comma-separated)")
+        raise OptionError(
+            f"--fail-on: unknown condition {', '.join(bad)} "
+            f"(use {', '.join(FAIL_ON)}, comma-separated)"
+        )
     return items
 
 
@@ -117,7 +131,7 @@ def split_names(text: str) -> list[str]:
     return [t for t in re.split(r"[,\s]+", text.strip()) if t]
 
 
-def parse_grid(text: Optional[str]) -> Optional[list[int]]:
+def parse_grid(text: str | None) -> list[int] | None:
     """``--grid``: one positive integer, or one per joint."""
     if text is None:
         return None
@@ -127,33 +141,60 @@ def parse_grid(text: Optional[str]) -> Optional[list[int]]:
     return counts
 
 
-def robot_from_options(robot: Optional[str], frame: Optional[str], task: Optional[str],
-                       joints: Optional[str], length_scale: Optional[float]) -> Robot:
+def robot_from_options(
+    robot: str | None,
+    frame: str | None,
+    task: str | None,
+    joints: str | None,
+    length_scale: float | None,
+) -> Robot:
     names = split_names(joints) if joints else None
     return load_robot(robot, frame=frame, task=task, joints=names, length_scale=length_scale)
 
 
 # Shared option definitions (typer reads the defaults as declarations).
 RobotArg = typer.Argument(None, help=ROBOT_HELP, show_default=False)
-FrameOpt = typer.Option(None, "--frame", help="End-effector frame (default: the spec's, or "
-                        "the model's last frame).")
-TaskOpt = typer.Option(None, "--task", help="Jacobian rows: planar (x y), position, "
-                       "orientation, full, or a list such as x,y,wz.")
-JointsOpt = typer.Option(None, "--joints", help="Moving joints by name (space- or "
-                         "comma-separated); the others stay at the reference posture.")
-ScaleOpt = typer.Option(None, "--length-scale", help="Metres per radian used to make "
-                        "linear rows unit-free (default: the arm's reach).")
-TolOpt = typer.Option(Settings.tol, "--tol", help="Relative rank tolerance: σ_i counts "
-                      "when σ_i > tol·σ_max.")
-KappaOpt = typer.Option(Settings.kappa, "--kappa", help="Condition number above which "
-                        "pseudoinverse IK is flagged ill-conditioned.")
-EulerOpt = typer.Option(Settings.euler, "--euler", help="Euler convention for the gimbal-lock "
-                        "check (XYZ…ZYX, XYX…ZYZ; lower case = extrinsic).")
-GimbalOpt = typer.Option(Settings.gimbal_tol, "--gimbal-tol", help="Gimbal lock when "
-                         "|det T| is below this.")
+FrameOpt = typer.Option(
+    None, "--frame", help="End-effector frame (default: the spec's, or the model's last frame)."
+)
+TaskOpt = typer.Option(
+    None,
+    "--task",
+    help="Jacobian rows: planar (x y), position, orientation, full, or a list such as x,y,wz.",
+)
+JointsOpt = typer.Option(
+    None,
+    "--joints",
+    help="Moving joints by name (space- or "
+    "comma-separated); the others stay at the reference posture.",
+)
+ScaleOpt = typer.Option(
+    None,
+    "--length-scale",
+    help="Metres per radian used to make linear rows unit-free (default: the arm's reach).",
+)
+TolOpt = typer.Option(
+    Settings.tol, "--tol", help="Relative rank tolerance: σ_i counts when σ_i > tol·σ_max."
+)
+KappaOpt = typer.Option(
+    Settings.kappa,
+    "--kappa",
+    help="Condition number above which pseudoinverse IK is flagged ill-conditioned.",
+)
+EulerOpt = typer.Option(
+    Settings.euler,
+    "--euler",
+    help="Euler convention for the gimbal-lock check (XYZ…ZYX, XYX…ZYZ; lower case = extrinsic).",
+)
+GimbalOpt = typer.Option(
+    Settings.gimbal_tol, "--gimbal-tol", help="Gimbal lock when |det T| is below this."
+)
 JsonOpt = typer.Option(False, "--json", help="Print one JSON object instead of tables.")
-FailOpt = typer.Option(None, "--fail-on", help="Exit 1 when met: singular, ill-conditioned, "
-                       "gimbal-lock (comma-separated).")
+FailOpt = typer.Option(
+    None,
+    "--fail-on",
+    help="Exit 1 when met: singular, ill-conditioned, gimbal-lock (comma-separated).",
+)
 DegOpt = typer.Option(False, "--deg", help="Joint values in degrees (revolute joints).")
 
 
@@ -162,16 +203,29 @@ def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Se
 
 
 @app.command()
-def check(robot: Optional[str] = RobotArg,
-          q: str = typer.Option(..., "--q", help="One value per moving joint, space- or "
-                                "comma-separated; negative values are fine: --q -1.57 0.3"),
-          deg: bool = DegOpt, frame: Optional[str] = FrameOpt, task: Optional[str] = TaskOpt,
-          joints: Optional[str] = JointsOpt, length_scale: Optional[float] = ScaleOpt,
-          tol: float = TolOpt, kappa: float = KappaOpt, euler: str = EulerOpt,
-          gimbal_tol: float = GimbalOpt, json: bool = JsonOpt,
-          fail_on: Optional[str] = FailOpt) -> None:
+def check(
+    robot: str | None = RobotArg,
+    q: str = typer.Option(
+        ...,
+        "--q",
+        help="One value per moving joint, space- or "
+        "comma-separated; negative values are fine: --q -1.57 0.3",
+    ),
+    deg: bool = DegOpt,
+    frame: str | None = FrameOpt,
+    task: str | None = TaskOpt,
+    joints: str | None = JointsOpt,
+    length_scale: float | None = ScaleOpt,
+    tol: float = TolOpt,
+    kappa: float = KappaOpt,
+    euler: str = EulerOpt,
+    gimbal_tol: float = GimbalOpt,
+    json: bool = JsonOpt,
+    fail_on: str | None = FailOpt,
+) -> None:
     """Analyse one configuration: rank, classification, conditioning, gimbal lock."""
     from .report import dumps, render_check
+
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     conditions = parse_fail_on(fail_on)
     r = robot_from_options(robot, frame, task, joints, length_scale)
@@ -185,34 +239,57 @@ def check(robot: Optional[str] = RobotArg,
 
 
 @app.command()
-def sweep(robot: Optional[str] = RobotArg,
-          method: Optional[str] = typer.Option(None, "--method", help="grid, random or sobol "
-                                               "(default: grid for ≤ 3 moving joints, else sobol)."),
-          samples: Optional[str] = typer.Option(None, "--samples", help="Total samples "
-                                                "(default: 101 per joint on grids, 100000 otherwise)."),
-          grid: Optional[str] = typer.Option(None, "--grid", help="Grid points per joint: one "
-                                             "value, or one per moving joint."),
-          seed: int = typer.Option(0, "--seed", help="Same seed, same samples, same results."),
-          band: float = typer.Option(SweepSettings.band, "--band", help="Samples with "
-                                     "σ_min/σ_max below this are refined onto the singular set."),
-          workers: str = typer.Option("1", "--workers", help="Processes: a positive integer "
-                                      "or auto (the machine's cores)."),
-          q: Optional[str] = typer.Option(None, "--q", help="Values of all default moving "
-                                          "joints; joints not in --joints are held there."),
-          deg: bool = DegOpt, frame: Optional[str] = FrameOpt, task: Optional[str] = TaskOpt,
-          joints: Optional[str] = JointsOpt, length_scale: Optional[float] = ScaleOpt,
-          tol: float = TolOpt, kappa: float = KappaOpt, euler: str = EulerOpt,
-          gimbal_tol: float = GimbalOpt, json: bool = JsonOpt,
-          out_file: Optional[str] = typer.Option(None, "--out", help="Write per-sample results "
-                                                 "to FILE.npz or FILE.csv."),
-          plot_file: Optional[str] = typer.Option(None, "--plot", help="Draw the maps of "
-                                                  "this sweep to FILE.png or FILE.svg."),
-          quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
-          fail_on: Optional[str] = FailOpt) -> None:
+def sweep(
+    robot: str | None = RobotArg,
+    method: str | None = typer.Option(
+        None,
+        "--method",
+        help="grid, random or sobol (default: grid for ≤ 3 moving joints, else sobol).",
+    ),
+    samples: str | None = typer.Option(
+        None, "--samples", help="Total samples (default: 101 per joint on grids, 100000 otherwise)."
+    ),
+    grid: str | None = typer.Option(
+        None, "--grid", help="Grid points per joint: one value, or one per moving joint."
+    ),
+    seed: int = typer.Option(0, "--seed", help="Same seed, same samples, same results."),
+    band: float = typer.Option(
+        SweepSettings.band,
+        "--band",
+        help="Samples with σ_min/σ_max below this are refined onto the singular set.",
+    ),
+    workers: str = typer.Option(
+        "1", "--workers", help="Processes: a positive integer or auto (the machine's cores)."
+    ),
+    q: str | None = typer.Option(
+        None,
+        "--q",
+        help="Values of all default moving joints; joints not in --joints are held there.",
+    ),
+    deg: bool = DegOpt,
+    frame: str | None = FrameOpt,
+    task: str | None = TaskOpt,
+    joints: str | None = JointsOpt,
+    length_scale: float | None = ScaleOpt,
+    tol: float = TolOpt,
+    kappa: float = KappaOpt,
+    euler: str = EulerOpt,
+    gimbal_tol: float = GimbalOpt,
+    json: bool = JsonOpt,
+    out_file: str | None = typer.Option(
+        None, "--out", help="Write per-sample results to FILE.npz or FILE.csv."
+    ),
+    plot_file: str | None = typer.Option(
+        None, "--plot", help="Draw the maps of this sweep to FILE.png or FILE.svg."
+    ),
+    quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
+    fail_on: str | None = FailOpt,
+) -> None:
     """Cover joint space; find, describe and classify every singular family."""
     from .report import dumps, render_sweep, write_samples
     from .sampling import make_plan
     from .sweep import resolve_workers, run_sweep
+
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     conditions = parse_fail_on(fail_on)
     n_samples = parse_count(samples, "--samples") if samples is not None else None
@@ -221,10 +298,12 @@ def sweep(robot: Optional[str] = RobotArg,
     if out_file is not None and not out_file.endswith((".npz", ".csv")):
         raise OptionError(f"--out must end in .npz or .csv, got {out_file!r}")
     if out_file is not None and not Path(out_file).resolve().parent.is_dir():
-        raise OptionError(f"cannot write {out_file}: directory {Path(out_file).parent} "
-                          "does not exist")
+        raise OptionError(
+            f"cannot write {out_file}: directory {Path(out_file).parent} does not exist"
+        )
     if plot_file is not None:
         from . import plot
+
         plot.require_matplotlib()
         plot.check_options(plot_file)
     r = robot_from_options(robot, frame, task, joints, length_scale)
@@ -232,15 +311,23 @@ def sweep(robot: Optional[str] = RobotArg,
         held = robot_from_options(robot, frame, task, None, length_scale)
         r.q_ref = held.to_pinocchio(parse_q(q, held, deg))
     plan = make_plan(r.limits, method, n_samples, counts, seed)
-    sweep_settings = SweepSettings(band=band, keep_samples=out_file is not None
-                                   or plot_file is not None)
+    sweep_settings = SweepSettings(
+        band=band, keep_samples=out_file is not None or plot_file is not None
+    )
     show = not quiet and err.is_terminal and plan.chunks > 1
     if show:
         from rich.progress import Progress
+
         with Progress(console=err, transient=True) as bar:
             task_id = bar.add_task("sweeping", total=plan.chunks)
-            res = run_sweep(r, plan, settings, sweep_settings, n_workers,
-                            progress=lambda done, total: bar.update(task_id, completed=done))
+            res = run_sweep(
+                r,
+                plan,
+                settings,
+                sweep_settings,
+                n_workers,
+                progress=lambda done, total: bar.update(task_id, completed=done),
+            )
     else:
         res = run_sweep(r, plan, settings, sweep_settings, n_workers)
     if out_file is not None:
@@ -259,57 +346,98 @@ def sweep(robot: Optional[str] = RobotArg,
 
 @app.command("plot")
 def plot_command(
-        robot: Optional[str] = RobotArg,
-        joints: Optional[str] = typer.Option(
-            None, "--joints", help="The two joints of the joint-plane map (space- or "
-            "comma-separated); the others are held at --q or the reference posture."),
-        q: Optional[str] = typer.Option(None, "--q", help="Values of all default moving "
-                                        "joints; joints not in --joints are held there."),
-        grid: Optional[str] = typer.Option(None, "--grid", help="Grid points per swept joint "
-                                           "(default 201 for two joints)."),
-        samples: Optional[str] = typer.Option(
-            None, "--samples", help="Sobol samples of a workspace map over more than two "
-            "joints (default 20000)."),
-        metric: str = typer.Option("ratio", "--metric", help="Colour by ratio "
-                                   "(log10 σ_min/σ_max), manipulability or condition (log10 κ)."),
-        kind: Optional[str] = typer.Option(
-            None, "--kind", help="joint, workspace or both (default: both for two joints, "
-            "else the workspace)."),
-        projection: Optional[str] = typer.Option(
-            None, "--projection", help="Workspace projection: xy, xz, yz or all (default: xy "
-            "for planar arms, else all)."),
-        deg: bool = typer.Option(False, "--deg", help="Joint axes (and --q) in degrees."),
-        out_file: Optional[str] = typer.Option(None, "--out", help="FILE.png or FILE.svg "
-                                               "(default: ROBOTNAME_map.png)."),
-        size: Optional[str] = typer.Option(None, "--size", help="WIDTHxHEIGHT in pixels "
-                                           "(default 700x580, wider for more panels)."),
-        dpi: float = typer.Option(100.0, "--dpi", help="Pixels per inch: scales the default "
-                                  "size; with --size, it scales the text."),
-        from_file: Optional[str] = typer.Option(
-            None, "--from", help="Draw a sweep saved by `singscan sweep --out FILE.npz` "
-            "instead of sweeping."),
-        frame: Optional[str] = FrameOpt, task: Optional[str] = TaskOpt,
-        length_scale: Optional[float] = ScaleOpt, tol: float = TolOpt,
-        kappa: float = KappaOpt, euler: str = EulerOpt,
-        gimbal_tol: float = GimbalOpt) -> None:
+    robot: str | None = RobotArg,
+    joints: str | None = typer.Option(
+        None,
+        "--joints",
+        help="The two joints of the joint-plane map (space- or "
+        "comma-separated); the others are held at --q or the reference posture.",
+    ),
+    q: str | None = typer.Option(
+        None,
+        "--q",
+        help="Values of all default moving joints; joints not in --joints are held there.",
+    ),
+    grid: str | None = typer.Option(
+        None, "--grid", help="Grid points per swept joint (default 201 for two joints)."
+    ),
+    samples: str | None = typer.Option(
+        None,
+        "--samples",
+        help="Sobol samples of a workspace map over more than two joints (default 20000).",
+    ),
+    metric: str = typer.Option(
+        "ratio",
+        "--metric",
+        help="Colour by ratio (log10 σ_min/σ_max), manipulability or condition (log10 κ).",
+    ),
+    kind: str | None = typer.Option(
+        None,
+        "--kind",
+        help="joint, workspace or both (default: both for two joints, else the workspace).",
+    ),
+    projection: str | None = typer.Option(
+        None,
+        "--projection",
+        help="Workspace projection: xy, xz, yz or all (default: xy for planar arms, else all).",
+    ),
+    deg: bool = typer.Option(False, "--deg", help="Joint axes (and --q) in degrees."),
+    out_file: str | None = typer.Option(
+        None, "--out", help="FILE.png or FILE.svg (default: ROBOTNAME_map.png)."
+    ),
+    size: str | None = typer.Option(
+        None, "--size", help="WIDTHxHEIGHT in pixels (default 700x580, wider for more panels)."
+    ),
+    dpi: float = typer.Option(
+        100.0,
+        "--dpi",
+        help="Pixels per inch: scales the default size; with --size, it scales the text.",
+    ),
+    from_file: str | None = typer.Option(
+        None,
+        "--from",
+        help="Draw a sweep saved by `singscan sweep --out FILE.npz` instead of sweeping.",
+    ),
+    frame: str | None = FrameOpt,
+    task: str | None = TaskOpt,
+    length_scale: float | None = ScaleOpt,
+    tol: float = TolOpt,
+    kappa: float = KappaOpt,
+    euler: str = EulerOpt,
+    gimbal_tol: float = GimbalOpt,
+) -> None:
     """Draw singularity maps (PNG or SVG): joint plane and workspace, from a sweep."""
     from . import plot
+
     plot.require_matplotlib()
     plot.check_options(out_file, metric, kind, projection, dpi)
     pixels = plot.parse_size(size) if size is not None else None
     if from_file is not None:
-        given = [name for name, value in (("ROBOT", robot), ("--joints", joints), ("--q", q),
-                                          ("--grid", grid), ("--samples", samples),
-                                          ("--frame", frame), ("--task", task),
-                                          ("--length-scale", length_scale)) if value is not None]
+        given = [
+            name
+            for name, value in (
+                ("ROBOT", robot),
+                ("--joints", joints),
+                ("--q", q),
+                ("--grid", grid),
+                ("--samples", samples),
+                ("--frame", frame),
+                ("--task", task),
+                ("--length-scale", length_scale),
+            )
+            if value is not None
+        ]
         if given:
-            raise OptionError(f"--from draws a saved sweep, and {', '.join(given)} would "
-                              "choose a new one: give one or the other")
+            raise OptionError(
+                f"--from draws a saved sweep, and {', '.join(given)} would "
+                "choose a new one: give one or the other"
+            )
         data = plot.load_arrays(from_file)
         partial = False
     else:
         from .sampling import make_plan
         from .sweep import run_sweep
+
         settings = settings_from(tol, kappa, euler, gimbal_tol)
         r = robot_from_options(robot, frame, task, None, length_scale)
         base = r.clip(np.array(parse_q(q, r, deg)) if q is not None else np.zeros(r.n))
@@ -320,41 +448,57 @@ def plot_command(
                 raise OptionError(f"--joints: {', '.join(names)} names a joint twice")
             unknown = [n for n in names if n not in r.joints]
             if unknown:
-                raise OptionError(f"--joints: {', '.join(unknown)} is not a moving joint of "
-                                  f"{r.name} ({', '.join(r.joints)})")
+                raise OptionError(
+                    f"--joints: {', '.join(unknown)} is not a moving joint of "
+                    f"{r.name} ({', '.join(r.joints)})"
+                )
             # A slice of the whole arm: its full Jacobian, two coordinates varied.
             axes = [r.joints.index(n) for n in names]
-        plot.resolve_kind(kind, [r.joints[a] for a in axes] if axes else r.joints,
-                          r.name)     # before sweeping: fail fast
+        plot.resolve_kind(
+            kind, [r.joints[a] for a in axes] if axes else r.joints, r.name
+        )  # before sweeping: fail fast
         n_samples = parse_count(samples, "--samples") if samples is not None else None
         counts = parse_grid(grid)
         swept_n = len(axes) if axes else r.n
         if counts is None and n_samples is None:
-            counts, n_samples = ([plot.DEFAULT_GRID], None) if swept_n <= 2 \
-                else (None, plot.DEFAULT_SAMPLES)
+            counts, n_samples = (
+                ([plot.DEFAULT_GRID], None) if swept_n <= 2 else (None, plot.DEFAULT_SAMPLES)
+            )
         method = "grid" if counts is not None or swept_n <= 2 else "sobol"
-        res = run_sweep(r, make_plan(r.limits, method, n_samples, counts, 0, axes=axes,
-                                     base=base if axes else None),
-                        settings, SweepSettings(keep_samples=True))
-        if res.per_sample is None:          # interrupted before any chunk was done
+        res = run_sweep(
+            r,
+            make_plan(
+                r.limits, method, n_samples, counts, 0, axes=axes, base=base if axes else None
+            ),
+            settings,
+            SweepSettings(keep_samples=True),
+        )
+        if res.per_sample is None:  # interrupted before any chunk was done
             raise typer.Exit(130)
         data = plot.sweep_arrays(res)
         partial = res.partial
     target = out_file or re.sub(r"[^\w.-]+", "_", str(data["robot"])) + "_map.png"
-    fig = plot.plot_maps(data, target, kind=kind, metric=metric, projection=projection,
-                         deg=deg, size=pixels, dpi=dpi)
+    fig = plot.plot_maps(
+        data, target, kind=kind, metric=metric, projection=projection, deg=deg, size=pixels, dpi=dpi
+    )
     print(f"wrote {target} ({plot.describe(fig)})")
     if partial:
         raise typer.Exit(130)
 
 
 @app.command()
-def info(robot: Optional[str] = RobotArg, frame: Optional[str] = FrameOpt,
-         task: Optional[str] = TaskOpt, joints: Optional[str] = JointsOpt,
-         length_scale: Optional[float] = ScaleOpt, tol: float = TolOpt,
-         json: bool = JsonOpt) -> None:
+def info(
+    robot: str | None = RobotArg,
+    frame: str | None = FrameOpt,
+    task: str | None = TaskOpt,
+    joints: str | None = JointsOpt,
+    length_scale: float | None = ScaleOpt,
+    tol: float = TolOpt,
+    json: bool = JsonOpt,
+) -> None:
     """Joints, limits, frames, task, generic rank and length scale of a robot."""
     from .report import dumps, info_json, render_info
+
     Settings(tol=tol)
     r = robot_from_options(robot, frame, task, joints, length_scale)
     rg = generic_rank(r, tol)
@@ -369,14 +513,14 @@ def robots(json: bool = JsonOpt) -> None:
     """The built-in robot specs and the example-robot-data names."""
     from .report import dumps, render_robots
     from .robot import _example_robot_data_names
+
     builtin = {}
     for name, path in builtin_specs().items():
         first = path.read_text().splitlines()[0].lstrip("# ").strip()
         builtin[name] = first
     erd = _example_robot_data_names()
     if json:
-        print(dumps({"schema": "singscan.robots/1", "builtin": builtin,
-                     "example_robot_data": erd}))
+        print(dumps({"schema": "singscan.robots/1", "builtin": builtin, "example_robot_data": erd}))
     else:
         render_robots(builtin, erd, out)
 
@@ -388,26 +532,45 @@ from .path import DEFAULT_STEP, NEAR_SINGULAR  # noqa: E402
 
 @app.command("path")
 def path_command(
-        first: Optional[str] = typer.Argument(
-            None, metavar="ROBOT", show_default=False,
-            help=ROBOT_HELP + " With a single argument, that argument is TRAJECTORY."),
-        second: Optional[str] = typer.Argument(
-            None, metavar="TRAJECTORY", show_default=False,
-            help="Waypoints: .csv (header of joint names with an optional time/t column, or "
-                 "one column per moving joint), .json or .yaml (a list of lists, or "
-                 "{joint_names, points[, times]})."),
-        step: float = typer.Option(DEFAULT_STEP, "--step", help="Largest joint move (rad, or "
-                                   "m) between checked points along each straight segment."),
-        margin: Optional[float] = typer.Option(
-            None, "--margin", help="Exit 1 when σ_min/σ_max drops below this anywhere on the "
-            f"path; also the near-singular threshold (default {NEAR_SINGULAR:g})."),
-        deg: bool = typer.Option(False, "--deg", help="Trajectory values in degrees "
-                                 "(revolute joints)."),
-        frame: Optional[str] = FrameOpt, task: Optional[str] = TaskOpt,
-        joints: Optional[str] = JointsOpt, length_scale: Optional[float] = ScaleOpt,
-        tol: float = TolOpt, kappa: float = KappaOpt, euler: str = EulerOpt,
-        gimbal_tol: float = GimbalOpt, json: bool = JsonOpt,
-        fail_on: Optional[str] = FailOpt) -> None:
+    first: str | None = typer.Argument(
+        None,
+        metavar="ROBOT",
+        show_default=False,
+        help=ROBOT_HELP + " With a single argument, that argument is TRAJECTORY.",
+    ),
+    second: str | None = typer.Argument(
+        None,
+        metavar="TRAJECTORY",
+        show_default=False,
+        help="Waypoints: .csv (header of joint names with an optional time/t column, or "
+        "one column per moving joint), .json or .yaml (a list of lists, or "
+        "{joint_names, points[, times]}).",
+    ),
+    step: float = typer.Option(
+        DEFAULT_STEP,
+        "--step",
+        help="Largest joint move (rad, or m) between checked points along each straight segment.",
+    ),
+    margin: float | None = typer.Option(
+        None,
+        "--margin",
+        help="Exit 1 when σ_min/σ_max drops below this anywhere on the "
+        f"path; also the near-singular threshold (default {NEAR_SINGULAR:g}).",
+    ),
+    deg: bool = typer.Option(
+        False, "--deg", help="Trajectory values in degrees (revolute joints)."
+    ),
+    frame: str | None = FrameOpt,
+    task: str | None = TaskOpt,
+    joints: str | None = JointsOpt,
+    length_scale: float | None = ScaleOpt,
+    tol: float = TolOpt,
+    kappa: float = KappaOpt,
+    euler: str = EulerOpt,
+    gimbal_tol: float = GimbalOpt,
+    json: bool = JsonOpt,
+    fail_on: str | None = FailOpt,
+) -> None:
     """Check a joint trajectory: waypoints and the straight segments between them.
 
     Usage: singscan path [ROBOT] TRAJECTORY.  Exit 1 when a --fail-on condition is met
@@ -416,6 +579,7 @@ def path_command(
     from .path import check_margin, check_path, check_step
     from .report import dumps, render_path
     from .trajectory import read_trajectory
+
     if first is None:
         raise OptionError("path needs a TRAJECTORY file: singscan path [ROBOT] TRAJECTORY")
     robot, trajectory = (None, first) if second is None else (first, second)
@@ -435,11 +599,17 @@ def path_command(
 
 
 @app.command("schema")
-def schema_command(name: Optional[str] = typer.Argument(
-        None, metavar="NAME", show_default=False,
-        help="check, path, info, robots, … (or singscan.check/1); omit to list them.")) -> None:
+def schema_command(
+    name: str | None = typer.Argument(
+        None,
+        metavar="NAME",
+        show_default=False,
+        help="check, path, info, robots, … (or singscan.check/1); omit to list them.",
+    ),
+) -> None:
     """Print the JSON Schema (draft 2020-12) of a --json output, or list the schemas."""
     from .schema import available, schema_id, schema_text
+
     if name is None:
         for n in available():
             print(f"{n}\t{schema_id(n)}")
@@ -454,15 +624,18 @@ def _version(value: bool) -> None:
 
 
 @app.callback()
-def _root(version: bool = typer.Option(False, "--version", callback=_version,
-                                       is_eager=True, help="Print the version.")) -> None:
+def _root(
+    version: bool = typer.Option(
+        False, "--version", callback=_version, is_eager=True, help="Print the version."
+    ),
+) -> None:
     """Find and classify the singularities of robot manipulators.
 
     Exit codes: 0 ran, 1 a --fail-on condition was met, 2 bad input.
     """
 
 
-def main(argv: Optional[List[str]] = None) -> None:
+def main(argv: list[str] | None = None) -> None:
     """Entry point: maps bad input to one line on stderr and exit code 2."""
     args = gather_multi_values(list(sys.argv[1:] if argv is None else argv))
     command = typer.main.get_command(app)
@@ -475,10 +648,14 @@ def main(argv: Optional[List[str]] = None) -> None:
         print(exc.ctx.get_help() if exc.ctx else str(exc))
         sys.exit(0)
     except click_exc.UsageError as exc:
-        hint = f" (see `singscan {exc.ctx.info_name} --help`)" if exc.ctx and \
-            exc.ctx.info_name != "singscan" else " (see `singscan --help`)"
-        err.print(f"error: {exc.format_message()}{hint}", markup=False, highlight=False,
-                  soft_wrap=True)
+        hint = (
+            f" (see `singscan {exc.ctx.info_name} --help`)"
+            if exc.ctx and exc.ctx.info_name != "singscan"
+            else " (see `singscan --help`)"
+        )
+        err.print(
+            f"error: {exc.format_message()}{hint}", markup=False, highlight=False, soft_wrap=True
+        )
         sys.exit(2)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)

@@ -35,11 +35,15 @@ DEFAULT_GIMBAL_TOL = 1e-2
 
 def check_convention(convention: str) -> str:
     """Return the convention if it is one of the 12 sequences (either case)."""
-    if not isinstance(convention, str) or convention.upper() not in CONVENTIONS \
-            or not (convention.isupper() or convention.islower()):
+    if (
+        not isinstance(convention, str)
+        or convention.upper() not in CONVENTIONS
+        or not (convention.isupper() or convention.islower())
+    ):
         raise OptionError(
             f"unknown Euler convention {convention!r}: use one of {', '.join(CONVENTIONS)} "
-            "(upper case = intrinsic, lower case = extrinsic)")
+            "(upper case = intrinsic, lower case = extrinsic)"
+        )
     return convention
 
 
@@ -124,12 +128,17 @@ class EulerReport:
     gimbal_lock: bool
 
     def to_json(self) -> dict:
-        return {"convention": self.convention, "angles": self.angles.tolist(),
-                "det_T": self.det_T, "gimbal_lock": self.gimbal_lock}
+        return {
+            "convention": self.convention,
+            "angles": self.angles.tolist(),
+            "det_T": self.det_T,
+            "gimbal_lock": self.gimbal_lock,
+        }
 
 
-def euler_report(R: np.ndarray, convention: str = "ZYX",
-                 tol: float = DEFAULT_GIMBAL_TOL) -> EulerReport:
+def euler_report(
+    R: np.ndarray, convention: str = "ZYX", tol: float = DEFAULT_GIMBAL_TOL
+) -> EulerReport:
     """Angles of ``R`` in ``convention``, ``det T`` there, and ``|det T| < tol``."""
     angles = matrix_to_euler(convention, R)
     det = parity(convention) * float(np.linalg.det(rate_matrix(convention, angles)))

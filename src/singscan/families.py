@@ -43,16 +43,18 @@ class Refined:
     """A point on the singular set, found from a sample."""
 
     q: np.ndarray
-    normal: np.ndarray        # |∂s/∂q_j|, normalised to unit length
-    sample: int               # index of the sample it came from
-    singular_sample: bool     # the sample itself was singular (no refinement needed)
+    normal: np.ndarray  # |∂s/∂q_j|, normalised to unit length
+    sample: int  # index of the sample it came from
+    singular_sample: bool  # the sample itself was singular (no refinement needed)
     # Singular samples of the chunk this point stands for (itself included):
     # their count always, their indices only when per-sample output is kept.
     weight: int = 1
     represents: np.ndarray | None = None
 
 
-def _ratio_and_sigma(robot: Robot, Q: np.ndarray, rg: int, tol: float) -> tuple[np.ndarray, np.ndarray]:
+def _ratio_and_sigma(
+    robot: Robot, Q: np.ndarray, rg: int, tol: float
+) -> tuple[np.ndarray, np.ndarray]:
     b = evaluate(robot, Q, rg, tol)
     return b.ratio, b.sigma_min
 
@@ -68,8 +70,9 @@ def normal_magnitudes(robot: Robot, q: np.ndarray, rg: int, tol: float) -> np.nd
     return g / norm if norm > 0 else g
 
 
-def refine(robot: Robot, q0: np.ndarray, rg: int, tol: float,
-           axes: tuple[int, ...] = ()) -> np.ndarray | None:
+def refine(
+    robot: Robot, q0: np.ndarray, rg: int, tol: float, axes: tuple[int, ...] = ()
+) -> np.ndarray | None:
     """Newton projection of ``q0`` onto ``σ_{r_g} = 0``; ``None`` if it does not get there.
 
     With ``axes`` only those joints move (a sweep over a slice stays in it).
@@ -83,11 +86,11 @@ def refine(robot: Robot, q0: np.ndarray, rg: int, tol: float,
         ratio, s = _ratio_and_sigma(robot, Q, rg, tol)
         if ratio[0] < tol / 10:
             return robot.clip(q) if np.all(q == robot.clip(q)) else None
-        g = (s[1:] - s[0]) / FD_STEP          # gradient in unit-free coordinates
+        g = (s[1:] - s[0]) / FD_STEP  # gradient in unit-free coordinates
         gg = float(g @ g)
         if gg == 0.0:
             return None
-        step = (s[0] / gg) * (g @ eye)        # back to q
+        step = (s[0] / gg) * (g @ eye)  # back to q
         # A long step means the linear model is poor here: no singular set is close.
         if np.linalg.norm(step / robot.joint_scale) > 0.5:
             return None
@@ -100,13 +103,13 @@ class Family:
     """A connected piece of the singular set, as the sweep saw it."""
 
     key: tuple
-    fixed: list[dict]                         # [{index, joint, value}]
+    fixed: list[dict]  # [{index, joint, value}]
     depends_on: list[str]
     members: list[Refined] = field(default_factory=list)
     band_samples: int = 0
-    kinds: dict[str, int] = field(default_factory=dict)   # classified: kind -> count
+    kinds: dict[str, int] = field(default_factory=dict)  # classified: kind -> count
     classified: int = 0
-    classes: list[str] = field(default_factory=list)       # per member
+    classes: list[str] = field(default_factory=list)  # per member
 
     @property
     def classification(self) -> str:
@@ -120,8 +123,9 @@ class Family:
 
     def label(self, robot: Robot) -> str:
         if self.fixed:
-            return ", ".join(f"{f['joint']} = {value_text(f['value'], f['periodic'])}"
-                             for f in self.fixed)
+            return ", ".join(
+                f"{f['joint']} = {value_text(f['value'], f['periodic'])}" for f in self.fixed
+            )
         return "surface depending on " + ", ".join(self.depends_on)
 
 
@@ -146,8 +150,11 @@ def family_key(robot: Robot, r: Refined) -> tuple[tuple, list[dict], list[str]]:
         value = _wrap(float(r.q[j])) if periodic else float(r.q[j])
         if periodic and abs(abs(value) - math.pi) < VALUE_TOL:
             value = math.pi
-        return (("fixed", j, value), [{"index": j, "joint": robot.joints[j],
-                                       "value": value, "periodic": periodic}], names)
+        return (
+            ("fixed", j, value),
+            [{"index": j, "joint": robot.joints[j], "value": value, "periodic": periodic}],
+            names,
+        )
     return (("surface", tuple(dep)), [], names)
 
 

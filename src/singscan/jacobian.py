@@ -53,7 +53,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import dataclass
-from typing import Any, Optional, Union
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -86,7 +86,7 @@ NUMPY_JACOBI_SWEEPS = 5
 _EPS = float(np.finfo(float).eps)
 _TINY = float(np.finfo(float).tiny)
 
-Number = Union[float, np.ndarray]
+Number = float | np.ndarray
 
 
 @dataclass
@@ -115,12 +115,12 @@ class Batch:
 # ---------------------------------------------------------------------------
 # Backend selection
 # ---------------------------------------------------------------------------
-_backend_choice: Optional[str] = None
+_backend_choice: str | None = None
 _numba_module: Any = None
-_numba_error: Optional[str] = None
+_numba_error: str | None = None
 
 
-def set_backend(name: Optional[str]) -> None:
+def set_backend(name: str | None) -> None:
     """Choose the backend of :func:`evaluate`: ``auto``, ``numba``, ``numpy``,
     ``pinocchio``; ``None`` goes back to ``$SINGSCAN_BACKEND`` (default auto)."""
     global _backend_choice
@@ -135,6 +135,7 @@ def numba_kernels() -> Any:
     if _numba_module is None and _numba_error is None:
         try:
             from . import _numba_kernels
+
             _numba_module = _numba_kernels
         except Exception as exc:  # ImportError, or a broken numba/llvmlite install
             _numba_error = f"{type(exc).__name__}: {exc}"
@@ -149,8 +150,10 @@ def backend() -> str:
     if name == "auto":
         return "numba" if numba_kernels() is not None else "numpy"
     if name == "numba" and numba_kernels() is None:
-        raise MissingExtraError(f"backend numba asked for but numba is not usable "
-                                f"({_numba_error}): pip install 'singscan[fast]'")
+        raise MissingExtraError(
+            f"backend numba asked for but numba is not usable "
+            f"({_numba_error}): pip install 'singscan[fast]'"
+        )
     return name
 
 
@@ -191,8 +194,11 @@ def jacobians_pinocchio(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.nda
         R[k] = M.rotation
         p[k] = M.translation
     # Task rows and moving-joint columns, unit-free (selection vectorised, not per row).
-    J = J6[:, robot.rows][:, :, robot.idx_v] * robot.row_scale[:, None] \
+    J = (
+        J6[:, robot.rows][:, :, robot.idx_v]
+        * robot.row_scale[:, None]
         * robot.joint_scale[None, None, :]
+    )
     return J, R, p
 
 
@@ -225,7 +231,7 @@ def evaluate_reference(robot: Robot, Q: np.ndarray, generic_rank: int, tol: floa
 def _axis_frame(a: np.ndarray) -> np.ndarray:
     """A rotation ``A`` with ``A e_z = a`` (``a`` a unit vector)."""
     a = a / np.linalg.norm(a)
-    e = np.eye(3)[int(np.argmin(np.abs(a)))]      # the world axis least aligned with a
+    e = np.eye(3)[int(np.argmin(np.abs(a)))]  # the world axis least aligned with a
     u = e - np.dot(e, a) * a
     u /= np.linalg.norm(u)
     v = np.cross(a, u)
@@ -235,12 +241,17 @@ def _axis_frame(a: np.ndarray) -> np.ndarray:
     return A
 
 
-def _joint_axis(jmodel: Any) -> Optional[tuple[int, np.ndarray]]:
+def _joint_axis(jmodel: Any) -> tuple[int, np.ndarray] | None:
     """``(kind, unit axis in the joint frame)`` of a 1-DOF joint whose motion is a
     rotation (kind 0) about or a translation (kind 1) along a constant axis, else None."""
     name = jmodel.shortname()
-    if jmodel.nv != 1 or jmodel.nq not in (1, 2) or "Mimic" in name or "Helical" in name \
-            or name.startswith("JointModelH"):
+    if (
+        jmodel.nv != 1
+        or jmodel.nq not in (1, 2)
+        or "Mimic" in name
+        or "Helical" in name
+        or name.startswith("JointModelH")
+    ):
         return None
     jdata = jmodel.createData()
     q = np.array([0.0]) if jmodel.nq == 1 else np.array([1.0, 0.0])
@@ -263,11 +274,23 @@ def _joint_axis(jmodel: Any) -> Optional[tuple[int, np.ndarray]]:
 # ~1e-16 for |x| ≤ _TRIG_MAX -- and 5-10× faster than numpy's float64 sin + cos,
 # which are scalar libm calls (~40 ns each on these machines).
 _INVPIO2 = 6.36619772367581382433e-01
-_PIO2 = (1.57079632673412561417e+00, 6.07710050630396597660e-11, 2.02226624871116645580e-21)
-_SIN = (-1.66666666666666324348e-01, 8.33333333332248946124e-03, -1.98412698298579493134e-04,
-        2.75573137070700676789e-06, -2.50507602534068634195e-08, 1.58969099521155010221e-10)
-_COS = (4.16666666666666019037e-02, -1.38888888888741095749e-03, 2.48015872894767294178e-05,
-        -2.75573143513906633035e-07, 2.08757232129817482790e-09, -1.13596475577881948265e-11)
+_PIO2 = (1.57079632673412561417e00, 6.07710050630396597660e-11, 2.02226624871116645580e-21)
+_SIN = (
+    -1.66666666666666324348e-01,
+    8.33333333332248946124e-03,
+    -1.98412698298579493134e-04,
+    2.75573137070700676789e-06,
+    -2.50507602534068634195e-08,
+    1.58969099521155010221e-10,
+)
+_COS = (
+    4.16666666666666019037e-02,
+    -1.38888888888741095749e-03,
+    2.48015872894767294178e-05,
+    -2.75573143513906633035e-07,
+    2.08757232129817482790e-09,
+    -1.13596475577881948265e-11,
+)
 _TRIG_MAX = 1e5
 
 
@@ -279,7 +302,7 @@ def sincos(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     the quadrant ``k mod 4``.  Arguments beyond ±1e5 rad go to numpy.
     """
     x = np.asarray(x, dtype=float)
-    with np.errstate(invalid="ignore"):       # ±inf, nan → nan, like np.sin
+    with np.errstate(invalid="ignore"):  # ±inf, nan → nan, like np.sin
         return _sincos(x)
 
 
@@ -297,30 +320,30 @@ def _sincos(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ps *= z
     ps *= r
     sn = ps
-    sn += r                                   # r + r z (S1 + z (S2 + …))
+    sn += r  # r + r z (S1 + z (S2 + …))
     pc = _COS[5] * z
     for c in _COS[4:0:-1]:
         pc += c
         pc *= z
     pc += _COS[0]
     pc *= z
-    pc *= z                                   # z² (C1 + z (C2 + …))
+    pc *= z  # z² (C1 + z (C2 + …))
     hz = 0.5 * z
     w = 1.0 - hz
     cs = 1.0 - w
     cs -= hz
     cs += pc
-    cs += w                                   # w + ((1 − w) − z/2 + pc): cos r to ~1 ulp
+    cs += w  # w + ((1 − w) − z/2 + pc): cos r to ~1 ulp
     # Quadrant n = k mod 4 by arithmetic, not np.where (10x slower here):
     # (sin, cos) x = (S, C), (C, −S), (−S, −C), (−C, S) for n = 0, 1, 2, 3.
     n = k.astype(np.int64)
     odd = (n & 1).astype(float)
-    sign_s = 1.0 - (n & 2).astype(float)            # −1 for n = 2, 3
-    sign_c = 1.0 - ((n + 1) & 2).astype(float)      # −1 for n = 1, 2
+    sign_s = 1.0 - (n & 2).astype(float)  # −1 for n = 2, 3
+    sign_c = 1.0 - ((n + 1) & 2).astype(float)  # −1 for n = 1, 2
     diff = cs - sn
     diff *= odd
-    s_out = sn + diff                               # S, or C where n is odd
-    c_out = cs - diff                               # C, or S where n is odd
+    s_out = sn + diff  # S, or C where n is odd
+    c_out = cs - diff  # C, or S where n is odd
     s_out *= sign_s
     c_out *= sign_c
     big = np.abs(x) > _TRIG_MAX
@@ -360,15 +383,16 @@ class ChainKernel:
         frame = model.frames[robot.frame_id]
         chain = [int(j) for j in model.supports[frame.parentJoint]][1:]
         data = model.createData()
-        pin.forwardKinematics(model, data, robot.q_ref)   # liMi of the joints that do not move
-        accR, accp = np.eye(3), np.zeros(3)               # constant part accumulated so far
+        pin.forwardKinematics(model, data, robot.q_ref)  # liMi of the joints that do not move
+        accR, accp = np.eye(3), np.zeros(3)  # constant part accumulated so far
         CR, Cp, kinds, cols = [], [], [], []
         for j in chain:
             if j in moving:
                 ax = _joint_axis(model.joints[j])
                 if ax is None:
-                    raise UnsupportedChain(f"joint {model.names[j]!r} "
-                                           f"({model.joints[j].shortname()})")
+                    raise UnsupportedChain(
+                        f"joint {model.names[j]!r} ({model.joints[j].shortname()})"
+                    )
                 kind, a = ax
                 A = _axis_frame(a)
                 P = model.jointPlacements[j]
@@ -378,7 +402,7 @@ class ChainKernel:
                 cols.append(moving[j])
                 accR, accp = A.T.copy(), np.zeros(3)
             else:
-                if "Mimic" in model.joints[j].shortname():   # moves with its primary
+                if "Mimic" in model.joints[j].shortname():  # moves with its primary
                     raise UnsupportedChain(f"mimic joint {model.names[j]!r}")
                 M = data.liMi[j]
                 accp = accR @ M.translation + accp
@@ -409,9 +433,11 @@ class ChainKernel:
         J0, R0, p0 = jacobians_pinocchio(robot, Q)
         J1, R1, p1 = self.jacobians_numpy(Q)
         scale = 1.0 + np.abs(J0).max()
-        if not (np.allclose(J1, J0, rtol=0, atol=1e-9 * scale)
-                and np.allclose(R1, R0, rtol=0, atol=1e-9)
-                and np.allclose(p1, p0, rtol=0, atol=1e-9 * (1.0 + np.abs(p0).max()))):
+        if not (
+            np.allclose(J1, J0, rtol=0, atol=1e-9 * scale)
+            and np.allclose(R1, R0, rtol=0, atol=1e-9)
+            and np.allclose(p1, p0, rtol=0, atol=1e-9 * (1.0 + np.abs(p0).max()))
+        ):
             raise UnsupportedChain("kinematics differ from Pinocchio")
 
     # -- numpy kinematics --------------------------------------------------------
@@ -428,7 +454,7 @@ class ChainKernel:
         p: list = [0.0, 0.0, 0.0]
         axes, origins = [], []
         rev = [i for i in range(self.steps) if self.kinds[i] == 0]
-        if rev:   # all revolute joints at once: one call, (len(rev), B)
+        if rev:  # all revolute joints at once: one call, (len(rev), B)
             sn_all, cs_all = sincos(Qt[self.cols[rev]])
             trig = {i: (sn_all[j], cs_all[j]) for j, i in enumerate(rev)}
         for i in range(self.steps):
@@ -441,8 +467,14 @@ class ChainKernel:
             qi = Qt[self.cols[i]]
             if self.kinds[i] == 0:
                 sq, cq = trig[i]
-                R = [[_add(_mul(cq, R[r][0]), _mul(sq, R[r][1])),
-                      _sub(_mul(cq, R[r][1]), _mul(sq, R[r][0])), R[r][2]] for r in range(3)]
+                R = [
+                    [
+                        _add(_mul(cq, R[r][0]), _mul(sq, R[r][1])),
+                        _sub(_mul(cq, R[r][1]), _mul(sq, R[r][0])),
+                        R[r][2],
+                    ]
+                    for r in range(3)
+                ]
             else:
                 d = qi * (1.0 / self.length_scale)
                 p = [_add(p[r], _mul(d, z[r])) for r in range(3)]
@@ -456,9 +488,11 @@ class ChainKernel:
             z, o = axes[i], origins[i]
             if self.kinds[i] == 0:
                 d = [_sub(pe[r], o[r]) for r in range(3)]
-                v = [_sub(_mul(z[1], d[2]), _mul(z[2], d[1])),
-                     _sub(_mul(z[2], d[0]), _mul(z[0], d[2])),
-                     _sub(_mul(z[0], d[1]), _mul(z[1], d[0]))]
+                v = [
+                    _sub(_mul(z[1], d[2]), _mul(z[2], d[1])),
+                    _sub(_mul(z[2], d[0]), _mul(z[0], d[2])),
+                    _sub(_mul(z[0], d[1]), _mul(z[1], d[0])),
+                ]
                 col6[self.cols[i]] = v + list(z)
             else:
                 # Unit-free joint coordinate q/L and unit-free rows x/L: the column is z.
@@ -501,8 +535,16 @@ class ChainKernel:
 
     def numba_args(self) -> tuple:
         """The constant arrays the compiled kernels take, in their order."""
-        return (self.CR, self.Cp, self.kinds, self.cols, self.tipR, self.tipp,
-                self.rowpos, self.length_scale)
+        return (
+            self.CR,
+            self.Cp,
+            self.kinds,
+            self.cols,
+            self.tipR,
+            self.tipp,
+            self.rowpos,
+            self.length_scale,
+        )
 
     # -- numpy measures ------------------------------------------------------------
     def evaluate_numpy(self, Q: np.ndarray, generic_rank: int, tol: float) -> Batch:
@@ -520,9 +562,17 @@ class ChainKernel:
                     out.rotation[a:b, r, c] = Re[r][c]
             G = _gram(Je, B, self.m, self.n)
             lam, off = _jacobi_numpy(G, B, NUMPY_JACOBI_SWEEPS)
-            ok = _screen(lam, off, generic_rank, tol, self.n,
-                         out.sigma_max[a:b], out.sigma_min[a:b],
-                         out.manipulability[a:b], out.rank[a:b])
+            ok = _screen(
+                lam,
+                off,
+                generic_rank,
+                tol,
+                self.n,
+                out.sigma_max[a:b],
+                out.sigma_min[a:b],
+                out.manipulability[a:b],
+                out.rank[a:b],
+            )
             bad = np.flatnonzero(~ok)
             if bad.size:
                 Jb = np.empty((bad.size, self.m, self.n))
@@ -541,28 +591,45 @@ class ChainKernel:
         N = Q.shape[0]
         out = _empty_batch(N)
         ok = np.empty(N, dtype=np.bool_)
-        nb.chain_evaluate(Q, *self.numba_args(), int(generic_rank), float(tol),
-                          out.sigma_max, out.sigma_min, out.manipulability, out.rank,
-                          out.rotation, out.position, ok)
+        nb.chain_evaluate(
+            Q,
+            *self.numba_args(),
+            int(generic_rank),
+            float(tol),
+            out.sigma_max,
+            out.sigma_min,
+            out.manipulability,
+            out.rank,
+            out.rotation,
+            out.position,
+            ok,
+        )
         bad = np.flatnonzero(~ok)
         if bad.size:
             Jb = np.empty((bad.size, self.m, self.n))
-            nb.chain_jacobians(Q[bad], *self.numba_args(), Jb,
-                               np.empty((bad.size, 3, 3)), np.empty((bad.size, 3)))
+            nb.chain_jacobians(
+                Q[bad], *self.numba_args(), Jb, np.empty((bad.size, 3, 3)), np.empty((bad.size, 3))
+            )
             _svd_into(Jb, generic_rank, tol, bad, out)
         return out
 
 
-def chain_kernel(robot: Robot) -> Optional[ChainKernel]:
+def chain_kernel(robot: Robot) -> ChainKernel | None:
     """The robot's :class:`ChainKernel` (built once, kept in ``robot.cache``), or
     ``None`` when its chain is not supported (Pinocchio is used then)."""
     # Robot attributes are mutable: rebuild if any the kernel depends on changed.
-    stamp = (robot.q_ref.tobytes(), tuple(robot.joint_ids), robot.frame_id,
-             tuple(robot.rows), robot.length_scale, id(robot.model))
+    stamp = (
+        robot.q_ref.tobytes(),
+        tuple(robot.joint_ids),
+        robot.frame_id,
+        tuple(robot.rows),
+        robot.length_scale,
+        id(robot.model),
+    )
     cached = robot.cache.get("jacobian.chain_kernel")
     if cached is None or cached[0] != stamp:
         try:
-            kernel: Optional[ChainKernel] = ChainKernel(robot)
+            kernel: ChainKernel | None = ChainKernel(robot)
             robot.cache.pop("jacobian.unsupported", None)
         except UnsupportedChain as exc:
             kernel = None
@@ -611,7 +678,7 @@ def _lin(terms: list) -> Number:
     """``Σ coef · value`` over ``(float coef, value)`` pairs, folding constants."""
     const = 0.0
     arr = None
-    fresh = False           # arr is a temporary of ours (safe to update in place)
+    fresh = False  # arr is a temporary of ours (safe to update in place)
     for coef, v in terms:
         coef = float(coef)
         if coef == 0.0:
@@ -682,8 +749,8 @@ def _jacobi_numpy(G: list, B: int, sweeps: int) -> tuple[np.ndarray, np.ndarray]
                 np.sqrt(t1, out=t1)
                 np.abs(d, out=c)
                 t1 += c
-                t1 += _TINY                      # a_pq = d = 0 gives t = 0, not 0/0
-                np.copysign(2.0, d, out=t)        # sgn(d)·2 (sgn(+0) = +1: θ = π/4 when d = 0)
+                t1 += _TINY  # a_pq = d = 0 gives t = 0, not 0/0
+                np.copysign(2.0, d, out=t)  # sgn(d)·2 (sgn(+0) = +1: θ = π/4 when d = 0)
                 t *= apq
                 t /= t1
                 np.multiply(t, t, out=c)
@@ -702,12 +769,12 @@ def _jacobi_numpy(G: list, B: int, sweeps: int) -> tuple[np.ndarray, np.ndarray]
                     g, h = G[ip[0]][ip[1]], G[iq[0]][iq[1]]
                     np.multiply(c, g, out=t1)
                     np.multiply(s, h, out=t2)
-                    t1 -= t2                      # new a_rp = c g − s h
+                    t1 -= t2  # new a_rp = c g − s h
                     np.multiply(s, g, out=t2)
                     h *= c
-                    h += t2                       # new a_rq = s g + c h
+                    h += t2  # new a_rq = s g + c h
                     G[ip[0]][ip[1]] = t1
-                    t1 = g                        # reuse the old buffer
+                    t1 = g  # reuse the old buffer
     lam = np.empty((k, B))
     off2 = np.zeros(B)
     for p in range(k):
@@ -718,9 +785,17 @@ def _jacobi_numpy(G: list, B: int, sweeps: int) -> tuple[np.ndarray, np.ndarray]
     return lam, np.sqrt(2.0 * off2)
 
 
-def _screen(lam: np.ndarray, off: np.ndarray, rg: int, tol: float, n: int,
-            smax: np.ndarray, smin: np.ndarray, manip: np.ndarray,
-            rank: np.ndarray) -> np.ndarray:
+def _screen(
+    lam: np.ndarray,
+    off: np.ndarray,
+    rg: int,
+    tol: float,
+    n: int,
+    smax: np.ndarray,
+    smin: np.ndarray,
+    manip: np.ndarray,
+    rank: np.ndarray,
+) -> np.ndarray:
     """Measures from Gram eigenvalues, written where the screen accepts them.
 
     ``lam`` ``(k, B)``: eigenvalues of G in any order; ``off``: a bound of the
@@ -736,7 +811,7 @@ def _screen(lam: np.ndarray, off: np.ndarray, rg: int, tol: float, n: int,
         # The usual case needs no sort: λ_1 = max, λ_{r_g} = min, Π over all.
         lam1, lrg = lam.max(axis=0), lam.min(axis=0)
     else:
-        srt = np.sort(lam, axis=0)[::-1]             # descending
+        srt = np.sort(lam, axis=0)[::-1]  # descending
         lam1 = srt[0]
         lrg = srt[rg - 1] if rg > 0 else np.zeros(B)
     delta = np.abs(lam).sum(axis=0)
@@ -769,8 +844,14 @@ def _svd_into(J: np.ndarray, rg: int, tol: float, where: np.ndarray, out: Batch)
 
 
 def _empty_batch(N: int) -> Batch:
-    return Batch(np.empty(N), np.empty(N), np.empty(N), np.empty(N, dtype=np.int64),
-                 np.empty((N, 3, 3)), np.empty((N, 3)))
+    return Batch(
+        np.empty(N),
+        np.empty(N),
+        np.empty(N),
+        np.empty(N, dtype=np.int64),
+        np.empty((N, 3, 3)),
+        np.empty((N, 3)),
+    )
 
 
 def fast_measures(J: np.ndarray, generic_rank: int, tol: float) -> tuple[np.ndarray, ...]:
@@ -784,13 +865,30 @@ def fast_measures(J: np.ndarray, generic_rank: int, tol: float) -> tuple[np.ndar
     nb = numba_kernels() if backend() == "numba" else None
     if nb is not None:
         ok = np.empty(N, dtype=np.bool_)
-        nb.gram_measures(np.ascontiguousarray(J), generic_rank, tol, out.sigma_max,
-                         out.sigma_min, out.manipulability, out.rank, ok)
+        nb.gram_measures(
+            np.ascontiguousarray(J),
+            generic_rank,
+            tol,
+            out.sigma_max,
+            out.sigma_min,
+            out.manipulability,
+            out.rank,
+            ok,
+        )
     else:
         G = J @ J.transpose(0, 2, 1) if m <= n else J.transpose(0, 2, 1) @ J
         lam = np.linalg.eigvalsh(G).T
-        ok = _screen(lam, np.zeros(N), generic_rank, tol, n, out.sigma_max, out.sigma_min,
-                     out.manipulability, out.rank)
+        ok = _screen(
+            lam,
+            np.zeros(N),
+            generic_rank,
+            tol,
+            n,
+            out.sigma_max,
+            out.sigma_min,
+            out.manipulability,
+            out.rank,
+        )
     bad = np.flatnonzero(~ok)
     if bad.size:
         _svd_into(J[bad], generic_rank, tol, bad, out)

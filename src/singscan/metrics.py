@@ -66,8 +66,9 @@ def manipulability(s: np.ndarray, generic_rank: int) -> float:
     return float(np.prod(s[:generic_rank]))
 
 
-def dls_damping(smin: float, epsilon: float = DEFAULT_DLS_EPSILON,
-                lambda_max: float = DEFAULT_DLS_LAMBDA_MAX) -> float:
+def dls_damping(
+    smin: float, epsilon: float = DEFAULT_DLS_EPSILON, lambda_max: float = DEFAULT_DLS_LAMBDA_MAX
+) -> float:
     """Variable damping λ for a smallest singular value ``smin``."""
     if smin >= epsilon:
         return 0.0
@@ -83,8 +84,9 @@ def damped_norm(s: np.ndarray, lam: float) -> float:
     return float(np.max(s / (s * s + lam * lam)))
 
 
-def generic_rank(jacobian, sampler, tol: float = DEFAULT_TOL,
-                 samples: int = GENERIC_RANK_SAMPLES) -> int:
+def generic_rank(
+    jacobian, sampler, tol: float = DEFAULT_TOL, samples: int = GENERIC_RANK_SAMPLES
+) -> int:
     """Generic rank: the maximum numerical rank over ``samples`` random configurations.
 
     Singular sets have measure zero, so random configurations are regular

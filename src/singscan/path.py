@@ -60,8 +60,9 @@ length (the fraction of ill-conditioned waypoints for a path of zero length).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -96,8 +97,12 @@ def joint_distance(a: np.ndarray, b: np.ndarray, scale: np.ndarray | float = 1.0
 
 def check_step(step: float) -> float:
     """``step`` if it is a positive finite number, else :class:`OptionError`."""
-    if isinstance(step, bool) or not isinstance(step, (int, float)) or not math.isfinite(step) \
-            or step <= 0:
+    if (
+        isinstance(step, bool)
+        or not isinstance(step, (int, float))
+        or not math.isfinite(step)
+        or step <= 0
+    ):
         raise OptionError(f"--step must be a positive number (rad), got {step!r}")
     return float(step)
 
@@ -106,10 +111,15 @@ def check_margin(margin: float | None) -> float | None:
     """``margin`` if it is ``None`` or a number in (0, 1), else :class:`OptionError`."""
     if margin is None:
         return None
-    if isinstance(margin, bool) or not isinstance(margin, (int, float)) \
-            or not math.isfinite(margin) or not 0 < margin < 1:
-        raise OptionError(f"--margin must be a number between 0 and 1 (a bound on "
-                          f"σ_min/σ_max), got {margin!r}")
+    if (
+        isinstance(margin, bool)
+        or not isinstance(margin, (int, float))
+        or not math.isfinite(margin)
+        or not 0 < margin < 1
+    ):
+        raise OptionError(
+            f"--margin must be a number between 0 and 1 (a bound on σ_min/σ_max), got {margin!r}"
+        )
     return float(margin)
 
 
@@ -143,17 +153,29 @@ class PathPoint:
     def point_json(self) -> dict[str, Any]:
         a = self.analysis
         return {
-            "q": a.q.tolist(), "position": a.position.tolist(), "rank": a.rank,
-            "sigma_min": a.sigma_min, "ratio": self.ratio,
+            "q": a.q.tolist(),
+            "position": a.position.tolist(),
+            "rank": a.rank,
+            "sigma_min": a.sigma_min,
+            "ratio": self.ratio,
             "condition_number": finite(a.condition_number),
-            "classification": a.classification.kind, "singular": a.singular,
-            "ill_conditioned": a.ill_conditioned, "gimbal_lock": a.euler.gimbal_lock,
-            "det_T": a.euler.det_T, "flags": a.flags, "reason": a.classification.reason,
+            "classification": a.classification.kind,
+            "singular": a.singular,
+            "ill_conditioned": a.ill_conditioned,
+            "gimbal_lock": a.euler.gimbal_lock,
+            "det_T": a.euler.det_T,
+            "flags": a.flags,
+            "reason": a.classification.reason,
         }
 
     def location_json(self) -> dict[str, Any]:
-        return {"s": self.s, "segment": self.segment, "t": self.t,
-                "waypoint": self.waypoint, "time": self.time}
+        return {
+            "s": self.s,
+            "segment": self.segment,
+            "t": self.t,
+            "waypoint": self.waypoint,
+            "time": self.time,
+        }
 
 
 @dataclass
@@ -199,18 +221,31 @@ class PathResult:
             "schema": "singscan.path/1",
             "robot": self.robot.summary(),
             "generic_rank": self.generic_rank,
-            "trajectory": {"source": traj.source, "waypoints": len(traj),
-                           "segments": max(len(traj) - 1, 0),
-                           "has_time": traj.times is not None,
-                           "joint_names": list(traj.joint_names), "length": self.length},
-            "settings": {"tol": s.tol, "kappa": s.kappa, "euler": s.euler,
-                         "gimbal_tol": s.gimbal_tol, "step": self.step, "margin": self.margin,
-                         "near_singular": self.near, "search_tol": SEARCH_TOL},
+            "trajectory": {
+                "source": traj.source,
+                "waypoints": len(traj),
+                "segments": max(len(traj) - 1, 0),
+                "has_time": traj.times is not None,
+                "joint_names": list(traj.joint_names),
+                "length": self.length,
+            },
+            "settings": {
+                "tol": s.tol,
+                "kappa": s.kappa,
+                "euler": s.euler,
+                "gimbal_tol": s.gimbal_tol,
+                "step": self.step,
+                "margin": self.margin,
+                "near_singular": self.near,
+                "search_tol": SEARCH_TOL,
+            },
             "checked_points": self.checked_points,
-            "waypoints": [{"index": p.waypoint, "time": p.time, **p.point_json()}
-                          for p in self.waypoints],
-            "events": [{"kind": p.kind, **p.location_json(), **p.point_json()}
-                       for p in self.events],
+            "waypoints": [
+                {"index": p.waypoint, "time": p.time, **p.point_json()} for p in self.waypoints
+            ],
+            "events": [
+                {"kind": p.kind, **p.location_json(), **p.point_json()} for p in self.events
+            ],
             "worst": {**self.worst.location_json(), **self.worst.point_json()},
             "min_ratio": self.min_ratio,
             "ill_conditioned_fraction": self.ill_conditioned_fraction,
@@ -229,8 +264,7 @@ class _Line:
         self.P = P
         self.K = P.shape[0]
         self.scale = scale
-        self.seg_len = np.array([joint_distance(P[i], P[i + 1], scale)
-                                 for i in range(self.K - 1)])
+        self.seg_len = np.array([joint_distance(P[i], P[i + 1], scale) for i in range(self.K - 1)])
 
     def segment(self, s: np.ndarray | float) -> np.ndarray | int:
         """Index of the segment holding ``s`` (the last one for ``s = K - 1``)."""
@@ -264,8 +298,10 @@ def _checked_parameters(line: _Line, step: float) -> np.ndarray:
     counts = [max(1, math.ceil(d / step)) for d in line.seg_len]
     total = sum(counts) + 1
     if total > MAX_CHECKED_POINTS:
-        raise OptionError(f"--step {step:g} would check {total:.3g} points along the path "
-                          f"(more than {MAX_CHECKED_POINTS}); use a larger --step")
+        raise OptionError(
+            f"--step {step:g} would check {total:.3g} points along the path "
+            f"(more than {MAX_CHECKED_POINTS}); use a larger --step"
+        )
     parts = [np.zeros(1)] + [i + np.arange(1, n + 1) / n for i, n in enumerate(counts)]
     return np.concatenate(parts)
 
@@ -302,12 +338,12 @@ class _Samples:
     """Measures at the ``M`` checked points and on the ``M - 1`` intervals between them."""
 
     s: np.ndarray
-    ratio: np.ndarray           # ρ = σ_min/σ_max
-    gimbal: np.ndarray          # |det T|
-    ratio_lb: np.ndarray        # Weyl lower bound of ρ on each interval (first order)
-    sign_change: np.ndarray     # det J changes sign on the interval (square J only)
-    gimbal_lb2: np.ndarray      # lower bound of (det T)² on each interval
-    length: np.ndarray          # joint distance spanned by each interval
+    ratio: np.ndarray  # ρ = σ_min/σ_max
+    gimbal: np.ndarray  # |det T|
+    ratio_lb: np.ndarray  # Weyl lower bound of ρ on each interval (first order)
+    sign_change: np.ndarray  # det J changes sign on the interval (square J only)
+    gimbal_lb2: np.ndarray  # lower bound of (det T)² on each interval
+    length: np.ndarray  # joint distance spanned by each interval
 
 
 def _sample(robot: Robot, line: _Line, S: np.ndarray, rg: int, settings: Settings) -> _Samples:
@@ -330,22 +366,24 @@ def _sample(robot: Robot, line: _Line, S: np.ndarray, rg: int, settings: Setting
             J, R = np.concatenate([prev[0][None], J]), np.concatenate([prev[1][None], R])
         first = start - 1 if prev is not None else start
         if J.shape[0] > 1:
-            dJ[first:stop - 1] = np.linalg.norm(J[1:] - J[:-1], ord=2, axis=(1, 2))
+            dJ[first : stop - 1] = np.linalg.norm(J[1:] - J[:-1], ord=2, axis=(1, 2))
             cos = (np.einsum("kij,kij->k", R[:-1], R[1:]) - 1.0) / 2.0
-            theta[first:stop - 1] = np.arccos(np.clip(cos, -1.0, 1.0))
+            theta[first : stop - 1] = np.arccos(np.clip(cos, -1.0, 1.0))
         prev = (J[-1], R[-1])
     # Columns (σ_1, σ_{r_g}): the second of two is σ_min.
     ratio = _ratio(np.column_stack([smax, smin]), 2) if rg > 0 else np.ones(M)
     g2 = gim * gim
     seg = line.segment(S[:-1]) if M > 1 else np.zeros(0, int)
     return _Samples(
-        s=S, ratio=ratio, gimbal=gim,
-        ratio_lb=_weyl_bound(np.stack([smin[:-1], smin[1:]]), np.stack([smax[:-1], smax[1:]]),
-                             dJ),
+        s=S,
+        ratio=ratio,
+        gimbal=gim,
+        ratio_lb=_weyl_bound(np.stack([smin[:-1], smin[1:]]), np.stack([smax[:-1], smax[1:]]), dJ),
         sign_change=(det[:-1] * det[1:] < 0) if square else np.zeros(max(M - 1, 0), bool),
         # (det T)² = 1 - R_ab² and |ΔR_ab| ≤ θ, so (det T)² moves by at most 2θ.
         gimbal_lb2=(g2[:-1] + g2[1:] - 2.0 * theta) / 2.0,
-        length=np.diff(S) * line.seg_len[seg] if M > 1 else np.zeros(0))
+        length=np.diff(S) * line.seg_len[seg] if M > 1 else np.zeros(0),
+    )
 
 
 # ---------------------------------------------------------------------------
@@ -370,14 +408,15 @@ def _run_targets(values: np.ndarray, threshold: float, settled: float) -> set[in
         out |= {k - 1, k}
         for k in range(start, stop):
             v = values[k]
-            others = np.delete(values[max(k - 1, 0):k + 2], min(k, 1))
+            others = np.delete(values[max(k - 1, 0) : k + 2], min(k, 1))
             if v >= settled and others.size and v < (1 - 1e-6) * others.min():
                 out |= {k - 1, k}
     return {j for j in out if 0 <= j < M - 1}
 
 
-def _screen(robot: Robot, line: _Line, rg: int, threshold: float, lo: np.ndarray,
-            hi: np.ndarray) -> list[tuple[float, float]]:
+def _screen(
+    robot: Robot, line: _Line, rg: int, threshold: float, lo: np.ndarray, hi: np.ndarray
+) -> list[tuple[float, float]]:
     """Pieces of the intervals ``[lo, hi]`` (path parameter) that hold a dip of ρ below
     ``threshold``, by bisection under Weyl's bound, one level at a time for all.
 
@@ -386,6 +425,7 @@ def _screen(robot: Robot, line: _Line, rg: int, threshold: float, lo: np.ndarray
     a piece still undecided after :data:`SCREEN_DEPTH` halvings is accepted (any
     dip left in it is shallower than the bound's resolution there).
     """
+
     def measure(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         J, _ = _jacobians_and_rotations(robot, line.q_many(s))
         return J, np.linalg.svd(J, compute_uv=False)
@@ -396,8 +436,12 @@ def _screen(robot: Robot, line: _Line, rg: int, threshold: float, lo: np.ndarray
     found: list[tuple[float, float]] = []
     for depth in range(SCREEN_DEPTH + 1):
         a = np.linalg.norm(Jhi - Jlo, ord=2, axis=(1, 2))
-        keep = _weyl_bound(np.stack([slo[:, rg - 1], shi[:, rg - 1]]),
-                           np.stack([slo[:, 0], shi[:, 0]]), a) < threshold
+        keep = (
+            _weyl_bound(
+                np.stack([slo[:, rg - 1], shi[:, rg - 1]]), np.stack([slo[:, 0], shi[:, 0]]), a
+            )
+            < threshold
+        )
         lo, hi, Jlo, Jhi, slo, shi = (x[keep] for x in (lo, hi, Jlo, Jhi, slo, shi))
         if lo.size == 0 or depth == SCREEN_DEPTH:
             break
@@ -407,20 +451,27 @@ def _screen(robot: Robot, line: _Line, rg: int, threshold: float, lo: np.ndarray
         found += list(zip(lo[dip].tolist(), hi[dip].tolist()))
         go = ~dip
         lo, hi, mid, Jlo, Jhi, Jm, slo, shi, sm = (
-            x[go] for x in (lo, hi, mid, Jlo, Jhi, Jm, slo, shi, sm))
+            x[go] for x in (lo, hi, mid, Jlo, Jhi, Jm, slo, shi, sm)
+        )
         lo, hi = np.concatenate([lo, mid]), np.concatenate([mid, hi])
         Jlo, Jhi = np.concatenate([Jlo, Jm]), np.concatenate([Jm, Jhi])
         slo, shi = np.concatenate([slo, sm]), np.concatenate([sm, shi])
     return found
 
 
-def _search(f: Callable[[float], float], lo: float, hi: float, xatol: float,
-            root: Callable[[float], float] | None = None) -> tuple[float, float]:
+def _search(
+    f: Callable[[float], float],
+    lo: float,
+    hi: float,
+    xatol: float,
+    root: Callable[[float], float] | None = None,
+) -> tuple[float, float]:
     """Lowest ``(s, f(s))`` on ``[lo, hi]``: a root of ``root`` if it changes sign
     there, else the bounded Brent minimum.  Works in a coordinate centred on the
     interval so that the relative part of scipy's tolerance stays negligible."""
     # Imported here: scipy.optimize takes longer to import than the CLI to start.
     from scipy.optimize import brentq, minimize_scalar
+
     mid, half = (lo + hi) / 2.0, (hi - lo) / 2.0
     u = None
     if root is not None:
@@ -429,14 +480,16 @@ def _search(f: Callable[[float], float], lo: float, hi: float, xatol: float,
         except ValueError:  # no sign change after all (rounding at the ends)
             u = None
     if u is None:
-        u = minimize_scalar(lambda x: f(mid + x), bounds=(-half, half), method="bounded",
-                            options={"xatol": xatol}).x
+        u = minimize_scalar(
+            lambda x: f(mid + x), bounds=(-half, half), method="bounded", options={"xatol": xatol}
+        ).x
     s = float(mid + u)
     return s, f(s)
 
 
-def _dips(S: np.ndarray, values: np.ndarray, threshold: float,
-          refined: list[tuple[float, float]]) -> list[tuple[float, float]]:
+def _dips(
+    S: np.ndarray, values: np.ndarray, threshold: float, refined: list[tuple[float, float]]
+) -> list[tuple[float, float]]:
     """Lowest point ``(s, value)`` of each stretch below ``threshold``.
 
     Candidates are the checked points and searched minima below the threshold;
@@ -450,7 +503,7 @@ def _dips(S: np.ndarray, values: np.ndarray, threshold: float,
     prev_s = None
     for s, v in cands:
         if prev_s is not None:
-            between = values[np.searchsorted(S, prev_s, "right"):np.searchsorted(S, s, "left")]
+            between = values[np.searchsorted(S, prev_s, "right") : np.searchsorted(S, s, "left")]
             if between.size == 0 or between.max() < threshold:
                 if v < dips[-1][1]:
                     dips[-1] = (s, v)
@@ -461,8 +514,9 @@ def _dips(S: np.ndarray, values: np.ndarray, threshold: float,
     return dips
 
 
-def _search_ratio(robot: Robot, line: _Line, smp: _Samples, rg: int,
-                  threshold: float, tol: float) -> list[tuple[float, float]]:
+def _search_ratio(
+    robot: Robot, line: _Line, smp: _Samples, rg: int, threshold: float, tol: float
+) -> list[tuple[float, float]]:
     """Minima ``(s, ρ)`` of ρ between checked points wherever a dip may hide."""
     if rg == 0 or smp.s.size < 2:
         return []
@@ -477,22 +531,29 @@ def _search_ratio(robot: Robot, line: _Line, smp: _Samples, rg: int,
     searchable = smp.length > 0
     direct = set(np.flatnonzero(smp.sign_change).tolist())
     direct |= _run_targets(ratio, threshold, tol)
-    jmin = int(np.argmin(ratio))        # the worst point is searched for in any case
+    jmin = int(np.argmin(ratio))  # the worst point is searched for in any case
     direct |= {j for j in (jmin - 1, jmin) if 0 <= j < S.size - 1}
-    found = [_search(ratio_at, S[j], S[j + 1], line.xatol(S[j]),
-                     det_at if smp.sign_change[j] else None)
-             for j in sorted(direct) if searchable[j]]
+    found = [
+        _search(ratio_at, S[j], S[j + 1], line.xatol(S[j]), det_at if smp.sign_change[j] else None)
+        for j in sorted(direct)
+        if searchable[j]
+    ]
     # Between two checked points above the threshold: only where Weyl cannot rule a dip out.
-    outside = (ratio[:-1] >= threshold) & (ratio[1:] >= threshold) & searchable \
+    outside = (
+        (ratio[:-1] >= threshold)
+        & (ratio[1:] >= threshold)
+        & searchable
         & (smp.ratio_lb < threshold)
+    )
     flagged = np.array([j for j in np.flatnonzero(outside) if j not in direct], dtype=int)
     for lo, hi in _screen(robot, line, rg, threshold, S[flagged], S[flagged + 1]):
         found.append(_search(ratio_at, lo, hi, line.xatol(lo)))
     return found
 
 
-def _search_gimbal(robot: Robot, line: _Line, smp: _Samples,
-                   settings: Settings) -> list[tuple[float, float]]:
+def _search_gimbal(
+    robot: Robot, line: _Line, smp: _Samples, settings: Settings
+) -> list[tuple[float, float]]:
     """Minima ``(s, |det T|)`` between checked points wherever gimbal lock may hide."""
     if smp.s.size < 2:
         return []
@@ -503,10 +564,14 @@ def _search_gimbal(robot: Robot, line: _Line, smp: _Samples,
         return abs(euler_report(R, settings.euler, gtol).det_T)
 
     targets = _run_targets(gim, gtol, gtol)
-    targets |= set(np.flatnonzero((gim[:-1] >= gtol) & (gim[1:] >= gtol)
-                                  & (smp.gimbal_lb2 < gtol ** 2)).tolist())
-    return [_search(gimbal_at, S[j], S[j + 1], line.xatol(S[j]))
-            for j in sorted(targets) if smp.length[j] > 0]
+    targets |= set(
+        np.flatnonzero((gim[:-1] >= gtol) & (gim[1:] >= gtol) & (smp.gimbal_lb2 < gtol**2)).tolist()
+    )
+    return [
+        _search(gimbal_at, S[j], S[j + 1], line.xatol(S[j]))
+        for j in sorted(targets)
+        if smp.length[j] > 0
+    ]
 
 
 def _ill_conditioned_fraction(smp: _Samples, kappa: float, waypoints: list[PathPoint]) -> float:
@@ -518,8 +583,9 @@ def _ill_conditioned_fraction(smp: _Samples, kappa: float, waypoints: list[PathP
     lo = np.minimum(smp.ratio[:-1], smp.ratio[1:])
     hi = np.maximum(smp.ratio[:-1], smp.ratio[1:])
     with np.errstate(invalid="ignore", divide="ignore"):
-        part = np.where(hi < c, 1.0, np.where(lo >= c, 0.0,
-                                              (c - lo) / np.where(hi > lo, hi - lo, 1.0)))
+        part = np.where(
+            hi < c, 1.0, np.where(lo >= c, 0.0, (c - lo) / np.where(hi > lo, hi - lo, 1.0))
+        )
     return float(np.sum(part * smp.length) / total)
 
 
@@ -534,8 +600,10 @@ def _as_trajectory(robot: Robot, points: Any, times: Sequence[float] | None) -> 
     except (TypeError, ValueError):
         raise TrajectoryError("trajectory points must be a (K, n) array of numbers") from None
     if P.ndim != 2 or P.shape[0] == 0 or P.shape[1] != robot.n:
-        raise TrajectoryError(f"trajectory points must have shape (K ≥ 1, {robot.n}) for "
-                              f"{robot.name}, got {list(P.shape)}")
+        raise TrajectoryError(
+            f"trajectory points must have shape (K ≥ 1, {robot.n}) for "
+            f"{robot.name}, got {list(P.shape)}"
+        )
     if not np.all(np.isfinite(P)):
         raise TrajectoryError("trajectory points must be finite")
     T = None if times is None else np.asarray(times, dtype=float)
@@ -544,9 +612,14 @@ def _as_trajectory(robot: Robot, points: Any, times: Sequence[float] | None) -> 
     return Trajectory(points=P, times=T, joint_names=list(robot.joints))
 
 
-def check_path(robot: Robot, points: Any, settings: Settings | None = None,
-               step: float = DEFAULT_STEP, margin: float | None = None,
-               times: Sequence[float] | None = None) -> PathResult:
+def check_path(
+    robot: Robot,
+    points: Any,
+    settings: Settings | None = None,
+    step: float = DEFAULT_STEP,
+    margin: float | None = None,
+    times: Sequence[float] | None = None,
+) -> PathResult:
     """Check a trajectory: every waypoint and the straight segments between them.
 
     ``points``: a :class:`~singscan.trajectory.Trajectory` or a ``(K, n)``
@@ -572,14 +645,15 @@ def check_path(robot: Robot, points: Any, settings: Settings | None = None,
     cache: dict[float, PathPoint] = {}
     for k in range(line.K):
         time = float(traj.times[k]) if traj.times is not None else None
-        cache[float(k)] = PathPoint(float(k), None, None, k, time,
-                                    analyze(robot, traj.points[k], settings))
+        cache[float(k)] = PathPoint(
+            float(k), None, None, k, time, analyze(robot, traj.points[k], settings)
+        )
     waypoints = list(cache.values())
 
     def point(s: float, kind: str | None = None) -> PathPoint:
         k = int(round(s))
         if joint_distance(line.q(s), line.P[k], line.scale) <= 10 * SEARCH_TOL:
-            s = float(k)            # a waypoint the search could only approach
+            s = float(k)  # a waypoint the search could only approach
         if s not in cache:
             i = line.segment(s)
             t = s - i
@@ -594,8 +668,15 @@ def check_path(robot: Robot, points: Any, settings: Settings | None = None,
     for s, _ in _dips(S, smp.ratio, threshold, refined_ratio):
         p = point(s)
         a = p.analysis
-        kind = ("singular" if a.singular else "near-singular" if p.ratio < near
-                else "ill-conditioned" if a.ill_conditioned else None)
+        kind = (
+            "singular"
+            if a.singular
+            else "near-singular"
+            if p.ratio < near
+            else "ill-conditioned"
+            if a.ill_conditioned
+            else None
+        )
         if kind:
             events.append(point(s, kind))
     for s, _ in _dips(S, smp.gimbal, settings.gimbal_tol, refined_gimbal):
@@ -605,14 +686,24 @@ def check_path(robot: Robot, points: Any, settings: Settings | None = None,
     events.sort(key=lambda e: (e.s, KINDS.index(e.kind)))
 
     jmin = int(np.argmin(smp.ratio))
-    lowest = min([(float(smp.ratio[jmin]), float(S[jmin]))]
-                 + [(v, s) for s, v in refined_ratio])
-    worst = min([point(lowest[1]), *(point(e.s) for e in events), *waypoints],
-                key=lambda p: p.ratio)
+    lowest = min([(float(smp.ratio[jmin]), float(S[jmin]))] + [(v, s) for s, v in refined_ratio])
+    worst = min(
+        [point(lowest[1]), *(point(e.s) for e in events), *waypoints], key=lambda p: p.ratio
+    )
 
     return PathResult(
-        robot=robot, trajectory=traj, settings=settings, step=step, margin=margin, near=near,
-        generic_rank=rg, waypoints=waypoints, events=events, worst=worst,
+        robot=robot,
+        trajectory=traj,
+        settings=settings,
+        step=step,
+        margin=margin,
+        near=near,
+        generic_rank=rg,
+        waypoints=waypoints,
+        events=events,
+        worst=worst,
         ill_conditioned_fraction=_ill_conditioned_fraction(smp, settings.kappa, waypoints),
-        length=float(smp.length.sum()), checked_points=int(S.size),
-        samples={"s": S, "ratio": smp.ratio, "gimbal": smp.gimbal})
+        length=float(smp.length.sum()),
+        checked_points=int(S.size),
+        samples={"s": S, "ratio": smp.ratio, "gimbal": smp.gimbal},
+    )

@@ -34,9 +34,10 @@ from __future__ import annotations
 import math
 import re
 import zipfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, Sequence
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -72,18 +73,42 @@ RATIO_DECADES = 3.0
 #: to trace a curve, few enough that the heatmap under it stays visible.
 MARKERS_PER_FAMILY = 40
 CMAP = "viridis"
-CLASS_COLOURS = {"boundary": "#e41a1c", "interior": "#ff3df5", "unclassified": "#9a9a9a",
-                 "regular": "#9a9a9a"}
+CLASS_COLOURS = {
+    "boundary": "#e41a1c",
+    "interior": "#ff3df5",
+    "unclassified": "#9a9a9a",
+    "regular": "#9a9a9a",
+}
 GIMBAL_COLOUR = "#ff8c00"
 #: Workspace background: where no sample lands (unreachable, for a grid sweep).
 BACKGROUND = "#e6e6e6"
 AXIS_NAMES = "xyz"
 
 #: Arrays a sweep file must hold for drawing (write_samples stores more).
-REQUIRED = ("robot", "frame", "task", "joints", "limits", "prismatic", "method", "grid",
-            "gimbal_tol", "euler", "family_q", "family_index", "family_class",
-            "family_label", "q", "sigma_ratio", "condition_number", "manipulability",
-            "classification", "gimbal_lock", "abs_det_T", "position")
+REQUIRED = (
+    "robot",
+    "frame",
+    "task",
+    "joints",
+    "limits",
+    "prismatic",
+    "method",
+    "grid",
+    "gimbal_tol",
+    "euler",
+    "family_q",
+    "family_index",
+    "family_class",
+    "family_label",
+    "q",
+    "sigma_ratio",
+    "condition_number",
+    "manipulability",
+    "classification",
+    "gimbal_lock",
+    "abs_det_T",
+    "position",
+)
 
 
 # ---------------------------------------------------------------------------
@@ -95,16 +120,18 @@ def require_matplotlib() -> None:
         import matplotlib  # noqa: F401
         import matplotlib.figure  # noqa: F401
     except ImportError:
-        raise MissingExtraError("drawing maps needs matplotlib, which is not installed: "
-                                f"{INSTALL_HINT}") from None
+        raise MissingExtraError(
+            f"drawing maps needs matplotlib, which is not installed: {INSTALL_HINT}"
+        ) from None
 
 
 # ---------------------------------------------------------------------------
 # Sweep results as arrays
 # ---------------------------------------------------------------------------
-def sweep_arrays(res: "SweepResult") -> dict[str, np.ndarray]:
+def sweep_arrays(res: SweepResult) -> dict[str, np.ndarray]:
     """The arrays ``write_samples`` stores in a ``.npz`` (one definition, in report)."""
     from .report import sample_arrays
+
     return sample_arrays(res)
 
 
@@ -126,10 +153,13 @@ def swept(data: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 def load_arrays(path: str | Path) -> dict[str, np.ndarray]:
     """Read a sweep file written by ``singscan sweep --out FILE.npz``."""
     from .report import SAMPLES_SCHEMA
+
     p = Path(path)
     if p.suffix.lower() != ".npz":
-        raise OptionError(f"--from takes a sweep file written by `singscan sweep --out "
-                          f"FILE.npz`, got {str(path)!r}")
+        raise OptionError(
+            f"--from takes a sweep file written by `singscan sweep --out "
+            f"FILE.npz`, got {str(path)!r}"
+        )
     if not p.is_file():
         raise OptionError(f"--from: file not found: {path}")
     try:
@@ -139,8 +169,9 @@ def load_arrays(path: str | Path) -> dict[str, np.ndarray]:
         # numpy's own message for a non-zip file talks about pickles: not helpful.
         raise OptionError(f"--from: {path} is not a readable .npz file") from None
     if str(data.get("schema", "")) != SAMPLES_SCHEMA:
-        raise OptionError(f"--from: {path} is not a singscan sweep file "
-                          f"(schema {SAMPLES_SCHEMA} expected)")
+        raise OptionError(
+            f"--from: {path} is not a singscan sweep file (schema {SAMPLES_SCHEMA} expected)"
+        )
     missing = [k for k in REQUIRED if k not in data]
     if missing:
         raise OptionError(f"--from: {path} lacks {', '.join(missing)}")
@@ -161,16 +192,19 @@ def parse_size(text: str) -> tuple[int, int]:
     return w, h
 
 
-def check_options(out: str | Path | None = None, metric: str = "ratio",
-                  kind: str | None = None, projection: str | None = None,
-                  dpi: float = DEFAULT_DPI) -> None:
+def check_options(
+    out: str | Path | None = None,
+    metric: str = "ratio",
+    kind: str | None = None,
+    projection: str | None = None,
+    dpi: float = DEFAULT_DPI,
+) -> None:
     """Validate the map file name and drawing options before any work is done."""
     if out is not None:
         if Path(out).suffix.lower() not in FORMATS:
             raise OptionError(f"the map file must end in .png or .svg, got {str(out)!r}")
         if not Path(out).parent.is_dir():
-            raise OptionError(f"cannot write {out}: directory {Path(out).parent} "
-                              "does not exist")
+            raise OptionError(f"cannot write {out}: directory {Path(out).parent} does not exist")
     if metric not in METRICS:
         raise OptionError(f"unknown --metric {metric!r} (use {', '.join(METRICS)})")
     if kind is not None and kind not in KINDS:
@@ -188,9 +222,11 @@ def resolve_kind(kind: str | None, joints: Sequence[str], robot: str) -> list[st
     if kind is None:
         return ["joint", "workspace"] if n == 2 else ["workspace"]
     if kind in ("joint", "both") and n != 2:
-        raise OptionError(f"the joint-plane map covers two joints, and {robot} moves {n} "
-                          f"({', '.join(joints)}): choose two with --joints A B "
-                          "(or draw --kind workspace)")
+        raise OptionError(
+            f"the joint-plane map covers two joints, and {robot} moves {n} "
+            f"({', '.join(joints)}): choose two with --joints A B "
+            "(or draw --kind workspace)"
+        )
     return {"joint": ["joint"], "workspace": ["workspace"], "both": ["joint", "workspace"]}[kind]
 
 
@@ -236,19 +272,29 @@ def metric_scale(data: dict[str, np.ndarray], metric: str) -> Scale:
     if metric == "ratio":
         with np.errstate(divide="ignore"):
             v = np.log10(np.maximum(data["sigma_ratio"].astype(float), 1e-300))
-        return Scale(np.maximum(v, -RATIO_DECADES - 1), -RATIO_DECADES, 0.0, CMAP,
-                     r"$\log_{10}(\sigma_{\min}/\sigma_{\max})$", "min")
+        return Scale(
+            np.maximum(v, -RATIO_DECADES - 1),
+            -RATIO_DECADES,
+            0.0,
+            CMAP,
+            r"$\log_{10}(\sigma_{\min}/\sigma_{\max})$",
+            "min",
+        )
     if metric == "condition":
         kappa = data["condition_number"].astype(float)
         with np.errstate(divide="ignore", invalid="ignore"):
             v = np.log10(np.where(np.isfinite(kappa), kappa, 1e300))
-        return Scale(np.minimum(v, RATIO_DECADES + 1), 0.0, RATIO_DECADES, CMAP + "_r",
-                     r"$\log_{10}\,\kappa$  (condition number $\sigma_{\max}/\sigma_{\min}$)",
-                     "max")
+        return Scale(
+            np.minimum(v, RATIO_DECADES + 1),
+            0.0,
+            RATIO_DECADES,
+            CMAP + "_r",
+            r"$\log_{10}\,\kappa$  (condition number $\sigma_{\max}/\sigma_{\min}$)",
+            "max",
+        )
     w = data["manipulability"].astype(float)
     top = float(np.max(w)) if w.size and np.max(w) > 0 else 1.0
-    return Scale(w, 0.0, top, CMAP, r"manipulability $w = \Pi_i\,\sigma_i$  (unit-free)",
-                 "neither")
+    return Scale(w, 0.0, top, CMAP, r"manipulability $w = \Pi_i\,\sigma_i$  (unit-free)", "neither")
 
 
 # ---------------------------------------------------------------------------
@@ -270,6 +316,7 @@ def _pi_ticks(axis: Any, lo: float, hi: float, deg: bool) -> None:
     """Ticks at multiples of π/2 (or 90°) on wide revolute ranges: the values
     singular sets take (θ = 0, ±π/2, ±π) then fall on ticks."""
     from matplotlib.ticker import FuncFormatter, MultipleLocator
+
     step = 90.0 if deg else math.pi / 2
     if not (2 <= (hi - lo) / step <= 8):
         return
@@ -281,21 +328,27 @@ def _pi_ticks(axis: Any, lo: float, hi: float, deg: bool) -> None:
     def fmt(x: float, _pos: int) -> str:
         k = int(round(x / step))
         return ("−" if k < 0 else "") + names.get(abs(k), f"{abs(k)}π/2")
+
     axis.set_major_formatter(FuncFormatter(fmt))
 
 
 def _is_full_grid(data: dict[str, np.ndarray]) -> bool:
     grid = data["grid"].reshape(-1)
-    return (_text(data["method"]) == "grid" and grid.size == data["q"].shape[1]
-            and int(np.prod(grid)) == len(data["q"]))
+    return (
+        _text(data["method"]) == "grid"
+        and grid.size == data["q"].shape[1]
+        and int(np.prod(grid)) == len(data["q"])
+    )
 
 
-def _joint_panel(fig: "Figure", ax: "Axes", data: dict[str, np.ndarray], scale: Scale,
-                 deg: bool) -> tuple[Any, list]:
+def _joint_panel(
+    fig: Figure, ax: Axes, data: dict[str, np.ndarray], scale: Scale, deg: bool
+) -> tuple[Any, list]:
     """Heatmap over two joints, family points, gimbal-lock set.  Returns the
     colour mappable and the legend handles."""
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
+
     factor, units = _units(data, deg)
     joints = [str(j) for j in data["joints"]]
     lim = data["limits"].astype(float) * factor[:, None]
@@ -308,10 +361,16 @@ def _joint_panel(fig: "Figure", ax: "Axes", data: dict[str, np.ndarray], scale: 
         h0 = (lim[0, 1] - lim[0, 0]) / max(g0 - 1, 1)
         h1 = (lim[1, 1] - lim[1, 0]) / max(g1 - 1, 1)
         # Cells are centred on the samples; the axes show the joint range itself.
-        mappable = ax.imshow(img, origin="lower", aspect="auto", interpolation="nearest",
-                             cmap=scale.cmap, vmin=scale.vmin, vmax=scale.vmax,
-                             extent=(lim[0, 0] - h0 / 2, lim[0, 1] + h0 / 2,
-                                     lim[1, 0] - h1 / 2, lim[1, 1] + h1 / 2))
+        mappable = ax.imshow(
+            img,
+            origin="lower",
+            aspect="auto",
+            interpolation="nearest",
+            cmap=scale.cmap,
+            vmin=scale.vmin,
+            vmax=scale.vmax,
+            extent=(lim[0, 0] - h0 / 2, lim[0, 1] + h0 / 2, lim[1, 0] - h1 / 2, lim[1, 1] + h1 / 2),
+        )
         locked = data["gimbal_lock"].astype(bool)
         if locked.any() and g0 > 1 and g1 > 1:
             X = Q[:, 0].reshape(g0, g1).T
@@ -319,6 +378,7 @@ def _joint_panel(fig: "Figure", ax: "Axes", data: dict[str, np.ndarray], scale: 
             D = data["abs_det_T"].astype(float).reshape(g0, g1).T
             tol = float(data["gimbal_tol"])
             import matplotlib
+
             with matplotlib.rc_context({"hatch.color": GIMBAL_COLOUR, "hatch.linewidth": 1.0}):
                 ax.contourf(X, Y, D, levels=[-1.0, tol], colors="none", hatches=["////"])
             ax.contour(X, Y, D, levels=[tol], colors=GIMBAL_COLOUR, linewidths=1.2)
@@ -326,17 +386,39 @@ def _joint_panel(fig: "Figure", ax: "Axes", data: dict[str, np.ndarray], scale: 
         # Random and Sobol samples: one square marker per sample, about a cell wide.
         side = 72.0 * ax.get_window_extent().width / fig.dpi / max(math.sqrt(len(Q)), 1.0)
         order = np.argsort(-scale.singular_end(), kind="stable")
-        mappable = ax.scatter(Q[order, 0], Q[order, 1], c=scale.values[order], s=side ** 2,
-                              marker="s", linewidths=0, cmap=scale.cmap, vmin=scale.vmin,
-                              vmax=scale.vmax, rasterized=True)
+        mappable = ax.scatter(
+            Q[order, 0],
+            Q[order, 1],
+            c=scale.values[order],
+            s=side**2,
+            marker="s",
+            linewidths=0,
+            cmap=scale.cmap,
+            vmin=scale.vmin,
+            vmax=scale.vmax,
+            rasterized=True,
+        )
         locked = data["gimbal_lock"].astype(bool)
         if locked.any():
-            ax.scatter(Q[locked, 0], Q[locked, 1], s=6, marker="x", color=GIMBAL_COLOUR,
-                       linewidths=0.6, rasterized=True)
+            ax.scatter(
+                Q[locked, 0],
+                Q[locked, 1],
+                s=6,
+                marker="x",
+                color=GIMBAL_COLOUR,
+                linewidths=0.6,
+                rasterized=True,
+            )
     if data["gimbal_lock"].astype(bool).any():
-        handles.append(Patch(facecolor="none", edgecolor=GIMBAL_COLOUR, hatch="////",
-                             label=f"gimbal lock ({_text(data['euler'])} Euler angles, "
-                                   f"|det T| < {float(data['gimbal_tol']):g})"))
+        handles.append(
+            Patch(
+                facecolor="none",
+                edgecolor=GIMBAL_COLOUR,
+                hatch="////",
+                label=f"gimbal lock ({_text(data['euler'])} Euler angles, "
+                f"|det T| < {float(data['gimbal_tol']):g})",
+            )
+        )
     families = _family_markers(ax, data, factor, lim)
     handles += families or [Line2D([], [], linestyle="none", label="no singular family found")]
     ax.set_xlim(lim[0, 0], lim[0, 1])
@@ -350,13 +432,15 @@ def _joint_panel(fig: "Figure", ax: "Axes", data: dict[str, np.ndarray], scale: 
     return mappable, handles
 
 
-def _family_markers(ax: "Axes", data: dict[str, np.ndarray], factor: np.ndarray,
-                    lim: np.ndarray) -> list:
+def _family_markers(
+    ax: Axes, data: dict[str, np.ndarray], factor: np.ndarray, lim: np.ndarray
+) -> list:
     """Hollow markers on the refined points of each family, coloured by class
     and thinned to cover each family evenly (farthest-point order)."""
     from matplotlib.lines import Line2D
 
     from .families import spread
+
     FQ = data["family_q"].astype(float).reshape(-1, len(factor)) * factor
     fam_index = data["family_index"].astype(int)
     fam_class = data["family_class"].astype(str)
@@ -374,41 +458,86 @@ def _family_markers(ax: "Axes", data: dict[str, np.ndarray], factor: np.ndarray,
                 continue
             colour = CLASS_COLOURS[kind]
             # clip_on=False: families on the range ends (θ = ±π) stay visible.
-            ax.scatter(FQ[sel, 0], FQ[sel, 1], s=30, facecolors="none", edgecolors=colour,
-                       linewidths=1.3, clip_on=False, zorder=3)
-            handles.append(Line2D([], [], linestyle="none", marker="o", markersize=6,
-                                  markerfacecolor="none", markeredgecolor=colour,
-                                  markeredgewidth=1.3,
-                                  label=f"{label.replace('surface depending on', 'surface in')}: "
-                                        f"{kind}"))
+            ax.scatter(
+                FQ[sel, 0],
+                FQ[sel, 1],
+                s=30,
+                facecolors="none",
+                edgecolors=colour,
+                linewidths=1.3,
+                clip_on=False,
+                zorder=3,
+            )
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    linestyle="none",
+                    marker="o",
+                    markersize=6,
+                    markerfacecolor="none",
+                    markeredgecolor=colour,
+                    markeredgewidth=1.3,
+                    label=f"{label.replace('surface depending on', 'surface in')}: {kind}",
+                )
+            )
     return handles
 
 
-def _workspace_panel(ax: "Axes", data: dict[str, np.ndarray], scale: Scale,
-                     pair: tuple[int, int], marker_area: float) -> tuple[Any, list]:
+def _workspace_panel(
+    ax: Axes, data: dict[str, np.ndarray], scale: Scale, pair: tuple[int, int], marker_area: float
+) -> tuple[Any, list]:
     """End-effector positions coloured by the metric, singular samples on top.
     Returns the colour mappable and the legend handles."""
     from matplotlib.lines import Line2D
+
     a, b = pair
     P = data["position"].astype(float)
     # Most singular last: where configurations overlap in the projection, the
     # picture shows the worst one, so no singular sample is hidden.
     order = np.argsort(-scale.singular_end(), kind="stable")
     # Not antialiased: tens of thousands of blended dot edges would triple the PNG.
-    mappable = ax.scatter(P[order, a], P[order, b], c=scale.values[order], s=marker_area,
-                          marker="o", linewidths=0, cmap=scale.cmap, vmin=scale.vmin,
-                          vmax=scale.vmax, rasterized=True, antialiased=False)
+    mappable = ax.scatter(
+        P[order, a],
+        P[order, b],
+        c=scale.values[order],
+        s=marker_area,
+        marker="o",
+        linewidths=0,
+        cmap=scale.cmap,
+        vmin=scale.vmin,
+        vmax=scale.vmax,
+        rasterized=True,
+        antialiased=False,
+    )
     handles = []
     cls = data["classification"].astype(str)
     for kind in ("boundary", "interior"):
         sel = cls == kind
         if sel.any():
             colour = CLASS_COLOURS[kind]
-            ax.scatter(P[sel, a], P[sel, b], s=max(2.0 * marker_area, 6.0), marker="o",
-                       linewidths=0, color=colour, rasterized=True, zorder=3,
-                       antialiased=False)
-            handles.append(Line2D([], [], linestyle="none", marker="o", markersize=5,
-                                  color=colour, label=f"{kind} singular samples"))
+            ax.scatter(
+                P[sel, a],
+                P[sel, b],
+                s=max(2.0 * marker_area, 6.0),
+                marker="o",
+                linewidths=0,
+                color=colour,
+                rasterized=True,
+                zorder=3,
+                antialiased=False,
+            )
+            handles.append(
+                Line2D(
+                    [],
+                    [],
+                    linestyle="none",
+                    marker="o",
+                    markersize=5,
+                    color=colour,
+                    label=f"{kind} singular samples",
+                )
+            )
     ax.set_facecolor(BACKGROUND)
     _square_limits(ax, P[:, [a, b]])
     ax.set_aspect("equal", adjustable="box")
@@ -418,7 +547,7 @@ def _workspace_panel(ax: "Axes", data: dict[str, np.ndarray], scale: Scale,
     return mappable, handles
 
 
-def _square_limits(ax: "Axes", P: np.ndarray) -> None:
+def _square_limits(ax: Axes, P: np.ndarray) -> None:
     """Equal, square limits around the samples with a 5 % margin."""
     if not len(P):
         return
@@ -444,9 +573,16 @@ def title(data: dict[str, np.ndarray]) -> str:
     return f"{_text(data['robot'])} · frame {_text(data['frame'])} · task {task}"
 
 
-def render(data: dict[str, np.ndarray], *, kind: str | None = None, metric: str = "ratio",
-           projection: str | None = None, deg: bool = False,
-           size: tuple[int, int] | None = None, dpi: float = DEFAULT_DPI) -> "Figure":
+def render(
+    data: dict[str, np.ndarray],
+    *,
+    kind: str | None = None,
+    metric: str = "ratio",
+    projection: str | None = None,
+    deg: bool = False,
+    size: tuple[int, int] | None = None,
+    dpi: float = DEFAULT_DPI,
+) -> Figure:
     """Draw the maps of one sweep (:func:`sweep_arrays` or :func:`load_arrays`).
 
     ``kind``: ``joint``, ``workspace``, ``both`` or ``None`` (both when the sweep
@@ -456,6 +592,7 @@ def render(data: dict[str, np.ndarray], *, kind: str | None = None, metric: str 
     """
     require_matplotlib()
     from matplotlib.figure import Figure
+
     check_options(None, metric, kind, projection, dpi)
     data = swept(data)
     joints = [str(j) for j in data["joints"]]
@@ -481,7 +618,7 @@ def render(data: dict[str, np.ndarray], *, kind: str | None = None, metric: str 
         # sweeps get fine dots, sparse ones still show.
         box = axes[k].get_window_extent()
         per = 72.0 * box.width / dpi / max(math.sqrt(len(data["q"])), 1.0)
-        area = float(np.clip(3.0 * per ** 2, 0.5, 40.0))
+        area = float(np.clip(3.0 * per**2, 0.5, 40.0))
         seen: set[str] = set()
         for pair, ax in zip(pairs, axes[k:]):
             ax.set_label("workspace " + AXIS_NAMES[pair[0]] + AXIS_NAMES[pair[1]])
@@ -489,19 +626,23 @@ def render(data: dict[str, np.ndarray], *, kind: str | None = None, metric: str 
             mappable = mappable or m
             handles += [x for x in h if x.get_label() not in seen]
             seen |= {x.get_label() for x in h}
-    fig.colorbar(mappable, ax=list(axes), label=scale.label, extend=scale.extend,
-                 shrink=0.9)
+    fig.colorbar(mappable, ax=list(axes), label=scale.label, extend=scale.extend, shrink=0.9)
     fig.suptitle(title(data))
     if handles:
         # Long labels (surfaces name their joints) need fewer columns to fit.
         longest = max(len(h.get_label()) for h in handles)
         cols = 1 if longest * 7 * 2 > width else (2 if longest * 7 * 3 > width else 3)
-        fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), cols),
-                   frameon=False, fontsize="small")
+        fig.legend(
+            handles=handles,
+            loc="outside lower center",
+            ncols=min(len(handles), cols),
+            frameon=False,
+            fontsize="small",
+        )
     return fig
 
 
-def save(fig: "Figure", path: str | Path) -> None:
+def save(fig: Figure, path: str | Path) -> None:
     """Write ``fig`` as PNG or SVG, by suffix, at its own size and dpi.
 
     An SVG's root ``width``/``height`` are set in px (matplotlib writes pt), so
@@ -516,17 +657,22 @@ def save(fig: "Figure", path: str | Path) -> None:
             fig.savefig(p, dpi=fig.dpi, format="png")
             return
         import io
+
         buf = io.StringIO()
         # No date in the metadata: the same sweep gives the same file.
         fig.savefig(buf, dpi=fig.dpi, format="svg", metadata={"Date": None})
-        text = re.sub(r'(<svg[^>]*?)width="[^"]*" height="[^"]*"',
-                      rf'\1width="{width}px" height="{height}px"', buf.getvalue(), count=1)
+        text = re.sub(
+            r'(<svg[^>]*?)width="[^"]*" height="[^"]*"',
+            rf'\1width="{width}px" height="{height}px"',
+            buf.getvalue(),
+            count=1,
+        )
         p.write_text(text)
     except OSError as exc:
         raise OptionError(f"cannot write {path}: {exc.strerror or exc}") from None
 
 
-def plot_maps(data: dict[str, np.ndarray], path: str | Path, **options: Any) -> "Figure":
+def plot_maps(data: dict[str, np.ndarray], path: str | Path, **options: Any) -> Figure:
     """:func:`render` the maps of ``data`` and :func:`save` them to ``path``
     (``.png`` or ``.svg``).  Returns the figure (its axes give the pixel layout)."""
     fig = render(data, **options)
@@ -534,7 +680,7 @@ def plot_maps(data: dict[str, np.ndarray], path: str | Path, **options: Any) -> 
     return fig
 
 
-def describe(fig: "Figure") -> str:
+def describe(fig: Figure) -> str:
     """``800×620 px: joint, workspace xy`` — what was drawn, for the CLI's message."""
     width, height = (int(round(v)) for v in fig.get_size_inches() * fig.dpi)
     # Panels carry their name as label; the colour bar's is "<colorbar>".

@@ -29,14 +29,14 @@ from .robot import Robot
 class ProbeSettings:
     """Parameters of the reachability probe (unit-free task units)."""
 
-    epsilon: float = 2e-3      # distance of the probed targets from x*
-    accept: float = 0.1        # reached when residual < accept · epsilon
+    epsilon: float = 2e-3  # distance of the probed targets from x*
+    accept: float = 0.1  # reached when residual < accept · epsilon
     random_starts: int = 300
     iterations: int = 100
     damping: float = 1e-3
-    max_step: float = 0.5      # rad (or unit-free m) per iteration
+    max_step: float = 0.5  # rad (or unit-free m) per iteration
     seed: int = 0
-    wave: int = 64             # starts solved together
+    wave: int = 64  # starts solved together
 
 
 def log3_batch(R: np.ndarray) -> np.ndarray:
@@ -47,7 +47,7 @@ def log3_batch(R: np.ndarray) -> np.ndarray:
     """
     tr = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]
     diag = np.stack([R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
-    quat = np.empty((len(R), 4))      # (w, x, y, z)
+    quat = np.empty((len(R), 4))  # (w, x, y, z)
     use_w = tr >= diag.max(axis=1)
     w = 0.5 * np.sqrt(np.maximum(1.0 + tr, 1e-300))
     quat[:, 0] = w
@@ -78,14 +78,19 @@ def log3_batch(R: np.ndarray) -> np.ndarray:
 def task_errors(robot: Robot, Q: np.ndarray, target: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
     """Unit-free errors ``target ⊖ f(q)`` ``(S, m)`` and Jacobians ``(S, m, n)`` of many q."""
     J, R, p = jacobians(robot, Q)
-    e6 = np.concatenate([target.translation[None, :] - p,
-                         log3_batch(target.rotation[None, :, :] @ np.transpose(R, (0, 2, 1)))],
-                        axis=1)
+    e6 = np.concatenate(
+        [
+            target.translation[None, :] - p,
+            log3_batch(target.rotation[None, :, :] @ np.transpose(R, (0, 2, 1))),
+        ],
+        axis=1,
+    )
     return e6[:, robot.rows] * robot.row_scale, J
 
 
-def solve_batch(robot: Robot, target: pin.SE3, Q0: np.ndarray, settings: ProbeSettings,
-                goal: float) -> tuple[np.ndarray, np.ndarray]:
+def solve_batch(
+    robot: Robot, target: pin.SE3, Q0: np.ndarray, settings: ProbeSettings, goal: float
+) -> tuple[np.ndarray, np.ndarray]:
     """Damped least squares from every row of ``Q0`` at once; (final q, residuals).
 
     A start stops when it reaches ``goal`` or stagnates (less than 1 % progress in
@@ -94,7 +99,7 @@ def solve_batch(robot: Robot, target: pin.SE3, Q0: np.ndarray, settings: ProbeSe
     Q = robot.clip(np.array(Q0, dtype=float))
     res = np.full(len(Q), np.inf)
     active = np.ones(len(Q), dtype=bool)
-    eye = settings.damping ** 2 * np.eye(robot.m)
+    eye = settings.damping**2 * np.eye(robot.m)
     for _ in range(settings.iterations):
         idx = np.flatnonzero(active)
         if idx.size == 0:
@@ -115,12 +120,13 @@ def solve_batch(robot: Robot, target: pin.SE3, Q0: np.ndarray, settings: ProbeSe
         dq = np.einsum("smn,sm->sn", Jg, np.linalg.solve(JJt, eg[..., None])[..., 0])
         step = np.linalg.norm(dq, axis=1, keepdims=True)
         dq *= np.minimum(1.0, settings.max_step / np.maximum(step, 1e-300))
-        Q[idx[go]] = robot.clip(Q[idx[go]] + dq * robot.joint_scale)   # q̃ step → q
+        Q[idx[go]] = robot.clip(Q[idx[go]] + dq * robot.joint_scale)  # q̃ step → q
     return Q, res
 
 
-def starts(robot: Robot, q: np.ndarray, null_space: np.ndarray,
-           settings: ProbeSettings) -> np.ndarray:
+def starts(
+    robot: Robot, q: np.ndarray, null_space: np.ndarray, settings: ProbeSettings
+) -> np.ndarray:
     """Start configurations: q, self-motions of q, random configurations."""
     out = [q]
     for k in range(null_space.shape[1]):
@@ -131,15 +137,16 @@ def starts(robot: Robot, q: np.ndarray, null_space: np.ndarray,
     return np.vstack([np.array(out), robot.sample(rng, settings.random_starts)])
 
 
-def reachable(robot: Robot, target: pin.SE3, start_list: np.ndarray,
-              settings: ProbeSettings) -> bool:
+def reachable(
+    robot: Robot, target: pin.SE3, start_list: np.ndarray, settings: ProbeSettings
+) -> bool:
     """True when some start converges onto ``target`` within the limits.
 
     Starts run in waves, nearest first, so that an easy target costs one wave.
     """
     goal = settings.accept * settings.epsilon
     for lo in range(0, len(start_list), settings.wave):
-        _, res = solve_batch(robot, target, start_list[lo:lo + settings.wave], settings, goal)
+        _, res = solve_batch(robot, target, start_list[lo : lo + settings.wave], settings, goal)
         if np.any(res < goal):
             return True
     return False

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import json
 import math
-from typing import TYPE_CHECKING, Any, Iterable
+from collections.abc import Iterable
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from rich.console import Console
@@ -83,24 +84,34 @@ def render_check(a: Analysis, console: Console, deg: bool = False) -> None:
     # Algorithmic singularities, stated apart so they are never mistaken for kinematic ones.
     e = a.euler
     if e.gimbal_lock:
-        head.append(f"representation: GIMBAL LOCK in {e.convention} Euler angles "
-                    f"(|det T| = {abs(e.det_T):.2g} < {a.settings.gimbal_tol:g})"
-                    f"{' — the mechanism itself is regular' if not a.singular else ''}\n",
-                    style="bold yellow")
+        head.append(
+            f"representation: GIMBAL LOCK in {e.convention} Euler angles "
+            f"(|det T| = {abs(e.det_T):.2g} < {a.settings.gimbal_tol:g})"
+            f"{' — the mechanism itself is regular' if not a.singular else ''}\n",
+            style="bold yellow",
+        )
     else:
-        head.append(f"representation: {e.convention} Euler angles regular "
-                    f"(det T = {e.det_T:.3g})\n")
+        head.append(
+            f"representation: {e.convention} Euler angles regular (det T = {e.det_T:.3g})\n"
+        )
     if a.ill_conditioned:
-        head.append(f"numerics: ILL-CONDITIONED for pseudoinverse IK (κ = "
-                    f"{fmt(a.condition_number)} > {a.settings.kappa:g}); use damping "
-                    f"λ = {a.damping:.3g}\n", style="bold yellow")
+        head.append(
+            f"numerics: ILL-CONDITIONED for pseudoinverse IK (κ = "
+            f"{fmt(a.condition_number)} > {a.settings.kappa:g}); use damping "
+            f"λ = {a.damping:.3g}\n",
+            style="bold yellow",
+        )
     else:
-        head.append(f"numerics: well conditioned (κ = {fmt(a.condition_number)} ≤ "
-                    f"{a.settings.kappa:g})\n")
+        head.append(
+            f"numerics: well conditioned (κ = {fmt(a.condition_number)} ≤ {a.settings.kappa:g})\n"
+        )
     if a.outside_limits:
         # The boundary test searches within the limits: say it when q is not.
-        head.append("q is OUTSIDE the joint limits: the boundary/interior verdict "
-                    "considers configurations within the limits only\n", style="bold yellow")
+        head.append(
+            "q is OUTSIDE the joint limits: the boundary/interior verdict "
+            "considers configurations within the limits only\n",
+            style="bold yellow",
+        )
     r = a.robot
     title = f"{r.name} · frame {r.frame} · task {' '.join(r.task)}"
     head.rstrip()
@@ -120,13 +131,17 @@ def render_check(a: Analysis, console: Console, deg: bool = False) -> None:
     t.add_row(f"Euler {e.convention} (rad)", vec(e.angles, 4))
     t.add_row("position", vec(a.position, 4))
     for k, u in enumerate(c.lost_directions):
-        t.add_row("lost direction" + (f" {k + 1}" if len(c.lost_directions) > 1 else ""),
-                  vec(u))
+        t.add_row("lost direction" + (f" {k + 1}" if len(c.lost_directions) > 1 else ""), vec(u))
     for k in range(a.null_space.shape[1]):
-        t.add_row("null space" + (f" {k + 1}" if a.null_space.shape[1] > 1 else ""),
-                  vec(a.null_space[:, k]))
-    t.add_row("length scale L", f"{r.length_scale:.4g} length units per radian (linear rows "
-              "divided by L, prismatic columns multiplied by L)")
+        t.add_row(
+            "null space" + (f" {k + 1}" if a.null_space.shape[1] > 1 else ""),
+            vec(a.null_space[:, k]),
+        )
+    t.add_row(
+        "length scale L",
+        f"{r.length_scale:.4g} length units per radian (linear rows "
+        "divided by L, prismatic columns multiplied by L)",
+    )
     console.print(t)
 
 
@@ -136,10 +151,17 @@ def info_json(robot: Robot, generic_rank: int) -> dict[str, Any]:
     return {
         "schema": "singscan.info/1",
         "robot": robot.summary(),
-        "joints": [{"name": n, "type": "prismatic" if p else ("continuous" if c else "revolute"),
-                    "lower": float(lo), "upper": float(hi)}
-                   for n, p, c, (lo, hi) in zip(robot.joints, robot.prismatic,
-                                                robot.continuous, robot.limits)],
+        "joints": [
+            {
+                "name": n,
+                "type": "prismatic" if p else ("continuous" if c else "revolute"),
+                "lower": float(lo),
+                "upper": float(hi),
+            }
+            for n, p, c, (lo, hi) in zip(
+                robot.joints, robot.prismatic, robot.continuous, robot.limits
+            )
+        ],
         "frames": [f.name for f in model.frames],
         "generic_rank": generic_rank,
     }
@@ -155,9 +177,11 @@ def render_info(robot: Robot, generic_rank: int, console: Console) -> None:
     for k, j in enumerate(info_json(robot, generic_rank)["joints"]):
         t.add_row(str(k + 1), j["name"], j["type"], f"{j['lower']:.4g}", f"{j['upper']:.4g}")
     console.print(t)
-    console.print(f"frame [cyan]{robot.frame}[/]  task [cyan]{' '.join(robot.task)}[/]  "
-                  f"generic rank [cyan]{generic_rank}[/]  length scale "
-                  f"[cyan]{robot.length_scale:.4g}[/] length units per radian")
+    console.print(
+        f"frame [cyan]{robot.frame}[/]  task [cyan]{' '.join(robot.task)}[/]  "
+        f"generic rank [cyan]{generic_rank}[/]  length scale "
+        f"[cyan]{robot.length_scale:.4g}[/] length units per radian"
+    )
     frames = [f.name for f in robot.model.frames]
     console.print(f"frames ({len(frames)}): " + ", ".join(frames))
 
@@ -172,30 +196,48 @@ def render_robots(builtin: dict[str, str], erd: list[str], console: Console) -> 
     console.print("[bold]example-robot-data[/] (use the name as ROBOT): " + ", ".join(erd))
 
 
-def render_sweep(res: "SweepResult", console: Console, deg: bool = False) -> None:
+def render_sweep(res: SweepResult, console: Console, deg: bool = False) -> None:
     """The ``sweep`` report: coverage, counts, statistics, families, worst samples."""
     j = res.to_json()
     r = res.robot
     sm = j["summary"]
     st = j["settings"]
-    title = f"{r.name} · frame {r.frame} · task {' '.join(r.task)} · generic rank {res.generic_rank}"
-    cov = Table(title=title + ("  [PARTIAL: interrupted]" if res.partial else ""),
-                show_header=False, box=None, padding=(0, 2))
+    title = (
+        f"{r.name} · frame {r.frame} · task {' '.join(r.task)} · generic rank {res.generic_rank}"
+    )
+    cov = Table(
+        title=title + ("  [PARTIAL: interrupted]" if res.partial else ""),
+        show_header=False,
+        box=None,
+        padding=(0, 2),
+    )
     cov.add_column(style="cyan")
     cov.add_column()
     grid = f" ({'×'.join(map(str, st['grid']))})" if st["grid"] else ""
-    cov.add_row("coverage", f"{st['method']}{grid}, {sm['samples']:,} samples, seed {st['seed']}, "
-                f"{res.workers} worker{'s' if res.workers > 1 else ''}")
+    cov.add_row(
+        "coverage",
+        f"{st['method']}{grid}, {sm['samples']:,} samples, seed {st['seed']}, "
+        f"{res.workers} worker{'s' if res.workers > 1 else ''}",
+    )
     cps = sm["configs_per_s"]
     cov.add_row("time", f"{sm['elapsed_s']:.2f} s ({fmt(cps, 3)} configs/s)")
     c = sm["counts"]
-    cov.add_row("classes", Text.assemble(
-        (f"regular {c['regular']:,}", CLASS_STYLE["regular"]), "   ",
-        (f"boundary {c['boundary']:,}", CLASS_STYLE["boundary"]), "   ",
-        (f"interior {c['interior']:,}", CLASS_STYLE["interior"])))
-    cov.add_row("flags", f"ill-conditioned (κ > {st['kappa']:g}) {sm['ill_conditioned']:,}   "
-                f"gimbal lock ({st['euler']}) {sm['gimbal_lock']:,}   "
-                f"in band (σ ratio < {st['band']:g}) {sm['in_band']:,}")
+    cov.add_row(
+        "classes",
+        Text.assemble(
+            (f"regular {c['regular']:,}", CLASS_STYLE["regular"]),
+            "   ",
+            (f"boundary {c['boundary']:,}", CLASS_STYLE["boundary"]),
+            "   ",
+            (f"interior {c['interior']:,}", CLASS_STYLE["interior"]),
+        ),
+    )
+    cov.add_row(
+        "flags",
+        f"ill-conditioned (κ > {st['kappa']:g}) {sm['ill_conditioned']:,}   "
+        f"gimbal lock ({st['euler']}) {sm['gimbal_lock']:,}   "
+        f"in band (σ ratio < {st['band']:g}) {sm['in_band']:,}",
+    )
     console.print(cov)
 
     qt = Table(title="distribution", box=None)
@@ -208,8 +250,10 @@ def render_sweep(res: "SweepResult", console: Console, deg: bool = False) -> Non
     qt.add_row("condition number", *[fmt(math.inf if kq[k] is None else kq[k], 3) for k in keys])
     console.print(qt)
 
-    ft = Table(title=f"singular families ({len(j['families'])}; "
-                     f"{sm['classified_points']} points classified)")
+    ft = Table(
+        title=f"singular families ({len(j['families'])}; "
+        f"{sm['classified_points']} points classified)"
+    )
     ft.add_column("family")
     ft.add_column("class")
     ft.add_column("refined", justify="right")
@@ -217,11 +261,18 @@ def render_sweep(res: "SweepResult", console: Console, deg: bool = False) -> Non
     ft.add_column("example q")
     for f in j["families"]:
         kind = f["classification"]
-        detail = (f" (mixed: " + ", ".join(f"{k} {v}" for k, v in f["kinds"].items()) + ")"
-                  if f["mixed"] else "")
-        ft.add_row(f["label"], Text(kind + detail, style=CLASS_STYLE.get(kind, "")),
-                   f"{f['count']:,}", f"{f['band_fraction']:.2%}",
-                   _q_vec(np.array(f["example_q"]), r, deg))
+        detail = (
+            " (mixed: " + ", ".join(f"{k} {v}" for k, v in f["kinds"].items()) + ")"
+            if f["mixed"]
+            else ""
+        )
+        ft.add_row(
+            f["label"],
+            Text(kind + detail, style=CLASS_STYLE.get(kind, "")),
+            f"{f['count']:,}",
+            f"{f['band_fraction']:.2%}",
+            _q_vec(np.array(f["example_q"]), r, deg),
+        )
     if not j["families"]:
         ft.add_row("none found", "", "", "", "")
     console.print(ft)
@@ -232,39 +283,52 @@ def render_sweep(res: "SweepResult", console: Console, deg: bool = False) -> Non
     wt.add_column("κ", justify="right")
     for w in j["worst"][:5]:
         kappa = w["condition_number"]
-        wt.add_row(_q_vec(np.array(w["q"]), r, deg), fmt(w["sigma_min"], 3),
-                   fmt(math.inf if kappa is None else kappa, 3))
+        wt.add_row(
+            _q_vec(np.array(w["q"]), r, deg),
+            fmt(w["sigma_min"], 3),
+            fmt(math.inf if kappa is None else kappa, 3),
+        )
     console.print(wt)
 
 
 SAMPLES_SCHEMA = "singscan.sweep-samples/1"
 
 
-def sample_arrays(res: "SweepResult") -> dict[str, np.ndarray]:
+def sample_arrays(res: SweepResult) -> dict[str, np.ndarray]:
     """Per-sample arrays of a sweep run with ``keep_samples``, plus what a drawing
     needs: robot metadata, the swept joints (``axes``) and the refined points of
     every family (the singular set itself).  This is the ``.npz`` of ``--out``."""
     if res.per_sample is None:
-        raise ValueError("the sweep kept no per-sample arrays: run it with "
-                         "SweepSettings(keep_samples=True)")
+        raise ValueError(
+            "the sweep kept no per-sample arrays: run it with SweepSettings(keep_samples=True)"
+        )
     r = res.robot
     return dict(
-        schema=np.array(SAMPLES_SCHEMA), robot=np.array(r.name), frame=np.array(r.frame),
-        task=np.array(list(r.task)), joints=np.array(r.joints), limits=r.limits,
-        prismatic=r.prismatic, generic_rank=np.array(res.generic_rank),
-        method=np.array(res.plan.method), grid=np.array(res.plan.grid, dtype=int),
+        schema=np.array(SAMPLES_SCHEMA),
+        robot=np.array(r.name),
+        frame=np.array(r.frame),
+        task=np.array(list(r.task)),
+        joints=np.array(r.joints),
+        limits=r.limits,
+        prismatic=r.prismatic,
+        generic_rank=np.array(res.generic_rank),
+        method=np.array(res.plan.method),
+        grid=np.array(res.plan.grid, dtype=int),
         axes=np.array(res.plan.axes or range(r.n), dtype=int),
-        kappa=np.array(res.settings.kappa), gimbal_tol=np.array(res.settings.gimbal_tol),
+        kappa=np.array(res.settings.kappa),
+        gimbal_tol=np.array(res.settings.gimbal_tol),
         euler=np.array(res.settings.euler),
         family_q=np.array([m.q for f in res.families for m in f.members]).reshape(-1, r.n),
-        family_index=np.array([k for k, f in enumerate(res.families) for _ in f.members],
-                              dtype=int),
+        family_index=np.array(
+            [k for k, f in enumerate(res.families) for _ in f.members], dtype=int
+        ),
         family_class=np.array([c for f in res.families for c in f.classes], dtype=str),
         family_label=np.array([f.label(r) for f in res.families], dtype=str),
-        **res.per_sample)
+        **res.per_sample,
+    )
 
 
-def write_samples(res: "SweepResult", path: str) -> None:
+def write_samples(res: SweepResult, path: str) -> None:
     """Per-sample results for users' own plots: ``.npz`` arrays or ``.csv`` rows."""
     data = res.per_sample
     if data is None:
@@ -273,20 +337,39 @@ def write_samples(res: "SweepResult", path: str) -> None:
         np.savez_compressed(path, **sample_arrays(res))
         return
     import csv
+
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
-        w.writerow(list(res.robot.joints) + ["x", "y", "z", "sigma_min", "condition_number",
-                                             "manipulability", "classification", "singular",
-                                             "ill_conditioned", "gimbal_lock"])
+        w.writerow(
+            list(res.robot.joints)
+            + [
+                "x",
+                "y",
+                "z",
+                "sigma_min",
+                "condition_number",
+                "manipulability",
+                "classification",
+                "singular",
+                "ill_conditioned",
+                "gimbal_lock",
+            ]
+        )
         for k in range(len(data["q"])):
             kappa = data["condition_number"][k]
-            w.writerow([f"{v:.10g}" for v in data["q"][k]]
-                       + [f"{v:.10g}" for v in data["position"][k]]
-                       + [f"{data['sigma_min'][k]:.10g}",
-                          f"{kappa:.10g}" if math.isfinite(kappa) else "",
-                          f"{data['manipulability'][k]:.10g}", data["classification"][k],
-                          int(data["singular"][k]), int(data["ill_conditioned"][k]),
-                          int(data["gimbal_lock"][k])])
+            w.writerow(
+                [f"{v:.10g}" for v in data["q"][k]]
+                + [f"{v:.10g}" for v in data["position"][k]]
+                + [
+                    f"{data['sigma_min'][k]:.10g}",
+                    f"{kappa:.10g}" if math.isfinite(kappa) else "",
+                    f"{data['manipulability'][k]:.10g}",
+                    data["classification"][k],
+                    int(data["singular"][k]),
+                    int(data["ill_conditioned"][k]),
+                    int(data["gimbal_lock"][k]),
+                ]
+            )
 
 
 # ---------------------------------------------------------------------------
@@ -295,50 +378,64 @@ def write_samples(res: "SweepResult", path: str) -> None:
 if TYPE_CHECKING:
     from .path import PathPoint, PathResult
 
-KIND_STYLE = {"singular": "bold red", "near-singular": "red", "ill-conditioned": "yellow",
-              "gimbal-lock": "yellow"}
+KIND_STYLE = {
+    "singular": "bold red",
+    "near-singular": "red",
+    "ill-conditioned": "yellow",
+    "gimbal-lock": "yellow",
+}
 
 
-def _where(p: "PathPoint") -> str:
+def _where(p: PathPoint) -> str:
     if p.waypoint is not None:
         return f"waypoint {p.waypoint}"
     return f"segment {p.segment}, t = {p.t:.6f}"
 
 
-def render_path(res: "PathResult", console: Console, deg: bool = False) -> None:
+def render_path(res: PathResult, console: Console, deg: bool = False) -> None:
     """The ``path`` report: verdict, worst point, then waypoints and events."""
     r = res.robot
     traj = res.trajectory
     K = len(traj)
     head = Text()
-    head.append(f"{K} waypoint{'s' if K != 1 else ''}, {max(K - 1, 0)} segment"
-                f"{'s' if K != 2 else ''}, {res.checked_points:,} points checked "
-                f"(step {res.step:g} rad, path length {res.length:.4g} rad)\n")
+    head.append(
+        f"{K} waypoint{'s' if K != 1 else ''}, {max(K - 1, 0)} segment"
+        f"{'s' if K != 2 else ''}, {res.checked_points:,} points checked "
+        f"(step {res.step:g} rad, path length {res.length:.4g} rad)\n"
+    )
     if res.events:
         counts: dict[str, int] = {}
         for e in res.events:
             counts[e.kind] = counts.get(e.kind, 0) + 1
-        head.append(f"{len(res.events)} EVENT{'S' if len(res.events) != 1 else ''}: ",
-                    style="bold")
+        head.append(f"{len(res.events)} EVENT{'S' if len(res.events) != 1 else ''}: ", style="bold")
         for k, (kind, n) in enumerate(counts.items()):
             head.append(("" if k == 0 else ", ") + f"{n} {kind}", style=KIND_STYLE[kind])
         head.append("\n")
     else:
-        head.append("no singular, near-singular, ill-conditioned or gimbal-lock point on "
-                    "the path\n", style="bold green")
+        head.append(
+            "no singular, near-singular, ill-conditioned or gimbal-lock point on the path\n",
+            style="bold green",
+        )
     w = res.worst
-    head.append(f"worst: σ_min/σ_max = {w.ratio:.3g} (κ = {fmt(w.analysis.condition_number)}) "
-                f"at {_where(w)}, {w.analysis.classification.kind}\n")
-    head.append(f"ill-conditioned (κ > {res.settings.kappa:g}) over "
-                f"{res.ill_conditioned_fraction:.1%} of the path; near-singular below "
-                f"σ_min/σ_max = {res.near:g}\n")
+    head.append(
+        f"worst: σ_min/σ_max = {w.ratio:.3g} (κ = {fmt(w.analysis.condition_number)}) "
+        f"at {_where(w)}, {w.analysis.classification.kind}\n"
+    )
+    head.append(
+        f"ill-conditioned (κ > {res.settings.kappa:g}) over "
+        f"{res.ill_conditioned_fraction:.1%} of the path; near-singular below "
+        f"σ_min/σ_max = {res.near:g}\n"
+    )
     if res.margin is not None:
         if res.below_margin:
-            head.append(f"margin {res.margin:g}: BELOW (σ_min/σ_max reaches {w.ratio:.3g})\n",
-                        style="bold red")
+            head.append(
+                f"margin {res.margin:g}: BELOW (σ_min/σ_max reaches {w.ratio:.3g})\n",
+                style="bold red",
+            )
         else:
-            head.append(f"margin {res.margin:g}: kept (σ_min/σ_max ≥ {w.ratio:.3g})\n",
-                        style="green")
+            head.append(
+                f"margin {res.margin:g}: kept (σ_min/σ_max ≥ {w.ratio:.3g})\n", style="green"
+            )
     title = f"{r.name} · frame {r.frame} · task {' '.join(r.task)}"
     console.print(Panel(head, title=title, subtitle=traj.source or "", expand=False))
 
@@ -359,10 +456,14 @@ def render_path(res: "PathResult", console: Console, deg: bool = False) -> None:
         row = [str(p.waypoint)]
         if traj.times is not None:
             row.append(f"{p.time:.4g}")
-        row += [_q_vec(a.q, r, deg), fmt(a.sigma_min, 3), fmt(a.condition_number, 3),
-                Text(kind, style=CLASS_STYLE[kind]),
-                Text(f"{a.euler.det_T:.3g}", style="yellow" if a.euler.gimbal_lock else ""),
-                ", ".join(a.flags)]
+        row += [
+            _q_vec(a.q, r, deg),
+            fmt(a.sigma_min, 3),
+            fmt(a.condition_number, 3),
+            Text(kind, style=CLASS_STYLE[kind]),
+            Text(f"{a.euler.det_T:.3g}", style="yellow" if a.euler.gimbal_lock else ""),
+            ", ".join(a.flags),
+        ]
         wt.add_row(*row)
     console.print(wt)
 
@@ -383,8 +484,12 @@ def render_path(res: "PathResult", console: Console, deg: bool = False) -> None:
         row = [Text(e.kind, style=KIND_STYLE[e.kind]), _where(e)]
         if traj.times is not None:
             row.append(f"{e.time:.4g}")
-        row += [_q_vec(a.q, r, deg), fmt(a.sigma_min, 3), fmt(a.condition_number, 3),
-                Text(kind, style=CLASS_STYLE[kind])]
+        row += [
+            _q_vec(a.q, r, deg),
+            fmt(a.sigma_min, 3),
+            fmt(a.condition_number, 3),
+            Text(kind, style=CLASS_STYLE[kind]),
+        ]
         et.add_row(*row)
     console.print(et)
     for e in res.events:

@@ -22,9 +22,10 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -41,8 +42,19 @@ TASKS: dict[str, tuple[str, ...]] = {
     "planar": ("x", "y"),
 }
 SPEC_TYPES = ("planar", "dh", "urdf", "mjcf", "example-robot-data")
-SPEC_KEYS = {"name", "type", "links", "dh", "path", "robot", "frame", "task",
-             "joints", "limits", "length_scale"}
+SPEC_KEYS = {
+    "name",
+    "type",
+    "links",
+    "dh",
+    "path",
+    "robot",
+    "frame",
+    "task",
+    "joints",
+    "limits",
+    "length_scale",
+}
 BUILTIN_DIR = Path(__file__).parent / "robots"
 DEFAULT_ROBOT = "planar_2r"
 
@@ -85,8 +97,7 @@ class Robot:
         self.data = self.model.createData()
         self.rows = np.array([ROW_NAMES.index(r) for r in self.task], dtype=int)
         # Row weights turn the physical Jacobian into the unit-free one.
-        self.row_scale = np.array(
-            [1.0 / self.length_scale if r < 3 else 1.0 for r in self.rows])
+        self.row_scale = np.array([1.0 / self.length_scale if r < 3 else 1.0 for r in self.rows])
         # Prismatic joints move in units of L: their columns become unit-free too.
         self.joint_scale = np.where(self.prismatic, self.length_scale, 1.0)
 
@@ -111,7 +122,8 @@ class Robot:
         if arr.size != self.n:
             raise ConfigurationError(
                 f"{self.name} has {self.n} moving joints ({', '.join(self.joints)}) "
-                f"but {arr.size} q value{'s' if arr.size != 1 else ''} were given")
+                f"but {arr.size} q value{'s' if arr.size != 1 else ''} were given"
+            )
         if not np.all(np.isfinite(arr)):
             raise ConfigurationError(f"q values must be finite, got {arr.tolist()}")
         return arr
@@ -149,8 +161,9 @@ class Robot:
         Physical units (m/rad, m/m, rad/rad) with ``scaled=False``; unit-free
         (linear rows divided by ``length_scale``) by default.
         """
-        J6 = pin.computeFrameJacobian(self.model, self.data, self.to_pinocchio(q),
-                                      self.frame_id, pin.LOCAL_WORLD_ALIGNED)
+        J6 = pin.computeFrameJacobian(
+            self.model, self.data, self.to_pinocchio(q), self.frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
         J = J6[np.ix_(self.rows, self.idx_v)]
         return J * self.row_scale[:, None] * self.joint_scale[None, :] if scaled else J
 
@@ -162,15 +175,18 @@ class Robot:
         Computed together because the probes need both at every iteration.
         """
         fq = self.to_pinocchio(q)
-        J6 = pin.computeFrameJacobian(self.model, self.data, fq, self.frame_id,
-                                      pin.LOCAL_WORLD_ALIGNED)
+        J6 = pin.computeFrameJacobian(
+            self.model, self.data, fq, self.frame_id, pin.LOCAL_WORLD_ALIGNED
+        )
         pin.updateFramePlacement(self.model, self.data, self.frame_id)
         M = self.data.oMf[self.frame_id]
-        e6 = np.concatenate([target.translation - M.translation,
-                             pin.log3(target.rotation @ M.rotation.T)])
-        return (e6[self.rows] * self.row_scale,
-                J6[np.ix_(self.rows, self.idx_v)] * self.row_scale[:, None]
-                * self.joint_scale[None, :])
+        e6 = np.concatenate(
+            [target.translation - M.translation, pin.log3(target.rotation @ M.rotation.T)]
+        )
+        return (
+            e6[self.rows] * self.row_scale,
+            J6[np.ix_(self.rows, self.idx_v)] * self.row_scale[:, None] * self.joint_scale[None, :],
+        )
 
     def displaced(self, pose: pin.SE3, u: np.ndarray) -> pin.SE3:
         """The pose ``pose ⊕ u`` for a unit-free task displacement ``u`` (task rows)."""
@@ -181,16 +197,27 @@ class Robot:
 
     def summary(self) -> dict[str, Any]:
         """The ``robot`` object of the JSON reports."""
-        return {"name": self.name, "source": self.source, "nq": self.n,
-                "joints": list(self.joints), "frame": self.frame,
-                "task": list(self.task), "length_scale": self.length_scale}
+        return {
+            "name": self.name,
+            "source": self.source,
+            "nq": self.n,
+            "joints": list(self.joints),
+            "frame": self.frame,
+            "task": list(self.task),
+            "length_scale": self.length_scale,
+        }
 
 
 # ---------------------------------------------------------------------------
 # Building Pinocchio models for planar and DH chains
 # ---------------------------------------------------------------------------
-def _add_chain(model: pin.Model, placements: list[pin.SE3], prismatic: list[bool],
-               tip: pin.SE3, names: list[str]) -> None:
+def _add_chain(
+    model: pin.Model,
+    placements: list[pin.SE3],
+    prismatic: list[bool],
+    tip: pin.SE3,
+    names: list[str],
+) -> None:
     parent = 0
     inertia = pin.Inertia.Random()
     for k, (M, pris) in enumerate(zip(placements, prismatic)):
@@ -206,7 +233,8 @@ def planar_model(links: Sequence[float]) -> pin.Model:
     model = pin.Model()
     n = len(links)
     placements = [pin.SE3.Identity()] + [
-        pin.SE3(np.eye(3), np.array([links[k], 0.0, 0.0])) for k in range(n - 1)]
+        pin.SE3(np.eye(3), np.array([links[k], 0.0, 0.0])) for k in range(n - 1)
+    ]
     tip = pin.SE3(np.eye(3), np.array([links[-1], 0.0, 0.0]))
     _add_chain(model, placements, [False] * n, tip, [f"joint{k + 1}" for k in range(n)])
     return model
@@ -231,8 +259,13 @@ def dh_model(rows: Sequence[dict]) -> pin.Model:
     transforms = [_dh_transform(r["a"], r["alpha"], r["d"], r["theta"]) for r in rows]
     placements = [pin.SE3.Identity()] + transforms[:-1]
     prismatic = [r.get("joint", "revolute") == "prismatic" for r in rows]
-    _add_chain(model, placements, prismatic, transforms[-1],
-               [r.get("name", f"joint{k + 1}") for k, r in enumerate(rows)])
+    _add_chain(
+        model,
+        placements,
+        prismatic,
+        transforms[-1],
+        [r.get("name", f"joint{k + 1}") for k, r in enumerate(rows)],
+    )
     return model
 
 
@@ -241,6 +274,7 @@ def dh_model(rows: Sequence[dict]) -> pin.Model:
 # ---------------------------------------------------------------------------
 def _example_robot_data_names() -> list[str]:
     from example_robot_data.robots_loader import ROBOTS
+
     return sorted(ROBOTS)
 
 
@@ -252,9 +286,9 @@ def builtin_specs() -> dict[str, Path]:
 def _load_example_robot_data(name: str) -> pin.Model:
     names = _example_robot_data_names()
     if name not in names:
-        raise RobotSpecError(
-            f"unknown example-robot-data robot {name!r} (see `singscan robots`)")
+        raise RobotSpecError(f"unknown example-robot-data robot {name!r} (see `singscan robots`)")
     import example_robot_data
+
     try:
         return example_robot_data.load(name).model
     except Exception as exc:  # the loaders raise assorted types
@@ -298,13 +332,16 @@ def _read_spec(path: Path) -> dict:
         raise RobotSpecError(f"{path}: a robot spec must be a YAML mapping")
     unknown = sorted(set(spec) - SPEC_KEYS)
     if unknown:
-        raise RobotSpecError(f"{path}: unknown key{'s' if len(unknown) > 1 else ''} "
-                             f"{', '.join(unknown)} (allowed: {', '.join(sorted(SPEC_KEYS))})")
+        raise RobotSpecError(
+            f"{path}: unknown key{'s' if len(unknown) > 1 else ''} "
+            f"{', '.join(unknown)} (allowed: {', '.join(sorted(SPEC_KEYS))})"
+        )
     if "type" not in spec:
         raise RobotSpecError(f"{path}: missing key 'type' (one of {', '.join(SPEC_TYPES)})")
     if spec["type"] not in SPEC_TYPES:
-        raise RobotSpecError(f"{path}: unknown type {spec['type']!r} "
-                             f"(one of {', '.join(SPEC_TYPES)})")
+        raise RobotSpecError(
+            f"{path}: unknown type {spec['type']!r} (one of {', '.join(SPEC_TYPES)})"
+        )
     return spec
 
 
@@ -342,12 +379,15 @@ def _model_from_spec(spec: dict, where: str, base: Path) -> pin.Model:
             bad = sorted(set(row) - {"a", "alpha", "d", "theta", "joint", "name"})
             if bad:
                 raise RobotSpecError(f"{where}: dh row {k + 1}: unknown key {', '.join(bad)}")
-            out = {key: _float(row.get(key, 0.0), f"{where}: dh row {k + 1} {key}")
-                   for key in ("a", "alpha", "d", "theta")}
+            out = {
+                key: _float(row.get(key, 0.0), f"{where}: dh row {k + 1} {key}")
+                for key in ("a", "alpha", "d", "theta")
+            }
             joint = row.get("joint", "revolute")
             if joint not in ("revolute", "prismatic"):
-                raise RobotSpecError(f"{where}: dh row {k + 1}: joint must be revolute "
-                                     f"or prismatic, got {joint!r}")
+                raise RobotSpecError(
+                    f"{where}: dh row {k + 1}: joint must be revolute or prismatic, got {joint!r}"
+                )
             out["joint"] = joint
             if "name" in row:
                 out["name"] = str(row["name"])
@@ -368,15 +408,17 @@ def _resolve_task(task: Any, where: str) -> tuple[str, ...]:
             return TASKS[task]
         task = [t.strip() for t in task.split(",") if t.strip()]
         if len(task) == 1 and task[0] not in ROW_NAMES:
-            raise RobotSpecError(f"{where}: unknown task {task[0]!r} "
-                                 f"(one of {', '.join(TASKS)}, or a list of rows)")
+            raise RobotSpecError(
+                f"{where}: unknown task {task[0]!r} (one of {', '.join(TASKS)}, or a list of rows)"
+            )
     if not isinstance(task, (list, tuple)) or not task:
         raise RobotSpecError(f"{where}: task must be one of {', '.join(TASKS)} or a list of rows")
     rows = [str(t) for t in task]
     bad = [r for r in rows if r not in ROW_NAMES]
     if bad or len(set(rows)) != len(rows):
-        raise RobotSpecError(f"{where}: task rows must be distinct names among "
-                             f"{', '.join(ROW_NAMES)}, got {rows}")
+        raise RobotSpecError(
+            f"{where}: task rows must be distinct names among {', '.join(ROW_NAMES)}, got {rows}"
+        )
     return tuple(r for r in ROW_NAMES if r in rows)
 
 
@@ -389,11 +431,14 @@ def _is_continuous(jmodel: Any) -> bool:
 
 
 def _is_prismatic(jmodel: Any) -> bool:
-    return "Prismatic" in jmodel.shortname() or jmodel.shortname() in ("JointModelPX", "JointModelPY", "JointModelPZ")
+    return "Prismatic" in jmodel.shortname() or jmodel.shortname() in (
+        "JointModelPX",
+        "JointModelPY",
+        "JointModelPZ",
+    )
 
 
-def _reach(model: pin.Model, first_joint: int, frame_id: int,
-           prismatic_stroke: float) -> float:
+def _reach(model: pin.Model, first_joint: int, frame_id: int, prismatic_stroke: float) -> float:
     """Upper bound of the distance the frame can reach from the first moving joint."""
     frame = model.frames[frame_id]
     total = float(np.linalg.norm(frame.placement.translation))
@@ -404,12 +449,18 @@ def _reach(model: pin.Model, first_joint: int, frame_id: int,
     return total + prismatic_stroke
 
 
-def build_robot(model: pin.Model, *, name: str, source: str = "builtin",
-                frame: str | None = None, task: Any = None,
-                joints: Sequence[str] | None = None,
-                limits: Sequence[Sequence[float]] | None = None,
-                length_scale: float | None = None,
-                default_task: str = "full") -> Robot:
+def build_robot(
+    model: pin.Model,
+    *,
+    name: str,
+    source: str = "builtin",
+    frame: str | None = None,
+    task: Any = None,
+    joints: Sequence[str] | None = None,
+    limits: Sequence[Sequence[float]] | None = None,
+    length_scale: float | None = None,
+    default_task: str = "full",
+) -> Robot:
     """Wrap a Pinocchio model: choose frame, moving joints, limits, task and scale.
 
     Defaults: the last frame of the model; the 1-DOF joints that move it (a
@@ -437,8 +488,10 @@ def build_robot(model: pin.Model, *, name: str, source: str = "builtin",
                 raise RobotSpecError(f"{where}: unknown joint {jname!r}")
             j = model.getJointId(str(jname))
             if not _one_dof(model.joints[j]):
-                raise RobotSpecError(f"{where}: joint {jname!r} has {model.joints[j].nv} "
-                                     "degrees of freedom; only 1-DOF joints can move")
+                raise RobotSpecError(
+                    f"{where}: joint {jname!r} has {model.joints[j].nv} "
+                    "degrees of freedom; only 1-DOF joints can move"
+                )
             if j in ids:
                 raise RobotSpecError(f"{where}: joint {jname!r} listed twice")
             ids.append(j)
@@ -448,11 +501,15 @@ def build_robot(model: pin.Model, *, name: str, source: str = "builtin",
     continuous = np.array([_is_continuous(m) for m in jm])
     prismatic = np.array([_is_prismatic(m) for m in jm])
     lim = np.zeros((len(ids), 2))
-    for k, (j, jmod) in enumerate(zip(ids, jm)):
+    for k, (_j, jmod) in enumerate(zip(ids, jm)):
         lo = model.lowerPositionLimit[jmod.idx_q]
         hi = model.upperPositionLimit[jmod.idx_q]
-        if continuous[k] or not (np.isfinite(lo) and np.isfinite(hi)) or hi <= lo \
-                or max(abs(lo), abs(hi)) > 1e6:
+        if (
+            continuous[k]
+            or not (np.isfinite(lo) and np.isfinite(hi))
+            or hi <= lo
+            or max(abs(lo), abs(hi)) > 1e6
+        ):
             lo, hi = (-1.0, 1.0) if prismatic[k] else (-math.pi, math.pi)
         lim[k] = (lo, hi)
     if limits is not None:
@@ -461,8 +518,10 @@ def build_robot(model: pin.Model, *, name: str, source: str = "builtin",
         except (TypeError, ValueError):
             raise RobotSpecError(f"{where}: limits must be [[lower, upper], ...] numbers") from None
         if given.shape != (len(ids), 2):
-            raise RobotSpecError(f"{where}: limits needs {len(ids)} [lower, upper] pairs, "
-                                 f"got shape {list(given.shape)}")
+            raise RobotSpecError(
+                f"{where}: limits needs {len(ids)} [lower, upper] pairs, "
+                f"got shape {list(given.shape)}"
+            )
         if not np.all(np.isfinite(given)) or np.any(given[:, 1] <= given[:, 0]):
             raise RobotSpecError(f"{where}: each limit must be finite with lower < upper")
         lim = given
@@ -475,26 +534,44 @@ def build_robot(model: pin.Model, *, name: str, source: str = "builtin",
         if length_scale <= 0:
             raise RobotSpecError(f"{where}: length_scale must be positive, got {length_scale}")
     q_ref = pin.neutral(model)
-    robot = Robot(name=name, model=model, frame=frame_name, frame_id=frame_id,
-                  joints=[model.names[j] for j in ids], joint_ids=list(ids),
-                  idx_q=np.array([m.idx_q for m in jm]), idx_v=np.array([m.idx_v for m in jm]),
-                  continuous=continuous, prismatic=prismatic, limits=lim, task=rows,
-                  length_scale=float(length_scale), q_ref=q_ref, source=source)
+    robot = Robot(
+        name=name,
+        model=model,
+        frame=frame_name,
+        frame_id=frame_id,
+        joints=[model.names[j] for j in ids],
+        joint_ids=list(ids),
+        idx_q=np.array([m.idx_q for m in jm]),
+        idx_v=np.array([m.idx_v for m in jm]),
+        continuous=continuous,
+        prismatic=prismatic,
+        limits=lim,
+        task=rows,
+        length_scale=float(length_scale),
+        q_ref=q_ref,
+        source=source,
+    )
     # A model can parse yet not evaluate (a zero joint axis, absurd sizes): say so now.
     try:
         J = robot.jacobian(robot.clip(np.zeros(robot.n)))
     except Exception as exc:
-        raise RobotSpecError(f"{where}: the kinematics cannot be evaluated "
-                             f"({type(exc).__name__}: {exc})") from None
+        raise RobotSpecError(
+            f"{where}: the kinematics cannot be evaluated ({type(exc).__name__}: {exc})"
+        ) from None
     if not np.all(np.isfinite(J)):
         raise RobotSpecError(f"{where}: the kinematics give non-finite Jacobians")
     return robot
 
 
-def load_robot(source: str | Path | None = None, *, frame: str | None = None,
-               task: Any = None, joints: Sequence[str] | None = None,
-               limits: Sequence[Sequence[float]] | None = None,
-               length_scale: float | None = None) -> Robot:
+def load_robot(
+    source: str | Path | None = None,
+    *,
+    frame: str | None = None,
+    task: Any = None,
+    joints: Sequence[str] | None = None,
+    limits: Sequence[Sequence[float]] | None = None,
+    length_scale: float | None = None,
+) -> Robot:
     """Load a robot from a spec path, a URDF/MJCF path, a built-in spec name or
     an example-robot-data name.  ``None`` is the built-in planar 2R
     (ℓ1 = ℓ2 = 1 m, joints in [-π, π], task ``planar``).
@@ -526,8 +603,10 @@ def load_robot(source: str | Path | None = None, *, frame: str | None = None,
         name = str(spec.get("name", src))
         model = _model_from_spec(spec, src, builtins[src].parent)
     elif path.suffix or "/" in src:
-        raise RobotSpecError(f"cannot load {src!r}: expected a .yaml/.yml spec, a .urdf or "
-                             ".xml (MJCF) file, or a robot name (see `singscan robots`)")
+        raise RobotSpecError(
+            f"cannot load {src!r}: expected a .yaml/.yml spec, a .urdf or "
+            ".xml (MJCF) file, or a robot name (see `singscan robots`)"
+        )
     else:
         model = _load_example_robot_data(src)
         name = src
@@ -535,26 +614,41 @@ def load_robot(source: str | Path | None = None, *, frame: str | None = None,
     default_task = "planar" if spec.get("type") == "planar" else "full"
     if joints is not None and limits is None and spec.get("limits") is not None:
         # The spec's limits belong to the spec's joints: carry them over by name.
-        spec_robot = build_robot(model, name=name, frame=frame or spec.get("frame"),
-                                 joints=spec.get("joints"), limits=spec["limits"],
-                                 length_scale=1.0, task="full")
+        spec_robot = build_robot(
+            model,
+            name=name,
+            frame=frame or spec.get("frame"),
+            joints=spec.get("joints"),
+            limits=spec["limits"],
+            length_scale=1.0,
+            task="full",
+        )
         known = dict(zip(spec_robot.joints, spec_robot.limits.tolist()))
         spec = dict(spec, limits=None)
         inherited = known
     else:
         inherited = {}
     robot = build_robot(
-        model, name=name, source=src,
+        model,
+        name=name,
+        source=src,
         frame=frame if frame is not None else spec.get("frame"),
         task=task if task is not None else spec.get("task"),
         joints=joints if joints is not None else spec.get("joints"),
         limits=limits if limits is not None else spec.get("limits"),
         length_scale=length_scale if length_scale is not None else spec.get("length_scale"),
-        default_task=default_task)
+        default_task=default_task,
+    )
     for k, jname in enumerate(robot.joints):
         if jname in inherited:
             robot.limits[k] = inherited[jname]
     # Worker processes of a parallel sweep rebuild the robot from these.
-    robot.cache["load_args"] = dict(source=source, frame=frame, task=task, joints=joints,
-                                    limits=limits, length_scale=length_scale)
+    robot.cache["load_args"] = dict(
+        source=source,
+        frame=frame,
+        task=task,
+        joints=joints,
+        limits=limits,
+        length_scale=length_scale,
+    )
     return robot

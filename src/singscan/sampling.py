@@ -9,8 +9,8 @@ were given [-π, π] by the loader).
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
-from typing import Iterator, Sequence
 
 import numpy as np
 
@@ -42,9 +42,16 @@ class Plan:
         return (self.total + self.chunk - 1) // self.chunk
 
 
-def make_plan(limits: np.ndarray, method: str | None, samples: int | None,
-              grid: Sequence[int] | None, seed: int, chunk: int = 16_384,
-              axes: Sequence[int] | None = None, base: Sequence[float] | None = None) -> Plan:
+def make_plan(
+    limits: np.ndarray,
+    method: str | None,
+    samples: int | None,
+    grid: Sequence[int] | None,
+    seed: int,
+    chunk: int = 16_384,
+    axes: Sequence[int] | None = None,
+    base: Sequence[float] | None = None,
+) -> Plan:
     """Validate the coverage options and fix the plan.
 
     Default method: grid for ≤ 3 joints, sobol otherwise.  Grid size: ``grid``
@@ -56,8 +63,11 @@ def make_plan(limits: np.ndarray, method: str | None, samples: int | None,
     """
     if axes is not None:
         axes = tuple(int(a) for a in axes)
-        base = tuple(float(b) for b in base) if base is not None else tuple(
-            float(np.clip(0.0, lo, hi)) for lo, hi in limits)
+        base = (
+            tuple(float(b) for b in base)
+            if base is not None
+            else tuple(float(np.clip(0.0, lo, hi)) for lo, hi in limits)
+        )
         limits = limits[list(axes)]
     else:
         axes, base = (), ()
@@ -77,8 +87,9 @@ def make_plan(limits: np.ndarray, method: str | None, samples: int | None,
             if len(counts) == 1:
                 counts = counts * n
             if len(counts) != n:
-                raise OptionError(f"--grid takes one value or one per moving joint ({n}), "
-                                  f"got {len(counts)}")
+                raise OptionError(
+                    f"--grid takes one value or one per moving joint ({n}), got {len(counts)}"
+                )
             for c in counts:
                 if not isinstance(c, int) or c <= 0:
                     raise OptionError(f"--grid values must be positive integers, got {c!r}")
@@ -89,9 +100,11 @@ def make_plan(limits: np.ndarray, method: str | None, samples: int | None,
             counts = [101 if n <= 3 else 10] * n
         total = math.prod(counts)
         if total > MAX_GRID_POINTS:
-            raise OptionError(f"a {'×'.join(map(str, counts))} grid has {total:.3g} points, "
-                              f"more than {MAX_GRID_POINTS:.0e}; use --method sobol "
-                              "--samples N instead")
+            raise OptionError(
+                f"a {'×'.join(map(str, counts))} grid has {total:.3g} points, "
+                f"more than {MAX_GRID_POINTS:.0e}; use --method sobol "
+                "--samples N instead"
+            )
         return Plan("grid", total, seed, lower, upper, tuple(counts), chunk, axes, base)
     if grid is not None:
         raise OptionError("--grid goes with --method grid; use --samples for random/sobol")
@@ -118,9 +131,10 @@ def _coverage(plan: Plan, index: int) -> np.ndarray:
         # Both endpoints of every range are on the grid (θ2 = 0 and ±π for the 2R).
         idx = np.unravel_index(np.arange(start, stop), plan.grid)
         # One point on a joint: the middle of its range.
-        cols = [lo[j] + (hi[j] - lo[j]) * (idx[j] / (c - 1) if c > 1 else
-                                           np.full(stop - start, 0.5))
-                for j, c in enumerate(plan.grid)]
+        cols = [
+            lo[j] + (hi[j] - lo[j]) * (idx[j] / (c - 1) if c > 1 else np.full(stop - start, 0.5))
+            for j, c in enumerate(plan.grid)
+        ]
         return np.stack(cols, axis=1)
     if plan.method == "random":
         rng = np.random.default_rng(np.random.SeedSequence([plan.seed, index]))
@@ -128,6 +142,7 @@ def _coverage(plan: Plan, index: int) -> np.ndarray:
     import warnings
 
     from scipy.stats import qmc
+
     # Skipping ahead costs time linear in the distance, so each process keeps
     # its engine and moves forward from where its previous chunk ended.
     key = (plan.seed, len(lo))

@@ -60,8 +60,9 @@ def validate(obj: dict[str, Any]) -> None:
     try:
         import jsonschema
     except ImportError:
-        raise MissingExtraError("validating JSON needs jsonschema: "
-                                "pip install 'singscan[test]'") from None
+        raise MissingExtraError(
+            "validating JSON needs jsonschema: pip install 'singscan[test]'"
+        ) from None
     name = obj.get("schema") if isinstance(obj, dict) else None
     if not isinstance(name, str):
         raise OptionError("the object has no 'schema' field naming its schema")

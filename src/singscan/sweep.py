@@ -24,8 +24,9 @@ import math
 import os
 import signal
 import time
-from dataclasses import dataclass, field
-from typing import Any, Callable, Optional
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -33,10 +34,18 @@ from .analysis import Settings, finite, generic_rank
 from .classify import classify
 from .euler import abs_det_T
 from .exceptions import OptionError
-from .families import (VALUE_TOL, Family, Refined, group, normal_magnitudes, refine, spread,
-                       value_text)
-from .metrics import numerical_rank
+from .families import (
+    VALUE_TOL,
+    Family,
+    Refined,
+    group,
+    normal_magnitudes,
+    refine,
+    spread,
+    value_text,
+)
 from .jacobian import evaluate, prepare
+from .metrics import numerical_rank
 from .robot import Robot, load_robot
 from .sampling import Plan, chunk
 
@@ -80,7 +89,7 @@ class ChunkResult:
     hist_smin: np.ndarray
     worst: list[tuple[float, float, float, list[float]]]  # (ratio, σ_min, κ, q)
     refined: list[Refined]
-    samples: Optional[dict[str, np.ndarray]] = None
+    samples: dict[str, np.ndarray] | None = None
 
 
 def _hist(values: np.ndarray) -> np.ndarray:
@@ -89,8 +98,9 @@ def _hist(values: np.ndarray) -> np.ndarray:
     return np.histogram(np.clip(logs, HIST_EDGES[0], HIST_EDGES[-1]), bins=HIST_EDGES)[0]
 
 
-def run_chunk(robot: Robot, plan: Plan, index: int, settings: Settings,
-              sweep: SweepSettings, rg: int) -> ChunkResult:
+def run_chunk(
+    robot: Robot, plan: Plan, index: int, settings: Settings, sweep: SweepSettings, rg: int
+) -> ChunkResult:
     """Evaluate one chunk: counters, histograms, worst samples, refined points."""
     Q = chunk(plan, index)
     b = evaluate(robot, Q, rg, settings.tol)
@@ -104,8 +114,9 @@ def run_chunk(robot: Robot, plan: Plan, index: int, settings: Settings,
     gimbal = det_t < settings.gimbal_tol
     in_band = ratio < sweep.band
     order = np.argsort(ratio, kind="stable")[:WORST]
-    worst = [(float(ratio[i]), float(b.sigma_min[i]), float(kappa[i]), Q[i].tolist())
-             for i in order]
+    worst = [
+        (float(ratio[i]), float(b.sigma_min[i]), float(kappa[i]), Q[i].tolist()) for i in order
+    ]
     start = index * plan.chunk
     refined: list[Refined] = []
     # Chunk i refines its share of refine_max: the shares add up to refine_max.
@@ -114,53 +125,86 @@ def run_chunk(robot: Robot, plan: Plan, index: int, settings: Settings,
     # `quota` of them; each other one counts for its nearest representative.
     sing = np.flatnonzero(singular)
     quota = max(1, share)
-    reps = sing if sing.size <= quota else \
-        sing[np.linspace(0, sing.size - 1, quota).round().astype(int)]
+    reps = (
+        sing
+        if sing.size <= quota
+        else sing[np.linspace(0, sing.size - 1, quota).round().astype(int)]
+    )
     owner = np.arange(sing.size)
     if reps.size < sing.size:
         owner = np.empty(sing.size, dtype=int)
         for lo in range(0, sing.size, 4096):
-            d = ((Q[sing[lo:lo + 4096], None, :] - Q[None, reps, :]) ** 2).sum(-1)
-            owner[lo:lo + 4096] = np.argmin(d, axis=1)
+            d = ((Q[sing[lo : lo + 4096], None, :] - Q[None, reps, :]) ** 2).sum(-1)
+            owner[lo : lo + 4096] = np.argmin(d, axis=1)
     for k, i in enumerate(reps):
         mine = sing[owner == k]
-        refined.append(Refined(Q[i].copy(), normal_magnitudes(robot, Q[i], rg, settings.tol),
-                               start + int(i), True, weight=int(mine.size),
-                               represents=start + mine if sweep.keep_samples else None))
+        refined.append(
+            Refined(
+                Q[i].copy(),
+                normal_magnitudes(robot, Q[i], rg, settings.tol),
+                start + int(i),
+                True,
+                weight=int(mine.size),
+                represents=start + mine if sweep.keep_samples else None,
+            )
+        )
     near = np.flatnonzero(in_band & ~singular)
     if near.size > share:
-        near = near[np.linspace(0, near.size - 1, share).round().astype(int)] if share \
-            else near[:0]
+        near = near[np.linspace(0, near.size - 1, share).round().astype(int)] if share else near[:0]
     for i in near:
         q = refine(robot, Q[i], rg, settings.tol, plan.axes)
         if q is not None:
-            refined.append(Refined(q, normal_magnitudes(robot, q, rg, settings.tol),
-                                   start + int(i), False))
+            refined.append(
+                Refined(q, normal_magnitudes(robot, q, rg, settings.tol), start + int(i), False)
+            )
     samples = None
     if sweep.keep_samples:
-        samples = {"q": Q, "sigma_min": b.sigma_min, "sigma_ratio": ratio,
-                   "condition_number": kappa,
-                   "manipulability": b.manipulability, "singular": singular,
-                   "ill_conditioned": ill, "gimbal_lock": gimbal, "abs_det_T": det_t,
-                   "position": b.position}
+        samples = {
+            "q": Q,
+            "sigma_min": b.sigma_min,
+            "sigma_ratio": ratio,
+            "condition_number": kappa,
+            "manipulability": b.manipulability,
+            "singular": singular,
+            "ill_conditioned": ill,
+            "gimbal_lock": gimbal,
+            "abs_det_T": det_t,
+            "position": b.position,
+        }
     # Singular samples (σ ratio 0 up to rounding) are counted apart from the
     # histograms: their σ_min is noise and their κ is ∞.
     regular = ~singular
-    return ChunkResult(index, len(Q), int(singular.sum()), int(ill.sum()), int(gimbal.sum()),
-                       int(in_band.sum()), _hist(ratio[regular]), _hist(b.sigma_min[regular]),
-                       worst, refined, samples)
+    return ChunkResult(
+        index,
+        len(Q),
+        int(singular.sum()),
+        int(ill.sum()),
+        int(gimbal.sum()),
+        int(in_band.sum()),
+        _hist(ratio[regular]),
+        _hist(b.sigma_min[regular]),
+        worst,
+        refined,
+        samples,
+    )
 
 
 # -- parallel workers -------------------------------------------------------------
 _WORKER: dict[str, Any] = {}
 
 
-def _worker_init(load_args: dict | None, q_ref: np.ndarray | None, settings: Settings,
-                 sweep: SweepSettings, plan: Plan, rg: int) -> None:
+def _worker_init(
+    load_args: dict | None,
+    q_ref: np.ndarray | None,
+    settings: Settings,
+    sweep: SweepSettings,
+    plan: Plan,
+    rg: int,
+) -> None:
     # Ctrl-C is the parent's to handle: it stops the pool and reports what was covered.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     if load_args is None:
-        return      # forked: the parent's robot and kernel are already in _WORKER
+        return  # forked: the parent's robot and kernel are already in _WORKER
     # Spawned: rebuild the robot (Pinocchio models are cheap to load).
     robot = load_robot(**load_args)
     robot.q_ref = q_ref
@@ -179,13 +223,18 @@ def resolve_workers(value: str | int | None) -> int:
         return 1
     if isinstance(value, str):
         if value.strip().lower() == "auto":
-            return max(1, len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity")
-                       else (os.cpu_count() or 1))
+            return max(
+                1,
+                len(os.sched_getaffinity(0))
+                if hasattr(os, "sched_getaffinity")
+                else (os.cpu_count() or 1),
+            )
         try:
             value = int(value)
         except ValueError:
-            raise OptionError(f"--workers must be a positive integer or 'auto', "
-                              f"got {value!r}") from None
+            raise OptionError(
+                f"--workers must be a positive integer or 'auto', got {value!r}"
+            ) from None
     if value <= 0:
         raise OptionError(f"--workers must be a positive integer or 'auto', got {value!r}")
     return value
@@ -212,11 +261,10 @@ class SweepResult:
     worst: list[tuple[float, float, float, list[float]]]
     elapsed: float
     partial: bool
-    per_sample: Optional[dict[str, np.ndarray]] = None
+    per_sample: dict[str, np.ndarray] | None = None
     classified_points: int = 0
 
-    def quantiles(self, hist: np.ndarray,
-                  probs=(0.0, 0.01, 0.05, 0.5, 0.95, 0.99, 1.0)) -> dict:
+    def quantiles(self, hist: np.ndarray, probs=(0.0, 0.01, 0.05, 0.5, 0.95, 0.99, 1.0)) -> dict:
         """Quantiles of a measure from its log10 histogram (0.01-decade bins) over
         the regular samples, with the singular samples as a mass at 0."""
         zeros = self.samples - self.counts["regular"]
@@ -245,35 +293,49 @@ class SweepResult:
             "schema": "singscan.sweep/1",
             "robot": r.summary(),
             "settings": {
-                "method": self.plan.method, "samples": self.plan.total, "seed": self.plan.seed,
-                "grid": list(self.plan.grid) or None, "tol": self.settings.tol,
-                "band": self.sweep.band, "kappa": self.settings.kappa,
-                "euler": self.settings.euler, "gimbal_tol": self.settings.gimbal_tol,
+                "method": self.plan.method,
+                "samples": self.plan.total,
+                "seed": self.plan.seed,
+                "grid": list(self.plan.grid) or None,
+                "tol": self.settings.tol,
+                "band": self.sweep.band,
+                "kappa": self.settings.kappa,
+                "euler": self.settings.euler,
+                "gimbal_tol": self.settings.gimbal_tol,
                 "refine_max": self.sweep.refine_max,
                 "classify_per_family": self.sweep.classify_per_family,
-                "workers": self.workers, "limits": r.limits.tolist(),
+                "workers": self.workers,
+                "limits": r.limits.tolist(),
                 # A slice: the joints that vary; the others are held at `held_q`.
                 "axes": [r.joints[a] for a in self.plan.axes] or None,
                 "held_q": list(self.plan.base) or None,
             },
             "summary": {
-                "samples": self.samples, "partial": self.partial,
+                "samples": self.samples,
+                "partial": self.partial,
                 "generic_rank": self.generic_rank,
-                "counts": dict(self.counts), "singular": self.samples - self.counts["regular"],
-                "ill_conditioned": self.ill_conditioned, "gimbal_lock": self.gimbal_lock,
-                "in_band": self.band, "classified_points": self.classified_points,
-                "elapsed_s": self.elapsed, "configs_per_s": cps,
+                "counts": dict(self.counts),
+                "singular": self.samples - self.counts["regular"],
+                "ill_conditioned": self.ill_conditioned,
+                "gimbal_lock": self.gimbal_lock,
+                "in_band": self.band,
+                "classified_points": self.classified_points,
+                "elapsed_s": self.elapsed,
+                "configs_per_s": cps,
                 "sigma_ratio_quantiles": ratio_q,
                 "sigma_min_quantiles": self.quantiles(self.hist_smin),
                 # κ = 1/ratio: its p-quantile is the (1-p)-quantile of the ratio.
                 # (null where the quantile falls among the singular samples: κ = ∞).
                 "condition_number_quantiles": {
                     k: (1.0 / ratio_q[m] if ratio_q[m] else None)
-                    for k, m in zip(ratio_q, reversed(list(ratio_q)))},
+                    for k, m in zip(ratio_q, reversed(list(ratio_q)))
+                },
             },
             "families": [family_json(r, f, self.samples) for f in self.families],
-            "worst": [{"q": q, "sigma_min": smin, "condition_number": finite(kappa),
-                       "sigma_ratio": ratio} for ratio, smin, kappa, q in self.worst],
+            "worst": [
+                {"q": q, "sigma_min": smin, "condition_number": finite(kappa), "sigma_ratio": ratio}
+                for ratio, smin, kappa, q in self.worst
+            ],
         }
 
     def flags(self) -> set[str]:
@@ -296,8 +358,15 @@ def family_json(robot: Robot, f: Family, total: int) -> dict[str, Any]:
         "mixed": f.mixed,
         "kinds": dict(f.kinds),
         "classified": f.classified,
-        "fixed": [{"index": x["index"], "joint": x["joint"], "value": x["value"],
-                   "text": value_text(x["value"], x["periodic"])} for x in f.fixed],
+        "fixed": [
+            {
+                "index": x["index"],
+                "joint": x["joint"],
+                "value": x["value"],
+                "text": value_text(x["value"], x["periodic"]),
+            }
+            for x in f.fixed
+        ],
         "depends_on": list(f.depends_on),
         "count": len(f.members),
         "band_fraction": f.band_samples / total if total else 0.0,
@@ -309,8 +378,9 @@ def _circular_mean(values: np.ndarray) -> float:
     return math.atan2(float(np.mean(np.sin(values))), float(np.mean(np.cos(values))))
 
 
-def classify_families(robot: Robot, families: list[Family], rg: int, settings: Settings,
-                      sweep: SweepSettings) -> int:
+def classify_families(
+    robot: Robot, families: list[Family], rg: int, settings: Settings, sweep: SweepSettings
+) -> int:
     """Classify up to ``classify_per_family`` members of each family; members
     inherit the class of the nearest classified member.  Returns points classified."""
     done = 0
@@ -322,14 +392,18 @@ def classify_families(robot: Robot, families: list[Family], rg: int, settings: S
             q = Q[i]
             U, s, Vt = np.linalg.svd(robot.jacobian(q))
             rank = numerical_rank(s, settings.tol)
-            kinds.append(classify(robot, q, U, Vt, rank, rg, settings.probe).kind
-                         if rank < rg else "regular")
+            kinds.append(
+                classify(robot, q, U, Vt, rank, rg, settings.probe).kind if rank < rg else "regular"
+            )
         done += len(picks)
         f.classified = len(picks)
         f.kinds = {k: kinds.count(k) for k in ("boundary", "interior") if kinds.count(k)}
         P = Q[picks]
-        nearest = np.argmin(((Q[:, None, :] - P[None, :, :]) ** 2).sum(-1), axis=1) \
-            if len(Q) else np.zeros(0, int)
+        nearest = (
+            np.argmin(((Q[:, None, :] - P[None, :, :]) ** 2).sum(-1), axis=1)
+            if len(Q)
+            else np.zeros(0, int)
+        )
         f.classes = [kinds[k] for k in nearest]
         for x in f.fixed:
             vals = Q[:, x["index"]]
@@ -355,7 +429,7 @@ class Accumulator:
         self.worst: list[tuple[float, float, float, list[float]]] = []
         self.refined: list[Refined] = []
         self.share: dict[int, float] = {}
-        self.per_sample: Optional[list[dict[str, np.ndarray]]] = [] if keep_samples else None
+        self.per_sample: list[dict[str, np.ndarray]] | None = [] if keep_samples else None
 
     def add(self, r: ChunkResult) -> None:
         self.chunks += 1
@@ -376,9 +450,14 @@ class Accumulator:
             self.per_sample.append(r.samples)
 
 
-def run_sweep(robot: Robot, plan: Plan, settings: Settings | None = None,
-              sweep: SweepSettings | None = None, workers: int = 1,
-              progress: Optional[Callable[[int, int], None]] = None) -> SweepResult:
+def run_sweep(
+    robot: Robot,
+    plan: Plan,
+    settings: Settings | None = None,
+    sweep: SweepSettings | None = None,
+    workers: int = 1,
+    progress: Callable[[int, int], None] | None = None,
+) -> SweepResult:
     """Run a sweep; Ctrl-C stops it and returns what was covered, marked partial."""
     settings = settings or Settings()
     sweep = sweep or SweepSettings()
@@ -393,6 +472,7 @@ def run_sweep(robot: Robot, plan: Plan, settings: Settings | None = None,
         prepare(robot)
         if workers > 1 and plan.chunks > 1:
             import multiprocessing as mp
+
             fork = "fork" in mp.get_all_start_methods()
             ctx = mp.get_context("fork" if fork else "spawn")
             if fork:
@@ -419,8 +499,17 @@ def run_sweep(robot: Robot, plan: Plan, settings: Settings | None = None,
     return aggregate(robot, plan, settings, sweep, rg, acc, elapsed, partial, workers)
 
 
-def aggregate(robot: Robot, plan: Plan, settings: Settings, sweep: SweepSettings, rg: int,
-              acc: Accumulator, elapsed: float, partial: bool, workers: int) -> SweepResult:
+def aggregate(
+    robot: Robot,
+    plan: Plan,
+    settings: Settings,
+    sweep: SweepSettings,
+    rg: int,
+    acc: Accumulator,
+    elapsed: float,
+    partial: bool,
+    workers: int,
+) -> SweepResult:
     """Build and classify the families; count per-sample classes."""
     families = group(robot, acc.refined)
     classified = classify_families(robot, families, rg, settings, sweep)
@@ -435,8 +524,7 @@ def aggregate(robot: Robot, plan: Plan, settings: Settings, sweep: SweepSettings
                 counts[kind] += m.weight
     per_sample = None
     if acc.per_sample:
-        per_sample = {k: np.concatenate([c[k] for c in acc.per_sample])
-                      for k in acc.per_sample[0]}
+        per_sample = {k: np.concatenate([c[k] for c in acc.per_sample]) for k in acc.per_sample[0]}
         cls = np.full(acc.samples, "regular", dtype=object)
         for f in families:
             for m, kind in zip(f.members, f.classes):
@@ -444,8 +532,23 @@ def aggregate(robot: Robot, plan: Plan, settings: Settings, sweep: SweepSettings
                     cls[m.represents] = kind
         per_sample["classification"] = cls.astype(str)
     return SweepResult(
-        robot=robot, plan=plan, settings=settings, sweep=sweep, generic_rank=rg,
-        workers=workers, samples=acc.samples, counts=counts, ill_conditioned=acc.ill,
-        gimbal_lock=acc.gimbal, band=acc.band, hist_ratio=acc.hist_ratio,
-        hist_smin=acc.hist_smin, families=families, worst=acc.worst, elapsed=elapsed,
-        partial=partial, per_sample=per_sample, classified_points=classified)
+        robot=robot,
+        plan=plan,
+        settings=settings,
+        sweep=sweep,
+        generic_rank=rg,
+        workers=workers,
+        samples=acc.samples,
+        counts=counts,
+        ill_conditioned=acc.ill,
+        gimbal_lock=acc.gimbal,
+        band=acc.band,
+        hist_ratio=acc.hist_ratio,
+        hist_smin=acc.hist_smin,
+        families=families,
+        worst=acc.worst,
+        elapsed=elapsed,
+        partial=partial,
+        per_sample=per_sample,
+        classified_points=classified,
+    )

@@ -24,9 +24,10 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 import yaml
@@ -80,10 +81,14 @@ def _plural(word: str, count: int) -> str:
     return word if count == 1 else word + "s"
 
 
-def from_table(rows: Sequence[Sequence[Any]], robot: Robot,
-               header: Sequence[str] | None = None,
-               labels: Sequence[str] | None = None, source: str | None = None,
-               deg: bool = False) -> Trajectory:
+def from_table(
+    rows: Sequence[Sequence[Any]],
+    robot: Robot,
+    header: Sequence[str] | None = None,
+    labels: Sequence[str] | None = None,
+    source: str | None = None,
+    deg: bool = False,
+) -> Trajectory:
     """Build a :class:`Trajectory` from rows of cells and optional column names.
 
     ``labels`` name the rows in error messages (``"line 3"``, ``"point 2"``);
@@ -97,31 +102,39 @@ def from_table(rows: Sequence[Sequence[Any]], robot: Robot,
     for label, row in zip(labels, rows):
         if len(row) != width:
             ref = "the header" if header is not None else labels[0]
-            raise TrajectoryError(f"{where}ragged rows: {label} has {len(row)} "
-                                  f"{_plural('value', len(row))}, {ref} has {width}")
+            raise TrajectoryError(
+                f"{where}ragged rows: {label} has {len(row)} "
+                f"{_plural('value', len(row))}, {ref} has {width}"
+            )
     joints = robot.joints
     if header is None:
         if width != robot.n:
-            hint = (" (add a header row naming the columns to include a time column)"
-                    if width == robot.n + 1 else "")
+            hint = (
+                " (add a header row naming the columns to include a time column)"
+                if width == robot.n + 1
+                else ""
+            )
             raise TrajectoryError(
                 f"{where}{width} {_plural('column', width)} per waypoint, but {robot.name} has "
-                f"{robot.n} moving joints ({', '.join(joints)}){hint}")
+                f"{robot.n} moving joints ({', '.join(joints)}){hint}"
+            )
         names = list(joints)
         time_col = None
     else:
         names = [str(h).strip() for h in header]
         time_cols = [i for i, h in enumerate(names) if _is_time(h, robot)]
         if len(time_cols) > 1:
-            raise TrajectoryError(f"{where}more than one time column "
-                                  f"({', '.join(names[i] for i in time_cols)})")
+            raise TrajectoryError(
+                f"{where}more than one time column ({', '.join(names[i] for i in time_cols)})"
+            )
         time_col = time_cols[0] if time_cols else None
         joint_cols = [h for i, h in enumerate(names) if i != time_col]
         seen: set[str] = set()
         repeated = sorted({h for h in joint_cols if h in seen or seen.add(h)})
         if repeated:
-            raise TrajectoryError(f"{where}{_plural('joint', len(repeated))} listed twice: "
-                                  f"{', '.join(repeated)}")
+            raise TrajectoryError(
+                f"{where}{_plural('joint', len(repeated))} listed twice: {', '.join(repeated)}"
+            )
         unknown = [h for h in joint_cols if h not in joints]
         missing = [j for j in joints if j not in joint_cols]
         if unknown or missing:
@@ -130,8 +143,10 @@ def from_table(rows: Sequence[Sequence[Any]], robot: Robot,
                 parts.append(f"unknown {_plural('joint', len(unknown))} {', '.join(unknown)}")
             if missing:
                 parts.append(f"missing {_plural('joint', len(missing))} {', '.join(missing)}")
-            raise TrajectoryError(f"{where}joint names do not match {robot.name}: "
-                                  f"{'; '.join(parts)} (its moving joints: {', '.join(joints)})")
+            raise TrajectoryError(
+                f"{where}joint names do not match {robot.name}: "
+                f"{'; '.join(parts)} (its moving joints: {', '.join(joints)})"
+            )
     order = [names.index(j) for j in joints]
     points = np.empty((len(rows), robot.n))
     times = np.empty(len(rows)) if time_col is not None else None
@@ -142,8 +157,9 @@ def from_table(rows: Sequence[Sequence[Any]], robot: Robot,
             times[k] = _number(row[time_col], f"{where}{label}, {names[time_col]}")
     if times is not None and np.any(np.diff(times) < 0):
         k = int(np.flatnonzero(np.diff(times) < 0)[0]) + 1
-        raise TrajectoryError(f"{where}time goes backwards at {labels[k]} "
-                              f"({times[k]:g} after {times[k - 1]:g})")
+        raise TrajectoryError(
+            f"{where}time goes backwards at {labels[k]} ({times[k]:g} after {times[k - 1]:g})"
+        )
     if deg:
         revolute = ~np.asarray(robot.prismatic, dtype=bool)
         points[:, revolute] = np.radians(points[:, revolute])
@@ -164,14 +180,19 @@ def _read_text(path: Path) -> str:
 
 
 def _parse_csv(text: str, src: str) -> tuple[list[str] | None, list[list[str]], list[str]]:
-    lines = [(k + 1, line) for k, line in enumerate(text.splitlines())
-             if line.strip() and not line.lstrip().startswith("#")]
+    lines = [
+        (k + 1, line)
+        for k, line in enumerate(text.splitlines())
+        if line.strip() and not line.lstrip().startswith("#")
+    ]
     if not lines:
         raise TrajectoryError(f"{src}: empty trajectory: no waypoints")
     first = lines[0][1]
     delimiter = "," if "," in first else "\t" if "\t" in first else ";" if ";" in first else ","
-    cells = [[c.strip() for c in row]
-             for row in csv.reader((line for _, line in lines), delimiter=delimiter)]
+    cells = [
+        [c.strip() for c in row]
+        for row in csv.reader((line for _, line in lines), delimiter=delimiter)
+    ]
     labels = [f"line {k}" for k, _ in lines]
 
     def numeric(c: str) -> bool:
@@ -187,8 +208,9 @@ def _parse_csv(text: str, src: str) -> tuple[list[str] | None, list[list[str]], 
         return head, cells[1:], labels[1:]
     if not all(kinds):
         bad = head[kinds.index(False)]
-        raise TrajectoryError(f"{src}: {labels[0]}: {bad!r} is not a number (a header row "
-                              "must name every column)")
+        raise TrajectoryError(
+            f"{src}: {labels[0]}: {bad!r} is not a number (a header row must name every column)"
+        )
     return None, cells, labels
 
 
@@ -199,8 +221,10 @@ def _parse_structured(data: Any, src: str) -> tuple[list[str] | None, list, list
     if isinstance(data, dict):
         unknown = sorted(str(k) for k in data if k not in MAPPING_KEYS)
         if unknown:
-            raise TrajectoryError(f"{src}: unknown {_plural('key', len(unknown))} "
-                                  f"{', '.join(unknown)} (allowed: {', '.join(MAPPING_KEYS)})")
+            raise TrajectoryError(
+                f"{src}: unknown {_plural('key', len(unknown))} "
+                f"{', '.join(unknown)} (allowed: {', '.join(MAPPING_KEYS)})"
+            )
         if "points" not in data:
             raise TrajectoryError(f"{src}: missing key 'points' (a list of waypoints)")
         if "joint_names" in data:
@@ -212,22 +236,25 @@ def _parse_structured(data: Any, src: str) -> tuple[list[str] | None, list, list
     if data is None:
         data = []
     if not isinstance(data, list):
-        raise TrajectoryError(f"{src}: expected a list of waypoints or a mapping with "
-                              f"'joint_names' and 'points', got {type(data).__name__}")
+        raise TrajectoryError(
+            f"{src}: expected a list of waypoints or a mapping with "
+            f"'joint_names' and 'points', got {type(data).__name__}"
+        )
     labels = [f"point {k + 1}" for k in range(len(data))]
     for label, row in zip(labels, data):
         if not isinstance(row, list):
             raise TrajectoryError(f"{src}: {label} must be a list of numbers, got {row!r}")
     if times is not None:
         if not isinstance(times, list) or len(times) != len(data):
-            raise TrajectoryError(f"{src}: 'times' must be a list with one time per point "
-                                  f"({len(data)})")
+            raise TrajectoryError(
+                f"{src}: 'times' must be a list with one time per point ({len(data)})"
+            )
         if header is not None and any(h.strip().lower() in TIME_COLUMNS for h in header):
-            raise TrajectoryError(f"{src}: give time stamps either in 'times' or as a "
-                                  "'time' column, not both")
+            raise TrajectoryError(
+                f"{src}: give time stamps either in 'times' or as a 'time' column, not both"
+            )
         if header is None:
-            raise TrajectoryError(f"{src}: 'times' needs 'joint_names' (the columns of "
-                                  "'points')")
+            raise TrajectoryError(f"{src}: 'times' needs 'joint_names' (the columns of 'points')")
         header = list(header) + ["time"]
         data = [list(row) + [t] for row, t in zip(data, times)]
     return header, data, labels
@@ -241,8 +268,10 @@ def read_trajectory(path: str | Path, robot: Robot, deg: bool = False) -> Trajec
     if fmt is None:
         if not path.exists():
             raise TrajectoryError(f"trajectory file not found: {path}")
-        raise TrajectoryError(f"{src}: unknown trajectory format {path.suffix or '(none)'!r} "
-                              "(use .csv, .json, .yaml or .yml)")
+        raise TrajectoryError(
+            f"{src}: unknown trajectory format {path.suffix or '(none)'!r} "
+            "(use .csv, .json, .yaml or .yml)"
+        )
     text = _read_text(path)
     if fmt == "csv":
         header, rows, labels = _parse_csv(text, src)
@@ -253,8 +282,9 @@ def read_trajectory(path: str | Path, robot: Robot, deg: bool = False) -> Trajec
             try:
                 data = json.loads(text)
             except json.JSONDecodeError as exc:
-                raise TrajectoryError(f"{src}: malformed JSON at line {exc.lineno} "
-                                      f"({exc.msg})") from None
+                raise TrajectoryError(
+                    f"{src}: malformed JSON at line {exc.lineno} ({exc.msg})"
+                ) from None
         else:
             try:
                 data = yaml.safe_load(text)
