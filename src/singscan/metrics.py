@@ -97,3 +97,19 @@ def generic_rank(
     for q in sampler(samples):
         best = max(best, numerical_rank(np.linalg.svd(jacobian(q), compute_uv=False), tol))
     return best
+
+
+def sigma_ratio(sigma_min: np.ndarray, sigma_max: np.ndarray) -> np.ndarray:
+    """The unit-free distance to singularity ``σ_{r_g} / σ_1``, element-wise.
+
+    Args:
+        sigma_min: σ_{r_g}, any shape.
+        sigma_max: σ_1, the same shape.
+
+    Returns:
+        The ratio in [0, 1]; 0 where σ_1 = 0 (a Jacobian that is all zeros).
+    """
+    smin = np.asarray(sigma_min, dtype=float)
+    smax = np.asarray(sigma_max, dtype=float)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(smax > 0, smin / np.where(smax > 0, smax, 1.0), 0.0)
