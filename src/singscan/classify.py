@@ -3,61 +3,176 @@
 Definitions (unit-free task coordinates, see :mod:`singscan.robot`):
 
 * ``q*`` is *singular* when ``rank J(q*) < r_g`` (the generic rank).
-* The *lost directions* ``u`` are the task directions the image of ``J`` has at
-  nearby regular configurations but not at ``q*``.  When ``m = r_g`` they are
-  the left singular vectors ``u_{r+1..m}``; otherwise they are recovered from
-  the range of ``J`` at a nearby configuration, with ``range J(q*)`` removed.
-* ``q*`` is a *boundary* singularity when, for some lost ``u``, the poses
-  ``x* ⊕ εu`` or ``x* ⊕ (-εu)`` are reachable on one side only, by any
-  configuration within the joint limits; otherwise it is *interior*.
+* The *lost directions* span the task directions the image of ``J`` has at
+  nearby regular configurations but not at ``q*``: a subspace of dimension
+  ``k = r_g - r``.  When ``m = r_g`` it is spanned by the left singular vectors
+  ``u_{r+1..m}``; otherwise it is recovered from the range of ``J`` at a nearby
+  configuration, with ``range J(q*)`` removed.
+* ``q*`` is a *boundary* singularity when, for some unit ``u`` of the lost
+  subspace, the pose ``x* ⊕ εu`` is reached by no configuration within the
+  joint limits, for every small ε; otherwise it is *interior*.
 
-Method, per lost direction ``u``:
+Method (the whole lost subspace, not one basis vector at a time):
 
-1. Second-order test.  ``g(q) = u · (f(q) ⊖ x*)`` has zero gradient at ``q*``
-   (``Jᵀu = 0``).  Along the null space ``N`` of ``J`` the image moves in ``u``
-   by ``½ αᵀ H α`` with ``H = Nᵀ ∇²g N`` (central differences).  ``H``
-   indefinite ⇒ both sides are covered locally ⇒ interior for this ``u``.
-2. ``H`` definite ⇒ a local fold: only the side ``-sign(H) u`` is covered
-   locally.  The blocked side may still be reached by another IK branch, so it
-   goes to the global reachability probe (:mod:`singscan.reach`).
-3. ``H`` degenerate (wrist singularities, the equal-link 2R folded onto its
-   base) ⇒ both sides go to the probe.
+1. Second order (:mod:`singscan.secondorder`): ``+u`` is locally blocked iff
+   ``H_u`` is negative semidefinite on the null space.  The unit sphere of the
+   lost subspace is searched for the minima of ``λ_max(H_u)``.  No ``u`` with
+   ``λ_max(H_u) ≤ 0`` ⇒ every side is covered by the self-motions of ``q*``
+   itself ⇒ interior.
+2. Otherwise the most blocked directions found go, both signs, to the global
+   reachability probe (:mod:`singscan.reach`): another IK branch may reach a
+   side this one cannot.  Boundary when a side is reached by none.
+3. Scale: ε is kept small compared with the distance to other singular sets,
+   ``ε ≤ sigma_margin · σ_r²`` (``σ_r`` the smallest non-zero singular value:
+   at distance δ from a deeper rank drop ``σ_r ∝ δ`` and the other set's image
+   is ``∝ δ²`` away), and each side is probed at ``ε, ε/3, ε/10``.  A side
+   whose verdict changes along that ladder, whose best residual is neither
+   "reached" nor clearly "not reached", or an ε that cannot be made small
+   enough, makes the verdict *uncertain* (``certain = False`` with the reason);
+   the verdict kept is the one at the smallest ε.
 
-Boundary when the probe finds a side unreachable for some ``u``.
+Every probed side is kept as evidence (:class:`Side`): displacement, residual
+and, when reached, the witness configuration.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import Any
 
 import numpy as np
-import pinocchio as pin
 
-from .reach import ProbeSettings, reachable, starts
+from .describe import describe, direction_words
+from .reach import Attempt, ProbeSettings, search, starts
 from .robot import Robot
+from .secondorder import HESSIAN_TOL, Direction, most_blocked, reduced_hessians
 
-#: Eigenvalues of the reduced Hessian below this (unit-free) count as zero.
-HESSIAN_TOL = 1e-4
-#: Finite-difference step of the Hessian (rad, or unit-free m).
-HESSIAN_STEP = 1e-3
 #: Size of the configuration step used to recover lost directions.
 NEARBY_STEP = 1e-5
 
 
-@dataclass
-class Classification:
-    """How a configuration is classified, and why."""
+@dataclass(frozen=True)
+class Side:
+    """The probe's findings on one side ``x* ⊕ (sign · ε u)``.
 
-    kind: str  # regular | boundary | interior
-    lost_directions: np.ndarray  # (k, m), rows are unit vectors
-    method: str  # rank | second-order | reachability
+    Attributes:
+        sign: ``+1`` or ``-1``.
+        attempts: one :class:`~singscan.reach.Attempt` per ε of the ladder, largest first.
+        local: second-order verdict of this side: blocked | degenerate | covered.
+    """
+
+    sign: int
+    attempts: tuple[Attempt, ...]
+    local: str
+
+    @property
+    def reached(self) -> bool:
+        """Verdict at the smallest ε (the local one)."""
+        return self.attempts[-1].reached
+
+    @property
+    def certain(self) -> bool:
+        """Same verdict at every ε, each attempt clear."""
+        return len({a.reached for a in self.attempts}) == 1 and all(a.clear for a in self.attempts)
+
+    def doubt(self) -> str:
+        """Why this side is not certain, in words ('' when it is)."""
+        word = "+" if self.sign > 0 else "-"
+        if len({a.reached for a in self.attempts}) > 1:
+            yes = ", ".join(f"{a.epsilon:.2g}" for a in self.attempts if a.reached)
+            no = ", ".join(f"{a.epsilon:.2g}" for a in self.attempts if not a.reached)
+            return f"side {word}: reached at ε = {yes} but not at ε = {no} (scale-dependent)"
+        for a in self.attempts:
+            if not a.clear:
+                return (
+                    f"side {word}: best residual {a.residual:.2g} at ε = {a.epsilon:.2g} is "
+                    "between reached and clearly not reached"
+                )
+        return ""
+
+    def to_json(self) -> dict[str, Any]:
+        return {
+            "sign": "+" if self.sign > 0 else "-",
+            "local": self.local,
+            "reached": self.reached,
+            "certain": self.certain,
+            "attempts": [
+                {
+                    "epsilon": a.epsilon,
+                    "reached": a.reached,
+                    "residual": a.residual,
+                    "starts": a.starts,
+                    "witness": None if a.witness is None else a.witness.tolist(),
+                }
+                for a in self.attempts
+            ],
+        }
+
+
+@dataclass(frozen=True)
+class Tested:
+    """One tested unit direction ``u`` of the lost subspace and its two sides."""
+
+    direction: Direction
+    sides: tuple[Side, ...]
+    words: str = ""
+
+    @property
+    def blocked_sign(self) -> int:
+        """``+1``/``-1`` for the side reached by no configuration, ``0`` if none."""
+        for s in self.sides:
+            if not s.reached:
+                return s.sign
+        return 0
+
+    def to_json(self) -> dict[str, Any]:
+        d = self.direction
+        return {
+            "u": d.u.tolist(),
+            "coefficients": d.coefficients.tolist(),
+            "lambda_max": d.lambda_max,
+            "lambda_min": d.lambda_min,
+            "words": self.words,
+            "sides": [s.to_json() for s in self.sides],
+        }
+
+
+@dataclass(frozen=True)
+class Classification:
+    """How a configuration is classified, and why.
+
+    Attributes:
+        kind: regular | boundary | interior.
+        lost_directions: ``(k, m)`` orthonormal rows spanning the lost subspace
+            (for ``k = 1`` pointing to the blocked side of a boundary).
+        method: rank | second-order | reachability.
+        hessian_eigenvalues: eigenvalues of ``H_i`` per lost basis vector.
+        evidence: every tested direction with its probed sides.
+        certain: False when the probe could not decide (see ``uncertainty``).
+        uncertainty: the reason, '' when certain.
+        reason: one sentence for people.
+    """
+
+    kind: str
+    lost_directions: np.ndarray
+    method: str
     hessian_eigenvalues: list[list[float]] = field(default_factory=list)
-    blocked: list[str] = field(default_factory=list)  # per direction: none|+|-|both
+    evidence: tuple[Tested, ...] = ()
+    certain: bool = True
+    uncertainty: str = ""
     reason: str = ""
 
     @property
     def singular(self) -> bool:
         return self.kind != "regular"
+
+    @property
+    def blocked_direction(self) -> np.ndarray | None:
+        """The unit direction whose side is reached by no configuration (boundary)."""
+        for t in self.evidence:
+            if t.blocked_sign:
+                return t.blocked_sign * t.direction.u
+        return None
 
 
 def lost_directions(
@@ -80,83 +195,35 @@ def lost_directions(
     return Ur[:, :k].T.copy()
 
 
-def _g(robot: Robot, q: np.ndarray, x_star: pin.SE3, u: np.ndarray) -> float:
-    e, _ = robot.task_error(q, x_star)
-    return float(-u @ e)  # task_error is x* ⊖ f(q); g wants f(q) ⊖ x*
+def probe_epsilon(s: np.ndarray, rank: int, probe: ProbeSettings) -> tuple[float, str]:
+    """Largest probe displacement ε and, when it is too close to the tolerance, why.
+
+    ``ε = min(probe.epsilon, sigma_margin · σ_r²)`` with ``σ_r`` the smallest
+    non-zero singular value (unit-free), floored at ``probe.min_epsilon``.
+    """
+    eps = probe.epsilon
+    if rank > 0:
+        eps = min(eps, probe.sigma_margin * float(s[rank - 1]) ** 2)
+    if eps < probe.min_epsilon:
+        return probe.min_epsilon, (
+            f"another singular set is very close (σ_{rank} = {float(s[rank - 1]):.2g}): "
+            f"the probe cannot use a displacement small enough (ε ≥ {probe.min_epsilon:g})"
+        )
+    return eps, ""
 
 
-def reduced_hessian(
-    robot: Robot,
-    q: np.ndarray,
-    x_star: pin.SE3,
-    u: np.ndarray,
-    null_space: np.ndarray,
-    h: float = HESSIAN_STEP,
-) -> np.ndarray:
-    """``Nᵀ ∇²(u·f) N`` at ``q`` by central differences (g(q) = 0 there)."""
-    k = null_space.shape[1]
-    H = np.zeros((k, k))
-    # Null vectors are in unit-free joint coordinates: step h·joint_scale·v in q.
-    N = null_space * robot.joint_scale[:, None]
-    for a in range(k):
-        va = h * N[:, a]
-        H[a, a] = (_g(robot, q + va, x_star, u) + _g(robot, q - va, x_star, u)) / h**2
-        for b in range(a + 1, k):
-            vb = h * N[:, b]
-            H[a, b] = H[b, a] = (
-                _g(robot, q + va + vb, x_star, u)
-                - _g(robot, q + va - vb, x_star, u)
-                - _g(robot, q - va + vb, x_star, u)
-                + _g(robot, q - va - vb, x_star, u)
-            ) / (4 * h**2)
-    return H
-
-
-def _self_motion(robot: Robot, null_space: np.ndarray) -> str:
-    """Which joints take part in the self-motions (null space), in words."""
-    if null_space.shape[1] == 0:
-        return ""
-    weight = np.linalg.norm(null_space, axis=1)
-    names = [robot.joints[i] for i in np.flatnonzero(weight > 0.1)]
-    return f"; self-motion of {', '.join(names)}" if names else ""
-
-
-def _describe(
-    robot: Robot,
-    q: np.ndarray,
-    x_star: pin.SE3,
-    kind: str,
-    lost: np.ndarray,
-    blocked: list[str],
-    null_space: np.ndarray,
-) -> str:
-    fmt = ", ".join
-    motion = _self_motion(robot, null_space)
-    dirs = "; ".join(
-        "[" + fmt(f"{v:.3g}" for v in np.where(np.abs(u) < 5e-13, 0.0, u)) + "]" for u in lost
-    )
-    word = "direction" if len(lost) == 1 else "directions"
-    if kind == "interior":
-        where = "end effector inside the workspace, reached all around by other configurations"
-        return f"interior singularity: {where}; lost {word} {dirs}{motion}"
-    # Boundary: say whether the arm is at its largest or smallest reach.
-    detail = "end effector on the workspace boundary"
-    lin = [i for i, r in enumerate(robot.task) if not r.startswith("w")]
-    if lin:
-        pin.forwardKinematics(robot.model, robot.data, robot.to_pinocchio(q))
-        base = robot.data.oMi[robot.model.parents[robot.joint_ids[0]]].translation
-        radial6 = np.zeros(6)
-        radial6[:3] = x_star.translation - base
-        radial = radial6[robot.rows][lin]
-        for u, side in zip(lost, blocked):
-            if side not in ("+", "-") or np.linalg.norm(radial) == 0:
-                continue
-            out = (1 if side == "+" else -1) * float(u[lin] @ radial) / np.linalg.norm(radial)
-            if out > 0.7:
-                detail = "arm fully stretched (largest reach)"
-            elif out < -0.7:
-                detail = "arm folded (smallest reach)"
-    return f"boundary singularity: {detail}; lost {word} {dirs}{motion}"
+def _candidates(lost: np.ndarray, H: np.ndarray, seed: int) -> list[Direction]:
+    """Directions to probe: the most blocked ones; the basis too when every H_u ≈ 0."""
+    found = most_blocked(lost, H, seed=seed)
+    if lost.shape[0] > 1 and (H.size == 0 or np.abs(H).max() <= HESSIAN_TOL):
+        # Second order says nothing anywhere: probe the basis vectors as well.
+        basis: list[Direction] = []
+        for i in range(lost.shape[0]):
+            c = np.zeros(lost.shape[0])
+            c[i] = 1.0
+            basis.append(Direction(lost[i].copy(), c, 0.0, 0.0))
+        found = basis + [f for f in found if all(abs(f.u @ b.u) < 0.95 for b in basis)]
+    return found
 
 
 def classify(
@@ -168,7 +235,18 @@ def classify(
     generic_rank: int,
     probe: ProbeSettings = ProbeSettings(),
 ) -> Classification:
-    """Classify ``q`` given the SVD ``J = U Σ Vᵀ`` of its task Jacobian."""
+    """Classify ``q`` given the SVD ``J = U Σ Vᵀ`` of its unit-free task Jacobian.
+
+    Args:
+        robot: the robot.
+        q: configuration ``(n,)`` (rad / m).
+        U, Vt: SVD factors of ``robot.jacobian(q)``.
+        rank: numerical rank of that Jacobian; generic_rank: the robot's.
+        probe: reachability probe settings.
+
+    Returns:
+        The :class:`Classification`, with its evidence.
+    """
     if rank >= generic_rank:
         return Classification(
             "regular",
@@ -179,47 +257,57 @@ def classify(
     lost = lost_directions(robot, q, U, rank, generic_rank, probe.seed)
     null_space = Vt[rank:].T
     x_star = robot.placement(q)
-    start_list: list[np.ndarray] | None = None
-    eigs: list[list[float]] = []
-    blocked: list[str] = []
-    method = "second-order"
-    for u in lost:
-        H = reduced_hessian(robot, q, x_star, u, null_space)
-        lam = np.linalg.eigvalsh(H) if H.size else np.zeros(0)
-        eigs.append(lam.tolist())
-        big = lam[np.abs(lam) > HESSIAN_TOL]
-        if big.size and big.min() < 0 < big.max():
-            blocked.append("none")  # indefinite: both sides covered locally
-            continue
-        if big.size == lam.size and lam.size:
-            sides = ["+"] if lam[0] < 0 else ["-"]  # definite: one side blocked locally
-        else:
-            sides = ["+", "-"]  # degenerate
+    H = reduced_hessians(robot, q, x_star, lost, null_space)
+    eigs = [np.linalg.eigvalsh(h).tolist() if h.size else [] for h in H]
+    candidates = _candidates(lost, H, probe.seed)
+    if candidates and candidates[0].local == "covered":
+        method = "second-order"  # no side is blocked locally: probe only for witnesses
+        candidates = candidates[:1]
+    else:
         method = "reachability"
-        if start_list is None:
-            start_list = starts(robot, q, null_space, probe)
-        unreached = [
-            s
-            for s in sides
-            if not reachable(
-                robot,
-                robot.displaced(x_star, (1 if s == "+" else -1) * probe.epsilon * u),
-                start_list,
-                probe,
+    s = np.linalg.svd(robot.jacobian(q), compute_uv=False)
+    eps, doubt = probe_epsilon(s, rank, probe)
+    start_list = starts(robot, q, null_space, probe)
+    tested = []
+    for d in candidates:
+        sides = []
+        for sign in (1, -1):
+            local = d.local if sign > 0 else d.flipped().local
+            attempts = tuple(
+                search(
+                    robot,
+                    robot.displaced(x_star, sign * f * eps * d.u),
+                    start_list,
+                    probe,
+                    f * eps,
+                )
+                for f in probe.ladder
             )
-        ]
-        blocked.append("both" if len(unreached) == 2 else (unreached[0] if unreached else "none"))
-    # Report a boundary direction pointing to its unreachable side.
-    for k, side in enumerate(blocked):
-        if side == "-":
-            lost[k] = -lost[k]
-            blocked[k] = "+"
-    kind = "boundary" if any(b != "none" for b in blocked) else "interior"
-    return Classification(
-        kind,
-        lost,
-        method,
-        eigs,
-        blocked,
-        _describe(robot, q, x_star, kind, lost, blocked, null_space),
-    )
+            sides.append(Side(sign, attempts, local))
+        tested.append(Tested(d, tuple(sides), direction_words(robot, q, x_star, d.u)))
+    blocked = [t for t in tested if t.blocked_sign]
+    kind = "boundary" if blocked else "interior"
+    if kind == "boundary":
+        # One certain blocked side settles it; else the first blocked side's doubt.
+        sure = [t for t in blocked for sd in t.sides if sd.sign == t.blocked_sign and sd.certain]
+        doubts = [] if sure else [sd.doubt() for t in blocked for sd in t.sides if not sd.reached]
+    else:
+        doubts = [sd.doubt() for t in tested for sd in t.sides if not sd.certain]
+        if method == "second-order":
+            # The local argument is a proof; a probe that fails to confirm it is noted.
+            doubts = [
+                f"the second-order test covers every side but the probe did not confirm ({x})"
+                for x in doubts
+            ]
+    if doubt:
+        doubts.insert(0, doubt)
+    if (
+        len(lost) == 1
+        and blocked
+        and blocked[0].blocked_sign * float(blocked[0].direction.u @ lost[0]) < 0
+    ):
+        lost = -lost  # one lost direction: report it pointing to its blocked side
+    uncertainty = "; ".join(x for x in doubts if x)
+    cls = Classification(kind, lost, method, eigs, tuple(tested), not uncertainty, uncertainty)
+    reason = describe(robot, q, x_star, kind, lost, cls.blocked_direction, null_space, uncertainty)
+    return replace(cls, reason=reason)

@@ -11,11 +11,19 @@ projection after every step.
 
 A target counts as reached when the residual falls below ``accept`` (a
 fraction of the probe distance ε, so that a blocked side, whose residual is at
-least its distance ε to the reachable set, can never pass).
+least its distance ε to the reachable set, can never pass).  A target not
+reached is *clearly* not reached when the best residual stays above ``clear · ε``
+(a boundary keeps the target at about ε from every reachable pose); between the
+two the probe cannot decide.
+
+Each side is probed at a ladder of displacements ``ε, ε/3, ε/10``: a verdict
+that changes along the ladder depends on the scale (another singular set or a
+joint limit is within ε) and is reported as uncertain.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,8 +37,12 @@ from .robot import Robot
 class ProbeSettings:
     """Parameters of the reachability probe (unit-free task units)."""
 
-    epsilon: float = 2e-3  # distance of the probed targets from x*
+    epsilon: float = 2e-3  # largest distance of the probed targets from x*
     accept: float = 0.1  # reached when residual < accept · epsilon
+    clear: float = 0.5  # clearly not reached when best residual ≥ clear · epsilon
+    ladder: tuple[float, ...] = (1.0, 1 / 3, 0.1)  # ε multipliers, each side tried at all
+    sigma_margin: float = 0.1  # ε ≤ sigma_margin · σ_r² (σ_r: smallest non-zero σ)
+    min_epsilon: float = 1e-5  # below this the probe is too close to its tolerance
     random_starts: int = 300
     iterations: int = 100
     damping: float = 1e-3
@@ -137,16 +149,64 @@ def starts(
     return np.vstack([np.array(out), robot.sample(rng, settings.random_starts)])
 
 
+@dataclass(frozen=True)
+class Attempt:
+    """One probed target ``x* ⊕ εu`` and what the search found.
+
+    Attributes:
+        epsilon: displacement ε (unit-free task units).
+        reached: some start converged to ``residual < accept · ε``.
+        residual: best unit-free residual ``‖target ⊖ f(q)‖`` found.
+        witness: for a reached target, the configuration (within the joint
+            limits, rad / m) whose forward kinematics lands there; else None.
+        starts: number of starts tried.
+        clear: not reached with ``residual ≥ clear · ε``, or reached.
+    """
+
+    epsilon: float
+    reached: bool
+    residual: float
+    witness: np.ndarray | None
+    starts: int
+    clear: bool
+
+
+def search(
+    robot: Robot,
+    target: pin.SE3,
+    start_list: np.ndarray,
+    settings: ProbeSettings,
+    epsilon: float | None = None,
+) -> Attempt:
+    """Search for a configuration within the limits that reaches ``target``.
+
+    Args:
+        robot: the robot.
+        target: the pose to reach (task rows only count).
+        start_list: start configurations ``(S, n)``, nearest first.
+        settings: probe parameters.
+        epsilon: distance of ``target`` from the singular pose (unit-free); sets the
+            acceptance ``accept · ε``.  Default ``settings.epsilon``.
+
+    Returns:
+        The :class:`Attempt`.  Starts run in waves, so an easy target costs one wave.
+    """
+    eps = settings.epsilon if epsilon is None else epsilon
+    goal = settings.accept * eps
+    best, tried = math.inf, 0
+    for lo in range(0, len(start_list), settings.wave):
+        wave = start_list[lo : lo + settings.wave]
+        Q, res = solve_batch(robot, target, wave, settings, goal)
+        tried += len(wave)
+        i = int(np.argmin(res))
+        best = min(best, float(res[i]))
+        if res[i] < goal:
+            return Attempt(eps, True, float(res[i]), Q[i].copy(), tried, True)
+    return Attempt(eps, False, best, None, tried, best >= settings.clear * eps)
+
+
 def reachable(
     robot: Robot, target: pin.SE3, start_list: np.ndarray, settings: ProbeSettings
 ) -> bool:
-    """True when some start converges onto ``target`` within the limits.
-
-    Starts run in waves, nearest first, so that an easy target costs one wave.
-    """
-    goal = settings.accept * settings.epsilon
-    for lo in range(0, len(start_list), settings.wave):
-        _, res = solve_batch(robot, target, start_list[lo : lo + settings.wave], settings, goal)
-        if np.any(res < goal):
-            return True
-    return False
+    """True when some start converges onto ``target`` (at ``settings.epsilon``)."""
+    return search(robot, target, start_list, settings).reached
