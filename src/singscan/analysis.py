@@ -129,6 +129,10 @@ class Analysis:
             "null_space": self.null_space.T.tolist(),
             "lost_directions": c.lost_directions.tolist(),
             "hessian_eigenvalues": c.hessian_eigenvalues,
+            "certain": c.certain,
+            "uncertainty": c.uncertainty,
+            "blocked_direction": None if (b := c.blocked_direction) is None else b.tolist(),
+            "evidence": [t.to_json() for t in c.evidence],
             "euler": self.euler.to_json(),
             "pseudoinverse": {
                 "norm": finite(self.pinv_norm),

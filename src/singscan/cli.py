@@ -221,9 +221,17 @@ def check(
     euler: str = EulerOpt,
     gimbal_tol: float = GimbalOpt,
     json: bool = JsonOpt,
+    explain: bool = typer.Option(
+        False,
+        "--explain",
+        help="Also print the evidence behind the boundary/interior verdict: each tested "
+        "direction, the displacements ε probed on both sides, the witness configuration "
+        "of each reached side, the best residual of each side not reached.",
+    ),
     fail_on: str | None = FailOpt,
 ) -> None:
-    """Analyse one configuration: rank, classification, conditioning, gimbal lock."""
+    """Analyse one configuration: rank, classification (with its evidence), conditioning,
+    gimbal lock."""
     from .report import dumps, render_check
 
     settings = settings_from(tol, kappa, euler, gimbal_tol)
@@ -233,7 +241,7 @@ def check(
     if json:
         print(dumps(a.to_json()))
     else:
-        render_check(a, out, deg)
+        render_check(a, out, deg, explain)
     if conditions & set(a.flags):
         raise typer.Exit(1)
 

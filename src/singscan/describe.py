@@ -38,7 +38,7 @@ def direction_words(robot: Robot, q: np.ndarray, x_star: pin.SE3, u: np.ndarray)
         u: unit direction in task rows.
 
     Returns:
-        e.g. ``"outward radial (away from joint1)"``, ``"towards the joint1 axis"``,
+        e.g. ``"outward radial from joint1"``, ``"towards the joint1 axis"``,
         ``"rotation about [0, 0, 1]"``; '' when no name fits.
     """
     lin, ang = _split(robot, u)
@@ -57,7 +57,7 @@ def direction_words(robot: Robot, q: np.ndarray, x_star: pin.SE3, u: np.ndarray)
     scale = robot.length_scale
     if np.linalg.norm(r) > 1e-6 * scale:
         c = lin @ r / (nl * np.linalg.norm(r))
-        names.append((c, f"outward radial (away from {first})", f"inward radial (towards {first})"))
+        names.append((c, f"outward radial from {first}", f"inward radial towards {first}"))
     if np.linalg.norm(axis) > 0.5 and not robot.prismatic[0]:
         a = axis / np.linalg.norm(axis)
         perp = r - (r @ a) * a

@@ -74,13 +74,62 @@ def _q_text(robot: Robot, q: np.ndarray, deg: bool) -> str:
     return ", ".join(parts)
 
 
-def render_check(a: Analysis, console: Console, deg: bool = False) -> None:
+def explain_lines(a: Analysis, deg: bool = False) -> list[str]:
+    """The probe's evidence in a few sentences a person can check (``check --explain``)."""
+    c = a.classification
+    if not c.singular:
+        return ["regular: the Jacobian has its generic rank, nothing to probe"]
+    L, r = a.robot.length_scale, a.robot
+    lin = [i for i, row in enumerate(r.task) if not row.startswith("w")]
+    lines = []
+    if c.method == "second-order":
+        lines.append(
+            "second order: every direction u of the lost subspace has λ_max(H_u) > 0, so the "
+            "self-motions of q alone move the end effector to both sides"
+        )
+    for k, t in enumerate(c.evidence):
+        d = t.direction
+        name = f"u{k + 1} = {vec(d.u)}" + (f" ({t.words})" if t.words else "")
+        lines.append(f"{name}: λ_max(H_u) = {d.lambda_max:.2g}, λ_min(H_u) = {d.lambda_min:.2g}")
+        for sd in t.sides:
+            a0 = sd.attempts[0]
+            sign = "+" if sd.sign > 0 else "−"
+            size = ", ".join(f"{x.epsilon:.2g}" for x in sd.attempts)
+            size += f" (largest ×L = {a0.epsilon * L:.2g} length units)" if lin else ""
+            reached = [x for x in sd.attempts if x.reached]
+            if reached:
+                w = reached[-1]
+                text = (
+                    f"  {sign}ε·u{k + 1} for ε = {size}: reached"
+                    + ("" if len(reached) == len(sd.attempts) else " only at some ε")
+                    + f"; at ε = {w.epsilon:.2g} by q = {_q_vec(w.witness, r, deg)} "
+                    f"(residual {w.residual:.1g})"
+                )
+            else:
+                ratio = min(x.residual / x.epsilon for x in sd.attempts)
+                text = (
+                    f"  {sign}ε·u{k + 1} for ε = {size}: NOT reached from {a0.starts} "
+                    f"starts (best residuals {', '.join(f'{x.residual:.1g}' for x in sd.attempts)}"
+                    f", at least {ratio:.2g}·ε)"
+                )
+            lines.append(text)
+    lines.append(
+        "certain: the verdict holds at every ε and every residual is clear"
+        if c.certain
+        else "UNCERTAIN: see the reason above"
+    )
+    return lines
+
+
+def render_check(a: Analysis, console: Console, deg: bool = False, explain: bool = False) -> None:
     """The ``check`` panel: verdict first, then the numbers behind it."""
     c = a.classification
     head = Text()
     head.append(f"{c.kind.upper()}", style=CLASS_STYLE[c.kind])
-    head.append(f"  rank {a.rank} of generic {a.generic_rank}\n")
-    head.append(c.reason + "\n")
+    head.append(f"  rank {a.rank} of generic {a.generic_rank}")
+    if not c.certain:
+        head.append("  (UNCERTAIN)", style="bold yellow")
+    head.append("\n" + c.reason + "\n")
     # Algorithmic singularities, stated apart so they are never mistaken for kinematic ones.
     e = a.euler
     if e.gimbal_lock:
@@ -143,6 +192,10 @@ def render_check(a: Analysis, console: Console, deg: bool = False) -> None:
         "divided by L, prismatic columns multiplied by L)",
     )
     console.print(t)
+    if explain:
+        console.print(Text("evidence", style="bold"))
+        for line in explain_lines(a, deg):
+            console.print(Text(line))
 
 
 def info_json(robot: Robot, generic_rank: int) -> dict[str, Any]:

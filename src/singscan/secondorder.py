@@ -37,6 +37,10 @@ HESSIAN_TOL = 1e-4
 #: Points of the circle scan (k = 2) and sphere samples per dimension (k > 2).
 CIRCLE_POINTS = 720
 SPHERE_SAMPLES_PER_DIM = 96
+#: Weight of the mean eigenvalue in the search objective: breaks ties between
+#: directions with the same λ_max (a flat arc of semidefinite H_u) in favour of
+#: the one the self-motions pull back hardest, the outward normal.
+TIE_WEIGHT = 1e-3
 #: Candidate lines ±u closer than this angle (rad) count as one.
 DISTINCT_ANGLE = 0.3
 
@@ -130,13 +134,20 @@ def _direction(lost: np.ndarray, H: np.ndarray, c: np.ndarray) -> Direction:
     return Direction(c @ lost, c, float(lam[-1]), float(lam[0]))
 
 
-def _lambda_max(H: np.ndarray, c: np.ndarray) -> float:
-    return float(np.linalg.eigvalsh(np.einsum("k,kab->ab", c / np.linalg.norm(c), H))[-1])
+def _objective(H: np.ndarray, c: np.ndarray) -> float:
+    """``λ_max(H_u) + TIE_WEIGHT · mean λ(H_u)`` at ``u ∝ c`` (convex in c)."""
+    lam = np.linalg.eigvalsh(np.einsum("k,kab->ab", c / np.linalg.norm(c), H))
+    return float(lam[-1] + TIE_WEIGHT * lam.mean())
+
+
+def _objectives(H: np.ndarray, C: np.ndarray) -> np.ndarray:
+    lam = np.linalg.eigvalsh(np.einsum("sk,kab->sab", C, H))
+    return lam[:, -1] + TIE_WEIGHT * lam.mean(axis=1)
 
 
 def _distinct(found: list[Direction], limit: int) -> list[Direction]:
     out: list[Direction] = []
-    for f in sorted(found, key=lambda f: f.lambda_max):
+    for f in found:
         # ±u are one tested line: both of its sides are probed.
         if all(math.acos(min(1.0, abs(float(f.u @ g.u)))) > DISTINCT_ANGLE for g in out):
             out.append(f)
@@ -146,7 +157,8 @@ def _distinct(found: list[Direction], limit: int) -> list[Direction]:
 
 
 def most_blocked(lost: np.ndarray, H: np.ndarray, limit: int = 3, seed: int = 0) -> list[Direction]:
-    """Local minima of ``λ_max(H_u)`` over unit ``u`` of the lost subspace, best first.
+    """Local minima of ``λ_max(H_u)`` over unit ``u`` of the lost subspace, best first
+    (ties broken towards the most negative mean eigenvalue, see ``TIE_WEIGHT``).
 
     Args:
         lost: lost directions as rows ``(k, m)``.
@@ -166,33 +178,34 @@ def most_blocked(lost: np.ndarray, H: np.ndarray, limit: int = 3, seed: int = 0)
     if H.shape[1] == 0:  # no self-motion: nothing moves to second order
         return [_direction(lost, H, c) for c in np.vstack([np.eye(k), -np.eye(k)])]
     if k == 1:
-        return _distinct([_direction(lost, H, c) for c in (np.ones(1), -np.ones(1))], limit)
+        pair = [_direction(lost, H, c) for c in (np.ones(1), -np.ones(1))]
+        return _distinct(sorted(pair, key=lambda d: d.lambda_max), limit)
     from scipy.optimize import minimize, minimize_scalar
 
-    found: list[Direction] = []
+    found: list[tuple[float, Direction]] = []
     if k == 2:
         theta = np.linspace(0.0, 2 * math.pi, CIRCLE_POINTS, endpoint=False)
         C = np.stack([np.cos(theta), np.sin(theta)], axis=1)
-        lam = np.linalg.eigvalsh(np.einsum("sk,kab->sab", C, H))[:, -1]
+        lam = _objectives(H, C)
         step = theta[1] - theta[0]
         minima = np.flatnonzero((lam <= np.roll(lam, 1)) & (lam <= np.roll(lam, -1)))
         for i in minima[np.argsort(lam[minima])][: 4 * limit]:
             best = minimize_scalar(
-                lambda t: _lambda_max(H, np.array([math.cos(t), math.sin(t)])),
+                lambda t: _objective(H, np.array([math.cos(t), math.sin(t)])),
                 bounds=(theta[i] - step, theta[i] + step),
                 method="bounded",
                 options={"xatol": 1e-10},
             )
             t = float(best.x)
-            found.append(_direction(lost, H, np.array([math.cos(t), math.sin(t)])))
+            found.append((best.fun, _direction(lost, H, np.array([math.cos(t), math.sin(t)]))))
     else:
         rng = np.random.default_rng(seed)
         C = rng.standard_normal((SPHERE_SAMPLES_PER_DIM * k, k))
         C = np.vstack([C / np.linalg.norm(C, axis=1, keepdims=True), np.eye(k), -np.eye(k)])
-        lam = np.linalg.eigvalsh(np.einsum("sk,kab->sab", C, H))[:, -1]
+        lam = _objectives(H, C)
         for i in np.argsort(lam)[: 4 * limit]:
             best = minimize(
-                lambda c: _lambda_max(H, c), C[i], method="Nelder-Mead", options={"xatol": 1e-9}
+                lambda c: _objective(H, c), C[i], method="Nelder-Mead", options={"xatol": 1e-9}
             )
-            found.append(_direction(lost, H, np.asarray(best.x)))
-    return _distinct(found, limit)
+            found.append((best.fun, _direction(lost, H, np.asarray(best.x))))
+    return _distinct([d for _, d in sorted(found, key=lambda t: t[0])], limit)
