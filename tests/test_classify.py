@@ -10,6 +10,7 @@ import pinocchio as pin
 import pytest
 
 from conftest import (
+    PUMA_A2,
     PUMA_A3,
     PUMA_D3,
     PUMA_D4,
@@ -23,10 +24,12 @@ from conftest import (
     puma_rho,
     roots_on_grid,
     with_joint,
+    write_dh_spec,
 )
 from singscan import analyze
 from singscan.analysis import generic_rank
 from singscan.classify import classify
+from singscan.robot import load_robot
 
 THETA1 = [-2.5, -0.4, 0.0, 0.9, 2.2]
 
@@ -330,3 +333,354 @@ def test_puma_wrist_centre_never_inside_the_shoulder_cylinder(puma):
         )
         # ... and singscan's FK puts the tool origin there.
         np.testing.assert_allclose(puma.placement(q).translation, wc, atol=1e-12)
+
+
+# ---------------------------------------------------------------------------
+# Compound singularities: rank drops of two, the whole lost subspace
+# ---------------------------------------------------------------------------
+PUMA_R = math.hypot(PUMA_A2 + math.hypot(PUMA_A3, PUMA_D4), PUMA_D3)
+
+
+def _dh_pose(rows, q):
+    T = dh_fk(rows, q)[-1]
+    return T[:3, 3], T[:3, :3]
+
+
+def _dh_error(rows, q, p_t, R_t, L):
+    """Unit-free ``f(q) ⊖ target`` of a standard-DH chain (numpy FK + pinocchio log3)."""
+    p, R = _dh_pose(rows, q)
+    return np.concatenate([(p - p_t) / L, pin.log3(R @ R_t.T)])
+
+
+def _dh_jacobian(rows, q, L, h=1e-7):
+    p0, R0 = _dh_pose(rows, q)
+    cols = []
+    for j in range(len(q)):
+        e = np.zeros(len(q))
+        e[j] = h
+        cols.append(
+            (_dh_error(rows, q + e, p0, R0, L) - _dh_error(rows, q - e, p0, R0, L)) / (2 * h)
+        )
+    return np.array(cols).T
+
+
+def _dh_hessian(rows, q, u, N, L, h=1e-3):
+    """``Nᵀ ∇²(u · f) N`` by central differences on the numpy FK (f(q) = x*)."""
+    p0, R0 = _dh_pose(rows, q)
+
+    def g(x):
+        return float(u @ _dh_error(rows, x, p0, R0, L))
+
+    d = N.shape[1]
+    H = np.zeros((d, d))
+    for a in range(d):
+        for b in range(d):
+            va, vb = h * N[:, a], h * N[:, b]
+            H[a, b] = (g(q + va + vb) - g(q + va - vb) - g(q - va + vb) + g(q - va - vb)) / (
+                4 * h * h
+            )
+    return H
+
+
+def _with_lost_basis(U, rank, basis):
+    """The SVD factor ``U`` with its lost columns replaced by ``basis`` (rows)."""
+    U2 = U.copy()
+    U2[:, rank : rank + len(basis)] = np.asarray(basis).T
+    return U2
+
+
+@pytest.mark.parametrize("q4", [0.0, math.pi], ids=["q4=0", "q4=pi"])
+def test_puma_stretched_elbow_with_wrist_singular_is_boundary(puma, q4):
+    """PUMA 560, q5 = 0 and elbow stretched at once (rank 6 - 2 = 4).
+
+    The tool origin is the wrist centre c (d6 = 0), a function of q1..q3 only.  In
+    the arm plane c is at distance √(a2² + a3² + d4² + 2a2(a3 cos q3 - d4 sin q3))
+    ≤ a2 + √(a3² + d4²) from the shoulder, plus the offset d3 out of it, so
+    |c| ≤ R = √((a2 + √(a3² + d4²))² + d3²) for *every* configuration, with
+    equality exactly at the stretched elbow.  Every IK branch shares c, so x* is on
+    the workspace boundary and the translation x* + ε·ĉ (orientation kept) is
+    reached by none: the blocked direction is (ĉ, 0).  Each lost basis vector
+    rotated 45° from that normal has an indefinite H (both sides covered to
+    second order): the per-basis test would call the point interior."""
+    q = np.array([0.4, 0.8, ELBOW_T3, q4, 0.0, -0.3])
+    L = puma.length_scale
+    p, _ = _dh_pose(PUMA_DH, q)
+    assert np.linalg.norm(p) == pytest.approx(PUMA_R, abs=1e-12)
+    rng = np.random.default_rng(7)
+    assert all(
+        np.linalg.norm(_dh_pose(PUMA_DH, x)[0]) <= PUMA_R + 1e-12 for x in puma.sample(rng, 200)
+    )
+    J = _dh_jacobian(PUMA_DH, q, L)
+    Ui, s, Vti = np.linalg.svd(J)
+    assert int(np.sum(s > 1e-6 * s[0])) == 4
+    normal = np.concatenate([p / np.linalg.norm(p), np.zeros(3)])
+    lost = Ui[:, 4:].T
+    assert np.linalg.norm(lost @ normal) == pytest.approx(1.0, abs=1e-6)  # in the lost space
+    w = lost.T @ (lost @ np.array([0, 0, 0, 1.0, 0, 0]))
+    w = unit(w - (w @ normal) * normal)
+    b1, b2 = unit(normal + w), unit(normal - w)
+    for b in (b1, b2):
+        lam = np.linalg.eigvalsh(_dh_hessian(PUMA_DH, q, b, Vti[4:].T, L))
+        assert lam[0] < -1e-3 and lam[-1] > 1e-3  # indefinite: "two-sided" alone
+    U, _, Vt = np.linalg.svd(puma.jacobian(q))
+    for basis in (U[:, 4:].T, [b1, b2]):
+        c = classify(puma, q, _with_lost_basis(U, 4, basis), Vt, 4, 6)
+        assert c.kind == "boundary" and c.certain
+        np.testing.assert_allclose(c.blocked_direction, normal, atol=1e-4)
+    a = analyze(puma, q)
+    assert a.rank == 4 and a.classification.kind == "boundary"
+    assert "stretched" in a.classification.reason
+
+
+def test_puma_shoulder_with_wrist_singular_is_boundary(puma):
+    """PUMA 560 with the wrist centre on the cylinder |c_horizontal| = d3 about axis 1
+    (shoulder singular, ρ = 0) and q5 = 0, with q4 chosen where the rank drops to 4
+    (found by minimising σ5 of a finite-difference Jacobian of the numpy FK).  As in
+    the single shoulder case, |c_horizontal|² = ρ² + d3² ≥ d3² for every
+    configuration and all branches share c: boundary, the blocked direction moves c
+    towards axis 1, (-ĥ, 0)."""
+    from scipy.optimize import brentq, minimize_scalar
+
+    L = puma.length_scale
+    t2 = brentq(lambda t: puma_rho(t, -0.5), 0.5, 1.5, xtol=1e-15)
+
+    def sigma5(t4):
+        q = np.array([0.4, t2, -0.5, t4, 0.0, -0.3])
+        return np.linalg.svd(_dh_jacobian(PUMA_DH, q, L), compute_uv=False)[4]
+
+    t4 = minimize_scalar(sigma5, bounds=(1.0, 1.6), method="bounded", options={"xatol": 1e-12}).x
+    q = np.array([0.4, t2, -0.5, t4, 0.0, -0.3])
+    p, _ = _dh_pose(PUMA_DH, q)
+    assert math.hypot(p[0], p[1]) == pytest.approx(PUMA_D3, abs=1e-12)
+    a = analyze(puma, q)
+    assert a.rank == 4 and a.classification.kind == "boundary" and a.classification.certain
+    horizontal = np.array([p[0], p[1], 0.0])
+    expected = np.concatenate([-unit(horizontal), np.zeros(3)])
+    np.testing.assert_allclose(a.classification.blocked_direction, expected, atol=1e-4)
+    assert "towards the joint1 axis" in a.classification.reason
+
+
+def test_puma_wrist_singular_near_stretched_elbow_is_interior(puma):
+    """q = (0.1, 0.2, -1.4, 0.3, 0, 0.4): the elbow is 7° from straight, so the wrist
+    centre is about 1.7 mm inside the sphere |c| = R; q5 = 0 is the wrist
+    singularity, interior (the wrist flips q4 → q4 + π, q5 → -q5, q6 → q6 + π reach
+    both sides of its lost direction).  A fixed 2 mm probe would step past the
+    sphere and call it boundary; independent IK at 0.2 mm reaches both sides."""
+    q = np.array([0.1, 0.2, -1.4, 0.3, 0.0, 0.4])
+    assert math.degrees(abs(q[2] - ELBOW_T3)) == pytest.approx(7.1, abs=0.1)
+    p, _ = _dh_pose(PUMA_DH, q)
+    assert 1.5e-3 < PUMA_R - np.linalg.norm(p) < 2e-3
+    a = analyze(puma, q)
+    c = a.classification
+    assert a.rank == 5 and c.kind == "interior" and c.certain
+    assert "stretched" not in c.reason
+    u = single_lost_direction(a)
+    x = puma.placement(q)
+    for sign in (1, -1):
+        assert ik_reaches(puma, displaced_pose(puma, x, sign * u, 2e-4), seed=2)
+
+
+def test_puma_next_to_a_compound_set_is_uncertain(puma):
+    """3e-5 rad from the stretched elbow with q4 = q5 = 0 (σ5 ≈ 5e-6): the compound set
+    is ~σ5² ≈ 1e-11 away in task space, far below any displacement the probe can
+    resolve: the verdict must say that it is not certain."""
+    a = analyze(puma, [0.4, 0.8, ELBOW_T3 + 3e-5, 0.0, 0.0, -0.3])
+    assert a.rank == 5
+    assert not a.classification.certain
+    assert "very close" in a.classification.uncertainty
+    assert "UNCERTAIN" in a.classification.reason
+
+
+ANTHRO = [(0.0, math.pi / 2, 0.3, 0.0), (0.5, 0.0, 0.0, 0.0), (0.3, 0.0, 0.0, 0.0)]
+ANTHRO_EQUAL = [(0.0, math.pi / 2, 0.3, 0.0), (0.4, 0.0, 0.0, 0.0), (0.4, 0.0, 0.0, 0.0)]
+
+
+def _position_robot(spec_dir, rows, name):
+    path = write_dh_spec(spec_dir, rows, name=name)
+    path.write_text(path.read_text() + "task: position\n")
+    return load_robot(path)
+
+
+@pytest.mark.parametrize(
+    "rows,q3,kind,sign",
+    [
+        (ANTHRO, 0.0, "boundary", 1),
+        (ANTHRO, math.pi, "boundary", -1),
+        (ANTHRO_EQUAL, math.pi, "interior", 0),
+    ],
+    ids=["stretched-up", "folded-up", "equal-folded-at-shoulder"],
+)
+def test_anthropomorphic_arm_where_shoulder_and_elbow_singularities_meet(
+    spec_dir, rows, q3, kind, sign
+):
+    """Anthropomorphic 3R (axis 1 vertical through the shoulder o1 = (0, 0, d1), axes 2
+    and 3 horizontal, links a2, a3), position task.  p - o1 = (c1 ρ, s1 ρ, ζ) with
+    ρ = a2 c2 + a3 c23, ζ = a2 s2 + a3 s23, so |p - o1| = |a2 + a3 e^{i q3}| ∈
+    [|a2 - a3|, a2 + a3] and every point of that shell is reached (q1, q2 free).
+    At q2 = π/2 the tip is on axis 1 (shoulder singular) and q3 ∈ {0, π} is the
+    elbow singularity: J = [0, -(a2 + a3) e_r, -a3 e_r] at q3 = 0, rank 1 (drop 2).
+    Stretched (|p - o1| = a2 + a3): boundary, outward +z blocked.  Folded with
+    a2 > a3 (|p - o1| = a2 - a3, the inner sphere): boundary, -z (towards o1)
+    blocked.  Folded with a2 = a3: the tip is o1, the centre of the ball: interior."""
+    robot = _position_robot(spec_dir, rows, f"anthro_{rows[1][0]}_{q3:.0f}")
+    q = np.array([0.3, math.pi / 2, q3])
+    p = dh_fk(rows, q)[-1][:3, 3]
+    a2, a3 = rows[1][0], rows[2][0]
+    assert np.linalg.norm(p - [0, 0, 0.3]) == pytest.approx(abs(a2 + a3 * math.cos(q3)), abs=1e-12)
+    a = analyze(robot, q)
+    assert a.rank == 1 and a.generic_rank == 3
+    assert a.classification.kind == kind and a.classification.certain
+    if sign:
+        # λ_max(H_u) = 0 on the whole half-circle u_z·sign ≥ 0 here (joint 1 does not
+        # move the tip at all): the tie-break picks ±z to within FD noise.
+        np.testing.assert_allclose(a.classification.blocked_direction, [0, 0, sign], atol=1e-3)
+
+
+UR_DH = [  # UR5 standard DH (Universal Robots), metres
+    (0.0, math.pi / 2, 0.089159, 0.0),
+    (-0.425, 0.0, 0.0, 0.0),
+    (-0.39225, 0.0, 0.0, 0.0),
+    (0.0, math.pi / 2, 0.10915, 0.0),
+    (0.0, -math.pi / 2, 0.09465, 0.0),
+    (0.0, 0.0, 0.0823, 0.0),
+]
+
+
+@pytest.fixture(scope="module")
+def ur_dh(spec_dir):
+    return load_robot(write_dh_spec(spec_dir, UR_DH, name="ur5_dh"))
+
+
+@pytest.mark.parametrize("q4,kind", [(-math.pi / 2, "boundary"), (math.pi / 2, "interior")])
+def test_ur_type_arm_with_elbow_and_wrist_singular(ur_dh, q4, kind):
+    """UR-type arm (standard DH), elbow stretched (q3 = 0) and wrist singular (q5 = 0):
+    rank 6 - 2 = 4.  The point o5 = o6 - d6 z6 is fixed by the pose, and
+    o5 - o1 = (a2 x2 + a3 x3 + d5 z4) + d4 z1 with the bracket in the plane normal to
+    z1 (z4 ⊥ z3 ∥ z1), so |o5 - o1|² ≤ (|a2| + |a3| + d5)² + d4² for every
+    configuration.  q4 = -π/2 puts z4 = -x3: the planar chain a2, a3, d5 is fully
+    stretched, equality holds, boundary; the blocked direction increases |o5 - o1|:
+    n·δo5 = n·δp - d6 ω·(z6 × n), i.e. unit-free normal ∝ (L n, -d6 z6 × n).
+    q4 = +π/2 folds d5 back: o5 is 0.72 m from the axis-2 line while o4 may be up to
+    |a2| + |a3| = 0.817 m; near x* the wrist's axis z4 = ±(z1 × z6)/|·| takes any
+    in-plane direction and one of the two wrist branches always keeps
+    |o4 - o1| within reach: interior."""
+    q = np.array([0.3, -1.0, 0.0, q4, 0.0, 0.4])
+    F = dh_fk(UR_DH, q)
+    o1, o5, z6 = F[1][:3, 3], F[5][:3, 3], F[6][:3, 2]
+    np.testing.assert_allclose(o5, F[6][:3, 3] - 0.0823 * z6, atol=1e-12)
+    reach = 0.425 + 0.39225 + (0.09465 if kind == "boundary" else -0.09465)
+    assert np.linalg.norm(o5 - o1) ** 2 == pytest.approx(reach**2 + 0.10915**2, abs=1e-12)
+    L = ur_dh.length_scale
+    Ui, s, _ = np.linalg.svd(_dh_jacobian(UR_DH, q, L))
+    assert int(np.sum(s > 1e-6 * s[0])) == 4
+    a = analyze(ur_dh, q)
+    assert a.rank == 4 and a.classification.kind == kind and a.classification.certain
+    if kind == "boundary":
+        n = unit(o5 - o1)
+        normal = unit(np.concatenate([L * n, -0.0823 * np.cross(z6, n)]))
+        lost = Ui[:, 4:].T
+        assert np.linalg.norm(lost @ normal) == pytest.approx(1.0, abs=1e-6)
+        # The reported direction violates |o5 - o1| ≤ R to first order: truly blocked.
+        # (At this rank-2 corner other blocked directions exist besides the normal.)
+        u = a.classification.blocked_direction
+        assert np.linalg.norm(lost @ u) == pytest.approx(1.0, abs=1e-6)
+        assert u @ normal > 0.9
+
+
+# ---------------------------------------------------------------------------
+# Evidence: every witness re-checked with independent forward kinematics
+# ---------------------------------------------------------------------------
+def _check_witnesses(evidence, fk, x_p, x_R, L, limits, task_rows):
+    """Each reached attempt's witness lands on x* ⊕ (±ε u) within its residual (FK
+    from ``fk``, not singscan); a certain blocked side has no witness at all."""
+    checked = 0
+    for t in evidence:
+        u = np.asarray(t["u"])
+        for side in t["sides"]:
+            sign = 1 if side["sign"] == "+" else -1
+            for at in side["attempts"]:
+                w = at["witness"]
+                if not at["reached"]:
+                    assert w is None
+                    continue
+                w = np.asarray(w)
+                assert np.all(w >= limits[:, 0] - 1e-12) and np.all(w <= limits[:, 1] + 1e-12)
+                d6 = np.zeros(6)
+                d6[task_rows] = sign * at["epsilon"] * u
+                p_t, R_t = x_p + d6[:3] * L, pin.exp3(d6[3:]) @ x_R
+                p, R = fk(w)
+                e = np.concatenate([(p - p_t) / L, pin.log3(R @ R_t.T)])[task_rows]
+                assert np.linalg.norm(e) <= at["residual"] * (1 + 1e-6) + 1e-12
+                assert at["residual"] < 0.1 * at["epsilon"]
+                checked += 1
+            if side["certain"] and not side["reached"]:
+                assert all(at["witness"] is None for at in side["attempts"])
+    return checked
+
+
+@pytest.mark.parametrize(
+    "q",
+    [(0.4, 0.8, ELBOW_T3, 0.0, 0.0, -0.3), (0.1, 0.2, -1.4, 0.3, 0.0, 0.4)],
+    ids=["boundary", "interior"],
+)
+def test_puma_witnesses_land_on_their_targets(puma, q):
+    a = analyze(puma, q)
+    doc = a.to_json()
+    assert doc["certain"] is True and doc["uncertainty"] == ""
+    p, R = _dh_pose(PUMA_DH, np.array(q))
+    n = _check_witnesses(
+        doc["evidence"],
+        lambda w: _dh_pose(PUMA_DH, w),
+        p,
+        R,
+        puma.length_scale,
+        puma.limits,
+        list(range(6)),
+    )
+    assert n >= 3  # the reached sides, at every ε of the ladder
+    if doc["classification"] == "boundary":
+        sides = [s for t in doc["evidence"] for s in t["sides"] if not s["reached"]]
+        assert sides and all(s["certain"] for s in sides[:1])
+
+
+def test_2r_check_json_and_explain_from_the_cli(cli, robots_dir):
+    """planar 2R (links 1, 1) stretched at θ1 = 0.3: the outward side (x* + ε p̂) is
+    beyond the reach l1 + l2 = 2 for every configuration; the inward side is reached
+    by θ2 ≠ 0.  The JSON evidence and the --explain lines say so."""
+    import json
+
+    proc = cli("check", robots_dir / "planar_2r.yaml", "--q", "0.3", "0", "--json")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads(proc.stdout)
+    assert doc["classification"] == "boundary" and doc["certain"] is True
+    tip = planar_2r_fk([0.3, 0.0], 1.0, 1.0)
+    np.testing.assert_allclose(doc["blocked_direction"], unit(tip), atol=1e-9)
+
+    def fk(w):
+        xy = planar_2r_fk(w, 1.0, 1.0)
+        c, s = math.cos(w[0] + w[1]), math.sin(w[0] + w[1])
+        return np.array([xy[0], xy[1], 0.0]), np.array([[c, -s, 0], [s, c, 0], [0, 0, 1.0]])
+
+    L = doc["robot"]["length_scale"]
+    limits = np.array([[-math.pi, math.pi]] * 2)
+    p, R = fk([0.3, 0.0])
+    assert _check_witnesses(doc["evidence"], fk, p, R, L, limits, [0, 1]) >= 3
+    words = doc["evidence"][0]["words"]
+    assert words.startswith("outward radial")
+    proc = cli("check", robots_dir / "planar_2r.yaml", "--q", "0.3", "0", "--explain")
+    assert proc.returncode == 0, proc.stderr
+    assert "NOT reached" in proc.stdout and "reached; at ε" in proc.stdout
+    assert "certain: the verdict holds" in proc.stdout
+
+
+def test_a_search_that_did_not_converge_is_never_a_certain_boundary(robot_2r):
+    """With no iteration at all the probe reaches nothing: the equal-link 2R folded
+    onto its base (interior, the centre of the disc) and stretched (boundary) must
+    not be reported as certain boundaries."""
+    from singscan.reach import ProbeSettings
+
+    for q in (np.array([0.4, math.pi]), np.array([0.4, 0.0])):
+        U, _, Vt = np.linalg.svd(robot_2r.jacobian(q))
+        c = classify(robot_2r, q, U, Vt, 1, 2, ProbeSettings(iterations=0, random_starts=4))
+        assert not c.certain and c.uncertainty
+        assert "UNCERTAIN" in c.reason

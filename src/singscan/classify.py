@@ -71,13 +71,27 @@ class Side:
         return self.attempts[-1].reached
 
     @property
+    def failed(self) -> bool:
+        """Covered by the self-motions to second order, yet not reached: the search failed."""
+        return self.local == "covered" and not any(a.reached for a in self.attempts)
+
+    @property
     def certain(self) -> bool:
-        """Same verdict at every ε, each attempt clear."""
-        return len({a.reached for a in self.attempts}) == 1 and all(a.clear for a in self.attempts)
+        """Same verdict at every ε, each attempt clear, no failed search."""
+        return (
+            len({a.reached for a in self.attempts}) == 1
+            and all(a.clear for a in self.attempts)
+            and not self.failed
+        )
 
     def doubt(self) -> str:
         """Why this side is not certain, in words ('' when it is)."""
         word = "+" if self.sign > 0 else "-"
+        if self.failed:
+            return (
+                f"side {word}: covered to second order (λ_max(H_u) > 0) yet not reached "
+                "at any ε: the search failed, so its failures elsewhere prove nothing"
+            )
         if len({a.reached for a in self.attempts}) > 1:
             yes = ", ".join(f"{a.epsilon:.2g}" for a in self.attempts if a.reached)
             no = ", ".join(f"{a.epsilon:.2g}" for a in self.attempts if not a.reached)
@@ -86,7 +100,7 @@ class Side:
             if not a.clear:
                 return (
                     f"side {word}: best residual {a.residual:.2g} at ε = {a.epsilon:.2g} is "
-                    "between reached and clearly not reached"
+                    "between reached and clearly not reached, or the search had not converged"
                 )
         return ""
 
@@ -291,6 +305,7 @@ def classify(
         # One certain blocked side settles it; else the first blocked side's doubt.
         sure = [t for t in blocked for sd in t.sides if sd.sign == t.blocked_sign and sd.certain]
         doubts = [] if sure else [sd.doubt() for t in blocked for sd in t.sides if not sd.reached]
+        doubts += [sd.doubt() for t in tested for sd in t.sides if sd.failed]
     else:
         doubts = [sd.doubt() for t in tested for sd in t.sides if not sd.certain]
         if method == "second-order":

@@ -43,6 +43,7 @@ class ProbeSettings:
     ladder: tuple[float, ...] = (1.0, 1 / 3, 0.1)  # ε multipliers, each side tried at all
     sigma_margin: float = 0.1  # ε ≤ sigma_margin · σ_r² (σ_r: smallest non-zero σ)
     min_epsilon: float = 1e-5  # below this the probe is too close to its tolerance
+    stationary: float = 0.05  # a best start not reached must be this close to stationary
     random_starts: int = 300
     iterations: int = 100
     damping: float = 1e-3
@@ -100,13 +101,26 @@ def task_errors(robot: Robot, Q: np.ndarray, target: pin.SE3) -> tuple[np.ndarra
     return e6[:, robot.rows] * robot.row_scale, J
 
 
+def stationarity(J: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """``‖Jᵀe‖ / (‖J‖_F ‖e‖)`` per row: 0 at a stationary point of ``½‖e‖²``.
+
+    A search that stops far from its target at a small value has converged to the
+    nearest pose it can reach (a boundary keeps the target there); a large value
+    means it merely ran out of iterations.
+    """
+    g = np.linalg.norm(np.einsum("smn,sm->sn", J, e), axis=1)
+    scale = np.linalg.norm(J, axis=(1, 2)) * np.linalg.norm(e, axis=1)
+    return g / np.maximum(scale, 1e-300)
+
+
 def solve_batch(
     robot: Robot, target: pin.SE3, Q0: np.ndarray, settings: ProbeSettings, goal: float
 ) -> tuple[np.ndarray, np.ndarray]:
     """Damped least squares from every row of ``Q0`` at once; (final q, residuals).
 
     A start stops when it reaches ``goal`` or stagnates (less than 1 % progress in
-    an iteration while still far from the goal: a local minimum).
+    an iteration while still far from the goal: a local minimum).  The residuals
+    are those of the returned configurations.
     """
     Q = robot.clip(np.array(Q0, dtype=float))
     res = np.full(len(Q), np.inf)
@@ -133,7 +147,8 @@ def solve_batch(
         step = np.linalg.norm(dq, axis=1, keepdims=True)
         dq *= np.minimum(1.0, settings.max_step / np.maximum(step, 1e-300))
         Q[idx[go]] = robot.clip(Q[idx[go]] + dq * robot.joint_scale)  # q̃ step → q
-    return Q, res
+    e, _ = task_errors(robot, Q, target)
+    return Q, np.linalg.norm(e, axis=1)
 
 
 def starts(
@@ -160,7 +175,8 @@ class Attempt:
         witness: for a reached target, the configuration (within the joint
             limits, rad / m) whose forward kinematics lands there; else None.
         starts: number of starts tried.
-        clear: not reached with ``residual ≥ clear · ε``, or reached.
+        clear: reached, or not reached with ``residual ≥ clear · ε`` by a best start
+            that has converged (stationary residual, see :func:`stationarity`).
     """
 
     epsilon: float
@@ -193,16 +209,19 @@ def search(
     """
     eps = settings.epsilon if epsilon is None else epsilon
     goal = settings.accept * eps
-    best, tried = math.inf, 0
+    best, best_q, tried = math.inf, start_list[0], 0
     for lo in range(0, len(start_list), settings.wave):
         wave = start_list[lo : lo + settings.wave]
         Q, res = solve_batch(robot, target, wave, settings, goal)
         tried += len(wave)
         i = int(np.argmin(res))
-        best = min(best, float(res[i]))
         if res[i] < goal:
             return Attempt(eps, True, float(res[i]), Q[i].copy(), tried, True)
-    return Attempt(eps, False, best, None, tried, best >= settings.clear * eps)
+        if res[i] < best:
+            best, best_q = float(res[i]), Q[i].copy()
+    e, J = task_errors(robot, best_q[None, :], target)
+    converged = bool(stationarity(J, e)[0] <= settings.stationary)
+    return Attempt(eps, False, best, None, tried, best >= settings.clear * eps and converged)
 
 
 def reachable(
