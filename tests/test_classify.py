@@ -667,10 +667,20 @@ def test_2r_check_json_and_explain_from_the_cli(cli, robots_dir):
     assert _check_witnesses(doc["evidence"], fk, p, R, L, limits, [0, 1]) >= 3
     words = doc["evidence"][0]["words"]
     assert words.startswith("outward radial")
-    proc = cli("check", robots_dir / "planar_2r.yaml", "--q", "0.3", "0", "--explain")
-    assert proc.returncode == 0, proc.stderr
-    assert "NOT reached" in proc.stdout and "reached; at ε" in proc.stdout
-    assert "certain: the verdict holds" in proc.stdout
+
+
+def test_explain_lines_say_what_was_reached(robot_2r):
+    from io import StringIO
+
+    from rich.console import Console
+
+    from singscan.report import render_check
+
+    buf = StringIO()
+    render_check(analyze(robot_2r, [0.3, 0.0]), Console(file=buf, width=200), explain=True)
+    text = buf.getvalue()
+    assert "NOT reached from" in text and "reached; at ε" in text
+    assert "certain: the verdict holds" in text
 
 
 def test_a_search_that_did_not_converge_is_never_a_certain_boundary(robot_2r):
