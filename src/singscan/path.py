@@ -166,6 +166,7 @@ class PathPoint:
             "det_T": a.euler.det_T,
             "flags": a.flags,
             "reason": a.classification.reason,
+            "certain": a.classification.certain,
         }
 
     def location_json(self) -> dict[str, Any]:
