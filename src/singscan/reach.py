@@ -91,6 +91,8 @@ def log3_batch(R: np.ndarray) -> np.ndarray:
 def task_errors(robot: Robot, Q: np.ndarray, target: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
     """Unit-free errors ``target ⊖ f(q)`` ``(S, m)`` and Jacobians ``(S, m, n)`` of many q."""
     J, R, p = jacobians(robot, Q)
+    if robot.rows.max() < 3:  # position rows only: no rotation error to compute
+        return (target.translation[None, :] - p)[:, robot.rows] * robot.row_scale, J
     e6 = np.concatenate(
         [
             target.translation[None, :] - p,
