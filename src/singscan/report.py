@@ -96,9 +96,10 @@ def explain_lines(a: Analysis, deg: bool = False) -> list[str]:
             sign = "+" if sd.sign > 0 else "−"
             size = ", ".join(f"{x.epsilon:.2g}" for x in sd.attempts)
             size += f" (largest ×L = {a0.epsilon * L:.2g} length units)" if lin else ""
-            reached = [x for x in sd.attempts if x.reached]
+            reached = [x for x in sd.attempts if x.witness is not None]
             if reached:
                 w = reached[-1]
+                assert w.witness is not None
                 text = (
                     f"  {sign}ε·u{k + 1} for ε = {size}: reached"
                     + ("" if len(reached) == len(sd.attempts) else " only at some ε")
