@@ -46,11 +46,10 @@ def direction_words(robot: Robot, q: np.ndarray, x_star: pin.SE3, u: np.ndarray)
     if nl < 0.3:
         return f"rotation about {_vec(ang / na)}" if na > 0 else ""
     first = robot.joints[0]
-    pin.forwardKinematics(robot.model, robot.data, robot.to_pinocchio(q))
-    o1 = robot.data.oMi[robot.joint_ids[0]].translation
-    J6 = pin.computeFrameJacobian(
-        robot.model, robot.data, robot.to_pinocchio(q), robot.frame_id, pin.LOCAL_WORLD_ALIGNED
-    )
+    data = robot.model.createData()  # own workspace: the robot's is not ours to write
+    fq = robot.to_pinocchio(q)
+    J6 = pin.computeFrameJacobian(robot.model, data, fq, robot.frame_id, pin.LOCAL_WORLD_ALIGNED)
+    o1 = data.oMi[robot.joint_ids[0]].translation
     axis = J6[3:, robot.idx_v[0]]
     r = x_star.translation - o1
     names: list[tuple[float, str, str]] = []
