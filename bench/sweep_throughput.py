@@ -41,7 +41,7 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
 from singscan import jacobian as jac  # noqa: E402
-from singscan.robot import load_robot  # noqa: E402
+from singscan.loading import load_robot  # noqa: E402
 
 ROBOTS = {"ur5": REPO / "robots" / "ur5.yaml", "panda": REPO / "robots" / "panda.yaml"}
 TOL = 1e-6

@@ -17,7 +17,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from singscan.robot import load_robot
+from singscan.loading import load_robot
 
 REPO = Path(__file__).resolve().parents[1]
 ROBOTS = REPO / "robots"

@@ -24,8 +24,9 @@ import pytest
 
 from conftest import ROBOTS
 from singscan import jacobian as jac
+from singscan.builders import build_robot
 from singscan.exceptions import MissingExtraError, OptionError
-from singscan.robot import build_robot, load_robot
+from singscan.loading import load_robot
 
 SHIPPED = ["planar_2r", "planar_2r_unequal", "planar_3r", "puma560_dh", "ur5", "panda"]
 HAVE_NUMBA = jac.numba_kernels() is not None
@@ -120,7 +121,7 @@ def generic_rank(robot, J):
 
 def kernel_jacobians(robot, Q, backend):
     kernel = jac.chain_kernel(robot)
-    assert kernel is not None, robot.cache.get("jacobian.unsupported")
+    assert kernel is not None, jac._UNSUPPORTED.get(robot)
     return kernel.jacobians_numpy(Q) if backend == "numpy" else kernel.jacobians(Q)
 
 
@@ -206,7 +207,7 @@ def test_unsupported_joint_falls_back_to_pinocchio(backend):
     )
     robot = build_robot(model, name="helical", frame="ee", task="position")
     assert jac.chain_kernel(robot) is None
-    assert "JointModelHZ" in robot.cache["jacobian.unsupported"]
+    assert "JointModelHZ" in jac._UNSUPPORTED[robot]
     Q = robot.sample(np.random.default_rng(0), 200)
     b = jac.evaluate(robot, Q, 3, TOL)
     ref = jac.evaluate_reference(robot, Q, 3, TOL)
@@ -449,7 +450,7 @@ def test_module_imports_without_numba(tmp_path):
         "import sys; sys.modules['numba'] = None\n"
         "import numpy as np\n"
         "from singscan import jacobian as jac\n"
-        "from singscan.robot import load_robot\n"
+        "from singscan.loading import load_robot\n"
         f"r = load_robot({str(ROBOTS / 'ur5.yaml')!r})\n"
         "Q = r.sample(np.random.default_rng(0), 300)\n"
         "b = jac.evaluate(r, Q, 6, 1e-6)\n"
@@ -486,8 +487,7 @@ def test_kernel_is_rebuilt_when_the_robot_changes(tmp_path):
     robot = load_robot(path, frame="tool", joints=["j1", "j2", "j4", "j5"])
     Q = robot.sample(np.random.default_rng(0), 200)
     first = jac.chain_kernel(robot)
-    robot.q_ref = robot.q_ref.copy()
-    robot.q_ref[robot.model.joints[robot.model.getJointId("j3")].idx_q] = 0.15  # the held prismatic
+    robot = robot.holding({"j3": 0.15})  # the held prismatic
     assert jac.chain_kernel(robot) is not first
     b = jac.evaluate(robot, Q, 4, TOL)
     J0, _, p0 = jac.jacobians_pinocchio(robot, Q)

@@ -131,7 +131,7 @@ def test_generic_rank_of_known_robots(robot_2r, robot_3r, puma, ur5, panda):
 
 def test_generic_rank_below_task_dimension(tmp_path):
     from conftest import write_planar_spec
-    from singscan.robot import load_robot
+    from singscan.loading import load_robot
 
     path = write_planar_spec(tmp_path, [1.0, 0.5], name="p2full", task="full")
     robot = load_robot(path)

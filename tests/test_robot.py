@@ -23,7 +23,7 @@ from conftest import (
     write_planar_spec,
 )
 from singscan.exceptions import ConfigurationError, RobotSpecError, SingscanError
-from singscan.robot import load_robot
+from singscan.loading import load_robot
 
 LINKS_2R = [(1.0, 1.0), (1.0, 0.5), (0.3, 2.0), (0.7, 0.7)]
 

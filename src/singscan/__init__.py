@@ -7,8 +7,10 @@
 """
 
 from .analysis import Analysis, Settings, analyze, generic_rank
+from .builders import build_robot
 from .exceptions import SingscanError
-from .robot import Robot, load_robot
+from .loading import available_robots, load_robot
+from .robot import Robot
 
 __version__ = "0.1.0"
 __all__ = [
@@ -17,6 +19,8 @@ __all__ = [
     "Settings",
     "SingscanError",
     "analyze",
+    "available_robots",
+    "build_robot",
     "generic_rank",
     "load_robot",
     "__version__",

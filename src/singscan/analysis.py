@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import math
+import weakref
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -37,19 +39,38 @@ class Settings:
         for name in ("tol", "kappa", "gimbal_tol", "dls_epsilon", "dls_lambda_max"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise OptionError(
-                    f"--{name.replace('_', '-')} must be a positive number, got {value!r}"
-                )
+                raise OptionError(f"{name} must be a positive number, got {value!r}")
         if self.tol >= 1:
-            raise OptionError(f"--tol must be below 1 (it is relative to σ_max), got {self.tol}")
+            raise OptionError(f"tol must be below 1 (it is relative to σ_max), got {self.tol}")
         check_convention(self.euler)
 
 
+# Robots are immutable and hash by identity: a rank estimated once holds for
+# the robot's lifetime, and the entry goes when the robot does.
+_GENERIC_RANKS: weakref.WeakKeyDictionary[Robot, dict[tuple[tuple[int, ...], float], int]] = (
+    weakref.WeakKeyDictionary()
+)
+
+
 def generic_rank(robot: Robot, tol: float = metrics.DEFAULT_TOL) -> int:
-    """The robot's generic rank for its task, estimated once and cached on the robot."""
-    # The held joints (q_ref) can change the rank the moving ones reach.
-    key = ("generic_rank", tuple(robot.rows), tol, robot.q_ref.tobytes())
-    if key not in robot.cache:
+    """The robot's generic rank for its task (estimated once per robot and ``tol``).
+
+    The largest rank of the unit-free task Jacobian over random configurations
+    within the limits (the held joints at ``q_ref``).
+
+    Args:
+        robot: the robot.
+        tol: relative rank tolerance (σ_i > tol·σ_1 counts), in (0, 1).
+
+    Returns:
+        The generic rank, 1 ≤ rank ≤ min(m, n).
+
+    Raises:
+        RobotSpecError: the rank is 0 (the joints never move the task rows).
+    """
+    cache = _GENERIC_RANKS.setdefault(robot, {})
+    key = (tuple(int(r) for r in robot.rows), float(tol))
+    if key not in cache:
         rng = np.random.default_rng(12345)
         rank = metrics.generic_rank(robot.jacobian, lambda k: robot.sample(rng, k), tol)
         if rank == 0:
@@ -58,8 +79,8 @@ def generic_rank(robot: Robot, tol: float = metrics.DEFAULT_TOL) -> int:
                 f"the task rows {' '.join(robot.task)} of frame {robot.frame} "
                 "(generic rank 0): choose another task, frame or joints"
             )
-        robot.cache[key] = rank
-    return robot.cache[key]
+        cache[key] = rank
+    return cache[key]
 
 
 def finite(x: float) -> float | None:
@@ -149,14 +170,33 @@ class Analysis:
         }
 
 
-def analyze(robot: Robot, q, settings: Settings | None = None) -> Analysis:
-    """Analyse configuration ``q`` (one value per moving joint, rad / m)."""
+def analyze(
+    robot: Robot, q: Sequence[float] | np.ndarray, settings: Settings | None = None
+) -> Analysis:
+    """Analyse one configuration: rank, singular values, classification, IK and Euler checks.
+
+    With the unit-free task Jacobian ``J(q) = U Σ Vᵀ`` (see :mod:`singscan.robot`),
+    ``q`` is singular when its numerical rank (σ_i > tol·σ_1) is below the
+    robot's generic rank r_g; ``sigma_min`` is σ_{r_g} and ``kappa`` σ_1/σ_{r_g}.
+
+    Args:
+        robot: the robot.
+        q: one value per moving joint (rad for revolute, m for prismatic joints).
+        settings: thresholds; default :class:`Settings`.
+
+    Returns:
+        The :class:`Analysis` of ``q``.
+
+    Raises:
+        ConfigurationError: ``q`` has the wrong length or non-finite values.
+        RobotSpecError: the robot's generic rank is 0.
+    """
     settings = settings or Settings()
     q = robot.check_q(q)
     J = robot.jacobian(q)
     U, s, Vt = np.linalg.svd(J)
     rg = generic_rank(robot, settings.tol)
-    rank = metrics.numerical_rank(s, settings.tol)
+    rank = int(metrics.numerical_rank(s, settings.tol))
     cls = classify(robot, q, U, Vt, rank, rg, settings.probe)
     smin = metrics.sigma_min(s, rg)
     kappa = metrics.condition_number(s, rg, settings.tol)

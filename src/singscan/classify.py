@@ -143,8 +143,7 @@ def _describe(
     detail = "end effector on the workspace boundary"
     lin = [i for i, r in enumerate(robot.task) if not r.startswith("w")]
     if lin:
-        pin.forwardKinematics(robot.model, robot.data, robot.to_pinocchio(q))
-        base = robot.data.oMi[robot.model.parents[robot.joint_ids[0]]].translation
+        base = robot.base_placement(q).translation
         radial6 = np.zeros(6)
         radial6[:3] = x_star.translation - base
         radial = radial6[robot.rows][lin]
@@ -179,7 +178,7 @@ def classify(
     lost = lost_directions(robot, q, U, rank, generic_rank, probe.seed)
     null_space = Vt[rank:].T
     x_star = robot.placement(q)
-    start_list: list[np.ndarray] | None = None
+    start_list: np.ndarray | None = None
     eigs: list[list[float]] = []
     blocked: list[str] = []
     method = "second-order"

@@ -9,6 +9,7 @@ import math
 import re
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import typer
@@ -22,7 +23,8 @@ from rich.console import Console
 from . import __version__
 from .analysis import Settings, analyze, generic_rank
 from .exceptions import OptionError, SingscanError
-from .robot import Robot, builtin_specs, load_robot
+from .loading import available_robots, load_robot
+from .robot import Robot
 from .sweep import SweepSettings
 
 app = typer.Typer(
@@ -199,7 +201,19 @@ DegOpt = typer.Option(False, "--deg", help="Joint values in degrees (revolute jo
 
 
 def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Settings:
-    return Settings(tol=tol, kappa=kappa, euler=euler, gimbal_tol=gimbal_tol)
+    return _settings(tol=tol, kappa=kappa, euler=euler, gimbal_tol=gimbal_tol)
+
+
+def _settings(**options: Any) -> Settings:
+    """Settings whose errors name the flags (the library names its parameters)."""
+    try:
+        return Settings(**options)
+    except OptionError as exc:
+        raise OptionError(
+            re.sub(r"^(\w+)", lambda m: "--" + m[1].replace("_", "-"), str(exc))
+            if str(exc).split(" ", 1)[0] in options
+            else str(exc)
+        ) from None
 
 
 @app.command()
@@ -309,7 +323,7 @@ def sweep(
     r = robot_from_options(robot, frame, task, joints, length_scale)
     if q is not None:
         held = robot_from_options(robot, frame, task, None, length_scale)
-        r.q_ref = held.to_pinocchio(parse_q(q, held, deg))
+        r = r.holding(dict(zip(held.joints, parse_q(q, held, deg))))
     plan = make_plan(r.limits, method, n_samples, counts, seed)
     sweep_settings = SweepSettings(
         band=band, keep_samples=out_file is not None or plot_file is not None
@@ -499,7 +513,7 @@ def info(
     """Joints, limits, frames, task, generic rank and length scale of a robot."""
     from .report import dumps, info_json, render_info
 
-    Settings(tol=tol)
+    _settings(tol=tol)
     r = robot_from_options(robot, frame, task, joints, length_scale)
     rg = generic_rank(r, tol)
     if json:
@@ -512,13 +526,8 @@ def info(
 def robots(json: bool = JsonOpt) -> None:
     """The built-in robot specs and the example-robot-data names."""
     from .report import dumps, render_robots
-    from .robot import _example_robot_data_names
 
-    builtin = {}
-    for name, path in builtin_specs().items():
-        first = path.read_text().splitlines()[0].lstrip("# ").strip()
-        builtin[name] = first
-    erd = _example_robot_data_names()
+    builtin, erd = available_robots()
     if json:
         print(dumps({"schema": "singscan.robots/1", "builtin": builtin, "example_robot_data": erd}))
     else:

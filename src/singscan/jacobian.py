@@ -52,6 +52,7 @@ variable ``SINGSCAN_BACKEND`` or :func:`set_backend` choose another.
 from __future__ import annotations
 
 import os
+import weakref
 from dataclasses import dataclass
 from typing import Any
 
@@ -183,7 +184,7 @@ def jacobians_pinocchio(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.nda
     """
     Q = np.asarray(Q, dtype=float)
     N = Q.shape[0]
-    model, data, fid = robot.model, robot.data, robot.frame_id
+    model, data, fid = robot.model, robot.model.createData(), robot.frame_id
     J6 = np.empty((N, 6, model.nv))
     R = np.empty((N, 3, 3))
     p = np.empty((N, 3))
@@ -360,7 +361,7 @@ class UnsupportedChain(Exception):
 class ChainKernel:
     """Vectorised forward kinematics and task Jacobian of one robot.
 
-    Built once per robot (:func:`chain_kernel` caches it in ``robot.cache``).
+    Built once per robot (:func:`chain_kernel` caches it).
     The chain from the world to the end-effector frame is
     ``C_1 Z_1(q_{c_1}) C_2 Z_2(q_{c_2}) ⋯ C_s Z_s(q_{c_s}) C_tip`` (see the
     module docstring); ``steps`` are the moving joints that support the frame,
@@ -615,27 +616,20 @@ class ChainKernel:
 
 
 def chain_kernel(robot: Robot) -> ChainKernel | None:
-    """The robot's :class:`ChainKernel` (built once, kept in ``robot.cache``), or
+    """The robot's :class:`ChainKernel` (built once per robot), or
     ``None`` when its chain is not supported (Pinocchio is used then)."""
-    # Robot attributes are mutable: rebuild if any the kernel depends on changed.
-    stamp = (
-        robot.q_ref.tobytes(),
-        tuple(robot.joint_ids),
-        robot.frame_id,
-        tuple(robot.rows),
-        robot.length_scale,
-        id(robot.model),
-    )
-    cached = robot.cache.get("jacobian.chain_kernel")
-    if cached is None or cached[0] != stamp:
+    # Robots are immutable and hash by identity: one kernel per robot object.
+    if robot not in _KERNELS:
         try:
-            kernel: ChainKernel | None = ChainKernel(robot)
-            robot.cache.pop("jacobian.unsupported", None)
+            _KERNELS[robot] = ChainKernel(robot)
         except UnsupportedChain as exc:
-            kernel = None
-            robot.cache["jacobian.unsupported"] = str(exc)
-        cached = robot.cache["jacobian.chain_kernel"] = (stamp, kernel)
-    return cached[1]
+            _KERNELS[robot] = None
+            _UNSUPPORTED[robot] = str(exc)
+    return _KERNELS[robot]
+
+
+_KERNELS: weakref.WeakKeyDictionary[Robot, ChainKernel | None] = weakref.WeakKeyDictionary()
+_UNSUPPORTED: weakref.WeakKeyDictionary[Robot, str] = weakref.WeakKeyDictionary()
 
 
 # ---------------------------------------------------------------------------

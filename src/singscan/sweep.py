@@ -46,7 +46,7 @@ from .families import (
 )
 from .jacobian import evaluate, prepare
 from .metrics import numerical_rank
-from .robot import Robot, load_robot
+from .robot import Robot
 from .sampling import Plan, chunk
 
 #: σ_min/σ_max below this marks a sample for refinement onto the singular set.
@@ -194,8 +194,7 @@ _WORKER: dict[str, Any] = {}
 
 
 def _worker_init(
-    load_args: dict | None,
-    q_ref: np.ndarray | None,
+    robot: Robot | None,
     settings: Settings,
     sweep: SweepSettings,
     plan: Plan,
@@ -203,12 +202,9 @@ def _worker_init(
 ) -> None:
     # Ctrl-C is the parent's to handle: it stops the pool and reports what was covered.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if load_args is None:
+    if robot is None:
         return  # forked: the parent's robot and kernel are already in _WORKER
-    # Spawned: rebuild the robot (Pinocchio models are cheap to load).
-    robot = load_robot(**load_args)
-    robot.q_ref = q_ref
-    robot.cache[("generic_rank", tuple(robot.rows), settings.tol, robot.q_ref.tobytes())] = rg
+    # Spawned: the robot arrived pickled, rebuilt from its recipe (model and choices).
     _WORKER.update(robot=robot, settings=settings, sweep=sweep, plan=plan, rg=rg)
 
 
@@ -477,9 +473,9 @@ def run_sweep(
             ctx = mp.get_context("fork" if fork else "spawn")
             if fork:
                 _WORKER.update(robot=robot, settings=settings, sweep=sweep, plan=plan, rg=rg)
-                initargs = (None, None, settings, sweep, plan, rg)
+                initargs: tuple[Any, ...] = (None, settings, sweep, plan, rg)
             else:
-                initargs = (robot.cache["load_args"], robot.q_ref, settings, sweep, plan, rg)
+                initargs = (robot, settings, sweep, plan, rg)
             pool = ctx.Pool(workers, initializer=_worker_init, initargs=initargs)
             # Ordered results keep the merge, and so the output, independent of workers.
             iterator = pool.imap(_worker_run, range(plan.chunks))

@@ -1,0 +1,310 @@
+"""Loading robots: spec files (planar, DH, URDF, MJCF, example-robot-data),
+URDF/MJCF files, the built-in specs and example-robot-data names, all through
+:func:`load_robot`; :func:`available_robots` lists what can be loaded by name.
+
+A spec is a YAML mapping::
+
+    name: my_arm            # display name (default: the file name)
+    type: planar | dh | urdf | mjcf | example-robot-data
+    links: [1.0, 0.5]       # planar: link lengths
+    dh: [{a, alpha, d, theta, joint, name}, ...]   # dh: rows, base to tip
+    path: arm.urdf          # urdf/mjcf: relative to the spec
+    robot: ur5              # example-robot-data name
+    frame, task, joints, limits, length_scale      # see build_robot
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import xml.etree.ElementTree as ET
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any, NamedTuple
+
+import numpy as np
+import pinocchio as pin
+import yaml
+
+from .builders import (
+    build_robot,
+    check_limits,
+    dh_model,
+    finite_number,
+    planar_model,
+    select_joints,
+)
+from .exceptions import RobotSpecError
+from .robot import Robot
+
+SPEC_TYPES = ("planar", "dh", "urdf", "mjcf", "example-robot-data")
+SPEC_KEYS = {
+    "name",
+    "type",
+    "links",
+    "dh",
+    "path",
+    "robot",
+    "frame",
+    "task",
+    "joints",
+    "limits",
+    "length_scale",
+}
+BUILTIN_DIR = Path(__file__).parent / "robots"
+DEFAULT_ROBOT = "planar_2r"
+
+
+class AvailableRobots(NamedTuple):
+    """What :func:`load_robot` accepts by name."""
+
+    #: built-in spec name → its description (the spec's first comment line)
+    builtin: dict[str, str]
+    #: example-robot-data robot names
+    example_robot_data: list[str]
+
+
+def _example_robot_data_names() -> list[str]:
+    from example_robot_data.robots_loader import ROBOTS
+
+    return sorted(ROBOTS)
+
+
+def builtin_specs() -> dict[str, Path]:
+    """Robot specs shipped with singscan, by name.
+
+    Returns:
+        Spec name → path of its YAML file, sorted by name.
+    """
+    return {p.stem: p for p in sorted(BUILTIN_DIR.glob("*.yaml"))}
+
+
+def available_robots() -> AvailableRobots:
+    """The robots :func:`load_robot` knows by name.
+
+    Returns:
+        The built-in specs with their descriptions (each spec's first line,
+        a comment) and the example-robot-data names.
+    """
+    builtin = {
+        name: path.read_text().splitlines()[0].lstrip("# ").strip()
+        for name, path in builtin_specs().items()
+    }
+    return AvailableRobots(builtin, _example_robot_data_names())
+
+
+def _load_example_robot_data(name: str) -> pin.Model:
+    names = _example_robot_data_names()
+    if name not in names:
+        raise RobotSpecError(f"unknown example-robot-data robot {name!r} (see `singscan robots`)")
+    import example_robot_data
+
+    try:
+        return example_robot_data.load(name).model
+    except Exception as exc:  # the loaders raise assorted types
+        raise RobotSpecError(f"example-robot-data could not load {name!r}: {exc}") from None
+
+
+def _check_xml(path: Path) -> None:
+    try:
+        ET.parse(path)
+    except ET.ParseError as exc:
+        raise RobotSpecError(f"{path}: not valid XML ({exc})") from None
+
+
+def _load_file_model(path: Path, kind: str) -> pin.Model:
+    if path.is_dir():
+        raise RobotSpecError(f"robot file {path} is a directory, not a file")
+    if not path.is_file():
+        raise RobotSpecError(f"robot file not found: {path}")
+    _check_xml(path)
+    try:
+        if kind == "urdf":
+            return pin.buildModelFromUrdf(str(path))
+        return pin.buildModelFromMJCF(str(path))
+    except Exception as exc:
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise RobotSpecError(f"{path}: Pinocchio could not build a model ({first})") from None
+
+
+def _read_spec(path: Path) -> dict[str, Any]:
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise RobotSpecError(f"cannot read {path}: {exc.strerror}") from None
+    try:
+        spec = yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        where = getattr(exc, "problem_mark", None)
+        at = f" at line {where.line + 1}" if where is not None else ""
+        raise RobotSpecError(f"{path}: malformed YAML{at}") from None
+    if not isinstance(spec, dict):
+        raise RobotSpecError(f"{path}: a robot spec must be a YAML mapping")
+    unknown = sorted(set(spec) - SPEC_KEYS)
+    if unknown:
+        raise RobotSpecError(
+            f"{path}: unknown key{'s' if len(unknown) > 1 else ''} "
+            f"{', '.join(unknown)} (allowed: {', '.join(sorted(SPEC_KEYS))})"
+        )
+    if "type" not in spec:
+        raise RobotSpecError(f"{path}: missing key 'type' (one of {', '.join(SPEC_TYPES)})")
+    if spec["type"] not in SPEC_TYPES:
+        raise RobotSpecError(
+            f"{path}: unknown type {spec['type']!r} (one of {', '.join(SPEC_TYPES)})"
+        )
+    return spec
+
+
+def _planar_from_spec(spec: dict[str, Any], where: str) -> pin.Model:
+    links = spec.get("links")
+    if not isinstance(links, list) or not links:
+        raise RobotSpecError(f"{where}: 'links' must be a non-empty list of lengths")
+    lengths = [finite_number(v, f"{where}: link {k + 1}") for k, v in enumerate(links)]
+    for k, ell in enumerate(lengths):
+        if ell <= 0:
+            raise RobotSpecError(f"{where}: link {k + 1} length must be positive, got {ell}")
+    return planar_model(lengths)
+
+
+def _dh_from_spec(spec: dict[str, Any], where: str) -> pin.Model:
+    rows = spec.get("dh")
+    if not isinstance(rows, list) or not rows:
+        raise RobotSpecError(f"{where}: 'dh' must be a non-empty list of rows")
+    parsed = []
+    for k, row in enumerate(rows):
+        if not isinstance(row, dict):
+            raise RobotSpecError(f"{where}: dh row {k + 1} must be a mapping")
+        bad = sorted(set(row) - {"a", "alpha", "d", "theta", "joint", "name"})
+        if bad:
+            raise RobotSpecError(f"{where}: dh row {k + 1}: unknown key {', '.join(bad)}")
+        out: dict[str, Any] = {
+            key: finite_number(row.get(key, 0.0), f"{where}: dh row {k + 1} {key}")
+            for key in ("a", "alpha", "d", "theta")
+        }
+        joint = row.get("joint", "revolute")
+        if joint not in ("revolute", "prismatic"):
+            raise RobotSpecError(
+                f"{where}: dh row {k + 1}: joint must be revolute or prismatic, got {joint!r}"
+            )
+        out["joint"] = joint
+        if "name" in row:
+            out["name"] = str(row["name"])
+        parsed.append(out)
+    return dh_model(parsed)
+
+
+def _model_from_spec(spec: dict[str, Any], where: str, base: Path) -> pin.Model:
+    kind = spec["type"]
+    if kind == "planar":
+        return _planar_from_spec(spec, where)
+    if kind == "dh":
+        return _dh_from_spec(spec, where)
+    if kind in ("urdf", "mjcf"):
+        if "path" not in spec:
+            raise RobotSpecError(f"{where}: type {kind} needs 'path'")
+        return _load_file_model((base / str(spec["path"])).resolve(), kind)
+    if "robot" not in spec:
+        raise RobotSpecError(f"{where}: type example-robot-data needs 'robot'")
+    return _load_example_robot_data(str(spec["robot"]))
+
+
+def _spec_limits(
+    model: pin.Model, spec: dict[str, Any], frame: str | None, name: str
+) -> dict[str, tuple[float, float]]:
+    """The spec's limits by joint name (its ``joints``, or the default joints of its frame)."""
+    if frame is not None and not isinstance(frame, str):
+        raise RobotSpecError(f"{name}: frame must be a frame name, got {frame!r}")
+    frame_name = frame if frame is not None else model.frames[len(model.frames) - 1].name
+    if not model.existFrame(frame_name):
+        raise RobotSpecError(f"{name}: unknown frame {frame_name!r}")
+    joints = spec.get("joints")
+    if joints is not None and (isinstance(joints, str) or not isinstance(joints, (list, tuple))):
+        raise RobotSpecError(f"{name}: joints must be a list of joint names, got {joints!r}")
+    ids = select_joints(model, joints, model.getFrameId(frame_name), name)
+    lim = check_limits(spec["limits"], len(ids), name)
+    return {model.names[j]: (float(lo), float(hi)) for j, (lo, hi) in zip(ids, lim)}
+
+
+def _resolve_source(src: str) -> tuple[pin.Model, str, dict[str, Any]]:
+    """The model, display name and spec (empty for bare files) of a source."""
+    path = Path(src)
+    suffix = path.suffix.lower()
+    builtins = builtin_specs()
+    if suffix in (".yaml", ".yml"):
+        if path.is_dir():
+            raise RobotSpecError(f"robot spec {src} is a directory, not a file")
+        if not path.is_file():
+            raise RobotSpecError(f"robot spec not found: {src}")
+        spec = _read_spec(path)
+        return _model_from_spec(spec, src, path.parent), str(spec.get("name", path.stem)), spec
+    if suffix in (".urdf", ".xml", ".mjcf"):
+        return _load_file_model(path, "urdf" if suffix == ".urdf" else "mjcf"), path.stem, {}
+    if src in builtins:
+        spec = _read_spec(builtins[src])
+        return _model_from_spec(spec, src, builtins[src].parent), str(spec.get("name", src)), spec
+    if path.suffix or "/" in src:
+        raise RobotSpecError(
+            f"cannot load {src!r}: expected a .yaml/.yml spec, a .urdf or "
+            ".xml (MJCF) file, or a robot name (see `singscan robots`)"
+        )
+    return _load_example_robot_data(src), src, {"type": "example-robot-data"}
+
+
+def load_robot(
+    source: str | Path | None = None,
+    *,
+    frame: str | None = None,
+    task: Any = None,
+    joints: Sequence[str] | None = None,
+    limits: Sequence[Sequence[float]] | None = None,
+    length_scale: float | None = None,
+) -> Robot:
+    """Load a robot by path or name.
+
+    Keyword arguments override the spec's choices.  When ``joints`` is given
+    without ``limits``, each listed joint keeps the spec's limit for it (by
+    name), the others their model limits.
+
+    Args:
+        source: a ``.yaml``/``.yml`` spec, a ``.urdf`` or ``.xml``/``.mjcf``
+            (MJCF) file, a built-in spec name or an example-robot-data name;
+            None is the built-in planar 2R (ℓ1 = ℓ2 = 1 m, joints in [-π, π],
+            task ``planar``).
+        frame: end-effector frame name.
+        task: task name or rows (see :func:`~singscan.builders.build_robot`).
+        joints: names of the moving joints, in the order of ``q``.
+        limits: ``[[lower, upper], ...]`` per moving joint (rad or m).
+        length_scale: length units per radian (> 0); default the arm's reach.
+
+    Returns:
+        The :class:`~singscan.robot.Robot`.
+
+    Raises:
+        RobotSpecError: a missing or malformed file, an unknown name, or a
+            choice the model does not have (see ``build_robot``).
+    """
+    src = DEFAULT_ROBOT if source is None else str(source)
+    model, name, spec = _resolve_source(src)
+    default_task = "planar" if spec.get("type") == "planar" else "full"
+    inherited: dict[str, tuple[float, float]] = {}
+    if joints is not None and limits is None and spec.get("limits") is not None:
+        # The spec's limits belong to the spec's joints: carry them over by name.
+        inherited = _spec_limits(model, spec, frame or spec.get("frame"), name)
+        spec = dict(spec, limits=None)
+    robot = build_robot(
+        model,
+        name=name,
+        source=src,
+        frame=frame if frame is not None else spec.get("frame"),
+        task=task if task is not None else spec.get("task"),
+        joints=joints if joints is not None else spec.get("joints"),
+        limits=limits if limits is not None else spec.get("limits"),
+        length_scale=length_scale if length_scale is not None else spec.get("length_scale"),
+        default_task=default_task,
+    )
+    if any(j in inherited for j in robot.joints):
+        lim = np.array(
+            [inherited.get(j, tuple(robot.limits[k])) for k, j in enumerate(robot.joints)]
+        )
+        # The length scale stays the one computed from the model's limits.
+        robot = dataclasses.replace(robot, limits=lim)
+    return robot
