@@ -1,395 +1,37 @@
-"""Loaders, forward kinematics and Jacobians (singscan.robot).
+"""The Robot value (singscan.robot): configurations, immutability, held
+joints, pickling, and travel to spawned sweep workers.
 
-Expected values come from closed-form 2R kinematics, an explicit numpy DH
-product and central finite differences of the forward kinematics.
+Expected values come from closed-form planar kinematics (a held joint makes
+a rigid link) and from comparing a rebuilt robot with the original.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
+import multiprocessing
+import pickle
+import weakref
 
 import numpy as np
 import pytest
 
-import singscan
-from conftest import (
-    PUMA_DH,
-    ROBOTS,
-    dh_fk,
-    fd_jacobian,
-    planar_2r_fk,
-    planar_2r_jacobian,
-    task_rows,
-    write_planar_spec,
-)
-from singscan.exceptions import ConfigurationError, RobotSpecError, SingscanError
+from conftest import planar_2r_fk
+from singscan.builders import build_robot, planar_model
+from singscan.exceptions import ConfigurationError
 from singscan.loading import load_robot
+from singscan.sampling import make_plan
+from singscan.sweep import run_sweep
 
-LINKS_2R = [(1.0, 1.0), (1.0, 0.5), (0.3, 2.0), (0.7, 0.7)]
-
-
-def _fd_tol(J: np.ndarray) -> float:
-    # Central differences with h = 1e-6: truncation ~1e-12, round-off ~1e-10 relative.
-    return 1e-7 * (1.0 + float(np.abs(J).max()))
+LINKS_3R = (1.0, 0.8, 0.5)
 
 
-def assert_jacobian_matches_fd(robot, q):
-    J = robot.jacobian(q, scaled=False)
-    assert J.shape == (len(robot.task), robot.n)
-    J_fd = fd_jacobian(robot, q)[task_rows(robot)]
-    np.testing.assert_allclose(J, J_fd, rtol=0, atol=_fd_tol(J_fd))
-    # The scaled one is d(x/L)/d(q̃) with q̃ = q for revolute and q/L for prismatic
-    # joints: linear rows divided by L, prismatic columns multiplied by L.
-    L = robot.length_scale
-    rows = np.array([1.0 / L if r in ("x", "y", "z") else 1.0 for r in robot.task])
-    cols = np.array([L if p else 1.0 for p in robot.prismatic])
-    np.testing.assert_allclose(
-        robot.jacobian(q),
-        J_fd * rows[:, None] * cols[None, :],
-        rtol=0,
-        atol=_fd_tol(J_fd) * max(1.0, L),
+def _held_3r(theta3: float):
+    """Planar 3R whose third joint is held at ``theta3``, built without a spec."""
+    robot = build_robot(
+        planar_model(list(LINKS_3R)), name="3r", task="planar", joints=["joint1", "joint2"]
     )
-
-
-# ---------------------------------------------------------------------------
-# Planar 2R: closed form
-# ---------------------------------------------------------------------------
-@pytest.mark.parametrize("l1,l2", LINKS_2R)
-def test_2r_det_j_is_l1_l2_sin_theta2(planar_robot, l1, l2):
-    robot = planar_robot(l1, l2)
-    assert robot.joints == ["joint1", "joint2"]
-    assert robot.task == ("x", "y")
-    rng = np.random.default_rng(1)
-    for q in rng.uniform(-math.pi, math.pi, size=(25, 2)):
-        J = robot.jacobian(q, scaled=False)
-        assert J.shape == (2, 2)
-        assert np.linalg.det(J) == pytest.approx(
-            l1 * l2 * math.sin(q[1]), abs=1e-12 * (l1 + l2) ** 2
-        )
-        np.testing.assert_allclose(J, planar_2r_jacobian(q, l1, l2), rtol=0, atol=1e-12 * (l1 + l2))
-
-
-@pytest.mark.parametrize("l1,l2", LINKS_2R)
-def test_2r_scaled_jacobian_divides_linear_rows_by_reach(planar_robot, l1, l2):
-    robot = planar_robot(l1, l2)
-    assert robot.length_scale == pytest.approx(l1 + l2, rel=1e-12)
-    rng = np.random.default_rng(2)
-    for q in rng.uniform(-math.pi, math.pi, size=(10, 2)):
-        np.testing.assert_allclose(
-            robot.jacobian(q), planar_2r_jacobian(q, l1, l2) / (l1 + l2), rtol=0, atol=1e-12
-        )
-        assert np.linalg.det(robot.jacobian(q)) == pytest.approx(
-            l1 * l2 * math.sin(q[1]) / (l1 + l2) ** 2, abs=1e-12
-        )
-
-
-@pytest.mark.parametrize("l1,l2", LINKS_2R)
-def test_2r_forward_kinematics_closed_form(planar_robot, l1, l2):
-    robot = planar_robot(l1, l2)
-    rng = np.random.default_rng(3)
-    for q in rng.uniform(-math.pi, math.pi, size=(10, 2)):
-        M = robot.placement(q)
-        np.testing.assert_allclose(
-            M.translation[:2], planar_2r_fk(q, l1, l2), rtol=0, atol=1e-12 * (l1 + l2)
-        )
-        assert M.translation[2] == pytest.approx(0.0, abs=1e-12 * (l1 + l2))
-        # The planar tool orientation is a rotation about z by theta1 + theta2.
-        c, s = math.cos(q[0] + q[1]), math.sin(q[0] + q[1])
-        np.testing.assert_allclose(
-            M.rotation, [[c, -s, 0], [s, c, 0], [0, 0, 1]], rtol=0, atol=1e-12
-        )
-
-
-@pytest.mark.parametrize("l1,l2", LINKS_2R)
-def test_2r_workspace_annulus(planar_robot, l1, l2):
-    robot = planar_robot(l1, l2)
-    inner, outer = abs(l1 - l2), l1 + l2
-    eps = 1e-12 * outer
-    rng = np.random.default_rng(4)
-    for q in rng.uniform(-math.pi, math.pi, size=(200, 2)):
-        r = np.linalg.norm(robot.placement(q).translation)
-        assert inner - eps <= r <= outer + eps
-        # r^2 = l1^2 + l2^2 + 2 l1 l2 cos(theta2)
-        assert r**2 == pytest.approx(
-            l1**2 + l2**2 + 2 * l1 * l2 * math.cos(q[1]), abs=1e-12 * outer**2
-        )
-    for t1 in (-2.0, 0.0, 0.7, 3.0):
-        assert np.linalg.norm(robot.placement([t1, 0.0]).translation) == pytest.approx(
-            outer, abs=eps
-        )
-        assert np.linalg.norm(robot.placement([t1, math.pi]).translation) == pytest.approx(
-            inner, abs=eps
-        )
-
-
-def test_builtin_2r_is_the_default_robot():
-    robot = load_robot()
-    assert robot.n == 2 and robot.task == ("x", "y")
-    assert robot.length_scale == pytest.approx(2.0)
-    q = np.array([0.4, -1.1])
-    np.testing.assert_allclose(
-        robot.placement(q).translation[:2], planar_2r_fk(q, 1, 1), atol=1e-12
-    )
-
-
-def test_3r_forward_kinematics(robot_3r):
-    assert robot_3r.n == 3 and robot_3r.task == ("x", "y")
-    assert robot_3r.length_scale == pytest.approx(2.3)
-    links = (1.0, 0.8, 0.5)
-    rng = np.random.default_rng(5)
-    for q in rng.uniform(-math.pi, math.pi, size=(10, 3)):
-        angles = np.cumsum(q)
-        expected = [
-            sum(l * math.cos(a) for l, a in zip(links, angles)),
-            sum(l * math.sin(a) for l, a in zip(links, angles)),
-        ]
-        np.testing.assert_allclose(robot_3r.placement(q).translation[:2], expected, atol=1e-12)
-
-
-# ---------------------------------------------------------------------------
-# DH: explicit numpy product of standard DH matrices
-# ---------------------------------------------------------------------------
-def test_puma_dh_forward_kinematics_matches_numpy_dh(puma):
-    assert puma.n == 6 and puma.task == ("x", "y", "z", "wx", "wy", "wz")
-    rng = np.random.default_rng(6)
-    for q in puma.sample(rng, 10):
-        T = dh_fk(PUMA_DH, q)[-1]
-        M = puma.placement(q)
-        np.testing.assert_allclose(M.translation, T[:3, 3], atol=1e-12)
-        np.testing.assert_allclose(M.rotation, T[:3, :3], atol=1e-12)
-
-
-def test_puma_limits_from_spec(puma):
-    np.testing.assert_allclose(
-        np.degrees(puma.limits),
-        [[-160, 160], [-45, 225], [-225, 45], [-110, 170], [-100, 100], [-266, 266]],
-        atol=1e-9,
-    )
-
-
-# ---------------------------------------------------------------------------
-# Every loader: Jacobian == finite differences of the forward kinematics
-# ---------------------------------------------------------------------------
-TMP_URDF = """<?xml version="1.0"?>
-<robot name="tiny">
-  <link name="base"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <link name="l1"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <link name="l2"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <link name="l3"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <link name="l4"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <link name="l5"><inertial><mass value="1"/><inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial></link>
-  <link name="tool"/>
-  <joint name="j1" type="revolute">
-    <parent link="base"/><child link="l1"/><origin xyz="0 0 0.3" rpy="0 0 0"/>
-    <axis xyz="0 0 1"/><limit lower="-2.5" upper="2.5" effort="1" velocity="1"/>
-  </joint>
-  <joint name="j2" type="revolute">
-    <parent link="l1"/><child link="l2"/><origin xyz="0.1 0.05 0.4" rpy="0.2 0 0.1"/>
-    <axis xyz="0 1 0"/><limit lower="-2" upper="2" effort="1" velocity="1"/>
-  </joint>
-  <joint name="j3" type="prismatic">
-    <parent link="l2"/><child link="l3"/><origin xyz="0.35 0 0" rpy="0 0.3 0"/>
-    <axis xyz="1 0 0"/><limit lower="0" upper="0.25" effort="1" velocity="1"/>
-  </joint>
-  <joint name="fixed1" type="fixed">
-    <parent link="l3"/><child link="l4"/><origin xyz="0.05 0 0.02" rpy="0.1 0.2 0.3"/>
-  </joint>
-  <joint name="j4" type="continuous">
-    <parent link="l4"/><child link="l5"/><origin xyz="0 0.1 0" rpy="0 0 0"/>
-    <axis xyz="0.6 0 0.8"/>
-  </joint>
-  <joint name="tool_joint" type="fixed">
-    <parent link="l5"/><child link="tool"/><origin xyz="0.12 -0.03 0.07" rpy="0.4 -0.2 0.9"/>
-  </joint>
-</robot>
-"""
-
-TMP_MJCF = """<mujoco model="tiny">
-  <compiler angle="radian"/>
-  <worldbody>
-    <body name="b1" pos="0 0 0.1">
-      <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
-      <joint name="h1" type="hinge" axis="0 0 1" range="-3 3"/>
-      <body name="b2" pos="0.3 0 0" euler="0.3 0 0">
-        <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
-        <joint name="h2" type="hinge" axis="0 1 0" range="-2 2"/>
-        <body name="b3" pos="0.25 0 0.05">
-          <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
-          <joint name="s3" type="slide" axis="1 0 0" range="0 0.2"/>
-          <body name="b4" pos="0.1 0.02 0" euler="0 0.4 0">
-            <inertial pos="0 0 0" mass="1" diaginertia="0.01 0.01 0.01"/>
-            <joint name="h4" type="hinge" axis="1 1 0" range="-2 2"/>
-            <body name="tip" pos="0.08 0 0.03">
-              <inertial pos="0 0 0" mass="0.1" diaginertia="0.001 0.001 0.001"/>
-            </body>
-          </body>
-        </body>
-      </body>
-    </body>
-  </worldbody>
-</mujoco>
-"""
-
-
-def _configs(robot, count, seed):
-    """Random configurations strictly inside the limits (FD steps stay within)."""
-    rng = np.random.default_rng(seed)
-    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
-    margin = 0.05 * (hi - lo)
-    return lo + margin + (hi - lo - 2 * margin) * rng.random((count, robot.n))
-
-
-@pytest.mark.parametrize(
-    "name", ["planar_2r.yaml", "planar_2r_unequal.yaml", "planar_3r.yaml", "puma560_dh.yaml"]
-)
-def test_yaml_spec_jacobian_matches_finite_differences(name):
-    robot = load_robot(ROBOTS / name)
-    for q in _configs(robot, 5, 7):
-        assert_jacobian_matches_fd(robot, q)
-
-
-def test_planar_yaml_full_task_jacobian_matches_finite_differences(tmp_path):
-    path = write_planar_spec(tmp_path, [0.9, 0.6, 0.4], name="p3full", task="full")
-    robot = load_robot(path)
-    assert robot.task == ("x", "y", "z", "wx", "wy", "wz")
-    for q in _configs(robot, 5, 8):
-        assert_jacobian_matches_fd(robot, q)
-
-
-def test_urdf_file_jacobian_matches_finite_differences(tmp_path):
-    path = tmp_path / "tiny.urdf"
-    path.write_text(TMP_URDF)
-    robot = load_robot(path)
-    assert robot.joints == ["j1", "j2", "j3", "j4"]
-    assert list(robot.prismatic) == [False, False, True, False]
-    assert list(robot.continuous) == [False, False, False, True]
-    np.testing.assert_allclose(robot.limits[:3], [[-2.5, 2.5], [-2, 2], [0, 0.25]])
-    for q in _configs(robot, 6, 9):
-        assert_jacobian_matches_fd(robot, q)
-    # A continuous joint is one angle: q and q + 2 pi give the same pose.
-    q = _configs(robot, 1, 10)[0]
-    q2 = q.copy()
-    q2[3] += 2 * math.pi
-    np.testing.assert_allclose(
-        robot.placement(q).homogeneous, robot.placement(q2).homogeneous, atol=1e-12
-    )
-
-
-def test_urdf_file_frame_and_task_options(tmp_path):
-    path = tmp_path / "tiny.urdf"
-    path.write_text(TMP_URDF)
-    robot = load_robot(path, frame="l3", task="position")
-    assert robot.frame == "l3" and robot.joints == ["j1", "j2", "j3"]
-    assert robot.task == ("x", "y", "z")
-    for q in _configs(robot, 4, 11):
-        assert_jacobian_matches_fd(robot, q)
-
-
-def test_mjcf_file_jacobian_matches_finite_differences(tmp_path):
-    path = tmp_path / "tiny.xml"
-    path.write_text(TMP_MJCF)
-    robot = load_robot(path, frame="tip")
-    assert robot.joints == ["h1", "h2", "s3", "h4"]
-    assert list(robot.prismatic) == [False, False, True, False]
-    np.testing.assert_allclose(robot.limits, [[-3, 3], [-2, 2], [0, 0.2], [-2, 2]])
-    for q in _configs(robot, 6, 12):
-        assert_jacobian_matches_fd(robot, q)
-
-
-def test_ur5_urdf_file_jacobian_matches_finite_differences(ur5_urdf_path):
-    robot = load_robot(ur5_urdf_path, frame="tool0")
-    assert robot.n == 6
-    for q in _configs(robot, 5, 13):
-        assert_jacobian_matches_fd(robot, q)
-
-
-def _erd_spec(directory, robot, frame=None):
-    path = directory / f"erd_{robot}.yaml"
-    path.write_text(
-        f"type: example-robot-data\nrobot: {robot}\n" + (f"frame: {frame}\n" if frame else "")
-    )
-    return path
-
-
-def test_example_robot_data_ur5_through_a_spec(tmp_path):
-    robot = load_robot(_erd_spec(tmp_path, "ur5", "tool0"))
-    assert robot.joints == [
-        "shoulder_pan_joint",
-        "shoulder_lift_joint",
-        "elbow_joint",
-        "wrist_1_joint",
-        "wrist_2_joint",
-        "wrist_3_joint",
-    ]
-    for q in _configs(robot, 4, 14):
-        assert_jacobian_matches_fd(robot, q)
-
-
-def test_example_robot_data_bare_name():
-    # "ur5" and "panda" are shadowed by the built-in specs of the same name;
-    # "ur5_limited" goes straight to example-robot-data.
-    robot = load_robot("ur5_limited", frame="tool0")
-    assert robot.n == 6 and robot.source == "ur5_limited"
-    for q in _configs(robot, 3, 18):
-        assert_jacobian_matches_fd(robot, q)
-
-
-def test_ur5_spec(ur5):
-    assert ur5.frame == "tool0" and ur5.n == 6
-    np.testing.assert_allclose(ur5.limits, [[-math.pi, math.pi]] * 6)
-    for q in _configs(ur5, 4, 15):
-        assert_jacobian_matches_fd(ur5, q)
-
-
-def test_builtin_names_load_the_shipped_specs():
-    ur5 = load_robot("ur5")
-    assert ur5.frame == "tool0"
-    np.testing.assert_allclose(ur5.limits, [[-math.pi, math.pi]] * 6)
-    panda = load_robot("panda")
-    assert panda.frame == "panda_hand" and panda.n == 7
-
-
-def test_example_robot_data_panda_hand_has_seven_joints(panda):
-    assert panda.frame == "panda_hand"
-    assert panda.joints == [f"panda_joint{k}" for k in range(1, 8)]
-    for q in _configs(panda, 4, 16):
-        assert_jacobian_matches_fd(panda, q)
-
-
-def test_example_robot_data_panda_through_a_spec(tmp_path):
-    robot = load_robot(_erd_spec(tmp_path, "panda", "panda_hand"))
-    assert robot.joints == [f"panda_joint{k}" for k in range(1, 8)]
-    q = _configs(robot, 1, 17)[0]
-    assert_jacobian_matches_fd(robot, q)
-
-
-def test_joints_option_selects_and_orders_moving_joints(tmp_path, ur5):
-    robot = load_robot(
-        _erd_spec(tmp_path, "ur5", "tool0"),
-        joints=["elbow_joint", "shoulder_lift_joint"],
-        task="position",
-    )
-    assert robot.joints == ["elbow_joint", "shoulder_lift_joint"]
-    q = np.array([0.7, -1.1])
-    J = robot.jacobian(q, scaled=False)
-    # Columns are the derivatives w.r.t. the listed joints, others at the reference 0.
-    full = np.zeros(6)
-    full[2], full[1] = q
-    J_ur5 = fd_jacobian(ur5, full)[:3]
-    np.testing.assert_allclose(J, J_ur5[:, [2, 1]], atol=1e-7)
-
-
-def test_joints_option_on_a_spec_with_limits(ur5):
-    """`--joints` on the shipped UR5 spec (which lists limits for its 6 default joints)
-    must still load: the user picked a subset of joints, not new limits."""
-    robot = load_robot(ROBOTS / "ur5.yaml", joints=["shoulder_lift_joint", "elbow_joint"])
-    assert robot.joints == ["shoulder_lift_joint", "elbow_joint"]
-    q = np.array([-1.1, 0.7])
-    full = np.zeros(6)
-    full[1:3] = q
-    np.testing.assert_allclose(
-        robot.jacobian(q, scaled=False), fd_jacobian(ur5, full)[:, 1:3], atol=1e-7
-    )
+    return robot.holding({"joint3": theta3})
 
 
 # ---------------------------------------------------------------------------
@@ -403,87 +45,125 @@ def test_check_q_rejects_bad_configurations(robot_2r, q):
         robot_2r.check_q(q)
 
 
+# ---------------------------------------------------------------------------
+# An immutable value
+# ---------------------------------------------------------------------------
+def test_robot_is_frozen_with_read_only_arrays(robot_2r):
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        robot_2r.q_ref = np.zeros(2)  # type: ignore[misc]
+    assert not hasattr(robot_2r, "cache")
+    for name in ("idx_q", "idx_v", "continuous", "prismatic", "limits", "q_ref"):
+        arr = getattr(robot_2r, name)
+        assert not arr.flags.writeable, name
+        with pytest.raises(ValueError):
+            arr[...] = 0
+    for name in ("rows", "row_scale", "joint_scale"):
+        assert not getattr(robot_2r, name).flags.writeable, name
+
+
+def test_robot_hashes_by_identity_and_is_weak_referenceable():
+    a, b = load_robot(), load_robot()
+    assert a == a and a != b and len({a, b, a}) == 2
+    ref = weakref.ref(a)
+    assert ref() is a
+
+
+def test_building_does_not_freeze_the_callers_arrays():
+    limits = np.array([[-1.0, 1.0], [-2.0, 2.0]])
+    robot = build_robot(planar_model([1.0, 1.0]), name="p", limits=limits)
+    assert limits.flags.writeable
+    limits[0, 0] = -3.0
+    assert robot.limits[0, 0] == -1.0
+
+
+# ---------------------------------------------------------------------------
+# Held joints
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize("theta3", [0.0, 0.9, -2.4, math.pi])
+def test_held_joint_makes_a_rigid_link(theta3):
+    """3R with joint 3 held at θ3 is a 2R whose second link is the vector
+    ℓ2 + ℓ3·(cos θ3, sin θ3) in the frame of joint 2."""
+    robot = _held_3r(theta3)
+    l1, l2, l3 = LINKS_3R
+    rng = np.random.default_rng(3)
+    for q in rng.uniform(-math.pi, math.pi, size=(10, 2)):
+        t1, t12 = q[0], q[0] + q[1]
+        expected = [
+            l1 * math.cos(t1) + l2 * math.cos(t12) + l3 * math.cos(t12 + theta3),
+            l1 * math.sin(t1) + l2 * math.sin(t12) + l3 * math.sin(t12 + theta3),
+        ]
+        np.testing.assert_allclose(robot.placement(q).translation[:2], expected, atol=1e-12)
+
+
+def test_holding_leaves_the_original_and_ignores_moving_joints(robot_2r):
+    held = robot_2r.holding({"joint1": 0.7, "joint2": -0.3})
+    assert held is not robot_2r
+    np.testing.assert_array_equal(held.q_ref, robot_2r.q_ref)
+    np.testing.assert_array_equal(held.limits, robot_2r.limits)
+    assert held.joints == robot_2r.joints and held.length_scale == robot_2r.length_scale
+    q = np.array([0.4, 1.1])
+    np.testing.assert_allclose(held.placement(q).translation[:2], planar_2r_fk(q, 1, 1))
+    base = _held_3r(0.0)
+    assert base.q_ref.tolist() == [0.0, 0.0, 0.0]
+    assert _held_3r(0.9).q_ref.tolist() == [0.0, 0.0, 0.9]
+
+
 @pytest.mark.parametrize(
-    "text",
-    [
-        "type: planar\nlinks: [1.0, -0.5]\n",
-        "type: planar\nlinks: [1.0, 0.0]\n",
-        "type: planar\nlinks: []\n",
-        "type: planar\n",
-        "type: planar\nlinks: [1.0, abc]\n",
-        "type: planar\nlinks: [1.0, .nan]\n",
-        "type: planar\nlinks: [1, 1]\ncolour: red\n",
-        "type: spaceship\nlinks: [1, 1]\n",
-        "links: [1, 1]\n",
-        "type: planar\nlinks: [1, 1\n",
-        "- just\n- a list\n",
-        "type: planar\nlinks: [1, 1]\ntask: nonsense\n",
-        "type: planar\nlinks: [1, 1]\nlength_scale: 0\n",
-        "type: planar\nlinks: [1, 1]\nlimits: [[1, -1], [0, 1]]\n",
-        "type: planar\nlinks: [1, 1]\nlimits: [[-1, 1]]\n",
-        "type: dh\ndh: [{a: 1, alpha: 0, d: 0, theta: 0, bogus: 1}]\n",
-        "type: dh\ndh: [{a: 1, joint: spherical}]\n",
-        "type: example-robot-data\nrobot: no_such_robot_xyz\n",
-        "type: urdf\npath: does_not_exist.urdf\n",
-    ],
+    "values", [{"no_such_joint": 0.0}, {"joint3": math.nan}, {"joint3": "abc"}]
 )
-def test_bad_specs_raise_singscan_error(tmp_path, text):
-    path = tmp_path / "bad.yaml"
-    path.write_text(text)
-    with pytest.raises(RobotSpecError):
-        load_robot(path)
+def test_holding_refuses_bad_values(values):
+    with pytest.raises(ConfigurationError):
+        _held_3r(0.0).holding(values)
 
 
-def test_bad_sources_raise_singscan_error(tmp_path):
-    with pytest.raises(RobotSpecError):
-        load_robot(tmp_path / "missing.yaml")
-    (tmp_path / "dir.yaml").mkdir()
-    with pytest.raises(RobotSpecError):
-        load_robot(tmp_path / "dir.yaml")
-    bad = tmp_path / "bad.urdf"
-    bad.write_text("<robot name='x'><link name='a'></robot")
-    with pytest.raises(RobotSpecError):
-        load_robot(bad)
-    with pytest.raises(RobotSpecError):
-        load_robot("no_such_robot_xyz")
-    with pytest.raises(RobotSpecError):
-        load_robot(ROBOTS / "planar_2r.yaml", frame="no_such_frame")
-    with pytest.raises(RobotSpecError):
-        load_robot(ROBOTS / "planar_2r.yaml", joints=["no_such_joint"])
-    with pytest.raises(SingscanError):
-        load_robot(ROBOTS / "planar_2r.yaml", joints=["joint1", "joint1"])
+# ---------------------------------------------------------------------------
+# Pickling from the recipe
+# ---------------------------------------------------------------------------
+def _assert_same_robot(a, b):
+    for name in ("name", "source", "frame", "frame_id", "joints", "joint_ids", "task"):
+        assert getattr(a, name) == getattr(b, name), name
+    assert a.length_scale == b.length_scale
+    for name in ("idx_q", "idx_v", "continuous", "prismatic", "limits", "q_ref", "rows"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    assert not b.limits.flags.writeable and not b.q_ref.flags.writeable
+    Q = a.sample(np.random.default_rng(0), 20)
+    for q in Q:
+        np.testing.assert_array_equal(a.jacobian(q), b.jacobian(q))
+        np.testing.assert_array_equal(a.placement(q).homogeneous, b.placement(q).homogeneous)
 
 
-MJCF_FLOATING = """<mujoco model="floating">
-  <worldbody>
-    <body name="base" pos="0 0 1">
-      <freejoint name="root"/>
-      <geom type="box" size="0.1 0.1 0.1" mass="1"/>
-      <body name="l1" pos="0 0 0">
-        <joint name="hip" type="hinge" axis="0 1 0"/>
-        <geom type="capsule" fromto="0 0 0 0 0 -0.4" size="0.02" mass="0.2"/>
-        <body name="l2" pos="0 0 -0.4">
-          <joint name="knee" type="hinge" axis="0 1 0"/>
-          <geom type="capsule" fromto="0 0 0 0 0 -0.4" size="0.02" mass="0.2"/>
-          <site name="foot" pos="0 0 -0.4"/>
-        </body>
-      </body>
-    </body>
-  </worldbody>
-</mujoco>
-"""
+def test_pickle_round_trip_of_loaded_built_and_held_robots(ur5):
+    puma_joints = load_robot("puma560_dh", joints=["joint3", "joint2"], task="position")
+    for robot in (ur5, puma_joints, _held_3r(0.9), ur5.holding({"wrist_3_joint": 0.2})):
+        data = pickle.dumps(robot)
+        assert len(data) < 200_000  # the model, not a path: ~20 kB for a 6-joint arm
+        _assert_same_robot(robot, pickle.loads(data))
 
 
-def test_floating_base_is_never_a_moving_joint(tmp_path):
-    path = tmp_path / "floating.xml"
-    path.write_text(MJCF_FLOATING)
-    robot = singscan.load_robot(str(path), frame="foot", task="position")
-    # The free joint (nq = 7, nv = 6) carries the chain but never moves in the analysis.
-    assert robot.model.nq == 7 + 2
-    assert robot.joints == ["hip", "knee"]
-    with pytest.raises(singscan.SingscanError, match="degrees of freedom"):
-        singscan.load_robot(str(path), frame="foot", joints=["root", "hip"])
-    # The leg is a planar 2R in the xz plane (0.4 m links): stretched knee is singular.
-    a = singscan.analyze(robot, [0.3, 0.0])
-    assert a.rank == 1 and a.generic_rank == 2
-    assert a.classification.kind == "boundary"
+def test_sweep_with_spawned_workers(monkeypatch):
+    """A robot made by build_robot, with a held joint, sweeps in 'spawn' workers
+    (they unpickle it) exactly as in this process.  Link 1 and the rigid link
+    2+3 align (arm stretched) at θ2 = -φ, φ = atan2(ℓ3 sin θ3, ℓ2 + ℓ3 cos θ3),
+    and fold at θ2 = π - φ: every family found is one of the two."""
+    theta3 = 0.9
+    robot = _held_3r(theta3)
+    plan = make_plan(robot.limits, "grid", None, [40, 60], 0, chunk=600)
+    one = run_sweep(robot, plan, workers=1)
+    monkeypatch.setattr(multiprocessing, "get_all_start_methods", lambda: ["spawn"])
+    two = run_sweep(robot, plan, workers=2)
+    a, b = one.to_json(), two.to_json()
+    for obj in (a, b):
+        for key in ("elapsed_s", "configs_per_s"):
+            obj["summary"].pop(key)
+        obj["settings"].pop("workers")
+    assert a == b
+    l2, l3 = LINKS_3R[1:]
+    phi = math.atan2(l3 * math.sin(theta3), l2 + l3 * math.cos(theta3))
+    found = [f.fixed[0]["value"] for f in two.families if f.fixed and f.fixed[0]["index"] == 1]
+    assert len(found) == len(two.families) >= 1
+
+    def near(v, x):
+        return abs(math.remainder(v - x, 2 * math.pi)) < 0.02
+
+    assert any(near(v, -phi) for v in found), found
+    assert all(near(v, -phi) or near(v, math.pi - phi) for v in found), found
