@@ -274,7 +274,15 @@ class Robot:
         return Robot.from_recipe(*self._recipe(q_ref))
 
     def sample(self, rng: np.random.Generator, count: int) -> np.ndarray:
-        """``count`` configurations ``(count, n)`` drawn uniformly within the joint limits."""
+        """Configurations drawn uniformly within the joint limits.
+
+        Args:
+            rng: the random generator.
+            count: number of configurations.
+
+        Returns:
+            A ``(count, n)`` array (rad or m).
+        """
         lo, hi = self.limits[:, 0], self.limits[:, 1]
         return lo + (hi - lo) * rng.random((count, self.n))
 
@@ -284,7 +292,14 @@ class Robot:
 
     # -- kinematics -----------------------------------------------------------
     def placement(self, q: np.ndarray) -> pin.SE3:
-        """World placement of the end-effector frame at ``q`` (length units of the model)."""
+        """World placement of the end-effector frame.
+
+        Args:
+            q: one value per moving joint (rad or m).
+
+        Returns:
+            The frame's ``pinocchio.SE3`` (translation in the model's length unit).
+        """
         pin.framesForwardKinematics(self.model, self._data, self.to_pinocchio(q))
         return self._data.oMf[self.frame_id].copy()
 
@@ -298,10 +313,16 @@ class Robot:
         return self.joint_placement(q, self.model.parents[self.joint_ids[0]])
 
     def jacobian(self, q: np.ndarray, scaled: bool = True) -> np.ndarray:
-        """Task Jacobian ``(m, n)``.
+        """Task Jacobian ``∂x/∂q`` restricted to the task rows.
 
-        Physical units (m/rad, m/m, rad/rad) with ``scaled=False``; unit-free
-        (linear rows divided by ``length_scale``) by default.
+        Args:
+            q: one value per moving joint (rad or m).
+            scaled: unit-free (linear rows divided by ``length_scale``,
+                prismatic columns multiplied by it) when True; physical units
+                (m/rad, m/m, rad/rad, rad/m) when False.
+
+        Returns:
+            The ``(m, n)`` Jacobian.
         """
         J6 = pin.computeFrameJacobian(
             self.model, self._data, self.to_pinocchio(q), self.frame_id, pin.LOCAL_WORLD_ALIGNED
