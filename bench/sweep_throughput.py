@@ -1,4 +1,4 @@
-"""Throughput of ``singscan.jacobian.evaluate`` against the naive baseline, and
+"""Throughput of ``singscan.kernels.evaluate`` against the naive baseline, and
 the memory of a long chunked evaluation.
 
     python bench/sweep_throughput.py [--quick] [--samples N] [--big N] [--chunk N]
@@ -40,7 +40,9 @@ import pinocchio as pin
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
-from singscan import jacobian as jac  # noqa: E402
+from singscan import kernels  # noqa: E402
+from singscan.kernels.backend import numba_module  # noqa: E402
+from singscan.kernels.reference import pinocchio_configurations  # noqa: E402
 from singscan.robot import load_robot  # noqa: E402
 
 ROBOTS = {"ur5": REPO / "robots" / "ur5.yaml", "panda": REPO / "robots" / "panda.yaml"}
@@ -54,12 +56,12 @@ def peak_rss_mb() -> float:
 def baseline(robot, Q: np.ndarray, rg: int) -> tuple[np.ndarray, ...]:
     """The naive batched evaluation: Pinocchio loop + one batched SVD."""
     model, data, fid = robot.model, robot.data, robot.frame_id
-    Qp = jac.pinocchio_configurations(robot, Q)
+    Qp = pinocchio_configurations(robot, Q)
     J6 = np.empty((len(Q), 6, model.nv))
     for k in range(len(Q)):
         J6[k] = pin.computeFrameJacobian(model, data, Qp[k], fid, pin.LOCAL_WORLD_ALIGNED)
     J = J6[:, robot.rows][:, :, robot.idx_v] * robot.row_scale[:, None]
-    return jac.measures(J, rg, TOL)
+    return kernels.measures(J, rg, TOL)
 
 
 def timed(fn) -> tuple[float, object]:
@@ -74,19 +76,16 @@ def throughput(name: str, samples: int, repeat: int, backends: list[str]) -> dic
     Q = robot.sample(np.random.default_rng(2024), samples)
     nbase = min(samples, 40_000)  # the baseline is slow: time it on fewer rows
     for b in backends:  # warm-up (numba: load or compile, kernel build)
-        jac.set_backend(b)
-        jac.evaluate(robot, Q[:2000], rg, TOL)
+        kernels.evaluate(robot, Q[:2000], rg, TOL, backend=b)
     best = {k: float("inf") for k in ["baseline"] + backends}
     results = {}
     for _ in range(repeat):  # interleaved rounds: noise hits everyone alike
         dt, ref = timed(lambda: baseline(robot, Q[:nbase], rg))
         best["baseline"] = min(best["baseline"], dt / nbase)
         for b in backends:
-            jac.set_backend(b)
-            dt, out = timed(lambda: jac.evaluate(robot, Q, rg, TOL))
+            dt, out = timed(lambda b=b: kernels.evaluate(robot, Q, rg, TOL, backend=b))
             best[b] = min(best[b], dt / samples)
             results[b] = out
-    jac.set_backend(None)
     smax, smin, manip, rank = ref
     accuracy = {}
     for b, out in results.items():
@@ -121,12 +120,13 @@ def vm_hwm_mb() -> float:
 
 def big_child(name: str, total: int, chunk: int, backend: str) -> None:
     """Child process: evaluate ``total`` random samples chunk by chunk, counters only."""
-    jac.set_backend(backend)
     robot = load_robot(ROBOTS[name])
     rg = min(robot.m, robot.n)
     lo, hi = robot.limits[:, 0], robot.limits[:, 1]
     t_warm, _ = timed(
-        lambda: jac.evaluate(robot, robot.sample(np.random.default_rng(0), 256), rg, TOL)
+        lambda: kernels.evaluate(
+            robot, robot.sample(np.random.default_rng(0), 256), rg, TOL, backend=backend
+        )
     )  # numba: load the cached machine code
     rss0 = peak_rss_mb()
     seq = np.random.SeedSequence(7)
@@ -137,7 +137,7 @@ def big_child(name: str, total: int, chunk: int, backend: str) -> None:
         k = min(chunk, total - i)
         rng = np.random.default_rng(seq.spawn(1)[0])
         Q = lo + (hi - lo) * rng.random((k, robot.n))
-        b = jac.evaluate(robot, Q, rg, TOL)
+        b = kernels.evaluate(robot, Q, rg, TOL, backend=backend)
         ratio = b.ratio
         count += k
         singular += int(np.count_nonzero(b.rank < rg))
@@ -232,7 +232,7 @@ def main() -> None:
     # The memory runs go first, while this process is small: a child's ru_maxrss
     # starts from its parent's peak (Linux carries it across fork + exec).
     bigs = [run_big("ur5", big, args.chunk, b) for b in backends]
-    if have_numba and jac.numba_kernels() is None:
+    if have_numba and numba_module() is None:
         backends.remove("numba")
     print(
         f"singscan evaluate throughput  (python {sys.version.split()[0]}, numpy "

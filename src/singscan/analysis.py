@@ -23,6 +23,8 @@ class Settings:
     tol: relative rank tolerance (σ_i > tol·σ_1 counts).
     kappa: condition number above which pseudoinverse IK is ill-conditioned.
     euler: Euler convention for the representation check; gimbal_tol: |det T| threshold.
+    backend: batched-evaluation backend (auto, numba, numpy, pinocchio); None:
+    $SINGSCAN_BACKEND, else auto (see :mod:`singscan.kernels.backend`).
     """
 
     tol: float = metrics.DEFAULT_TOL
@@ -32,6 +34,7 @@ class Settings:
     dls_epsilon: float = metrics.DEFAULT_DLS_EPSILON
     dls_lambda_max: float = metrics.DEFAULT_DLS_LAMBDA_MAX
     probe: ProbeSettings = field(default_factory=ProbeSettings)
+    backend: str | None = None
 
     def __post_init__(self) -> None:
         for name in ("tol", "kappa", "gimbal_tol", "dls_epsilon", "dls_lambda_max"):

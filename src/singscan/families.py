@@ -24,7 +24,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .jacobian import evaluate
+from .kernels import evaluate
 from .robot import Robot
 
 #: Normalised normal components above this mark a joint the family depends on.
@@ -53,25 +53,32 @@ class Refined:
 
 
 def _ratio_and_sigma(
-    robot: Robot, Q: np.ndarray, rg: int, tol: float
+    robot: Robot, Q: np.ndarray, rg: int, tol: float, backend: str | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
-    b = evaluate(robot, Q, rg, tol)
+    b = evaluate(robot, Q, rg, tol, backend=backend)
     return b.ratio, b.sigma_min
 
 
-def normal_magnitudes(robot: Robot, q: np.ndarray, rg: int, tol: float) -> np.ndarray:
+def normal_magnitudes(
+    robot: Robot, q: np.ndarray, rg: int, tol: float, backend: str | None = None
+) -> np.ndarray:
     """``|∂s/∂q_j|`` at a point of the singular set, normalised (one-sided differences)."""
     h = 1e-5
     # Steps and derivatives in unit-free joint coordinates (prismatic q / L).
     Q = np.vstack([q, q + h * np.diag(robot.joint_scale)])
-    _, s = _ratio_and_sigma(robot, Q, rg, tol)
+    _, s = _ratio_and_sigma(robot, Q, rg, tol, backend)
     g = np.abs(s[1:] - s[0]) / h
     norm = np.linalg.norm(g)
     return g / norm if norm > 0 else g
 
 
 def refine(
-    robot: Robot, q0: np.ndarray, rg: int, tol: float, axes: tuple[int, ...] = ()
+    robot: Robot,
+    q0: np.ndarray,
+    rg: int,
+    tol: float,
+    axes: tuple[int, ...] = (),
+    backend: str | None = None,
 ) -> np.ndarray | None:
     """Newton projection of ``q0`` onto ``σ_{r_g} = 0``; ``None`` if it does not get there.
 
@@ -83,7 +90,7 @@ def refine(
     eye = eye[list(axes)] if axes else eye
     for _ in range(NEWTON_ITERATIONS):
         Q = np.vstack([q, q + FD_STEP * eye])
-        ratio, s = _ratio_and_sigma(robot, Q, rg, tol)
+        ratio, s = _ratio_and_sigma(robot, Q, rg, tol, backend)
         if ratio[0] < tol / 10:
             return robot.clip(q) if np.all(q == robot.clip(q)) else None
         g = (s[1:] - s[0]) / FD_STEP  # gradient in unit-free coordinates

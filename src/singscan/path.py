@@ -69,7 +69,7 @@ import numpy as np
 from .analysis import Analysis, Settings, analyze, finite, generic_rank
 from .euler import abs_det_T, euler_report
 from .exceptions import OptionError, TrajectoryError
-from .jacobian import fast_measures, jacobians
+from .kernels import fast_measures, jacobians
 from .robot import Robot
 from .trajectory import Trajectory
 
@@ -306,13 +306,15 @@ def _checked_parameters(line: _Line, step: float) -> np.ndarray:
     return np.concatenate(parts)
 
 
-def _jacobians_and_rotations(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+def _jacobians_and_rotations(
+    robot: Robot, Q: np.ndarray, backend: str | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Unit-free task Jacobians ``(N, m, n)`` and end-effector rotations ``(N, 3, 3)``.
 
     The dense checks need the Jacobians themselves (for ``‖ΔJ‖₂``), not only
-    their singular values, so they take them from :mod:`singscan.jacobian`.
+    their singular values, so they take them from :mod:`singscan.kernels`.
     """
-    J, R, _ = jacobians(robot, Q)
+    J, R, _ = jacobians(robot, Q, backend=backend)
     return J, R
 
 
@@ -355,9 +357,11 @@ def _sample(robot: Robot, line: _Line, S: np.ndarray, rg: int, settings: Setting
     prev = None
     for start in range(0, M, CHUNK):
         stop = min(M, start + CHUNK)
-        J, R = _jacobians_and_rotations(robot, line.q_many(S[start:stop]))
+        J, R = _jacobians_and_rotations(robot, line.q_many(S[start:stop]), settings.backend)
         # σ_1 and σ_{r_g} through the Gram screen (the full SVD only where needed).
-        smax[start:stop], smin[start:stop], _, _ = fast_measures(J, rg, settings.tol)
+        smax[start:stop], smin[start:stop], _, _ = fast_measures(
+            J, rg, settings.tol, backend=settings.backend
+        )
         if square:
             det[start:stop] = np.linalg.det(J)
         gim[start:stop] = abs_det_T(settings.euler, R)
@@ -415,7 +419,13 @@ def _run_targets(values: np.ndarray, threshold: float, settled: float) -> set[in
 
 
 def _screen(
-    robot: Robot, line: _Line, rg: int, threshold: float, lo: np.ndarray, hi: np.ndarray
+    robot: Robot,
+    line: _Line,
+    rg: int,
+    threshold: float,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    backend: str | None = None,
 ) -> list[tuple[float, float]]:
     """Pieces of the intervals ``[lo, hi]`` (path parameter) that hold a dip of ρ below
     ``threshold``, by bisection under Weyl's bound, one level at a time for all.
@@ -427,7 +437,7 @@ def _screen(
     """
 
     def measure(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        J, _ = _jacobians_and_rotations(robot, line.q_many(s))
+        J, _ = _jacobians_and_rotations(robot, line.q_many(s), backend)
         return J, np.linalg.svd(J, compute_uv=False)
 
     if lo.size == 0:
@@ -515,7 +525,13 @@ def _dips(
 
 
 def _search_ratio(
-    robot: Robot, line: _Line, smp: _Samples, rg: int, threshold: float, tol: float
+    robot: Robot,
+    line: _Line,
+    smp: _Samples,
+    rg: int,
+    threshold: float,
+    tol: float,
+    backend: str | None = None,
 ) -> list[tuple[float, float]]:
     """Minima ``(s, ρ)`` of ρ between checked points wherever a dip may hide."""
     if rg == 0 or smp.s.size < 2:
@@ -546,7 +562,7 @@ def _search_ratio(
         & (smp.ratio_lb < threshold)
     )
     flagged = np.array([j for j in np.flatnonzero(outside) if j not in direct], dtype=int)
-    for lo, hi in _screen(robot, line, rg, threshold, S[flagged], S[flagged + 1]):
+    for lo, hi in _screen(robot, line, rg, threshold, S[flagged], S[flagged + 1], backend):
         found.append(_search(ratio_at, lo, hi, line.xatol(lo)))
     return found
 
@@ -638,7 +654,7 @@ def check_path(
 
     S = _checked_parameters(line, step)
     smp = _sample(robot, line, S, rg, settings)
-    refined_ratio = _search_ratio(robot, line, smp, rg, threshold, settings.tol)
+    refined_ratio = _search_ratio(robot, line, smp, rg, threshold, settings.tol, settings.backend)
     refined_gimbal = _search_gimbal(robot, line, smp, settings)
 
     # Analysed points, one per location: waypoints first.

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .jacobian import jacobians
+from .kernels import jacobians
 from .robot import Robot
 
 

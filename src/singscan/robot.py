@@ -59,7 +59,7 @@ BUILTIN_DIR = Path(__file__).parent / "robots"
 DEFAULT_ROBOT = "planar_2r"
 
 
-@dataclass
+@dataclass(eq=False)
 class Robot:
     """A kinematic chain ready for analysis.
 

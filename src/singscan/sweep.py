@@ -1,7 +1,7 @@
 """Sweeps: cover joint space, measure every sample, find and name the singular families.
 
 Pipeline (one way): sample (:mod:`singscan.sampling`) → evaluate in chunks
-(:mod:`singscan.jacobian`) → refine and group band samples
+(:mod:`singscan.kernels`) → refine and group band samples
 (:mod:`singscan.families`) → classify a bounded number of points per family
 (:mod:`singscan.classify`, the same test as ``check``) → aggregate.
 
@@ -44,7 +44,7 @@ from .families import (
     spread,
     value_text,
 )
-from .jacobian import evaluate, prepare
+from .kernels import evaluate, prepare
 from .metrics import numerical_rank
 from .robot import Robot, load_robot
 from .sampling import Plan, chunk
@@ -103,7 +103,7 @@ def run_chunk(
 ) -> ChunkResult:
     """Evaluate one chunk: counters, histograms, worst samples, refined points."""
     Q = chunk(plan, index)
-    b = evaluate(robot, Q, rg, settings.tol)
+    b = evaluate(robot, Q, rg, settings.tol, backend=settings.backend)
     ratio = b.ratio
     singular = b.rank < rg
     with np.errstate(divide="ignore"):
@@ -141,7 +141,7 @@ def run_chunk(
         refined.append(
             Refined(
                 Q[i].copy(),
-                normal_magnitudes(robot, Q[i], rg, settings.tol),
+                normal_magnitudes(robot, Q[i], rg, settings.tol, settings.backend),
                 start + int(i),
                 True,
                 weight=int(mine.size),
@@ -152,10 +152,15 @@ def run_chunk(
     if near.size > share:
         near = near[np.linspace(0, near.size - 1, share).round().astype(int)] if share else near[:0]
     for i in near:
-        q = refine(robot, Q[i], rg, settings.tol, plan.axes)
+        q = refine(robot, Q[i], rg, settings.tol, plan.axes, settings.backend)
         if q is not None:
             refined.append(
-                Refined(q, normal_magnitudes(robot, q, rg, settings.tol), start + int(i), False)
+                Refined(
+                    q,
+                    normal_magnitudes(robot, q, rg, settings.tol, settings.backend),
+                    start + int(i),
+                    False,
+                )
             )
     samples = None
     if sweep.keep_samples:
@@ -469,7 +474,7 @@ def run_sweep(
     try:
         # Build the kernel (and load compiled code) once, before forking, so
         # that workers inherit it instead of each compiling their own.
-        prepare(robot)
+        prepare(robot, backend=settings.backend)
         if workers > 1 and plan.chunks > 1:
             import multiprocessing as mp
 

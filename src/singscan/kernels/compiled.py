@@ -1,8 +1,8 @@
-"""Compiled (numba) kernels of :mod:`singscan.jacobian`: optional, installed with
-``singscan[fast]``, imported lazily by :func:`singscan.jacobian.numba_kernels`.
+"""Compiled (numba) kernels of :mod:`singscan.kernels`: optional, installed with
+``singscan[fast]``, imported lazily by :func:`singscan.kernels.backend.numba_module`.
 
-Same mathematics as :class:`singscan.jacobian.ChainKernel` and the Gram
-screen of :mod:`singscan.jacobian` (read its docstring first), compiled:
+Same mathematics as :class:`singscan.kernels.chain.ChainKernel` and the Gram
+screen of :mod:`singscan.kernels.screen` (read their docstrings first), compiled:
 
 * kinematics ``T ← T·C_i`` then ``T ← T·Rz(q)`` (revolute) or
   ``T ← T·Tz(q/L)`` (prismatic) along the chain, positions in units of the
@@ -31,9 +31,9 @@ import numpy as np
 from numba import njit
 
 EPS = float(np.finfo(np.float64).eps)
-#: Must equal :data:`singscan.jacobian.SCREEN_ACCURACY`.
+#: Must equal :data:`singscan.kernels.screen.SCREEN_ACCURACY`.
 SCREEN_ACCURACY = 1e-7
-#: Must equal :data:`singscan.jacobian.GRAM_ERROR`.
+#: Must equal :data:`singscan.kernels.screen.GRAM_ERROR`.
 GRAM_ERROR = 2.0
 #: Configurations per block (the block's working set stays in L1/L2).
 LANES = 64
@@ -242,7 +242,7 @@ def chain_jacobians(Q, CR, Cp, kinds, cols, tipR, tipp, rowpos, L, Jout, Rout, p
 @_jit
 def _block_measures(J, m, n, nb, rg, tol, A, tri, X, D, lam, smax, smin, manip, rank, ok, start):
     """Screened measures of the lane Jacobians ``J[row·n + col, ln]`` (see
-    :func:`singscan.jacobian._screen`), written at ``start + ln``."""
+    :func:`singscan.kernels.screen.certified_measures`), written at ``start + ln``."""
     k = min(m, n)
     # Gram matrix, upper triangle: A[tri[a, b], ln].
     for a in range(k):

@@ -1,0 +1,160 @@
+"""Batched evaluation of many configurations: task Jacobians and their
+singular-value measures, for sweeps and dense path checks.
+
+``evaluate(robot, Q, generic_rank, tol, backend=None)`` is the one batched
+entry point.  Its result agrees with the per-configuration definitions of
+:mod:`singscan.metrics` (σ within 1e-6 relative of a full SVD, identical ranks).
+
+How it is fast: the kinematics of a serial chain are rewritten once per robot
+(:mod:`~singscan.kernels.chain`), the singular values come from the Gram
+matrix's eigenvalues, accepted only where their error bound certifies them
+(:mod:`~singscan.kernels.screen`), with a full SVD for the rest
+(:mod:`~singscan.kernels.reference`).  The modules, from the bottom up:
+
+* :mod:`~singscan.kernels.backend` -- ``backend=`` and ``$SINGSCAN_BACKEND``;
+* :mod:`~singscan.kernels.trig` -- vectorised sin/cos polynomials;
+* :mod:`~singscan.kernels.folding` -- arithmetic that folds exact 0 and ±1;
+* :mod:`~singscan.kernels.batch` -- :class:`Batch`, the result;
+* :mod:`~singscan.kernels.reference` -- Pinocchio loop + SVD;
+* :mod:`~singscan.kernels.chain` -- :class:`ChainKernel`, joint axes, its cache;
+* :mod:`~singscan.kernels.screen` -- the Gram/Jacobi screen, :func:`fast_measures`;
+* :mod:`~singscan.kernels.evaluation` -- kernel + screen + SVD per fast backend;
+* :mod:`~singscan.kernels.compiled` -- the numba kernels (optional extra ``fast``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..robot import Robot
+from .backend import BACKENDS, resolve_backend
+from .batch import Batch
+from .chain import ChainKernel, UnsupportedChain, chain_kernel, unsupported_reason
+from .evaluation import evaluate_numba, evaluate_numpy
+from .reference import evaluate_reference, jacobians_pinocchio, measures
+from .screen import fast_measures
+
+__all__ = [
+    "BACKENDS",
+    "Batch",
+    "ChainKernel",
+    "UnsupportedChain",
+    "chain_kernel",
+    "evaluate",
+    "evaluate_reference",
+    "fast_measures",
+    "jacobians",
+    "jacobians_pinocchio",
+    "measures",
+    "prepare",
+    "resolve_backend",
+    "unsupported_reason",
+]
+
+#: Below this many configurations the numpy backend uses Pinocchio + SVD
+#: (hundreds of small numpy calls cost more than a few Pinocchio calls).
+NUMPY_MIN_BATCH = 96
+
+
+def _kernel_for(robot: Robot, name: str, N: int) -> ChainKernel | None:
+    """The chain kernel to use for ``N`` rows with backend ``name``, or ``None``
+    for the reference (backend pinocchio, unsupported chain, small numpy batch)."""
+    kernel = chain_kernel(robot) if name != "pinocchio" else None
+    if kernel is None or (name == "numpy" and N < NUMPY_MIN_BATCH):
+        return None
+    return kernel
+
+
+def prepare(robot: Robot, backend: str | None = None) -> str:
+    """Build the robot's kernel and load the compiled code now rather than at
+    the first :func:`evaluate` (numba: ~1 s from the on-disk cache, ~10 s the
+    very first time).  Call it before forking worker processes, which then
+    inherit both.
+
+    Args:
+        robot: the robot whose kernel to build.
+        backend: ``auto``, ``numba``, ``numpy``, ``pinocchio`` or ``None``
+            (``$SINGSCAN_BACKEND``, else auto).
+
+    Returns:
+        The backend in use (``numba``, ``numpy`` or ``pinocchio``).
+
+    Raises:
+        OptionError: unknown backend name.
+        MissingExtraError: ``numba`` asked for but not importable.
+    """
+    name = resolve_backend(backend)
+    if name != "pinocchio" and chain_kernel(robot) is not None:
+        Q = robot.sample(np.random.default_rng(0), 2)
+        evaluate(robot, Q, min(robot.m, robot.n), 1e-6, backend=name)
+    return name
+
+
+def jacobians(
+    robot: Robot, Q: np.ndarray, backend: str | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Task Jacobians and end-effector poses of many configurations: the chain
+    kernel when the robot allows, Pinocchio otherwise.
+
+    Args:
+        robot: the robot.
+        Q: ``(N, n)`` joint values (rad for revolute, m for prismatic joints).
+        backend: as in :func:`prepare`.
+
+    Returns:
+        ``(J, R, p)``: ``J`` ``(N, m, n)`` the unit-free task Jacobians
+        (linear rows divided by the length scale L, prismatic columns
+        multiplied by it, in ``LOCAL_WORLD_ALIGNED``), ``R`` ``(N, 3, 3)`` the
+        frame rotations, ``p`` ``(N, 3)`` the frame positions in metres.
+
+    Raises:
+        OptionError: unknown backend name.
+        MissingExtraError: ``numba`` asked for but not importable.
+    """
+    Q = np.asarray(Q, dtype=float)
+    name = resolve_backend(backend)
+    kernel = _kernel_for(robot, name, Q.shape[0])
+    if kernel is None:
+        return jacobians_pinocchio(robot, Q)
+    if name == "numba":
+        return kernel.jacobians_numba(Q)
+    return kernel.jacobians_numpy(Q)
+
+
+def evaluate(
+    robot: Robot, Q: np.ndarray, generic_rank: int, tol: float, backend: str | None = None
+) -> Batch:
+    """Singular-value measures and end-effector poses of every row of ``Q``.
+
+    With σ_1 ≥ σ_2 ≥ … the singular values of the unit-free task Jacobian
+    ``J(q)`` (see :func:`jacobians`): σ_1, σ_{r_g}, Π_{i≤r_g} σ_i, the
+    numerical rank #{i : σ_i > tol·σ_1}, and the frame's pose.  Uses the
+    chain kernel and the Gram screen when the robot allows (σ within 1e-6
+    relative of a full SVD, identical ranks), Pinocchio and a full SVD otherwise.
+
+    Args:
+        robot: the robot.
+        Q: ``(N, n)`` joint values (rad for revolute, m for prismatic joints).
+        generic_rank: r_g, the rank of ``J`` at a generic configuration
+            (0 ≤ r_g ≤ min(m, n)); σ_min is σ_{r_g}.
+        tol: relative rank tolerance in (0, 1).
+        backend: as in :func:`prepare`.
+
+    Returns:
+        A :class:`Batch` of ``N`` rows.
+
+    Raises:
+        ValueError: ``Q`` is not ``(N, n)``.
+        OptionError: unknown backend name.
+        MissingExtraError: ``numba`` asked for but not importable.
+    """
+    Q = np.asarray(Q, dtype=float)
+    if Q.ndim != 2 or Q.shape[1] != robot.n:
+        raise ValueError(f"Q must have shape (N, {robot.n}), got {Q.shape}")
+    name = resolve_backend(backend)
+    kernel = _kernel_for(robot, name, Q.shape[0])
+    if kernel is None:
+        return evaluate_reference(robot, Q, generic_rank, tol)
+    if name == "numba":
+        return evaluate_numba(kernel, Q, generic_rank, tol)
+    return evaluate_numpy(kernel, Q, generic_rank, tol)

@@ -1,0 +1,87 @@
+"""The reference evaluation: one Pinocchio ``computeFrameJacobian`` per
+configuration and a full SVD.  The fast paths are held to it, fall back to it
+for the samples their screen rejects, and use it where their rewrite does not
+apply (backend ``pinocchio``, unsupported chains, small numpy batches).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from ..robot import Robot
+from .batch import Batch
+
+
+def pinocchio_configurations(robot: Robot, Q: np.ndarray) -> np.ndarray:
+    """Pinocchio configuration vectors ``(N, nq)`` for the rows of ``Q``
+    (vectorised :meth:`Robot.to_pinocchio`: continuous joints become cos/sin)."""
+    Q = np.asarray(Q, dtype=float)
+    full = np.repeat(robot.q_ref[None, :], Q.shape[0], axis=0)
+    for k in range(robot.n):
+        i = int(robot.idx_q[k])
+        if robot.continuous[k]:
+            full[:, i] = np.cos(Q[:, k])
+            full[:, i + 1] = np.sin(Q[:, k])
+        else:
+            full[:, i] = Q[:, k]
+    return full
+
+
+def jacobians_pinocchio(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Reference: one Pinocchio ``computeFrameJacobian`` per configuration.
+
+    Returns the unit-free task Jacobians ``(N, m, n)``, rotations ``(N, 3, 3)``
+    and positions ``(N, 3)``, metres.
+    """
+    Q = np.asarray(Q, dtype=float)
+    N = Q.shape[0]
+    model, data, fid = robot.model, robot.data, robot.frame_id
+    J6 = np.empty((N, 6, model.nv))
+    R = np.empty((N, 3, 3))
+    p = np.empty((N, 3))
+    Qp = pinocchio_configurations(robot, Q)
+    for k in range(N):
+        J6[k] = pin.computeFrameJacobian(model, data, Qp[k], fid, pin.LOCAL_WORLD_ALIGNED)
+        M = data.oMf[fid]
+        R[k] = M.rotation
+        p[k] = M.translation
+    # Task rows and moving-joint columns, unit-free (selection vectorised, not per row).
+    J = (
+        J6[:, robot.rows][:, :, robot.idx_v]
+        * robot.row_scale[:, None]
+        * robot.joint_scale[None, None, :]
+    )
+    return J, R, p
+
+
+def measures(J: np.ndarray, generic_rank: int, tol: float) -> tuple[np.ndarray, ...]:
+    """Reference: σ_1, σ_{r_g}, manipulability and rank of a stack of
+    Jacobians ``(N, m, n)`` from a full SVD."""
+    N = J.shape[0]
+    if N == 0:
+        z = np.zeros(0)
+        return z, z.copy(), z.copy(), np.zeros(0, dtype=int)
+    s = np.linalg.svd(J, compute_uv=False)
+    rg = generic_rank
+    sigma_max = s[:, 0]
+    sigma_min = s[:, rg - 1] if rg > 0 else np.zeros(N)
+    manip = np.prod(s[:, :rg], axis=1)
+    rank = np.sum(s > tol * s[:, :1], axis=1)
+    return sigma_max, sigma_min, manip, rank
+
+
+def evaluate_reference(robot: Robot, Q: np.ndarray, generic_rank: int, tol: float) -> Batch:
+    """:func:`evaluate` the slow, obvious way (Pinocchio loop + full SVD)."""
+    J, R, p = jacobians_pinocchio(robot, np.asarray(Q, dtype=float))
+    smax, smin, manip, rank = measures(J, generic_rank, tol)
+    return Batch(smax, smin, manip, rank, R, p)
+
+
+def svd_into(J: np.ndarray, rg: int, tol: float, where: np.ndarray, out: Batch) -> None:
+    """Write the full-SVD measures of ``J`` into rows ``where`` of ``out``."""
+    smax, smin, manip, rank = measures(J, rg, tol)
+    out.sigma_max[where] = smax
+    out.sigma_min[where] = smin
+    out.manipulability[where] = manip
+    out.rank[where] = rank
