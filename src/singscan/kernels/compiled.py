@@ -285,7 +285,8 @@ def _block_measures(J, m, n, nb, rg, tol, A, tri, X, D, lam, smax, smin, manip, 
                     d = A[eqq, ln] - A[epp, ln]
                     t = 2.0 * apq / (abs(d) + math.sqrt(d * d + 4.0 * apq * apq) + 1e-300)
                     t = -t if d < 0.0 else t
-                    c = 1.0 / math.sqrt(1.0 + t * t)
+                    # c is an int loop index above; numba types each assignment apart, mypy not.
+                    c = 1.0 / math.sqrt(1.0 + t * t)  # type: ignore[assignment]
                     X[0, ln] = c
                     X[1, ln] = t * c
                     A[epp, ln] -= t * apq
