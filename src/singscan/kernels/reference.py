@@ -14,8 +14,17 @@ from .batch import Batch
 
 
 def pinocchio_configurations(robot: Robot, Q: np.ndarray) -> np.ndarray:
-    """Pinocchio configuration vectors ``(N, nq)`` for the rows of ``Q``
-    (vectorised :meth:`Robot.to_pinocchio`: continuous joints become cos/sin)."""
+    """Pinocchio configuration vectors for many configurations (vectorised
+    :meth:`Robot.to_pinocchio`: continuous joints become (cos q, sin q), held
+    joints keep their ``q_ref`` value).
+
+    Args:
+        robot: the robot.
+        Q: ``(N, n)`` values of the moving joints (rad / m).
+
+    Returns:
+        ``(N, nq)`` Pinocchio configurations.
+    """
     Q = np.asarray(Q, dtype=float)
     full = np.repeat(robot.q_ref[None, :], Q.shape[0], axis=0)
     for k in range(robot.n):
@@ -29,10 +38,17 @@ def pinocchio_configurations(robot: Robot, Q: np.ndarray) -> np.ndarray:
 
 
 def jacobians_pinocchio(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Reference: one Pinocchio ``computeFrameJacobian`` per configuration.
+    """Reference kinematics: one Pinocchio ``computeFrameJacobian``
+    (``LOCAL_WORLD_ALIGNED``) per configuration.
 
-    Returns the unit-free task Jacobians ``(N, m, n)``, rotations ``(N, 3, 3)``
-    and positions ``(N, 3)``, metres.
+    Args:
+        robot: the robot.
+        Q: ``(N, n)`` values of the moving joints (rad / m).
+
+    Returns:
+        ``(J, R, p)``: the unit-free task Jacobians ``(N, m, n)`` (linear rows
+        divided by the length scale L, prismatic columns multiplied by it),
+        the frame rotations ``(N, 3, 3)`` and positions ``(N, 3)``, metres.
     """
     Q = np.asarray(Q, dtype=float)
     N = Q.shape[0]
@@ -56,8 +72,17 @@ def jacobians_pinocchio(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.nda
 
 
 def measures(J: np.ndarray, generic_rank: int, tol: float) -> tuple[np.ndarray, ...]:
-    """Reference: σ_1, σ_{r_g}, manipulability and rank of a stack of
-    Jacobians ``(N, m, n)`` from a full SVD."""
+    """Reference measures of a stack of Jacobians from a full SVD.
+
+    Args:
+        J: ``(N, m, n)`` Jacobians.
+        generic_rank: r_g (0 ≤ r_g ≤ min(m, n)).
+        tol: relative rank tolerance.
+
+    Returns:
+        ``(σ_1, σ_{r_g}, Π_{i≤r_g} σ_i, rank)``, each ``(N,)``; rank counts
+        σ_i > tol·σ_1; σ_{r_g} = 0 and the product = 1 when r_g = 0.
+    """
     N = J.shape[0]
     if N == 0:
         z = np.zeros(0)
@@ -72,7 +97,18 @@ def measures(J: np.ndarray, generic_rank: int, tol: float) -> tuple[np.ndarray, 
 
 
 def evaluate_reference(robot: Robot, Q: np.ndarray, generic_rank: int, tol: float) -> Batch:
-    """:func:`evaluate` the slow, obvious way (Pinocchio loop + full SVD)."""
+    """:func:`singscan.kernels.evaluate` the slow, obvious way (Pinocchio loop +
+    full SVD): the truth the fast backends are held to.
+
+    Args:
+        robot: the robot.
+        Q: ``(N, n)`` joint values (rad / m).
+        generic_rank: r_g (0 ≤ r_g ≤ min(m, n)).
+        tol: relative rank tolerance.
+
+    Returns:
+        A :class:`~singscan.kernels.batch.Batch` of ``N`` rows.
+    """
     J, R, p = jacobians_pinocchio(robot, np.asarray(Q, dtype=float))
     smax, smin, manip, rank = measures(J, generic_rank, tol)
     return Batch(smax, smin, manip, rank, R, p)

@@ -37,6 +37,13 @@ def sincos(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     ``x = kπ/2 + r`` with ``|r| ≤ π/4`` (Cody–Waite: π/2 split in three
     parts of 33 bits, exact for |k| < 2^20), then minimax polynomials in r and
     the quadrant ``k mod 4``.  Arguments beyond ±1e5 rad go to numpy.
+
+    Args:
+        x: angles, rad, any shape.
+
+    Returns:
+        ``(sin x, cos x)``, each of the shape of ``x``; absolute error ≤ 4e-16
+        (±inf and nan give nan, as numpy does).
     """
     x = np.asarray(x, dtype=float)
     with np.errstate(invalid="ignore"):  # ±inf, nan → nan, like np.sin
