@@ -41,6 +41,21 @@ def numba_module() -> ModuleType | None:
     return module if isinstance(module, ModuleType) else None
 
 
+def require_numba() -> ModuleType:
+    """The compiled kernels module.
+
+    Raises:
+        MissingExtraError: numba is not importable (the message names the extra).
+    """
+    module = numba_module()
+    if module is None:
+        raise MissingExtraError(
+            f"backend numba asked for but numba is not usable "
+            f"({_numba.get('error')}): pip install 'singscan[fast]'"
+        )
+    return module
+
+
 def resolve_backend(backend: str | None = None) -> str:
     """The backend that will run: ``numba``, ``numpy`` or ``pinocchio``.
 
@@ -65,9 +80,6 @@ def resolve_backend(backend: str | None = None) -> str:
         raise OptionError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
     if name == "auto":
         return "numba" if numba_module() is not None else "numpy"
-    if name == "numba" and numba_module() is None:
-        raise MissingExtraError(
-            f"backend numba asked for but numba is not usable "
-            f"({_numba.get('error')}): pip install 'singscan[fast]'"
-        )
+    if name == "numba":
+        require_numba()
     return name

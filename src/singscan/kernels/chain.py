@@ -28,7 +28,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..robot import Robot
-from .backend import numba_module, resolve_backend
+from .backend import require_numba
 from .folding import add, lin, mul, sub
 from .reference import jacobians_pinocchio
 from .trig import sincos
@@ -254,10 +254,7 @@ class ChainKernel:
         Raises:
             MissingExtraError: numba is not importable.
         """
-        nb = numba_module()
-        if nb is None:
-            resolve_backend("numba")  # raises, naming the extra to install
-        assert nb is not None
+        nb = require_numba()
         Q = np.ascontiguousarray(Q, dtype=float)
         N = Q.shape[0]
         J = np.empty((N, self.m, self.n))

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .backend import numba_module, resolve_backend
+from .backend import require_numba
 from .batch import Batch, empty_batch
 from .chain import NUMPY_BLOCK, ChainKernel
 from .reference import svd_into
@@ -55,10 +55,7 @@ def evaluate_numpy(kernel: ChainKernel, Q: np.ndarray, generic_rank: int, tol: f
 def evaluate_numba(kernel: ChainKernel, Q: np.ndarray, generic_rank: int, tol: float) -> Batch:
     """:func:`singscan.kernels.evaluate` with the compiled kernel (kinematics,
     Gram, Jacobi and screen in one loop), an SVD for the rejected rows."""
-    nb = numba_module()
-    if nb is None:
-        resolve_backend("numba")  # raises, naming the extra to install
-    assert nb is not None
+    nb = require_numba()
     Q = np.ascontiguousarray(Q, dtype=float)
     N = Q.shape[0]
     out = empty_batch(N)
