@@ -136,7 +136,7 @@ def puma_rho(t2, t3) -> float:
 
 # ---------------------------------------------------------------------------
 # Fixtures: loading costs time, so robots are loaded once per session.
-# Tests must not rely on robot.cache contents (singscan fills it itself).
+# Tests must not rely on singscan's caches (derived data it keeps per robot).
 # ---------------------------------------------------------------------------
 @pytest.fixture(scope="session")
 def robots_dir() -> Path:
