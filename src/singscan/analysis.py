@@ -38,10 +38,13 @@ class Settings:
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
                 raise OptionError(
-                    f"--{name.replace('_', '-')} must be a positive number, got {value!r}"
+                    f"{{{name}}} must be a positive number, got {value!r}", parameter=name
                 )
         if self.tol >= 1:
-            raise OptionError(f"--tol must be below 1 (it is relative to σ_max), got {self.tol}")
+            raise OptionError(
+                f"{{tol}} must be below 1 (it is relative to σ_max), got {self.tol}",
+                parameter="tol",
+            )
         check_convention(self.euler)
 
 

@@ -7,9 +7,53 @@ and exits with code 2; Python users can catch :class:`SingscanError`.
 
 from __future__ import annotations
 
+import re
+from collections.abc import Mapping
+from typing import Any
+
+_PLACEHOLDER = re.compile(r"\{([A-Za-z_]\w*)\}")
+
 
 class SingscanError(Exception):
-    """Base class: bad input that singscan refuses with a one-line message."""
+    """Base class: bad input that singscan refuses with a one-line message.
+
+    An error about one argument names it: ``parameter`` is that argument's
+    Python name, and the message may write the names of arguments as
+    ``{name}`` placeholders.  ``str(error)`` shows them as Python names
+    (``band must be in (0, 1)``); a front end renders them its own way with
+    :meth:`render` (the CLI shows ``--band must be in (0, 1)``).
+
+    Args:
+        message: the one-line message, placeholders ``{name}`` allowed.
+        parameter: the Python name of the argument at fault, if one is.
+    """
+
+    def __init__(self, message: str, *, parameter: str | None = None) -> None:
+        self.template = message
+        self.parameter = parameter
+        super().__init__(self.render())
+
+    def render(self, names: Mapping[str, str] | None = None) -> str:
+        """The message with each ``{name}`` replaced by ``names[name]`` (default: ``name``).
+
+        Args:
+            names: how a front end spells each argument, e.g. ``{"band": "--band"}``.
+
+        Returns:
+            The one-line message.
+        """
+        if self.parameter is None:
+            return self.template
+        spell = names or {}
+        return _PLACEHOLDER.sub(lambda m: spell.get(m[1], m[1]), self.template)
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        # Errors cross process boundaries (sweep workers): keep the template.
+        return (_rebuild, (type(self), self.template, self.parameter))
+
+
+def _rebuild(cls: type[SingscanError], message: str, parameter: str | None) -> SingscanError:
+    return cls(message, parameter=parameter)
 
 
 class RobotSpecError(SingscanError):

@@ -103,7 +103,9 @@ def check_step(step: float) -> float:
         or not math.isfinite(step)
         or step <= 0
     ):
-        raise OptionError(f"--step must be a positive number (rad), got {step!r}")
+        raise OptionError(
+            f"{{step}} must be a positive number (rad), got {step!r}", parameter="step"
+        )
     return float(step)
 
 
@@ -118,7 +120,8 @@ def check_margin(margin: float | None) -> float | None:
         or not 0 < margin < 1
     ):
         raise OptionError(
-            f"--margin must be a number between 0 and 1 (a bound on σ_min/σ_max), got {margin!r}"
+            f"{{margin}} must be a number between 0 and 1 (a bound on σ_min/σ_max), got {margin!r}",
+            parameter="margin",
         )
     return float(margin)
 
@@ -299,8 +302,9 @@ def _checked_parameters(line: _Line, step: float) -> np.ndarray:
     total = sum(counts) + 1
     if total > MAX_CHECKED_POINTS:
         raise OptionError(
-            f"--step {step:g} would check {total:.3g} points along the path "
-            f"(more than {MAX_CHECKED_POINTS}); use a larger --step"
+            f"{{step}} {step:g} would check {total:.3g} points along the path "
+            f"(more than {MAX_CHECKED_POINTS}); use a larger {{step}}",
+            parameter="step",
         )
     parts = [np.zeros(1)] + [i + np.arange(1, n + 1) / n for i, n in enumerate(counts)]
     return np.concatenate(parts)

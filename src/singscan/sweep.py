@@ -71,7 +71,7 @@ class SweepSettings:
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.band) and 0 < self.band < 1):
-            raise OptionError(f"--band must be in (0, 1), got {self.band!r}")
+            raise OptionError(f"{{band}} must be in (0, 1), got {self.band!r}", parameter="band")
 
 
 @dataclass
@@ -233,10 +233,13 @@ def resolve_workers(value: str | int | None) -> int:
             value = int(value)
         except ValueError:
             raise OptionError(
-                f"--workers must be a positive integer or 'auto', got {value!r}"
+                f"{{workers}} must be a positive integer or 'auto', got {value!r}",
+                parameter="workers",
             ) from None
     if value <= 0:
-        raise OptionError(f"--workers must be a positive integer or 'auto', got {value!r}")
+        raise OptionError(
+            f"{{workers}} must be a positive integer or 'auto', got {value!r}", parameter="workers"
+        )
     return value
 
 
