@@ -1,5 +1,10 @@
 """Command-line interface: a thin layer over the Python API.
 
+Each command parses its options, calls the library (see the README's
+"Python API" for the same work from Python) and prints the result.  Library
+errors name the Python parameter at fault (``band must be in (0, 1)``); this
+module alone spells parameters as flags (``--band``), through :data:`FLAGS`.
+
 Exit codes: 0 ran; 1 a ``--fail-on`` condition was met; 2 bad input.
 """
 
@@ -8,22 +13,19 @@ from __future__ import annotations
 import math
 import re
 import sys
-from pathlib import Path
 
 import numpy as np
 import typer
-
-try:  # typer >= 0.20 vendors click; older releases depend on it.
-    from typer._click import exceptions as click_exc
-except ImportError:  # pragma: no cover
-    from click import exceptions as click_exc
 from rich.console import Console
 
 from . import __version__
 from .analysis import Settings, analyze, generic_rank
 from .exceptions import OptionError, SingscanError
+from .outputs import check_writable
+from .path import DEFAULT_STEP, NEAR_SINGULAR
 from .robot import Robot, builtin_specs, load_robot
 from .sweep import SweepSettings
+from .units import from_degrees
 
 app = typer.Typer(
     add_completion=False,
@@ -38,6 +40,38 @@ err = Console(stderr=True)
 MULTI_VALUE = ("--q", "--grid", "--joints")
 FAIL_ON = ("singular", "ill-conditioned", "gimbal-lock")
 _NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|nan)$", re.I)
+
+#: How the CLI spells a library parameter: ``SingscanError.parameter`` -> flag.
+FLAGS = {
+    "tol": "--tol",
+    "kappa": "--kappa",
+    "euler": "--euler",
+    "gimbal_tol": "--gimbal-tol",
+    "band": "--band",
+    "workers": "--workers",
+    "samples": "--samples",
+    "grid": "--grid",
+    "method": "--method",
+    "seed": "--seed",
+    "joints": "--joints",
+    "step": "--step",
+    "margin": "--margin",
+    "out": "--out",
+    "plot": "--plot",
+    "size": "--size",
+    "metric": "--metric",
+    "kind": "--kind",
+    "projection": "--projection",
+    "dpi": "--dpi",
+}
+#: Parameters a command spells its own way (``plot --from`` is ``load_arrays(path)``).
+COMMAND_FLAGS = {"plot": {"path": "--from"}}
+
+# Typer's public API exposes BadParameter, not its base UsageError (click's,
+# vendored by typer >= 0.20); every command-line usage error derives from it.
+_USAGE_ERROR: type[Exception] = next(
+    c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError"
+)
 
 ROBOT_HELP = (
     "Robot: a .yaml spec, a .urdf or .xml (MJCF) file, a built-in spec name, or an "
@@ -93,12 +127,14 @@ def parse_numbers(text: str, what: str) -> list[float]:
 
 
 def parse_q(text: str, robot: Robot, deg: bool) -> list[float]:
+    """``--q``: one value per moving joint (revolute ones in degrees with ``--deg``), in rad."""
     values = parse_numbers(text, "--q")
     if deg:
-        values = [
-            math.radians(v) if not robot.prismatic[k] else v
-            for k, v in enumerate(values[: robot.n])
-        ] + values[robot.n :]
+        head = values[: robot.n]
+        values = (
+            from_degrees(np.asarray(head), robot.prismatic[: len(head)]).tolist()
+            + values[robot.n :]
+        )
     return robot.check_q(values).tolist()
 
 
@@ -295,17 +331,13 @@ def sweep(
     n_samples = parse_count(samples, "--samples") if samples is not None else None
     counts = parse_grid(grid)
     n_workers = resolve_workers(workers)
-    if out_file is not None and not out_file.endswith((".npz", ".csv")):
-        raise OptionError(f"--out must end in .npz or .csv, got {out_file!r}")
-    if out_file is not None and not Path(out_file).resolve().parent.is_dir():
-        raise OptionError(
-            f"cannot write {out_file}: directory {Path(out_file).parent} does not exist"
-        )
+    if out_file is not None:
+        check_writable(out_file, "out", (".npz", ".csv"))
     if plot_file is not None:
         from . import plot
 
         plot.require_matplotlib()
-        plot.check_options(plot_file)
+        check_writable(plot_file, "plot", plot.FORMATS, ignore_case=True)
     r = robot_from_options(robot, frame, task, joints, length_scale)
     if q is not None:
         held = robot_from_options(robot, frame, task, None, length_scale)
@@ -410,7 +442,7 @@ def plot_command(
     from . import plot
 
     plot.require_matplotlib()
-    plot.check_options(out_file, metric, kind, projection, dpi)
+    plot.validate_options(out_file, metric, kind, projection, dpi)
     pixels = plot.parse_size(size) if size is not None else None
     if from_file is not None:
         given = [
@@ -435,44 +467,19 @@ def plot_command(
         data = plot.load_arrays(from_file)
         partial = False
     else:
-        from .sampling import make_plan
         from .sweep import run_sweep
 
         settings = settings_from(tol, kappa, euler, gimbal_tol)
         r = robot_from_options(robot, frame, task, None, length_scale)
-        base = r.clip(np.array(parse_q(q, r, deg)) if q is not None else np.zeros(r.n))
-        axes = None
-        if joints is not None:
-            names = split_names(joints)
-            if len(set(names)) != len(names):
-                raise OptionError(f"--joints: {', '.join(names)} names a joint twice")
-            unknown = [n for n in names if n not in r.joints]
-            if unknown:
-                raise OptionError(
-                    f"--joints: {', '.join(unknown)} is not a moving joint of "
-                    f"{r.name} ({', '.join(r.joints)})"
-                )
-            # A slice of the whole arm: its full Jacobian, two coordinates varied.
-            axes = [r.joints.index(n) for n in names]
-        plot.resolve_kind(
-            kind, [r.joints[a] for a in axes] if axes else r.joints, r.name
-        )  # before sweeping: fail fast
-        n_samples = parse_count(samples, "--samples") if samples is not None else None
-        counts = parse_grid(grid)
-        swept_n = len(axes) if axes else r.n
-        if counts is None and n_samples is None:
-            counts, n_samples = (
-                ([plot.DEFAULT_GRID], None) if swept_n <= 2 else (None, plot.DEFAULT_SAMPLES)
-            )
-        method = "grid" if counts is not None or swept_n <= 2 else "sobol"
-        res = run_sweep(
+        plan = plot.plan_maps(
             r,
-            make_plan(
-                r.limits, method, n_samples, counts, 0, axes=axes, base=base if axes else None
-            ),
-            settings,
-            SweepSettings(keep_samples=True),
+            split_names(joints) if joints is not None else None,
+            parse_q(q, r, deg) if q is not None else None,
+            grid=parse_grid(grid),
+            samples=parse_count(samples, "--samples") if samples is not None else None,
+            kind=kind,
         )
+        res = run_sweep(r, plan, settings, SweepSettings(keep_samples=True))
         if res.per_sample is None:  # interrupted before any chunk was done
             raise typer.Exit(130)
         data = plot.sweep_arrays(res)
@@ -523,11 +530,6 @@ def robots(json: bool = JsonOpt) -> None:
         print(dumps({"schema": "singscan.robots/1", "builtin": builtin, "example_robot_data": erd}))
     else:
         render_robots(builtin, erd, out)
-
-
-# `path` and `schema` (issue 4).  The defaults come from singscan.path, which is
-# light to import (scipy is imported only when a search runs).
-from .path import DEFAULT_STEP, NEAR_SINGULAR  # noqa: E402
 
 
 @app.command("path")
@@ -635,27 +637,41 @@ def _root(
     """
 
 
+def error_message(exc: SingscanError, command: str | None = None) -> str:
+    """The library error as the CLI shows it: parameters spelled as flags.
+
+    Args:
+        exc: the error (its ``parameter`` and ``{name}`` placeholders, if any).
+        command: the subcommand that ran, for names it spells its own way.
+
+    Returns:
+        The message, e.g. ``--band must be in (0, 1), got 2.0``.
+    """
+    return exc.render({**FLAGS, **COMMAND_FLAGS.get(command or "", {})})
+
+
 def main(argv: list[str] | None = None) -> None:
     """Entry point: maps bad input to one line on stderr and exit code 2."""
     args = gather_multi_values(list(sys.argv[1:] if argv is None else argv))
     command = typer.main.get_command(app)
+    name = next((a for a in args if not a.startswith("-")), None)
     try:
-        code = command.main(args, prog_name="singscan", standalone_mode=False)
+        # No arguments at all: the help, as `singscan --help` prints it, exit 0.
+        code = command.main(args or ["--help"], prog_name="singscan", standalone_mode=False)
     except SingscanError as exc:
-        err.print(f"error: {exc}", markup=False, highlight=False, soft_wrap=True)
+        err.print(
+            f"error: {error_message(exc, name)}", markup=False, highlight=False, soft_wrap=True
+        )
         sys.exit(2)
-    except click_exc.NoArgsIsHelpError as exc:
-        print(exc.ctx.get_help() if exc.ctx else str(exc))
-        sys.exit(0)
-    except click_exc.UsageError as exc:
+    except _USAGE_ERROR as exc:
+        ctx = getattr(exc, "ctx", None)
         hint = (
-            f" (see `singscan {exc.ctx.info_name} --help`)"
-            if exc.ctx and exc.ctx.info_name != "singscan"
+            f" (see `singscan {ctx.info_name} --help`)"
+            if ctx and ctx.info_name != "singscan"
             else " (see `singscan --help`)"
         )
-        err.print(
-            f"error: {exc.format_message()}{hint}", markup=False, highlight=False, soft_wrap=True
-        )
+        message = exc.format_message()  # type: ignore[attr-defined]
+        err.print(f"error: {message}{hint}", markup=False, highlight=False, soft_wrap=True)
         sys.exit(2)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
