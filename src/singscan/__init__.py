@@ -4,20 +4,45 @@
 >>> robot = singscan.load_robot()            # built-in planar 2R
 >>> singscan.analyze(robot, [0.3, 0.0]).classification.kind
 'boundary'
+
+Every command of the CLI has its Python counterpart here: ``check`` is
+:func:`analyze`, ``sweep`` is :func:`make_plan` + :func:`run_sweep`, ``path``
+is :func:`check_path` (:func:`read_trajectory` for files), ``plot`` is
+:func:`plan_maps` + :func:`run_sweep` + :func:`singscan.plot.plot_maps`,
+``info`` is :func:`info_json`, and :func:`dumps` prints what ``--json`` prints.
 """
 
 from .analysis import Analysis, Settings, analyze, generic_rank
 from .exceptions import SingscanError
+from .maps import plan_maps
+from .path import PathResult, check_path
+from .report import dumps, info_json, write_samples
 from .robot import Robot, load_robot
+from .sampling import Plan, make_plan
+from .sweep import SweepResult, SweepSettings, run_sweep
+from .trajectory import Trajectory, read_trajectory
 
 __version__ = "0.1.0"
 __all__ = [
     "Analysis",
+    "PathResult",
+    "Plan",
     "Robot",
     "Settings",
     "SingscanError",
+    "SweepResult",
+    "SweepSettings",
+    "Trajectory",
     "analyze",
+    "check_path",
+    "dumps",
     "generic_rank",
+    "info_json",
     "load_robot",
+    "make_plan",
+    "plan_maps",
+    "read_trajectory",
+    "run_sweep",
+    "write_samples",
     "__version__",
 ]
