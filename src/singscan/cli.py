@@ -2,30 +2,38 @@
 
 Each command parses its options, calls the library (see the README's
 "Python API" for the same work from Python) and prints the result.  Library
-errors name the Python parameter at fault (``band must be in (0, 1)``); this
-module alone spells parameters as flags (``--band``), through :data:`FLAGS`.
+errors name the Python parameter at fault (``band must be in (0, 1)``); the
+CLI alone spells parameters as flags (``--band``), through
+:data:`singscan.options.FLAGS`.
 
 Exit codes: 0 ran; 1 a ``--fail-on`` condition was met; 2 bad input.
 """
 
 from __future__ import annotations
 
-import math
-import re
 import sys
 
-import numpy as np
 import typer
 from rich.console import Console
 
 from . import __version__
+from . import options as opt
 from .analysis import Settings, analyze, generic_rank
 from .exceptions import OptionError, SingscanError
+from .options import (
+    USAGE_ERROR,
+    JsonOpt,
+    error_message,
+    gather_multi_values,
+    parse_count,
+    parse_fail_on,
+    parse_grid,
+    parse_q,
+    split_names,
+)
 from .outputs import check_writable
-from .path import DEFAULT_STEP, NEAR_SINGULAR
 from .robot import Robot, builtin_specs, load_robot
 from .sweep import SweepSettings
-from .units import from_degrees
 
 app = typer.Typer(
     add_completion=False,
@@ -35,146 +43,6 @@ app = typer.Typer(
 )
 out = Console()
 err = Console(stderr=True)
-
-#: Options that take several values: `--q -1.57 0.3 0` is rewritten to `--q=-1.57,0.3,0`.
-MULTI_VALUE = ("--q", "--grid", "--joints")
-FAIL_ON = ("singular", "ill-conditioned", "gimbal-lock")
-_NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|nan)$", re.I)
-
-#: How the CLI spells a library parameter: ``SingscanError.parameter`` -> flag.
-FLAGS = {
-    "tol": "--tol",
-    "kappa": "--kappa",
-    "euler": "--euler",
-    "gimbal_tol": "--gimbal-tol",
-    "band": "--band",
-    "workers": "--workers",
-    "samples": "--samples",
-    "grid": "--grid",
-    "method": "--method",
-    "seed": "--seed",
-    "joints": "--joints",
-    "step": "--step",
-    "margin": "--margin",
-    "out": "--out",
-    "plot": "--plot",
-    "size": "--size",
-    "metric": "--metric",
-    "kind": "--kind",
-    "projection": "--projection",
-    "dpi": "--dpi",
-}
-#: Parameters a command spells its own way (``plot --from`` is ``load_arrays(path)``).
-COMMAND_FLAGS = {"plot": {"path": "--from"}}
-
-# Typer's public API exposes BadParameter, not its base UsageError (click's,
-# vendored by typer >= 0.20); every command-line usage error derives from it.
-_USAGE_ERROR: type[Exception] = next(
-    c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError"
-)
-
-ROBOT_HELP = (
-    "Robot: a .yaml spec, a .urdf or .xml (MJCF) file, a built-in spec name, or an "
-    "example-robot-data name (default: the built-in planar 2R, l1 = l2 = 1)."
-)
-
-
-def gather_multi_values(argv: list[str]) -> list[str]:
-    """Join the values after a multi-value option into one comma-separated value.
-
-    Values run until the next option (a token starting with ``-`` that is not
-    a number), so negative numbers are values, not option names.
-    """
-    result: list[str] = []
-    i = 0
-    while i < len(argv):
-        tok = argv[i]
-        if tok in MULTI_VALUE:
-            values = []
-            i += 1
-            while i < len(argv) and not (argv[i].startswith("-") and not _NUMBER.match(argv[i])):
-                values.append(argv[i])
-                i += 1
-            result.append(f"{tok}={','.join(values)}")
-            continue
-        result.append(tok)
-        i += 1
-    return result
-
-
-def parse_numbers(text: str, what: str) -> list[float]:
-    """Comma/space-separated finite numbers, or a one-line error naming the bad one."""
-    items = [t for t in re.split(r"[,\s]+", text.strip()) if t]
-    if not items:
-        raise OptionError(f"{what} needs at least one value")
-    values = []
-    for t in items:
-        try:
-            v = float(t)
-        except ValueError:
-            raise OptionError(
-                f"{what} value {t!r} is not a number"
-                + (
-                    " (give ROBOT before the option)"
-                    if "/" in t or "." in t and not _NUMBER.match(t)
-                    else ""
-                )
-            ) from None
-        if not math.isfinite(v):
-            raise OptionError(f"{what} value {t!r} is not finite")
-        values.append(v)
-    return values
-
-
-def parse_q(text: str, robot: Robot, deg: bool) -> list[float]:
-    """``--q``: one value per moving joint (revolute ones in degrees with ``--deg``), in rad."""
-    values = parse_numbers(text, "--q")
-    if deg:
-        head = values[: robot.n]
-        values = (
-            from_degrees(np.asarray(head), robot.prismatic[: len(head)]).tolist()
-            + values[robot.n :]
-        )
-    return robot.check_q(values).tolist()
-
-
-def parse_fail_on(text: str | None) -> set[str]:
-    if not text:
-        return set()
-    items = {t.strip() for t in text.split(",") if t.strip()}
-    bad = sorted(items - set(FAIL_ON))
-    if bad:
-        raise OptionError(
-            f"--fail-on: unknown condition {', '.join(bad)} "
-            f"(use {', '.join(FAIL_ON)}, comma-separated)"
-        )
-    return items
-
-
-def parse_count(text: str, what: str) -> int:
-    """A positive integer option value (``1e6`` is accepted when it is whole)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise OptionError(f"{what} must be a positive integer, got {text!r}") from None
-    if not math.isfinite(value) or value != int(value) or value <= 0:
-        raise OptionError(f"{what} must be a positive integer, got {text!r}")
-    return int(value)
-
-
-def split_names(text: str) -> list[str]:
-    """Names given space- or comma-separated (``--joints A B`` arrives as ``A,B``)."""
-    return [t for t in re.split(r"[,\s]+", text.strip()) if t]
-
-
-def parse_grid(text: str | None) -> list[int] | None:
-    """``--grid``: one positive integer, or one per joint."""
-    if text is None:
-        return None
-    counts = [parse_count(t, "--grid") for t in split_names(text)]
-    if not counts:
-        raise OptionError("--grid needs at least one value")
-    return counts
 
 
 def robot_from_options(
@@ -188,76 +56,30 @@ def robot_from_options(
     return load_robot(robot, frame=frame, task=task, joints=names, length_scale=length_scale)
 
 
-# Shared option definitions (typer reads the defaults as declarations).
-RobotArg = typer.Argument(None, help=ROBOT_HELP, show_default=False)
-FrameOpt = typer.Option(
-    None, "--frame", help="End-effector frame (default: the spec's, or the model's last frame)."
-)
-TaskOpt = typer.Option(
-    None,
-    "--task",
-    help="Jacobian rows: planar (x y), position, orientation, full, or a list such as x,y,wz.",
-)
-JointsOpt = typer.Option(
-    None,
-    "--joints",
-    help="Moving joints by name (space- or "
-    "comma-separated); the others stay at the reference posture.",
-)
-ScaleOpt = typer.Option(
-    None,
-    "--length-scale",
-    help="Metres per radian used to make linear rows unit-free (default: the arm's reach).",
-)
-TolOpt = typer.Option(
-    Settings.tol, "--tol", help="Relative rank tolerance: σ_i counts when σ_i > tol·σ_max."
-)
-KappaOpt = typer.Option(
-    Settings.kappa,
-    "--kappa",
-    help="Condition number above which pseudoinverse IK is flagged ill-conditioned.",
-)
-EulerOpt = typer.Option(
-    Settings.euler,
-    "--euler",
-    help="Euler convention for the gimbal-lock check (XYZ…ZYX, XYX…ZYZ; lower case = extrinsic).",
-)
-GimbalOpt = typer.Option(
-    Settings.gimbal_tol, "--gimbal-tol", help="Gimbal lock when |det T| is below this."
-)
-JsonOpt = typer.Option(False, "--json", help="Print one JSON object instead of tables.")
-FailOpt = typer.Option(
-    None,
-    "--fail-on",
-    help="Exit 1 when met: singular, ill-conditioned, gimbal-lock (comma-separated).",
-)
-DegOpt = typer.Option(False, "--deg", help="Joint values in degrees (revolute joints).")
-
-
 def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Settings:
     return Settings(tol=tol, kappa=kappa, euler=euler, gimbal_tol=gimbal_tol)
 
 
 @app.command()
 def check(
-    robot: str | None = RobotArg,
+    robot: str | None = opt.RobotArg,
     q: str = typer.Option(
         ...,
         "--q",
         help="One value per moving joint, space- or "
         "comma-separated; negative values are fine: --q -1.57 0.3",
     ),
-    deg: bool = DegOpt,
-    frame: str | None = FrameOpt,
-    task: str | None = TaskOpt,
-    joints: str | None = JointsOpt,
-    length_scale: float | None = ScaleOpt,
-    tol: float = TolOpt,
-    kappa: float = KappaOpt,
-    euler: str = EulerOpt,
-    gimbal_tol: float = GimbalOpt,
-    json: bool = JsonOpt,
-    fail_on: str | None = FailOpt,
+    deg: bool = opt.DegOpt,
+    frame: str | None = opt.FrameOpt,
+    task: str | None = opt.TaskOpt,
+    joints: str | None = opt.JointsOpt,
+    length_scale: float | None = opt.ScaleOpt,
+    tol: float = opt.TolOpt,
+    kappa: float = opt.KappaOpt,
+    euler: str = opt.EulerOpt,
+    gimbal_tol: float = opt.GimbalOpt,
+    json: bool = opt.JsonOpt,
+    fail_on: str | None = opt.FailOpt,
 ) -> None:
     """Analyse one configuration: rank, classification, conditioning, gimbal lock."""
     from .report import dumps, render_check
@@ -276,50 +98,28 @@ def check(
 
 @app.command()
 def sweep(
-    robot: str | None = RobotArg,
-    method: str | None = typer.Option(
-        None,
-        "--method",
-        help="grid, random or sobol (default: grid for ≤ 3 moving joints, else sobol).",
-    ),
-    samples: str | None = typer.Option(
-        None, "--samples", help="Total samples (default: 101 per joint on grids, 100000 otherwise)."
-    ),
-    grid: str | None = typer.Option(
-        None, "--grid", help="Grid points per joint: one value, or one per moving joint."
-    ),
-    seed: int = typer.Option(0, "--seed", help="Same seed, same samples, same results."),
-    band: float = typer.Option(
-        SweepSettings.band,
-        "--band",
-        help="Samples with σ_min/σ_max below this are refined onto the singular set.",
-    ),
-    workers: str = typer.Option(
-        "1", "--workers", help="Processes: a positive integer or auto (the machine's cores)."
-    ),
-    q: str | None = typer.Option(
-        None,
-        "--q",
-        help="Values of all default moving joints; joints not in --joints are held there.",
-    ),
-    deg: bool = DegOpt,
-    frame: str | None = FrameOpt,
-    task: str | None = TaskOpt,
-    joints: str | None = JointsOpt,
-    length_scale: float | None = ScaleOpt,
-    tol: float = TolOpt,
-    kappa: float = KappaOpt,
-    euler: str = EulerOpt,
-    gimbal_tol: float = GimbalOpt,
-    json: bool = JsonOpt,
-    out_file: str | None = typer.Option(
-        None, "--out", help="Write per-sample results to FILE.npz or FILE.csv."
-    ),
-    plot_file: str | None = typer.Option(
-        None, "--plot", help="Draw the maps of this sweep to FILE.png or FILE.svg."
-    ),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
-    fail_on: str | None = FailOpt,
+    robot: str | None = opt.RobotArg,
+    method: str | None = opt.MethodOpt,
+    samples: str | None = opt.SweepSamplesOpt,
+    grid: str | None = opt.SweepGridOpt,
+    seed: int = opt.SeedOpt,
+    band: float = opt.BandOpt,
+    workers: str = opt.WorkersOpt,
+    q: str | None = opt.HeldQOpt,
+    deg: bool = opt.DegOpt,
+    frame: str | None = opt.FrameOpt,
+    task: str | None = opt.TaskOpt,
+    joints: str | None = opt.JointsOpt,
+    length_scale: float | None = opt.ScaleOpt,
+    tol: float = opt.TolOpt,
+    kappa: float = opt.KappaOpt,
+    euler: str = opt.EulerOpt,
+    gimbal_tol: float = opt.GimbalOpt,
+    json: bool = opt.JsonOpt,
+    out_file: str | None = opt.SweepOutOpt,
+    plot_file: str | None = opt.PlotFileOpt,
+    quiet: bool = opt.QuietOpt,
+    fail_on: str | None = opt.FailOpt,
 ) -> None:
     """Cover joint space; find, describe and classify every singular family."""
     from .report import dumps, render_sweep, write_samples
@@ -378,65 +178,26 @@ def sweep(
 
 @app.command("plot")
 def plot_command(
-    robot: str | None = RobotArg,
-    joints: str | None = typer.Option(
-        None,
-        "--joints",
-        help="The two joints of the joint-plane map (space- or "
-        "comma-separated); the others are held at --q or the reference posture.",
-    ),
-    q: str | None = typer.Option(
-        None,
-        "--q",
-        help="Values of all default moving joints; joints not in --joints are held there.",
-    ),
-    grid: str | None = typer.Option(
-        None, "--grid", help="Grid points per swept joint (default 201 for two joints)."
-    ),
-    samples: str | None = typer.Option(
-        None,
-        "--samples",
-        help="Sobol samples of a workspace map over more than two joints (default 20000).",
-    ),
-    metric: str = typer.Option(
-        "ratio",
-        "--metric",
-        help="Colour by ratio (log10 σ_min/σ_max), manipulability or condition (log10 κ).",
-    ),
-    kind: str | None = typer.Option(
-        None,
-        "--kind",
-        help="joint, workspace or both (default: both for two joints, else the workspace).",
-    ),
-    projection: str | None = typer.Option(
-        None,
-        "--projection",
-        help="Workspace projection: xy, xz, yz or all (default: xy for planar arms, else all).",
-    ),
-    deg: bool = typer.Option(False, "--deg", help="Joint axes (and --q) in degrees."),
-    out_file: str | None = typer.Option(
-        None, "--out", help="FILE.png or FILE.svg (default: ROBOTNAME_map.png)."
-    ),
-    size: str | None = typer.Option(
-        None, "--size", help="WIDTHxHEIGHT in pixels (default 700x580, wider for more panels)."
-    ),
-    dpi: float = typer.Option(
-        100.0,
-        "--dpi",
-        help="Pixels per inch: scales the default size; with --size, it scales the text.",
-    ),
-    from_file: str | None = typer.Option(
-        None,
-        "--from",
-        help="Draw a sweep saved by `singscan sweep --out FILE.npz` instead of sweeping.",
-    ),
-    frame: str | None = FrameOpt,
-    task: str | None = TaskOpt,
-    length_scale: float | None = ScaleOpt,
-    tol: float = TolOpt,
-    kappa: float = KappaOpt,
-    euler: str = EulerOpt,
-    gimbal_tol: float = GimbalOpt,
+    robot: str | None = opt.RobotArg,
+    joints: str | None = opt.PlotJointsOpt,
+    q: str | None = opt.HeldQOpt,
+    grid: str | None = opt.PlotGridOpt,
+    samples: str | None = opt.PlotSamplesOpt,
+    metric: str = opt.MetricOpt,
+    kind: str | None = opt.KindOpt,
+    projection: str | None = opt.ProjectionOpt,
+    deg: bool = opt.PlotDegOpt,
+    out_file: str | None = opt.PlotOutOpt,
+    size: str | None = opt.SizeOpt,
+    dpi: float = opt.DpiOpt,
+    from_file: str | None = opt.FromOpt,
+    frame: str | None = opt.FrameOpt,
+    task: str | None = opt.TaskOpt,
+    length_scale: float | None = opt.ScaleOpt,
+    tol: float = opt.TolOpt,
+    kappa: float = opt.KappaOpt,
+    euler: str = opt.EulerOpt,
+    gimbal_tol: float = opt.GimbalOpt,
 ) -> None:
     """Draw singularity maps (PNG or SVG): joint plane and workspace, from a sweep."""
     from . import plot
@@ -484,7 +245,7 @@ def plot_command(
             raise typer.Exit(130)
         data = plot.sweep_arrays(res)
         partial = res.partial
-    target = out_file or re.sub(r"[^\w.-]+", "_", str(data["robot"])) + "_map.png"
+    target = out_file or plot.default_path(data)
     fig = plot.plot_maps(
         data, target, kind=kind, metric=metric, projection=projection, deg=deg, size=pixels, dpi=dpi
     )
@@ -495,13 +256,13 @@ def plot_command(
 
 @app.command()
 def info(
-    robot: str | None = RobotArg,
-    frame: str | None = FrameOpt,
-    task: str | None = TaskOpt,
-    joints: str | None = JointsOpt,
-    length_scale: float | None = ScaleOpt,
-    tol: float = TolOpt,
-    json: bool = JsonOpt,
+    robot: str | None = opt.RobotArg,
+    frame: str | None = opt.FrameOpt,
+    task: str | None = opt.TaskOpt,
+    joints: str | None = opt.JointsOpt,
+    length_scale: float | None = opt.ScaleOpt,
+    tol: float = opt.TolOpt,
+    json: bool = opt.JsonOpt,
 ) -> None:
     """Joints, limits, frames, task, generic rank and length scale of a robot."""
     from .report import dumps, info_json, render_info
@@ -534,44 +295,21 @@ def robots(json: bool = JsonOpt) -> None:
 
 @app.command("path")
 def path_command(
-    first: str | None = typer.Argument(
-        None,
-        metavar="ROBOT",
-        show_default=False,
-        help=ROBOT_HELP + " With a single argument, that argument is TRAJECTORY.",
-    ),
-    second: str | None = typer.Argument(
-        None,
-        metavar="TRAJECTORY",
-        show_default=False,
-        help="Waypoints: .csv (header of joint names with an optional time/t column, or "
-        "one column per moving joint), .json or .yaml (a list of lists, or "
-        "{joint_names, points[, times]}).",
-    ),
-    step: float = typer.Option(
-        DEFAULT_STEP,
-        "--step",
-        help="Largest joint move (rad, or m) between checked points along each straight segment.",
-    ),
-    margin: float | None = typer.Option(
-        None,
-        "--margin",
-        help="Exit 1 when σ_min/σ_max drops below this anywhere on the "
-        f"path; also the near-singular threshold (default {NEAR_SINGULAR:g}).",
-    ),
-    deg: bool = typer.Option(
-        False, "--deg", help="Trajectory values in degrees (revolute joints)."
-    ),
-    frame: str | None = FrameOpt,
-    task: str | None = TaskOpt,
-    joints: str | None = JointsOpt,
-    length_scale: float | None = ScaleOpt,
-    tol: float = TolOpt,
-    kappa: float = KappaOpt,
-    euler: str = EulerOpt,
-    gimbal_tol: float = GimbalOpt,
-    json: bool = JsonOpt,
-    fail_on: str | None = FailOpt,
+    first: str | None = opt.PathRobotArg,
+    second: str | None = opt.TrajectoryArg,
+    step: float = opt.StepOpt,
+    margin: float | None = opt.MarginOpt,
+    deg: bool = opt.PathDegOpt,
+    frame: str | None = opt.FrameOpt,
+    task: str | None = opt.TaskOpt,
+    joints: str | None = opt.JointsOpt,
+    length_scale: float | None = opt.ScaleOpt,
+    tol: float = opt.TolOpt,
+    kappa: float = opt.KappaOpt,
+    euler: str = opt.EulerOpt,
+    gimbal_tol: float = opt.GimbalOpt,
+    json: bool = opt.JsonOpt,
+    fail_on: str | None = opt.FailOpt,
 ) -> None:
     """Check a joint trajectory: waypoints and the straight segments between them.
 
@@ -637,19 +375,6 @@ def _root(
     """
 
 
-def error_message(exc: SingscanError, command: str | None = None) -> str:
-    """The library error as the CLI shows it: parameters spelled as flags.
-
-    Args:
-        exc: the error (its ``parameter`` and ``{name}`` placeholders, if any).
-        command: the subcommand that ran, for names it spells its own way.
-
-    Returns:
-        The message, e.g. ``--band must be in (0, 1), got 2.0``.
-    """
-    return exc.render({**FLAGS, **COMMAND_FLAGS.get(command or "", {})})
-
-
 def main(argv: list[str] | None = None) -> None:
     """Entry point: maps bad input to one line on stderr and exit code 2."""
     args = gather_multi_values(list(sys.argv[1:] if argv is None else argv))
@@ -663,7 +388,7 @@ def main(argv: list[str] | None = None) -> None:
             f"error: {error_message(exc, name)}", markup=False, highlight=False, soft_wrap=True
         )
         sys.exit(2)
-    except _USAGE_ERROR as exc:
+    except USAGE_ERROR as exc:
         ctx = getattr(exc, "ctx", None)
         hint = (
             f" (see `singscan {ctx.info_name} --help`)"

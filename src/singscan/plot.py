@@ -178,6 +178,19 @@ def default_size(panels: int, dpi: float = DEFAULT_DPI) -> tuple[int, int]:
     return (int(round(w * dpi / DEFAULT_DPI)), int(round(PANEL_SIZE[1] * dpi / DEFAULT_DPI)))
 
 
+def default_path(data: dict[str, np.ndarray]) -> str:
+    """The map file drawn when none is named: ``ROBOTNAME_map.png``.
+
+    Args:
+        data: the sweep's arrays (:func:`sweep_arrays` or :func:`load_arrays`).
+
+    Returns:
+        The robot's name, characters other than letters, digits, ``.`` and ``-``
+        replaced by ``_``, followed by ``_map.png``.
+    """
+    return re.sub(r"[^\w.-]+", "_", as_text(data["robot"])) + "_map.png"
+
+
 def title(data: dict[str, np.ndarray]) -> str:
     """``robot · frame · task``, as in the text reports."""
     task = " ".join(str(t) for t in data["task"])
@@ -297,6 +310,7 @@ __all__ = [
     "DEFAULT_DPI",
     "DEFAULT_GRID",
     "DEFAULT_SAMPLES",
+    "default_path",
     "GIMBAL_COLOUR",
     "METRICS",
     "PANELS",

@@ -1,0 +1,335 @@
+"""Command-line options: their shared declarations, the parsing of their values,
+and how the CLI spells each library parameter as a flag.
+
+The library names the parameter at fault in its errors (``band must be in
+(0, 1)``, with ``SingscanError.parameter == "band"``); :func:`error_message`
+renders such an error with flags (``--band must be in (0, 1)``) through the
+one table :data:`FLAGS`.  The values parsed here are the CLI's own syntax
+(``--q -1.57 0.3``, ``--grid 11 21``, ``--fail-on singular,gimbal-lock``).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+
+import numpy as np
+import typer
+
+from .analysis import Settings
+from .exceptions import OptionError, SingscanError
+from .maps import DEFAULT_DPI, DEFAULT_GRID, DEFAULT_SAMPLES
+from .path import DEFAULT_STEP, NEAR_SINGULAR
+from .plot import PANEL_SIZE
+from .robot import Robot
+from .sweep import SweepSettings
+from .units import from_degrees
+
+#: Options that take several values: `--q -1.57 0.3 0` is rewritten to `--q=-1.57,0.3,0`.
+MULTI_VALUE = ("--q", "--grid", "--joints")
+FAIL_ON = ("singular", "ill-conditioned", "gimbal-lock")
+_NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|nan)$", re.I)
+
+#: How the CLI spells a library parameter: ``SingscanError.parameter`` -> flag.
+FLAGS = {
+    "tol": "--tol",
+    "kappa": "--kappa",
+    "euler": "--euler",
+    "gimbal_tol": "--gimbal-tol",
+    "band": "--band",
+    "workers": "--workers",
+    "samples": "--samples",
+    "grid": "--grid",
+    "method": "--method",
+    "seed": "--seed",
+    "joints": "--joints",
+    "step": "--step",
+    "margin": "--margin",
+    "out": "--out",
+    "plot": "--plot",
+    "size": "--size",
+    "metric": "--metric",
+    "kind": "--kind",
+    "projection": "--projection",
+    "dpi": "--dpi",
+}
+#: Parameters a command spells its own way (``plot --from`` is ``load_arrays(path)``).
+COMMAND_FLAGS = {"plot": {"path": "--from"}}
+
+# Typer's public API exposes BadParameter, not its base UsageError (click's,
+# vendored by typer >= 0.20); every command-line usage error derives from it.
+USAGE_ERROR: type[Exception] = next(
+    c for c in typer.BadParameter.__mro__ if c.__name__ == "UsageError"
+)
+
+ROBOT_HELP = (
+    "Robot: a .yaml spec, a .urdf or .xml (MJCF) file, a built-in spec name, or an "
+    "example-robot-data name (default: the built-in planar 2R, l1 = l2 = 1)."
+)
+
+
+def gather_multi_values(argv: list[str]) -> list[str]:
+    """Join the values after a multi-value option into one comma-separated value.
+
+    Values run until the next option (a token starting with ``-`` that is not
+    a number), so negative numbers are values, not option names.
+    """
+    result: list[str] = []
+    i = 0
+    while i < len(argv):
+        tok = argv[i]
+        if tok in MULTI_VALUE:
+            values = []
+            i += 1
+            while i < len(argv) and not (argv[i].startswith("-") and not _NUMBER.match(argv[i])):
+                values.append(argv[i])
+                i += 1
+            result.append(f"{tok}={','.join(values)}")
+            continue
+        result.append(tok)
+        i += 1
+    return result
+
+
+def parse_numbers(text: str, what: str) -> list[float]:
+    """Comma/space-separated finite numbers, or a one-line error naming the bad one."""
+    items = [t for t in re.split(r"[,\s]+", text.strip()) if t]
+    if not items:
+        raise OptionError(f"{what} needs at least one value")
+    values = []
+    for t in items:
+        try:
+            v = float(t)
+        except ValueError:
+            raise OptionError(
+                f"{what} value {t!r} is not a number"
+                + (
+                    " (give ROBOT before the option)"
+                    if "/" in t or "." in t and not _NUMBER.match(t)
+                    else ""
+                )
+            ) from None
+        if not math.isfinite(v):
+            raise OptionError(f"{what} value {t!r} is not finite")
+        values.append(v)
+    return values
+
+
+def parse_q(text: str, robot: Robot, deg: bool) -> list[float]:
+    """``--q``: one value per moving joint (revolute ones in degrees with ``--deg``), in rad."""
+    values = parse_numbers(text, "--q")
+    if deg:
+        head = values[: robot.n]
+        values = (
+            from_degrees(np.asarray(head), robot.prismatic[: len(head)]).tolist()
+            + values[robot.n :]
+        )
+    return robot.check_q(values).tolist()
+
+
+def parse_fail_on(text: str | None) -> set[str]:
+    if not text:
+        return set()
+    items = {t.strip() for t in text.split(",") if t.strip()}
+    bad = sorted(items - set(FAIL_ON))
+    if bad:
+        raise OptionError(
+            f"--fail-on: unknown condition {', '.join(bad)} "
+            f"(use {', '.join(FAIL_ON)}, comma-separated)"
+        )
+    return items
+
+
+def parse_count(text: str, what: str) -> int:
+    """A positive integer option value (``1e6`` is accepted when it is whole)."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise OptionError(f"{what} must be a positive integer, got {text!r}") from None
+    if not math.isfinite(value) or value != int(value) or value <= 0:
+        raise OptionError(f"{what} must be a positive integer, got {text!r}")
+    return int(value)
+
+
+def split_names(text: str) -> list[str]:
+    """Names given space- or comma-separated (``--joints A B`` arrives as ``A,B``)."""
+    return [t for t in re.split(r"[,\s]+", text.strip()) if t]
+
+
+def parse_grid(text: str | None) -> list[int] | None:
+    """``--grid``: one positive integer, or one per joint."""
+    if text is None:
+        return None
+    counts = [parse_count(t, "--grid") for t in split_names(text)]
+    if not counts:
+        raise OptionError("--grid needs at least one value")
+    return counts
+
+
+# Shared option definitions (typer reads the defaults as declarations).
+RobotArg = typer.Argument(None, help=ROBOT_HELP, show_default=False)
+FrameOpt = typer.Option(
+    None, "--frame", help="End-effector frame (default: the spec's, or the model's last frame)."
+)
+TaskOpt = typer.Option(
+    None,
+    "--task",
+    help="Jacobian rows: planar (x y), position, orientation, full, or a list such as x,y,wz.",
+)
+JointsOpt = typer.Option(
+    None,
+    "--joints",
+    help="Moving joints by name (space- or "
+    "comma-separated); the others stay at the reference posture.",
+)
+ScaleOpt = typer.Option(
+    None,
+    "--length-scale",
+    help="Metres per radian used to make linear rows unit-free (default: the arm's reach).",
+)
+TolOpt = typer.Option(
+    Settings.tol, "--tol", help="Relative rank tolerance: σ_i counts when σ_i > tol·σ_max."
+)
+KappaOpt = typer.Option(
+    Settings.kappa,
+    "--kappa",
+    help="Condition number above which pseudoinverse IK is flagged ill-conditioned.",
+)
+EulerOpt = typer.Option(
+    Settings.euler,
+    "--euler",
+    help="Euler convention for the gimbal-lock check (XYZ…ZYX, XYX…ZYZ; lower case = extrinsic).",
+)
+GimbalOpt = typer.Option(
+    Settings.gimbal_tol, "--gimbal-tol", help="Gimbal lock when |det T| is below this."
+)
+JsonOpt = typer.Option(False, "--json", help="Print one JSON object instead of tables.")
+FailOpt = typer.Option(
+    None,
+    "--fail-on",
+    help="Exit 1 when met: singular, ill-conditioned, gimbal-lock (comma-separated).",
+)
+DegOpt = typer.Option(False, "--deg", help="Joint values in degrees (revolute joints).")
+
+
+# Options of `sweep` (--q also of `plot`).
+MethodOpt = typer.Option(
+    None,
+    "--method",
+    help="grid, random or sobol (default: grid for ≤ 3 moving joints, else sobol).",
+)
+SweepSamplesOpt = typer.Option(
+    None, "--samples", help="Total samples (default: 101 per joint on grids, 100000 otherwise)."
+)
+SweepGridOpt = typer.Option(
+    None, "--grid", help="Grid points per joint: one value, or one per moving joint."
+)
+SeedOpt = typer.Option(0, "--seed", help="Same seed, same samples, same results.")
+BandOpt = typer.Option(
+    SweepSettings.band,
+    "--band",
+    help="Samples with σ_min/σ_max below this are refined onto the singular set.",
+)
+WorkersOpt = typer.Option(
+    "1", "--workers", help="Processes: a positive integer or auto (the machine's cores)."
+)
+HeldQOpt = typer.Option(
+    None,
+    "--q",
+    help="Values of all default moving joints; joints not in --joints are held there.",
+)
+SweepOutOpt = typer.Option(None, "--out", help="Write per-sample results to FILE.npz or FILE.csv.")
+PlotFileOpt = typer.Option(
+    None, "--plot", help="Draw the maps of this sweep to FILE.png or FILE.svg."
+)
+QuietOpt = typer.Option(False, "--quiet", help="No progress bar.")
+
+# Options of `plot`.
+PlotJointsOpt = typer.Option(
+    None,
+    "--joints",
+    help="The two joints of the joint-plane map (space- or "
+    "comma-separated); the others are held at --q or the reference posture.",
+)
+PlotGridOpt = typer.Option(
+    None, "--grid", help=f"Grid points per swept joint (default {DEFAULT_GRID} for two joints)."
+)
+PlotSamplesOpt = typer.Option(
+    None,
+    "--samples",
+    help=f"Sobol samples of a workspace map over more than two joints (default {DEFAULT_SAMPLES}).",
+)
+MetricOpt = typer.Option(
+    "ratio",
+    "--metric",
+    help="Colour by ratio (log10 σ_min/σ_max), manipulability or condition (log10 κ).",
+)
+KindOpt = typer.Option(
+    None,
+    "--kind",
+    help="joint, workspace or both (default: both for two joints, else the workspace).",
+)
+ProjectionOpt = typer.Option(
+    None,
+    "--projection",
+    help="Workspace projection: xy, xz, yz or all (default: xy for planar arms, else all).",
+)
+PlotDegOpt = typer.Option(False, "--deg", help="Joint axes (and --q) in degrees.")
+PlotOutOpt = typer.Option(None, "--out", help="FILE.png or FILE.svg (default: ROBOTNAME_map.png).")
+SizeOpt = typer.Option(
+    None,
+    "--size",
+    help=f"WIDTHxHEIGHT in pixels (default {PANEL_SIZE[0]}x{PANEL_SIZE[1]}, "
+    "wider for more panels).",
+)
+DpiOpt = typer.Option(
+    float(DEFAULT_DPI),
+    "--dpi",
+    help="Pixels per inch: scales the default size; with --size, it scales the text.",
+)
+FromOpt = typer.Option(
+    None,
+    "--from",
+    help="Draw a sweep saved by `singscan sweep --out FILE.npz` instead of sweeping.",
+)
+
+# Options of `path`.
+PathRobotArg = typer.Argument(
+    None,
+    metavar="ROBOT",
+    show_default=False,
+    help=ROBOT_HELP + " With a single argument, that argument is TRAJECTORY.",
+)
+TrajectoryArg = typer.Argument(
+    None,
+    metavar="TRAJECTORY",
+    show_default=False,
+    help="Waypoints: .csv (header of joint names with an optional time/t column, or "
+    "one column per moving joint), .json or .yaml (a list of lists, or "
+    "{joint_names, points[, times]}).",
+)
+StepOpt = typer.Option(
+    DEFAULT_STEP,
+    "--step",
+    help="Largest joint move (rad, or m) between checked points along each straight segment.",
+)
+MarginOpt = typer.Option(
+    None,
+    "--margin",
+    help="Exit 1 when σ_min/σ_max drops below this anywhere on the "
+    f"path; also the near-singular threshold (default {NEAR_SINGULAR:g}).",
+)
+PathDegOpt = typer.Option(False, "--deg", help="Trajectory values in degrees (revolute joints).")
+
+
+def error_message(exc: SingscanError, command: str | None = None) -> str:
+    """The library error as the CLI shows it: parameters spelled as flags.
+
+    Args:
+        exc: the error (its ``parameter`` and ``{name}`` placeholders, if any).
+        command: the subcommand that ran, for names it spells its own way.
+
+    Returns:
+        The message, e.g. ``--band must be in (0, 1), got 2.0``.
+    """
+    return exc.render({**FLAGS, **COMMAND_FLAGS.get(command or "", {})})
