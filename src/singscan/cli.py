@@ -52,11 +52,14 @@ def robot_from_options(
     joints: str | None,
     length_scale: float | None,
 ) -> Robot:
+    """The robot the options describe (:func:`singscan.load_robot`; ``--joints`` split)."""
     names = split_names(joints) if joints else None
     return load_robot(robot, frame=frame, task=task, joints=names, length_scale=length_scale)
 
 
 def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Settings:
+    """The per-configuration :class:`~singscan.Settings` of ``--tol``, ``--kappa``, ``--euler``
+    and ``--gimbal-tol`` (validated there)."""
     return Settings(tol=tol, kappa=kappa, euler=euler, gimbal_tol=gimbal_tol)
 
 

@@ -194,9 +194,17 @@ def plan_maps(
 
 
 def resolve_projection(projection: str | None, position: np.ndarray) -> list[tuple[int, int]]:
-    """Coordinate pairs of the workspace panels.  ``None``: the plane the samples
-    lie in when they lie in one normal to an axis (xy for planar arms), else the
-    three projections."""
+    """Coordinate pairs of the workspace panels.
+
+    Args:
+        projection: ``xy``, ``xz``, ``yz``, ``all``, or None: the plane the
+            samples lie in when they lie in one normal to an axis (xy for
+            planar arms), else the three projections.
+        position: ``(N, 3)`` end-effector positions (m).
+
+    Returns:
+        Pairs of coordinate indices (0, 1, 2 for x, y, z), one per panel.
+    """
     pairs = {"xy": (0, 1), "xz": (0, 2), "yz": (1, 2)}
     if projection is None:
         span = np.ptp(position, axis=0) if len(position) else np.zeros(3)

@@ -92,7 +92,18 @@ def gather_multi_values(argv: list[str]) -> list[str]:
 
 
 def parse_numbers(text: str, what: str) -> list[float]:
-    """Comma/space-separated finite numbers, or a one-line error naming the bad one."""
+    """Comma/space-separated finite numbers.
+
+    Args:
+        text: the option value.
+        what: the flag, for the message (``--q``).
+
+    Returns:
+        The numbers, in the units given.
+
+    Raises:
+        OptionError: no value, or one not a finite number (the message names it).
+    """
     items = [t for t in re.split(r"[,\s]+", text.strip()) if t]
     if not items:
         raise OptionError(f"{what} needs at least one value")
@@ -116,7 +127,20 @@ def parse_numbers(text: str, what: str) -> list[float]:
 
 
 def parse_q(text: str, robot: Robot, deg: bool) -> list[float]:
-    """``--q``: one value per moving joint (revolute ones in degrees with ``--deg``), in rad."""
+    """``--q``: one value per moving joint.
+
+    Args:
+        text: the option value.
+        robot: the robot whose moving joints the values are for.
+        deg: revolute values are in degrees.
+
+    Returns:
+        The configuration in rad (revolute) and the length unit (prismatic).
+
+    Raises:
+        OptionError: a value is not a finite number.
+        ConfigurationError: the count does not match the moving joints.
+    """
     values = parse_numbers(text, "--q")
     if deg:
         head = values[: robot.n]
@@ -128,6 +152,17 @@ def parse_q(text: str, robot: Robot, deg: bool) -> list[float]:
 
 
 def parse_fail_on(text: str | None) -> set[str]:
+    """``--fail-on``: conditions among :data:`FAIL_ON`, comma-separated.
+
+    Args:
+        text: the option value, or None.
+
+    Returns:
+        The conditions (empty without the option).
+
+    Raises:
+        OptionError: an unknown condition.
+    """
     if not text:
         return set()
     items = {t.strip() for t in text.split(",") if t.strip()}
@@ -141,7 +176,18 @@ def parse_fail_on(text: str | None) -> set[str]:
 
 
 def parse_count(text: str, what: str) -> int:
-    """A positive integer option value (``1e6`` is accepted when it is whole)."""
+    """A positive integer option value (``1e6`` is accepted when it is whole).
+
+    Args:
+        text: the option value.
+        what: the flag, for the message.
+
+    Returns:
+        The integer.
+
+    Raises:
+        OptionError: not a positive whole number.
+    """
     try:
         value = float(text)
     except ValueError:
@@ -152,12 +198,29 @@ def parse_count(text: str, what: str) -> int:
 
 
 def split_names(text: str) -> list[str]:
-    """Names given space- or comma-separated (``--joints A B`` arrives as ``A,B``)."""
+    """Names given space- or comma-separated (``--joints A B`` arrives as ``A,B``).
+
+    Args:
+        text: the option value.
+
+    Returns:
+        The names, in order.
+    """
     return [t for t in re.split(r"[,\s]+", text.strip()) if t]
 
 
 def parse_grid(text: str | None) -> list[int] | None:
-    """``--grid``: one positive integer, or one per joint."""
+    """``--grid``: one positive integer, or one per joint.
+
+    Args:
+        text: the option value, or None.
+
+    Returns:
+        The grid counts, or None without the option.
+
+    Raises:
+        OptionError: no value, or one not a positive integer.
+    """
     if text is None:
         return None
     counts = [parse_count(t, "--grid") for t in split_names(text)]

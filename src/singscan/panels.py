@@ -65,7 +65,17 @@ class Scale:
 
 
 def metric_scale(data: dict[str, np.ndarray], metric: str) -> Scale:
-    """The colour scale of ``metric`` for the samples of ``data``."""
+    """The colour scale of ``metric`` for the samples of ``data``.
+
+    Args:
+        data: the arrays of a sweep (``sigma_ratio``, ``condition_number``,
+            ``manipulability`` per sample; unit-free).
+        metric: ``ratio``, ``condition`` or ``manipulability``.
+
+    Returns:
+        The :class:`Scale`: log10(σ_min/σ_max) on [-3, 0], log10 κ on [0, 3]
+        (reversed), or w = Π σ_i on [0, max w].
+    """
     if metric == "ratio":
         with np.errstate(divide="ignore"):
             v = np.log10(np.maximum(data["sigma_ratio"].astype(float), 1e-300))
@@ -95,6 +105,7 @@ def metric_scale(data: dict[str, np.ndarray], metric: str) -> Scale:
 
 
 def as_text(a: np.ndarray) -> str:
+    """A scalar array (as ``.npz`` files hold strings) or value as text."""
     return str(a.item() if isinstance(a, np.ndarray) and a.ndim == 0 else a)
 
 
@@ -138,8 +149,18 @@ def _is_full_grid(data: dict[str, np.ndarray]) -> bool:
 def joint_panel(
     fig: Figure, ax: Axes, data: dict[str, np.ndarray], scale: Scale, deg: bool
 ) -> tuple[Any, list]:
-    """Heatmap over two joints, family points, gimbal-lock set.  Returns the
-    colour mappable and the legend handles."""
+    """Draw the joint-plane panel: heatmap, family points, gimbal-lock set.
+
+    Args:
+        fig: the figure (its dpi sizes the markers of random/Sobol samples).
+        ax: the axes to draw into.
+        data: the arrays of a two-joint sweep.
+        scale: the colour scale (:func:`metric_scale`).
+        deg: revolute joint axes in degrees (else rad).
+
+    Returns:
+        The colour mappable (for the colour bar) and the legend handles.
+    """
     from matplotlib.lines import Line2D
     from matplotlib.patches import Patch
 
@@ -281,8 +302,19 @@ def _family_markers(
 def workspace_panel(
     ax: Axes, data: dict[str, np.ndarray], scale: Scale, pair: tuple[int, int], marker_area: float
 ) -> tuple[Any, list]:
-    """End-effector positions coloured by the metric, singular samples on top.
-    Returns the colour mappable and the legend handles."""
+    """Draw one workspace panel: end-effector positions coloured by the metric,
+    singular samples on top.
+
+    Args:
+        ax: the axes to draw into.
+        data: the arrays of a sweep (``position`` in m).
+        scale: the colour scale (:func:`metric_scale`).
+        pair: the two coordinates shown (0, 1, 2 for x, y, z).
+        marker_area: marker area in pt².
+
+    Returns:
+        The colour mappable (for the colour bar) and the legend handles.
+    """
     from matplotlib.lines import Line2D
 
     a, b = pair

@@ -102,7 +102,11 @@ REQUIRED = (
 # The optional dependency
 # ---------------------------------------------------------------------------
 def require_matplotlib() -> None:
-    """Raise :class:`MissingExtraError` (exit code 2 in the CLI) without matplotlib."""
+    """Check that the ``plot`` extra is installed, before any work is done.
+
+    Raises:
+        MissingExtraError: matplotlib cannot be imported (exit code 2 in the CLI).
+    """
     try:
         import matplotlib  # noqa: F401
         import matplotlib.figure  # noqa: F401
@@ -116,15 +120,31 @@ def require_matplotlib() -> None:
 # Sweep results as arrays
 # ---------------------------------------------------------------------------
 def sweep_arrays(res: SweepResult) -> dict[str, np.ndarray]:
-    """The arrays ``write_samples`` stores in a ``.npz`` (one definition, in report)."""
+    """The per-sample arrays of a sweep, as ``write_samples`` stores them in a ``.npz``.
+
+    Args:
+        res: a sweep run with ``SweepSettings(keep_samples=True)``.
+
+    Returns:
+        Arrays by name (see :data:`REQUIRED`): joint values ``q`` (rad / length
+        unit), ``sigma_ratio``, ``condition_number``, ``manipulability``,
+        ``classification``, ``position`` (m), the families' refined points...
+    """
     from .report import sample_arrays
 
     return sample_arrays(res)
 
 
 def swept(data: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
-    """The sweep restricted to the joints it varied (a slice of a larger arm):
-    q, joints, limits, prismatic and family points keep only those columns."""
+    """The sweep restricted to the joints it varied (a slice of a larger arm).
+
+    Args:
+        data: the arrays of a sweep (:func:`sweep_arrays` or :func:`load_arrays`).
+
+    Returns:
+        ``data`` with ``q``, ``joints``, ``limits``, ``prismatic`` and the family
+        points keeping only the columns of the varied joints.
+    """
     n = data["q"].shape[1]
     axes = data["axes"].astype(int).reshape(-1) if "axes" in data else np.arange(n)
     if len(axes) == n:
@@ -138,7 +158,17 @@ def swept(data: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
 
 
 def load_arrays(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a sweep file written by ``singscan sweep --out FILE.npz``."""
+    """Read a sweep file written by ``singscan sweep --out FILE.npz`` (``write_samples``).
+
+    Args:
+        path: the ``.npz`` file.
+
+    Returns:
+        Its arrays by name, as :func:`sweep_arrays` gives them.
+
+    Raises:
+        OptionError: ``path`` is not a readable singscan sweep file.
+    """
     from .report import SAMPLES_SCHEMA
 
     p = Path(path)
@@ -173,7 +203,16 @@ def load_arrays(path: str | Path) -> dict[str, np.ndarray]:
 # Figures
 # ---------------------------------------------------------------------------
 def default_size(panels: int, dpi: float = DEFAULT_DPI) -> tuple[int, int]:
-    """Figure size in pixels: one panel, widened by each further panel, scaled by dpi."""
+    """The figure size of a map with ``panels`` panels.
+
+    Args:
+        panels: the number of panels side by side.
+        dpi: pixels per inch; sizes scale with ``dpi / DEFAULT_DPI``.
+
+    Returns:
+        ``(width, height)`` in pixels: :data:`PANEL_SIZE`, each further panel
+        adding :data:`EXTRA_PANEL_WIDTH`.
+    """
     w = PANEL_SIZE[0] + EXTRA_PANEL_WIDTH * (panels - 1)
     return (int(round(w * dpi / DEFAULT_DPI)), int(round(PANEL_SIZE[1] * dpi / DEFAULT_DPI)))
 
@@ -192,7 +231,14 @@ def default_path(data: dict[str, np.ndarray]) -> str:
 
 
 def title(data: dict[str, np.ndarray]) -> str:
-    """``robot · frame · task``, as in the text reports."""
+    """The figure title, ``robot · frame · task`` as in the text reports.
+
+    Args:
+        data: the arrays of a sweep.
+
+    Returns:
+        The title.
+    """
     task = " ".join(str(t) for t in data["task"])
     return f"{as_text(data['robot'])} · frame {as_text(data['frame'])} · task {task}"
 
@@ -209,10 +255,25 @@ def render(
 ) -> Figure:
     """Draw the maps of one sweep (:func:`sweep_arrays` or :func:`load_arrays`).
 
-    ``kind``: ``joint``, ``workspace``, ``both`` or ``None`` (both when the sweep
-    covers two joints, else the workspace); ``projection``: ``xy``, ``xz``,
-    ``yz``, ``all`` or ``None`` (xy for planar arms, else all); ``deg``: joint
-    axes in degrees; ``size``: pixels ``(width, height)`` at ``dpi``.
+    Args:
+        data: the arrays of a sweep.
+        kind: ``joint``, ``workspace``, ``both`` or None (both when the sweep
+            covers two joints, else the workspace).
+        metric: ``ratio`` (log10 σ_min/σ_max), ``manipulability`` (Π σ_i) or
+            ``condition`` (log10 κ).
+        projection: ``xy``, ``xz``, ``yz``, ``all`` or None (the plane of a
+            planar arm, else all three).
+        deg: revolute joint axes in degrees (else rad; prismatic in the length unit).
+        size: ``(width, height)`` in pixels, or None for :func:`default_size`.
+        dpi: pixels per inch (scales the text; the default size too).
+
+    Returns:
+        The matplotlib figure (not yet saved: see :func:`save`).
+
+    Raises:
+        MissingExtraError: matplotlib is not installed.
+        OptionError: an option out of its domain, or a joint map of a sweep
+            over other than two joints.
     """
     require_matplotlib()
     from matplotlib.figure import Figure
@@ -272,6 +333,13 @@ def save(fig: Figure, path: str | Path) -> None:
 
     An SVG's root ``width``/``height`` are set in px (matplotlib writes pt), so
     that it displays at the requested pixel size; the view box keeps it scalable.
+
+    Args:
+        fig: a figure from :func:`render`.
+        path: ``.png`` or ``.svg`` file, in an existing directory.
+
+    Raises:
+        OptionError: the suffix is neither, or the file cannot be written.
     """
     check_writable(path, "path", FORMATS, ignore_case=True)
     p = Path(path)
@@ -298,8 +366,21 @@ def save(fig: Figure, path: str | Path) -> None:
 
 
 def plot_maps(data: dict[str, np.ndarray], path: str | Path, **options: Any) -> Figure:
-    """:func:`render` the maps of ``data`` and :func:`save` them to ``path``
-    (``.png`` or ``.svg``).  Returns the figure (its axes give the pixel layout)."""
+    """:func:`render` the maps of ``data`` and :func:`save` them to ``path``.
+
+    Args:
+        data: the arrays of a sweep (:func:`sweep_arrays` or :func:`load_arrays`).
+        path: ``.png`` or ``.svg`` file.
+        **options: ``kind``, ``metric``, ``projection``, ``deg``, ``size``,
+            ``dpi``, as :func:`render` takes them.
+
+    Returns:
+        The figure (its axes give the pixel layout).
+
+    Raises:
+        MissingExtraError: matplotlib is not installed.
+        OptionError: as :func:`render` and :func:`save`.
+    """
     fig = render(data, **options)
     save(fig, path)
     return fig
@@ -331,7 +412,14 @@ __all__ = [
 
 
 def describe(fig: Figure) -> str:
-    """``800×620 px: joint, workspace xy`` — what was drawn, for the CLI's message."""
+    """What was drawn, for the CLI's message.
+
+    Args:
+        fig: a figure from :func:`render`.
+
+    Returns:
+        Such as ``800×620 px: joint, workspace xy``.
+    """
     width, height = (int(round(v)) for v in fig.get_size_inches() * fig.dpi)
     # Panels carry their name as label; the colour bar's is "<colorbar>".
     labels = [str(ax.get_label()) for ax in fig.axes]
