@@ -175,7 +175,7 @@ def load_arrays(path: str | Path) -> dict[str, np.ndarray]:
     if p.suffix.lower() != ".npz":
         raise OptionError(
             f"{{path}} takes a sweep file written by `singscan sweep --out "
-            f"FILE.npz` (or report.write_samples), got {str(path)!r}",
+            f"FILE.npz`, got {str(path)!r}",
             parameter="path",
         )
     if not p.is_file():
