@@ -36,6 +36,9 @@ DEFAULT_GRID = 201
 #: Sobol samples of a workspace map over more than two joints.
 DEFAULT_SAMPLES = 20_000
 DEFAULT_DPI = 100
+#: Figure size (px at DEFAULT_DPI) of one panel, and the width each extra panel adds.
+PANEL_SIZE = (700, 580)
+EXTRA_PANEL_WIDTH = 520
 
 
 def parse_size(text: str) -> tuple[int, int]:

@@ -18,9 +18,8 @@ import typer
 
 from .analysis import Settings
 from .exceptions import OptionError, SingscanError
-from .maps import DEFAULT_DPI, DEFAULT_GRID, DEFAULT_SAMPLES
+from .maps import DEFAULT_DPI, DEFAULT_GRID, DEFAULT_SAMPLES, PANEL_SIZE
 from .path import DEFAULT_STEP, NEAR_SINGULAR
-from .plot import PANEL_SIZE
 from .robot import Robot
 from .sweep import SweepSettings
 from .units import from_degrees

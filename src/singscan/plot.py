@@ -40,8 +40,10 @@ from .maps import (
     DEFAULT_DPI,
     DEFAULT_GRID,
     DEFAULT_SAMPLES,
+    EXTRA_PANEL_WIDTH,
     FORMATS,
     METRICS,
+    PANEL_SIZE,
     PANELS,
     PROJECTIONS,
     parse_size,
@@ -67,9 +69,6 @@ if TYPE_CHECKING:
     from .sweep import SweepResult
 
 INSTALL_HINT = "pip install 'singscan[plot]'"
-#: Figure size (px at DEFAULT_DPI) of one panel, and the width each extra panel adds.
-PANEL_SIZE = (700, 580)
-EXTRA_PANEL_WIDTH = 520
 
 #: Arrays a sweep file must hold for drawing (write_samples stores more).
 REQUIRED = (
