@@ -42,9 +42,14 @@ class Settings:
         for name in ("tol", "kappa", "gimbal_tol", "dls_epsilon", "dls_lambda_max"):
             value = getattr(self, name)
             if not (isinstance(value, (int, float)) and math.isfinite(value) and value > 0):
-                raise OptionError(f"{name} must be a positive number, got {value!r}")
+                raise OptionError(
+                    f"{{{name}}} must be a positive number, got {value!r}", parameter=name
+                )
         if self.tol >= 1:
-            raise OptionError(f"tol must be below 1 (it is relative to σ_max), got {self.tol}")
+            raise OptionError(
+                f"{{tol}} must be below 1 (it is relative to σ_max), got {self.tol}",
+                parameter="tol",
+            )
         check_convention(self.euler)
 
 

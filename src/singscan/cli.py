@@ -1,29 +1,38 @@
 """Command-line interface: a thin layer over the Python API.
 
+Each command parses its options, calls the library (see the README's
+"Python API" for the same work from Python) and prints the result.  Library
+errors name the Python parameter at fault (``band must be in (0, 1)``); the
+CLI alone spells parameters as flags (``--band``), through
+:data:`singscan.options.FLAGS`.
+
 Exit codes: 0 ran; 1 a ``--fail-on`` condition was met; 2 bad input.
 """
 
 from __future__ import annotations
 
-import math
-import re
 import sys
-from pathlib import Path
-from typing import Any
 
-import numpy as np
 import typer
-
-try:  # typer >= 0.20 vendors click; older releases depend on it.
-    from typer._click import exceptions as click_exc
-except ImportError:  # pragma: no cover
-    from click import exceptions as click_exc
 from rich.console import Console
 
 from . import __version__
+from . import options as opt
 from .analysis import Settings, analyze, generic_rank
 from .exceptions import OptionError, SingscanError
 from .loading import available_robots, load_robot
+from .options import (
+    USAGE_ERROR,
+    JsonOpt,
+    error_message,
+    gather_multi_values,
+    parse_count,
+    parse_fail_on,
+    parse_grid,
+    parse_q,
+    split_names,
+)
+from .outputs import check_writable
 from .robot import Robot
 from .sweep import SweepSettings
 
@@ -36,112 +45,6 @@ app = typer.Typer(
 out = Console()
 err = Console(stderr=True)
 
-#: Options that take several values: `--q -1.57 0.3 0` is rewritten to `--q=-1.57,0.3,0`.
-MULTI_VALUE = ("--q", "--grid", "--joints")
-FAIL_ON = ("singular", "ill-conditioned", "gimbal-lock")
-_NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|nan)$", re.I)
-
-ROBOT_HELP = (
-    "Robot: a .yaml spec, a .urdf or .xml (MJCF) file, a built-in spec name, or an "
-    "example-robot-data name (default: the built-in planar 2R, l1 = l2 = 1)."
-)
-
-
-def gather_multi_values(argv: list[str]) -> list[str]:
-    """Join the values after a multi-value option into one comma-separated value.
-
-    Values run until the next option (a token starting with ``-`` that is not
-    a number), so negative numbers are values, not option names.
-    """
-    result: list[str] = []
-    i = 0
-    while i < len(argv):
-        tok = argv[i]
-        if tok in MULTI_VALUE:
-            values = []
-            i += 1
-            while i < len(argv) and not (argv[i].startswith("-") and not _NUMBER.match(argv[i])):
-                values.append(argv[i])
-                i += 1
-            result.append(f"{tok}={','.join(values)}")
-            continue
-        result.append(tok)
-        i += 1
-    return result
-
-
-def parse_numbers(text: str, what: str) -> list[float]:
-    """Comma/space-separated finite numbers, or a one-line error naming the bad one."""
-    items = [t for t in re.split(r"[,\s]+", text.strip()) if t]
-    if not items:
-        raise OptionError(f"{what} needs at least one value")
-    values = []
-    for t in items:
-        try:
-            v = float(t)
-        except ValueError:
-            raise OptionError(
-                f"{what} value {t!r} is not a number"
-                + (
-                    " (give ROBOT before the option)"
-                    if "/" in t or "." in t and not _NUMBER.match(t)
-                    else ""
-                )
-            ) from None
-        if not math.isfinite(v):
-            raise OptionError(f"{what} value {t!r} is not finite")
-        values.append(v)
-    return values
-
-
-def parse_q(text: str, robot: Robot, deg: bool) -> list[float]:
-    values = parse_numbers(text, "--q")
-    if deg:
-        values = [
-            math.radians(v) if not robot.prismatic[k] else v
-            for k, v in enumerate(values[: robot.n])
-        ] + values[robot.n :]
-    return robot.check_q(values).tolist()
-
-
-def parse_fail_on(text: str | None) -> set[str]:
-    if not text:
-        return set()
-    items = {t.strip() for t in text.split(",") if t.strip()}
-    bad = sorted(items - set(FAIL_ON))
-    if bad:
-        raise OptionError(
-            f"--fail-on: unknown condition {', '.join(bad)} "
-            f"(use {', '.join(FAIL_ON)}, comma-separated)"
-        )
-    return items
-
-
-def parse_count(text: str, what: str) -> int:
-    """A positive integer option value (``1e6`` is accepted when it is whole)."""
-    try:
-        value = float(text)
-    except ValueError:
-        raise OptionError(f"{what} must be a positive integer, got {text!r}") from None
-    if not math.isfinite(value) or value != int(value) or value <= 0:
-        raise OptionError(f"{what} must be a positive integer, got {text!r}")
-    return int(value)
-
-
-def split_names(text: str) -> list[str]:
-    """Names given space- or comma-separated (``--joints A B`` arrives as ``A,B``)."""
-    return [t for t in re.split(r"[,\s]+", text.strip()) if t]
-
-
-def parse_grid(text: str | None) -> list[int] | None:
-    """``--grid``: one positive integer, or one per joint."""
-    if text is None:
-        return None
-    counts = [parse_count(t, "--grid") for t in split_names(text)]
-    if not counts:
-        raise OptionError("--grid needs at least one value")
-    return counts
-
 
 def robot_from_options(
     robot: str | None,
@@ -150,92 +53,37 @@ def robot_from_options(
     joints: str | None,
     length_scale: float | None,
 ) -> Robot:
+    """The robot the options describe (:func:`singscan.load_robot`; ``--joints`` split)."""
     names = split_names(joints) if joints else None
     return load_robot(robot, frame=frame, task=task, joints=names, length_scale=length_scale)
 
 
-# Shared option definitions (typer reads the defaults as declarations).
-RobotArg = typer.Argument(None, help=ROBOT_HELP, show_default=False)
-FrameOpt = typer.Option(
-    None, "--frame", help="End-effector frame (default: the spec's, or the model's last frame)."
-)
-TaskOpt = typer.Option(
-    None,
-    "--task",
-    help="Jacobian rows: planar (x y), position, orientation, full, or a list such as x,y,wz.",
-)
-JointsOpt = typer.Option(
-    None,
-    "--joints",
-    help="Moving joints by name (space- or "
-    "comma-separated); the others stay at the reference posture.",
-)
-ScaleOpt = typer.Option(
-    None,
-    "--length-scale",
-    help="Metres per radian used to make linear rows unit-free (default: the arm's reach).",
-)
-TolOpt = typer.Option(
-    Settings.tol, "--tol", help="Relative rank tolerance: σ_i counts when σ_i > tol·σ_max."
-)
-KappaOpt = typer.Option(
-    Settings.kappa,
-    "--kappa",
-    help="Condition number above which pseudoinverse IK is flagged ill-conditioned.",
-)
-EulerOpt = typer.Option(
-    Settings.euler,
-    "--euler",
-    help="Euler convention for the gimbal-lock check (XYZ…ZYX, XYX…ZYZ; lower case = extrinsic).",
-)
-GimbalOpt = typer.Option(
-    Settings.gimbal_tol, "--gimbal-tol", help="Gimbal lock when |det T| is below this."
-)
-JsonOpt = typer.Option(False, "--json", help="Print one JSON object instead of tables.")
-FailOpt = typer.Option(
-    None,
-    "--fail-on",
-    help="Exit 1 when met: singular, ill-conditioned, gimbal-lock (comma-separated).",
-)
-DegOpt = typer.Option(False, "--deg", help="Joint values in degrees (revolute joints).")
-
-
 def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Settings:
-    return _settings(tol=tol, kappa=kappa, euler=euler, gimbal_tol=gimbal_tol)
-
-
-def _settings(**options: Any) -> Settings:
-    """Settings whose errors name the flags (the library names its parameters)."""
-    try:
-        return Settings(**options)
-    except OptionError as exc:
-        raise OptionError(
-            re.sub(r"^(\w+)", lambda m: "--" + m[1].replace("_", "-"), str(exc))
-            if str(exc).split(" ", 1)[0] in options
-            else str(exc)
-        ) from None
+    """The per-configuration :class:`~singscan.Settings` of ``--tol``, ``--kappa``, ``--euler``
+    and ``--gimbal-tol`` (validated there)."""
+    return Settings(tol=tol, kappa=kappa, euler=euler, gimbal_tol=gimbal_tol)
 
 
 @app.command()
 def check(
-    robot: str | None = RobotArg,
+    robot: str | None = opt.RobotArg,
     q: str = typer.Option(
         ...,
         "--q",
         help="One value per moving joint, space- or "
         "comma-separated; negative values are fine: --q -1.57 0.3",
     ),
-    deg: bool = DegOpt,
-    frame: str | None = FrameOpt,
-    task: str | None = TaskOpt,
-    joints: str | None = JointsOpt,
-    length_scale: float | None = ScaleOpt,
-    tol: float = TolOpt,
-    kappa: float = KappaOpt,
-    euler: str = EulerOpt,
-    gimbal_tol: float = GimbalOpt,
-    json: bool = JsonOpt,
-    fail_on: str | None = FailOpt,
+    deg: bool = opt.DegOpt,
+    frame: str | None = opt.FrameOpt,
+    task: str | None = opt.TaskOpt,
+    joints: str | None = opt.JointsOpt,
+    length_scale: float | None = opt.ScaleOpt,
+    tol: float = opt.TolOpt,
+    kappa: float = opt.KappaOpt,
+    euler: str = opt.EulerOpt,
+    gimbal_tol: float = opt.GimbalOpt,
+    json: bool = opt.JsonOpt,
+    fail_on: str | None = opt.FailOpt,
 ) -> None:
     """Analyse one configuration: rank, classification, conditioning, gimbal lock."""
     from .report import dumps, render_check
@@ -254,50 +102,28 @@ def check(
 
 @app.command()
 def sweep(
-    robot: str | None = RobotArg,
-    method: str | None = typer.Option(
-        None,
-        "--method",
-        help="grid, random or sobol (default: grid for ≤ 3 moving joints, else sobol).",
-    ),
-    samples: str | None = typer.Option(
-        None, "--samples", help="Total samples (default: 101 per joint on grids, 100000 otherwise)."
-    ),
-    grid: str | None = typer.Option(
-        None, "--grid", help="Grid points per joint: one value, or one per moving joint."
-    ),
-    seed: int = typer.Option(0, "--seed", help="Same seed, same samples, same results."),
-    band: float = typer.Option(
-        SweepSettings.band,
-        "--band",
-        help="Samples with σ_min/σ_max below this are refined onto the singular set.",
-    ),
-    workers: str = typer.Option(
-        "1", "--workers", help="Processes: a positive integer or auto (the machine's cores)."
-    ),
-    q: str | None = typer.Option(
-        None,
-        "--q",
-        help="Values of all default moving joints; joints not in --joints are held there.",
-    ),
-    deg: bool = DegOpt,
-    frame: str | None = FrameOpt,
-    task: str | None = TaskOpt,
-    joints: str | None = JointsOpt,
-    length_scale: float | None = ScaleOpt,
-    tol: float = TolOpt,
-    kappa: float = KappaOpt,
-    euler: str = EulerOpt,
-    gimbal_tol: float = GimbalOpt,
-    json: bool = JsonOpt,
-    out_file: str | None = typer.Option(
-        None, "--out", help="Write per-sample results to FILE.npz or FILE.csv."
-    ),
-    plot_file: str | None = typer.Option(
-        None, "--plot", help="Draw the maps of this sweep to FILE.png or FILE.svg."
-    ),
-    quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
-    fail_on: str | None = FailOpt,
+    robot: str | None = opt.RobotArg,
+    method: str | None = opt.MethodOpt,
+    samples: str | None = opt.SweepSamplesOpt,
+    grid: str | None = opt.SweepGridOpt,
+    seed: int = opt.SeedOpt,
+    band: float = opt.BandOpt,
+    workers: str = opt.WorkersOpt,
+    q: str | None = opt.HeldQOpt,
+    deg: bool = opt.DegOpt,
+    frame: str | None = opt.FrameOpt,
+    task: str | None = opt.TaskOpt,
+    joints: str | None = opt.JointsOpt,
+    length_scale: float | None = opt.ScaleOpt,
+    tol: float = opt.TolOpt,
+    kappa: float = opt.KappaOpt,
+    euler: str = opt.EulerOpt,
+    gimbal_tol: float = opt.GimbalOpt,
+    json: bool = opt.JsonOpt,
+    out_file: str | None = opt.SweepOutOpt,
+    plot_file: str | None = opt.PlotFileOpt,
+    quiet: bool = opt.QuietOpt,
+    fail_on: str | None = opt.FailOpt,
 ) -> None:
     """Cover joint space; find, describe and classify every singular family."""
     from .report import dumps, render_sweep, write_samples
@@ -309,17 +135,13 @@ def sweep(
     n_samples = parse_count(samples, "--samples") if samples is not None else None
     counts = parse_grid(grid)
     n_workers = resolve_workers(workers)
-    if out_file is not None and not out_file.endswith((".npz", ".csv")):
-        raise OptionError(f"--out must end in .npz or .csv, got {out_file!r}")
-    if out_file is not None and not Path(out_file).resolve().parent.is_dir():
-        raise OptionError(
-            f"cannot write {out_file}: directory {Path(out_file).parent} does not exist"
-        )
+    if out_file is not None:
+        check_writable(out_file, "out", (".npz", ".csv"))
     if plot_file is not None:
         from . import plot
 
         plot.require_matplotlib()
-        plot.check_options(plot_file)
+        check_writable(plot_file, "plot", plot.FORMATS, ignore_case=True)
     r = robot_from_options(robot, frame, task, joints, length_scale)
     if q is not None:
         held = robot_from_options(robot, frame, task, None, length_scale)
@@ -360,71 +182,32 @@ def sweep(
 
 @app.command("plot")
 def plot_command(
-    robot: str | None = RobotArg,
-    joints: str | None = typer.Option(
-        None,
-        "--joints",
-        help="The two joints of the joint-plane map (space- or "
-        "comma-separated); the others are held at --q or the reference posture.",
-    ),
-    q: str | None = typer.Option(
-        None,
-        "--q",
-        help="Values of all default moving joints; joints not in --joints are held there.",
-    ),
-    grid: str | None = typer.Option(
-        None, "--grid", help="Grid points per swept joint (default 201 for two joints)."
-    ),
-    samples: str | None = typer.Option(
-        None,
-        "--samples",
-        help="Sobol samples of a workspace map over more than two joints (default 20000).",
-    ),
-    metric: str = typer.Option(
-        "ratio",
-        "--metric",
-        help="Colour by ratio (log10 σ_min/σ_max), manipulability or condition (log10 κ).",
-    ),
-    kind: str | None = typer.Option(
-        None,
-        "--kind",
-        help="joint, workspace or both (default: both for two joints, else the workspace).",
-    ),
-    projection: str | None = typer.Option(
-        None,
-        "--projection",
-        help="Workspace projection: xy, xz, yz or all (default: xy for planar arms, else all).",
-    ),
-    deg: bool = typer.Option(False, "--deg", help="Joint axes (and --q) in degrees."),
-    out_file: str | None = typer.Option(
-        None, "--out", help="FILE.png or FILE.svg (default: ROBOTNAME_map.png)."
-    ),
-    size: str | None = typer.Option(
-        None, "--size", help="WIDTHxHEIGHT in pixels (default 700x580, wider for more panels)."
-    ),
-    dpi: float = typer.Option(
-        100.0,
-        "--dpi",
-        help="Pixels per inch: scales the default size; with --size, it scales the text.",
-    ),
-    from_file: str | None = typer.Option(
-        None,
-        "--from",
-        help="Draw a sweep saved by `singscan sweep --out FILE.npz` instead of sweeping.",
-    ),
-    frame: str | None = FrameOpt,
-    task: str | None = TaskOpt,
-    length_scale: float | None = ScaleOpt,
-    tol: float = TolOpt,
-    kappa: float = KappaOpt,
-    euler: str = EulerOpt,
-    gimbal_tol: float = GimbalOpt,
+    robot: str | None = opt.RobotArg,
+    joints: str | None = opt.PlotJointsOpt,
+    q: str | None = opt.HeldQOpt,
+    grid: str | None = opt.PlotGridOpt,
+    samples: str | None = opt.PlotSamplesOpt,
+    metric: str = opt.MetricOpt,
+    kind: str | None = opt.KindOpt,
+    projection: str | None = opt.ProjectionOpt,
+    deg: bool = opt.PlotDegOpt,
+    out_file: str | None = opt.PlotOutOpt,
+    size: str | None = opt.SizeOpt,
+    dpi: float = opt.DpiOpt,
+    from_file: str | None = opt.FromOpt,
+    frame: str | None = opt.FrameOpt,
+    task: str | None = opt.TaskOpt,
+    length_scale: float | None = opt.ScaleOpt,
+    tol: float = opt.TolOpt,
+    kappa: float = opt.KappaOpt,
+    euler: str = opt.EulerOpt,
+    gimbal_tol: float = opt.GimbalOpt,
 ) -> None:
     """Draw singularity maps (PNG or SVG): joint plane and workspace, from a sweep."""
     from . import plot
 
     plot.require_matplotlib()
-    plot.check_options(out_file, metric, kind, projection, dpi)
+    plot.validate_options(out_file, metric, kind, projection, dpi)
     pixels = plot.parse_size(size) if size is not None else None
     if from_file is not None:
         given = [
@@ -449,49 +232,24 @@ def plot_command(
         data = plot.load_arrays(from_file)
         partial = False
     else:
-        from .sampling import make_plan
         from .sweep import run_sweep
 
         settings = settings_from(tol, kappa, euler, gimbal_tol)
         r = robot_from_options(robot, frame, task, None, length_scale)
-        base = r.clip(np.array(parse_q(q, r, deg)) if q is not None else np.zeros(r.n))
-        axes = None
-        if joints is not None:
-            names = split_names(joints)
-            if len(set(names)) != len(names):
-                raise OptionError(f"--joints: {', '.join(names)} names a joint twice")
-            unknown = [n for n in names if n not in r.joints]
-            if unknown:
-                raise OptionError(
-                    f"--joints: {', '.join(unknown)} is not a moving joint of "
-                    f"{r.name} ({', '.join(r.joints)})"
-                )
-            # A slice of the whole arm: its full Jacobian, two coordinates varied.
-            axes = [r.joints.index(n) for n in names]
-        plot.resolve_kind(
-            kind, [r.joints[a] for a in axes] if axes else r.joints, r.name
-        )  # before sweeping: fail fast
-        n_samples = parse_count(samples, "--samples") if samples is not None else None
-        counts = parse_grid(grid)
-        swept_n = len(axes) if axes else r.n
-        if counts is None and n_samples is None:
-            counts, n_samples = (
-                ([plot.DEFAULT_GRID], None) if swept_n <= 2 else (None, plot.DEFAULT_SAMPLES)
-            )
-        method = "grid" if counts is not None or swept_n <= 2 else "sobol"
-        res = run_sweep(
+        plan = plot.plan_maps(
             r,
-            make_plan(
-                r.limits, method, n_samples, counts, 0, axes=axes, base=base if axes else None
-            ),
-            settings,
-            SweepSettings(keep_samples=True),
+            split_names(joints) if joints is not None else None,
+            parse_q(q, r, deg) if q is not None else None,
+            grid=parse_grid(grid),
+            samples=parse_count(samples, "--samples") if samples is not None else None,
+            kind=kind,
         )
+        res = run_sweep(r, plan, settings, SweepSettings(keep_samples=True))
         if res.per_sample is None:  # interrupted before any chunk was done
             raise typer.Exit(130)
         data = plot.sweep_arrays(res)
         partial = res.partial
-    target = out_file or re.sub(r"[^\w.-]+", "_", str(data["robot"])) + "_map.png"
+    target = out_file or plot.default_path(data)
     fig = plot.plot_maps(
         data, target, kind=kind, metric=metric, projection=projection, deg=deg, size=pixels, dpi=dpi
     )
@@ -502,18 +260,18 @@ def plot_command(
 
 @app.command()
 def info(
-    robot: str | None = RobotArg,
-    frame: str | None = FrameOpt,
-    task: str | None = TaskOpt,
-    joints: str | None = JointsOpt,
-    length_scale: float | None = ScaleOpt,
-    tol: float = TolOpt,
-    json: bool = JsonOpt,
+    robot: str | None = opt.RobotArg,
+    frame: str | None = opt.FrameOpt,
+    task: str | None = opt.TaskOpt,
+    joints: str | None = opt.JointsOpt,
+    length_scale: float | None = opt.ScaleOpt,
+    tol: float = opt.TolOpt,
+    json: bool = opt.JsonOpt,
 ) -> None:
     """Joints, limits, frames, task, generic rank and length scale of a robot."""
     from .report import dumps, info_json, render_info
 
-    _settings(tol=tol)
+    Settings(tol=tol)
     r = robot_from_options(robot, frame, task, joints, length_scale)
     rg = generic_rank(r, tol)
     if json:
@@ -534,51 +292,23 @@ def robots(json: bool = JsonOpt) -> None:
         render_robots(builtin, erd, out)
 
 
-# `path` and `schema` (issue 4).  The defaults come from singscan.path, which is
-# light to import (scipy is imported only when a search runs).
-from .path import DEFAULT_STEP, NEAR_SINGULAR  # noqa: E402
-
-
 @app.command("path")
 def path_command(
-    first: str | None = typer.Argument(
-        None,
-        metavar="ROBOT",
-        show_default=False,
-        help=ROBOT_HELP + " With a single argument, that argument is TRAJECTORY.",
-    ),
-    second: str | None = typer.Argument(
-        None,
-        metavar="TRAJECTORY",
-        show_default=False,
-        help="Waypoints: .csv (header of joint names with an optional time/t column, or "
-        "one column per moving joint), .json or .yaml (a list of lists, or "
-        "{joint_names, points[, times]}).",
-    ),
-    step: float = typer.Option(
-        DEFAULT_STEP,
-        "--step",
-        help="Largest joint move (rad, or m) between checked points along each straight segment.",
-    ),
-    margin: float | None = typer.Option(
-        None,
-        "--margin",
-        help="Exit 1 when σ_min/σ_max drops below this anywhere on the "
-        f"path; also the near-singular threshold (default {NEAR_SINGULAR:g}).",
-    ),
-    deg: bool = typer.Option(
-        False, "--deg", help="Trajectory values in degrees (revolute joints)."
-    ),
-    frame: str | None = FrameOpt,
-    task: str | None = TaskOpt,
-    joints: str | None = JointsOpt,
-    length_scale: float | None = ScaleOpt,
-    tol: float = TolOpt,
-    kappa: float = KappaOpt,
-    euler: str = EulerOpt,
-    gimbal_tol: float = GimbalOpt,
-    json: bool = JsonOpt,
-    fail_on: str | None = FailOpt,
+    first: str | None = opt.PathRobotArg,
+    second: str | None = opt.TrajectoryArg,
+    step: float = opt.StepOpt,
+    margin: float | None = opt.MarginOpt,
+    deg: bool = opt.PathDegOpt,
+    frame: str | None = opt.FrameOpt,
+    task: str | None = opt.TaskOpt,
+    joints: str | None = opt.JointsOpt,
+    length_scale: float | None = opt.ScaleOpt,
+    tol: float = opt.TolOpt,
+    kappa: float = opt.KappaOpt,
+    euler: str = opt.EulerOpt,
+    gimbal_tol: float = opt.GimbalOpt,
+    json: bool = opt.JsonOpt,
+    fail_on: str | None = opt.FailOpt,
 ) -> None:
     """Check a joint trajectory: waypoints and the straight segments between them.
 
@@ -648,23 +378,24 @@ def main(argv: list[str] | None = None) -> None:
     """Entry point: maps bad input to one line on stderr and exit code 2."""
     args = gather_multi_values(list(sys.argv[1:] if argv is None else argv))
     command = typer.main.get_command(app)
+    name = next((a for a in args if not a.startswith("-")), None)
     try:
-        code = command.main(args, prog_name="singscan", standalone_mode=False)
+        # No arguments at all: the help, as `singscan --help` prints it, exit 0.
+        code = command.main(args or ["--help"], prog_name="singscan", standalone_mode=False)
     except SingscanError as exc:
-        err.print(f"error: {exc}", markup=False, highlight=False, soft_wrap=True)
+        err.print(
+            f"error: {error_message(exc, name)}", markup=False, highlight=False, soft_wrap=True
+        )
         sys.exit(2)
-    except click_exc.NoArgsIsHelpError as exc:
-        print(exc.ctx.get_help() if exc.ctx else str(exc))
-        sys.exit(0)
-    except click_exc.UsageError as exc:
+    except USAGE_ERROR as exc:
+        ctx = getattr(exc, "ctx", None)
         hint = (
-            f" (see `singscan {exc.ctx.info_name} --help`)"
-            if exc.ctx and exc.ctx.info_name != "singscan"
+            f" (see `singscan {ctx.info_name} --help`)"
+            if ctx and ctx.info_name != "singscan"
             else " (see `singscan --help`)"
         )
-        err.print(
-            f"error: {exc.format_message()}{hint}", markup=False, highlight=False, soft_wrap=True
-        )
+        message = exc.format_message()  # type: ignore[attr-defined]
+        err.print(f"error: {message}{hint}", markup=False, highlight=False, soft_wrap=True)
         sys.exit(2)
     except typer.Exit as exc:
         sys.exit(exc.exit_code)
