@@ -12,6 +12,7 @@ from . import metrics
 from .classify import Classification, classify
 from .euler import DEFAULT_GIMBAL_TOL, EulerReport, check_convention, euler_report
 from .exceptions import OptionError, RobotSpecError
+from .json_safe import finite
 from .reach import ProbeSettings
 from .robot import Robot
 
@@ -60,11 +61,6 @@ def generic_rank(robot: Robot, tol: float = metrics.DEFAULT_TOL) -> int:
             )
         robot.cache[key] = rank
     return robot.cache[key]
-
-
-def finite(x: float) -> float | None:
-    """JSON-safe number: ``None`` for inf/NaN."""
-    return float(x) if math.isfinite(x) else None
 
 
 @dataclass

@@ -1,7 +1,7 @@
 """Drawing: singularity maps as PNG or SVG files.
 
 Two maps, both drawn from the per-sample arrays of a sweep — the very dict
-:func:`singscan.report.write_samples` stores in ``.npz`` files — so a live
+:func:`singscan.samples_file.write_samples` stores in ``.npz`` files — so a live
 sweep (:func:`sweep_arrays`) and a saved one (:func:`load_arrays`) take one
 drawing path (:func:`render`):
 
@@ -33,7 +33,6 @@ from __future__ import annotations
 
 import math
 import re
-import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -42,6 +41,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .exceptions import MissingExtraError, OptionError
+from .samples_file import load_arrays, sample_arrays  # noqa: F401 (load_arrays: plot API)
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -49,7 +49,6 @@ if TYPE_CHECKING:
 
     from .sweep import SweepResult
 
-#: The ``schema`` entry of the ``.npz`` files written by ``sweep --out``.
 METRICS = ("ratio", "manipulability", "condition")
 KINDS = ("joint", "workspace", "both")
 PROJECTIONS = ("xy", "xz", "yz", "all")
@@ -84,32 +83,6 @@ GIMBAL_COLOUR = "#ff8c00"
 BACKGROUND = "#e6e6e6"
 AXIS_NAMES = "xyz"
 
-#: Arrays a sweep file must hold for drawing (write_samples stores more).
-REQUIRED = (
-    "robot",
-    "frame",
-    "task",
-    "joints",
-    "limits",
-    "prismatic",
-    "method",
-    "grid",
-    "gimbal_tol",
-    "euler",
-    "family_q",
-    "family_index",
-    "family_class",
-    "family_label",
-    "q",
-    "sigma_ratio",
-    "condition_number",
-    "manipulability",
-    "classification",
-    "gimbal_lock",
-    "abs_det_T",
-    "position",
-)
-
 
 # ---------------------------------------------------------------------------
 # The optional dependency
@@ -129,9 +102,7 @@ def require_matplotlib() -> None:
 # Sweep results as arrays
 # ---------------------------------------------------------------------------
 def sweep_arrays(res: SweepResult) -> dict[str, np.ndarray]:
-    """The arrays ``write_samples`` stores in a ``.npz`` (one definition, in report)."""
-    from .report import sample_arrays
-
+    """The arrays ``write_samples`` stores in a ``.npz`` (one definition, in samples_file)."""
     return sample_arrays(res)
 
 
@@ -148,34 +119,6 @@ def swept(data: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     for key in ("joints", "limits", "prismatic"):
         out[key] = data[key][axes]
     return out
-
-
-def load_arrays(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a sweep file written by ``singscan sweep --out FILE.npz``."""
-    from .report import SAMPLES_SCHEMA
-
-    p = Path(path)
-    if p.suffix.lower() != ".npz":
-        raise OptionError(
-            f"--from takes a sweep file written by `singscan sweep --out "
-            f"FILE.npz`, got {str(path)!r}"
-        )
-    if not p.is_file():
-        raise OptionError(f"--from: file not found: {path}")
-    try:
-        with np.load(p, allow_pickle=False) as f:
-            data = {k: f[k] for k in f.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
-        # numpy's own message for a non-zip file talks about pickles: not helpful.
-        raise OptionError(f"--from: {path} is not a readable .npz file") from None
-    if str(data.get("schema", "")) != SAMPLES_SCHEMA:
-        raise OptionError(
-            f"--from: {path} is not a singscan sweep file (schema {SAMPLES_SCHEMA} expected)"
-        )
-    missing = [k for k in REQUIRED if k not in data]
-    if missing:
-        raise OptionError(f"--from: {path} lacks {', '.join(missing)}")
-    return data
 
 
 # ---------------------------------------------------------------------------

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Iterable
 from typing import TYPE_CHECKING, Any
@@ -14,34 +13,15 @@ from rich.table import Table
 from rich.text import Text
 
 from .analysis import Analysis
+from .json_safe import dumps, json_safe  # noqa: F401 (report API)
 from .robot import Robot
+from .samples_file import SAMPLES_SCHEMA, sample_arrays, write_samples  # noqa: F401 (report API)
+from .units import degree_factor
 
 if TYPE_CHECKING:
     from .sweep import SweepResult
 
 CLASS_STYLE = {"regular": "bold green", "boundary": "bold red", "interior": "bold magenta"}
-
-
-def json_safe(obj: Any) -> Any:
-    """Recursively replace non-finite floats by ``None`` and numpy types by Python ones."""
-    if isinstance(obj, dict):
-        return {str(k): json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return json_safe(obj.tolist())
-    if isinstance(obj, (np.bool_,)):
-        return bool(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    return obj
-
-
-def dumps(obj: Any) -> str:
-    """JSON text with no NaN/Infinity (``allow_nan=False`` guards the guarantee)."""
-    return json.dumps(json_safe(obj), allow_nan=False, indent=2)
 
 
 def fmt(x: float | None, digits: int = 4) -> str:
@@ -58,19 +38,15 @@ def vec(v: Iterable[float], digits: int = 3) -> str:
 
 
 def _q_vec(q: np.ndarray, robot: Robot, deg: bool) -> str:
-    if deg:
-        q = np.where(robot.prismatic, q, np.degrees(q))
-    return vec(q, 4)
+    return vec(np.asarray(q) * degree_factor(robot.prismatic, deg), 4)
 
 
 def _q_text(robot: Robot, q: np.ndarray, deg: bool) -> str:
+    shown = np.asarray(q) * degree_factor(robot.prismatic, deg)
     parts = []
     for k, name in enumerate(robot.joints):
-        value = q[k]
-        if deg and not robot.prismatic[k]:
-            parts.append(f"{name} {math.degrees(value):.4g}°")
-        else:
-            parts.append(f"{name} {value:.4g}")
+        unit = "°" if deg and not robot.prismatic[k] else ""
+        parts.append(f"{name} {shown[k]:.4g}{unit}")
     return ", ".join(parts)
 
 
@@ -289,87 +265,6 @@ def render_sweep(res: SweepResult, console: Console, deg: bool = False) -> None:
             fmt(math.inf if kappa is None else kappa, 3),
         )
     console.print(wt)
-
-
-SAMPLES_SCHEMA = "singscan.sweep-samples/1"
-
-
-def sample_arrays(res: SweepResult) -> dict[str, np.ndarray]:
-    """Per-sample arrays of a sweep run with ``keep_samples``, plus what a drawing
-    needs: robot metadata, the swept joints (``axes``) and the refined points of
-    every family (the singular set itself).  This is the ``.npz`` of ``--out``."""
-    if res.per_sample is None:
-        raise ValueError(
-            "the sweep kept no per-sample arrays: run it with SweepSettings(keep_samples=True)"
-        )
-    r = res.robot
-    return dict(
-        schema=np.array(SAMPLES_SCHEMA),
-        robot=np.array(r.name),
-        frame=np.array(r.frame),
-        task=np.array(list(r.task)),
-        joints=np.array(r.joints),
-        limits=r.limits,
-        prismatic=r.prismatic,
-        generic_rank=np.array(res.generic_rank),
-        method=np.array(res.plan.method),
-        grid=np.array(res.plan.grid, dtype=int),
-        axes=np.array(res.plan.axes or range(r.n), dtype=int),
-        kappa=np.array(res.settings.kappa),
-        gimbal_tol=np.array(res.settings.gimbal_tol),
-        euler=np.array(res.settings.euler),
-        family_q=np.array([m.q for f in res.families for m in f.members]).reshape(-1, r.n),
-        family_index=np.array(
-            [k for k, f in enumerate(res.families) for _ in f.members], dtype=int
-        ),
-        family_class=np.array([c for f in res.families for c in f.classes], dtype=str),
-        family_label=np.array([f.label(r) for f in res.families], dtype=str),
-        **res.per_sample,
-    )
-
-
-def write_samples(res: SweepResult, path: str) -> None:
-    """Per-sample results for users' own plots: ``.npz`` arrays or ``.csv`` rows."""
-    data = res.per_sample
-    if data is None:
-        return
-    if path.endswith(".npz"):
-        np.savez_compressed(path, **sample_arrays(res))
-        return
-    import csv
-
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(
-            list(res.robot.joints)
-            + [
-                "x",
-                "y",
-                "z",
-                "sigma_min",
-                "condition_number",
-                "manipulability",
-                "classification",
-                "singular",
-                "ill_conditioned",
-                "gimbal_lock",
-            ]
-        )
-        for k in range(len(data["q"])):
-            kappa = data["condition_number"][k]
-            w.writerow(
-                [f"{v:.10g}" for v in data["q"][k]]
-                + [f"{v:.10g}" for v in data["position"][k]]
-                + [
-                    f"{data['sigma_min'][k]:.10g}",
-                    f"{kappa:.10g}" if math.isfinite(kappa) else "",
-                    f"{data['manipulability'][k]:.10g}",
-                    data["classification"][k],
-                    int(data["singular"][k]),
-                    int(data["ill_conditioned"][k]),
-                    int(data["gimbal_lock"][k]),
-                ]
-            )
 
 
 # ---------------------------------------------------------------------------

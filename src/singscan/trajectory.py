@@ -34,6 +34,7 @@ import yaml
 
 from .exceptions import TrajectoryError
 from .robot import Robot
+from .units import from_degrees
 
 #: Column names that hold time stamps rather than a joint (case-insensitive).
 TIME_COLUMNS = ("time", "t")
@@ -161,8 +162,7 @@ def from_table(
             f"{where}time goes backwards at {labels[k]} ({times[k]:g} after {times[k - 1]:g})"
         )
     if deg:
-        revolute = ~np.asarray(robot.prismatic, dtype=bool)
-        points[:, revolute] = np.radians(points[:, revolute])
+        points = from_degrees(points, robot.prismatic)
     return Trajectory(points=points, times=times, joint_names=list(joints), source=source)
 
 
