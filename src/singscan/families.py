@@ -20,11 +20,15 @@ surface keyed by the set of joints it depends on.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
+from typing import Any, Literal
 
 import numpy as np
 
+from .analysis import Settings
+from .classify import classify
 from .jacobian import evaluate
+from .metrics import numerical_rank
 from .robot import Robot
 
 #: Normalised normal components above this mark a joint the family depends on.
@@ -98,12 +102,69 @@ def refine(
     return None
 
 
+@dataclass(frozen=True)
+class FixedJoint:
+    """The joint a fixed-joint family holds fixed, and at what value.
+
+    ``value`` is in rad (revolute, wrapped to (-π, π], ±π stored as π) or the
+    model's length unit (prismatic); ``periodic`` is True for revolute joints.
+    Fields also read by name (``fixed["value"]``), as the mappings they replace.
+    """
+
+    index: int
+    joint: str
+    value: float
+    periodic: bool
+
+    def __getitem__(self, name: str) -> Any:
+        return getattr(self, name)
+
+    @property
+    def text(self) -> str:
+        """The value as the reports print it (``±π`` for ±π)."""
+        return value_text(self.value, self.periodic)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"index": self.index, "joint": self.joint, "value": self.value, "text": self.text}
+
+
+@dataclass(frozen=True)
+class FamilyKey:
+    """What groups refined points into one family.
+
+    ``kind`` is ``"fixed"`` (the set ``q_j = value`` locally, ``joints = (j,)``)
+    or ``"surface"`` (``joints``: the joints its normal depends on, ``value`` None).
+    """
+
+    kind: Literal["fixed", "surface"]
+    joints: tuple[int, ...]
+    value: float | None = None
+
+    @property
+    def joint(self) -> int:
+        """The fixed joint of a fixed-joint key."""
+        return self.joints[0]
+
+    @property
+    def fixed_value(self) -> float:
+        """The value of a fixed-joint key (rad or length unit)."""
+        if self.value is None:
+            raise ValueError(f"a {self.kind} family key holds no value")
+        return self.value
+
+    def sort_text(self) -> str:
+        """Deterministic tie-break text for ordering families."""
+        if self.kind == "fixed":
+            return repr(("fixed", self.joint, self.value))
+        return repr(("surface", self.joints))
+
+
 @dataclass
 class Family:
     """A connected piece of the singular set, as the sweep saw it."""
 
-    key: tuple
-    fixed: list[dict]  # [{index, joint, value}]
+    key: FamilyKey
+    fixed: tuple[FixedJoint, ...]
     depends_on: list[str]
     members: list[Refined] = field(default_factory=list)
     band_samples: int = 0
@@ -123,10 +184,28 @@ class Family:
 
     def label(self, robot: Robot) -> str:
         if self.fixed:
-            return ", ".join(
-                f"{f['joint']} = {value_text(f['value'], f['periodic'])}" for f in self.fixed
-            )
+            return ", ".join(f"{f.joint} = {f.text}" for f in self.fixed)
         return "surface depending on " + ", ".join(self.depends_on)
+
+    def to_json(self, robot: Robot, total: int) -> dict[str, Any]:
+        """The family's entry in ``singscan.sweep/1`` (``total``: samples in the sweep)."""
+        return {
+            "label": self.label(robot),
+            "classification": self.classification,
+            "mixed": self.mixed,
+            "kinds": dict(self.kinds),
+            "classified": self.classified,
+            "fixed": [x.to_json() for x in self.fixed],
+            "depends_on": list(self.depends_on),
+            "count": len(self.members),
+            "band_fraction": self.band_samples / total if total else 0.0,
+            "example_q": self.members[0].q.tolist(),
+        }
+
+
+def family_json(robot: Robot, f: Family, total: int) -> dict[str, Any]:
+    """The family's entry in ``singscan.sweep/1``; see :meth:`Family.to_json`."""
+    return f.to_json(robot, total)
 
 
 def value_text(value: float, periodic: bool) -> str:
@@ -140,22 +219,29 @@ def _wrap(value: float) -> float:
     return math.pi if abs(w - (-math.pi)) < 1e-12 else w
 
 
-def family_key(robot: Robot, r: Refined) -> tuple[tuple, list[dict], list[str]]:
+def _snap_pi(value: float, periodic: bool) -> float:
+    """±π within ``VALUE_TOL`` is one value, π."""
+    return math.pi if periodic and abs(abs(value) - math.pi) < VALUE_TOL else value
+
+
+def _circular_mean(values: np.ndarray) -> float:
+    return math.atan2(float(np.mean(np.sin(values))), float(np.mean(np.cos(values))))
+
+
+def family_key(robot: Robot, r: Refined) -> tuple[FamilyKey, tuple[FixedJoint, ...], list[str]]:
     """The key that groups a refined point, its fixed joints and dependencies."""
     dep = [j for j in range(robot.n) if r.normal[j] > DEPENDS_TOL]
     names = [robot.joints[j] for j in dep]
     if len(dep) == 1 and np.sort(r.normal)[-2] < FIXED_TOL:
         j = dep[0]
         periodic = not robot.prismatic[j]
-        value = _wrap(float(r.q[j])) if periodic else float(r.q[j])
-        if periodic and abs(abs(value) - math.pi) < VALUE_TOL:
-            value = math.pi
+        value = _snap_pi(_wrap(float(r.q[j])) if periodic else float(r.q[j]), periodic)
         return (
-            ("fixed", j, value),
-            [{"index": j, "joint": robot.joints[j], "value": value, "periodic": periodic}],
+            FamilyKey("fixed", (j,), value),
+            (FixedJoint(j, robot.joints[j], value, periodic),),
             names,
         )
-    return (("surface", tuple(dep)), [], names)
+    return FamilyKey("surface", tuple(dep)), (), names
 
 
 def group(robot: Robot, refined: list[Refined]) -> list[Family]:
@@ -165,9 +251,9 @@ def group(robot: Robot, refined: list[Refined]) -> list[Family]:
         key, fixed, names = family_key(robot, r)
         target = None
         for f in families:
-            if key[0] == "fixed" and f.key[0] == "fixed" and f.key[1] == key[1]:
-                d = abs(f.key[2] - key[2]) / robot.joint_scale[key[1]]
-                if fixed[0]["periodic"]:
+            if key.kind == "fixed" and f.key.kind == "fixed" and f.key.joint == key.joint:
+                d = abs(f.key.fixed_value - key.fixed_value) / robot.joint_scale[key.joint]
+                if fixed[0].periodic:
                     d = min(d, 2 * math.pi - d)
                 if d < VALUE_TOL:
                     target = f
@@ -184,10 +270,10 @@ def group(robot: Robot, refined: list[Refined]) -> list[Family]:
     merged = True
     while merged:
         merged = False
-        surfaces = [f for f in families if f.key[0] == "surface"]
+        surfaces = [f for f in families if f.key.kind == "surface"]
         for a in surfaces:
             for b in surfaces:
-                if a is not b and set(a.key[1]) <= set(b.key[1]):
+                if a is not b and set(a.key.joints) <= set(b.key.joints):
                     b.members.extend(a.members)
                     families.remove(a)
                     merged = True
@@ -196,11 +282,11 @@ def group(robot: Robot, refined: list[Refined]) -> list[Family]:
                 break
     # A surface point whose normal is dominated by one joint, next to that
     # joint's fixed family, is that family seen from an imperfect refinement.
-    for a in [f for f in families if f.key[0] == "surface" and len(f.key[1]) == 1]:
-        j = a.key[1][0]
+    for a in [f for f in families if f.key.kind == "surface" and len(f.key.joints) == 1]:
+        j = a.key.joint
         for b in families:
-            if b.key[0] == "fixed" and b.key[1] == j:
-                d = abs(_wrap(float(a.members[0].q[j]) - b.key[2]))
+            if b.key.kind == "fixed" and b.key.joint == j:
+                d = abs(_wrap(float(a.members[0].q[j]) - b.key.fixed_value))
                 if d < 10 * VALUE_TOL:
                     b.members.extend(a.members)
                     families.remove(a)
@@ -208,12 +294,12 @@ def group(robot: Robot, refined: list[Refined]) -> list[Family]:
     # A surface's dependencies: joints whose normal component is large at most of
     # its points (points near another singular set have noisy normals).
     for f in families:
-        if f.key[0] == "surface":
+        if f.key.kind == "surface":
             med = np.median(np.array([m.normal for m in f.members]), axis=0)
-            dep = [j for j in f.key[1] if med[j] > DEPENDS_TOL] or list(f.key[1])
+            dep = [j for j in f.key.joints if med[j] > DEPENDS_TOL] or list(f.key.joints)
             f.depends_on = [robot.joints[j] for j in dep]
     # Most populated first; ties by key so the order is deterministic.
-    families.sort(key=lambda f: (-len(f.members), repr(f.key)))
+    families.sort(key=lambda f: (-len(f.members), f.key.sort_text()))
     return families
 
 
@@ -228,3 +314,55 @@ def spread(points: np.ndarray, count: int) -> list[int]:
         chosen.append(nxt)
         d = np.minimum(d, np.linalg.norm(points - points[nxt], axis=1))
     return chosen
+
+
+def classify_families(
+    robot: Robot, families: list[Family], rg: int, settings: Settings, per_family: int
+) -> int:
+    """Classify members of each family exactly; the others inherit the nearest class.
+
+    Up to ``per_family`` members, chosen by :func:`spread` to cover the family,
+    are classified with :func:`singscan.classify.classify` (the test of
+    ``check``); every member takes the class of the nearest classified one
+    (Euclidean distance in q).  A fixed joint's value becomes the mean of its
+    members' values (circular mean for revolute joints, in rad).
+
+    Args:
+        robot: the robot swept.
+        families: from :func:`group`; updated in place (kinds, classes, fixed values).
+        rg: the generic rank.
+        settings: rank tolerance and probe settings.
+        per_family: members classified per family (≥ 1).
+
+    Returns:
+        The number of points classified.
+    """
+    done = 0
+    for f in families:
+        Q = np.array([m.q for m in f.members])
+        picks = spread(Q, per_family)
+        kinds = []
+        for i in picks:
+            q = Q[i]
+            U, s, Vt = np.linalg.svd(robot.jacobian(q))
+            rank = numerical_rank(s, settings.tol)
+            kinds.append(
+                classify(robot, q, U, Vt, rank, rg, settings.probe).kind if rank < rg else "regular"
+            )
+        done += len(picks)
+        f.classified = len(picks)
+        f.kinds = {k: kinds.count(k) for k in ("boundary", "interior") if kinds.count(k)}
+        P = Q[picks]
+        nearest = (
+            np.argmin(((Q[:, None, :] - P[None, :, :]) ** 2).sum(-1), axis=1)
+            if len(Q)
+            else np.zeros(0, int)
+        )
+        f.classes = [kinds[k] for k in nearest]
+        f.fixed = tuple(_averaged(x, Q[:, x.index]) for x in f.fixed)
+    return done
+
+
+def _averaged(x: FixedJoint, values: np.ndarray) -> FixedJoint:
+    mean = _circular_mean(values) if x.periodic else float(np.mean(values))
+    return replace(x, value=_snap_pi(mean, x.periodic))

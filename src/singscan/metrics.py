@@ -113,3 +113,24 @@ def sigma_ratio(sigma_min: np.ndarray, sigma_max: np.ndarray) -> np.ndarray:
     smax = np.asarray(sigma_max, dtype=float)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(smax > 0, smin / np.where(smax > 0, smax, 1.0), 0.0)
+
+
+def condition_numbers(
+    sigma_max: np.ndarray, sigma_min: np.ndarray, singular: np.ndarray
+) -> np.ndarray:
+    """``κ = σ_1 / σ_{r_g}`` element-wise, ∞ where the configuration is singular.
+
+    The array form of :func:`condition_number` for batches whose rank is known.
+
+    Args:
+        sigma_max: σ_1 (unit-free), any shape.
+        sigma_min: σ_{r_g} (unit-free), the same shape.
+        singular: booleans, the same shape: rank < r_g.
+
+    Returns:
+        κ ≥ 1 (unit-free); ``inf`` where ``singular``.
+    """
+    smax = np.asarray(sigma_max, dtype=float)
+    smin = np.asarray(sigma_min, dtype=float)
+    with np.errstate(divide="ignore"):
+        return np.where(singular, np.inf, smax / np.maximum(smin, 1e-300))

@@ -31,21 +31,19 @@ from typing import Any
 import numpy as np
 
 from .analysis import Settings, finite, generic_rank
-from .classify import classify
 from .euler import abs_det_T
 from .exceptions import OptionError
 from .families import (
-    VALUE_TOL,
     Family,
     Refined,
+    classify_families,
+    family_json,  # noqa: F401 (sweep API)
     group,
     normal_magnitudes,
     refine,
-    spread,
-    value_text,
 )
 from .jacobian import evaluate, prepare
-from .metrics import numerical_rank
+from .metrics import condition_numbers
 from .robot import Robot, load_robot
 from .sampling import Plan, chunk
 
@@ -84,12 +82,12 @@ class ChunkResult:
     singular: int
     ill: int
     gimbal: int
-    band: int
+    in_band: int  # samples with σ ratio below the band threshold
     hist_ratio: np.ndarray
     hist_smin: np.ndarray
     worst: list[tuple[float, float, float, list[float]]]  # (ratio, σ_min, κ, q)
     refined: list[Refined]
-    samples: dict[str, np.ndarray] | None = None
+    arrays: dict[str, np.ndarray] | None = None  # per-sample arrays, when kept
 
 
 def _hist(values: np.ndarray) -> np.ndarray:
@@ -106,13 +104,11 @@ def run_chunk(
     b = evaluate(robot, Q, rg, settings.tol)
     ratio = b.ratio
     singular = b.rank < rg
-    with np.errstate(divide="ignore"):
-        # κ = ∞ at singular samples, as metrics.condition_number defines it.
-        kappa = np.where(singular, np.inf, b.sigma_max / np.maximum(b.sigma_min, 1e-300))
+    kappa = condition_numbers(b.sigma_max, b.sigma_min, singular)
     ill = ~(kappa <= settings.kappa)
     det_t = abs_det_T(settings.euler, b.rotation)
     gimbal = det_t < settings.gimbal_tol
-    in_band = ratio < sweep.band
+    in_band_mask = ratio < sweep.band
     order = np.argsort(ratio, kind="stable")[:WORST]
     worst = [
         (float(ratio[i]), float(b.sigma_min[i]), float(kappa[i]), Q[i].tolist()) for i in order
@@ -148,7 +144,7 @@ def run_chunk(
                 represents=start + mine if sweep.keep_samples else None,
             )
         )
-    near = np.flatnonzero(in_band & ~singular)
+    near = np.flatnonzero(in_band_mask & ~singular)
     if near.size > share:
         near = near[np.linspace(0, near.size - 1, share).round().astype(int)] if share else near[:0]
     for i in near:
@@ -157,9 +153,9 @@ def run_chunk(
             refined.append(
                 Refined(q, normal_magnitudes(robot, q, rg, settings.tol), start + int(i), False)
             )
-    samples = None
+    arrays = None
     if sweep.keep_samples:
-        samples = {
+        arrays = {
             "q": Q,
             "sigma_min": b.sigma_min,
             "sigma_ratio": ratio,
@@ -180,12 +176,12 @@ def run_chunk(
         int(singular.sum()),
         int(ill.sum()),
         int(gimbal.sum()),
-        int(in_band.sum()),
+        int(in_band_mask.sum()),
         _hist(ratio[regular]),
         _hist(b.sigma_min[regular]),
         worst,
         refined,
-        samples,
+        arrays,
     )
 
 
@@ -254,7 +250,7 @@ class SweepResult:
     counts: dict[str, int]
     ill_conditioned: int
     gimbal_lock: int
-    band: int
+    in_band: int
     hist_ratio: np.ndarray
     hist_smin: np.ndarray
     families: list[Family]
@@ -318,7 +314,7 @@ class SweepResult:
                 "singular": self.samples - self.counts["regular"],
                 "ill_conditioned": self.ill_conditioned,
                 "gimbal_lock": self.gimbal_lock,
-                "in_band": self.band,
+                "in_band": self.in_band,
                 "classified_points": self.classified_points,
                 "elapsed_s": self.elapsed,
                 "configs_per_s": cps,
@@ -331,7 +327,7 @@ class SweepResult:
                     for k, m in zip(ratio_q, reversed(list(ratio_q)))
                 },
             },
-            "families": [family_json(r, f, self.samples) for f in self.families],
+            "families": [f.to_json(r, self.samples) for f in self.families],
             "worst": [
                 {"q": q, "sigma_min": smin, "condition_number": finite(kappa), "sigma_ratio": ratio}
                 for ratio, smin, kappa, q in self.worst
@@ -350,69 +346,6 @@ class SweepResult:
         return out
 
 
-def family_json(robot: Robot, f: Family, total: int) -> dict[str, Any]:
-    example = f.members[0].q
-    return {
-        "label": f.label(robot),
-        "classification": f.classification,
-        "mixed": f.mixed,
-        "kinds": dict(f.kinds),
-        "classified": f.classified,
-        "fixed": [
-            {
-                "index": x["index"],
-                "joint": x["joint"],
-                "value": x["value"],
-                "text": value_text(x["value"], x["periodic"]),
-            }
-            for x in f.fixed
-        ],
-        "depends_on": list(f.depends_on),
-        "count": len(f.members),
-        "band_fraction": f.band_samples / total if total else 0.0,
-        "example_q": example.tolist(),
-    }
-
-
-def _circular_mean(values: np.ndarray) -> float:
-    return math.atan2(float(np.mean(np.sin(values))), float(np.mean(np.cos(values))))
-
-
-def classify_families(
-    robot: Robot, families: list[Family], rg: int, settings: Settings, sweep: SweepSettings
-) -> int:
-    """Classify up to ``classify_per_family`` members of each family; members
-    inherit the class of the nearest classified member.  Returns points classified."""
-    done = 0
-    for f in families:
-        Q = np.array([m.q for m in f.members])
-        picks = spread(Q, sweep.classify_per_family)
-        kinds = []
-        for i in picks:
-            q = Q[i]
-            U, s, Vt = np.linalg.svd(robot.jacobian(q))
-            rank = numerical_rank(s, settings.tol)
-            kinds.append(
-                classify(robot, q, U, Vt, rank, rg, settings.probe).kind if rank < rg else "regular"
-            )
-        done += len(picks)
-        f.classified = len(picks)
-        f.kinds = {k: kinds.count(k) for k in ("boundary", "interior") if kinds.count(k)}
-        P = Q[picks]
-        nearest = (
-            np.argmin(((Q[:, None, :] - P[None, :, :]) ** 2).sum(-1), axis=1)
-            if len(Q)
-            else np.zeros(0, int)
-        )
-        f.classes = [kinds[k] for k in nearest]
-        for x in f.fixed:
-            vals = Q[:, x["index"]]
-            x["value"] = _circular_mean(vals) if x["periodic"] else float(np.mean(vals))
-            if x["periodic"] and abs(abs(x["value"]) - math.pi) < VALUE_TOL:
-                x["value"] = math.pi
-    return done
-
-
 class Accumulator:
     """Running totals of chunk results, merged in chunk order.
 
@@ -423,7 +356,7 @@ class Accumulator:
     def __init__(self, keep_samples: bool) -> None:
         self.chunks = 0
         self.samples = 0
-        self.singular = self.ill = self.gimbal = self.band = 0
+        self.singular = self.ill = self.gimbal = self.in_band = 0
         self.hist_ratio = np.zeros(len(HIST_EDGES) - 1, dtype=np.int64)
         self.hist_smin = np.zeros(len(HIST_EDGES) - 1, dtype=np.int64)
         self.worst: list[tuple[float, float, float, list[float]]] = []
@@ -437,7 +370,7 @@ class Accumulator:
         self.singular += r.singular
         self.ill += r.ill
         self.gimbal += r.gimbal
-        self.band += r.band
+        self.in_band += r.in_band
         self.hist_ratio += r.hist_ratio
         self.hist_smin += r.hist_smin
         self.worst = sorted(self.worst + r.worst, key=lambda w: w[0])[:WORST]
@@ -445,9 +378,9 @@ class Accumulator:
         if r.refined:
             # Refinement is capped per chunk: each refined point stands for an
             # equal share of its chunk's band samples.
-            self.share[r.index] = r.band / len(r.refined)
-        if self.per_sample is not None and r.samples is not None:
-            self.per_sample.append(r.samples)
+            self.share[r.index] = r.in_band / len(r.refined)
+        if self.per_sample is not None and r.arrays is not None:
+            self.per_sample.append(r.arrays)
 
 
 def run_sweep(
@@ -512,7 +445,7 @@ def aggregate(
 ) -> SweepResult:
     """Build and classify the families; count per-sample classes."""
     families = group(robot, acc.refined)
-    classified = classify_families(robot, families, rg, settings, sweep)
+    classified = classify_families(robot, families, rg, settings, sweep.classify_per_family)
     for f in families:
         f.band_samples = int(round(sum(acc.share[m.sample // plan.chunk] for m in f.members)))
     counts = {"regular": acc.samples - acc.singular, "boundary": 0, "interior": 0}
@@ -542,7 +475,7 @@ def aggregate(
         counts=counts,
         ill_conditioned=acc.ill,
         gimbal_lock=acc.gimbal,
-        band=acc.band,
+        in_band=acc.in_band,
         hist_ratio=acc.hist_ratio,
         hist_smin=acc.hist_smin,
         families=families,
