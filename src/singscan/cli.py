@@ -576,7 +576,7 @@ def path_command(
     Usage: singscan path [ROBOT] TRAJECTORY.  Exit 1 when a --fail-on condition is met
     anywhere on the path, or σ_min/σ_max drops below --margin.
     """
-    from .path import check_margin, check_path, check_step
+    from .path import check_path, validate_margin, validate_step
     from .report import dumps, render_path
     from .trajectory import read_trajectory
 
@@ -585,8 +585,8 @@ def path_command(
     robot, trajectory = (None, first) if second is None else (first, second)
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     conditions = parse_fail_on(fail_on)
-    check_step(step)
-    check_margin(margin)
+    validate_step(step)
+    validate_margin(margin)
     r = robot_from_options(robot, frame, task, joints, length_scale)
     traj = read_trajectory(trajectory, r, deg)
     res = check_path(r, traj, settings, step=step, margin=margin)

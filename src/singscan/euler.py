@@ -33,8 +33,18 @@ CONVENTIONS = TAIT_BRYAN + PROPER
 DEFAULT_GIMBAL_TOL = 1e-2
 
 
-def check_convention(convention: str) -> str:
-    """Return the convention if it is one of the 12 sequences (either case)."""
+def validate_convention(convention: str) -> str:
+    """The convention, if it is one of the 12 sequences (either case).
+
+    Args:
+        convention: ``"ZYX"`` … (upper case: intrinsic, lower case: extrinsic).
+
+    Returns:
+        ``convention`` unchanged.
+
+    Raises:
+        OptionError: not one of :data:`CONVENTIONS` in one case.
+    """
     if (
         not isinstance(convention, str)
         or convention.upper() not in CONVENTIONS
@@ -45,6 +55,10 @@ def check_convention(convention: str) -> str:
             "(upper case = intrinsic, lower case = extrinsic)"
         )
     return convention
+
+
+#: Former name of :func:`validate_convention`, kept for existing callers.
+check_convention = validate_convention
 
 
 def axis_rotation(axis: int, angle: float) -> np.ndarray:
@@ -64,7 +78,7 @@ def _intrinsic(convention: str, angles: np.ndarray) -> tuple[str, np.ndarray]:
 
 def euler_to_matrix(convention: str, angles: np.ndarray) -> np.ndarray:
     """Rotation matrix of Euler ``angles`` (rad) in ``convention``."""
-    seq, ang = _intrinsic(check_convention(convention), angles)
+    seq, ang = _intrinsic(validate_convention(convention), angles)
     R = np.eye(3)
     for letter, a in zip(seq, ang):
         R = R @ axis_rotation(_AXIS[letter], a)
@@ -81,7 +95,7 @@ def matrix_to_euler(convention: str, R: np.ndarray) -> np.ndarray:
     ``α ± γ`` is defined; with γ = 0, column j of R is ``R_i(α) e_j`` so
     ``α = atan2(s R_kj, R_jj)``.
     """
-    conv = check_convention(convention)
+    conv = validate_convention(convention)
     seq = conv.upper() if conv.isupper() else conv.upper()[::-1]
     i, j = _AXIS[seq[0]], _AXIS[seq[1]]
     k = 3 - i - j
@@ -109,7 +123,7 @@ def matrix_to_euler(convention: str, R: np.ndarray) -> np.ndarray:
 
 def rate_matrix(convention: str, angles: np.ndarray) -> np.ndarray:
     """``T`` with ``ω = T [α̇, β̇, γ̇]ᵀ`` (ω in world axes; angles in the given order)."""
-    seq, ang = _intrinsic(check_convention(convention), angles)
+    seq, ang = _intrinsic(validate_convention(convention), angles)
     a, b, c = (_AXIS[x] for x in seq)
     Ra = axis_rotation(a, ang[0])
     Rab = Ra @ axis_rotation(b, ang[1])
@@ -153,7 +167,7 @@ def parity(convention: str) -> float:
     one reversed, whose ``T`` has its columns reversed, which flips the sign.
     (ZYX: the lesson's ``cos θ``, angles ordered yaw, pitch, roll as returned here.)
     """
-    conv = check_convention(convention)
+    conv = validate_convention(convention)
     seq = conv.upper() if conv.isupper() else conv.upper()[::-1]
     i, j = _AXIS[seq[0]], _AXIS[seq[1]]
     sign = 1.0 if (j - i) % 3 == 1 else -1.0
@@ -167,7 +181,7 @@ def abs_det_T(convention: str, R: np.ndarray) -> np.ndarray:
     ``|det T| = |sin β| = √(1 - R_ii²)`` (the middle angle's sine or cosine is
     read off one matrix entry, see :func:`matrix_to_euler`).
     """
-    conv = check_convention(convention)
+    conv = validate_convention(convention)
     seq = conv.upper() if conv.isupper() else conv.upper()[::-1]
     i, j = _AXIS[seq[0]], _AXIS[seq[1]]
     k = 3 - i - j
