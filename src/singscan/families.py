@@ -345,7 +345,7 @@ def classify_families(
         for i in picks:
             q = Q[i]
             U, s, Vt = np.linalg.svd(robot.jacobian(q))
-            rank = numerical_rank(s, settings.tol)
+            rank = int(numerical_rank(s, settings.tol))
             kinds.append(
                 classify(robot, q, U, Vt, rank, rg, settings.probe).kind if rank < rg else "regular"
             )

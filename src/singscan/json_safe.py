@@ -9,12 +9,12 @@ from __future__ import annotations
 
 import json
 import math
-from typing import Any
+from typing import Any, SupportsFloat
 
 import numpy as np
 
 
-def finite(x: float) -> float | None:
+def finite(x: SupportsFloat) -> float | None:
     """``x`` as a float, or ``None`` when it is NaN or infinite.
 
     Args:
@@ -23,7 +23,8 @@ def finite(x: float) -> float | None:
     Returns:
         ``float(x)`` when finite, else ``None`` (JSON ``null``).
     """
-    return float(x) if math.isfinite(x) else None
+    value = float(x)
+    return value if math.isfinite(value) else None
 
 
 def json_safe(obj: Any) -> Any:

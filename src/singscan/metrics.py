@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import numpy.typing as npt
 
 #: Relative rank tolerance: σ_i counts when σ_i > tol · σ_1.
 DEFAULT_TOL = 1e-6
@@ -95,11 +96,11 @@ def generic_rank(
     """
     best = 0
     for q in sampler(samples):
-        best = max(best, numerical_rank(np.linalg.svd(jacobian(q), compute_uv=False), tol))
+        best = max(best, int(numerical_rank(np.linalg.svd(jacobian(q), compute_uv=False), tol)))
     return best
 
 
-def sigma_ratio(sigma_min: np.ndarray, sigma_max: np.ndarray) -> np.ndarray:
+def sigma_ratio(sigma_min: npt.ArrayLike, sigma_max: npt.ArrayLike) -> np.ndarray:
     """The unit-free distance to singularity ``σ_{r_g} / σ_1``, element-wise.
 
     Args:

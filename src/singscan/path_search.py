@@ -37,6 +37,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
+from typing import overload
 
 import numpy as np
 
@@ -72,6 +73,12 @@ class Line:
         self.K = P.shape[0]
         self.scale = scale
         self.seg_len = np.array([joint_distance(P[i], P[i + 1], scale) for i in range(self.K - 1)])
+
+    @overload
+    def segment(self, s: float) -> int: ...
+
+    @overload
+    def segment(self, s: np.ndarray) -> np.ndarray: ...
 
     def segment(self, s: np.ndarray | float) -> np.ndarray | int:
         """Index of the segment holding ``s`` (the last one for ``s = K - 1``)."""

@@ -281,6 +281,11 @@ KIND_STYLE = {
 }
 
 
+def _kind(p: PathPoint) -> str:
+    """The kind of an event (every event has one; a plain point has none)."""
+    return p.kind or ""
+
+
 def _where(p: PathPoint) -> str:
     if p.waypoint is not None:
         return f"waypoint {p.waypoint}"
@@ -301,10 +306,10 @@ def render_path(res: PathResult, console: Console, deg: bool = False) -> None:
     if res.events:
         counts: dict[str, int] = {}
         for e in res.events:
-            counts[e.kind] = counts.get(e.kind, 0) + 1
+            counts[_kind(e)] = counts.get(_kind(e), 0) + 1
         head.append(f"{len(res.events)} EVENT{'S' if len(res.events) != 1 else ''}: ", style="bold")
         for k, (kind, n) in enumerate(counts.items()):
-            head.append(("" if k == 0 else ", ") + f"{n} {kind}", style=KIND_STYLE[kind])
+            head.append(("" if k == 0 else ", ") + f"{n} {kind}", style=KIND_STYLE.get(kind, ""))
         head.append("\n")
     else:
         head.append(
@@ -348,7 +353,7 @@ def render_path(res: PathResult, console: Console, deg: bool = False) -> None:
     for p in res.waypoints:
         a = p.analysis
         kind = a.classification.kind
-        row = [str(p.waypoint)]
+        row: list[str | Text] = [str(p.waypoint)]
         if traj.times is not None:
             row.append(f"{p.time:.4g}")
         row += [
@@ -376,7 +381,7 @@ def render_path(res: PathResult, console: Console, deg: bool = False) -> None:
     for e in res.events:
         a = e.analysis
         kind = a.classification.kind
-        row = [Text(e.kind, style=KIND_STYLE[e.kind]), _where(e)]
+        row = [Text(_kind(e), style=KIND_STYLE.get(_kind(e), "")), _where(e)]
         if traj.times is not None:
             row.append(f"{e.time:.4g}")
         row += [

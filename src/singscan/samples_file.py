@@ -16,7 +16,7 @@ import csv
 import math
 import zipfile
 from pathlib import Path
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -126,7 +126,8 @@ def write_samples(res: SweepResult, path: str) -> None:
     if data is None:
         return
     if path.endswith(".npz"):
-        np.savez_compressed(path, **sample_arrays(res))
+        arrays: dict[str, Any] = sample_arrays(res)
+        np.savez_compressed(path, **arrays)
         return
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)

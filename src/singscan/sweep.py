@@ -24,7 +24,7 @@ import math
 import os
 import signal
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import Any
 
@@ -403,6 +403,8 @@ def run_sweep(
         # Build the kernel (and load compiled code) once, before forking, so
         # that workers inherit it instead of each compiling their own.
         prepare(robot)
+        iterator: Iterator[ChunkResult]
+        initargs: tuple[Any, ...]
         if workers > 1 and plan.chunks > 1:
             import multiprocessing as mp
 

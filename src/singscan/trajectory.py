@@ -24,6 +24,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -130,8 +131,7 @@ def from_table(
             )
         time_col = time_cols[0] if time_cols else None
         joint_cols = [h for i, h in enumerate(names) if i != time_col]
-        seen: set[str] = set()
-        repeated = sorted({h for h in joint_cols if h in seen or seen.add(h)})
+        repeated = sorted(h for h, count in Counter(joint_cols).items() if count > 1)
         if repeated:
             raise TrajectoryError(
                 f"{where}{_plural('joint', len(repeated))} listed twice: {', '.join(repeated)}"
@@ -154,7 +154,7 @@ def from_table(
     for k, (label, row) in enumerate(zip(labels, rows)):
         for c, i in enumerate(order):
             points[k, c] = _number(row[i], f"{where}{label}, {names[i]}")
-        if times is not None:
+        if times is not None and time_col is not None:
             times[k] = _number(row[time_col], f"{where}{label}, {names[time_col]}")
     if times is not None and np.any(np.diff(times) < 0):
         k = int(np.flatnonzero(np.diff(times) < 0)[0]) + 1
