@@ -203,11 +203,6 @@ class Family:
         }
 
 
-def family_json(robot: Robot, f: Family, total: int) -> dict[str, Any]:
-    """The family's entry in ``singscan.sweep/1``; see :meth:`Family.to_json`."""
-    return f.to_json(robot, total)
-
-
 def value_text(value: float, periodic: bool) -> str:
     if periodic and abs(abs(value) - math.pi) < VALUE_TOL:
         return "±π"

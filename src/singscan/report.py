@@ -286,6 +286,17 @@ def _kind(p: PathPoint) -> str:
     return p.kind or ""
 
 
+def _point_cells(a: Analysis, robot: Robot, deg: bool) -> list[str | Text]:
+    """q, σ_min, κ and class of an analysed path point, as table cells."""
+    kind = a.classification.kind
+    return [
+        _q_vec(a.q, robot, deg),
+        fmt(a.sigma_min, 3),
+        fmt(a.condition_number, 3),
+        Text(kind, style=CLASS_STYLE[kind]),
+    ]
+
+
 def _where(p: PathPoint) -> str:
     if p.waypoint is not None:
         return f"waypoint {p.waypoint}"
@@ -352,15 +363,11 @@ def render_path(res: PathResult, console: Console, deg: bool = False) -> None:
     wt.add_column("flags")
     for p in res.waypoints:
         a = p.analysis
-        kind = a.classification.kind
         row: list[str | Text] = [str(p.waypoint)]
         if traj.times is not None:
             row.append(f"{p.time:.4g}")
+        row += _point_cells(a, r, deg)
         row += [
-            _q_vec(a.q, r, deg),
-            fmt(a.sigma_min, 3),
-            fmt(a.condition_number, 3),
-            Text(kind, style=CLASS_STYLE[kind]),
             Text(f"{a.euler.det_T:.3g}", style="yellow" if a.euler.gimbal_lock else ""),
             ", ".join(a.flags),
         ]
@@ -379,17 +386,10 @@ def render_path(res: PathResult, console: Console, deg: bool = False) -> None:
     et.add_column("κ", justify="right")
     et.add_column("classification")
     for e in res.events:
-        a = e.analysis
-        kind = a.classification.kind
         row = [Text(_kind(e), style=KIND_STYLE.get(_kind(e), "")), _where(e)]
         if traj.times is not None:
             row.append(f"{e.time:.4g}")
-        row += [
-            _q_vec(a.q, r, deg),
-            fmt(a.sigma_min, 3),
-            fmt(a.condition_number, 3),
-            Text(kind, style=CLASS_STYLE[kind]),
-        ]
+        row += _point_cells(e.analysis, r, deg)
         et.add_row(*row)
     console.print(et)
     for e in res.events:

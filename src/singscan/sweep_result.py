@@ -1,0 +1,270 @@
+"""What a sweep produces: its settings, each chunk's contribution, their running
+totals and the aggregated result with its ``singscan.sweep/1`` JSON.
+
+Aggregation (the last stage before reporting): chunk results are merged in
+chunk order, so the result does not depend on how many workers computed them;
+the refined points are grouped into families and classified
+(:mod:`singscan.families`); each singular sample counts in the class of the
+family member that represents it.  Statistics of the σ ratio and σ_min come
+from fixed-size log10 histograms (0.01-decade bins over the regular samples),
+so memory does not grow with the sweep.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .analysis import Settings
+from .exceptions import OptionError
+from .families import Family, Refined, classify_families, group
+from .json_safe import finite
+from .robot import Robot
+from .sampling import Plan
+
+#: σ_min/σ_max below this marks a sample for refinement onto the singular set.
+DEFAULT_BAND = 1e-2
+#: Non-singular band samples refined per sweep (each chunk refines its share).
+DEFAULT_REFINE_MAX = 1000
+#: Members of each family classified exactly (chosen to cover the family).
+DEFAULT_CLASSIFY_PER_FAMILY = 6
+#: Histogram of log10(σ ratio) and log10 σ_min: bins over [-17, 1].
+HIST_EDGES = np.linspace(-17.0, 1.0, 1801)
+WORST = 10
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    """How a sweep treats its samples (on top of the per-configuration Settings)."""
+
+    band: float = DEFAULT_BAND
+    refine_max: int = DEFAULT_REFINE_MAX
+    classify_per_family: int = DEFAULT_CLASSIFY_PER_FAMILY
+    keep_samples: bool = False
+
+    def __post_init__(self) -> None:
+        if not (math.isfinite(self.band) and 0 < self.band < 1):
+            raise OptionError(f"--band must be in (0, 1), got {self.band!r}")
+
+
+@dataclass
+class ChunkResult:
+    """What one chunk contributes; merged in chunk order, so results do not
+    depend on how many workers computed them."""
+
+    index: int
+    count: int
+    singular: int
+    ill: int
+    gimbal: int
+    in_band: int  # samples with σ ratio below the band threshold
+    hist_ratio: np.ndarray
+    hist_smin: np.ndarray
+    worst: list[tuple[float, float, float, list[float]]]  # (ratio, σ_min, κ, q)
+    refined: list[Refined]
+    arrays: dict[str, np.ndarray] | None = None  # per-sample arrays, when kept
+
+
+@dataclass
+class SweepResult:
+    """Aggregated sweep: counts, statistics, families, worst samples."""
+
+    robot: Robot
+    plan: Plan
+    settings: Settings
+    sweep: SweepSettings
+    generic_rank: int
+    workers: int
+    samples: int
+    counts: dict[str, int]
+    ill_conditioned: int
+    gimbal_lock: int
+    in_band: int
+    hist_ratio: np.ndarray
+    hist_smin: np.ndarray
+    families: list[Family]
+    worst: list[tuple[float, float, float, list[float]]]
+    elapsed: float
+    partial: bool
+    per_sample: dict[str, np.ndarray] | None = None
+    classified_points: int = 0
+
+    def quantiles(self, hist: np.ndarray, probs=(0.0, 0.01, 0.05, 0.5, 0.95, 0.99, 1.0)) -> dict:
+        """Quantiles of a measure from its log10 histogram (0.01-decade bins) over
+        the regular samples, with the singular samples as a mass at 0."""
+        zeros = self.samples - self.counts["regular"]
+        total = int(hist.sum()) + zeros
+        names = [{0.0: "min", 1.0: "max"}.get(p, f"p{int(round(p * 100))}") for p in probs]
+        if total == 0:
+            return {name: None for name in names}
+        cdf = (zeros + np.cumsum(hist)) / total
+        centers = 0.5 * (HIST_EDGES[:-1] + HIST_EDGES[1:])
+        out: dict = {}
+        for name, p in zip(names, probs):
+            rank = max(p, 1e-12)
+            if zeros and rank <= zeros / total:
+                out[name] = 0.0
+                continue
+            k = min(int(np.searchsorted(cdf, rank)), len(centers) - 1)
+            out[name] = float(10.0 ** centers[k])
+        return out
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``singscan.sweep/1`` object (see ``singscan schema sweep``)."""
+        r = self.robot
+        cps = self.samples / self.elapsed if self.elapsed > 0 else None
+        ratio_q = self.quantiles(self.hist_ratio)
+        return {
+            "schema": "singscan.sweep/1",
+            "robot": r.summary(),
+            "settings": {
+                "method": self.plan.method,
+                "samples": self.plan.total,
+                "seed": self.plan.seed,
+                "grid": list(self.plan.grid) or None,
+                "tol": self.settings.tol,
+                "band": self.sweep.band,
+                "kappa": self.settings.kappa,
+                "euler": self.settings.euler,
+                "gimbal_tol": self.settings.gimbal_tol,
+                "refine_max": self.sweep.refine_max,
+                "classify_per_family": self.sweep.classify_per_family,
+                "workers": self.workers,
+                "limits": r.limits.tolist(),
+                # A slice: the joints that vary; the others are held at `held_q`.
+                "axes": [r.joints[a] for a in self.plan.axes] or None,
+                "held_q": list(self.plan.base) or None,
+            },
+            "summary": {
+                "samples": self.samples,
+                "partial": self.partial,
+                "generic_rank": self.generic_rank,
+                "counts": dict(self.counts),
+                "singular": self.samples - self.counts["regular"],
+                "ill_conditioned": self.ill_conditioned,
+                "gimbal_lock": self.gimbal_lock,
+                "in_band": self.in_band,
+                "classified_points": self.classified_points,
+                "elapsed_s": self.elapsed,
+                "configs_per_s": cps,
+                "sigma_ratio_quantiles": ratio_q,
+                "sigma_min_quantiles": self.quantiles(self.hist_smin),
+                # κ = 1/ratio: its p-quantile is the (1-p)-quantile of the ratio.
+                # (null where the quantile falls among the singular samples: κ = ∞).
+                "condition_number_quantiles": {
+                    k: (1.0 / ratio_q[m] if ratio_q[m] else None)
+                    for k, m in zip(ratio_q, reversed(list(ratio_q)))
+                },
+            },
+            "families": [f.to_json(r, self.samples) for f in self.families],
+            "worst": [
+                {"q": q, "sigma_min": smin, "condition_number": finite(kappa), "sigma_ratio": ratio}
+                for ratio, smin, kappa, q in self.worst
+            ],
+        }
+
+    def flags(self) -> set[str]:
+        """Conditions met anywhere in the sweep (for ``--fail-on``)."""
+        out = set()
+        if self.families or self.counts["regular"] < self.samples:
+            out.add("singular")
+        if self.ill_conditioned:
+            out.add("ill-conditioned")
+        if self.gimbal_lock:
+            out.add("gimbal-lock")
+        return out
+
+
+class Accumulator:
+    """Running totals of chunk results, merged in chunk order.
+
+    Only fixed-size state grows with the sweep (counters, histograms, the
+    worst samples); refined points are capped per chunk.
+    """
+
+    def __init__(self, keep_samples: bool) -> None:
+        self.chunks = 0
+        self.samples = 0
+        self.singular = self.ill = self.gimbal = self.in_band = 0
+        self.hist_ratio = np.zeros(len(HIST_EDGES) - 1, dtype=np.int64)
+        self.hist_smin = np.zeros(len(HIST_EDGES) - 1, dtype=np.int64)
+        self.worst: list[tuple[float, float, float, list[float]]] = []
+        self.refined: list[Refined] = []
+        self.share: dict[int, float] = {}
+        self.per_sample: list[dict[str, np.ndarray]] | None = [] if keep_samples else None
+
+    def add(self, r: ChunkResult) -> None:
+        self.chunks += 1
+        self.samples += r.count
+        self.singular += r.singular
+        self.ill += r.ill
+        self.gimbal += r.gimbal
+        self.in_band += r.in_band
+        self.hist_ratio += r.hist_ratio
+        self.hist_smin += r.hist_smin
+        self.worst = sorted(self.worst + r.worst, key=lambda w: w[0])[:WORST]
+        self.refined.extend(r.refined)
+        if r.refined:
+            # Refinement is capped per chunk: each refined point stands for an
+            # equal share of its chunk's band samples.
+            self.share[r.index] = r.in_band / len(r.refined)
+        if self.per_sample is not None and r.arrays is not None:
+            self.per_sample.append(r.arrays)
+
+
+def aggregate(
+    robot: Robot,
+    plan: Plan,
+    settings: Settings,
+    sweep: SweepSettings,
+    rg: int,
+    acc: Accumulator,
+    elapsed: float,
+    partial: bool,
+    workers: int,
+) -> SweepResult:
+    """Build and classify the families; count per-sample classes."""
+    families = group(robot, acc.refined)
+    classified = classify_families(robot, families, rg, settings, sweep.classify_per_family)
+    for f in families:
+        f.band_samples = int(round(sum(acc.share[m.sample // plan.chunk] for m in f.members)))
+    counts = {"regular": acc.samples - acc.singular, "boundary": 0, "interior": 0}
+    for f in families:
+        for m, kind in zip(f.members, f.classes):
+            if m.singular_sample:
+                # A member whose SVD in classify_families finds it regular (a rank
+                # disagreement right at the tolerance) counts as regular.
+                counts[kind] += m.weight
+    per_sample = None
+    if acc.per_sample:
+        per_sample = {k: np.concatenate([c[k] for c in acc.per_sample]) for k in acc.per_sample[0]}
+        cls = np.full(acc.samples, "regular", dtype=object)
+        for f in families:
+            for m, kind in zip(f.members, f.classes):
+                if m.singular_sample and m.represents is not None:
+                    cls[m.represents] = kind
+        per_sample["classification"] = cls.astype(str)
+    return SweepResult(
+        robot=robot,
+        plan=plan,
+        settings=settings,
+        sweep=sweep,
+        generic_rank=rg,
+        workers=workers,
+        samples=acc.samples,
+        counts=counts,
+        ill_conditioned=acc.ill,
+        gimbal_lock=acc.gimbal,
+        in_band=acc.in_band,
+        hist_ratio=acc.hist_ratio,
+        hist_smin=acc.hist_smin,
+        families=families,
+        worst=acc.worst,
+        elapsed=elapsed,
+        partial=partial,
+        per_sample=per_sample,
+        classified_points=classified,
+    )
