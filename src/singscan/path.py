@@ -85,7 +85,17 @@ __all__ = [
 
 
 def validate_step(step: float) -> float:
-    """``step`` if it is a positive finite number, else :class:`OptionError`."""
+    """The path check's step, validated.
+
+    Args:
+        step: largest joint move between checked points (rad / length-scale units).
+
+    Returns:
+        ``step`` as a float.
+
+    Raises:
+        OptionError: not a positive finite number.
+    """
     if (
         isinstance(step, bool)
         or not isinstance(step, (int, float))
@@ -97,7 +107,17 @@ def validate_step(step: float) -> float:
 
 
 def validate_margin(margin: float | None) -> float | None:
-    """``margin`` if it is ``None`` or a number in (0, 1), else :class:`OptionError`."""
+    """The path check's margin on σ_min/σ_max, validated.
+
+    Args:
+        margin: ``None`` or a number in (0, 1) (unit-free).
+
+    Returns:
+        ``margin`` as a float, or ``None``.
+
+    Raises:
+        OptionError: a number outside (0, 1), or not a number.
+    """
     if margin is None:
         return None
     if (
@@ -113,7 +133,14 @@ def validate_margin(margin: float | None) -> float | None:
 
 
 def ratio_of(a: Analysis) -> float:
-    """``σ_min / σ_max`` of an analysis (0 when σ_max = 0)."""
+    """``σ_min / σ_max`` of an analysis.
+
+    Args:
+        a: an analysed configuration.
+
+    Returns:
+        ``σ_{r_g} / σ_1`` in [0, 1] (unit-free); 0 when σ_1 = 0.
+    """
     top = float(a.singular_values[0]) if a.singular_values.size else 0.0
     return float(sigma_ratio(a.sigma_min, top))
 
@@ -184,7 +211,8 @@ class PathResult:
     ill_conditioned_fraction: float
     length: float
     checked_points: int
-    samples: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
+    #: ρ and |det T| at the checked points, by path parameter ``s``.
+    measures: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
 
     @property
     def min_ratio(self) -> float:
@@ -273,10 +301,27 @@ def check_path(
 ) -> PathResult:
     """Check a trajectory: every waypoint and the straight segments between them.
 
-    ``points``: a :class:`~singscan.trajectory.Trajectory` or a ``(K, n)``
-    array of waypoints (robot joint order, rad / m); ``step``: largest joint
-    move between checked points; ``margin``: σ_min/σ_max bound, also the
-    near-singular threshold.  See the module docstring for the definitions.
+    See the module docstring for the definitions (ρ = σ_min/σ_max, events, search).
+
+    Args:
+        robot: the robot.
+        points: a :class:`~singscan.trajectory.Trajectory` or a ``(K, n)`` array
+            of waypoints in robot joint order (rad revolute, length unit prismatic).
+        settings: rank tolerance, κ threshold, Euler convention, gimbal tolerance.
+        step: largest unit-free joint move between checked points (rad; prismatic
+            moves in units of the length scale), > 0.
+        margin: bound on σ_min/σ_max in (0, 1), also the near-singular threshold;
+            ``None`` for :data:`NEAR_SINGULAR`.
+        times: one time stamp per waypoint (s), when ``points`` is an array.
+
+    Returns:
+        The :class:`PathResult`: analysed waypoints, events, worst point,
+        ill-conditioned fraction of the path length.
+
+    Raises:
+        OptionError: ``step`` or ``margin`` out of range, or a step that would
+            check more than :data:`~singscan.path_search.MAX_CHECKED_POINTS` points.
+        TrajectoryError: ``points`` or ``times`` of the wrong shape or not finite.
     """
     settings = settings or Settings()
     step = validate_step(step)
@@ -358,5 +403,5 @@ def check_path(
         ),
         length=float(smp.length.sum()),
         checked_points=int(S.size),
-        samples={"s": S, "ratio": smp.ratio, "gimbal": smp.gimbal},
+        measures={"s": S, "ratio": smp.ratio, "gimbal": smp.gimbal},
     )

@@ -60,6 +60,24 @@ def make_plan(
     of up to 3 joints, 10 per joint beyond (10⁶ points for 6 joints); default
     10⁵ samples for random and Sobol.  With ``axes``, only those joints are
     covered and the others are held at ``base`` (default: 0 clipped to the limits).
+
+    Args:
+        limits: ``(n, 2)`` joint limits (rad revolute, length unit prismatic).
+        method: ``"grid"``, ``"random"``, ``"sobol"`` or ``None`` for the default.
+        samples: about how many samples (a positive integer) or ``None``.
+        grid: points per joint (one value or one per covered joint) or ``None``.
+        seed: seed of the random and Sobol sequences (≥ 0).
+        chunk: samples per chunk (memory bound of one evaluation).
+        axes: indices of the joints covered, ``None`` for all.
+        base: values of the held joints (rad / length unit), with ``axes``.
+
+    Returns:
+        The immutable :class:`Plan`.
+
+    Raises:
+        OptionError: an unknown method, non-positive ``samples`` or ``grid``
+            values, a negative seed, a ``grid`` of the wrong length or with too
+            many points, or ``grid`` with a random method.
     """
     if axes is not None:
         axes = tuple(int(a) for a in axes)
@@ -113,8 +131,16 @@ def make_plan(
 
 
 def chunk(plan: Plan, index: int) -> np.ndarray:
-    """Samples ``[index·chunk, (index+1)·chunk)`` of the plan, ``(k, n)`` (all moving
-    joints, also for a slice)."""
+    """One chunk of the plan's samples.
+
+    Args:
+        plan: the plan.
+        index: chunk index in ``[0, plan.chunks)``.
+
+    Returns:
+        Samples ``[index·chunk, (index+1)·chunk)``, ``(k, n)`` in rad / length
+        unit: every joint of the robot, held joints at their base value.
+    """
     Q = _coverage(plan, index)
     if not plan.axes:
         return Q

@@ -60,7 +60,19 @@ def _hist(values: np.ndarray) -> np.ndarray:
 def run_chunk(
     robot: Robot, plan: Plan, index: int, settings: Settings, sweep: SweepSettings, rg: int
 ) -> ChunkResult:
-    """Evaluate one chunk: counters, histograms, worst samples, refined points."""
+    """Evaluate one chunk of the plan.
+
+    Args:
+        robot: the robot.
+        plan: the coverage.
+        index: the chunk, in ``[0, plan.chunks)``.
+        settings: per-configuration settings.
+        sweep: band threshold, refinement budget, whether arrays are kept.
+        rg: the generic rank.
+
+    Returns:
+        The chunk's counters, histograms, worst samples and refined points.
+    """
     Q = chunk(plan, index)
     b = evaluate(robot, Q, rg, settings.tol)
     ratio = b.ratio
@@ -175,7 +187,18 @@ def _worker_run(index: int) -> ChunkResult:
 
 
 def resolve_workers(value: str | int | None) -> int:
-    """``--workers``: a positive integer or ``auto`` (the machine's cores)."""
+    """The number of worker processes.
+
+    Args:
+        value: a positive integer, its text, ``"auto"`` (the cores this process
+            may run on) or ``None`` (1).
+
+    Returns:
+        A positive integer.
+
+    Raises:
+        OptionError: anything else.
+    """
     if value is None:
         return 1
     if isinstance(value, str):
@@ -205,7 +228,23 @@ def run_sweep(
     workers: int = 1,
     progress: Callable[[int, int], None] | None = None,
 ) -> SweepResult:
-    """Run a sweep; Ctrl-C stops it and returns what was covered, marked partial."""
+    """Cover joint space, measure every sample and find the singular families.
+
+    Ctrl-C (KeyboardInterrupt) stops the sweep and returns what was covered,
+    marked ``partial``; the result never depends on ``workers``.
+
+    Args:
+        robot: the robot.
+        plan: the coverage (:func:`singscan.sampling.make_plan`).
+        settings: rank tolerance, κ threshold, Euler convention, gimbal tolerance, probe.
+        sweep: band threshold on σ_min/σ_max, refinement and classification
+            budgets, whether per-sample arrays are kept.
+        workers: processes evaluating chunks (≥ 1).
+        progress: called with (chunks done, chunks in all) after each chunk.
+
+    Returns:
+        The :class:`SweepResult` (counts, statistics, families, worst samples).
+    """
     settings = settings or Settings()
     sweep = sweep or SweepSettings()
     rg = generic_rank(robot, settings.tol)

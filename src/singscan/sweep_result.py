@@ -38,7 +38,18 @@ WORST = 10
 
 @dataclass(frozen=True)
 class SweepSettings:
-    """How a sweep treats its samples (on top of the per-configuration Settings)."""
+    """How a sweep treats its samples (on top of the per-configuration Settings).
+
+    Attributes:
+        band: σ_min/σ_max threshold in (0, 1) below which a sample is
+            near-singular and refined onto the singular set (unit-free).
+        refine_max: near-singular samples refined per sweep.
+        classify_per_family: members of each family classified exactly.
+        keep_samples: keep per-sample arrays (``--out``, maps).
+
+    Raises:
+        OptionError: ``band`` outside (0, 1).
+    """
 
     band: float = DEFAULT_BAND
     refine_max: int = DEFAULT_REFINE_MAX
@@ -226,7 +237,22 @@ def aggregate(
     partial: bool,
     workers: int,
 ) -> SweepResult:
-    """Build and classify the families; count per-sample classes."""
+    """Build and classify the families and count per-sample classes.
+
+    Args:
+        robot: the robot swept.
+        plan: its coverage.
+        settings: per-configuration settings.
+        sweep: sweep settings.
+        rg: the generic rank.
+        acc: the merged chunk results.
+        elapsed: wall time of the evaluation (s).
+        partial: whether the sweep was interrupted.
+        workers: processes that evaluated it.
+
+    Returns:
+        The :class:`SweepResult`.
+    """
     families = group(robot, acc.refined)
     classified = classify_families(robot, families, rg, settings, sweep.classify_per_family)
     for f in families:

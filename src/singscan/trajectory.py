@@ -93,8 +93,21 @@ def from_table(
 ) -> Trajectory:
     """Build a :class:`Trajectory` from rows of cells and optional column names.
 
-    ``labels`` name the rows in error messages (``"line 3"``, ``"point 2"``);
-    ``deg`` converts revolute joint values from degrees.
+    Args:
+        rows: one row of cells (numbers or numeric text) per waypoint.
+        robot: the robot the trajectory is for.
+        header: column names (joint names, optionally a time column); ``None``
+            for the robot's joints in order.
+        labels: names of the rows in error messages (``"line 3"``, ``"point 2"``).
+        source: where the rows came from (error messages, reports).
+        deg: revolute joint values are in degrees.
+
+    Returns:
+        The :class:`Trajectory` in rad / length unit, robot joint order.
+
+    Raises:
+        TrajectoryError: wrong column count, unknown or repeated names,
+            non-numeric or non-finite cells, times that go backwards.
     """
     where = f"{source}: " if source else ""
     labels = list(labels) if labels is not None else [f"point {k + 1}" for k in range(len(rows))]
@@ -261,7 +274,24 @@ def _parse_structured(data: Any, src: str) -> tuple[list[str] | None, list, list
 
 
 def read_trajectory(path: str | Path, robot: Robot, deg: bool = False) -> Trajectory:
-    """Read a trajectory file (format from the suffix) and match it to ``robot``."""
+    """Read a trajectory file and match its columns to ``robot``'s joints.
+
+    Args:
+        path: a ``.csv``, ``.json``, ``.yaml``/``.yml`` file (format from the
+            suffix): rows of joint values, with an optional header naming the
+            joints (any order) and an optional time column (s).
+        robot: the robot the trajectory is for.
+        deg: revolute joint values are given in degrees (prismatic ones are
+            always in the model's length unit).
+
+    Returns:
+        The :class:`Trajectory`, joint values in rad / length unit, robot joint order.
+
+    Raises:
+        TrajectoryError: a missing or unreadable file, malformed text, unknown
+            or repeated joint names, non-numeric or non-finite values, times
+            that go backwards, or no waypoints.
+    """
     path = Path(path)
     src = str(path)
     fmt = FORMATS.get(path.suffix.lower())
