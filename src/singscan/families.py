@@ -64,7 +64,18 @@ def _ratio_and_sigma(
 
 
 def normal_magnitudes(robot: Robot, q: np.ndarray, rg: int, tol: float) -> np.ndarray:
-    """``|∂s/∂q_j|`` at a point of the singular set, normalised (one-sided differences)."""
+    """The normal of the singular set at a point, component magnitudes.
+
+    Args:
+        robot: the robot.
+        q: a point on (or near) the singular set (rad / length unit).
+        rg: the generic rank.
+        tol: relative rank tolerance.
+
+    Returns:
+        ``(n,)`` values ``|∂s/∂q_j|`` in unit-free joint coordinates
+        (one-sided differences), normalised to unit length (zeros if all vanish).
+    """
     h = 1e-5
     # Steps and derivatives in unit-free joint coordinates (prismatic q / L).
     Q = np.vstack([q, q + h * np.diag(robot.joint_scale)])
@@ -77,9 +88,19 @@ def normal_magnitudes(robot: Robot, q: np.ndarray, rg: int, tol: float) -> np.nd
 def refine(
     robot: Robot, q0: np.ndarray, rg: int, tol: float, axes: tuple[int, ...] = ()
 ) -> np.ndarray | None:
-    """Newton projection of ``q0`` onto ``σ_{r_g} = 0``; ``None`` if it does not get there.
+    """Newton projection of ``q0`` onto the singular set ``σ_{r_g} = 0``.
 
-    With ``axes`` only those joints move (a sweep over a slice stays in it).
+    Args:
+        robot: the robot.
+        q0: the starting sample (rad / length unit).
+        rg: the generic rank.
+        tol: relative rank tolerance; refined means ``σ_{r_g}/σ_1 < tol / 10``.
+        axes: the joints that may move (a sweep over a slice stays in it);
+            empty for all.
+
+    Returns:
+        The refined point within the joint limits, or ``None`` when the
+        projection does not get there (no singular set nearby).
     """
     q = q0.copy()
     # Rows: unit steps of the unit-free joint coordinates that may move.
@@ -240,7 +261,15 @@ def family_key(robot: Robot, r: Refined) -> tuple[FamilyKey, tuple[FixedJoint, .
 
 
 def group(robot: Robot, refined: list[Refined]) -> list[Family]:
-    """Group refined points into families (fixed-joint values within ``VALUE_TOL``)."""
+    """Group refined points into families (fixed-joint values within ``VALUE_TOL``).
+
+    Args:
+        robot: the robot.
+        refined: points on the singular set with their normals.
+
+    Returns:
+        The families, most populated first (ties in a deterministic order).
+    """
     families: list[Family] = []
     for r in refined:
         key, fixed, names = family_key(robot, r)
@@ -299,7 +328,15 @@ def group(robot: Robot, refined: list[Refined]) -> list[Family]:
 
 
 def spread(points: np.ndarray, count: int) -> list[int]:
-    """Indices of up to ``count`` points chosen to cover the set (farthest-point order)."""
+    """Up to ``count`` points chosen to cover a set (farthest-point order).
+
+    Args:
+        points: ``(k, n)`` points.
+        count: how many to choose (≥ 1).
+
+    Returns:
+        Indices into ``points``, the first point first.
+    """
     if len(points) <= count:
         return list(range(len(points)))
     chosen = [0]
