@@ -286,6 +286,14 @@ def _kind(p: PathPoint) -> str:
     return p.kind or ""
 
 
+def _point_columns(table: Table, unit: str, class_title: str) -> None:
+    """The columns :func:`_point_cells` fills."""
+    table.add_column("q" + unit)
+    table.add_column("σ_min", justify="right")
+    table.add_column("κ", justify="right")
+    table.add_column(class_title)
+
+
 def _point_cells(a: Analysis, robot: Robot, deg: bool) -> list[str | Text]:
     """q, σ_min, κ and class of an analysed path point, as table cells."""
     kind = a.classification.kind
@@ -355,10 +363,7 @@ def render_path(res: PathResult, console: Console, deg: bool = False) -> None:
     wt.add_column("#", justify="right")
     if traj.times is not None:
         wt.add_column("time (s)", justify="right")
-    wt.add_column("q" + unit)
-    wt.add_column("σ_min", justify="right")
-    wt.add_column("κ", justify="right")
-    wt.add_column("class")
+    _point_columns(wt, unit, "class")
     wt.add_column("det T", justify="right")
     wt.add_column("flags")
     for p in res.waypoints:
@@ -381,10 +386,7 @@ def render_path(res: PathResult, console: Console, deg: bool = False) -> None:
     et.add_column("where")
     if traj.times is not None:
         et.add_column("time (s)", justify="right")
-    et.add_column("q" + unit)
-    et.add_column("σ_min", justify="right")
-    et.add_column("κ", justify="right")
-    et.add_column("classification")
+    _point_columns(et, unit, "classification")
     for e in res.events:
         row = [Text(_kind(e), style=KIND_STYLE.get(_kind(e), "")), _where(e)]
         if traj.times is not None:

@@ -50,7 +50,7 @@ def make_plan(
     seed: int,
     chunk: int = 16_384,
     axes: Sequence[int] | None = None,
-    base: Sequence[float] | None = None,
+    base: Sequence[float] | np.ndarray | None = None,
 ) -> Plan:
     """Validate the coverage options and fix the plan.
 
