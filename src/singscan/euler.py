@@ -70,6 +70,15 @@ def axis_rotation(axis: int, angle: float) -> np.ndarray:
     return R
 
 
+def _axes(convention: str) -> tuple[str, int, int, int, float]:
+    """Intrinsic sequence of a valid convention, its first two axes ``i, j``, the
+    third axis ``k`` and the sign ``s`` of the permutation ``i j k``."""
+    conv = validate_convention(convention)
+    seq = conv.upper() if conv.isupper() else conv.upper()[::-1]
+    i, j = _AXIS[seq[0]], _AXIS[seq[1]]
+    return seq, i, j, 3 - i - j, 1.0 if (j - i) % 3 == 1 else -1.0
+
+
 def _intrinsic(convention: str, angles: np.ndarray) -> tuple[str, np.ndarray]:
     if convention.isupper():
         return convention, np.asarray(angles, dtype=float)
@@ -95,11 +104,7 @@ def matrix_to_euler(convention: str, R: np.ndarray) -> np.ndarray:
     ``α ± γ`` is defined; with γ = 0, column j of R is ``R_i(α) e_j`` so
     ``α = atan2(s R_kj, R_jj)``.
     """
-    conv = validate_convention(convention)
-    seq = conv.upper() if conv.isupper() else conv.upper()[::-1]
-    i, j = _AXIS[seq[0]], _AXIS[seq[1]]
-    k = 3 - i - j
-    s = 1.0 if (j - i) % 3 == 1 else -1.0
+    seq, i, j, k, s = _axes(convention)
     R = np.asarray(R, dtype=float)
     if seq[0] != seq[2]:
         sb = float(np.clip(s * R[i, k], -1.0, 1.0))
@@ -118,7 +123,7 @@ def matrix_to_euler(convention: str, R: np.ndarray) -> np.ndarray:
     if degenerate:
         alpha, gamma = math.atan2(s * R[k, j], R[j, j]), 0.0
     out = np.array([alpha, beta, gamma])
-    return out if conv.isupper() else out[::-1]
+    return out if convention.isupper() else out[::-1]
 
 
 def rate_matrix(convention: str, angles: np.ndarray) -> np.ndarray:
@@ -153,7 +158,19 @@ class EulerReport:
 def euler_report(
     R: np.ndarray, convention: str = "ZYX", tol: float = DEFAULT_GIMBAL_TOL
 ) -> EulerReport:
-    """Angles of ``R`` in ``convention``, ``det T`` there, and ``|det T| < tol``."""
+    """Euler angles of a rotation and whether their chart is singular there.
+
+    Args:
+        R: ``(3, 3)`` rotation matrix.
+        convention: one of :data:`CONVENTIONS`.
+        tol: gimbal-lock threshold on ``|det T|`` (unit-free).
+
+    Returns:
+        Angles (rad), ``det T`` (= cos β or sin β with its sign) and ``|det T| < tol``.
+
+    Raises:
+        OptionError: an unknown convention.
+    """
     angles = matrix_to_euler(convention, R)
     det = parity(convention) * float(np.linalg.det(rate_matrix(convention, angles)))
     return EulerReport(convention, angles, det, abs(det) < tol)
@@ -167,11 +184,8 @@ def parity(convention: str) -> float:
     one reversed, whose ``T`` has its columns reversed, which flips the sign.
     (ZYX: the lesson's ``cos θ``, angles ordered yaw, pitch, roll as returned here.)
     """
-    conv = validate_convention(convention)
-    seq = conv.upper() if conv.isupper() else conv.upper()[::-1]
-    i, j = _AXIS[seq[0]], _AXIS[seq[1]]
-    sign = 1.0 if (j - i) % 3 == 1 else -1.0
-    return sign if conv.isupper() else -sign
+    sign = _axes(convention)[4]
+    return sign if convention.isupper() else -sign
 
 
 def abs_det_T(convention: str, R: np.ndarray) -> np.ndarray:
@@ -180,10 +194,17 @@ def abs_det_T(convention: str, R: np.ndarray) -> np.ndarray:
     Tait–Bryan ``ijk``: ``|det T| = |cos β| = √(1 - R_ik²)``; proper ``iji``:
     ``|det T| = |sin β| = √(1 - R_ii²)`` (the middle angle's sine or cosine is
     read off one matrix entry, see :func:`matrix_to_euler`).
+
+    Args:
+        convention: one of :data:`CONVENTIONS` (upper case intrinsic, lower extrinsic).
+        R: ``(N, 3, 3)`` rotation matrices.
+
+    Returns:
+        ``(N,)`` values in [0, 1]; gimbal lock where below the gimbal tolerance.
+
+    Raises:
+        OptionError: an unknown convention.
     """
-    conv = validate_convention(convention)
-    seq = conv.upper() if conv.isupper() else conv.upper()[::-1]
-    i, j = _AXIS[seq[0]], _AXIS[seq[1]]
-    k = 3 - i - j
+    seq, i, _, k, _ = _axes(convention)
     entry = R[:, i, k] if seq[0] != seq[2] else R[:, i, i]
     return np.sqrt(np.clip(1.0 - entry * entry, 0.0, 1.0))
