@@ -38,7 +38,15 @@ GENERIC_RANK_SAMPLES = 64
 
 
 def numerical_rank(s: np.ndarray, tol: float = DEFAULT_TOL) -> np.ndarray | int:
-    """Count of singular values above ``tol · σ_1`` (works on ``(..., k)`` arrays)."""
+    """Numerical rank: the count of singular values above ``tol · σ_1``.
+
+    Args:
+        s: ``(..., k)`` singular values, sorted descending (unit-free).
+        tol: relative tolerance in (0, 1).
+
+    Returns:
+        An int for one set of singular values, an int array for a stack.
+    """
     s = np.asarray(s)
     top = s[..., :1]
     out = np.sum(s > tol * top, axis=-1)
@@ -46,7 +54,15 @@ def numerical_rank(s: np.ndarray, tol: float = DEFAULT_TOL) -> np.ndarray | int:
 
 
 def sigma_min(s: np.ndarray, generic_rank: int) -> float:
-    """``σ_{r_g}``, the smallest generically non-zero singular value."""
+    """``σ_{r_g}``, the smallest generically non-zero singular value.
+
+    Args:
+        s: ``(k,)`` singular values, sorted descending (unit-free).
+        generic_rank: ``r_g`` ≥ 0.
+
+    Returns:
+        ``σ_{r_g}`` (unit-free); 0 when ``r_g = 0``.
+    """
     return float(s[generic_rank - 1]) if generic_rank > 0 else 0.0
 
 
@@ -55,6 +71,14 @@ def condition_number(s: np.ndarray, generic_rank: int, tol: float = DEFAULT_TOL)
 
     At a singular configuration σ_{r_g} is rounding noise (~1e-17), so its
     inverse would be a meaningless, unit-dependent huge number.
+
+    Args:
+        s: ``(k,)`` singular values, sorted descending (unit-free).
+        generic_rank: ``r_g``.
+        tol: relative rank tolerance.
+
+    Returns:
+        κ ≥ 1 (unit-free), or ``inf``.
     """
     smin = sigma_min(s, generic_rank)
     if smin <= tol * float(s[0]) or smin <= 0:
@@ -63,14 +87,31 @@ def condition_number(s: np.ndarray, generic_rank: int, tol: float = DEFAULT_TOL)
 
 
 def manipulability(s: np.ndarray, generic_rank: int) -> float:
-    """Yoshikawa's ``w = Π_{i ≤ r_g} σ_i``."""
+    """Yoshikawa's manipulability.
+
+    Args:
+        s: ``(k,)`` singular values, sorted descending (unit-free).
+        generic_rank: ``r_g``.
+
+    Returns:
+        ``w = Π_{i ≤ r_g} σ_i`` (unit-free).
+    """
     return float(np.prod(s[:generic_rank]))
 
 
 def dls_damping(
     smin: float, epsilon: float = DEFAULT_DLS_EPSILON, lambda_max: float = DEFAULT_DLS_LAMBDA_MAX
 ) -> float:
-    """Variable damping λ for a smallest singular value ``smin``."""
+    """Variable damping for damped least squares.
+
+    Args:
+        smin: σ_min (unit-free).
+        epsilon: width ε of the singular region.
+        lambda_max: largest damping λ_max.
+
+    Returns:
+        ``λ = λ_max √(1 - (σ_min/ε)²)`` inside the region, 0 outside.
+    """
     if smin >= epsilon:
         return 0.0
     return float(lambda_max * math.sqrt(1.0 - (smin / epsilon) ** 2))
