@@ -34,6 +34,7 @@ def fmt(x: float | None, digits: int = 4) -> str:
 
 
 def vec(v: Iterable[float], digits: int = 3) -> str:
+    """``[a, b, …]`` with :func:`fmt` numbers (rounding noise below 5e-13 shown as 0)."""
     return "[" + ", ".join(fmt(0.0 if abs(x) < 5e-13 else x, digits) for x in v) + "]"
 
 
@@ -144,6 +145,7 @@ def info_json(robot: Robot, generic_rank: int) -> dict[str, Any]:
 
 
 def render_info(robot: Robot, generic_rank: int, console: Console) -> None:
+    """The ``info`` table: joints (limits in rad / length unit), frame, task, generic rank."""
     t = Table(title=f"{robot.name}  ({robot.source})")
     t.add_column("#", justify="right")
     t.add_column("joint")
@@ -163,6 +165,7 @@ def render_info(robot: Robot, generic_rank: int, console: Console) -> None:
 
 
 def render_robots(builtin: dict[str, str], erd: list[str], console: Console) -> None:
+    """The ``robots`` listing: built-in specs and example-robot-data names."""
     t = Table(title="built-in specs")
     t.add_column("name")
     t.add_column("description")
