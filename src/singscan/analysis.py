@@ -14,6 +14,7 @@ from . import metrics
 from .classify import Classification, classify
 from .euler import DEFAULT_GIMBAL_TOL, EulerReport, check_convention, euler_report
 from .exceptions import OptionError, RobotSpecError
+from .json_safe import finite
 from .reach import ProbeSettings
 from .robot import Robot
 
@@ -89,11 +90,6 @@ def generic_rank(robot: Robot, tol: float = metrics.DEFAULT_TOL) -> int:
             )
         cache[key] = rank
     return cache[key]
-
-
-def finite(x: float) -> float | None:
-    """JSON-safe number: ``None`` for inf/NaN."""
-    return float(x) if math.isfinite(x) else None
 
 
 @dataclass

@@ -29,7 +29,6 @@ from __future__ import annotations
 
 import math
 import re
-import zipfile
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -62,6 +61,7 @@ from .panels import (
     metric_scale,
     workspace_panel,
 )
+from .samples_file import load_arrays, sample_arrays  # noqa: F401 (load_arrays: plot API)
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -69,32 +69,6 @@ if TYPE_CHECKING:
     from .sweep import SweepResult
 
 INSTALL_HINT = "pip install 'singscan[plot]'"
-
-#: Arrays a sweep file must hold for drawing (write_samples stores more).
-REQUIRED = (
-    "robot",
-    "frame",
-    "task",
-    "joints",
-    "limits",
-    "prismatic",
-    "method",
-    "grid",
-    "gimbal_tol",
-    "euler",
-    "family_q",
-    "family_index",
-    "family_class",
-    "family_label",
-    "q",
-    "sigma_ratio",
-    "condition_number",
-    "manipulability",
-    "classification",
-    "gimbal_lock",
-    "abs_det_T",
-    "position",
-)
 
 
 # ---------------------------------------------------------------------------
@@ -129,8 +103,6 @@ def sweep_arrays(res: SweepResult) -> dict[str, np.ndarray]:
         unit), ``sigma_ratio``, ``condition_number``, ``manipulability``,
         ``classification``, ``position`` (m), the families' refined points...
     """
-    from .report import sample_arrays
-
     return sample_arrays(res)
 
 
@@ -154,48 +126,6 @@ def swept(data: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
     for key in ("joints", "limits", "prismatic"):
         out[key] = data[key][axes]
     return out
-
-
-def load_arrays(path: str | Path) -> dict[str, np.ndarray]:
-    """Read a sweep file written by ``singscan sweep --out FILE.npz`` (``write_samples``).
-
-    Args:
-        path: the ``.npz`` file.
-
-    Returns:
-        Its arrays by name, as :func:`sweep_arrays` gives them.
-
-    Raises:
-        OptionError: ``path`` is not a readable singscan sweep file.
-    """
-    from .report import SAMPLES_SCHEMA
-
-    p = Path(path)
-    if p.suffix.lower() != ".npz":
-        raise OptionError(
-            f"{{path}} takes a sweep file written by `singscan sweep --out "
-            f"FILE.npz`, got {str(path)!r}",
-            parameter="path",
-        )
-    if not p.is_file():
-        raise OptionError(f"{{path}}: file not found: {path}", parameter="path")
-    try:
-        with np.load(p, allow_pickle=False) as f:
-            data = {k: f[k] for k in f.files}
-    except (OSError, ValueError, EOFError, zipfile.BadZipFile):
-        # numpy's own message for a non-zip file talks about pickles: not helpful.
-        raise OptionError(
-            f"{{path}}: {path} is not a readable .npz file", parameter="path"
-        ) from None
-    if str(data.get("schema", "")) != SAMPLES_SCHEMA:
-        raise OptionError(
-            f"{{path}}: {path} is not a singscan sweep file (schema {SAMPLES_SCHEMA} expected)",
-            parameter="path",
-        )
-    missing = [k for k in REQUIRED if k not in data]
-    if missing:
-        raise OptionError(f"{{path}}: {path} lacks {', '.join(missing)}", parameter="path")
-    return data
 
 
 # ---------------------------------------------------------------------------
