@@ -29,7 +29,7 @@ from conftest import (
 from singscan import analyze
 from singscan.analysis import generic_rank
 from singscan.classify import classify
-from singscan.robot import load_robot
+from singscan import load_robot
 
 THETA1 = [-2.5, -0.4, 0.0, 0.9, 2.2]
 

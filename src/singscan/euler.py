@@ -33,8 +33,18 @@ CONVENTIONS = TAIT_BRYAN + PROPER
 DEFAULT_GIMBAL_TOL = 1e-2
 
 
-def check_convention(convention: str) -> str:
-    """Return the convention if it is one of the 12 sequences (either case)."""
+def validate_convention(convention: str) -> str:
+    """The convention, if it is one of the 12 sequences (either case).
+
+    Args:
+        convention: ``"ZYX"`` … (upper case: intrinsic, lower case: extrinsic).
+
+    Returns:
+        ``convention`` unchanged.
+
+    Raises:
+        OptionError: not one of :data:`CONVENTIONS` in one case.
+    """
     if (
         not isinstance(convention, str)
         or convention.upper() not in CONVENTIONS
@@ -47,6 +57,10 @@ def check_convention(convention: str) -> str:
     return convention
 
 
+#: Former name of :func:`validate_convention`, kept for existing callers.
+check_convention = validate_convention
+
+
 def axis_rotation(axis: int, angle: float) -> np.ndarray:
     """Rotation matrix about coordinate axis ``axis`` (0, 1, 2) by ``angle`` rad."""
     c, s = math.cos(angle), math.sin(angle)
@@ -54,6 +68,15 @@ def axis_rotation(axis: int, angle: float) -> np.ndarray:
     R = np.eye(3)
     R[i, i], R[i, j], R[j, i], R[j, j] = c, -s, s, c
     return R
+
+
+def _axes(convention: str) -> tuple[str, int, int, int, float]:
+    """Intrinsic sequence of a valid convention, its first two axes ``i, j``, the
+    third axis ``k`` and the sign ``s`` of the permutation ``i j k``."""
+    conv = validate_convention(convention)
+    seq = conv.upper() if conv.isupper() else conv.upper()[::-1]
+    i, j = _AXIS[seq[0]], _AXIS[seq[1]]
+    return seq, i, j, 3 - i - j, 1.0 if (j - i) % 3 == 1 else -1.0
 
 
 def _intrinsic(convention: str, angles: np.ndarray) -> tuple[str, np.ndarray]:
@@ -64,7 +87,7 @@ def _intrinsic(convention: str, angles: np.ndarray) -> tuple[str, np.ndarray]:
 
 def euler_to_matrix(convention: str, angles: np.ndarray) -> np.ndarray:
     """Rotation matrix of Euler ``angles`` (rad) in ``convention``."""
-    seq, ang = _intrinsic(check_convention(convention), angles)
+    seq, ang = _intrinsic(validate_convention(convention), angles)
     R = np.eye(3)
     for letter, a in zip(seq, ang):
         R = R @ axis_rotation(_AXIS[letter], a)
@@ -81,11 +104,7 @@ def matrix_to_euler(convention: str, R: np.ndarray) -> np.ndarray:
     ``α ± γ`` is defined; with γ = 0, column j of R is ``R_i(α) e_j`` so
     ``α = atan2(s R_kj, R_jj)``.
     """
-    conv = check_convention(convention)
-    seq = conv.upper() if conv.isupper() else conv.upper()[::-1]
-    i, j = _AXIS[seq[0]], _AXIS[seq[1]]
-    k = 3 - i - j
-    s = 1.0 if (j - i) % 3 == 1 else -1.0
+    seq, i, j, k, s = _axes(convention)
     R = np.asarray(R, dtype=float)
     if seq[0] != seq[2]:
         sb = float(np.clip(s * R[i, k], -1.0, 1.0))
@@ -104,12 +123,12 @@ def matrix_to_euler(convention: str, R: np.ndarray) -> np.ndarray:
     if degenerate:
         alpha, gamma = math.atan2(s * R[k, j], R[j, j]), 0.0
     out = np.array([alpha, beta, gamma])
-    return out if conv.isupper() else out[::-1]
+    return out if convention.isupper() else out[::-1]
 
 
 def rate_matrix(convention: str, angles: np.ndarray) -> np.ndarray:
     """``T`` with ``ω = T [α̇, β̇, γ̇]ᵀ`` (ω in world axes; angles in the given order)."""
-    seq, ang = _intrinsic(check_convention(convention), angles)
+    seq, ang = _intrinsic(validate_convention(convention), angles)
     a, b, c = (_AXIS[x] for x in seq)
     Ra = axis_rotation(a, ang[0])
     Rab = Ra @ axis_rotation(b, ang[1])
@@ -139,7 +158,19 @@ class EulerReport:
 def euler_report(
     R: np.ndarray, convention: str = "ZYX", tol: float = DEFAULT_GIMBAL_TOL
 ) -> EulerReport:
-    """Angles of ``R`` in ``convention``, ``det T`` there, and ``|det T| < tol``."""
+    """Euler angles of a rotation and whether their chart is singular there.
+
+    Args:
+        R: ``(3, 3)`` rotation matrix.
+        convention: one of :data:`CONVENTIONS`.
+        tol: gimbal-lock threshold on ``|det T|`` (unit-free).
+
+    Returns:
+        Angles (rad), ``det T`` (= cos β or sin β with its sign) and ``|det T| < tol``.
+
+    Raises:
+        OptionError: an unknown convention.
+    """
     angles = matrix_to_euler(convention, R)
     det = parity(convention) * float(np.linalg.det(rate_matrix(convention, angles)))
     return EulerReport(convention, angles, det, abs(det) < tol)
@@ -153,11 +184,8 @@ def parity(convention: str) -> float:
     one reversed, whose ``T`` has its columns reversed, which flips the sign.
     (ZYX: the lesson's ``cos θ``, angles ordered yaw, pitch, roll as returned here.)
     """
-    conv = check_convention(convention)
-    seq = conv.upper() if conv.isupper() else conv.upper()[::-1]
-    i, j = _AXIS[seq[0]], _AXIS[seq[1]]
-    sign = 1.0 if (j - i) % 3 == 1 else -1.0
-    return sign if conv.isupper() else -sign
+    sign = _axes(convention)[4]
+    return sign if convention.isupper() else -sign
 
 
 def abs_det_T(convention: str, R: np.ndarray) -> np.ndarray:
@@ -166,10 +194,17 @@ def abs_det_T(convention: str, R: np.ndarray) -> np.ndarray:
     Tait–Bryan ``ijk``: ``|det T| = |cos β| = √(1 - R_ik²)``; proper ``iji``:
     ``|det T| = |sin β| = √(1 - R_ii²)`` (the middle angle's sine or cosine is
     read off one matrix entry, see :func:`matrix_to_euler`).
+
+    Args:
+        convention: one of :data:`CONVENTIONS` (upper case intrinsic, lower extrinsic).
+        R: ``(N, 3, 3)`` rotation matrices.
+
+    Returns:
+        ``(N,)`` values in [0, 1]; gimbal lock where below the gimbal tolerance.
+
+    Raises:
+        OptionError: an unknown convention.
     """
-    conv = check_convention(convention)
-    seq = conv.upper() if conv.isupper() else conv.upper()[::-1]
-    i, j = _AXIS[seq[0]], _AXIS[seq[1]]
-    k = 3 - i - j
+    seq, i, _, k, _ = _axes(convention)
     entry = R[:, i, k] if seq[0] != seq[2] else R[:, i, i]
     return np.sqrt(np.clip(1.0 - entry * entry, 0.0, 1.0))

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import json
 import math
 from collections.abc import Iterable
 from typing import TYPE_CHECKING, Any
@@ -14,34 +13,15 @@ from rich.table import Table
 from rich.text import Text
 
 from .analysis import Analysis
+from .json_safe import dumps, json_safe  # noqa: F401 (report API)
 from .robot import Robot
+from .samples_file import SAMPLES_SCHEMA, sample_arrays, write_samples  # noqa: F401 (report API)
+from .units import degree_factor
 
 if TYPE_CHECKING:
     from .sweep import SweepResult
 
 CLASS_STYLE = {"regular": "bold green", "boundary": "bold red", "interior": "bold magenta"}
-
-
-def json_safe(obj: Any) -> Any:
-    """Recursively replace non-finite floats by ``None`` and numpy types by Python ones."""
-    if isinstance(obj, dict):
-        return {str(k): json_safe(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [json_safe(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return json_safe(obj.tolist())
-    if isinstance(obj, (np.bool_,)):
-        return bool(obj)
-    if isinstance(obj, (np.integer,)):
-        return int(obj)
-    if isinstance(obj, (float, np.floating)):
-        return float(obj) if math.isfinite(obj) else None
-    return obj
-
-
-def dumps(obj: Any) -> str:
-    """JSON text with no NaN/Infinity (``allow_nan=False`` guards the guarantee)."""
-    return json.dumps(json_safe(obj), allow_nan=False, indent=2)
 
 
 def fmt(x: float | None, digits: int = 4) -> str:
@@ -54,23 +34,20 @@ def fmt(x: float | None, digits: int = 4) -> str:
 
 
 def vec(v: Iterable[float], digits: int = 3) -> str:
+    """``[a, b, …]`` with :func:`fmt` numbers (rounding noise below 5e-13 shown as 0)."""
     return "[" + ", ".join(fmt(0.0 if abs(x) < 5e-13 else x, digits) for x in v) + "]"
 
 
 def _q_vec(q: np.ndarray, robot: Robot, deg: bool) -> str:
-    if deg:
-        q = np.where(robot.prismatic, q, np.degrees(q))
-    return vec(q, 4)
+    return vec(np.asarray(q) * degree_factor(robot.prismatic, deg), 4)
 
 
 def _q_text(robot: Robot, q: np.ndarray, deg: bool) -> str:
+    shown = np.asarray(q) * degree_factor(robot.prismatic, deg)
     parts = []
     for k, name in enumerate(robot.joints):
-        value = q[k]
-        if deg and not robot.prismatic[k]:
-            parts.append(f"{name} {math.degrees(value):.4g}°")
-        else:
-            parts.append(f"{name} {value:.4g}")
+        unit = "°" if deg and not robot.prismatic[k] else ""
+        parts.append(f"{name} {shown[k]:.4g}{unit}")
     return ", ".join(parts)
 
 
@@ -222,6 +199,7 @@ def info_json(robot: Robot, generic_rank: int) -> dict[str, Any]:
 
 
 def render_info(robot: Robot, generic_rank: int, console: Console) -> None:
+    """The ``info`` table: joints (limits in rad / length unit), frame, task, generic rank."""
     t = Table(title=f"{robot.name}  ({robot.source})")
     t.add_column("#", justify="right")
     t.add_column("joint")
@@ -241,6 +219,7 @@ def render_info(robot: Robot, generic_rank: int, console: Console) -> None:
 
 
 def render_robots(builtin: dict[str, str], erd: list[str], console: Console) -> None:
+    """The ``robots`` listing: built-in specs and example-robot-data names."""
     t = Table(title="built-in specs")
     t.add_column("name")
     t.add_column("description")
@@ -345,87 +324,6 @@ def render_sweep(res: SweepResult, console: Console, deg: bool = False) -> None:
     console.print(wt)
 
 
-SAMPLES_SCHEMA = "singscan.sweep-samples/1"
-
-
-def sample_arrays(res: SweepResult) -> dict[str, np.ndarray]:
-    """Per-sample arrays of a sweep run with ``keep_samples``, plus what a drawing
-    needs: robot metadata, the swept joints (``axes``) and the refined points of
-    every family (the singular set itself).  This is the ``.npz`` of ``--out``."""
-    if res.per_sample is None:
-        raise ValueError(
-            "the sweep kept no per-sample arrays: run it with SweepSettings(keep_samples=True)"
-        )
-    r = res.robot
-    return dict(
-        schema=np.array(SAMPLES_SCHEMA),
-        robot=np.array(r.name),
-        frame=np.array(r.frame),
-        task=np.array(list(r.task)),
-        joints=np.array(r.joints),
-        limits=r.limits,
-        prismatic=r.prismatic,
-        generic_rank=np.array(res.generic_rank),
-        method=np.array(res.plan.method),
-        grid=np.array(res.plan.grid, dtype=int),
-        axes=np.array(res.plan.axes or range(r.n), dtype=int),
-        kappa=np.array(res.settings.kappa),
-        gimbal_tol=np.array(res.settings.gimbal_tol),
-        euler=np.array(res.settings.euler),
-        family_q=np.array([m.q for f in res.families for m in f.members]).reshape(-1, r.n),
-        family_index=np.array(
-            [k for k, f in enumerate(res.families) for _ in f.members], dtype=int
-        ),
-        family_class=np.array([c for f in res.families for c in f.classes], dtype=str),
-        family_label=np.array([f.label(r) for f in res.families], dtype=str),
-        **res.per_sample,
-    )
-
-
-def write_samples(res: SweepResult, path: str) -> None:
-    """Per-sample results for users' own plots: ``.npz`` arrays or ``.csv`` rows."""
-    data = res.per_sample
-    if data is None:
-        return
-    if path.endswith(".npz"):
-        np.savez_compressed(path, **sample_arrays(res))
-        return
-    import csv
-
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(
-            list(res.robot.joints)
-            + [
-                "x",
-                "y",
-                "z",
-                "sigma_min",
-                "condition_number",
-                "manipulability",
-                "classification",
-                "singular",
-                "ill_conditioned",
-                "gimbal_lock",
-            ]
-        )
-        for k in range(len(data["q"])):
-            kappa = data["condition_number"][k]
-            w.writerow(
-                [f"{v:.10g}" for v in data["q"][k]]
-                + [f"{v:.10g}" for v in data["position"][k]]
-                + [
-                    f"{data['sigma_min'][k]:.10g}",
-                    f"{kappa:.10g}" if math.isfinite(kappa) else "",
-                    f"{data['manipulability'][k]:.10g}",
-                    data["classification"][k],
-                    int(data["singular"][k]),
-                    int(data["ill_conditioned"][k]),
-                    int(data["gimbal_lock"][k]),
-                ]
-            )
-
-
 # ---------------------------------------------------------------------------
 # singscan path
 # ---------------------------------------------------------------------------
@@ -438,6 +336,30 @@ KIND_STYLE = {
     "ill-conditioned": "yellow",
     "gimbal-lock": "yellow",
 }
+
+
+def _kind(p: PathPoint) -> str:
+    """The kind of an event (every event has one; a plain point has none)."""
+    return p.kind or ""
+
+
+def _point_columns(table: Table, unit: str, class_title: str) -> None:
+    """The columns :func:`_point_cells` fills."""
+    table.add_column("q" + unit)
+    table.add_column("σ_min", justify="right")
+    table.add_column("κ", justify="right")
+    table.add_column(class_title)
+
+
+def _point_cells(a: Analysis, robot: Robot, deg: bool) -> list[str | Text]:
+    """q, σ_min, κ and class of an analysed path point, as table cells."""
+    kind = a.classification.kind
+    return [
+        _q_vec(a.q, robot, deg),
+        fmt(a.sigma_min, 3),
+        fmt(a.condition_number, 3),
+        Text(kind, style=CLASS_STYLE[kind]),
+    ]
 
 
 def _where(p: PathPoint) -> str:
@@ -460,10 +382,10 @@ def render_path(res: PathResult, console: Console, deg: bool = False) -> None:
     if res.events:
         counts: dict[str, int] = {}
         for e in res.events:
-            counts[e.kind] = counts.get(e.kind, 0) + 1
+            counts[_kind(e)] = counts.get(_kind(e), 0) + 1
         head.append(f"{len(res.events)} EVENT{'S' if len(res.events) != 1 else ''}: ", style="bold")
         for k, (kind, n) in enumerate(counts.items()):
-            head.append(("" if k == 0 else ", ") + f"{n} {kind}", style=KIND_STYLE[kind])
+            head.append(("" if k == 0 else ", ") + f"{n} {kind}", style=KIND_STYLE.get(kind, ""))
         head.append("\n")
     else:
         head.append(
@@ -498,23 +420,16 @@ def render_path(res: PathResult, console: Console, deg: bool = False) -> None:
     wt.add_column("#", justify="right")
     if traj.times is not None:
         wt.add_column("time (s)", justify="right")
-    wt.add_column("q" + unit)
-    wt.add_column("σ_min", justify="right")
-    wt.add_column("κ", justify="right")
-    wt.add_column("class")
+    _point_columns(wt, unit, "class")
     wt.add_column("det T", justify="right")
     wt.add_column("flags")
     for p in res.waypoints:
         a = p.analysis
-        kind = a.classification.kind
-        row = [str(p.waypoint)]
+        row: list[str | Text] = [str(p.waypoint)]
         if traj.times is not None:
             row.append(f"{p.time:.4g}")
+        row += _point_cells(a, r, deg)
         row += [
-            _q_vec(a.q, r, deg),
-            fmt(a.sigma_min, 3),
-            fmt(a.condition_number, 3),
-            Text(kind, style=CLASS_STYLE[kind]),
             Text(f"{a.euler.det_T:.3g}", style="yellow" if a.euler.gimbal_lock else ""),
             ", ".join(a.flags),
         ]
@@ -528,22 +443,12 @@ def render_path(res: PathResult, console: Console, deg: bool = False) -> None:
     et.add_column("where")
     if traj.times is not None:
         et.add_column("time (s)", justify="right")
-    et.add_column("q" + unit)
-    et.add_column("σ_min", justify="right")
-    et.add_column("κ", justify="right")
-    et.add_column("classification")
+    _point_columns(et, unit, "classification")
     for e in res.events:
-        a = e.analysis
-        kind = a.classification.kind
-        row = [Text(e.kind, style=KIND_STYLE[e.kind]), _where(e)]
+        row = [Text(_kind(e), style=KIND_STYLE.get(_kind(e), "")), _where(e)]
         if traj.times is not None:
             row.append(f"{e.time:.4g}")
-        row += [
-            _q_vec(a.q, r, deg),
-            fmt(a.sigma_min, 3),
-            fmt(a.condition_number, 3),
-            Text(kind, style=CLASS_STYLE[kind]),
-        ]
+        row += _point_cells(e.analysis, r, deg)
         et.add_row(*row)
     console.print(et)
     for e in res.events:
