@@ -14,7 +14,17 @@ Grouping.  At a refined point the normal of the singular set has components
 ones the singular condition *depends on*.  When that is a single joint, the
 set is ``q_j = c`` locally: a *fixed-joint* family, keyed by ``(j, c)`` with
 revolute values wrapped to (-π, π] and ±π merged.  Otherwise the family is a
-surface keyed by the set of joints it depends on.
+surface keyed by the set of joints it depends on — unless the set has
+codimension ≥ 2 with a normal space spanned by joint axes (``q_i = c_i`` and
+``q_j = c_j`` at once, the planar 3R's four collinear postures): ``σ`` grows
+cone-like there, so ``∇s`` is no normal.  The codimension and normal space come
+from the Hessian of ``s²``, smooth across the set (:func:`normal_space`); such a
+set is a *fixed-joints* family keyed by all its fixed values, never merged with
+another because their joint sets overlap.
+
+Classification.  A family whose classified members disagree is ``mixed``, with
+the count of each class, one example per class and the range of every other
+joint over the members of each class.
 """
 
 from __future__ import annotations
@@ -38,6 +48,13 @@ DEPENDS_TOL = 0.05
 FIXED_TOL = 1e-3
 #: Fixed-joint values closer than this (rad or m) belong to one family.
 VALUE_TOL = 0.02
+#: Eigenvalues of the Hessian of s² above this fraction of the largest are normal.
+CODIM_TOL = 1e-3
+#: A normal space is spanned by joint axes when its projector's diagonal is within
+#: this of 0 or 1.
+AXIS_TOL = 0.05
+#: Finite-difference step of the Hessian of s² (unit-free joint units).
+HESS_STEP = 1e-4
 NEWTON_ITERATIONS = 30
 FD_STEP = 1e-7
 
@@ -86,6 +103,57 @@ def normal_magnitudes(
     g = np.abs(s[1:] - s[0]) / h
     norm = np.linalg.norm(g)
     return g / norm if norm > 0 else g
+
+
+def normal_space(
+    robot: Robot, q: np.ndarray, rg: int, tol: float, backend: str | None = None
+) -> np.ndarray:
+    """Orthonormal basis ``(n, c)`` of the normal space of the singular set at ``q``.
+
+    ``s² = σ_{r_g}²`` is smooth across the set and grows quadratically in its
+    normal directions whatever the codimension c, so the eigenvectors of its
+    Hessian (central differences, unit-free joint coordinates) with eigenvalues
+    above ``CODIM_TOL`` times the largest span the normal space.
+
+    Args:
+        robot: the robot; q: a point on the singular set (rad / m).
+        rg: generic rank; tol: rank tolerance.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+
+    Returns:
+        The basis as columns, in unit-free joint coordinates.
+    """
+    n, h = robot.n, HESS_STEP
+    E = h * np.diag(robot.joint_scale)
+    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+    pts = [q] + [q + sgn * E[i] for i in range(n) for sgn in (1, -1)]
+    for i, j in pairs:
+        pts += [q + E[i] + E[j], q + E[i] - E[j], q - E[i] + E[j], q - E[i] - E[j]]
+    _, s = _ratio_and_sigma(robot, np.array(pts), rg, tol, backend)
+    f = s**2
+    H = np.zeros((n, n))
+    for i in range(n):
+        H[i, i] = (f[1 + 2 * i] + f[2 + 2 * i] - 2 * f[0]) / h**2
+    base = 1 + 2 * n
+    for k, (i, j) in enumerate(pairs):
+        a, b, c, d = f[base + 4 * k : base + 4 * k + 4]
+        H[i, j] = H[j, i] = (a - b - c + d) / (4 * h * h)
+    lam, V = np.linalg.eigh(H)
+    return V[:, lam > CODIM_TOL * max(float(lam[-1]), 1e-300)]
+
+
+def fixed_joints(
+    robot: Robot, q: np.ndarray, rg: int, tol: float, backend: str | None = None
+) -> tuple[int, ...]:
+    """The joints held fixed by a set of codimension ≥ 2 spanned by joint axes, or ()."""
+    N = normal_space(robot, q, rg, tol, backend)
+    if N.shape[1] < 2:
+        return ()
+    diag = np.einsum("jc,jc->j", N, N)  # diagonal of the projector N Nᵀ
+    if np.all((diag < AXIS_TOL) | (diag > 1 - AXIS_TOL)):
+        joints = tuple(int(j) for j in np.flatnonzero(diag > 0.5))
+        return joints if len(joints) == N.shape[1] else ()
+    return ()
 
 
 def refine(
@@ -161,13 +229,22 @@ class FixedJoint:
 class FamilyKey:
     """What groups refined points into one family.
 
-    ``kind`` is ``"fixed"`` (the set ``q_j = value`` locally, ``joints = (j,)``)
-    or ``"surface"`` (``joints``: the joints its normal depends on, ``value`` None).
+    ``kind`` is ``"fixed"`` (the set ``q_j = value`` locally, ``joints = (j,)``;
+    or ``q_j = values[k]`` for every ``joints[k]`` when it fixes several joints at
+    once) or ``"surface"`` (``joints``: the joints its normal depends on, ``value``
+    None).
     """
 
     kind: Literal["fixed", "surface"]
     joints: tuple[int, ...]
     value: float | None = None
+    #: A fixed-joints key (codimension ≥ 2): one value per joint of ``joints``.
+    values: tuple[float, ...] = ()
+
+    @property
+    def single(self) -> bool:
+        """A key holding one joint fixed (``q_j = value``)."""
+        return self.kind == "fixed" and not self.values
 
     @property
     def joint(self) -> int:
@@ -184,7 +261,7 @@ class FamilyKey:
     def sort_text(self) -> str:
         """Deterministic tie-break text for ordering families."""
         if self.kind == "fixed":
-            return repr(("fixed", self.joint, self.value))
+            return repr(("fixed", self.joints, self.value, self.values))
         return repr(("surface", self.joints))
 
 
@@ -200,9 +277,21 @@ class Family:
     kinds: dict[str, int] = field(default_factory=dict)  # classified: kind -> count
     classified: int = 0
     classes: list[str] = field(default_factory=list)  # per member
+    examples: dict[str, list[float]] = field(default_factory=dict)  # kind -> one q
+    #: kind -> {joint: [lo, hi]} over the classified members of that kind (mixed only)
+    regions: dict[str, dict[str, list[float]]] = field(default_factory=dict)
+    uncertain: int = 0  # classified members whose verdict is not certain
 
     @property
     def classification(self) -> str:
+        """boundary | interior | mixed (classified members disagree) | unclassified."""
+        if not self.kinds:
+            return "unclassified"
+        return "mixed" if self.mixed else next(iter(self.kinds))
+
+    @property
+    def majority(self) -> str:
+        """The most frequent class among the classified members."""
         if not self.kinds:
             return "unclassified"
         return max(sorted(self.kinds), key=lambda k: self.kinds[k])
@@ -221,6 +310,7 @@ class Family:
         return {
             "label": self.label(robot),
             "classification": self.classification,
+            "majority": self.majority,
             "mixed": self.mixed,
             "kinds": dict(self.kinds),
             "classified": self.classified,
@@ -229,6 +319,9 @@ class Family:
             "count": len(self.members),
             "band_fraction": self.band_samples / total if total else 0.0,
             "example_q": self.members[0].q.tolist(),
+            "examples": {k: list(v) for k, v in self.examples.items()},
+            "regions": {k: dict(v) for k, v in self.regions.items()},
+            "uncertain": self.uncertain,
         }
 
 
@@ -252,42 +345,74 @@ def _circular_mean(values: np.ndarray) -> float:
     return math.atan2(float(np.mean(np.sin(values))), float(np.mean(np.cos(values))))
 
 
-def family_key(robot: Robot, r: Refined) -> tuple[FamilyKey, tuple[FixedJoint, ...], list[str]]:
-    """The key that groups a refined point, its fixed joints and dependencies."""
+def family_key(
+    robot: Robot, r: Refined, rg: int = 0, tol: float = 0.0, backend: str | None = None
+) -> tuple[FamilyKey, tuple[FixedJoint, ...], list[str]]:
+    """The key that groups a refined point, its fixed joints and dependencies.
+
+    With ``rg`` given, a point whose normal is not a single joint axis is tested
+    for a set of codimension ≥ 2 fixing several joints (:func:`fixed_joints`).
+    """
     dep = [j for j in range(robot.n) if r.normal[j] > DEPENDS_TOL]
     names = [robot.joints[j] for j in dep]
-    if len(dep) == 1 and np.sort(r.normal)[-2] < FIXED_TOL:
-        j = dep[0]
+
+    def held(j: int) -> FixedJoint:
         periodic = not robot.prismatic[j]
         value = _snap_pi(_wrap(float(r.q[j])) if periodic else float(r.q[j]), periodic)
-        return (
-            FamilyKey("fixed", (j,), value),
-            (FixedJoint(j, robot.joints[j], value, periodic),),
-            names,
-        )
+        return FixedJoint(j, robot.joints[j], value, periodic)
+
+    if len(dep) == 1 and np.sort(r.normal)[-2] < FIXED_TOL:
+        x = held(dep[0])
+        return FamilyKey("fixed", (x.index,), x.value), (x,), names
+    several = fixed_joints(robot, r.q, rg, tol, backend) if rg else ()
+    if several:
+        xs = tuple(held(j) for j in several)
+        key = FamilyKey("fixed", several, None, tuple(x.value for x in xs))
+        return key, xs, [x.joint for x in xs]
     return FamilyKey("surface", tuple(dep)), (), names
 
 
-def group(robot: Robot, refined: list[Refined]) -> list[Family]:
+def _same_fixed(robot: Robot, a: FamilyKey, b: FamilyKey) -> bool:
+    """Two fixed keys on the same joints with every value within ``VALUE_TOL``."""
+    if a.joints != b.joints or a.single != b.single:
+        return False
+    va = (a.fixed_value,) if a.single else a.values
+    vb = (b.fixed_value,) if b.single else b.values
+    for j, x, y in zip(a.joints, va, vb):
+        d = abs(x - y) / robot.joint_scale[j]
+        if not robot.prismatic[j]:
+            d = min(d, 2 * math.pi - d)
+        if d >= VALUE_TOL:
+            return False
+    return True
+
+
+def group(
+    robot: Robot,
+    refined: list[Refined],
+    rg: int = 0,
+    tol: float = 0.0,
+    backend: str | None = None,
+) -> list[Family]:
     """Group refined points into families (fixed-joint values within ``VALUE_TOL``).
 
     Args:
         robot: the robot.
         refined: points on the singular set with their normals.
+        rg, tol: generic rank and rank tolerance; with ``rg`` given, sets that fix
+            several joints at once are found (see :func:`family_key`).
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
 
     Returns:
         The families, most populated first (ties in a deterministic order).
     """
     families: list[Family] = []
     for r in refined:
-        key, fixed, names = family_key(robot, r)
+        key, fixed, names = family_key(robot, r, rg, tol, backend)
         target = None
         for f in families:
-            if key.kind == "fixed" and f.key.kind == "fixed" and f.key.joint == key.joint:
-                d = abs(f.key.fixed_value - key.fixed_value) / robot.joint_scale[key.joint]
-                if fixed[0].periodic:
-                    d = min(d, 2 * math.pi - d)
-                if d < VALUE_TOL:
+            if key.kind == "fixed" and f.key.kind == "fixed":
+                if _same_fixed(robot, key, f.key):
                     target = f
                     break
             elif key == f.key:
@@ -317,7 +442,7 @@ def group(robot: Robot, refined: list[Refined]) -> list[Family]:
     for a in [f for f in families if f.key.kind == "surface" and len(f.key.joints) == 1]:
         j = a.key.joint
         for b in families:
-            if b.key.kind == "fixed" and b.key.joint == j:
+            if b.key.single and b.key.joint == j:
                 d = abs(_wrap(float(a.members[0].q[j]) - b.key.fixed_value))
                 if d < 10 * VALUE_TOL:
                     b.members.extend(a.members)
@@ -363,16 +488,29 @@ def classify_families(
 
     Up to ``per_family`` members, chosen by :func:`spread` to cover the family,
     are classified with :func:`singscan.classify.classify` (the test of
-    ``check``); every member takes the class of the nearest classified one
-    (Euclidean distance in q).  A fixed joint's value becomes the mean of its
-    members' values (circular mean for revolute joints, in rad).
+    ``check``).  When they disagree the family is mixed and up to ``per_family``
+    more are classified (farthest-point order continued) so that the counts and
+    each class's region (the range of every joint over its members) rest on more
+    points.  Every member takes the class of the nearest classified one (Euclidean
+    distance in q).  A fixed joint's value becomes the mean of its members' values
+    (circular mean for revolute joints, in rad).
+
+    Why ``per_family`` (default 6) is enough to see a mixed family: a class holding a
+    fraction p of the family is missed by N independent draws with probability
+    (1 - p)^N — below 5 % for p ≥ 0.4 at N = 6; the farthest-point picks are
+    spread over the family, so a class holding a connected region wider than the
+    spacing of the picks is not missed at all.  A class confined to a small corner
+    of a family can still be missed; the per-sample classes then inherit the
+    majority there.
 
     Args:
         robot: the robot swept.
-        families: from :func:`group`; updated in place (kinds, classes, fixed values).
+        families: from :func:`group`; updated in place (kinds, classes, examples,
+            regions, uncertain count, fixed values).
         rg: the generic rank.
         settings: rank tolerance and probe settings.
-        per_family: members classified per family (≥ 1).
+        per_family: members classified per family (≥ 1), twice that at most when
+            the family is mixed.
 
     Returns:
         The number of points classified.
@@ -380,18 +518,39 @@ def classify_families(
     done = 0
     for f in families:
         Q = np.array([m.q for m in f.members])
-        picks = spread(Q, per_family)
-        kinds = []
-        for i in picks:
+        order = spread(Q, 2 * per_family)
+        picks: list[int] = []
+        kinds: list[str] = []
+        uncertain = 0
+        for i in order:
+            if len(picks) == per_family and len(set(kinds)) < 2:
+                break
             q = Q[i]
             U, s, Vt = np.linalg.svd(robot.jacobian(q))
             rank = int(numerical_rank(s, settings.tol))
-            kinds.append(
-                classify(robot, q, U, Vt, rank, rg, settings.probe).kind if rank < rg else "regular"
-            )
+            if rank < rg:
+                c = classify(robot, q, U, Vt, rank, rg, settings.probe)
+                kinds.append(c.kind)
+                uncertain += not c.certain
+            else:
+                kinds.append("regular")
+            picks.append(i)
         done += len(picks)
         f.classified = len(picks)
+        f.uncertain = uncertain
         f.kinds = {k: kinds.count(k) for k in ("boundary", "interior") if kinds.count(k)}
+        f.examples = {
+            k: Q[picks[kinds.index(k)]].tolist() for k in ("boundary", "interior") if k in kinds
+        }
+        f.regions = {}
+        if f.mixed:
+            for k in f.kinds:
+                P = Q[[p for p, kind in zip(picks, kinds) if kind == k]]
+                f.regions[k] = {
+                    robot.joints[j]: [float(P[:, j].min()), float(P[:, j].max())]
+                    for j in range(robot.n)
+                    if j not in f.key.joints or f.key.kind == "surface"
+                }
         P = Q[picks]
         nearest = (
             np.argmin(((Q[:, None, :] - P[None, :, :]) ** 2).sum(-1), axis=1)

@@ -21,7 +21,12 @@ from .units import degree_factor
 if TYPE_CHECKING:
     from .sweep import SweepResult
 
-CLASS_STYLE = {"regular": "bold green", "boundary": "bold red", "interior": "bold magenta"}
+CLASS_STYLE = {
+    "regular": "bold green",
+    "boundary": "bold red",
+    "interior": "bold magenta",
+    "mixed": "bold yellow",
+}
 
 
 def fmt(x: float | None, digits: int = 4) -> str:
@@ -295,10 +300,12 @@ def render_sweep(res: SweepResult, console: Console, deg: bool = False) -> None:
     for f in j["families"]:
         kind = f["classification"]
         detail = (
-            " (mixed: " + ", ".join(f"{k} {v}" for k, v in f["kinds"].items()) + ")"
-            if f["mixed"]
+            " — " + " / ".join(f"{k} {v}" for k, v in sorted(f["kinds"].items()))
+            if kind == "mixed"
             else ""
         )
+        if f.get("uncertain"):
+            detail += f" ({f['uncertain']} uncertain)"
         ft.add_row(
             f["label"],
             Text(kind + detail, style=CLASS_STYLE.get(kind, "")),

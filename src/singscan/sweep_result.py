@@ -253,7 +253,7 @@ def aggregate(
     Returns:
         The :class:`SweepResult`.
     """
-    families = group(robot, acc.refined)
+    families = group(robot, acc.refined, rg, settings.tol, settings.backend)
     classified = classify_families(robot, families, rg, settings, sweep.classify_per_family)
     for f in families:
         f.band_samples = int(round(sum(acc.share[m.sample // plan.chunk] for m in f.members)))
