@@ -26,10 +26,9 @@ from conftest import (
     with_joint,
     write_dh_spec,
 )
-from singscan import analyze
+from singscan import analyze, load_robot
 from singscan.analysis import generic_rank
 from singscan.classify import classify
-from singscan import load_robot
 
 THETA1 = [-2.5, -0.4, 0.0, 0.9, 2.2]
 

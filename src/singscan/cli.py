@@ -116,6 +116,7 @@ def sweep(
     grid: str | None = opt.SweepGridOpt,
     seed: int = opt.SeedOpt,
     band: float = opt.BandOpt,
+    structure: bool = opt.StructureOpt,
     workers: str = opt.WorkersOpt,
     q: str | None = opt.HeldQOpt,
     deg: bool = opt.DegOpt,
@@ -156,7 +157,9 @@ def sweep(
         r = r.holding(dict(zip(held.joints, parse_q(q, held, deg))))
     plan = make_plan(r.limits, method, n_samples, counts, seed)
     sweep_settings = SweepSettings(
-        band=band, keep_samples=out_file is not None or plot_file is not None
+        band=band,
+        keep_samples=out_file is not None or plot_file is not None,
+        structure=structure,
     )
     show = not quiet and err.is_terminal and plan.chunks > 1
     if show:

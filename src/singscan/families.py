@@ -281,6 +281,7 @@ class Family:
     #: kind -> {joint: [lo, hi]} over the classified members of that kind (mixed only)
     regions: dict[str, dict[str, list[float]]] = field(default_factory=dict)
     uncertain: int = 0  # classified members whose verdict is not certain
+    structure: dict[str, Any] | None = None  # structural / accidental (sweep --structure)
 
     @property
     def classification(self) -> str:
@@ -322,6 +323,7 @@ class Family:
             "examples": {k: list(v) for k, v in self.examples.items()},
             "regions": {k: dict(v) for k, v in self.regions.items()},
             "uncertain": self.uncertain,
+            **({"structure": self.structure} if self.structure is not None else {}),
         }
 
 

@@ -287,6 +287,12 @@ SweepGridOpt = typer.Option(
     None, "--grid", help="Grid points per joint: one value, or one per moving joint."
 )
 SeedOpt = typer.Option(0, "--seed", help="Same seed, same samples, same results.")
+StructureOpt = typer.Option(
+    False,
+    "--structure",
+    help="Also say per family whether the singular set and its class are structural "
+    "(they survive a 1e-3 change of the link lengths and offsets) or accidental.",
+)
 BandOpt = typer.Option(
     SweepSettings.band,
     "--band",

@@ -316,6 +316,9 @@ def render_sweep(res: SweepResult, console: Console, deg: bool = False) -> None:
     if not j["families"]:
         ft.add_row("none found", "", "", "", "")
     console.print(ft)
+    for f in j["families"]:
+        if "structure" in f:
+            console.print(f"  {f['label']}: {f['structure']['words']}")
 
     wt = Table(title="worst-conditioned samples")
     wt.add_column("q" + (" (deg)" if deg else ""))

@@ -46,6 +46,9 @@ class SweepSettings:
         refine_max: near-singular samples refined per sweep.
         classify_per_family: members of each family classified exactly.
         keep_samples: keep per-sample arrays (``--out``, maps).
+        structure: also say per family whether the set and its class are structural
+            or accidental (:mod:`singscan.structure`; costs a few classifications
+            per family).
 
     Raises:
         OptionError: ``band`` outside (0, 1).
@@ -55,6 +58,7 @@ class SweepSettings:
     refine_max: int = DEFAULT_REFINE_MAX
     classify_per_family: int = DEFAULT_CLASSIFY_PER_FAMILY
     keep_samples: bool = False
+    structure: bool = False
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.band) and 0 < self.band < 1):
@@ -255,6 +259,11 @@ def aggregate(
     """
     families = group(robot, acc.refined, rg, settings.tol, settings.backend)
     classified = classify_families(robot, families, rg, settings, sweep.classify_per_family)
+    if sweep.structure:
+        from .structure import family_structure
+
+        for f, st in zip(families, family_structure(robot, families, rg, settings)):
+            f.structure = st.to_json()
     for f in families:
         f.band_samples = int(round(sum(acc.share[m.sample // plan.chunk] for m in f.members)))
     counts = {"regular": acc.samples - acc.singular, "boundary": 0, "interior": 0}
