@@ -89,6 +89,13 @@ def test_a_family_whose_members_disagree_is_mixed(ur5):
     assert "elbow_joint" not in fam.regions["boundary"]
     doc = fam.to_json(ur5, 10)
     assert doc["classification"] == "mixed" and doc["majority"] in ("boundary", "interior")
+    import json
+    from importlib.resources import files
+
+    import jsonschema
+
+    schema = json.loads(files("singscan").joinpath("schemas/sweep.json").read_text())
+    jsonschema.validate(doc, schema["properties"]["families"]["items"])
 
 
 def test_sweep_table_says_mixed_with_counts(robot_3r):
