@@ -231,6 +231,18 @@ def test_bad_sweep_input(args, message):
     assert "Traceback" not in proc.stderr
 
 
+def _cpu_seconds(pid):
+    """User + system CPU time of a process (Linux /proc; 0 where unavailable)."""
+    import os
+
+    try:
+        with open(f"/proc/{pid}/stat") as fh:
+            fields = fh.read().rsplit(")", 1)[1].split()
+        return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
+    except (OSError, ValueError, IndexError):
+        return 0.0
+
+
 @pytest.mark.parametrize("workers", ["1", "2"])
 def test_ctrl_c_reports_what_was_covered(workers):
     import signal
@@ -243,7 +255,12 @@ def test_ctrl_c_reports_what_was_covered(workers):
         stderr=subprocess.PIPE,
         text=True,
     )
-    time.sleep(4)
+    # Interrupt once the sweep runs: startup (imports, JIT) takes seconds of CPU and,
+    # on a loaded machine, many more of wall time.
+    deadline = time.monotonic() + 30
+    while time.monotonic() < deadline and _cpu_seconds(proc.pid) < 3:
+        time.sleep(0.2)
+    time.sleep(1)
     proc.send_signal(signal.SIGINT)
     out, err = proc.communicate(timeout=120)
     assert proc.returncode == 130
