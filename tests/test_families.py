@@ -112,3 +112,12 @@ def test_sweep_table_says_mixed_with_counts(robot_3r):
     buf = StringIO()
     render_sweep(res, Console(file=buf, width=200))
     assert "mixed — boundary 2 / interior 4" in buf.getvalue()
+
+
+def test_separation_names_a_one_joint_threshold(robot_3r):
+    from singscan.families import _separation
+
+    P = np.array([[0.1, 0.0, 0.0], [0.4, 0.0, 0.0], [1.0, 0.0, 0.0], [1.6, 0.0, 0.0]])
+    kinds = ["boundary", "boundary", "interior", "interior"]
+    assert _separation(robot_3r, P, kinds) == "boundary where joint1 < 0.700, interior above"
+    assert _separation(robot_3r, P, ["boundary", "interior", "boundary", "interior"]) == ""

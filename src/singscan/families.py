@@ -281,6 +281,7 @@ class Family:
     #: kind -> {joint: [lo, hi]} over the classified members of that kind (mixed only)
     regions: dict[str, dict[str, list[float]]] = field(default_factory=dict)
     uncertain: int = 0  # classified members whose verdict is not certain
+    separation: str = ""  # mixed: a one-joint threshold that splits the classes, if any
     structure: dict[str, Any] | None = None  # structural / accidental (sweep --structure)
 
     @property
@@ -323,6 +324,7 @@ class Family:
             "examples": {k: list(v) for k, v in self.examples.items()},
             "regions": {k: dict(v) for k, v in self.regions.items()},
             "uncertain": self.uncertain,
+            "separation": self.separation,
             **({"structure": self.structure} if self.structure is not None else {}),
         }
 
@@ -553,6 +555,7 @@ def classify_families(
                     for j in range(robot.n)
                     if j not in f.key.joints or f.key.kind == "surface"
                 }
+            f.separation = _separation(robot, Q[picks], kinds)
         P = Q[picks]
         nearest = (
             np.argmin(((Q[:, None, :] - P[None, :, :]) ** 2).sum(-1), axis=1)
@@ -562,6 +565,31 @@ def classify_families(
         f.classes = [kinds[k] for k in nearest]
         f.fixed = tuple(_averaged(x, Q[:, x.index]) for x in f.fixed)
     return done
+
+
+def _separation(robot: Robot, P: np.ndarray, kinds: list[str]) -> str:
+    """A threshold on one joint that splits the classified points by class, in words
+    (``"boundary where wrist_1_joint < 0.412, interior above"``); '' if none does.
+
+    The threshold is the midpoint of the widest gap between the two classes along
+    the joint; only joints with every point of one class on one side count.
+    """
+    labels = np.array(kinds)
+    classes = sorted(set(kinds) - {"regular"})
+    if len(classes) != 2:
+        return ""
+    best: tuple[float, str] = (0.0, "")
+    for j in range(robot.n):
+        a, b = P[labels == classes[0], j], P[labels == classes[1], j]
+        for lo, hi, below, above in (
+            (a, b, classes[0], classes[1]),
+            (b, a, classes[1], classes[0]),
+        ):
+            gap = float(hi.min() - lo.max())
+            if gap > best[0]:
+                t = float(lo.max() + gap / 2)
+                best = (gap, f"{below} where {robot.joints[j]} < {t:.3f}, {above} above")
+    return best[1]
 
 
 def _averaged(x: FixedJoint, values: np.ndarray) -> FixedJoint:

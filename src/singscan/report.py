@@ -317,6 +317,8 @@ def render_sweep(res: SweepResult, console: Console, deg: bool = False) -> None:
         ft.add_row("none found", "", "", "", "")
     console.print(ft)
     for f in j["families"]:
+        if f.get("separation"):
+            console.print(f"  {f['label']}: {f['separation']}")
         if "structure" in f:
             console.print(f"  {f['label']}: {f['structure']['words']}")
 
