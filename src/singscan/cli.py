@@ -5,6 +5,7 @@ Exit codes: 0 ran; 1 a ``--fail-on`` condition was met; 2 bad input.
 
 from __future__ import annotations
 
+import json as json_module
 import math
 import re
 import sys
@@ -22,7 +23,9 @@ from rich.console import Console
 from . import __version__
 from .analysis import Settings, analyze, generic_rank
 from .exceptions import OptionError, SingscanError
+from .progress import progress_bar
 from .robot import Robot, builtin_specs, load_robot
+from .shards import parse_shard
 from .sweep import SweepSettings
 
 app = typer.Typer(
@@ -284,6 +287,25 @@ def sweep(
     ),
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
     fail_on: str | None = FailOpt,
+    scheduler: str | None = typer.Option(
+        None,
+        "--scheduler",
+        envvar="DASK_SCHEDULER_ADDRESS",
+        help="Run the chunks on a Dask cluster: a scheduler address (tcp://host:8786; "
+        "default $DASK_SCHEDULER_ADDRESS) or local:N for N local Dask workers. "
+        "Needs singscan[distributed].",
+    ),
+    shard: str | None = typer.Option(
+        None,
+        "--shard",
+        help="Run only chunks k ≡ K (mod N) and write a partial result (JSON, or --out "
+        "FILE.json); combine the N parts with `singscan merge`.",
+    ),
+    checkpoint: str | None = typer.Option(
+        None,
+        "--checkpoint",
+        help="Write each finished chunk to DIR; the same command run again resumes from it.",
+    ),
 ) -> None:
     """Cover joint space; find, describe and classify every singular family."""
     from .report import dumps, render_sweep, write_samples
@@ -295,7 +317,13 @@ def sweep(
     n_samples = parse_count(samples, "--samples") if samples is not None else None
     counts = parse_grid(grid)
     n_workers = resolve_workers(workers)
-    if out_file is not None and not out_file.endswith((".npz", ".csv")):
+    part_of = parse_shard(shard) if shard is not None else None
+    if part_of is not None:
+        if plot_file is not None:
+            raise OptionError("--shard writes a partial result: --plot needs the whole sweep")
+        if out_file is not None and not out_file.endswith(".json"):
+            raise OptionError(f"--out of a --shard run must end in .json, got {out_file!r}")
+    elif out_file is not None and not out_file.endswith((".npz", ".csv")):
         raise OptionError(f"--out must end in .npz or .csv, got {out_file!r}")
     if out_file is not None and not Path(out_file).resolve().parent.is_dir():
         raise OptionError(
@@ -312,24 +340,36 @@ def sweep(
         r.q_ref = held.to_pinocchio(parse_q(q, held, deg))
     plan = make_plan(r.limits, method, n_samples, counts, seed)
     sweep_settings = SweepSettings(
-        band=band, keep_samples=out_file is not None or plot_file is not None
+        band=band,
+        keep_samples=part_of is None and (out_file is not None or plot_file is not None),
     )
     show = not quiet and err.is_terminal and plan.chunks > 1
-    if show:
-        from rich.progress import Progress
+    with progress_bar(show, plan.chunk, err) as progress:
+        if scheduler or part_of is not None or checkpoint is not None:
+            from .engines import open_engine, sweep_on
+            from .shards import sweep_shard
 
-        with Progress(console=err, transient=True) as bar:
-            task_id = bar.add_task("sweeping", total=plan.chunks)
-            res = run_sweep(
-                r,
-                plan,
-                settings,
-                sweep_settings,
-                n_workers,
-                progress=lambda done, total: bar.update(task_id, completed=done),
-            )
-    else:
-        res = run_sweep(r, plan, settings, sweep_settings, n_workers)
+            engine = open_engine(scheduler, n_workers)
+            try:
+                if part_of is not None:
+                    part = sweep_shard(
+                        engine, r, plan, part_of, settings, sweep_settings, checkpoint, progress
+                    )
+                else:
+                    res = sweep_on(engine, r, plan, settings, sweep_settings, checkpoint, progress)
+            finally:
+                engine.close()
+        else:
+            res = run_sweep(r, plan, settings, sweep_settings, n_workers, progress=progress)
+    if part_of is not None:
+        text = json_module.dumps(part, allow_nan=False)
+        if out_file is not None:
+            Path(out_file).write_text(text + "\n")
+        else:
+            print(text)
+        if part["partial"]:
+            raise typer.Exit(130)
+        return
     if out_file is not None:
         write_samples(res, out_file)
     if plot_file is not None and res.per_sample is not None:
@@ -595,6 +635,29 @@ def path_command(
     else:
         render_path(res, out, deg)
     if conditions & set(res.flags) or res.below_margin:
+        raise typer.Exit(1)
+
+
+@app.command("merge")
+def merge_command(
+    parts: list[str] = typer.Argument(
+        ..., metavar="PART...", help="Partial results of `singscan sweep --shard K/N`, all N."
+    ),
+    deg: bool = DegOpt,
+    json: bool = JsonOpt,
+    fail_on: str | None = FailOpt,
+) -> None:
+    """Merge the shards of one sweep into the result a single run gives."""
+    from .report import dumps, render_sweep
+    from .shards import merge_parts
+
+    conditions = parse_fail_on(fail_on)
+    res = merge_parts(parts)
+    if json:
+        print(dumps(res.to_json()))
+    else:
+        render_sweep(res, out, deg)
+    if conditions & res.flags():
         raise typer.Exit(1)
 
 

@@ -1,0 +1,288 @@
+"""Engines: where a sweep's tasks run — this process, local worker processes, or Dask.
+
+An engine maps a :class:`~singscan.tasks.SweepTask` over batches of chunk
+indices and yields each batch's chunk results as they complete, in any order;
+:func:`run_chunks` merges them into a :class:`~singscan.tally.Tally` (so the
+order does not matter), writes them to a checkpoint, reports progress, and on
+Ctrl-C stops the engine (Dask futures are cancelled) and returns what was
+covered.  :func:`sweep_on` aggregates that into the same
+:class:`~singscan.sweep.SweepResult` a local sweep gives.
+
+Dask (``pip install 'singscan[distributed]'``) is imported only when a
+scheduler is asked for.  Tasks carry the robot's recipe: a worker that dies
+has its task re-run elsewhere by the scheduler, with the same result.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import math
+import signal
+import time
+import uuid
+from collections.abc import Callable, Generator, Sequence
+from typing import Any, Protocol
+
+from .analysis import Settings, generic_rank
+from .checkpoint import Checkpoint
+from .exceptions import MissingExtraError, OptionError, SingscanError
+from .robot import Robot
+from .sampling import Plan
+from .sweep import ChunkResult, SweepResult, SweepSettings, aggregate
+from .tally import Tally
+from .tasks import SweepTask, make_task, remember, run_task
+
+#: Samples per Dask task: ≳ 1 s of work at ~1.6 M samples/s per core, so that the
+#: scheduler's few milliseconds per task stay under 1 %.
+TASK_SAMPLES = 2**21
+#: Seconds to wait for a scheduler before giving up.
+CONNECT_TIMEOUT = 3.0
+INSTALL_HINT = "pip install 'singscan[distributed]'"
+
+Progress = Callable[[int, int], None]
+
+
+class SchedulerError(SingscanError):
+    """A Dask scheduler cannot be reached or used."""
+
+
+class Engine(Protocol):
+    """Runs batches of a task's chunks; yields each batch's results as it completes."""
+
+    workers: int
+
+    def map(
+        self, task: SweepTask, batches: list[list[int]]
+    ) -> Generator[list[ChunkResult], None, None]: ...
+
+    def close(self) -> None: ...
+
+
+def batches(indices: Sequence[int], chunk: int, workers: int, task_samples: int) -> list[list[int]]:
+    """Group chunk indices into tasks of about ``task_samples`` samples, but
+    into at least ``2 × workers`` tasks when there are enough chunks (balance)."""
+    if not indices:
+        return []
+    per = max(1, task_samples // max(1, chunk))
+    per = min(per, max(1, math.ceil(len(indices) / (2 * max(1, workers)))))
+    return [list(indices[i : i + per]) for i in range(0, len(indices), per)]
+
+
+# -- local processes ---------------------------------------------------------------
+_POOL_TASK: list[SweepTask] = []
+
+
+def _pool_init(task: SweepTask) -> None:
+    # Ctrl-C is the parent's to handle: it stops the pool and reports what was covered.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _POOL_TASK[:] = [task]
+
+
+def _pool_run(batch: list[int]) -> list[ChunkResult]:
+    return run_task(_POOL_TASK[0], batch)
+
+
+class LocalEngine:
+    """This process (``workers=1``) or a pool of local worker processes."""
+
+    def __init__(self, workers: int = 1) -> None:
+        if workers < 1:
+            raise OptionError(f"workers must be a positive integer, got {workers!r}")
+        self.workers = workers
+        self._pool: Any = None
+
+    def map(
+        self, task: SweepTask, batches: list[list[int]]
+    ) -> Generator[list[ChunkResult], None, None]:
+        if self.workers == 1 or len(batches) < 2:
+            for b in batches:
+                yield run_task(task, b)
+            return
+        import multiprocessing as mp
+
+        # Forked workers inherit the robot (and its kernel) remembered by the caller.
+        method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+        self._pool = mp.get_context(method).Pool(
+            self.workers, initializer=_pool_init, initargs=(task,)
+        )
+        try:
+            yield from self._pool.imap_unordered(_pool_run, batches)
+        finally:
+            self.close()
+
+    def close(self) -> None:
+        if self._pool is not None:
+            self._pool.terminate()
+            self._pool.join()
+            self._pool = None
+
+
+# -- Dask --------------------------------------------------------------------------
+class DaskEngine:
+    """A Dask cluster: a running scheduler's address, or ``local:N`` for a
+    ``LocalCluster`` of N worker processes started (and stopped) here."""
+
+    def __init__(self, scheduler: str, task_samples: int = TASK_SAMPLES) -> None:
+        try:
+            import distributed
+        except ImportError:
+            raise MissingExtraError(f"--scheduler needs Dask: {INSTALL_HINT}") from None
+        self.task_samples = task_samples
+        self._futures: list[Any] = []
+        self._cluster: Any = None
+        address = scheduler.strip()
+        logging.getLogger("distributed").setLevel(logging.CRITICAL)
+        if address.lower().startswith("local:"):
+            n = _positive(address[6:], scheduler)
+            self._cluster = distributed.LocalCluster(
+                n_workers=n,
+                threads_per_worker=1,
+                processes=True,
+                dashboard_address=None,
+                silence_logs=logging.CRITICAL,
+            )
+            self.client = distributed.Client(self._cluster)
+        else:
+            try:
+                self.client = distributed.Client(address, timeout=CONNECT_TIMEOUT)
+            except (OSError, TimeoutError, ValueError) as exc:
+                raise SchedulerError(
+                    f"cannot reach the Dask scheduler at {address}: {_first_line(exc)}"
+                ) from None
+        self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
+
+    def map(
+        self, task: SweepTask, batches: list[list[int]]
+    ) -> Generator[list[ChunkResult], None, None]:
+        from distributed import as_completed
+
+        # Keys name the chunks; the run token keeps a re-run apart from a cancelled one.
+        run = f"singscan-{task.fingerprint[:12]}-{uuid.uuid4().hex[:8]}"
+        self._futures = [
+            self.client.submit(run_task, task, b, key=f"{run}-{b[0]}-{b[-1]}", pure=False)
+            for b in batches
+        ]
+        try:
+            for future in as_completed(self._futures):
+                yield future.result()
+        finally:
+            self.client.cancel(self._futures)
+            self._futures = []
+
+    def close(self) -> None:
+        if self._futures:
+            self.client.cancel(self._futures)
+            self._futures = []
+        self.client.close()
+        if self._cluster is not None:
+            self._cluster.close()
+
+
+def open_engine(scheduler: str | None, workers: int = 1) -> LocalEngine | DaskEngine:
+    """The engine for ``--scheduler`` (Dask) or, without it, ``--workers`` local processes.
+
+    Raises:
+        MissingExtraError: a scheduler is asked for and Dask is not installed.
+        SchedulerError: the scheduler cannot be reached within ``CONNECT_TIMEOUT``.
+        OptionError: ``local:N`` with N not a positive integer.
+    """
+    if scheduler is not None and scheduler.strip():
+        return DaskEngine(scheduler)
+    return LocalEngine(workers)
+
+
+def _positive(text: str, scheduler: str) -> int:
+    try:
+        n = int(text)
+    except ValueError:
+        n = 0
+    if n < 1:
+        raise OptionError(f"--scheduler local:N needs a positive N, got {scheduler!r}")
+    return n
+
+
+def _first_line(exc: BaseException) -> str:
+    return (str(exc).strip().splitlines() or [""])[0]
+
+
+# -- running -----------------------------------------------------------------------
+def run_chunks(
+    robot: Robot,
+    task: SweepTask,
+    engine: Engine,
+    indices: Sequence[int] | None = None,
+    checkpoint: Checkpoint | None = None,
+    progress: Progress | None = None,
+) -> tuple[Tally, bool]:
+    """Run chunks ``indices`` (default: all) of ``task`` on ``engine``.
+
+    Args:
+        robot: the task's robot in this process (reused by local workers).
+        task: the sweep's task.
+        engine: where to run.
+        indices: chunk indices to cover.
+        checkpoint: read done chunks from it and write every finished one to it.
+        progress: called with (chunks done, chunks to cover).
+
+    Returns:
+        The tally of the chunks covered and whether Ctrl-C stopped the run early.
+    """
+    todo = list(range(task.plan.chunks) if indices is None else indices)
+    tally = Tally(task.sweep.keep_samples)
+    if checkpoint is not None:
+        tally.merge(checkpoint.load(todo))
+        todo = [i for i in todo if i not in tally.chunks]
+    total = len(todo) + len(tally.chunks)
+    if progress:
+        progress(len(tally.chunks), total)
+    remember(task, robot)
+    work = batches(todo, task.plan.chunk, engine.workers, getattr(engine, "task_samples", 0))
+    partial = False
+    try:
+        with contextlib.closing(engine.map(task, work)) as results:
+            for batch in results:
+                for r in batch:
+                    tally.add(r)
+                    if checkpoint is not None:
+                        checkpoint.save(r)
+                if progress:
+                    progress(len(tally.chunks), total)
+    except KeyboardInterrupt:
+        partial = True
+    return tally, partial
+
+
+def sweep_on(
+    engine: Engine,
+    robot: Robot,
+    plan: Plan,
+    settings: Settings | None = None,
+    sweep: SweepSettings | None = None,
+    checkpoint_dir: str | None = None,
+    progress: Progress | None = None,
+) -> SweepResult:
+    """A whole sweep on ``engine``: the same result as :func:`singscan.sweep.run_sweep`.
+
+    Args:
+        engine: :class:`LocalEngine` or :class:`DaskEngine` (see :func:`open_engine`).
+        robot, plan, settings, sweep: as for ``run_sweep``.
+        checkpoint_dir: resume from and write to this checkpoint directory.
+        progress: called with (chunks done, chunks total).
+
+    Returns:
+        The sweep result, ``partial`` when Ctrl-C stopped it.
+
+    Raises:
+        OptionError: the checkpoint belongs to another robot, plan or settings.
+    """
+    settings = settings or Settings()
+    sweep = sweep or SweepSettings()
+    t0 = time.perf_counter()
+    rg = generic_rank(robot, settings.tol)
+    task = make_task(robot, plan, settings, sweep, rg)
+    checkpoint = Checkpoint(checkpoint_dir, task) if checkpoint_dir else None
+    tally, partial = run_chunks(robot, task, engine, None, checkpoint, progress)
+    elapsed = time.perf_counter() - t0
+    acc = tally.to_accumulator()
+    return aggregate(robot, plan, settings, sweep, rg, acc, elapsed, partial, engine.workers)

@@ -1,0 +1,218 @@
+"""Tallies: chunk results merged in any order, to the same totals.
+
+A sweep's chunks can finish in any order (a cluster, shards on different
+machines, a resumed checkpoint).  A :class:`Tally` keeps what each chunk
+contributed keyed by its chunk index, so that merging is associative and
+commutative, and :meth:`Tally.to_accumulator` hands the aggregation exactly the
+state that adding the chunks in chunk order gives: counters and histograms are
+sums; the worst samples are the first ``WORST`` by (σ ratio, chunk, position),
+which is what a stable sort in chunk order keeps; refined points are listed in
+chunk order.
+
+A tally is also the unit of persistence: its JSON form (exact floats, sparse
+histograms, ``null`` for κ = ∞) is a checkpoint chunk file and a shard's
+partial result.  Per-sample arrays are kept in memory only.
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from .families import Refined
+from .sweep import HIST_EDGES, WORST, Accumulator, ChunkResult
+
+BINS = len(HIST_EDGES) - 1
+Worst = tuple[float, float, float, list[float]]
+
+
+class Tally:
+    """Chunk results merged by chunk index (see the module docstring).
+
+    Attributes:
+        chunks: indices of the chunks merged so far.
+    """
+
+    def __init__(self, keep_samples: bool = False) -> None:
+        self.chunks: set[int] = set()
+        self.samples = self.singular = self.ill = self.gimbal = self.band = 0
+        self.hist_ratio = np.zeros(BINS, dtype=np.int64)
+        self.hist_smin = np.zeros(BINS, dtype=np.int64)
+        # (σ ratio, chunk, position in the chunk's list, entry), sorted, at most WORST.
+        self.worst: list[tuple[float, int, int, Worst]] = []
+        self.refined: dict[int, list[Refined]] = {}
+        self.share: dict[int, float] = {}
+        self.per_sample: dict[int, dict[str, np.ndarray]] | None = {} if keep_samples else None
+
+    def add(self, r: ChunkResult) -> None:
+        """Merge one chunk result.
+
+        Raises:
+            ValueError: the chunk was merged already.
+        """
+        one = Tally(self.per_sample is not None)
+        one.chunks = {r.index}
+        one.samples, one.singular, one.ill = r.count, r.singular, r.ill
+        one.gimbal, one.band = r.gimbal, r.band
+        one.hist_ratio = np.asarray(r.hist_ratio, dtype=np.int64)
+        one.hist_smin = np.asarray(r.hist_smin, dtype=np.int64)
+        one.worst = [(w[0], r.index, k, w) for k, w in enumerate(r.worst)]
+        one.refined = {r.index: list(r.refined)}
+        if r.refined:
+            # Each refined point stands for an equal share of its chunk's band samples.
+            one.share = {r.index: r.band / len(r.refined)}
+        if one.per_sample is not None and r.samples is not None:
+            one.per_sample[r.index] = r.samples
+        self.merge(one)
+
+    def merge(self, other: Tally) -> None:
+        """Merge another tally into this one (in place).
+
+        Raises:
+            ValueError: the two tallies share a chunk.
+        """
+        common = self.chunks & other.chunks
+        if common:
+            raise ValueError(f"chunk {min(common)} merged twice")
+        self.chunks |= other.chunks
+        self.samples += other.samples
+        self.singular += other.singular
+        self.ill += other.ill
+        self.gimbal += other.gimbal
+        self.band += other.band
+        self.hist_ratio = self.hist_ratio + other.hist_ratio
+        self.hist_smin = self.hist_smin + other.hist_smin
+        self.worst = sorted(self.worst + other.worst, key=lambda w: w[:3])[:WORST]
+        self.refined.update(other.refined)
+        self.share.update(other.share)
+        if self.per_sample is not None and other.per_sample is not None:
+            self.per_sample.update(other.per_sample)
+
+    def to_accumulator(self) -> Accumulator:
+        """The accumulator that adding these chunks in chunk order would give."""
+        acc = Accumulator(self.per_sample is not None)
+        acc.chunks = len(self.chunks)
+        acc.samples, acc.singular, acc.ill = self.samples, self.singular, self.ill
+        acc.gimbal, acc.band = self.gimbal, self.band
+        acc.hist_ratio = self.hist_ratio.copy()
+        acc.hist_smin = self.hist_smin.copy()
+        acc.worst = [w[3] for w in self.worst]
+        acc.refined = [p for i in sorted(self.refined) for p in self.refined[i]]
+        acc.share = dict(self.share)
+        if self.per_sample is not None:
+            acc.per_sample = [self.per_sample[i] for i in sorted(self.per_sample)]
+        return acc
+
+    # -- JSON ------------------------------------------------------------------
+    def to_json(self) -> dict[str, Any]:
+        """The ``tally`` object of partial results (``singscan schema partial``)."""
+        return {
+            "chunks": sorted(self.chunks),
+            "samples": self.samples,
+            "singular": self.singular,
+            "ill_conditioned": self.ill,
+            "gimbal_lock": self.gimbal,
+            "in_band": self.band,
+            "hist_sigma_ratio": _sparse(self.hist_ratio),
+            "hist_sigma_min": _sparse(self.hist_smin),
+            "worst": [
+                {
+                    "sigma_ratio": ratio,
+                    "chunk": index,
+                    "position": pos,
+                    "sigma_min": w[1],
+                    "condition_number": w[2] if math.isfinite(w[2]) else None,
+                    "q": list(w[3]),
+                }
+                for ratio, index, pos, w in self.worst
+            ],
+            "refined": {
+                str(i): [
+                    {
+                        "q": p.q.tolist(),
+                        "normal": p.normal.tolist(),
+                        "sample": p.sample,
+                        "singular_sample": p.singular_sample,
+                        "weight": p.weight,
+                    }
+                    for p in pts
+                ]
+                for i, pts in sorted(self.refined.items())
+            },
+            "share": {str(i): s for i, s in sorted(self.share.items())},
+        }
+
+    @classmethod
+    def from_json(cls, obj: Any) -> Tally:
+        """Inverse of :meth:`to_json` (without per-sample arrays).
+
+        Raises:
+            ValueError: ``obj`` is not a well-formed tally.
+        """
+        try:
+            t = cls()
+            t.chunks = {_int(i) for i in obj["chunks"]}
+            if len(t.chunks) != len(obj["chunks"]):
+                raise ValueError("repeated chunk")
+            t.samples = _int(obj["samples"])
+            t.singular = _int(obj["singular"])
+            t.ill = _int(obj["ill_conditioned"])
+            t.gimbal = _int(obj["gimbal_lock"])
+            t.band = _int(obj["in_band"])
+            t.hist_ratio = _dense(obj["hist_sigma_ratio"])
+            t.hist_smin = _dense(obj["hist_sigma_min"])
+            for w in obj["worst"]:
+                kappa = math.inf if w["condition_number"] is None else float(w["condition_number"])
+                entry = (float(w["sigma_ratio"]), float(w["sigma_min"]), kappa, _floats(w["q"]))
+                t.worst.append((entry[0], _int(w["chunk"]), _int(w["position"]), entry))
+            t.worst.sort(key=lambda w: w[:3])
+            for key, pts in obj["refined"].items():
+                t.refined[_int(key)] = [
+                    Refined(
+                        np.array(_floats(p["q"])),
+                        np.array(_floats(p["normal"])),
+                        _int(p["sample"]),
+                        bool(p["singular_sample"]),
+                        weight=_int(p["weight"]),
+                    )
+                    for p in pts
+                ]
+            t.share = {_int(k): float(v) for k, v in obj["share"].items()}
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise ValueError(f"not a tally: {type(exc).__name__}: {exc}") from None
+        if not (set(t.refined) <= t.chunks and set(t.share) <= t.chunks):
+            raise ValueError("not a tally: refined points of chunks it does not cover")
+        return t
+
+
+def _int(value: Any) -> int:
+    if isinstance(value, bool) or not isinstance(value, (int, str)):
+        raise ValueError(f"expected an integer, got {value!r}")
+    out = int(value)
+    if out < 0:
+        raise ValueError(f"expected a non-negative integer, got {out}")
+    return out
+
+
+def _floats(values: Any) -> list[float]:
+    out = [float(v) for v in values]
+    if not all(math.isfinite(v) for v in out):
+        raise ValueError("non-finite value")
+    return out
+
+
+def _sparse(hist: np.ndarray) -> dict[str, list[int]]:
+    bins = np.flatnonzero(hist)
+    return {"bins": bins.tolist(), "counts": hist[bins].tolist()}
+
+
+def _dense(obj: Any) -> np.ndarray:
+    bins = [_int(b) for b in obj["bins"]]
+    counts = [_int(c) for c in obj["counts"]]
+    if len(bins) != len(counts) or any(b >= BINS for b in bins):
+        raise ValueError("histogram bins out of range")
+    hist = np.zeros(BINS, dtype=np.int64)
+    np.add.at(hist, np.array(bins, dtype=int), np.array(counts, dtype=np.int64))
+    return hist
