@@ -7,15 +7,22 @@ from __future__ import annotations
 import json
 import math
 import os
-import subprocess
 import sys
 import time
 
 import pytest
 
-from conftest import SINGSCAN
 from singscan.analysis import Settings
-from singscan.engines import DaskEngine, LocalEngine, batches, open_engine, run_chunks, sweep_on
+from singscan.cli import main
+from singscan.engines import (
+    CONNECT_TIMEOUT,
+    DaskEngine,
+    LocalEngine,
+    batches,
+    open_engine,
+    run_chunks,
+    sweep_on,
+)
 from singscan.exceptions import MissingExtraError, OptionError
 from singscan.robot import load_robot
 from singscan.sampling import make_plan
@@ -127,19 +134,23 @@ def test_bad_local_spec():
         open_engine("local:0")
 
 
-def test_unreachable_scheduler_is_one_line_exit_2(tmp_path):
-    env = {k: v for k, v in os.environ.items() if k != "DASK_SCHEDULER_ADDRESS"}
+def test_unreachable_scheduler_is_one_line_exit_2(capsys, monkeypatch):
+    monkeypatch.delenv("DASK_SCHEDULER_ADDRESS", raising=False)
     t0 = time.perf_counter()
-    p = subprocess.run(
-        [str(SINGSCAN), "sweep", "--scheduler", "tcp://127.0.0.1:1"],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=60,
-    )
+    with pytest.raises(SystemExit) as exc:
+        main(["sweep", "--scheduler", "tcp://127.0.0.1:1"])
     elapsed = time.perf_counter() - t0
-    assert p.returncode == 2
-    lines = p.stderr.strip().splitlines()
+    out, err = capsys.readouterr()
+    assert exc.value.code == 2 and out == ""
+    lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: cannot reach the Dask scheduler")
-    assert "Traceback" not in p.stderr and p.stdout == ""
-    assert elapsed < 20  # 5 s connect timeout, plus start-up on a busy machine
+    assert elapsed < CONNECT_TIMEOUT + 10  # "a few seconds", on a busy machine
+
+
+def test_cli_without_dask_exits_2_with_the_install_hint(capsys, monkeypatch):
+    monkeypatch.setitem(sys.modules, "distributed", None)
+    with pytest.raises(SystemExit) as exc:
+        main(["sweep", "--scheduler", "local:2"])
+    err = capsys.readouterr().err
+    assert exc.value.code == 2 and err.count("\n") == 1
+    assert "pip install 'singscan[distributed]'" in err
