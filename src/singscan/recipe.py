@@ -1,9 +1,10 @@
 """Robot recipes: everything needed to rebuild a :class:`~singscan.robot.Robot`
 in another process or on another machine, without its files.
 
-A recipe is the ``pinocchio.Model`` with its inertias normalised (it pickles, ~20 kB for a UR5 or Panda,
-and rebuilds in under a millisecond) plus the arguments that chose the frame,
-moving joints, limits, task rows, length scale and held posture.  It travels
+A recipe is the ``pinocchio.Model`` with its inertias normalised (it pickles,
+~20 kB for a UR5 or Panda, and rebuilds in under a millisecond) plus the
+arguments that chose the frame, moving joints, limits, task rows, length scale
+and held posture.  It travels
 inside every distributed task, and, as JSON (the model as Pinocchio's own text
 archive, never a pickle), inside shard files so that ``singscan merge`` can
 rebuild the robot without trusting executable data.
