@@ -76,6 +76,7 @@ def test_merged_shards_equal_one_run(capsys, parts):
     assert code == 0, err
     assert comparable(merged) == comparable(one)
     res = json.loads(merged)
+    jsonschema.Draft202012Validator(load_schema("sweep")).validate(res)
     # Independent truth: θ2 = 0 and θ2 = ±π are the 2R arm's singular sets
     # (found to within a grid step: 0 is not a point of a 300-point grid on [-π, π]).
     values = sorted(abs(f["fixed"][0]["value"]) for f in res["families"])
