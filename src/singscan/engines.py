@@ -155,7 +155,7 @@ class DaskEngine:
     def map(
         self, task: SweepTask, batches: list[list[int]]
     ) -> Generator[list[ChunkResult], None, None]:
-        from distributed import as_completed
+        from distributed import KilledWorker, as_completed
 
         # Keys name the chunks; the run token keeps a re-run apart from a cancelled one.
         run = f"singscan-{task.fingerprint[:12]}-{uuid.uuid4().hex[:8]}"
@@ -165,7 +165,14 @@ class DaskEngine:
         ]
         try:
             for future in as_completed(self._futures):
-                yield future.result()
+                try:
+                    result = future.result()
+                except KilledWorker as exc:
+                    raise SchedulerError(
+                        f"chunks {future.key.split('-', 3)[-1]} killed every worker that "
+                        f"ran them ({_first_line(exc)})"
+                    ) from None
+                yield result
         finally:
             self.client.cancel(self._futures)
             self._futures = []
