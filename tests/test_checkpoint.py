@@ -13,7 +13,7 @@ from singscan.checkpoint import Checkpoint
 from singscan.cli import main
 from singscan.engines import LocalEngine, sweep_on
 from singscan.exceptions import OptionError
-from singscan.robot import load_robot
+from singscan.loading import load_robot
 from singscan.sampling import make_plan
 from singscan.sweep import SweepSettings, run_sweep
 from singscan.tasks import make_task

@@ -24,7 +24,7 @@ from singscan.engines import (
     sweep_on,
 )
 from singscan.exceptions import MissingExtraError, OptionError
-from singscan.robot import load_robot
+from singscan.loading import load_robot
 from singscan.sampling import make_plan
 from singscan.sweep import SweepSettings, run_sweep
 from singscan.tasks import KILL_HOOK_ENV, make_task

@@ -11,8 +11,8 @@ import numpy as np
 import pytest
 
 from singscan.exceptions import OptionError
+from singscan.loading import load_robot
 from singscan.recipe import RobotRecipe, digest, recipe_of
-from singscan.robot import load_robot
 
 
 def jacobian_2r(q, l1=1.0, l2=1.0):
@@ -38,8 +38,8 @@ def test_rebuilt_robot_has_the_same_kinematics():
 
 def test_held_posture_travels():
     arm = load_robot("ur5", joints=["shoulder_lift_joint", "elbow_joint"])
-    arm.q_ref = arm.q_ref.copy()
-    arm.q_ref[0] = 0.7
+    arm = arm.holding({"shoulder_pan_joint": 0.7})
+    assert arm.q_ref[0] == 0.7
     rebuilt = recipe_of(arm).build()
     np.testing.assert_array_equal(rebuilt.q_ref, arm.q_ref)
     q = np.array([0.2, 0.3])

@@ -12,7 +12,7 @@ import pytest
 from singscan.cli import main
 from singscan.engines import LocalEngine
 from singscan.exceptions import OptionError
-from singscan.robot import load_robot
+from singscan.loading import load_robot
 from singscan.sampling import make_plan
 from singscan.schema import load_schema
 from singscan.shards import Shard, parse_shard, sweep_shard
@@ -56,8 +56,9 @@ def test_parse_shard():
     assert parse_shard("2/5") == Shard(2, 5)
     assert Shard(1, 3).chunks(7) == [1, 4]
     for bad in ("3/3", "-1/2", "1", "a/b", "0/0"):
-        with pytest.raises(OptionError, match="--shard"):
+        with pytest.raises(OptionError, match="K/N") as exc:
             parse_shard(bad)
+        assert exc.value.parameter == "shard"
 
 
 def test_parts_validate_against_the_partial_schema(parts):

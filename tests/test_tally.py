@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from singscan.analysis import Settings, generic_rank
-from singscan.robot import load_robot
+from singscan.loading import load_robot
 from singscan.sampling import make_plan
 from singscan.sweep import Accumulator, SweepSettings, run_chunk
 from singscan.tally import Tally
@@ -27,7 +27,7 @@ def chunks():
 
 def state(acc: Accumulator) -> dict:
     return {
-        "counts": (acc.chunks, acc.samples, acc.singular, acc.ill, acc.gimbal, acc.band),
+        "counts": (acc.chunks, acc.samples, acc.singular, acc.ill, acc.gimbal, acc.in_band),
         "hist": (acc.hist_ratio.tolist(), acc.hist_smin.tolist()),
         "worst": acc.worst,
         "refined": [(p.q.tolist(), p.normal.tolist(), p.sample, p.weight) for p in acc.refined],

@@ -23,7 +23,7 @@ from pathlib import Path
 from typing import Any
 
 from .exceptions import OptionError
-from .sweep import ChunkResult
+from .sweep_result import ChunkResult
 from .tally import Tally
 from .tasks import SweepTask
 
@@ -46,27 +46,34 @@ class Checkpoint:
     def __init__(self, directory: str | os.PathLike[str], task: SweepTask) -> None:
         if task.sweep.keep_samples:
             raise OptionError(
-                "--checkpoint keeps chunk summaries, not per-sample output: "
-                "drop --out/--plot or --checkpoint"
+                "{checkpoint_dir} keeps chunk summaries, not per-sample output: "
+                "drop {out}/{plot} or {checkpoint_dir}",
+                parameter="checkpoint_dir",
             )
         self.dir = Path(directory)
         self.task = task
         self.recomputed = 0
         if self.dir.exists() and not self.dir.is_dir():
-            raise OptionError(f"--checkpoint {self.dir} is a file, not a directory")
+            raise OptionError(
+                f"{{checkpoint_dir}} {self.dir} is a file, not a directory",
+                parameter="checkpoint_dir",
+            )
         header = self.dir / HEADER
         if header.is_file():
             self._check(header)
         else:
             if self.dir.is_dir() and any(self.dir.iterdir()):
                 raise OptionError(
-                    f"--checkpoint {self.dir} is not empty and holds no {HEADER}: "
-                    "not a singscan checkpoint"
+                    f"{{checkpoint_dir}} {self.dir} is not empty and holds no {HEADER}: "
+                    "not a singscan checkpoint",
+                    parameter="checkpoint_dir",
                 )
             try:
                 self.dir.mkdir(parents=True, exist_ok=True)
             except OSError as exc:
-                raise OptionError(f"--checkpoint {self.dir}: {exc.strerror}") from None
+                raise OptionError(
+                    f"{{checkpoint_dir}} {self.dir}: {exc.strerror}", parameter="checkpoint_dir"
+                ) from None
             self._write(header, self._header())
 
     def _header(self) -> dict[str, Any]:
@@ -87,7 +94,10 @@ class Checkpoint:
         except (OSError, ValueError, KeyError, TypeError):
             ok = False
         if not ok:
-            raise OptionError(f"--checkpoint {header} is not a singscan checkpoint header")
+            raise OptionError(
+                f"{{checkpoint_dir}} {header} is not a singscan checkpoint header",
+                parameter="checkpoint_dir",
+            )
         mine = self.task.describe()
         if found.get("fingerprint") == mine["fingerprint"]:
             return
@@ -97,9 +107,10 @@ class Checkpoint:
             if found.get(f"{what}_digest") != mine[f"{what}_digest"]
         ]
         raise OptionError(
-            f"--checkpoint {self.dir} belongs to a sweep with another "
+            f"{{checkpoint_dir}} {self.dir} belongs to a sweep with another "
             f"{', '.join(differ) or 'singscan version'} (robot {found.get('robot')!r}): "
-            "use another directory, or delete this one to start over"
+            "use another directory, or delete this one to start over",
+            parameter="checkpoint_dir",
         )
 
     def path(self, index: int) -> Path:

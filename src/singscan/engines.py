@@ -29,7 +29,7 @@ from .checkpoint import Checkpoint
 from .exceptions import MissingExtraError, OptionError, SingscanError
 from .robot import Robot
 from .sampling import Plan
-from .sweep import ChunkResult, SweepResult, SweepSettings, aggregate
+from .sweep_result import ChunkResult, SweepResult, SweepSettings, aggregate
 from .tally import Tally
 from .tasks import SweepTask, make_task, remember, run_task
 
@@ -127,7 +127,9 @@ class DaskEngine:
         try:
             import distributed
         except ImportError:
-            raise MissingExtraError(f"--scheduler needs Dask: {INSTALL_HINT}") from None
+            raise MissingExtraError(
+                f"{{scheduler}} needs Dask: {INSTALL_HINT}", parameter="scheduler"
+            ) from None
         self.task_samples = task_samples
         self._futures: list[Any] = []
         self._cluster: Any = None
@@ -205,7 +207,9 @@ def _positive(text: str, scheduler: str) -> int:
     except ValueError:
         n = 0
     if n < 1:
-        raise OptionError(f"--scheduler local:N needs a positive N, got {scheduler!r}")
+        raise OptionError(
+            f"{{scheduler}} local:N needs a positive N, got {scheduler!r}", parameter="scheduler"
+        )
     return n
 
 

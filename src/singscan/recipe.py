@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import OptionError
-from .robot import Robot, build_robot
+from .robot import Robot
 
 
 @dataclass(frozen=True)
@@ -44,18 +44,17 @@ class RobotRecipe:
         Returns:
             A new :class:`Robot`; its caches start empty.
         """
-        robot = build_robot(
+        return Robot.from_recipe(
             self.model,
-            name=self.name,
-            source=self.source,
-            frame=self.frame,
-            task=list(self.task),
-            joints=list(self.joints),
-            limits=[list(pair) for pair in self.limits],
-            length_scale=self.length_scale,
+            self.name,
+            self.source,
+            self.frame,
+            self.task,
+            self.joints,
+            np.array(self.limits, dtype=float),
+            self.length_scale,
+            np.array(self.q_ref, dtype=float),
         )
-        robot.q_ref = np.array(self.q_ref, dtype=float)
-        return robot
 
     def to_json(self) -> dict[str, Any]:
         """JSON form; the model is Pinocchio's text archive (exact floats)."""

@@ -26,7 +26,7 @@ from .reach import ProbeSettings
 from .recipe import RobotRecipe
 from .robot import Robot
 from .sampling import Plan
-from .sweep import SweepResult, SweepSettings, aggregate
+from .sweep_result import SweepResult, SweepSettings, aggregate
 from .tally import Tally
 from .tasks import SweepTask, make_task
 
@@ -57,9 +57,11 @@ def parse_shard(text: str) -> Shard:
     try:
         k, n = (int(p) for p in text.split("/"))
     except ValueError:
-        raise OptionError(f"--shard must be K/N (e.g. 0/4), got {text!r}") from None
+        raise OptionError(
+            f"{{shard}} must be K/N (e.g. 0/4), got {text!r}", parameter="shard"
+        ) from None
     if not (n >= 1 and 0 <= k < n):
-        raise OptionError(f"--shard K/N needs 0 ≤ K < N, got {text!r}")
+        raise OptionError(f"{{shard}} K/N needs 0 ≤ K < N, got {text!r}", parameter="shard")
     return Shard(k, n)
 
 
@@ -118,7 +120,8 @@ def sweep_shard(
     sweep = sweep or SweepSettings()
     if sweep.keep_samples:
         raise OptionError(
-            "--shard writes chunk summaries, not per-sample output: drop --out/--plot"
+            "{shard} writes chunk summaries, not per-sample output: drop {out}/{plot}",
+            parameter="shard",
         )
     t0 = time.perf_counter()
     task = make_task(robot, plan, settings, sweep, generic_rank(robot, settings.tol))

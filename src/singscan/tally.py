@@ -22,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from .families import Refined
-from .sweep import HIST_EDGES, WORST, Accumulator, ChunkResult
+from .sweep_result import HIST_EDGES, WORST, Accumulator, ChunkResult
 
 BINS = len(HIST_EDGES) - 1
 Worst = tuple[float, float, float, list[float]]
@@ -37,7 +37,7 @@ class Tally:
 
     def __init__(self, keep_samples: bool = False) -> None:
         self.chunks: set[int] = set()
-        self.samples = self.singular = self.ill = self.gimbal = self.band = 0
+        self.samples = self.singular = self.ill = self.gimbal = self.in_band = 0
         self.hist_ratio = np.zeros(BINS, dtype=np.int64)
         self.hist_smin = np.zeros(BINS, dtype=np.int64)
         # (σ ratio, chunk, position in the chunk's list, entry), sorted, at most WORST.
@@ -55,16 +55,16 @@ class Tally:
         one = Tally(self.per_sample is not None)
         one.chunks = {r.index}
         one.samples, one.singular, one.ill = r.count, r.singular, r.ill
-        one.gimbal, one.band = r.gimbal, r.band
+        one.gimbal, one.in_band = r.gimbal, r.in_band
         one.hist_ratio = np.asarray(r.hist_ratio, dtype=np.int64)
         one.hist_smin = np.asarray(r.hist_smin, dtype=np.int64)
         one.worst = [(w[0], r.index, k, w) for k, w in enumerate(r.worst)]
         one.refined = {r.index: list(r.refined)}
         if r.refined:
             # Each refined point stands for an equal share of its chunk's band samples.
-            one.share = {r.index: r.band / len(r.refined)}
-        if one.per_sample is not None and r.samples is not None:
-            one.per_sample[r.index] = r.samples
+            one.share = {r.index: r.in_band / len(r.refined)}
+        if one.per_sample is not None and r.arrays is not None:
+            one.per_sample[r.index] = r.arrays
         self.merge(one)
 
     def merge(self, other: Tally) -> None:
@@ -81,7 +81,7 @@ class Tally:
         self.singular += other.singular
         self.ill += other.ill
         self.gimbal += other.gimbal
-        self.band += other.band
+        self.in_band += other.in_band
         self.hist_ratio = self.hist_ratio + other.hist_ratio
         self.hist_smin = self.hist_smin + other.hist_smin
         self.worst = sorted(self.worst + other.worst, key=lambda w: w[:3])[:WORST]
@@ -95,7 +95,7 @@ class Tally:
         acc = Accumulator(self.per_sample is not None)
         acc.chunks = len(self.chunks)
         acc.samples, acc.singular, acc.ill = self.samples, self.singular, self.ill
-        acc.gimbal, acc.band = self.gimbal, self.band
+        acc.gimbal, acc.in_band = self.gimbal, self.in_band
         acc.hist_ratio = self.hist_ratio.copy()
         acc.hist_smin = self.hist_smin.copy()
         acc.worst = [w[3] for w in self.worst]
@@ -114,7 +114,7 @@ class Tally:
             "singular": self.singular,
             "ill_conditioned": self.ill,
             "gimbal_lock": self.gimbal,
-            "in_band": self.band,
+            "in_band": self.in_band,
             "hist_sigma_ratio": _sparse(self.hist_ratio),
             "hist_sigma_min": _sparse(self.hist_smin),
             "worst": [
@@ -160,7 +160,7 @@ class Tally:
             t.singular = _int(obj["singular"])
             t.ill = _int(obj["ill_conditioned"])
             t.gimbal = _int(obj["gimbal_lock"])
-            t.band = _int(obj["in_band"])
+            t.in_band = _int(obj["in_band"])
             t.hist_ratio = _dense(obj["hist_sigma_ratio"])
             t.hist_smin = _dense(obj["hist_sigma_min"])
             for w in obj["worst"]:

@@ -19,11 +19,12 @@ from typing import Any
 
 from . import __version__
 from .analysis import Settings
-from .jacobian import prepare
+from .kernels import prepare
 from .recipe import RobotRecipe, digest, recipe_of
 from .robot import Robot
 from .sampling import Plan
-from .sweep import ChunkResult, SweepSettings, run_chunk
+from .sweep import run_chunk
+from .sweep_result import ChunkResult, SweepSettings
 
 #: Test-only: a directory; a task that finds a file ``kill-once`` there removes
 #: it and kills its own process (a worker dying mid-chunk, once).
@@ -100,9 +101,7 @@ def robot_for(task: SweepTask) -> Robot:
     robot = _BUILT.get(key)
     if robot is None:
         robot = task.recipe.build()
-        rank_key = ("generic_rank", tuple(robot.rows), task.settings.tol, robot.q_ref.tobytes())
-        robot.cache[rank_key] = task.generic_rank
-        prepare(robot)
+        prepare(robot, backend=task.settings.backend)
         remember(task, robot)
     return robot
 
