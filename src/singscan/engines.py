@@ -112,10 +112,17 @@ class LocalEngine:
             self.close()
 
     def close(self) -> None:
+        """Stop the worker processes, if any are running."""
         if self._pool is not None:
             self._pool.terminate()
             self._pool.join()
             self._pool = None
+
+    def __enter__(self) -> LocalEngine:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 # -- Dask --------------------------------------------------------------------------
@@ -180,12 +187,19 @@ class DaskEngine:
             self._futures = []
 
     def close(self) -> None:
+        """Cancel what is still queued, disconnect, and stop a ``local:N`` cluster."""
         if self._futures:
             self.client.cancel(self._futures)
             self._futures = []
         self.client.close()
         if self._cluster is not None:
             self._cluster.close()
+
+    def __enter__(self) -> DaskEngine:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
 
 
 def open_engine(scheduler: str | None, workers: int = 1) -> LocalEngine | DaskEngine:
