@@ -35,7 +35,7 @@ sys.path.insert(0, str(REPO / "src"))
 
 from singscan.analysis import Settings, generic_rank  # noqa: E402
 from singscan.engines import TASK_SAMPLES, DaskEngine, sweep_on  # noqa: E402
-from singscan.robot import load_robot  # noqa: E402
+from singscan.loading import load_robot  # noqa: E402
 from singscan.sampling import make_plan  # noqa: E402
 from singscan.sweep import SweepSettings, run_chunk, run_sweep  # noqa: E402
 from singscan.tasks import make_task, run_task  # noqa: E402
