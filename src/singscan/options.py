@@ -51,6 +51,9 @@ FLAGS = {
     "kind": "--kind",
     "projection": "--projection",
     "dpi": "--dpi",
+    "scheduler": "--scheduler",
+    "shard": "--shard",
+    "checkpoint_dir": "--checkpoint",
 }
 #: Parameters a command spells its own way (``plot --from`` is ``load_arrays(path)``).
 COMMAND_FLAGS = {"plot": {"path": "--from"}}
@@ -311,6 +314,30 @@ PlotFileOpt = typer.Option(
     None, "--plot", help="Draw the maps of this sweep to FILE.png or FILE.svg."
 )
 QuietOpt = typer.Option(False, "--quiet", help="No progress bar.")
+SchedulerOpt = typer.Option(
+    None,
+    "--scheduler",
+    envvar="DASK_SCHEDULER_ADDRESS",
+    help="Run the chunks on a Dask cluster: a scheduler address (tcp://host:8786; "
+    "default $DASK_SCHEDULER_ADDRESS) or local:N for N local Dask workers. "
+    "Needs singscan[distributed].",
+)
+ShardOpt = typer.Option(
+    None,
+    "--shard",
+    help="Run only chunks k ≡ K (mod N) and write a partial result (JSON, or --out "
+    "FILE.json); combine the N parts with `singscan merge`.",
+)
+CheckpointOpt = typer.Option(
+    None,
+    "--checkpoint",
+    help="Write each finished chunk to DIR; the same command run again resumes from it.",
+)
+
+# Options of `merge`.
+PartsArg = typer.Argument(
+    ..., metavar="PART...", help="Partial results of `singscan sweep --shard K/N`, all N."
+)
 
 # Options of `plot`.
 PlotJointsOpt = typer.Option(
