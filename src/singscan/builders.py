@@ -31,7 +31,7 @@ def _add_chain(
     parent = 0
     # The analysis is kinematic: any inertia does, and a non-zero one keeps
     # Pinocchio's dynamics algorithms well defined for users who call them.
-    inertia = pin.Inertia.Random()
+    inertia = pin.Inertia.Identity()  # fixed: the same spec always builds the same model
     for k, (M, pris) in enumerate(zip(placements, prismatic)):
         jm = pin.JointModelPZ() if pris else pin.JointModelRZ()
         parent = model.addJoint(parent, jm, M, names[k])

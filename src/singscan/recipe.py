@@ -105,7 +105,7 @@ def recipe_of(robot: Robot) -> RobotRecipe:
         A frozen :class:`RobotRecipe` (the model's inertias are not kept:
         nothing in singscan depends on them).
     """
-    # Kinematics only: inertias (random in built-in chains) are set to one fixed
+    # Kinematics only: inertias (which no analysis reads) are set to one fixed
     # value, so that the same robot always has the same recipe and fingerprint.
     model = pin.Model(robot.model)
     for i in range(len(model.inertias)):
