@@ -98,7 +98,7 @@ def generic_rank(robot, J):
         np.max(
             np.sum(
                 np.linalg.svd(J, compute_uv=False)
-                > TOL * np.linalg.svd(J, compute_uv=False)[:, :1],
+                > TOL * np.maximum(np.linalg.svd(J, compute_uv=False)[:, :1], 1.0),
                 axis=1,
             )
         )
@@ -115,7 +115,9 @@ def assert_measures_equal(got, J, rg, tol=TOL, where=""):
     """``got`` (σ_max, σ_min, manipulability, rank) against a full SVD of ``J``."""
     smax, smin, manip, rank = got
     s = np.linalg.svd(J, compute_uv=False)
-    np.testing.assert_array_equal(rank, np.sum(s > tol * s[:, :1], axis=1), err_msg=where)
+    # σ_i counts above tol·max(σ_1, 1): the unit-free floor of metrics.RANK_FLOOR.
+    ref = np.maximum(s[:, :1], 1.0)
+    np.testing.assert_array_equal(rank, np.sum(s > tol * ref, axis=1), err_msg=where)
     np.testing.assert_allclose(smax, s[:, 0], rtol=RTOL, atol=0, err_msg=where)
     np.testing.assert_allclose(smin, s[:, rg - 1], rtol=RTOL, atol=0, err_msg=where)
     np.testing.assert_allclose(manip, np.prod(s[:, :rg], axis=1), rtol=RTOL, atol=0, err_msg=where)

@@ -25,9 +25,13 @@ def test_numerical_rank_is_relative():
     assert metrics.numerical_rank(s) == 3  # 1e-7 < 1e-6 * 2
     assert metrics.numerical_rank(s, tol=1e-2) == 2
     assert metrics.numerical_rank(s, tol=1e-8) == 4
-    # Same answer in any unit.
+    # Relative to σ_1 above the unit-free floor of 1...
     assert metrics.numerical_rank(1e3 * s) == 3
-    assert metrics.numerical_rank(1e-3 * s) == 3
+    # ...and to that floor below it: a Jacobian that vanishes altogether has
+    # rank 0, even with a single singular value (one joint or one task row).
+    assert metrics.numerical_rank(1e-3 * s) == 2
+    assert metrics.numerical_rank(np.array([1e-16])) == 0
+    assert metrics.numerical_rank(np.array([1e-3])) == 1
     assert metrics.numerical_rank(np.zeros(3)) == 0
     # Works row-wise on stacks.
     np.testing.assert_array_equal(metrics.numerical_rank(np.array([s, 10 * s])), [3, 3])

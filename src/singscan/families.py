@@ -28,7 +28,7 @@ import numpy as np
 from .analysis import Settings
 from .classify import classify
 from .kernels import evaluate
-from .metrics import numerical_rank
+from .metrics import floored_ratio, numerical_rank
 from .robot import Robot
 
 #: Normalised normal components above this mark a joint the family depends on.
@@ -60,7 +60,8 @@ def _ratio_and_sigma(
     robot: Robot, Q: np.ndarray, rg: int, tol: float, backend: str | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
     b = evaluate(robot, Q, rg, tol, backend=backend)
-    return b.ratio, b.sigma_min
+    # Floored, so that a Jacobian with one singular value converges too.
+    return floored_ratio(b.sigma_min, b.sigma_max), b.sigma_min
 
 
 def normal_magnitudes(
@@ -256,7 +257,9 @@ def family_key(robot: Robot, r: Refined) -> tuple[FamilyKey, tuple[FixedJoint, .
     """The key that groups a refined point, its fixed joints and dependencies."""
     dep = [j for j in range(robot.n) if r.normal[j] > DEPENDS_TOL]
     names = [robot.joints[j] for j in dep]
-    if len(dep) == 1 and np.sort(r.normal)[-2] < FIXED_TOL:
+    # The second-largest normal component; a one-joint robot has none.
+    runner_up = np.sort(r.normal)[-2] if robot.n > 1 else 0.0
+    if len(dep) == 1 and runner_up < FIXED_TOL:
         j = dep[0]
         periodic = not robot.prismatic[j]
         value = _snap_pi(_wrap(float(r.q[j])) if periodic else float(r.q[j]), periodic)

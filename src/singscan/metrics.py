@@ -5,7 +5,8 @@ robot's *generic rank* ``r_g``: the rank at almost every configuration.  Only
 the first ``r_g`` singular values ``σ_1 ≥ … ≥ σ_{r_g}`` can be non-zero
 generically (a planar 2R asked for a full 6-D task has ``r_g = 2``), so:
 
-* numerical rank ``r = #{σ_i > tol · σ_1}`` (``tol`` relative: unit-free);
+* numerical rank ``r = #{σ_i > tol · max(σ_1, 1)}`` (``tol`` relative, the
+  floor 1 being the unit-free Jacobian's unit, see ``RANK_FLOOR``);
 * singular ⇔ ``r < r_g``;
 * ``σ_min = σ_{r_g}``; condition number ``κ = σ_1 / σ_{r_g}`` (∞ when singular);
 * Yoshikawa manipulability ``w = Π_{i ≤ r_g} σ_i``, which is ``√det(J Jᵀ)``
@@ -27,6 +28,12 @@ import numpy.typing as npt
 
 #: Relative rank tolerance: σ_i counts when σ_i > tol · σ_1.
 DEFAULT_TOL = 1e-6
+#: The least σ_1 the rank tolerance is relative to: σ_i counts when
+#: σ_i > tol · max(σ_1, RANK_FLOOR).  The unit-free Jacobian's natural unit
+#: (a revolute joint's angular column, or its linear column at one length
+#: scale from the frame, has norm 1); without it a Jacobian with a single
+#: non-zero singular value (one joint, or one task row) would never lose rank.
+RANK_FLOOR = 1.0
 #: Condition number above which a configuration is ill-conditioned for pseudoinverse IK.
 DEFAULT_KAPPA = 100.0
 #: Width ε of the singular region for variable damping (unit-free σ).
@@ -48,7 +55,7 @@ def numerical_rank(s: np.ndarray, tol: float = DEFAULT_TOL) -> np.ndarray | int:
         An int for one set of singular values, an int array for a stack.
     """
     s = np.asarray(s)
-    top = s[..., :1]
+    top = np.maximum(s[..., :1], RANK_FLOOR)
     out = np.sum(s > tol * top, axis=-1)
     return int(out) if out.ndim == 0 else out
 
@@ -81,7 +88,7 @@ def condition_number(s: np.ndarray, generic_rank: int, tol: float = DEFAULT_TOL)
         κ ≥ 1 (unit-free), or ``inf``.
     """
     smin = sigma_min(s, generic_rank)
-    if smin <= tol * float(s[0]) or smin <= 0:
+    if smin <= tol * max(float(s[0]), RANK_FLOOR) or smin <= 0:
         return math.inf
     return float(s[0] / smin)
 
@@ -155,6 +162,25 @@ def sigma_ratio(sigma_min: npt.ArrayLike, sigma_max: npt.ArrayLike) -> np.ndarra
     smax = np.asarray(sigma_max, dtype=float)
     with np.errstate(invalid="ignore", divide="ignore"):
         return np.where(smax > 0, smin / np.where(smax > 0, smax, 1.0), 0.0)
+
+
+def floored_ratio(sigma_min: npt.ArrayLike, sigma_max: npt.ArrayLike) -> np.ndarray:
+    """``σ_{r_g} / max(σ_1, RANK_FLOOR)``: the distance to singularity the rank test sees.
+
+    Equal to :func:`sigma_ratio` whenever ``σ_1 ≥ 1`` (any task with angular
+    rows and a revolute joint); unlike it, it falls to 0 near the singular
+    set of a Jacobian with a single singular value (``r_g = 1``: one joint or
+    one task row), where ``σ_1/σ_1`` is 1 everywhere.
+
+    Args:
+        sigma_min: σ_{r_g}, any shape.
+        sigma_max: σ_1, the same shape.
+
+    Returns:
+        The ratio in [0, 1].
+    """
+    smin = np.asarray(sigma_min, dtype=float)
+    return smin / np.maximum(np.asarray(sigma_max, dtype=float), RANK_FLOOR)
 
 
 def condition_numbers(

@@ -324,9 +324,7 @@ class Robot:
         Returns:
             The ``(m, n)`` Jacobian.
         """
-        J6 = pin.computeFrameJacobian(
-            self.model, self._data, self.to_pinocchio(q), self.frame_id, pin.LOCAL_WORLD_ALIGNED
-        )
+        J6 = frame_jacobian(self.model, self._data, self.to_pinocchio(q), self.frame_id)
         J = J6[np.ix_(self.rows, self.idx_v)]
         return J * self.row_scale[:, None] * self.joint_scale[None, :] if scaled else J
 
@@ -338,9 +336,7 @@ class Robot:
         Computed together because the probes need both at every iteration.
         """
         fq = self.to_pinocchio(q)
-        J6 = pin.computeFrameJacobian(
-            self.model, self._data, fq, self.frame_id, pin.LOCAL_WORLD_ALIGNED
-        )
+        J6 = frame_jacobian(self.model, self._data, fq, self.frame_id)
         pin.updateFramePlacement(self.model, self._data, self.frame_id)
         M = self._data.oMf[self.frame_id]
         e6 = np.concatenate(
@@ -369,6 +365,26 @@ class Robot:
             "task": list(self.task),
             "length_scale": self.length_scale,
         }
+
+
+def frame_jacobian(model: pin.Model, data: pin.Data, q: np.ndarray, frame_id: int) -> np.ndarray:
+    """Pinocchio's frame Jacobian in ``LOCAL_WORLD_ALIGNED``, always ``(6, nv)``.
+
+    Pinocchio hands a one-column matrix back as a vector, so a one-joint
+    model would otherwise give a ``(6,)`` array; the frame placement in
+    ``data.oMf[frame_id]`` is updated too.
+
+    Args:
+        model: the Pinocchio model; data: its workspace (overwritten).
+        q: Pinocchio configuration ``(nq,)``.
+        frame_id: Pinocchio index of the frame.
+
+    Returns:
+        The ``(6, nv)`` Jacobian (linear rows in the model's length unit per
+        rad or per length unit, angular rows in rad/rad or rad per length unit).
+    """
+    J6 = pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED)
+    return np.asarray(J6).reshape(6, model.nv)
 
 
 def _unpickle(*recipe: Any) -> Robot:

@@ -34,7 +34,7 @@ from .euler import abs_det_T
 from .exceptions import OptionError
 from .families import Refined, normal_magnitudes, refine
 from .kernels import evaluate, prepare
-from .metrics import condition_numbers
+from .metrics import condition_numbers, floored_ratio
 from .robot import Robot
 from .sampling import Plan, chunk
 from .sweep_result import (  # noqa: F401 (sweep API)
@@ -81,7 +81,8 @@ def run_chunk(
     ill = ~(kappa <= settings.kappa)
     det_t = abs_det_T(settings.euler, b.rotation)
     gimbal = det_t < settings.gimbal_tol
-    in_band_mask = ratio < sweep.band
+    # The floored ratio, so that a one-row or one-joint Jacobian has a band too.
+    in_band_mask = floored_ratio(b.sigma_min, b.sigma_max) < sweep.band
     order = np.argsort(ratio, kind="stable")[:WORST]
     worst = [
         (float(ratio[i]), float(b.sigma_min[i]), float(kappa[i]), Q[i].tolist()) for i in order

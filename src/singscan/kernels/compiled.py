@@ -30,6 +30,8 @@ import math
 import numpy as np
 from numba import njit
 
+from ..metrics import RANK_FLOOR
+
 EPS = float(np.finfo(np.float64).eps)
 #: Must equal :data:`singscan.kernels.screen.SCREEN_ACCURACY`.
 SCREEN_ACCURACY = 1e-7
@@ -337,7 +339,7 @@ def _block_measures(J, m, n, nb, rg, tol, A, tri, X, D, lam, smax, smin, manip, 
         for a in range(k):
             trace += abs(lam[a])
         delta = D[1, ln] + GRAM_ERROR * (n + k) * EPS * trace
-        thr = tol * tol * lam1
+        thr = tol * tol * max(lam1, RANK_FLOOR * RANK_FLOOR)
         good = lam1 > 0.0
         rk = 0
         for a in range(k):

@@ -9,7 +9,8 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from ..robot import Robot
+from ..metrics import RANK_FLOOR
+from ..robot import Robot, frame_jacobian
 from .batch import Batch
 
 
@@ -59,7 +60,7 @@ def jacobians_pinocchio(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.nda
     p = np.empty((N, 3))
     Qp = pinocchio_configurations(robot, Q)
     for k in range(N):
-        J6[k] = pin.computeFrameJacobian(model, data, Qp[k], fid, pin.LOCAL_WORLD_ALIGNED)
+        J6[k] = frame_jacobian(model, data, Qp[k], fid)
         M = data.oMf[fid]
         R[k] = M.rotation
         p[k] = M.translation
@@ -93,7 +94,7 @@ def measures(J: np.ndarray, generic_rank: int, tol: float) -> tuple[np.ndarray, 
     sigma_max = s[:, 0]
     sigma_min = s[:, rg - 1] if rg > 0 else np.zeros(N)
     manip = np.prod(s[:, :rg], axis=1)
-    rank = np.sum(s > tol * s[:, :1], axis=1)
+    rank = np.sum(s > tol * np.maximum(s[:, :1], RANK_FLOOR), axis=1)
     return sigma_max, sigma_min, manip, rank
 
 

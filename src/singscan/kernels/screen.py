@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..metrics import RANK_FLOOR
 from .backend import numba_module, resolve_backend
 from .batch import empty_batch
 from .folding import Number, add, mul
@@ -153,7 +154,7 @@ def certified_measures(
     delta = np.abs(lam).sum(axis=0)
     delta *= GRAM_ERROR * (n + k) * _EPS
     delta += off
-    thr = (tol * tol) * lam1
+    thr = (tol * tol) * np.maximum(lam1, RANK_FLOOR * RANK_FLOOR)
     ok = lam1 > 0
     ok &= delta <= SCREEN_ACCURACY * lrg if rg > 0 else True
     two_delta = 2.0 * delta
