@@ -16,7 +16,6 @@ A spec is a YAML mapping::
 from __future__ import annotations
 
 import dataclasses
-import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -34,6 +33,7 @@ from .builders import (
     select_joints,
 )
 from .exceptions import RobotSpecError
+from .model_files import check_file, load_mjcf, load_urdf
 from .robot import Robot
 
 SPEC_TYPES = ("planar", "dh", "urdf", "mjcf", "example-robot-data")
@@ -104,33 +104,19 @@ def _load_example_robot_data(name: str) -> pin.Model:
         raise RobotSpecError(f"example-robot-data could not load {name!r}: {exc}") from None
 
 
-def _check_xml(path: Path) -> None:
-    try:
-        ET.parse(path)
-    except ET.ParseError as exc:
-        raise RobotSpecError(f"{path}: not valid XML ({exc})") from None
-
-
 def _load_file_model(path: Path, kind: str) -> pin.Model:
-    if path.is_dir():
-        raise RobotSpecError(f"robot file {path} is a directory, not a file")
-    if not path.is_file():
-        raise RobotSpecError(f"robot file not found: {path}")
-    _check_xml(path)
-    try:
-        if kind == "urdf":
-            return pin.buildModelFromUrdf(str(path))
-        return pin.buildModelFromMJCF(str(path))
-    except Exception as exc:
-        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
-        raise RobotSpecError(f"{path}: Pinocchio could not build a model ({first})") from None
+    return load_urdf(path) if kind == "urdf" else load_mjcf(path)
 
 
 def _read_spec(path: Path) -> dict[str, Any]:
     try:
-        text = path.read_text()
+        text = path.read_bytes().decode("utf-8")
     except OSError as exc:
         raise RobotSpecError(f"cannot read {path}: {exc.strerror}") from None
+    except UnicodeDecodeError as exc:
+        raise RobotSpecError(
+            f"{path}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset {exc.start})"
+        ) from None
     try:
         spec = yaml.safe_load(text)
     except yaml.YAMLError as exc:
@@ -230,10 +216,7 @@ def _resolve_source(src: str) -> tuple[pin.Model, str, dict[str, Any]]:
     suffix = path.suffix.lower()
     builtins = builtin_specs()
     if suffix in (".yaml", ".yml"):
-        if path.is_dir():
-            raise RobotSpecError(f"robot spec {src} is a directory, not a file")
-        if not path.is_file():
-            raise RobotSpecError(f"robot spec not found: {src}")
+        check_file(path, "robot spec")
         spec = _read_spec(path)
         return _model_from_spec(spec, src, path.parent), str(spec.get("name", path.stem)), spec
     if suffix in (".urdf", ".xml", ".mjcf"):

@@ -7,7 +7,6 @@ apply (backend ``pinocchio``, unsupported chains, small numpy batches).
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
 from ..metrics import RANK_FLOOR
 from ..robot import Robot, frame_jacobian
