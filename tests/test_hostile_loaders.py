@@ -81,6 +81,15 @@ BAD = [
     ("symlink loop spec", {"a.yaml": "->b.yaml", "b.yaml": "->a.yaml"}, ["info", "a.yaml"],
      "symbolic link loop"),
     ("directory URDF", {"d.urdf/x": ""}, ["info", "d.urdf"], "is a directory"),
+    *[
+        (f"length scale {scale}", {}, ["check", "ur5", "--q", *"0.1 0.2 0.3 0.4 0.5 0.6".split(),
+                                       "--length-scale", scale, "--json"],
+         "too far from the arm's size")
+        for scale in ("1e7", "1e-7", "1e-300")
+    ],
+    ("length scale in a spec",
+     {"s.yaml": "type: planar\nlinks: [1, 1]\ntask: [x, wz]\nlength_scale: 1e-9\n"},
+     ["info", "s.yaml"], "generic rank would be"),
 ]  # fmt: skip
 
 
@@ -176,6 +185,18 @@ def test_one_joint_robot_in_every_command(argv, source, one_r, capfd):
 
         jsonschema.validate(doc, load_schema(doc["schema"]))
         assert doc["robot"]["nq"] == 1
+
+
+def test_length_scale_near_the_reach_is_kept_and_valid(capfd):
+    """Two decades from the reach changes no rank: accepted, and the JSON is valid."""
+    import jsonschema
+
+    q = "0.1 0.2 0.3 0.4 0.5 0.6".split()
+    code, out, err = run(["check", "ur5", "--q", *q, "--length-scale", "100", "--json"], capfd)
+    assert code == 0, err
+    doc = json.loads(out)
+    jsonschema.validate(doc, load_schema(doc["schema"]))
+    assert doc["generic_rank"] == 6 and doc["robot"]["length_scale"] == 100.0
 
 
 def check_json(argv, capfd):

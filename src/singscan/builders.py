@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from . import metrics
 from .exceptions import RobotSpecError
 from .robot import ROW_NAMES, TASKS, Robot, is_continuous, is_prismatic
 
@@ -346,4 +347,33 @@ def build_robot(
         ) from None
     if not np.all(np.isfinite(J)):
         raise RobotSpecError(f"{where}: the kinematics give non-finite Jacobians")
+    if length_scale is not None:
+        reach = _length_scale(model, ids, frame_id, lim, prismatic, None, where)
+        at_reach = Robot.from_recipe(
+            model, name, source, frame_name, rows, robot.joints, lim, reach, robot.q_ref
+        )
+        _check_scale_keeps_rank(robot, at_reach, where)
     return robot
+
+
+def _generic_rank(robot: Robot) -> int:
+    rng = np.random.default_rng(0)
+    return metrics.generic_rank(robot.jacobian, lambda k: robot.sample(rng, k))
+
+
+def _check_scale_keeps_rank(robot: Robot, at_reach: Robot, where: str) -> None:
+    """Refuse a length scale so far from the arm's size that the rank depends on it.
+
+    The scaled Jacobian weighs linear rows by ``1/L`` against angular rows
+    (and prismatic columns by ``L``); when ``L`` is many orders of magnitude
+    from the arm's reach, one kind falls below the rank tolerance and the
+    generic rank changes with ``L`` (a UR5 at ``L = 1e7`` reads rank 3).
+    """
+    with np.errstate(all="ignore"):  # 1/L can be huge: an overflow is an answer here
+        given, reach = _generic_rank(robot), _generic_rank(at_reach)
+    if given != reach:
+        raise RobotSpecError(
+            f"{where}: length_scale {robot.length_scale:g} is too far from the arm's size "
+            f"(reach {at_reach.length_scale:.3g}): the generic rank would be {given} instead "
+            f"of {reach}; use a length scale near the reach, or leave it out"
+        )
