@@ -33,7 +33,7 @@ import stat
 import sys
 import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import NamedTuple
@@ -142,7 +142,7 @@ def _diagnostic(captured: str, exc: Exception) -> str:
     return lines[0] if lines else type(exc).__name__
 
 
-def _build(path: Path, build) -> pin.Model:  # type: ignore[no-untyped-def]
+def _build(path: Path, build: Callable[[], pin.Model]) -> pin.Model:
     try:
         with _captured_output() as captured:
             return build()
