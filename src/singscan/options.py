@@ -250,7 +250,7 @@ ScaleOpt = typer.Option(
     help="Metres per radian used to make linear rows unit-free (default: the arm's reach).",
 )
 TolOpt = typer.Option(
-    Settings.tol, "--tol", help="Relative rank tolerance: σ_i counts when σ_i > tol·σ_max."
+    Settings.tol, "--tol", help="Relative rank tolerance: σ_i counts when σ_i > tol·max(σ_max, 1)."
 )
 KappaOpt = typer.Option(
     Settings.kappa,
