@@ -23,7 +23,7 @@ from .robot import Robot
 class Settings:
     """Thresholds shared by ``check``, ``sweep`` and ``path``.
 
-    tol: relative rank tolerance (σ_i > tol·σ_1 counts).
+    tol: relative rank tolerance (σ_i > tol·max(σ_1, 1) counts).
     kappa: condition number above which pseudoinverse IK is ill-conditioned.
     euler: Euler convention for the representation check; gimbal_tol: |det T| threshold.
     backend: batched-evaluation backend (auto, numba, numpy, pinocchio); None:
@@ -69,7 +69,7 @@ def generic_rank(robot: Robot, tol: float = metrics.DEFAULT_TOL) -> int:
 
     Args:
         robot: the robot.
-        tol: relative rank tolerance (σ_i > tol·σ_1 counts), in (0, 1).
+        tol: relative rank tolerance (σ_i > tol·max(σ_1, 1) counts), in (0, 1).
 
     Returns:
         The generic rank, 1 ≤ rank ≤ min(m, n).
@@ -180,7 +180,7 @@ def analyze(
     """Analyse one configuration: rank, singular values, classification, IK and Euler checks.
 
     With the unit-free task Jacobian ``J(q) = U Σ Vᵀ`` (see :mod:`singscan.robot`),
-    ``q`` is singular when its numerical rank (σ_i > tol·σ_1) is below the
+    ``q`` is singular when its numerical rank (σ_i > tol·max(σ_1, 1)) is below the
     robot's generic rank r_g; ``sigma_min`` is σ_{r_g} and ``kappa`` σ_1/σ_{r_g}.
 
     Args:

@@ -26,7 +26,7 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-#: Relative rank tolerance: σ_i counts when σ_i > tol · σ_1.
+#: Relative rank tolerance: σ_i counts when σ_i > tol · max(σ_1, RANK_FLOOR).
 DEFAULT_TOL = 1e-6
 #: The least σ_1 the rank tolerance is relative to: σ_i counts when
 #: σ_i > tol · max(σ_1, RANK_FLOOR).  The unit-free Jacobian's natural unit

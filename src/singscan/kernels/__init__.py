@@ -128,7 +128,7 @@ def evaluate(
 
     With σ_1 ≥ σ_2 ≥ … the singular values of the unit-free task Jacobian
     ``J(q)`` (see :func:`jacobians`): σ_1, σ_{r_g}, Π_{i≤r_g} σ_i, the
-    numerical rank #{i : σ_i > tol·σ_1}, and the frame's pose.  Uses the
+    numerical rank #{i : σ_i > tol·max(σ_1, 1)}, and the frame's pose.  Uses the
     chain kernel and the Gram screen when the robot allows (σ within 1e-6
     relative of a full SVD, identical ranks), Pinocchio and a full SVD otherwise.
 

@@ -18,7 +18,7 @@ class Batch:
         sigma_min: ``(N,)`` σ_{r_g}, the singular value of index the generic
             rank r_g (0 when r_g = 0).
         manipulability: ``(N,)`` Π_{i≤r_g} σ_i (1 when r_g = 0).
-        rank: ``(N,)`` int64, the numerical rank: the count of σ_i > tol·σ_1.
+        rank: ``(N,)`` int64, the numerical rank: the count of σ_i > tol·max(σ_1, 1).
         rotation: ``(N, 3, 3)`` rotation of the end-effector frame in the world.
         position: ``(N, 3)`` position of the end-effector frame, metres.
     """

@@ -82,7 +82,7 @@ def measures(J: np.ndarray, generic_rank: int, tol: float) -> tuple[np.ndarray, 
 
     Returns:
         ``(σ_1, σ_{r_g}, Π_{i≤r_g} σ_i, rank)``, each ``(N,)``; rank counts
-        σ_i > tol·σ_1; σ_{r_g} = 0 and the product = 1 when r_g = 0.
+        σ_i > tol·max(σ_1, 1); σ_{r_g} = 0 and the product = 1 when r_g = 0.
     """
     N = J.shape[0]
     if N == 0:

@@ -182,7 +182,7 @@ def fast_measures(
     Args:
         J: ``(N, m, n)`` unit-free Jacobians.
         generic_rank: r_g, the index of σ_min (0 ≤ r_g ≤ min(m, n)).
-        tol: relative rank tolerance (σ_i > tol·σ_1 counts).
+        tol: relative rank tolerance (σ_i > tol·max(σ_1, 1) counts).
         backend: see :func:`~singscan.kernels.backend.resolve_backend`; the
             Gram eigenvalues come from the compiled Jacobi (numba) or from
             LAPACK ``eigvalsh`` (numpy, pinocchio).
