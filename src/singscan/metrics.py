@@ -45,7 +45,7 @@ GENERIC_RANK_SAMPLES = 64
 
 
 def numerical_rank(s: np.ndarray, tol: float = DEFAULT_TOL) -> np.ndarray | int:
-    """Numerical rank: the count of singular values above ``tol · σ_1``.
+    """Numerical rank: the count of singular values above ``tol · max(σ_1, RANK_FLOOR)``.
 
     Args:
         s: ``(..., k)`` singular values, sorted descending (unit-free).
