@@ -188,3 +188,16 @@ def test_urdfdom_diagnostics_do_not_reach_stderr(tmp_path, capfd):
         load_urdf(p)
     out, err = capfd.readouterr()
     assert out == "" and err == ""
+
+
+def test_mimic_robot_refuses_to_travel_instead_of_crashing(mimic_robot):
+    """Pinocchio 4.1 reads mimic joints back into a model that segfaults when evaluated."""
+    import pickle
+
+    from singscan.exceptions import ConfigurationError
+    from singscan.recipe import recipe_of
+
+    with pytest.raises(ConfigurationError, match="mimic joints cannot be sent"):
+        pickle.dumps(mimic_robot)
+    with pytest.raises(ConfigurationError, match="mimic joints cannot be sent"):
+        recipe_of(mimic_robot)

@@ -21,7 +21,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import OptionError
-from .robot import Robot
+from .robot import Robot, check_serialisable
 
 
 @dataclass(frozen=True)
@@ -105,6 +105,7 @@ def recipe_of(robot: Robot) -> RobotRecipe:
         A frozen :class:`RobotRecipe` (the model's inertias are not kept:
         nothing in singscan depends on them).
     """
+    check_serialisable(robot.model)
     # Kinematics only: inertias (which no analysis reads) are set to one fixed
     # value, so that the same robot always has the same recipe and fingerprint.
     model = pin.Model(robot.model)

@@ -120,6 +120,7 @@ class Robot:
         # The recipe, not the state: pinocchio.Model pickles (~20 kB for a
         # 6-7 joint arm) and rebuilding takes under a millisecond, whereas a
         # file path need not exist on the machine that unpickles.
+        check_serialisable(self.model)
         return (_unpickle, self._recipe(self.q_ref))
 
     def _recipe(self, q_ref: np.ndarray) -> tuple[Any, ...]:
@@ -385,6 +386,29 @@ def frame_jacobian(model: pin.Model, data: pin.Data, q: np.ndarray, frame_id: in
     """
     J6 = pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED)
     return np.asarray(J6).reshape(6, model.nv)
+
+
+def has_mimic_joints(model: pin.Model) -> bool:
+    """Whether a Pinocchio model has mimic joints (joints that follow another)."""
+    return any("Mimic" in jm.shortname() for jm in model.joints)
+
+
+def check_serialisable(model: pin.Model) -> None:
+    """Refuse to serialise a model that Pinocchio cannot rebuild.
+
+    Pinocchio 4.1 writes mimic joints (pickle or text archive) but the model it
+    reads back crashes the process when evaluated, so such a robot stays in
+    the process that loaded it (and in forked workers, which share memory).
+
+    Raises:
+        ConfigurationError: the model has mimic joints.
+    """
+    if has_mimic_joints(model):
+        raise ConfigurationError(
+            "a robot with mimic joints cannot be sent to another process or machine "
+            "(Pinocchio 4.1 does not read mimic joints back); run it in one process, "
+            "or with local --workers where processes fork"
+        )
 
 
 def _unpickle(*recipe: Any) -> Robot:
