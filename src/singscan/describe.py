@@ -49,6 +49,7 @@ def direction_words(robot: Robot, q: np.ndarray, x_star: pin.SE3, u: np.ndarray)
     data = robot.model.createData()  # own workspace: the robot's is not ours to write
     fq = robot.to_pinocchio(q)
     J6 = pin.computeFrameJacobian(robot.model, data, fq, robot.frame_id, pin.LOCAL_WORLD_ALIGNED)
+    J6 = np.asarray(J6).reshape(6, -1)  # Pinocchio returns a 6-vector when nv = 1
     o1 = data.oMi[robot.joint_ids[0]].translation
     axis = J6[3:, robot.idx_v[0]]
     r = x_star.translation - o1
