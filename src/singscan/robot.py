@@ -20,6 +20,7 @@ Conventions, used everywhere in singscan:
 
 from __future__ import annotations
 
+import functools
 import math
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
@@ -31,7 +32,8 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
-from .exceptions import ConfigurationError, RobotSpecError
+from . import limbs as limbs_mod
+from .exceptions import ConfigurationError, LimbChoiceError, RobotSpecError
 
 ROW_NAMES: tuple[str, ...] = ("x", "y", "z", "wx", "wy", "wz")
 TASKS: dict[str, tuple[str, ...]] = {
@@ -287,12 +289,33 @@ def _load_example_robot_data(name: str) -> pin.Model:
     names = _example_robot_data_names()
     if name not in names:
         raise RobotSpecError(f"unknown example-robot-data robot {name!r} (see `singscan robots`)")
-    import example_robot_data
+    # Each limb of a robot is built from the same model: load it once, hand out copies.
+    return pin.Model(_example_robot_data_model(name))
 
+
+@functools.lru_cache(maxsize=4)
+def _example_robot_data_model(name: str) -> pin.Model:
+    import example_robot_data
+    from example_robot_data.robots_loader import ROBOTS
+
+    loader = ROBOTS[name]
+    if getattr(loader, "sdf_filename", "") and not getattr(pin, "WITH_SDFORMAT", False):
+        # example-robot-data blames the Pinocchio version; the build lacks SDFormat.
+        raise RobotSpecError(
+            f"{name!r} is an SDF model and this Pinocchio build has no SDF support "
+            "(pinocchio.WITH_SDFORMAT is False)"
+        )
     try:
         return example_robot_data.load(name).model
     except Exception as exc:  # the loaders raise assorted types
-        raise RobotSpecError(f"example-robot-data could not load {name!r}: {exc}") from None
+        text = str(exc).strip()
+        first = text.splitlines()[0] if text else type(exc).__name__
+        if "mesh" in text.lower():
+            raise RobotSpecError(
+                f"example-robot-data could not load {name!r}: a mesh file Pinocchio needs "
+                f"is missing from this install ({first})"
+            ) from None
+        raise RobotSpecError(f"example-robot-data could not load {name!r}: {first}") from None
 
 
 def _check_xml(path: Path) -> None:
@@ -449,6 +472,19 @@ def _reach(model: pin.Model, first_joint: int, frame_id: int, prismatic_stroke: 
     return total + prismatic_stroke
 
 
+def _default_frame(model: pin.Model, where: str) -> str:
+    found = limbs_mod.limbs(model)
+    if len(found) == 1:
+        return found[0].frame
+    if found:
+        raise LimbChoiceError(where, found)
+    if not limbs_mod.moving_joints(model):
+        raise RobotSpecError(f"{where}: the model has no 1-DOF joint, nothing moves to analyse")
+    raise RobotSpecError(
+        f"{where}: no end-effector frame found (every branch ends in sensors): give a frame"
+    )
+
+
 def build_robot(
     model: pin.Model,
     *,
@@ -463,7 +499,9 @@ def build_robot(
 ) -> Robot:
     """Wrap a Pinocchio model: choose frame, moving joints, limits, task and scale.
 
-    Defaults: the last frame of the model; the 1-DOF joints that move it (a
+    Defaults: the end effector of the model's only limb
+    (:func:`singscan.limbs.limbs`; several limbs raise
+    :class:`~singscan.exceptions.LimbChoiceError`); the 1-DOF joints that move it (a
     floating base and multi-DOF joints never move); the model's limits, or
     [-π, π] for unbounded revolute joints and [-1, 1] m for unbounded
     prismatic ones; length scale = the arm's reach (sum of the offsets from
@@ -474,10 +512,11 @@ def build_robot(
         raise RobotSpecError(f"{where}: frame must be a frame name, got {frame!r}")
     if joints is not None and (isinstance(joints, str) or not isinstance(joints, (list, tuple))):
         raise RobotSpecError(f"{where}: joints must be a list of joint names, got {joints!r}")
-    frame_name = frame if frame is not None else model.frames[len(model.frames) - 1].name
-    if not model.existFrame(frame_name):
-        raise RobotSpecError(f"{where}: unknown frame {frame_name!r}")
-    frame_id = model.getFrameId(frame_name)
+    frame_name = frame if frame is not None else _default_frame(model, where)
+    try:
+        frame_id = limbs_mod.frame_index(model, frame_name)
+    except KeyError:
+        raise RobotSpecError(f"{where}: unknown frame {frame_name!r}") from None
     parent = model.frames[frame_id].parentJoint
     if joints is None:
         ids = [j for j in model.supports[parent] if j > 0 and _one_dof(model.joints[j])]
@@ -567,6 +606,7 @@ def load_robot(
     source: str | Path | None = None,
     *,
     frame: str | None = None,
+    limb: str | None = None,
     task: Any = None,
     joints: Sequence[str] | None = None,
     limits: Sequence[Sequence[float]] | None = None,
@@ -577,7 +617,10 @@ def load_robot(
     (ℓ1 = ℓ2 = 1 m, joints in [-π, π], task ``planar``).
 
     Keyword arguments override the spec's ``frame``, ``task``, ``joints``,
-    ``limits`` and ``length_scale``.
+    ``limits`` and ``length_scale``.  ``limb`` names one of the limbs found by
+    :func:`singscan.limbs.limbs` (limbs are named after their end-effector
+    frame); without ``frame`` or ``limb`` a robot with several limbs raises
+    :class:`~singscan.exceptions.LimbChoiceError`, which lists them.
     """
     src = DEFAULT_ROBOT if source is None else str(source)
     path = Path(src)
@@ -612,6 +655,8 @@ def load_robot(
         name = src
         spec = {"type": "example-robot-data"}
     default_task = "planar" if spec.get("type") == "planar" else "full"
+    if limb is not None:
+        frame = _limb_frame(model, name, str(limb), frame)
     if joints is not None and limits is None and spec.get("limits") is not None:
         # The spec's limits belong to the spec's joints: carry them over by name.
         spec_robot = build_robot(
@@ -646,9 +691,44 @@ def load_robot(
     robot.cache["load_args"] = dict(
         source=source,
         frame=frame,
+        limb=None,
         task=task,
         joints=joints,
         limits=limits,
         length_scale=length_scale,
     )
     return robot
+
+
+def _limb_frame(model: pin.Model, name: str, limb: str, frame: str | None) -> str:
+    found = limbs_mod.limbs(model)
+    names = [lb.name for lb in found]
+    if limb not in names:
+        listed = ", ".join(names) if names else "none found"
+        raise RobotSpecError(f"{name}: unknown limb {limb!r} (limbs: {listed})")
+    if frame is not None and frame != limb:
+        raise RobotSpecError(
+            f"{name}: limb {limb!r} ends at frame {limb!r}, not {frame!r}: give one of them"
+        )
+    return limb
+
+
+def load_limbs(
+    source: str | Path | None = None,
+    *,
+    frame: str | None = None,
+    limb: str | None = None,
+    task: Any = None,
+    length_scale: float | None = None,
+) -> list[Robot]:
+    """Every limb of a robot, one :class:`Robot` each (the same arguments as
+    :func:`load_robot`).  A single robot when ``frame``, ``limb`` or the spec picks
+    one frame, or when the model has one limb.
+    """
+    try:
+        return [load_robot(source, frame=frame, limb=limb, task=task, length_scale=length_scale)]
+    except LimbChoiceError as exc:
+        return [
+            load_robot(source, frame=lb.frame, task=task, length_scale=length_scale)
+            for lb in exc.limbs
+        ]
