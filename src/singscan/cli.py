@@ -21,8 +21,8 @@ from rich.console import Console
 
 from . import __version__
 from .analysis import Settings, analyze, generic_rank
-from .exceptions import OptionError, SingscanError
-from .robot import Robot, builtin_specs, load_robot
+from .exceptions import LimbChoiceError, OptionError, SingscanError
+from .robot import Robot, builtin_specs, load_limbs, load_robot
 from .sweep import SweepSettings
 
 app = typer.Typer(
@@ -147,15 +147,31 @@ def robot_from_options(
     task: str | None,
     joints: str | None,
     length_scale: float | None,
+    limb: str | None = None,
 ) -> Robot:
     names = split_names(joints) if joints else None
-    return load_robot(robot, frame=frame, task=task, joints=names, length_scale=length_scale)
+    return load_robot(
+        robot, frame=frame, limb=limb, task=task, joints=names, length_scale=length_scale
+    )
+
+
+def limb_choice_message(exc: LimbChoiceError) -> str:
+    """The one line for a robot with several limbs where one is needed."""
+    listed = ", ".join(f"{lb.name} ({lb.n} joints)" for lb in exc.limbs)
+    return f"{exc.robot} has {len(exc.limbs)} limbs, choose one with --limb: {listed}"
 
 
 # Shared option definitions (typer reads the defaults as declarations).
 RobotArg = typer.Argument(None, help=ROBOT_HELP, show_default=False)
 FrameOpt = typer.Option(
-    None, "--frame", help="End-effector frame (default: the spec's, or the model's last frame)."
+    None,
+    "--frame",
+    help="End-effector frame (default: the spec's, or the end effector of each limb).",
+)
+LimbOpt = typer.Option(
+    None,
+    "--limb",
+    help="One limb, named after its end-effector frame (`singscan info` lists them).",
 )
 TaskOpt = typer.Option(
     None,
@@ -213,6 +229,7 @@ def check(
     ),
     deg: bool = DegOpt,
     frame: str | None = FrameOpt,
+    limb: str | None = LimbOpt,
     task: str | None = TaskOpt,
     joints: str | None = JointsOpt,
     length_scale: float | None = ScaleOpt,
@@ -228,7 +245,7 @@ def check(
 
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     conditions = parse_fail_on(fail_on)
-    r = robot_from_options(robot, frame, task, joints, length_scale)
+    r = robot_from_options(robot, frame, task, joints, length_scale, limb)
     a = analyze(r, parse_q(q, r, deg), settings)
     if json:
         print(dumps(a.to_json()))
@@ -268,6 +285,7 @@ def sweep(
     ),
     deg: bool = DegOpt,
     frame: str | None = FrameOpt,
+    limb: str | None = LimbOpt,
     task: str | None = TaskOpt,
     joints: str | None = JointsOpt,
     length_scale: float | None = ScaleOpt,
@@ -285,7 +303,11 @@ def sweep(
     quiet: bool = typer.Option(False, "--quiet", help="No progress bar."),
     fail_on: str | None = FailOpt,
 ) -> None:
-    """Cover joint space; find, describe and classify every singular family."""
+    """Cover joint space; find, describe and classify every singular family.
+
+    Without --frame or --limb, a robot with several limbs (legs, arms) has each limb
+    swept in turn, one report section (one JSON entry) per limb.
+    """
     from .report import dumps, render_sweep, write_samples
     from .sampling import make_plan
     from .sweep import resolve_workers, run_sweep
@@ -306,14 +328,23 @@ def sweep(
 
         plot.require_matplotlib()
         plot.check_options(plot_file)
-    r = robot_from_options(robot, frame, task, joints, length_scale)
-    if q is not None:
-        held = robot_from_options(robot, frame, task, None, length_scale)
-        r.q_ref = held.to_pinocchio(parse_q(q, held, deg))
-    plan = make_plan(r.limits, method, n_samples, counts, seed)
     sweep_settings = SweepSettings(
         band=band, keep_samples=out_file is not None or plot_file is not None
     )
+    if joints is None and q is None and out_file is None and plot_file is None:
+        # Options about one chain's joints or samples need one limb; the rest fit all.
+        limbs = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
+        if len(limbs) > 1:
+            plans = dict(method=method, samples=n_samples, grid=counts, seed=seed)
+            _sweep_each_limb(
+                limbs, plans, settings, sweep_settings, n_workers, json, quiet, deg, conditions
+            )
+            return
+    r = robot_from_options(robot, frame, task, joints, length_scale, limb)
+    if q is not None:
+        held = robot_from_options(robot, frame, task, None, length_scale, limb)
+        r.q_ref = held.to_pinocchio(parse_q(q, held, deg))
+    plan = make_plan(r.limits, method, n_samples, counts, seed)
     show = not quiet and err.is_terminal and plan.chunks > 1
     if show:
         from rich.progress import Progress
@@ -338,6 +369,47 @@ def sweep(
         print(dumps(res.to_json()))
     else:
         render_sweep(res, out, deg)
+    if conditions & res.flags():
+        raise typer.Exit(1)
+    if res.partial:
+        raise typer.Exit(130)
+
+
+def _sweep_each_limb(
+    limbs: list[Robot],
+    plans: dict,
+    settings: Settings,
+    sweep_settings: SweepSettings,
+    workers: int,
+    json: bool,
+    quiet: bool,
+    deg: bool,
+    conditions: set[str],
+) -> None:
+    from .multilimb import sweep_limbs
+    from .report import dumps, render_limb_sweeps
+
+    if not quiet and err.is_terminal:
+        from rich.progress import Progress
+
+        with Progress(console=err, transient=True) as bar:
+            task_id = bar.add_task("sweeping", total=None)
+            res = sweep_limbs(
+                limbs,
+                **plans,
+                settings=settings,
+                sweep=sweep_settings,
+                workers=workers,
+                progress=lambda limb, done, total: bar.update(
+                    task_id, description=f"limb {limb}", completed=done, total=total
+                ),
+            )
+    else:
+        res = sweep_limbs(limbs, **plans, settings=settings, sweep=sweep_settings, workers=workers)
+    if json:
+        print(dumps(res.to_json()))
+    else:
+        render_limb_sweeps(res, out, deg)
     if conditions & res.flags():
         raise typer.Exit(1)
     if res.partial:
@@ -399,6 +471,7 @@ def plot_command(
         help="Draw a sweep saved by `singscan sweep --out FILE.npz` instead of sweeping.",
     ),
     frame: str | None = FrameOpt,
+    limb: str | None = LimbOpt,
     task: str | None = TaskOpt,
     length_scale: float | None = ScaleOpt,
     tol: float = TolOpt,
@@ -422,6 +495,7 @@ def plot_command(
                 ("--grid", grid),
                 ("--samples", samples),
                 ("--frame", frame),
+                ("--limb", limb),
                 ("--task", task),
                 ("--length-scale", length_scale),
             )
@@ -439,7 +513,7 @@ def plot_command(
         from .sweep import run_sweep
 
         settings = settings_from(tol, kappa, euler, gimbal_tol)
-        r = robot_from_options(robot, frame, task, None, length_scale)
+        r = robot_from_options(robot, frame, task, None, length_scale, limb)
         base = r.clip(np.array(parse_q(q, r, deg)) if q is not None else np.zeros(r.n))
         axes = None
         if joints is not None:
@@ -490,17 +564,31 @@ def plot_command(
 def info(
     robot: str | None = RobotArg,
     frame: str | None = FrameOpt,
+    limb: str | None = LimbOpt,
     task: str | None = TaskOpt,
     joints: str | None = JointsOpt,
     length_scale: float | None = ScaleOpt,
     tol: float = TolOpt,
     json: bool = JsonOpt,
 ) -> None:
-    """Joints, limits, frames, task, generic rank and length scale of a robot."""
-    from .report import dumps, info_json, render_info
+    """Joints, limits, frames, end effectors, task, generic rank and length scale.
+
+    Without --frame or --limb, a robot with several limbs gets one section (one
+    JSON entry) per limb.
+    """
+    from .report import dumps, info_json, info_limbs_json, render_info, render_info_limbs
 
     Settings(tol=tol)
-    r = robot_from_options(robot, frame, task, joints, length_scale)
+    if joints is None:
+        limbs = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
+        if len(limbs) > 1:
+            ranks = [generic_rank(r, tol) for r in limbs]
+            if json:
+                print(dumps(info_limbs_json(limbs, ranks)))
+            else:
+                render_info_limbs(limbs, ranks, out)
+            return
+    r = robot_from_options(robot, frame, task, joints, length_scale, limb)
     rg = generic_rank(r, tol)
     if json:
         print(dumps(info_json(r, rg)))
@@ -561,6 +649,7 @@ def path_command(
         False, "--deg", help="Trajectory values in degrees (revolute joints)."
     ),
     frame: str | None = FrameOpt,
+    limb: str | None = LimbOpt,
     task: str | None = TaskOpt,
     joints: str | None = JointsOpt,
     length_scale: float | None = ScaleOpt,
@@ -587,7 +676,7 @@ def path_command(
     conditions = parse_fail_on(fail_on)
     check_step(step)
     check_margin(margin)
-    r = robot_from_options(robot, frame, task, joints, length_scale)
+    r = robot_from_options(robot, frame, task, joints, length_scale, limb)
     traj = read_trajectory(trajectory, r, deg)
     res = check_path(r, traj, settings, step=step, margin=margin)
     if json:
@@ -641,6 +730,11 @@ def main(argv: list[str] | None = None) -> None:
     command = typer.main.get_command(app)
     try:
         code = command.main(args, prog_name="singscan", standalone_mode=False)
+    except LimbChoiceError as exc:
+        err.print(
+            f"error: {limb_choice_message(exc)}", markup=False, highlight=False, soft_wrap=True
+        )
+        sys.exit(2)
     except SingscanError as exc:
         err.print(f"error: {exc}", markup=False, highlight=False, soft_wrap=True)
         sys.exit(2)

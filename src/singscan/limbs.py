@@ -172,6 +172,22 @@ def preference(name: str) -> int | None:
     return None
 
 
+#: Name tokens of point contacts: their orientation is no task.
+CONTACT_TOKENS = frozenset({"foot", "contact"})
+
+
+def default_task(frame: str, n: int) -> str:
+    """The task a limb is analysed for when none is given: ``position`` for a point
+    contact (a frame named foot or contact) moved by fewer than 6 joints, else ``full``.
+
+    A 3-joint leg has a generic rank of 3 in any task, and in the full task its
+    angular rows keep that rank when the knee straightens, hiding the singularity
+    the foot's position has there.
+    """
+    point = bool(set(name_tokens(frame)) & CONTACT_TOKENS)
+    return "position" if point and n < 6 else "full"
+
+
 def moving_joints(model: pin.Model) -> list[int]:
     """Indices of the 1-DOF joints, the ones a sweep moves."""
     return [j for j in range(1, model.njoints) if model.joints[j].nv == 1]

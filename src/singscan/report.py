@@ -14,9 +14,11 @@ from rich.table import Table
 from rich.text import Text
 
 from .analysis import Analysis
+from .limbs import end_effectors
 from .robot import Robot
 
 if TYPE_CHECKING:
+    from .multilimb import LimbSweeps
     from .sweep import SweepResult
 
 CLASS_STYLE = {"regular": "bold green", "boundary": "bold red", "interior": "bold magenta"}
@@ -164,11 +166,46 @@ def info_json(robot: Robot, generic_rank: int) -> dict[str, Any]:
         ],
         "frames": [f.name for f in model.frames],
         "generic_rank": generic_rank,
+        "end_effectors": end_effectors_json(robot),
     }
 
 
-def render_info(robot: Robot, generic_rank: int, console: Console) -> None:
-    t = Table(title=f"{robot.name}  ({robot.source})")
+def end_effectors_json(robot: Robot) -> list[dict[str, Any]]:
+    """The end effectors found in the model (one per limb) and their chain lengths."""
+    return [
+        {"frame": e.frame, "chain": e.chain, "preferred": e.preferred}
+        for e in end_effectors(robot.model)
+    ]
+
+
+def info_limbs_json(robots: list[Robot], ranks: list[int]) -> dict[str, Any]:
+    """The ``singscan.info-limbs/1`` object: one ``singscan.info/1`` object per limb."""
+    first = robots[0]
+    return {
+        "schema": "singscan.info-limbs/1",
+        "robot": {
+            "name": first.name,
+            "source": first.source,
+            "limbs": [r.frame for r in robots],
+        },
+        "end_effectors": end_effectors_json(first),
+        "limbs": [dict(info_json(r, rg), limb=r.frame) for r, rg in zip(robots, ranks)],
+    }
+
+
+def _end_effector_line(robot: Robot) -> str:
+    found = end_effectors_json(robot)
+    if not found:
+        return "end effectors: none found"
+    return "end effectors: " + ", ".join(
+        f"{e['frame']} ({e['chain']} joint{'s' if e['chain'] != 1 else ''})" for e in found
+    )
+
+
+def render_info(
+    robot: Robot, generic_rank: int, console: Console, title: str | None = None
+) -> None:
+    t = Table(title=title or f"{robot.name}  ({robot.source})")
     t.add_column("#", justify="right")
     t.add_column("joint")
     t.add_column("type")
@@ -182,8 +219,42 @@ def render_info(robot: Robot, generic_rank: int, console: Console) -> None:
         f"generic rank [cyan]{generic_rank}[/]  length scale "
         f"[cyan]{robot.length_scale:.4g}[/] length units per radian"
     )
-    frames = [f.name for f in robot.model.frames]
+    if title is None:
+        console.print(_end_effector_line(robot), markup=False, highlight=False)
+        frames = [f.name for f in robot.model.frames]
+        console.print(f"frames ({len(frames)}): " + ", ".join(frames))
+
+
+def render_info_limbs(robots: list[Robot], ranks: list[int], console: Console) -> None:
+    """``info`` of a robot with several limbs: one section per limb, then the frames."""
+    first = robots[0]
+    console.print(
+        f"{first.name}  ({first.source}): {len(robots)} limbs, named after their end effectors",
+        markup=False,
+        highlight=False,
+    )
+    for r, rg in zip(robots, ranks):
+        console.rule(f"limb {r.frame}", style="cyan")
+        render_info(r, rg, console, title=f"{r.name} · limb {r.frame}")
+    console.rule(style="cyan")
+    console.print(_end_effector_line(first), markup=False, highlight=False)
+    frames = [f.name for f in first.model.frames]
     console.print(f"frames ({len(frames)}): " + ", ".join(frames))
+
+
+def render_limb_sweeps(res: LimbSweeps, console: Console, deg: bool = False) -> None:
+    """``sweep`` of a robot with several limbs: one report section per limb."""
+    console.print(
+        f"{res.name}  ({res.source}): {len(res.limbs)} limbs: {', '.join(res.limbs)}",
+        markup=False,
+        highlight=False,
+    )
+    for r in res.results:
+        console.rule(f"limb {r.robot.frame}", style="cyan")
+        render_sweep(r, console, deg)
+    missing = res.limbs[len(res.results) :]
+    if missing:
+        console.print(f"[bold yellow]not swept (interrupted):[/] {', '.join(missing)}")
 
 
 def render_robots(builtin: dict[str, str], erd: list[str], console: Console) -> None:

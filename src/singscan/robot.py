@@ -504,8 +504,9 @@ def build_robot(
     :class:`~singscan.exceptions.LimbChoiceError`); the 1-DOF joints that move it (a
     floating base and multi-DOF joints never move); the model's limits, or
     [-π, π] for unbounded revolute joints and [-1, 1] m for unbounded
-    prismatic ones; length scale = the arm's reach (sum of the offsets from
-    the first moving joint to the frame).
+    prismatic ones; the full task, or the position task for a point contact
+    (:func:`singscan.limbs.default_task`); length scale = the arm's reach (sum
+    of the offsets from the first moving joint to the frame).
     """
     where = name
     if frame is not None and not isinstance(frame, str):
@@ -564,6 +565,8 @@ def build_robot(
         if not np.all(np.isfinite(given)) or np.any(given[:, 1] <= given[:, 0]):
             raise RobotSpecError(f"{where}: each limit must be finite with lower < upper")
         lim = given
+    if task is None and default_task == "full":
+        default_task = limbs_mod.default_task(frame_name, len(ids))
     rows = _resolve_task(task if task is not None else default_task, where)
     stroke = float(sum(np.max(np.abs(lim[k])) for k in range(len(ids)) if prismatic[k]))
     if length_scale is None:
