@@ -160,7 +160,10 @@ def name_tokens(name: str) -> tuple[str, ...]:
 
 def is_excluded(name: str) -> bool:
     """Whether a frame name marks a sensor, a propeller, a sensor mount or a wheel."""
-    return any(t in EXCLUDED_TOKENS for t in name_tokens(name))
+    words = name_tokens(name)
+    # Adjacent words joined too: "ultraSound" splits into ultra + sound.
+    pairs = [a + b for a, b in zip(words, words[1:])]
+    return any(t in EXCLUDED_TOKENS for t in (*words, *pairs))
 
 
 def preference(name: str) -> int | None:
