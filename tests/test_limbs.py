@@ -239,3 +239,11 @@ def test_sdf_model_without_sdf_support_says_so(capsys):
     code, out, err = run(capsys, "info", "cassie")
     assert code == 2 and err.count("\n") == 1
     assert "no SDF support" in err and "3.0.0" not in err
+
+
+def test_point_contacts_on_few_joints_default_to_the_position_task():
+    assert L.default_task("FL_FOOT", 3) == "position"
+    assert L.default_task("finger_tip_link", 3) == "position"
+    # Six joints place a foot's sole in full; an arm's tool is never a point contact.
+    assert L.default_task("left_foot", 6) == "full"
+    assert L.default_task("tool0", 3) == "full"

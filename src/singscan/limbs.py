@@ -176,12 +176,13 @@ def preference(name: str) -> int | None:
 
 
 #: Name tokens of point contacts: their orientation is no task.
-CONTACT_TOKENS = frozenset({"foot", "contact"})
+CONTACT_TOKENS = frozenset({"foot", "contact", "tip", "fingertip"})
 
 
 def default_task(frame: str, n: int) -> str:
     """The task a limb is analysed for when none is given: ``position`` for a point
-    contact (a frame named foot or contact) moved by fewer than 6 joints, else ``full``.
+    contact (a frame named foot, contact or tip) moved by fewer than 6 joints, else
+    ``full``.
 
     A 3-joint leg has a generic rank of 3 in any task, and in the full task its
     angular rows keep that rank when the knee straightens, hiding the singularity

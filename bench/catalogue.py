@@ -1,0 +1,188 @@
+"""The singularity catalogue of example-robot-data: every robot, every limb.
+
+    nice python bench/catalogue.py [--samples N] [--seed S] [--out docs/catalogue.md]
+                                   [--robots NAME ...]
+
+Sweeps each limb of each robot that ``singscan robots`` lists under
+example-robot-data (the limbs :mod:`singscan.limbs` finds, each with its
+default task) with the same seed and sample count, and writes a Markdown page:
+per robot and limb, the joints, the generic rank, the singular families (the
+equation of each, or the joints a surface depends on, and its class) and the
+time taken; robots that cannot be loaded here are listed with the one-line
+reason singscan gives.  Prints one line per limb and the total time, which the
+page records too.  CPU heavy (a few minutes): run it with ``nice``, one worker.
+"""
+
+from __future__ import annotations
+
+import argparse
+import platform
+import sys
+import time
+from datetime import datetime, timezone
+from importlib.metadata import PackageNotFoundError, version
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+DEFAULT_OUT = REPO / "docs" / "catalogue.md"
+
+
+def _version(package: str) -> str:
+    try:
+        return version(package)
+    except PackageNotFoundError:
+        return "not installed"
+
+
+def _cell(text: object) -> str:
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def sweep_robot(name: str, samples: int, seed: int) -> dict:
+    """Load and sweep every limb of one robot; a load failure is a reason, not a crash."""
+    from singscan.analysis import Settings
+    from singscan.exceptions import SingscanError
+    from singscan.robot import load_limbs
+    from singscan.sampling import make_plan
+    from singscan.sweep import run_sweep
+
+    t0 = time.perf_counter()
+    try:
+        robots = load_limbs(name)
+    except SingscanError as exc:
+        return {"name": name, "error": str(exc), "load_s": time.perf_counter() - t0, "limbs": []}
+    load_s = time.perf_counter() - t0
+    limbs = []
+    for r in robots:
+        t1 = time.perf_counter()
+        entry: dict = {"limb": r.frame, "joints": list(r.joints), "task": list(r.task)}
+        try:
+            plan = make_plan(r.limits, "sobol", samples, None, seed)
+            res = run_sweep(r, plan, Settings())
+            entry["result"] = res.to_json()
+        except SingscanError as exc:
+            entry["error"] = str(exc)
+        entry["time_s"] = time.perf_counter() - t1
+        limbs.append(entry)
+    return {"name": name, "load_s": load_s, "limbs": limbs}
+
+
+def _limb_section(robot: dict, e: dict, samples: int) -> list[str]:
+    lines = [f"### {robot['name']} · {e['limb']}", ""]
+    n = len(e["joints"])
+    lines.append(f"- joints ({n}): {', '.join(f'`{j}`' for j in e['joints'])}")
+    lines.append(f"- task: {' '.join(e['task'])}")
+    if "error" in e:
+        lines += [f"- **not swept**: {e['error']}", ""]
+        return lines
+    res = e["result"]
+    sm = res["summary"]
+    lines.append(f"- generic rank: {sm['generic_rank']}")
+    lines.append(
+        f"- samples: {sm['samples']:,} (Sobol), singular {sm['singular']:,}, "
+        f"in band {sm['in_band']:,}; time {e['time_s']:.2f} s"
+    )
+    fams = res["families"]
+    if not fams:
+        lines += [
+            "",
+            f"No singular family found in {samples:,} samples (a singular set of "
+            "codimension 2 or more, as in redundant arms, is rarely sampled).",
+            "",
+        ]
+        return lines
+    lines += ["", "| family | class | refined points | band fraction |", "|---|---|---:|---:|"]
+    for f in fams:
+        kind = f["classification"]
+        if f["mixed"]:
+            kind += " (mixed: " + ", ".join(f"{k} {v}" for k, v in f["kinds"].items()) + ")"
+        lines.append(
+            f"| {_cell(f['label'])} | {_cell(kind)} | {f['count']:,} | {f['band_fraction']:.2%} |"
+        )
+    lines.append("")
+    return lines
+
+
+def write_page(results: list[dict], samples: int, seed: int, total_s: float, out: Path) -> None:
+    import singscan
+
+    ok = [r for r in results if "error" not in r]
+    failed = [r for r in results if "error" in r]
+    n_limbs = sum(len(r["limbs"]) for r in ok)
+    lines = [
+        "# Singularity catalogue: example-robot-data",
+        "",
+        "Where are my arm's singularities? For every robot that `singscan robots` lists "
+        "under example-robot-data, each limb (the chain from the root, or from the "
+        "floating base held fixed, to one end effector; see `singscan info ROBOT`) swept "
+        f"with {samples:,} Sobol samples, seed {seed}, in its default task (full 6-D; "
+        "position for point feet on fewer than 6 joints). Families are the singular sets "
+        "found: an equation when joints sit at fixed values, else the joints a surface "
+        "depends on; **boundary** singularities lie on the edge of the reachable set, "
+        "**interior** ones inside it. A sampled sweep finds the singular sets of "
+        "codimension 1; rerun `singscan sweep ROBOT --limb LIMB` with more samples for "
+        "a closer look.",
+        "",
+        f"Generated by `bench/catalogue.py` on {datetime.now(timezone.utc):%Y-%m-%d} with "
+        f"singscan {singscan.__version__}, Pinocchio {_version('pin')}, "
+        f"example-robot-data {_version('example-robot-data')}, Python "
+        f"{platform.python_version()}: {len(ok)} robots, {n_limbs} limbs swept, "
+        f"{len(failed)} robots not loadable here; total {total_s:.0f} s on one core.",
+        "",
+        "| robot | limbs (joints) | families | time (s) |",
+        "|---|---|---:|---:|",
+    ]
+    for r in results:
+        if "error" in r:
+            lines.append(f"| {r['name']} | not loadable: {_cell(r['error'])} | – | – |")
+            continue
+        limbs = ", ".join(f"{e['limb']} ({len(e['joints'])})" for e in r["limbs"])
+        fams = sum(len(e.get("result", {}).get("families", [])) for e in r["limbs"])
+        spent = r["load_s"] + sum(e["time_s"] for e in r["limbs"])
+        lines.append(f"| [{r['name']}](#{r['name']}) | {_cell(limbs)} | {fams} | {spent:.1f} |")
+    lines.append("")
+    for r in ok:
+        lines += [f"## {r['name']}", ""]
+        lines.append(f"Loaded in {r['load_s']:.2f} s; {len(r['limbs'])} limb(s).")
+        lines.append("")
+        for e in r["limbs"]:
+            lines += _limb_section(r, e, samples)
+    if failed:
+        lines += ["## Not loadable here", ""]
+        lines += [f"- **{r['name']}**: {r['error']}" for r in failed]
+        lines.append("")
+    out.write_text("\n".join(lines))
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--samples", type=int, default=2048, help="Sobol samples per limb")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
+    ap.add_argument("--robots", nargs="*", help="only these example-robot-data names")
+    args = ap.parse_args()
+    from singscan.robot import _example_robot_data_names
+
+    names = args.robots or _example_robot_data_names()
+    t0 = time.perf_counter()
+    results = []
+    for name in names:
+        r = sweep_robot(name, args.samples, args.seed)
+        results.append(r)
+        if "error" in r:
+            print(f"{name}: not loadable: {r['error']}", flush=True)
+        for e in r["limbs"]:
+            fams = len(e.get("result", {}).get("families", []))
+            status = e.get("error") or f"{fams} families"
+            print(
+                f"{name} · {e['limb']}: {len(e['joints'])} joints, {status}, {e['time_s']:.2f} s",
+                flush=True,
+            )
+    total = time.perf_counter() - t0
+    args.out.parent.mkdir(parents=True, exist_ok=True)
+    write_page(results, args.samples, args.seed, total, args.out)
+    print(f"{len(names)} robots in {total:.1f} s; wrote {args.out}", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
