@@ -77,6 +77,9 @@ def sweep_robot(name: str, samples: int, seed: int) -> dict:
             entry["result"] = res.to_json()
         except SingscanError as exc:
             entry["error"] = str(exc)
+        except Exception as exc:  # a bug: keep the other limbs, say so on the page
+            entry["error"] = f"unexpected {type(exc).__name__}: {exc}"
+            entry["bug"] = True
         entry["time_s"] = time.perf_counter() - t1
         limbs.append(entry)
     return {"name": name, "load_s": load_s, "limbs": limbs}
