@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import platform
 import sys
+import tempfile
 import time
 from datetime import datetime, timezone
 from importlib.metadata import PackageNotFoundError, version
@@ -57,13 +58,19 @@ def sweep_robot(name: str, samples: int, seed: int) -> dict:
     """Load and sweep every limb of one robot; a load failure is a reason, not a crash."""
     from singscan.analysis import Settings
     from singscan.exceptions import SingscanError
-    from singscan.robot import load_limbs
+    from singscan.robot import builtin_specs, load_limbs
     from singscan.sampling import make_plan
     from singscan.sweep import run_sweep
 
+    source: str | Path = name
+    if name in builtin_specs():
+        # A built-in spec of the same name would win; the catalogue is of the raw model.
+        spec = Path(tempfile.mkdtemp()) / f"{name}.yaml"
+        spec.write_text(f"name: {name}\ntype: example-robot-data\nrobot: {name}\n")
+        source = spec
     t0 = time.perf_counter()
     try:
-        robots = load_limbs(name)
+        robots = load_limbs(source)
     except SingscanError as exc:
         return {"name": name, "error": str(exc), "load_s": time.perf_counter() - t0, "limbs": []}
     load_s = time.perf_counter() - t0
@@ -104,8 +111,9 @@ def _limb_section(robot: dict, e: dict, samples: int) -> list[str]:
     if not fams:
         lines += [
             "",
-            f"No singular family found in {samples:,} samples (a singular set of "
-            "codimension 2 or more, as in redundant arms, is rarely sampled).",
+            f"No singular family found in {samples:,} samples: either there is none in "
+            "this task, or the singular set has codimension 2 or more (as in redundant "
+            "arms) and samples rarely meet it.",
             "",
         ]
         return lines
@@ -134,7 +142,9 @@ def write_page(results: list[dict], samples: int, seed: int, total_s: float, out
         "under example-robot-data, each limb (the chain from the root, or from the "
         "floating base held fixed, to one end effector; see `singscan info ROBOT`) swept "
         f"with {samples:,} Sobol samples, seed {seed}, in its default task (full 6-D; "
-        "position for point feet on fewer than 6 joints). Families are the singular sets "
+        "position for point contacts, frames named foot, contact or tip, on fewer than "
+        "6 joints). Built-in specs do not shadow the raw models here (`ur5`, `panda`). "
+        "Families are the singular sets "
         "found: an equation when joints sit at fixed values, else the joints a surface "
         "depends on; **boundary** singularities lie on the edge of the reachable set, "
         "**interior** ones inside it. A sampled sweep finds the singular sets of "

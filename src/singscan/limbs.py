@@ -6,25 +6,26 @@ rooted at the world (or at the held base).  A *tip* is a moving joint with no
 moving joint below it: a foot, a finger, a gripper jaw, a sensor pan.
 
 Each tip's branch (the moving joints from the root to it, and the frames
-rigidly attached to them) yields one *end effector*, a frame the robot acts
-with:
+rigidly attached to them) is first cut before its first finger or jaw joint
+(joints named finger, jaw, thumb, knuckle, pinky; or gripper, hand, index,
+middle, ring, little once a gripper or hand frame has come before them): the
+fingers of a gripper belong to the hand, not to the arm, so a 7-DOF arm with
+a two-finger gripper is one 7-DOF limb, not two 8-DOF ones.  The cut branches,
+without repeats, are the *limbs*; each one's *own segment* is its joints below
+the last fork.  Then:
 
 * frames named for sensors (imu, laser, lidar, camera, rgbd, sonar, radar,
   velodyne, ultrasound, force-torque, …), for propellers and rotors, for
   sensor mounts (head, neck) and for wheels and casters are never end
-  effectors;
-* when the branch carries a frame with a conventional end-effector name
-  (tool0, tcp, ee, flange, tool, gripper, hand, palm, foot, sole), the end
-  effector is the *shallowest* such frame (fewest moving joints before it):
-  the fingers or jaw joints that follow a hand or a gripper belong to the
-  hand, not to the arm, so a 7-DOF arm with a two-finger gripper is one 7-DOF
-  limb, not two 8-DOF ones;
-* otherwise it is the deepest frame of the branch (the most moving joints
-  between the root and it), the last one the model declares there.
-
-Tips whose branches reach the same end effector are one *limb*.  When a robot
-has limbs of two moving joints or more, limbs of one joint (a head pan, a
-wheel) are dropped: they cannot be singular in any useful sense.
+  effectors, and a branch whose own segment starts at a joint so named (a
+  head pan, a laser tilt, a wheel) is no limb;
+* the end effector is the deepest frame of the own segment with a
+  conventional end-effector name (tool0, tcp, ee, flange, tool, gripper, hand,
+  palm, foot, sole; the most specific wins a tie), else the deepest frame of
+  the own segment (the most moving joints between the root and it), the last
+  one the model declares there;
+* beside limbs of two moving joints or more, a limb of one joint (a torso
+  yaw, a wheel suspension) is dropped: it cannot be singular in a useful sense.
 
 Limbs are named after their end-effector frame, which is unique in the model:
 ``--limb tool0`` and ``--frame tool0`` analyse the same chain.
