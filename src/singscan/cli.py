@@ -331,6 +331,7 @@ def sweep(
     sweep_settings = SweepSettings(
         band=band, keep_samples=out_file is not None or plot_file is not None
     )
+    limbs: list[Robot] = []
     if joints is None and q is None and out_file is None and plot_file is None:
         # Options about one chain's joints or samples need one limb; the rest fit all.
         limbs = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
@@ -340,7 +341,7 @@ def sweep(
                 limbs, plans, settings, sweep_settings, n_workers, json, quiet, deg, conditions
             )
             return
-    r = robot_from_options(robot, frame, task, joints, length_scale, limb)
+    r = limbs[0] if limbs else robot_from_options(robot, frame, task, joints, length_scale, limb)
     if q is not None:
         held = robot_from_options(robot, frame, task, None, length_scale, limb)
         r.q_ref = held.to_pinocchio(parse_q(q, held, deg))
@@ -579,6 +580,7 @@ def info(
     from .report import dumps, info_json, info_limbs_json, render_info, render_info_limbs
 
     Settings(tol=tol)
+    limbs: list[Robot] = []
     if joints is None:
         limbs = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
         if len(limbs) > 1:
@@ -588,7 +590,7 @@ def info(
             else:
                 render_info_limbs(limbs, ranks, out)
             return
-    r = robot_from_options(robot, frame, task, joints, length_scale, limb)
+    r = limbs[0] if limbs else robot_from_options(robot, frame, task, joints, length_scale, limb)
     rg = generic_rank(r, tol)
     if json:
         print(dumps(info_json(r, rg)))
