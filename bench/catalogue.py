@@ -58,7 +58,7 @@ def sweep_robot(name: str, samples: int, seed: int) -> dict:
     """Load and sweep every limb of one robot; a load failure is a reason, not a crash."""
     from singscan.analysis import Settings
     from singscan.exceptions import SingscanError
-    from singscan.robot import builtin_specs, load_limbs
+    from singscan.loading import builtin_specs, load_limbs
     from singscan.sampling import make_plan
     from singscan.sweep import run_sweep
 
@@ -189,7 +189,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
     ap.add_argument("--robots", nargs="*", help="only these example-robot-data names")
     args = ap.parse_args()
-    from singscan.robot import _example_robot_data_names
+    from singscan.loading import _example_robot_data_names
 
     names = args.robots or _example_robot_data_names()
     t0 = time.perf_counter()

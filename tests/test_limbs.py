@@ -13,9 +13,10 @@ import pinocchio as pin
 import pytest
 
 from singscan import limbs as L
+from singscan.builders import build_robot
 from singscan.cli import main
 from singscan.exceptions import LimbChoiceError, RobotSpecError
-from singscan.robot import build_robot, load_robot
+from singscan.loading import load_robot
 from singscan.schema import validate
 
 
@@ -214,7 +215,7 @@ def test_check_and_path_need_one_limb(capsys, tmp_path):
     code, _, err = run(capsys, "path", "a1", traj)
     assert code == 2 and "--limb" in err and err.count("\n") == 1
     code, _, err = run(capsys, "check", "a1", "--limb", "imu_link", "--q", "0", "0", "0")
-    assert code == 2 and "unknown limb" in err
+    assert code == 2 and "no limb named" in err and "--limb takes one of" in err
 
 
 def test_straight_knee_is_singular_for_the_foot_position(capsys):

@@ -7,9 +7,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from singscan.builders import build_robot
 from singscan.limbs import limbs
 from singscan.multilimb import sweep_limbs
-from singscan.robot import build_robot
 from singscan.schema import validate
 
 

@@ -73,7 +73,7 @@ def sweep_limbs(
     """Sweep every limb with the same coverage options.
 
     Args:
-        robots: one :class:`Robot` per limb (:func:`singscan.robot.load_limbs`).
+        robots: one :class:`Robot` per limb (:func:`singscan.loading.load_limbs`).
         method, samples, grid, seed: coverage of each limb's joint space, as
             :func:`singscan.sampling.make_plan` takes them.
         settings, sweep, workers: as :func:`singscan.sweep.run_sweep` takes them.
