@@ -73,6 +73,9 @@ def sweep_robot(name: str, samples: int, seed: int) -> dict:
         robots = load_limbs(source)
     except SingscanError as exc:
         return {"name": name, "error": str(exc), "load_s": time.perf_counter() - t0, "limbs": []}
+    except Exception as exc:  # a bug: keep the other robots, say so on the page
+        reason = f"unexpected {type(exc).__name__}: {exc}"
+        return {"name": name, "error": reason, "bug": True, "load_s": 0.0, "limbs": []}
     load_s = time.perf_counter() - t0
     limbs = []
     for r in robots:

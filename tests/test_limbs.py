@@ -136,6 +136,8 @@ def test_frame_index_prefers_the_body_frame_of_a_shared_name():
     assert L.frame_index(m, "grip") == body
     with pytest.raises(KeyError):
         L.frame_index(m, "nope")
+    # Unitree's Z1 names a fixed joint and its body "gripperStator": it must still build.
+    assert build_robot(m, name="shared", frame="grip").frame_id == body
 
 
 # ---------------------------------------------------------------------------

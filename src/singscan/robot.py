@@ -36,6 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError
+from .limbs import frame_index
 
 ROW_NAMES: tuple[str, ...] = ("x", "y", "z", "wx", "wy", "wz")
 TASKS: dict[str, tuple[str, ...]] = {
@@ -169,7 +170,8 @@ class Robot:
             name=name,
             model=model,
             frame=frame,
-            frame_id=int(model.getFrameId(frame)),
+            # A joint frame may share the name: the body frame is meant.
+            frame_id=frame_index(model, frame),
             joints=[str(j) for j in joints],
             joint_ids=ids,
             idx_q=np.array([m.idx_q for m in jm], dtype=int),
