@@ -130,7 +130,7 @@ def test_model_without_moving_joints_has_no_limb():
 
 def test_frame_index_prefers_the_body_frame_of_a_shared_name():
     m = pin.Model()
-    j = _chain(m, 0, ["a_joint"])
+    j = _chain(m, 0, ["a_joint", "b_joint"])
     m.addFrame(pin.Frame("grip", j, pin.SE3.Identity(), pin.FrameType.FIXED_JOINT))
     body = _body(m, j, "grip")
     assert L.frame_index(m, "grip") == body
