@@ -42,6 +42,7 @@ FLAGS = {
     "method": "--method",
     "seed": "--seed",
     "joints": "--joints",
+    "limb": "--limb",
     "step": "--step",
     "margin": "--margin",
     "out": "--out",
@@ -234,7 +235,14 @@ def parse_grid(text: str | None) -> list[int] | None:
 # Shared option definitions (typer reads the defaults as declarations).
 RobotArg = typer.Argument(None, help=ROBOT_HELP, show_default=False)
 FrameOpt = typer.Option(
-    None, "--frame", help="End-effector frame (default: the spec's, or the model's last frame)."
+    None,
+    "--frame",
+    help="End-effector frame (default: the spec's, or the end effector of each limb).",
+)
+LimbOpt = typer.Option(
+    None,
+    "--limb",
+    help="One limb, named after its end-effector frame (`singscan info` lists them).",
 )
 TaskOpt = typer.Option(
     None,
