@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from singscan.exceptions import OptionError
+from singscan.options import error_message
 from singscan.sampling import MAX_GRID_POINTS, chunk, chunks, make_plan
 
 LIMITS2 = np.array([[-math.pi, math.pi], [-math.pi, math.pi]])
@@ -64,26 +65,32 @@ def test_chunk_is_a_pure_function_of_its_index():
 
 
 @pytest.mark.parametrize(
-    "kwargs, message",
+    "kwargs, parameter, message",
     [
-        (dict(method="bogus"), "unknown --method"),
-        (dict(samples=0), "--samples must be a positive integer"),
-        (dict(samples=-4), "--samples must be a positive integer"),
-        (dict(method="grid", grid=[3, 4, 5]), "one value or one per moving joint"),
-        (dict(method="grid", grid=[0]), "positive integers"),
-        (dict(method="random", grid=[4]), "--grid goes with --method grid"),
+        (dict(method="bogus"), "method", "unknown method 'bogus'"),
+        (dict(samples=0), "samples", "samples must be a positive integer"),
+        (dict(samples=-4), "samples", "samples must be a positive integer"),
+        (dict(method="grid", grid=[3, 4, 5]), "grid", "one value or one per moving joint"),
+        (dict(method="grid", grid=[0]), "grid", "positive integers"),
+        (dict(method="random", grid=[4]), "grid", "grid goes with method grid"),
+        (dict(method="grid", grid=[4], samples=16), "grid", "samples and grid both set"),
+        (dict(seed=-1), "seed", "seed must be a non-negative integer"),
     ],
 )
-def test_bad_plans(kwargs, message):
-    args = dict(method=None, samples=None, grid=None)
+def test_bad_plans_name_the_parameter(kwargs, parameter, message):
+    args = dict(method=None, samples=None, grid=None, seed=0)
     args.update(kwargs)
-    with pytest.raises(OptionError, match=message):
-        make_plan(LIMITS2, args["method"], args["samples"], args["grid"], 0)
+    with pytest.raises(OptionError, match=message) as info:
+        make_plan(LIMITS2, args["method"], args["samples"], args["grid"], args["seed"])
+    # The library speaks of parameters; only the CLI spells them as flags.
+    assert info.value.parameter == parameter and "--" not in str(info.value)
+    assert "--" + parameter in error_message(info.value)
 
 
 def test_grid_overflow_names_the_size_and_suggests_samples():
     with pytest.raises(OptionError) as info:
         make_plan(LIMITS6, "grid", None, [10**3], 0)
     text = str(info.value)
-    assert "1e+18" in text and "--samples" in text
+    assert "1e+18" in text and "with samples instead" in text
+    assert "use --method sobol with --samples" in error_message(info.value)
     assert 10**18 > MAX_GRID_POINTS

@@ -46,6 +46,12 @@ class Settings:
                 raise OptionError(
                     f"{{{name}}} must be a positive number, got {value!r}", parameter=name
                 )
+        if self.gimbal_tol >= 1:
+            # |det T| is |cos β| or |sin β|, at most 1: every pose would be gimbal-locked.
+            raise OptionError(
+                f"{{gimbal_tol}} must be below 1 (|det T| is at most 1), got {self.gimbal_tol}",
+                parameter="gimbal_tol",
+            )
         if self.tol >= 1:
             raise OptionError(
                 f"{{tol}} must be below 1 (it is relative to σ_max), got {self.tol}",

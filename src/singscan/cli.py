@@ -6,17 +6,20 @@ errors name the Python parameter at fault (``band must be in (0, 1)``); the
 CLI alone spells parameters as flags (``--band``), through
 :data:`singscan.options.FLAGS`.
 
-Exit codes: 0 ran; 1 a ``--fail-on`` condition was met; 2 bad input.
+Exit codes: see :func:`main` (and the README's table).
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
 import sys
+import traceback
 
 import typer
 from rich.console import Console
 
-from . import __version__
+from . import __version__, signals
 from . import options as opt
 from .analysis import Settings, analyze, generic_rank
 from .exceptions import OptionError, SingscanError
@@ -30,9 +33,10 @@ from .options import (
     parse_fail_on,
     parse_grid,
     parse_q,
+    refuse_repeated_options,
     split_names,
 )
-from .outputs import check_writable
+from .outputs import GuardedStream, atomic_path, check_writable
 from .robot import Robot
 from .sweep import SweepSettings
 
@@ -44,6 +48,8 @@ app = typer.Typer(
 )
 out = Console()
 err = Console(stderr=True)
+#: Exit code of an internal error (a bug), apart from bad input (2) and --fail-on (1).
+INTERNAL_ERROR = 3
 
 
 def robot_from_options(
@@ -54,7 +60,7 @@ def robot_from_options(
     length_scale: float | None,
 ) -> Robot:
     """The robot the options describe (:func:`singscan.load_robot`; ``--joints`` split)."""
-    names = split_names(joints) if joints else None
+    names = split_names(joints) if joints is not None else None
     return load_robot(robot, frame=frame, task=task, joints=names, length_scale=length_scale)
 
 
@@ -147,6 +153,12 @@ def sweep(
         held = robot_from_options(robot, frame, task, None, length_scale)
         r = r.holding(dict(zip(held.joints, parse_q(q, held, deg))))
     plan = make_plan(r.limits, method, n_samples, counts, seed)
+    if n_samples is not None and plan.total != n_samples:
+        _say(
+            f"note: --samples {n_samples} on a grid of {len(plan.grid)} joints is "
+            f"{'×'.join(map(str, plan.grid))} = {plan.total} points "
+            "(use --method sobol or random for exactly that many)"
+        )
     sweep_settings = SweepSettings(
         band=band, keep_samples=out_file is not None or plot_file is not None
     )
@@ -166,18 +178,22 @@ def sweep(
             )
     else:
         res = run_sweep(r, plan, settings, sweep_settings, n_workers)
-    if out_file is not None:
-        write_samples(res, out_file)
-    if plot_file is not None and res.per_sample is not None:
-        plot.plot_maps(plot.sweep_arrays(res), plot_file, deg=deg)
+    # The report first: a file that fails to be written at the end (a full
+    # disk) must not take the finished sweep with it.
     if json:
         print(dumps(res.to_json()))
     else:
         render_sweep(res, out, deg)
+    sys.stdout.flush()
+    if out_file is not None:
+        with atomic_path(out_file) as tmp:
+            write_samples(res, str(tmp))
+    if plot_file is not None and res.per_sample is not None:
+        plot.plot_maps(plot.sweep_arrays(res), plot_file, deg=deg)
     if conditions & res.flags():
         raise typer.Exit(1)
     if res.partial:
-        raise typer.Exit(130)
+        raise typer.Exit(signals.exit_code())
 
 
 @app.command("plot")
@@ -246,7 +262,7 @@ def plot_command(
         )
         res = run_sweep(r, plan, settings, SweepSettings(keep_samples=True))
         if res.per_sample is None:  # interrupted before any chunk was done
-            raise typer.Exit(130)
+            raise typer.Exit(signals.exit_code())
         data = plot.sweep_arrays(res)
         partial = res.partial
     target = out_file or plot.default_path(data)
@@ -255,7 +271,7 @@ def plot_command(
     )
     print(f"wrote {target} ({plot.describe(fig)})")
     if partial:
-        raise typer.Exit(130)
+        raise typer.Exit(signals.exit_code())
 
 
 @app.command()
@@ -370,42 +386,92 @@ def _root(
 ) -> None:
     """Find and classify the singularities of robot manipulators.
 
-    Exit codes: 0 ran, 1 a --fail-on condition was met, 2 bad input.
+    Exit codes: 0 ran, 1 a --fail-on condition was met, 2 bad input or an output that
+    cannot be written, 3 internal error (SINGSCAN_DEBUG=1 shows the traceback), 130
+    interrupted (Ctrl-C), 143 terminated (SIGTERM; a sweep still reports what it covered).
     """
 
 
-def main(argv: list[str] | None = None) -> None:
-    """Entry point: maps bad input to one line on stderr and exit code 2."""
-    args = gather_multi_values(list(sys.argv[1:] if argv is None else argv))
-    command = typer.main.get_command(app)
-    name = next((a for a in args if not a.startswith("-")), None)
-    try:
-        # No arguments at all: the help, as `singscan --help` prints it, exit 0.
-        code = command.main(args or ["--help"], prog_name="singscan", standalone_mode=False)
-    except SingscanError as exc:
-        err.print(
-            f"error: {error_message(exc, name)}", markup=False, highlight=False, soft_wrap=True
-        )
-        sys.exit(2)
-    except USAGE_ERROR as exc:
+def _say(line: str) -> None:
+    """One line on stderr, as written (no markup, no wrapping)."""
+    err.print(line, markup=False, highlight=False, soft_wrap=True)
+
+
+def _exit_code(exc: BaseException) -> int | None:
+    """The exit code of a command that raised ``exc``; None for a bug.
+
+    Prints the one line that explains the exit, if any.
+    """
+    if isinstance(exc, typer.Exit):
+        return int(exc.exit_code)
+    if isinstance(exc, SystemExit) and isinstance(exc.code, (int, type(None))):
+        return exc.code or 0
+    if isinstance(exc, SingscanError):
+        _say(f"error: {error_message(exc, _command[0] if _command else None)}")
+        return 2
+    if isinstance(exc, USAGE_ERROR):
         ctx = getattr(exc, "ctx", None)
         hint = (
             f" (see `singscan {ctx.info_name} --help`)"
             if ctx and ctx.info_name != "singscan"
             else " (see `singscan --help`)"
         )
-        message = exc.format_message()  # type: ignore[attr-defined]
-        err.print(f"error: {message}{hint}", markup=False, highlight=False, soft_wrap=True)
-        sys.exit(2)
-    except typer.Exit as exc:
-        sys.exit(exc.exit_code)
-    except typer.Abort:
-        err.print("aborted", markup=False)
-        sys.exit(130)
-    except KeyboardInterrupt:
-        err.print("interrupted", markup=False)
-        sys.exit(130)
-    sys.exit(code if isinstance(code, int) else 0)
+        _say(f"error: {exc.format_message()}{hint}")  # type: ignore[attr-defined]
+        return 2
+    if isinstance(exc, (KeyboardInterrupt, typer.Abort)):
+        return signals.exit_code()
+    return None
+
+
+_command: list[str] = []
+
+
+def main(argv: list[str] | None = None) -> None:
+    """Entry point: every exit of the CLI, and every line it prints about one.
+
+    Exit codes: 0 ran; 1 a ``--fail-on`` condition was met; 2 bad input or an
+    output that could not be written (one ``error:`` line on stderr); 3 an
+    internal error (a bug: one ``internal error:`` line, the traceback with
+    ``SINGSCAN_DEBUG=1``); 130 interrupted by SIGINT, 143 by SIGTERM.
+    """
+    stdout = GuardedStream(sys.stdout)
+    sys.stdout = stdout
+    code: int | None
+    with signals.handling_interrupts():
+        try:
+            args = gather_multi_values(list(sys.argv[1:] if argv is None else argv))
+            refuse_repeated_options(args)
+            _command[:] = [a for a in args if not a.startswith("-")][:1]
+            command = typer.main.get_command(app)
+            # No arguments at all: the help, as `singscan --help` prints it, exit 0.
+            result = command.main(args or ["--help"], prog_name="singscan", standalone_mode=False)
+            code = result if isinstance(result, int) else 0
+            stdout.flush()
+        except BaseException as exc:  # noqa: BLE001 (the one place every exit is decided)
+            code = _exit_code(exc)
+            if code is None:
+                if os.environ.get("SINGSCAN_DEBUG", "") not in ("", "0"):
+                    traceback.print_exc()
+                what = " ".join(str(exc).split())[:300]
+                _say(
+                    f"internal error: {type(exc).__name__}{': ' + what if what else ''} "
+                    "(run with SINGSCAN_DEBUG=1 for the traceback)"
+                )
+                code = INTERNAL_ERROR
+        # Typer returns 130 for a KeyboardInterrupt raised anywhere in a command,
+        # silently; an interrupted sweep returns it after its partial report.
+        if code == 130 or signals.received() is not None:
+            _say("interrupted")
+            code = signals.exit_code()
+        if stdout.failed:
+            # What could not be written is dropped: the interpreter's last flush
+            # would otherwise fail again on the way out.
+            with contextlib.suppress(OSError, ValueError):
+                devnull = os.open(os.devnull, os.O_WRONLY)
+                os.dup2(devnull, stdout.stream.fileno())
+                os.close(devnull)
+        sys.stdout = stdout.stream
+    sys.exit(code)
 
 
 if __name__ == "__main__":

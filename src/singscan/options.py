@@ -27,7 +27,12 @@ from .units import from_degrees
 #: Options that take several values: `--q -1.57 0.3 0` is rewritten to `--q=-1.57,0.3,0`.
 MULTI_VALUE = ("--q", "--grid", "--joints")
 FAIL_ON = ("singular", "ill-conditioned", "gimbal-lock")
-_NUMBER = re.compile(r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|nan)$", re.I)
+# ASCII digits only: float() also reads "1_0" as 10 and Arabic-Indic digits,
+# which on a command line are more likely a mistake than a number.
+_NUMBER = re.compile(
+    r"^[-+]?(\d+\.?\d*|\.\d+)([eE][-+]?\d+)?$|^[-+]?(inf|infinity|nan)$", re.I | re.ASCII
+)
+_INTEGER = re.compile(r"^[-+]?\d+$", re.ASCII)
 
 #: How the CLI spells a library parameter: ``SingscanError.parameter`` -> flag.
 FLAGS = {
@@ -90,6 +95,89 @@ def gather_multi_values(argv: list[str]) -> list[str]:
     return result
 
 
+def refuse_repeated_options(argv: list[str]) -> None:
+    """Refuse an option given twice (Click would silently keep the last one).
+
+    Args:
+        argv: the arguments, after :func:`gather_multi_values`.
+
+    Raises:
+        OptionError: an option appears more than once (before any ``--``).
+    """
+    seen: set[str] = set()
+    for tok in argv:
+        if tok == "--":
+            break
+        if not tok.startswith("--") or _NUMBER.match(tok):
+            continue
+        name = tok.split("=", 1)[0]
+        if name in seen and name != "--help":
+            raise OptionError(f"{name} is given more than once: give it once")
+        seen.add(name)
+
+
+def split_items(text: str, what: str) -> list[str]:
+    """The items of a comma- or space-separated option value, none empty.
+
+    Args:
+        text: the option value (``--q -1 0.3`` arrives as ``-1,0.3``).
+        what: the flag, for the message.
+
+    Returns:
+        The items, in order.
+
+    Raises:
+        OptionError: no item, or an empty one between commas (``0.3,,1``).
+    """
+    parts = [p.strip() for p in text.split(",")]
+    if len(parts) > 1 and not all(parts):
+        raise OptionError(f"{what} has an empty value in {text!r}")
+    items = [t for p in parts for t in p.split()]
+    if not items:
+        raise OptionError(f"{what} needs at least one value")
+    return items
+
+
+def strict_float(text: str | float) -> float:
+    """A number as the CLI reads it: ASCII digits, no ``_`` separators.
+
+    Args:
+        text: the option value.
+
+    Returns:
+        The number (inf and nan included: the library refuses them by name).
+
+    Raises:
+        typer.BadParameter: not a number.
+    """
+    if not isinstance(text, str):  # a default value
+        return float(text)
+    t = text.strip()
+    if not _NUMBER.match(t):
+        raise typer.BadParameter(f"{text!r} is not a number")
+    return float(t)
+
+
+def strict_int(text: str | int) -> int:
+    """An integer written in ASCII digits (``--seed``; its range is the library's).
+
+    Args:
+        text: the option value.
+
+    Returns:
+        The integer.
+
+    Raises:
+        typer.BadParameter: not an integer.
+    """
+    if not isinstance(text, str):  # a default value
+        return int(text)
+    t = text.strip()
+    if not _INTEGER.match(t):
+        raise typer.BadParameter(f"{text!r} is not an integer")
+    return int(t)
+
+
 def parse_numbers(text: str, what: str) -> list[float]:
     """Comma/space-separated finite numbers.
 
@@ -101,14 +189,15 @@ def parse_numbers(text: str, what: str) -> list[float]:
         The numbers, in the units given.
 
     Raises:
-        OptionError: no value, or one not a finite number (the message names it).
+        OptionError: no value, an empty one, or one not a finite number
+            written in ASCII digits (the message names it).
     """
-    items = [t for t in re.split(r"[,\s]+", text.strip()) if t]
-    if not items:
-        raise OptionError(f"{what} needs at least one value")
+    items = split_items(text, what)
     values = []
     for t in items:
         try:
+            if not _NUMBER.match(t):
+                raise ValueError(t)
             v = float(t)
         except ValueError:
             raise OptionError(
@@ -188,6 +277,8 @@ def parse_count(text: str, what: str) -> int:
         OptionError: not a positive whole number.
     """
     try:
+        if not _NUMBER.match(text.strip()):
+            raise ValueError(text)
         value = float(text)
     except ValueError:
         raise OptionError(f"{what} must be a positive integer, got {text!r}") from None
@@ -196,16 +287,20 @@ def parse_count(text: str, what: str) -> int:
     return int(value)
 
 
-def split_names(text: str) -> list[str]:
+def split_names(text: str, what: str = "--joints") -> list[str]:
     """Names given space- or comma-separated (``--joints A B`` arrives as ``A,B``).
 
     Args:
         text: the option value.
+        what: the flag, for the message.
 
     Returns:
         The names, in order.
+
+    Raises:
+        OptionError: no name (``--joints ""``), or an empty one between commas.
     """
-    return [t for t in re.split(r"[,\s]+", text.strip()) if t]
+    return split_items(text, what)
 
 
 def parse_grid(text: str | None) -> list[int] | None:
@@ -222,10 +317,7 @@ def parse_grid(text: str | None) -> list[int] | None:
     """
     if text is None:
         return None
-    counts = [parse_count(t, "--grid") for t in split_names(text)]
-    if not counts:
-        raise OptionError("--grid needs at least one value")
-    return counts
+    return [parse_count(t, "--grid") for t in split_items(text, "--grid")]
 
 
 # Shared option definitions (typer reads the defaults as declarations).
@@ -248,14 +340,19 @@ ScaleOpt = typer.Option(
     None,
     "--length-scale",
     help="Metres per radian used to make linear rows unit-free (default: the arm's reach).",
+    parser=strict_float,
 )
 TolOpt = typer.Option(
-    Settings.tol, "--tol", help="Relative rank tolerance: σ_i counts when σ_i > tol·σ_max."
+    Settings.tol,
+    "--tol",
+    help="Relative rank tolerance: σ_i counts when σ_i > tol·σ_max.",
+    parser=strict_float,
 )
 KappaOpt = typer.Option(
     Settings.kappa,
     "--kappa",
     help="Condition number above which pseudoinverse IK is flagged ill-conditioned.",
+    parser=strict_float,
 )
 EulerOpt = typer.Option(
     Settings.euler,
@@ -263,7 +360,10 @@ EulerOpt = typer.Option(
     help="Euler convention for the gimbal-lock check (XYZ…ZYX, XYX…ZYZ; lower case = extrinsic).",
 )
 GimbalOpt = typer.Option(
-    Settings.gimbal_tol, "--gimbal-tol", help="Gimbal lock when |det T| is below this."
+    Settings.gimbal_tol,
+    "--gimbal-tol",
+    help="Gimbal lock when |det T| is below this.",
+    parser=strict_float,
 )
 JsonOpt = typer.Option(False, "--json", help="Print one JSON object instead of tables.")
 FailOpt = typer.Option(
@@ -286,11 +386,14 @@ SweepSamplesOpt = typer.Option(
 SweepGridOpt = typer.Option(
     None, "--grid", help="Grid points per joint: one value, or one per moving joint."
 )
-SeedOpt = typer.Option(0, "--seed", help="Same seed, same samples, same results.")
+SeedOpt = typer.Option(
+    0, "--seed", help="Same seed, same samples, same results.", parser=strict_int
+)
 BandOpt = typer.Option(
     SweepSettings.band,
     "--band",
     help="Samples with σ_min/σ_max below this are refined onto the singular set.",
+    parser=strict_float,
 )
 WorkersOpt = typer.Option(
     "1", "--workers", help="Processes: a positive integer or auto (the machine's cores)."
@@ -348,6 +451,7 @@ DpiOpt = typer.Option(
     float(DEFAULT_DPI),
     "--dpi",
     help="Pixels per inch: scales the default size; with --size, it scales the text.",
+    parser=strict_float,
 )
 FromOpt = typer.Option(
     None,
@@ -374,12 +478,14 @@ StepOpt = typer.Option(
     DEFAULT_STEP,
     "--step",
     help="Largest joint move (rad, or m) between checked points along each straight segment.",
+    parser=strict_float,
 )
 MarginOpt = typer.Option(
     None,
     "--margin",
     help="Exit 1 when σ_min/σ_max drops below this anywhere on the "
     f"path; also the near-singular threshold (default {NEAR_SINGULAR:g}).",
+    parser=strict_float,
 )
 PathDegOpt = typer.Option(False, "--deg", help="Trajectory values in degrees (revolute joints).")
 

@@ -34,7 +34,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .exceptions import MissingExtraError, OptionError
+from .exceptions import MissingExtraError
 from .maps import (
     DEFAULT_DPI,
     DEFAULT_GRID,
@@ -51,7 +51,7 @@ from .maps import (
     resolve_projection,
     validate_options,
 )
-from .outputs import check_writable
+from .outputs import atomic_path, check_writable
 from .panels import (
     AXIS_NAMES,
     CLASS_COLOURS,
@@ -268,15 +268,18 @@ def save(fig: Figure, path: str | Path) -> None:
         path: ``.png`` or ``.svg`` file, in an existing directory.
 
     Raises:
-        OptionError: the suffix is neither, or the file cannot be written.
+        OptionError: the suffix is neither, or the file cannot be created.
+        OutputError: writing it failed (a full disk).
     """
     check_writable(path, "path", FORMATS, ignore_case=True)
     p = Path(path)
     suffix = p.suffix.lower()
     width, height = (int(round(v)) for v in fig.get_size_inches() * fig.dpi)
-    try:
+    # Written under a temporary name and renamed: an interrupted or failed
+    # write leaves no image that looks complete.
+    with atomic_path(p) as tmp:
         if suffix == ".png":
-            fig.savefig(p, dpi=fig.dpi, format="png")
+            fig.savefig(tmp, dpi=fig.dpi, format="png")
             return
         import io
 
@@ -289,9 +292,7 @@ def save(fig: Figure, path: str | Path) -> None:
             buf.getvalue(),
             count=1,
         )
-        p.write_text(text)
-    except OSError as exc:
-        raise OptionError(f"cannot write {path}: {exc.strerror or exc}") from None
+        tmp.write_text(text)
 
 
 def plot_maps(data: dict[str, np.ndarray], path: str | Path, **options: Any) -> Figure:

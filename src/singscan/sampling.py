@@ -77,7 +77,8 @@ def make_plan(
     Raises:
         OptionError: an unknown method, non-positive ``samples`` or ``grid``
             values, a negative seed, a ``grid`` of the wrong length or with too
-            many points, or ``grid`` with a random method.
+            many points, both ``grid`` and ``samples`` for a grid, or ``grid``
+            with a random method (``parameter`` names the argument).
     """
     if axes is not None:
         axes = tuple(int(a) for a in axes)
@@ -92,25 +93,39 @@ def make_plan(
     n = limits.shape[0]
     method = method or ("grid" if n <= 3 or (grid and not samples) else "sobol")
     if method not in METHODS:
-        raise OptionError(f"unknown --method {method!r} (use {', '.join(METHODS)})")
+        raise OptionError(
+            f"unknown {{method}} {method!r} (use {', '.join(METHODS)})", parameter="method"
+        )
     if samples is not None and (not isinstance(samples, int) or samples <= 0):
-        raise OptionError(f"--samples must be a positive integer, got {samples!r}")
+        raise OptionError(
+            f"{{samples}} must be a positive integer, got {samples!r}", parameter="samples"
+        )
     if not isinstance(seed, int) or seed < 0:
-        raise OptionError(f"--seed must be a non-negative integer, got {seed!r}")
+        raise OptionError(
+            f"{{seed}} must be a non-negative integer, got {seed!r}", parameter="seed"
+        )
     lower = tuple(float(x) for x in limits[:, 0])
     upper = tuple(float(x) for x in limits[:, 1])
     if method == "grid":
+        if grid is not None and samples is not None:
+            raise OptionError(
+                "{samples} and {grid} both set the size of a grid: give one of them",
+                parameter="grid",
+            )
         if grid is not None:
             counts = list(grid)
             if len(counts) == 1:
                 counts = counts * n
             if len(counts) != n:
                 raise OptionError(
-                    f"--grid takes one value or one per moving joint ({n}), got {len(counts)}"
+                    f"{{grid}} takes one value or one per moving joint ({n}), got {len(counts)}",
+                    parameter="grid",
                 )
             for c in counts:
                 if not isinstance(c, int) or c <= 0:
-                    raise OptionError(f"--grid values must be positive integers, got {c!r}")
+                    raise OptionError(
+                        f"{{grid}} values must be positive integers, got {c!r}", parameter="grid"
+                    )
         elif samples is not None:
             per = max(2, int(round(samples ** (1.0 / n))))
             counts = [per] * n
@@ -120,12 +135,15 @@ def make_plan(
         if total > MAX_GRID_POINTS:
             raise OptionError(
                 f"a {'×'.join(map(str, counts))} grid has {total:.3g} points, "
-                f"more than {MAX_GRID_POINTS:.0e}; use --method sobol "
-                "--samples N instead"
+                f"more than {MAX_GRID_POINTS:.0e}; use {{method}} sobol with "
+                "{samples} instead",
+                parameter="grid",
             )
         return Plan("grid", total, seed, lower, upper, tuple(counts), chunk, axes, base)
     if grid is not None:
-        raise OptionError("--grid goes with --method grid; use --samples for random/sobol")
+        raise OptionError(
+            "{grid} goes with {method} grid; use {samples} for random/sobol", parameter="grid"
+        )
     total = samples if samples is not None else 100_000
     return Plan(method, total, seed, lower, upper, (), chunk, axes, base)
 

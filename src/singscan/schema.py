@@ -19,7 +19,7 @@ from typing import Any
 from .exceptions import MissingExtraError, OptionError
 
 SCHEMA_DIR = Path(__file__).parent / "schemas"
-_ID = re.compile(r"^(?:singscan\.)?([a-z0-9_-]+)(?:/\d+)?(?:\.json)?$")
+_ID = re.compile(r"^(?:singscan\.)?([a-z0-9_-]+)(?:/(\d+))?(?:\.json)?$")
 
 
 def available() -> list[str]:
@@ -28,12 +28,24 @@ def available() -> list[str]:
 
 
 def _name(name: str) -> str:
-    """``check`` from ``check``, ``singscan.check`` or ``singscan.check/1``."""
+    """``check`` from ``check``, ``singscan.check`` or ``singscan.check/1``.
+
+    A version, when given, must be the shipped one: ``singscan.check/2`` is not
+    ``check/1``, and a consumer asking for it must not get ``check/1``.
+    """
     m = _ID.match(name.strip().lower())
     names = available()
     if m is None or m.group(1) not in names:
         raise OptionError(f"unknown schema {name!r} (available: {', '.join(names) or 'none'})")
+    if m.group(2) is not None:
+        shipped = _title(m.group(1))
+        if shipped != f"singscan.{m.group(1)}/{int(m.group(2))}":
+            raise OptionError(f"unknown schema {name!r}: this singscan ships {shipped}")
     return m.group(1)
+
+
+def _title(stem: str) -> str:
+    return str(json.loads((SCHEMA_DIR / f"{stem}.json").read_text()).get("title", ""))
 
 
 def schema_text(name: str) -> str:

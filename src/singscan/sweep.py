@@ -165,6 +165,7 @@ def run_chunk(
 
 # -- parallel workers -------------------------------------------------------------
 _WORKER: dict[str, Any] = {}
+_INTERRUPTS = {signal.SIGINT, signal.SIGTERM}
 
 
 def _worker_init(
@@ -174,8 +175,13 @@ def _worker_init(
     plan: Plan,
     rg: int,
 ) -> None:
-    # Ctrl-C is the parent's to handle: it stops the pool and reports what was covered.
+    # Interrupts are the parent's to handle: it stops the pool and reports what
+    # was covered.  SIGTERM is how the pool stops its workers: it must kill them
+    # (a handler inherited from the parent would raise in them instead).  The
+    # parent blocked both around the fork; unblock them once the handlers are set.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, _INTERRUPTS)
     if robot is None:
         return  # forked: the parent's robot and kernel are already in _WORKER
     # Spawned: the robot arrived pickled, rebuilt from its recipe (model and choices).
@@ -234,8 +240,9 @@ def run_sweep(
 ) -> SweepResult:
     """Cover joint space, measure every sample and find the singular families.
 
-    Ctrl-C (KeyboardInterrupt) stops the sweep and returns what was covered,
-    marked ``partial``; the result never depends on ``workers``.
+    Ctrl-C (KeyboardInterrupt, raised in the calling thread) stops the sweep
+    and returns what was covered, marked ``partial``; the result never depends
+    on ``workers``.
 
     Args:
         robot: the robot.
@@ -272,7 +279,14 @@ def run_sweep(
                 initargs = (None, settings, sweep, plan, rg)
             else:
                 initargs = (robot, settings, sweep, plan, rg)
-            pool = ctx.Pool(workers, initializer=_worker_init, initargs=initargs)
+            # An interrupt that arrived while the pool was half built would leave
+            # workers behind (the pool is not yet ours to terminate) or reach a
+            # worker before its handlers are set: it is held until the pool exists.
+            mask = signal.pthread_sigmask(signal.SIG_BLOCK, _INTERRUPTS)
+            try:
+                pool = ctx.Pool(workers, initializer=_worker_init, initargs=initargs)
+            finally:
+                signal.pthread_sigmask(signal.SIG_SETMASK, mask)
             # Ordered results keep the merge, and so the output, independent of workers.
             iterator = pool.imap(_worker_run, range(plan.chunks))
         else:
