@@ -277,3 +277,15 @@ def test_interrupts_at_any_time_answer():
             data = json.loads(out)
             assert data["summary"]["partial"] is True, where
             validate(data)
+
+
+@pytest.mark.parametrize("command", [["check", "--q", "0", "0"], ["info"]])
+def test_an_interrupted_command_says_so(command, monkeypatch, capsys):
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(cli, "analyze", interrupted)
+    monkeypatch.setattr(cli, "generic_rank", interrupted)
+    code, out, err = _run_main(command, capsys)
+    assert code == 130 and out == ""
+    one_line(err, "interrupted", "interrupted")

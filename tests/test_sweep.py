@@ -217,7 +217,7 @@ def test_fail_on_and_exit_codes():
         (["--joints", "elbow"], "unknown joint 'elbow'"),
         (
             ["robots/ur5.yaml", "--method", "grid", "--grid", "100000"],
-            "use --method sobol --samples",
+            "use --method sobol with --samples",
         ),
         (["--out", "x.txt"], "--out must end in .npz or .csv"),
         (["--band", "2"], "--band must be in (0, 1)"),
