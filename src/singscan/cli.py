@@ -12,6 +12,7 @@ Exit codes: see :func:`main` (and the README's table).
 from __future__ import annotations
 
 import contextlib
+import json as json_module
 import os
 import sys
 import traceback
@@ -37,7 +38,9 @@ from .options import (
     split_names,
 )
 from .outputs import GuardedStream, atomic_path, check_writable
+from .progress import progress_bar
 from .robot import Robot
+from .shards import parse_shard
 from .sweep import SweepSettings
 
 app = typer.Typer(
@@ -130,6 +133,9 @@ def sweep(
     plot_file: str | None = opt.PlotFileOpt,
     quiet: bool = opt.QuietOpt,
     fail_on: str | None = opt.FailOpt,
+    scheduler: str | None = opt.SchedulerOpt,
+    shard: str | None = opt.ShardOpt,
+    checkpoint: str | None = opt.CheckpointOpt,
 ) -> None:
     """Cover joint space; find, describe and classify every singular family."""
     from .report import dumps, render_sweep, write_samples
@@ -141,8 +147,11 @@ def sweep(
     n_samples = parse_count(samples, "--samples") if samples is not None else None
     counts = parse_grid(grid)
     n_workers = resolve_workers(workers)
+    part_of = parse_shard(shard) if shard is not None else None
+    if part_of is not None and plot_file is not None:
+        raise OptionError("--shard writes a partial result: --plot needs the whole sweep")
     if out_file is not None:
-        check_writable(out_file, "out", (".npz", ".csv"))
+        check_writable(out_file, "out", (".json",) if part_of else (".npz", ".csv"))
     if plot_file is not None:
         from . import plot
 
@@ -160,24 +169,37 @@ def sweep(
             "(use --method sobol or random for exactly that many)"
         )
     sweep_settings = SweepSettings(
-        band=band, keep_samples=out_file is not None or plot_file is not None
+        band=band,
+        keep_samples=part_of is None and (out_file is not None or plot_file is not None),
     )
     show = not quiet and err.is_terminal and plan.chunks > 1
-    if show:
-        from rich.progress import Progress
+    with progress_bar(show, plan.chunk, err) as progress:
+        if scheduler or part_of is not None or checkpoint is not None:
+            from .engines import open_engine, sweep_on
+            from .shards import sweep_shard
 
-        with Progress(console=err, transient=True) as bar:
-            task_id = bar.add_task("sweeping", total=plan.chunks)
-            res = run_sweep(
-                r,
-                plan,
-                settings,
-                sweep_settings,
-                n_workers,
-                progress=lambda done, total: bar.update(task_id, completed=done),
-            )
-    else:
-        res = run_sweep(r, plan, settings, sweep_settings, n_workers)
+            engine = open_engine(scheduler, n_workers)
+            try:
+                if part_of is not None:
+                    part = sweep_shard(
+                        engine, r, plan, part_of, settings, sweep_settings, checkpoint, progress
+                    )
+                else:
+                    res = sweep_on(engine, r, plan, settings, sweep_settings, checkpoint, progress)
+            finally:
+                engine.close()
+        else:
+            res = run_sweep(r, plan, settings, sweep_settings, n_workers, progress=progress)
+    if part_of is not None:
+        text = json_module.dumps(part, allow_nan=False)
+        if out_file is not None:
+            with atomic_path(out_file) as tmp:
+                tmp.write_text(text + "\n")
+        else:
+            print(text)
+        if part["partial"]:
+            raise typer.Exit(signals.exit_code())
+        return
     # The report first: a file that fails to be written at the end (a full
     # disk) must not take the finished sweep with it.
     if json:
@@ -350,6 +372,27 @@ def path_command(
     else:
         render_path(res, out, deg)
     if conditions & set(res.flags) or res.below_margin:
+        raise typer.Exit(1)
+
+
+@app.command("merge")
+def merge_command(
+    parts: list[str] = opt.PartsArg,
+    deg: bool = opt.DegOpt,
+    json: bool = opt.JsonOpt,
+    fail_on: str | None = opt.FailOpt,
+) -> None:
+    """Merge the shards of one sweep into the result a single run gives."""
+    from .report import dumps, render_sweep
+    from .shards import merge_parts
+
+    conditions = parse_fail_on(fail_on)
+    res = merge_parts(parts)
+    if json:
+        print(dumps(res.to_json()))
+    else:
+        render_sweep(res, out, deg)
+    if conditions & res.flags():
         raise typer.Exit(1)
 
 

@@ -17,6 +17,13 @@ does not stop can still be stopped.
 
 A SIGINT that was ignored when the process started (a background job of a
 non-interactive shell, ``nohup``) stays ignored, as the shell intended.
+
+Worker processes leave interrupts to their parent.  A pool is built inside
+:func:`held` (interrupts blocked: one arriving while the pool is half built
+would leave workers the parent cannot yet terminate, or reach a worker before
+its handlers are set) and each worker starts with :func:`worker_init`
+(SIGINT ignored, SIGTERM back to its default, since that is how a pool stops
+its workers, then unblocked).
 """
 
 from __future__ import annotations
@@ -39,6 +46,10 @@ class Interrupted(KeyboardInterrupt):
     def __init__(self, signum: int) -> None:
         super().__init__(signal.Signals(signum).name)
         self.signum = signum
+
+
+#: The signals the CLI handles as an interrupt.
+INTERRUPTS = frozenset({signal.SIGINT, signal.SIGTERM})
 
 
 def _handler(signum: int, frame: FrameType | None) -> None:
@@ -87,3 +98,27 @@ def handling_interrupts() -> Iterator[None]:
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)  # type: ignore[arg-type]
+
+
+@contextmanager
+def held() -> Iterator[None]:
+    """Block SIGINT and SIGTERM in this thread while the block runs (building a pool).
+
+    Processes forked inside inherit the block (:func:`worker_init` lifts it);
+    an interrupt that arrives meanwhile is delivered when the block ends.
+
+    Yields:
+        Nothing; the previous signal mask is restored afterwards.
+    """
+    mask = signal.pthread_sigmask(signal.SIG_BLOCK, INTERRUPTS)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+
+
+def worker_init() -> None:
+    """Make a worker process leave interrupts to its parent (a pool's initializer)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, INTERRUPTS)

@@ -22,7 +22,6 @@ points are kept — unless per-sample output (``--out``) is asked for.
 from __future__ import annotations
 
 import os
-import signal
 import time
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -37,6 +36,7 @@ from .kernels import evaluate, prepare
 from .metrics import condition_numbers
 from .robot import Robot
 from .sampling import Plan, chunk
+from .signals import held, worker_init
 from .sweep_result import (  # noqa: F401 (sweep API)
     DEFAULT_BAND,
     DEFAULT_CLASSIFY_PER_FAMILY,
@@ -165,7 +165,6 @@ def run_chunk(
 
 # -- parallel workers -------------------------------------------------------------
 _WORKER: dict[str, Any] = {}
-_INTERRUPTS = {signal.SIGINT, signal.SIGTERM}
 
 
 def _worker_init(
@@ -175,13 +174,8 @@ def _worker_init(
     plan: Plan,
     rg: int,
 ) -> None:
-    # Interrupts are the parent's to handle: it stops the pool and reports what
-    # was covered.  SIGTERM is how the pool stops its workers: it must kill them
-    # (a handler inherited from the parent would raise in them instead).  The
-    # parent blocked both around the fork; unblock them once the handlers are set.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
-    signal.pthread_sigmask(signal.SIG_UNBLOCK, _INTERRUPTS)
+    # Interrupts are the parent's to handle: it stops the pool and reports what was covered.
+    worker_init()
     if robot is None:
         return  # forked: the parent's robot and kernel are already in _WORKER
     # Spawned: the robot arrived pickled, rebuilt from its recipe (model and choices).
@@ -279,14 +273,9 @@ def run_sweep(
                 initargs = (None, settings, sweep, plan, rg)
             else:
                 initargs = (robot, settings, sweep, plan, rg)
-            # An interrupt that arrived while the pool was half built would leave
-            # workers behind (the pool is not yet ours to terminate) or reach a
-            # worker before its handlers are set: it is held until the pool exists.
-            mask = signal.pthread_sigmask(signal.SIG_BLOCK, _INTERRUPTS)
-            try:
+            # An interrupt is held until the pool exists (see singscan.signals).
+            with held():
                 pool = ctx.Pool(workers, initializer=_worker_init, initargs=initargs)
-            finally:
-                signal.pthread_sigmask(signal.SIG_SETMASK, mask)
             # Ordered results keep the merge, and so the output, independent of workers.
             iterator = pool.imap(_worker_run, range(plan.chunks))
         else:
