@@ -29,6 +29,7 @@ its workers, then unblocked).
 from __future__ import annotations
 
 import signal
+import threading
 import time
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -87,7 +88,9 @@ def handling_interrupts() -> Iterator[None]:
     """
     _first.clear()
     previous: dict[int, object] = {}
-    for signum in (int(signal.SIGINT), int(signal.SIGTERM)):
+    # Only the main thread may set handlers (and receives signals): elsewhere, none.
+    main = threading.current_thread() is threading.main_thread()
+    for signum in (int(signal.SIGINT), int(signal.SIGTERM)) if main else ():
         current = signal.getsignal(signum)
         if signum == signal.SIGINT and current == signal.SIG_IGN:
             continue
