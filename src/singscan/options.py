@@ -348,7 +348,7 @@ ScaleOpt = typer.Option(
 TolOpt = typer.Option(
     Settings.tol,
     "--tol",
-    help="Relative rank tolerance: σ_i counts when σ_i > tol·σ_max.",
+    help="Relative rank tolerance: σ_i counts when σ_i > tol·max(σ_max, 1).",
     parser=strict_float,
 )
 KappaOpt = typer.Option(
