@@ -8,8 +8,11 @@ and exits with code 2; Python users can catch :class:`SingscanError`.
 from __future__ import annotations
 
 import re
-from collections.abc import Mapping
-from typing import Any
+from collections.abc import Mapping, Sequence
+from typing import TYPE_CHECKING, Any
+
+if TYPE_CHECKING:
+    from .limbs import Limb
 
 _PLACEHOLDER = re.compile(r"\{([A-Za-z_]\w*)\}")
 
@@ -74,3 +77,24 @@ class TrajectoryError(SingscanError):
 
 class MissingExtraError(SingscanError):
     """An optional dependency (an extra such as ``singscan[plot]``) is not installed."""
+
+
+class LimbChoiceError(RobotSpecError):
+    """A robot has several limbs and the request needs one (``frame`` or ``limb``).
+
+    Args:
+        robot: the robot's name.
+        limbs: the :class:`singscan.limbs.Limb` values to choose from.
+    """
+
+    def __init__(self, robot: str, limbs: Sequence[Limb]) -> None:
+        self.robot = robot
+        self.limbs = tuple(limbs)
+        listed = ", ".join(f"{lb.name} ({lb.n} joints)" for lb in self.limbs)
+        super().__init__(
+            f"{robot} has {len(self.limbs)} limbs, choose one with {{limb}}: {listed}",
+            parameter="limb",
+        )
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (type(self), (self.robot, self.limbs))

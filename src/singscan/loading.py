@@ -16,6 +16,7 @@ A spec is a YAML mapping::
 from __future__ import annotations
 
 import dataclasses
+import functools
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -24,15 +25,18 @@ import numpy as np
 import pinocchio as pin
 import yaml
 
+from . import limbs as limbs_mod
 from .builders import (
     build_robot,
     check_limits,
+    default_frame,
     dh_model,
     finite_number,
+    frame_index,
     planar_model,
     select_joints,
 )
-from .exceptions import RobotSpecError
+from .exceptions import LimbChoiceError, RobotSpecError
 from .model_files import check_file, load_mjcf, load_urdf
 from .robot import Robot
 
@@ -96,12 +100,33 @@ def _load_example_robot_data(name: str) -> pin.Model:
     names = _example_robot_data_names()
     if name not in names:
         raise RobotSpecError(f"unknown example-robot-data robot {name!r} (see `singscan robots`)")
-    import example_robot_data
+    # Each limb of a robot is built from the same model: load it once, hand out copies.
+    return pin.Model(_example_robot_data_model(name))
 
+
+@functools.lru_cache(maxsize=4)
+def _example_robot_data_model(name: str) -> pin.Model:
+    import example_robot_data
+    from example_robot_data.robots_loader import ROBOTS
+
+    loader = ROBOTS[name]
+    if getattr(loader, "sdf_filename", "") and not getattr(pin, "WITH_SDFORMAT", False):
+        # example-robot-data blames the Pinocchio version; the build lacks SDFormat.
+        raise RobotSpecError(
+            f"{name!r} is an SDF model and this Pinocchio build has no SDF support "
+            "(pinocchio.WITH_SDFORMAT is False)"
+        )
     try:
         return example_robot_data.load(name).model
     except Exception as exc:  # the loaders raise assorted types
-        raise RobotSpecError(f"example-robot-data could not load {name!r}: {exc}") from None
+        text = str(exc).strip()
+        first = text.splitlines()[0] if text else type(exc).__name__
+        if "mesh" in text.lower():
+            raise RobotSpecError(
+                f"example-robot-data could not load {name!r}: a mesh file Pinocchio needs "
+                f"is missing from this install ({first})"
+            ) from None
+        raise RobotSpecError(f"example-robot-data could not load {name!r}: {first}") from None
 
 
 def _load_file_model(path: Path, kind: str) -> pin.Model:
@@ -199,13 +224,12 @@ def _spec_limits(
     """The spec's limits by joint name (its ``joints``, or the default joints of its frame)."""
     if frame is not None and not isinstance(frame, str):
         raise RobotSpecError(f"{name}: frame must be a frame name, got {frame!r}")
-    frame_name = frame if frame is not None else model.frames[len(model.frames) - 1].name
-    if not model.existFrame(frame_name):
-        raise RobotSpecError(f"{name}: unknown frame {frame_name!r}")
+    frame_name = frame if frame is not None else default_frame(model, name)
+    frame_id = frame_index(model, frame_name, name)
     joints = spec.get("joints")
     if joints is not None and (isinstance(joints, str) or not isinstance(joints, (list, tuple))):
         raise RobotSpecError(f"{name}: joints must be a list of joint names, got {joints!r}")
-    ids = select_joints(model, joints, model.getFrameId(frame_name), name)
+    ids = select_joints(model, joints, frame_id, name)
     lim = check_limits(spec["limits"], len(ids), name)
     return {model.names[j]: (float(lo), float(hi)) for j, (lo, hi) in zip(ids, lim)}
 
@@ -236,6 +260,7 @@ def load_robot(
     source: str | Path | None = None,
     *,
     frame: str | None = None,
+    limb: str | None = None,
     task: Any = None,
     joints: Sequence[str] | None = None,
     limits: Sequence[Sequence[float]] | None = None,
@@ -252,7 +277,10 @@ def load_robot(
             (MJCF) file, a built-in spec name or an example-robot-data name;
             None is the built-in planar 2R (ℓ1 = ℓ2 = 1 m, joints in [-π, π],
             task ``planar``).
-        frame: end-effector frame name.
+        frame: end-effector frame name; default the spec's, or the end
+            effector of the model's only limb.
+        limb: one of the limbs :func:`singscan.limbs.limbs` finds, by name
+            (limbs are named after their end-effector frame).
         task: task name or rows (see :func:`~singscan.builders.build_robot`).
         joints: names of the moving joints, in the order of ``q``.
         limits: ``[[lower, upper], ...]`` per moving joint (rad or m).
@@ -262,12 +290,16 @@ def load_robot(
         The :class:`~singscan.robot.Robot`.
 
     Raises:
-        RobotSpecError: a missing or malformed file, an unknown name, or a
-            choice the model does not have (see ``build_robot``).
+        LimbChoiceError: neither ``frame``, ``limb`` nor the spec picks a frame
+            and the model has several limbs (the error lists them).
+        RobotSpecError: a missing or malformed file, an unknown name or limb,
+            or a choice the model does not have (see ``build_robot``).
     """
     src = DEFAULT_ROBOT if source is None else str(source)
     model, name, spec = _resolve_source(src)
     default_task = "planar" if spec.get("type") == "planar" else "full"
+    if limb is not None:
+        frame = _limb_frame(model, name, str(limb), frame)
     inherited: dict[str, tuple[float, float]] = {}
     if joints is not None and limits is None and spec.get("limits") is not None:
         # The spec's limits belong to the spec's joints: carry them over by name.
@@ -291,3 +323,47 @@ def load_robot(
         # The length scale stays the one computed from the model's limits.
         robot = dataclasses.replace(robot, limits=lim)
     return robot
+
+
+def _limb_frame(model: pin.Model, name: str, limb: str, frame: str | None) -> str:
+    names = [lb.name for lb in limbs_mod.limbs(model)]
+    if limb not in names:
+        listed = ", ".join(names) if names else "none found"
+        raise RobotSpecError(
+            f"{name}: no limb named {limb!r}; {{limb}} takes one of: {listed}", parameter="limb"
+        )
+    if frame is not None and frame != limb:
+        raise RobotSpecError(
+            f"{name}: {{limb}} {limb!r} ends at frame {limb!r}, not {frame!r}: give one of them",
+            parameter="limb",
+        )
+    return limb
+
+
+def load_limbs(
+    source: str | Path | None = None,
+    *,
+    frame: str | None = None,
+    limb: str | None = None,
+    task: Any = None,
+    length_scale: float | None = None,
+) -> list[Robot]:
+    """Every limb of a robot, one :class:`~singscan.robot.Robot` each.
+
+    Args:
+        source, frame, limb, task, length_scale: as :func:`load_robot` takes them.
+
+    Returns:
+        One robot per limb, in model order; a single robot when ``frame``,
+        ``limb`` or the spec picks a frame, or when the model has one limb.
+
+    Raises:
+        RobotSpecError: as :func:`load_robot` (but never ``LimbChoiceError``).
+    """
+    try:
+        return [load_robot(source, frame=frame, limb=limb, task=task, length_scale=length_scale)]
+    except LimbChoiceError as exc:
+        return [
+            load_robot(source, frame=lb.frame, task=task, length_scale=length_scale)
+            for lb in exc.limbs
+        ]
