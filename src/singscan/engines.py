@@ -18,7 +18,6 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
-import signal
 import time
 import uuid
 from collections.abc import Callable, Generator, Sequence
@@ -29,6 +28,7 @@ from .checkpoint import Checkpoint
 from .exceptions import MissingExtraError, OptionError, SingscanError
 from .robot import Robot
 from .sampling import Plan
+from .signals import held, worker_init
 from .sweep_result import ChunkResult, SweepResult, SweepSettings, aggregate
 from .tally import Tally
 from .tasks import SweepTask, make_task, remember, run_task
@@ -74,8 +74,8 @@ _POOL_TASK: list[SweepTask] = []
 
 
 def _pool_init(task: SweepTask) -> None:
-    # Ctrl-C is the parent's to handle: it stops the pool and reports what was covered.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Interrupts are the parent's to handle: it stops the pool and reports what was covered.
+    worker_init()
     _POOL_TASK[:] = [task]
 
 
@@ -103,9 +103,11 @@ class LocalEngine:
 
         # Forked workers inherit the robot (and its kernel) remembered by the caller.
         method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-        self._pool = mp.get_context(method).Pool(
-            self.workers, initializer=_pool_init, initargs=(task,)
-        )
+        # An interrupt is held until the pool exists (see singscan.signals).
+        with held():
+            self._pool = mp.get_context(method).Pool(
+                self.workers, initializer=_pool_init, initargs=(task,)
+            )
         try:
             yield from self._pool.imap_unordered(_pool_run, batches)
         finally:

@@ -22,7 +22,6 @@ points are kept — unless per-sample output (``--out``) is asked for.
 from __future__ import annotations
 
 import os
-import signal
 import time
 from collections.abc import Callable, Iterator
 from typing import Any
@@ -37,6 +36,7 @@ from .kernels import evaluate, prepare
 from .metrics import condition_numbers, floored_ratio
 from .robot import Robot
 from .sampling import Plan, chunk
+from .signals import held, worker_init
 from .sweep_result import (  # noqa: F401 (sweep API)
     DEFAULT_BAND,
     DEFAULT_CLASSIFY_PER_FAMILY,
@@ -175,8 +175,8 @@ def _worker_init(
     plan: Plan,
     rg: int,
 ) -> None:
-    # Ctrl-C is the parent's to handle: it stops the pool and reports what was covered.
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    # Interrupts are the parent's to handle: it stops the pool and reports what was covered.
+    worker_init()
     if robot is None:
         return  # forked: the parent's robot and kernel are already in _WORKER
     # Spawned: the robot arrived pickled, rebuilt from its recipe (model and choices).
@@ -235,8 +235,9 @@ def run_sweep(
 ) -> SweepResult:
     """Cover joint space, measure every sample and find the singular families.
 
-    Ctrl-C (KeyboardInterrupt) stops the sweep and returns what was covered,
-    marked ``partial``; the result never depends on ``workers``.
+    Ctrl-C (KeyboardInterrupt, raised in the calling thread) stops the sweep
+    and returns what was covered, marked ``partial``; the result never depends
+    on ``workers``.
 
     Args:
         robot: the robot.
@@ -273,7 +274,9 @@ def run_sweep(
                 initargs = (None, settings, sweep, plan, rg)
             else:
                 initargs = (robot, settings, sweep, plan, rg)
-            pool = ctx.Pool(workers, initializer=_worker_init, initargs=initargs)
+            # An interrupt is held until the pool exists (see singscan.signals).
+            with held():
+                pool = ctx.Pool(workers, initializer=_worker_init, initargs=initargs)
             # Ordered results keep the merge, and so the output, independent of workers.
             iterator = pool.imap(_worker_run, range(plan.chunks))
         else:
