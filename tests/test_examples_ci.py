@@ -163,4 +163,4 @@ def test_workflow_run_steps_really_run(workflow, tmp_path):
     if report.exists():
         import json
 
-        assert json.loads(report.read_text())["schema"] == "singscan.path/1"
+        assert json.loads(report.read_text())["schema"] == "singscan.path/2"

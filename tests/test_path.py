@@ -101,7 +101,9 @@ def test_ur5_wrist_crossing_found_between_waypoints(ur5, step):
 
 def test_ur5_cli_fail_on_singular_exits_1(capsys, tmp_path):
     path = write_csv(tmp_path / "ur5.csv", UR5_JOINTS, UR5_CROSSING)
-    code, out, _ = run(capsys, "path", "ur5", path, "--fail-on", "singular", "--json")
+    code, out, _ = run(
+        capsys, "path", "ur5", path, "--fail-on", "singular", "--json", "--waypoints"
+    )
     assert code == 1
     j = json.loads(out)
     assert [e["kind"] for e in j["events"]] == ["singular"]
@@ -118,7 +120,7 @@ def test_ur5_cli_fail_on_singular_exits_1(capsys, tmp_path):
 def test_2r_through_theta2_zero_is_a_boundary_event(capsys, tmp_path):
     # θ2 from 0.805 to -0.7: zero at t* = 0.805 / 1.505, between checked points.
     path = write_csv(tmp_path / "through.csv", ["joint1", "joint2"], [[0.3, 0.805], [0.3, -0.7]])
-    code, out, _ = run(capsys, "path", path, "--json", "--fail-on", "singular")
+    code, out, _ = run(capsys, "path", path, "--json", "--fail-on", "singular", "--waypoints")
     assert code == 1
     j = json.loads(out)
     (e,) = j["events"]
@@ -243,7 +245,7 @@ def test_times_are_interpolated(capsys, tmp_path):
         ["time", "joint1", "joint2"],
         [[10.0, 0.3, 0.805], [13.0, 0.3, -0.7]],
     )
-    code, out, _ = run(capsys, "path", path, "--json")
+    code, out, _ = run(capsys, "path", path, "--json", "--waypoints")
     j = json.loads(out)
     assert j["events"][0]["time"] == pytest.approx(10.0 + 3.0 * 0.805 / 1.505, abs=1e-7)
     assert [w["time"] for w in j["waypoints"]] == [10.0, 13.0]
@@ -255,3 +257,86 @@ def test_rich_output_names_the_event(capsys, tmp_path):
     assert code == 0
     assert "1 EVENT" in out and "singular" in out and "boundary" in out
     assert "segment 0" in out
+
+
+# ---------------------------------------------------------------------------
+# Streaming: blocks of checked points, summary, waypoints on request
+# ---------------------------------------------------------------------------
+def small_blocks(monkeypatch, size):
+    import singscan.path as path_module
+    from singscan.path_search import checked_blocks
+
+    monkeypatch.setattr(
+        path_module, "checked_blocks", lambda line, step: checked_blocks(line, step, size)
+    )
+
+
+def test_checked_blocks_share_their_ends_and_cover_the_path(robot_2r):
+    from singscan.path_search import Line, checked_blocks
+
+    P = np.array([[0.0, 0.0], [0.0, 0.1], [0.35, 0.1], [0.35, 0.1]])
+    line = Line(P, robot_2r.joint_scale)
+    blocks = list(checked_blocks(line, 0.01, size=7))
+    assert all(b.size <= 8 for b in blocks)
+    assert all(a[-1] == b[0] for a, b in zip(blocks, blocks[1:]))
+    S = np.concatenate([blocks[0]] + [b[1:] for b in blocks[1:]])
+    # 10, 35 and 1 (a zero-length segment) equal intervals, waypoints included.
+    expected = np.concatenate([[0.0], np.arange(1, 11) / 10, 1 + np.arange(1, 36) / 35, [3.0]])
+    np.testing.assert_allclose(S, expected, atol=1e-15)
+
+
+def test_small_blocks_find_the_same_events(monkeypatch, robot_2r):
+    # θ2 swings ±0.5 about 0: each segment crosses the 2R singularity θ2 = 0
+    # once, at its middle; waypoint 4 sits on it (a dip over a block boundary).
+    theta2 = [0.5, -0.5, 0.5, -0.5, 0.0, 0.5, -0.5]
+    P = np.array([[0.3 + 0.05 * k, t] for k, t in enumerate(theta2)])
+    whole = check_path(robot_2r, P)
+    small_blocks(monkeypatch, 50)  # 100 intervals per full segment: ends at waypoints
+    split = check_path(robot_2r, P)
+    small_blocks(monkeypatch, 13)  # boundaries everywhere
+    split13 = check_path(robot_2r, P)
+    for res in (whole, split, split13):
+        assert [e.kind for e in res.events] == ["singular"] * 5
+        s = [e.s for e in res.events]
+        assert s == pytest.approx([0.5, 1.5, 2.5, 4.0, 5.5], abs=1e-8)
+        assert s[3] == 4.0 and res.events[3].waypoint == 4
+        assert res.waypoint_counts["singular"] == 1
+        assert res.checked_points == whole.checked_points
+        assert res.ill_conditioned_fraction == pytest.approx(whole.ill_conditioned_fraction)
+        assert res.worst.ratio == pytest.approx(0.0, abs=1e-12)
+    assert [e.s for e in split.events] == pytest.approx([e.s for e in whole.events], abs=1e-9)
+    assert [e.s for e in split13.events] == pytest.approx([e.s for e in whole.events], abs=1e-9)
+
+
+def test_streamed_json_equals_the_document(robot_2r):
+    import io
+
+    from singscan.json_safe import dumps
+    from singscan.report import write_path_json
+
+    P = np.array([[0.3, 0.805], [0.3, -0.7], [0.5, 0.2]])
+    res = check_path(robot_2r, P, times=[0.0, 1.0, 2.0])
+    for waypoints in (False, True):
+        fh = io.StringIO()
+        write_path_json(res, fh, waypoints)
+        assert fh.getvalue() == dumps(res.to_json(waypoints)) + "\n"
+        doc = json.loads(fh.getvalue())
+        assert ("waypoints" in doc) is waypoints
+    assert [w["index"] for w in doc["waypoints"]] == [0, 1, 2]
+    # θ2 crosses 0 on both segments (no waypoint on it): two singular events.
+    rows = {r["kind"]: r for r in doc["summary"]}
+    assert rows["singular"]["events"] == 2 and rows["singular"]["waypoints"] == 0
+    assert rows["singular"]["first_s"] == pytest.approx(0.805 / 1.505, abs=1e-8)
+    assert rows["singular"]["last_s"] == pytest.approx(1 + 0.7 / 0.9, abs=1e-8)
+
+
+def test_text_lists_waypoints_only_on_request(capsys, tmp_path):
+    path = write_csv(tmp_path / "many.csv", None, [[0.3, 0.2 + 0.01 * k] for k in range(12)])
+
+    def last_rows(out):  # rows of the waypoint table for waypoint 11
+        return [line for line in out.splitlines() if line.strip().startswith("│ 11 ")]
+
+    _, out, _ = run(capsys, "path", path)
+    assert "summary" in out and last_rows(out) == []
+    _, out, _ = run(capsys, "path", path, "--waypoints")
+    assert len(last_rows(out)) == 1

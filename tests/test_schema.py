@@ -44,7 +44,7 @@ def output(capsys, *args, expect: int = 0) -> dict:
 
 
 def assert_valid(name: str, obj: dict) -> None:
-    assert obj["schema"] == f"singscan.{name}/1"
+    assert obj["schema"] == f"singscan.{name}/{VERSIONS.get(name, 1)}"
     errors = sorted(validator(name).iter_errors(obj), key=lambda e: list(e.path))
     assert not errors, "\n".join(f"{list(e.path)}: {e.message}" for e in errors[:5])
 
@@ -59,6 +59,10 @@ def trajectories(tmp_path_factory):
     return d
 
 
+#: Schemas past their first version (path/2: waypoints only on request).
+VERSIONS = {"path": 2}
+
+
 def test_shipped_schemas_are_valid_draft_2020_12():
     names = sorted(p.stem for p in SCHEMA_DIR.glob("*.json"))
     assert set(MINE) <= set(names)
@@ -69,7 +73,7 @@ def test_shipped_schemas_are_valid_draft_2020_12():
         assert schema["title"].startswith(f"singscan.{name}/")
     for name in MINE:
         schema = json.loads((SCHEMA_DIR / f"{name}.json").read_text())
-        assert schema["title"] == f"singscan.{name}/1"
+        assert schema["title"] == f"singscan.{name}/{VERSIONS.get(name, 1)}"
         assert schema["properties"]["schema"] == {"const": schema["title"]}
         assert schema.get("additionalProperties", True) is True  # adding fields is allowed
 
@@ -84,7 +88,7 @@ def test_schema_command_lists_every_shipped_schema(capsys):
 
 
 @pytest.mark.parametrize(
-    "name", ["path", "singscan.path/1", "singscan.check", "CHECK", "info", "robots"]
+    "name", ["path", "singscan.path/2", "singscan.check", "CHECK", "info", "robots"]
 )
 def test_schema_command_prints_the_shipped_file(capsys, name):
     code, out, _ = run(capsys, "schema", name)
@@ -122,9 +126,10 @@ def test_path_outputs_validate(capsys, trajectories):
     cross = output(capsys, "path", d / "cross.csv", "--margin", "0.05", expect=1)
     assert_valid("path", cross)
     assert cross["events"] and cross["trajectory"]["has_time"]
-    clear = output(capsys, "path", d / "clear.json")
+    clear = output(capsys, "path", d / "clear.json", "--waypoints")
     assert_valid("path", clear)
     assert clear["events"] == [] and clear["settings"]["margin"] is None
+    assert len(clear["waypoints"]) == 2 and list(clear)[-1] == "waypoints"
     one = output(capsys, "path", d / "one.yaml")
     assert_valid("path", one)
     assert one["trajectory"]["segments"] == 0

@@ -20,7 +20,7 @@ trajectory=$2
 margin=${3:-0.01}
 singscan=${SINGSCAN:-singscan}
 
-# Reads the singscan.path/1 JSON (see `singscan schema path`) on stdin.
+# Reads the singscan.path/2 JSON (see `singscan schema path`) on stdin.
 summary='
 import json, sys
 

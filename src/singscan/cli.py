@@ -299,6 +299,7 @@ def path_command(
     step: float = opt.StepOpt,
     margin: float | None = opt.MarginOpt,
     deg: bool = opt.PathDegOpt,
+    waypoints: bool = opt.WaypointsOpt,
     frame: str | None = opt.FrameOpt,
     task: str | None = opt.TaskOpt,
     joints: str | None = opt.JointsOpt,
@@ -316,7 +317,7 @@ def path_command(
     anywhere on the path, or σ_min/σ_max drops below --margin.
     """
     from .path import check_path, validate_margin, validate_step
-    from .report import dumps, render_path
+    from .report import render_path, write_path_json
     from .trajectory import read_trajectory
 
     if first is None:
@@ -330,9 +331,9 @@ def path_command(
     traj = read_trajectory(trajectory, r, deg)
     res = check_path(r, traj, settings, step=step, margin=margin)
     if json:
-        print(dumps(res.to_json()))
+        write_path_json(res, sys.stdout, waypoints)
     else:
-        render_path(res, out, deg)
+        render_path(res, out, deg, waypoints)
     if conditions & set(res.flags) or res.below_margin:
         raise typer.Exit(1)
 

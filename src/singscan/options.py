@@ -382,6 +382,12 @@ MarginOpt = typer.Option(
     f"path; also the near-singular threshold (default {NEAR_SINGULAR:g}).",
 )
 PathDegOpt = typer.Option(False, "--deg", help="Trajectory values in degrees (revolute joints).")
+WaypointsOpt = typer.Option(
+    False,
+    "--waypoints",
+    help="Also report every waypoint analysed (a table, or `waypoints` in the JSON), "
+    "streamed; by default only the summary and the events.",
+)
 
 
 def error_message(exc: SingscanError, command: str | None = None) -> str:

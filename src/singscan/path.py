@@ -38,8 +38,8 @@ length (the fraction of ill-conditioned waypoints for a path of zero length).
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterator, Sequence
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -51,9 +51,9 @@ from .metrics import sigma_ratio
 from .path_search import (
     SEARCH_TOL,
     Line,
-    checked_parameters,
+    checked_blocks,
     dips,
-    ill_conditioned_fraction,
+    ill_conditioned_length,
     joint_distance,
     measure_checked,
     search_gimbal,
@@ -76,11 +76,13 @@ __all__ = [
     "SEARCH_TOL",
     "PathPoint",
     "PathResult",
+    "SUMMARY_KINDS",
     "check_path",
     "joint_distance",
     "ratio_of",
     "validate_margin",
     "validate_step",
+    "waypoint_json",
 ]
 
 
@@ -194,9 +196,23 @@ class PathPoint:
         }
 
 
+#: Rows of the summary table: the conditions a path is checked for.
+SUMMARY_KINDS = EVENT_KINDS
+
+
 @dataclass
 class PathResult:
-    """Everything ``singscan path`` reports about a trajectory."""
+    """Everything ``singscan path`` reports about a trajectory.
+
+    Only the events, the worst point and per-condition totals are kept, so
+    memory does not grow with the trajectory beyond its waypoints themselves;
+    :meth:`iter_waypoints` analyses every waypoint on request, one at a time.
+
+    waypoint_counts: waypoints meeting each condition of :data:`EVENT_KINDS`,
+    from the checked measures (singular: rank below generic; near-singular:
+    not singular and ρ < near; ill-conditioned: κ > kappa; gimbal-lock:
+    |det T| < gimbal_tol).
+    """
 
     robot: Robot
     trajectory: Trajectory
@@ -205,14 +221,12 @@ class PathResult:
     margin: float | None
     near: float
     generic_rank: int
-    waypoints: list[PathPoint]
     events: list[PathPoint]
     worst: PathPoint
     ill_conditioned_fraction: float
     length: float
     checked_points: int
-    #: ρ and |det T| at the checked points, by path parameter ``s``.
-    measures: dict[str, np.ndarray] = field(repr=False, default_factory=dict)
+    waypoint_counts: dict[str, int] = field(default_factory=dict)
 
     @property
     def min_ratio(self) -> float:
@@ -227,15 +241,53 @@ class PathResult:
     @property
     def flags(self) -> list[str]:
         """Conditions met somewhere on the path: singular, ill-conditioned, gimbal-lock."""
-        met = {f for p in (*self.waypoints, *self.events, self.worst) for f in p.analysis.flags}
+        met = {f for p in (*self.events, self.worst) for f in p.analysis.flags}
+        met |= {k for k, n in self.waypoint_counts.items() if n}
         return [f for f in ("singular", "ill-conditioned", "gimbal-lock") if f in met]
 
-    def to_json(self) -> dict[str, Any]:
-        """The ``singscan.path/1`` object (see ``singscan schema path``)."""
+    def iter_waypoints(self) -> Iterator[PathPoint]:
+        """Every waypoint analysed (:func:`singscan.analysis.analyze`), one at a time."""
+        traj = self.trajectory
+        for k in range(len(traj)):
+            time = float(traj.times[k]) if traj.times is not None else None
+            q = traj.points[k]
+            yield PathPoint(float(k), None, None, k, time, analyze(self.robot, q, self.settings))
+
+    @property
+    def waypoints(self) -> list[PathPoint]:
+        """Every waypoint analysed, as a list (memory grows with the trajectory:
+        prefer :meth:`iter_waypoints` for long ones)."""
+        return list(self.iter_waypoints())
+
+    def summary(self) -> list[dict[str, Any]]:
+        """The summary table: per condition, events and waypoints meeting it,
+        and the path parameters of its first and last event."""
+        rows = []
+        for kind in SUMMARY_KINDS:
+            at = [e.s for e in self.events if e.kind == kind]
+            rows.append(
+                {
+                    "kind": kind,
+                    "events": len(at),
+                    "waypoints": int(self.waypoint_counts.get(kind, 0)),
+                    "first_s": at[0] if at else None,
+                    "last_s": at[-1] if at else None,
+                }
+            )
+        return rows
+
+    def to_json(self, waypoints: bool = False) -> dict[str, Any]:
+        """The ``singscan.path/2`` object (see ``singscan schema path``).
+
+        Args:
+            waypoints: include ``waypoints``, every waypoint analysed (memory
+                grows with the trajectory; ``singscan path --json --waypoints``
+                streams them instead).
+        """
         s = self.settings
         traj = self.trajectory
-        return {
-            "schema": "singscan.path/1",
+        out = {
+            "schema": "singscan.path/2",
             "robot": self.robot.summary(),
             "generic_rank": self.generic_rank,
             "trajectory": {
@@ -257,9 +309,7 @@ class PathResult:
                 "search_tol": SEARCH_TOL,
             },
             "checked_points": self.checked_points,
-            "waypoints": [
-                {"index": p.waypoint, "time": p.time, **p.point_json()} for p in self.waypoints
-            ],
+            "summary": self.summary(),
             "events": [
                 {"kind": p.kind, **p.location_json(), **p.point_json()} for p in self.events
             ],
@@ -269,6 +319,14 @@ class PathResult:
             "below_margin": self.below_margin,
             "flags": self.flags,
         }
+        if waypoints:
+            out["waypoints"] = [waypoint_json(p) for p in self.iter_waypoints()]
+        return out
+
+
+def waypoint_json(p: PathPoint) -> dict[str, Any]:
+    """One entry of ``waypoints`` in ``singscan.path/2``."""
+    return {"index": p.waypoint, "time": p.time, **p.point_json()}
 
 
 def _as_trajectory(robot: Robot, points: Any, times: Sequence[float] | None) -> Trajectory:
@@ -332,36 +390,22 @@ def check_path(
     threshold = max(near, 1.0 / settings.kappa)
     rg = generic_rank(robot, settings.tol)
 
-    S = checked_parameters(line, step)
-    smp = measure_checked(robot, line, S, rg, settings)
-    refined_ratio = search_ratio(robot, line, smp, rg, threshold, settings.tol, settings.backend)
-    refined_gimbal = search_gimbal(robot, line, smp, settings)
-
-    # Analysed points, one per location: waypoints first.
-    cache: dict[float, PathPoint] = {}
-    for k in range(line.K):
-        time = float(traj.times[k]) if traj.times is not None else None
-        cache[float(k)] = PathPoint(
-            float(k), None, None, k, time, analyze(robot, traj.points[k], settings)
-        )
-    waypoints = list(cache.values())
-
     def point(s: float, kind: str | None = None) -> PathPoint:
         k = int(round(s))
         if joint_distance(line.q(s), line.P[k], line.scale) <= 10 * SEARCH_TOL:
             s = float(k)  # a waypoint the search could only approach
-        if s not in cache:
-            i = line.segment(s)
-            t = s - i
-            time = None
-            if traj.times is not None:
-                time = float(traj.times[i] + t * (traj.times[i + 1] - traj.times[i]))
-            cache[s] = PathPoint(s, i, t, None, time, analyze(robot, line.q(s), settings))
-        p = cache[s]
-        return PathPoint(p.s, p.segment, p.t, p.waypoint, p.time, p.analysis, kind)
+        a = analyze(robot, line.q(s), settings)
+        if float(s).is_integer():
+            time = float(traj.times[k]) if traj.times is not None else None
+            return PathPoint(s, None, None, k, time, a, kind)
+        i = line.segment(s)
+        t = s - i
+        time = None
+        if traj.times is not None:
+            time = float(traj.times[i] + t * (traj.times[i + 1] - traj.times[i]))
+        return PathPoint(s, i, t, None, time, a, kind)
 
-    events = []
-    for s, _ in dips(S, smp.ratio, threshold, refined_ratio):
+    def ratio_event(s: float) -> PathPoint | None:
         p = point(s)
         a = p.analysis
         kind = (
@@ -373,19 +417,49 @@ def check_path(
             if a.ill_conditioned
             else None
         )
-        if kind:
-            events.append(point(s, kind))
-    for s, _ in dips(S, smp.gimbal, settings.gimbal_tol, refined_gimbal):
-        p = point(s)
-        if p.analysis.euler.gimbal_lock:
-            events.append(point(s, "gimbal-lock"))
-    events.sort(key=lambda e: (e.s, EVENT_KINDS.index(e.kind)))
+        return replace(p, kind=kind) if kind else None
 
-    jmin = int(np.argmin(smp.ratio))
-    lowest = min([(float(smp.ratio[jmin]), float(S[jmin]))] + [(v, s) for s, v in refined_ratio])
-    worst = min(
-        [point(lowest[1]), *(point(e.s) for e in events), *waypoints], key=lambda p: p.ratio
+    def gimbal_event(s: float) -> PathPoint | None:
+        p = point(s)
+        return replace(p, kind="gimbal-lock") if p.analysis.euler.gimbal_lock else None
+
+    # Blocks of checked points, reduced as they are measured: dips that reach
+    # a block's end stay open until the next block says whether they go on.
+    events: list[PathPoint] = []
+    streams = (
+        _Dips(threshold, ratio_event, events),
+        _Dips(settings.gimbal_tol, gimbal_event, events),
     )
+    lowest = (math.inf, 0.0)
+    counts = dict.fromkeys(EVENT_KINDS, 0)
+    checked = 0
+    ill_length = total_length = 0.0
+    for block, S in enumerate(checked_blocks(line, step)):
+        smp = measure_checked(robot, line, S, rg, settings)
+        fresh = slice(0 if block == 0 else 1, None)  # the shared first point counted once
+        checked += S[fresh].size
+        total_length += float(smp.length.sum())
+        ill_length += ill_conditioned_length(smp, settings.kappa)
+        wp = np.zeros(S.size, bool)
+        wp[fresh] = S[fresh] == np.round(S[fresh])
+        counts["singular"] += int(np.sum(wp & smp.singular))
+        counts["near-singular"] += int(np.sum(wp & ~smp.singular & (smp.ratio < near)))
+        counts["ill-conditioned"] += int(np.sum(wp & (smp.ratio < 1.0 / settings.kappa)))
+        counts["gimbal-lock"] += int(np.sum(wp & (smp.gimbal < settings.gimbal_tol)))
+        refined = search_ratio(robot, line, smp, rg, threshold, settings.tol, settings.backend)
+        jmin = int(np.argmin(smp.ratio))
+        lowest = min([lowest, (float(smp.ratio[jmin]), float(S[jmin]))])
+        lowest = min([lowest] + [(v, s) for s, v in refined])
+        streams[0].add(S, smp.ratio, refined)
+        streams[1].add(S, smp.gimbal, search_gimbal(robot, line, smp, settings))
+    for stream in streams:
+        stream.close()
+    events.sort(key=lambda e: (e.s, EVENT_KINDS.index(str(e.kind))))
+    worst = min([point(lowest[1]), *(replace(e, kind=None) for e in events)], key=lambda p: p.ratio)
+    if total_length > 0:
+        fraction = ill_length / total_length
+    else:  # every waypoint is the same configuration
+        fraction = 1.0 if analyze(robot, traj.points[0], settings).ill_conditioned else 0.0
 
     return PathResult(
         robot=robot,
@@ -395,13 +469,54 @@ def check_path(
         margin=margin,
         near=near,
         generic_rank=rg,
-        waypoints=waypoints,
         events=events,
         worst=worst,
-        ill_conditioned_fraction=ill_conditioned_fraction(
-            smp, settings.kappa, [w.analysis.ill_conditioned for w in waypoints]
-        ),
-        length=float(smp.length.sum()),
-        checked_points=int(S.size),
-        measures={"s": S, "ratio": smp.ratio, "gimbal": smp.gimbal},
+        ill_conditioned_fraction=fraction,
+        length=total_length,
+        checked_points=checked,
+        waypoint_counts=counts,
     )
+
+
+class _Dips:
+    """Events of one measure, block by block: each dip below ``threshold``
+    becomes (at most) one event at its lowest point, once it is known to end.
+
+    Consecutive blocks share their boundary point; when it is below the
+    threshold, the last dip of one block and the first of the next are one.
+    """
+
+    def __init__(
+        self,
+        threshold: float,
+        event: Callable[[float], PathPoint | None],
+        events: list[PathPoint],
+    ) -> None:
+        self.threshold = threshold
+        self.event = event
+        self.events = events
+        self.open: tuple[float, float] | None = None
+
+    def _emit(self, dip: tuple[float, float]) -> None:
+        e = self.event(dip[0])
+        if e is not None:
+            self.events.append(e)
+
+    def add(self, S: np.ndarray, values: np.ndarray, refined: list[tuple[float, float]]) -> None:
+        found = dips(S, values, self.threshold, refined)
+        if self.open is not None:
+            if found and values[0] < self.threshold:
+                first = found[0]
+                found[0] = first if first[1] < self.open[1] else self.open
+            else:
+                self._emit(self.open)
+            self.open = None
+        if found and values[-1] < self.threshold:
+            self.open = found.pop()
+        for dip in found:
+            self._emit(dip)
+
+    def close(self) -> None:
+        if self.open is not None:
+            self._emit(self.open)
+            self.open = None

@@ -34,8 +34,7 @@ points ``θ`` rad apart; flagged intervals are searched directly.  Rounding of
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from typing import overload
 
@@ -50,8 +49,11 @@ from .robot import Robot
 
 #: The bracketing searches locate an event to within this distance in q (rad / m).
 SEARCH_TOL = 1e-9
-#: A checked path larger than this is refused (pick a larger --step).
-MAX_CHECKED_POINTS = 1_000_000
+#: A checked path larger than this is refused (pick a larger --step): memory
+#: does not grow with the path, but time does (≈ 10⁵ checked points/s).
+MAX_CHECKED_POINTS = 100_000_000
+#: Checked intervals evaluated, searched and reduced together (bounds memory).
+BLOCK = 8192
 #: Halvings of an interval while Weyl's bound cannot clear it (down to step / 2⁴).
 SCREEN_DEPTH = 4
 #: Configurations evaluated together (bounds memory on long segments).
@@ -72,7 +74,11 @@ class Line:
         self.P = P
         self.K = P.shape[0]
         self.scale = scale
-        self.seg_len = np.array([joint_distance(P[i], P[i + 1], scale) for i in range(self.K - 1)])
+        self.seg_len = (
+            np.max(np.abs(np.diff(P, axis=0)) / scale, axis=1)
+            if self.K > 1 and P.shape[1]
+            else np.zeros(max(self.K - 1, 0))
+        )
 
     @overload
     def segment(self, s: float) -> int: ...
@@ -106,18 +112,45 @@ class Line:
         return 0.5 * SEARCH_TOL / max(float(self.seg_len[self.segment(s)]), SEARCH_TOL)
 
 
-def checked_parameters(line: Line, step: float) -> np.ndarray:
-    """Path parameters of the checked points: ``ceil(d_i / step)`` equal intervals per
-    segment (at least one), waypoints included."""
-    counts = [max(1, math.ceil(d / step)) for d in line.seg_len]
-    total = sum(counts) + 1
+def checked_counts(line: Line, step: float) -> np.ndarray:
+    """Intervals per segment, ``ceil(d_i / step)`` (at least one).
+
+    Raises:
+        OptionError: a path of more than :data:`MAX_CHECKED_POINTS` checked points.
+    """
+    counts = np.maximum(1, np.ceil(line.seg_len / step)).astype(np.int64)
+    total = int(counts.sum()) + 1
     if total > MAX_CHECKED_POINTS:
         raise OptionError(
             f"--step {step:g} would check {total:.3g} points along the path "
-            f"(more than {MAX_CHECKED_POINTS}); use a larger --step"
+            f"(more than {MAX_CHECKED_POINTS:.3g}); use a larger --step"
         )
-    parts = [np.zeros(1)] + [i + np.arange(1, n + 1) / n for i, n in enumerate(counts)]
-    return np.concatenate(parts)
+    return counts
+
+
+def checked_blocks(line: Line, step: float, size: int = BLOCK) -> Iterator[np.ndarray]:
+    """Path parameters of the checked points, ``size`` intervals at a time.
+
+    Each segment is cut into ``ceil(d_i / step)`` equal intervals (at least
+    one), waypoints included.  Consecutive blocks share their boundary point
+    (the last of one is the first of the next), so that every interval lies
+    in exactly one block; a long segment is spread over several blocks.
+    Memory is ``O(size)`` whatever the length of the path.
+
+    Raises:
+        OptionError: a path of more than :data:`MAX_CHECKED_POINTS` checked points.
+    """
+    counts = checked_counts(line, step)
+    if counts.size == 0:
+        yield np.zeros(1)
+        return
+    # Checked point j (0 … N) is the end of interval j: segment i holds the
+    # points cum[i] … cum[i+1], at s = i + (j - cum[i]) / counts[i].
+    cum = np.concatenate([[0], np.cumsum(counts)])
+    for lo in range(0, int(cum[-1]), size):
+        j = np.arange(lo, min(lo + size, int(cum[-1])) + 1)
+        i = np.minimum(np.searchsorted(cum, j, "right") - 1, counts.size - 1)
+        yield i + (j - cum[i]) / counts[i]
 
 
 def _jacobians_and_rotations(
@@ -152,6 +185,7 @@ class CheckedPoints:
 
     s: np.ndarray
     ratio: np.ndarray  # ρ = σ_min/σ_max
+    singular: np.ndarray  # rank below the generic rank
     gimbal: np.ndarray  # |det T|
     ratio_lb: np.ndarray  # Weyl lower bound of ρ on each interval (first order)
     sign_change: np.ndarray  # det J changes sign on the interval (square J only)
@@ -165,6 +199,7 @@ def measure_checked(
     """Evaluate every checked point, in chunks of :data:`CHUNK` configurations."""
     M = S.size
     smin, smax, gim, det = np.empty(M), np.empty(M), np.empty(M), np.empty(M)
+    rank = np.empty(M, dtype=int)
     dJ, theta = np.zeros(max(M - 1, 0)), np.zeros(max(M - 1, 0))
     square = robot.m == robot.n == rg
     prev = None
@@ -172,7 +207,7 @@ def measure_checked(
         stop = min(M, start + CHUNK)
         J, R = _jacobians_and_rotations(robot, line.q_many(S[start:stop]), settings.backend)
         # σ_1 and σ_{r_g} through the Gram screen (the full SVD only where needed).
-        smax[start:stop], smin[start:stop], _, _ = fast_measures(
+        smax[start:stop], smin[start:stop], _, rank[start:stop] = fast_measures(
             J, rg, settings.tol, backend=settings.backend
         )
         if square:
@@ -193,6 +228,7 @@ def measure_checked(
     return CheckedPoints(
         s=S,
         ratio=ratio,
+        singular=rank < rg,
         gimbal=gim,
         ratio_lb=_weyl_bound(np.stack([smin[:-1], smin[1:]]), np.stack([smax[:-1], smax[1:]]), dJ),
         sign_change=(det[:-1] * det[1:] < 0) if square else np.zeros(max(M - 1, 0), bool),
@@ -399,15 +435,11 @@ def search_gimbal(
     ]
 
 
-def ill_conditioned_fraction(
-    smp: CheckedPoints, kappa: float, waypoint_ill: Sequence[bool]
-) -> float:
-    """Share of the path length with κ > kappa, ρ linear between checked points
-    (``waypoint_ill``: whether each waypoint is ill-conditioned, for a path of
-    zero length)."""
-    total = float(smp.length.sum())
-    if total == 0:
-        return float(np.mean(waypoint_ill))
+def ill_conditioned_length(smp: CheckedPoints, kappa: float) -> float:
+    """Length of path between the checked points with κ > kappa, ρ linear between
+    them (rad / length-scale units, as :attr:`CheckedPoints.length`)."""
+    if smp.length.size == 0:
+        return 0.0
     c = 1.0 / kappa
     lo = np.minimum(smp.ratio[:-1], smp.ratio[1:])
     hi = np.maximum(smp.ratio[:-1], smp.ratio[1:])
@@ -415,4 +447,4 @@ def ill_conditioned_fraction(
         part = np.where(
             hi < c, 1.0, np.where(lo >= c, 0.0, (c - lo) / np.where(hi > lo, hi - lo, 1.0))
         )
-    return float(np.sum(part * smp.length) / total)
+    return float(np.sum(part * smp.length))

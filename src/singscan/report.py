@@ -2,9 +2,10 @@
 
 from __future__ import annotations
 
+import json
 import math
 from collections.abc import Iterable
-from typing import TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING, Any
 
 import numpy as np
 from rich.console import Console
@@ -314,8 +315,11 @@ def _where(p: PathPoint) -> str:
     return f"segment {p.segment}, t = {p.t:.6f}"
 
 
-def render_path(res: PathResult, console: Console, deg: bool = False) -> None:
-    """The ``path`` report: verdict, worst point, then waypoints and events."""
+def render_path(
+    res: PathResult, console: Console, deg: bool = False, waypoints: bool = False
+) -> None:
+    """The ``path`` report: verdict, worst point, the summary table, the events
+    and, with ``waypoints``, every waypoint (printed in blocks as analysed)."""
     r = res.robot
     traj = res.trajectory
     K = len(traj)
@@ -362,25 +366,20 @@ def render_path(res: PathResult, console: Console, deg: bool = False) -> None:
     console.print(Panel(head, title=title, subtitle=traj.source or "", expand=False))
 
     unit = " (deg)" if deg else ""
-    wt = Table(title="waypoints")
-    wt.add_column("#", justify="right")
-    if traj.times is not None:
-        wt.add_column("time (s)", justify="right")
-    _point_columns(wt, unit, "class")
-    wt.add_column("det T", justify="right")
-    wt.add_column("flags")
-    for p in res.waypoints:
-        a = p.analysis
-        row: list[str | Text] = [str(p.waypoint)]
-        if traj.times is not None:
-            row.append(f"{p.time:.4g}")
-        row += _point_cells(a, r, deg)
-        row += [
-            Text(f"{a.euler.det_T:.3g}", style="yellow" if a.euler.gimbal_lock else ""),
-            ", ".join(a.flags),
-        ]
-        wt.add_row(*row)
-    console.print(wt)
+    st = Table(title="summary (waypoints from the checked measures)")
+    for title in ("condition", "events", "waypoints", "first event at s", "last event at s"):
+        st.add_column(title, justify="left" if title == "condition" else "right")
+    for srow in res.summary():
+        st.add_row(
+            Text(srow["kind"], style=KIND_STYLE[srow["kind"]] if srow["events"] else ""),
+            str(srow["events"]),
+            f"{srow['waypoints']:,}",
+            fmt(srow["first_s"], 8),
+            fmt(srow["last_s"], 8),
+        )
+    console.print(st)
+    if waypoints:
+        _render_waypoints(res, console, deg, unit)
 
     if not res.events:
         return
@@ -391,7 +390,7 @@ def render_path(res: PathResult, console: Console, deg: bool = False) -> None:
         et.add_column("time (s)", justify="right")
     _point_columns(et, unit, "classification")
     for e in res.events:
-        row = [Text(_kind(e), style=KIND_STYLE.get(_kind(e), "")), _where(e)]
+        row: list[str | Text] = [Text(_kind(e), style=KIND_STYLE.get(_kind(e), "")), _where(e)]
         if traj.times is not None:
             row.append(f"{e.time:.4g}")
         row += _point_cells(e.analysis, r, deg)
@@ -400,3 +399,63 @@ def render_path(res: PathResult, console: Console, deg: bool = False) -> None:
     for e in res.events:
         if e.analysis.singular:
             console.print(f"  {_where(e)}: {e.analysis.classification.reason}")
+
+
+#: Waypoint rows per printed table: rich lays a table out whole, so a long
+#: trajectory is printed block by block.
+WAYPOINT_BLOCK = 500
+
+
+def _render_waypoints(res: PathResult, console: Console, deg: bool, unit: str) -> None:
+    r, times = res.robot, res.trajectory.times
+
+    def table(first: bool) -> Table:
+        wt = Table(title="waypoints" if first else None, show_header=first)
+        wt.add_column("#", justify="right")
+        if times is not None:
+            wt.add_column("time (s)", justify="right")
+        _point_columns(wt, unit, "class")
+        wt.add_column("det T", justify="right")
+        wt.add_column("flags")
+        return wt
+
+    wt = table(True)
+    for p in res.iter_waypoints():
+        a = p.analysis
+        row: list[str | Text] = [str(p.waypoint)]
+        if times is not None:
+            row.append(f"{p.time:.4g}")
+        row += _point_cells(a, r, deg)
+        row += [
+            Text(f"{a.euler.det_T:.3g}", style="yellow" if a.euler.gimbal_lock else ""),
+            ", ".join(a.flags),
+        ]
+        wt.add_row(*row)
+        if wt.row_count == WAYPOINT_BLOCK:
+            console.print(wt)
+            wt = table(False)
+    if wt.row_count:
+        console.print(wt)
+
+
+def write_path_json(res: PathResult, fh: IO[str], waypoints: bool = False) -> None:
+    """The ``singscan.path/2`` JSON of ``path --json``, written to ``fh``.
+
+    With ``waypoints``, the ``waypoints`` array comes last and is written one
+    entry at a time as each waypoint is analysed, so memory does not grow with
+    the trajectory.  The text equals ``dumps(res.to_json(waypoints))``.
+    """
+    from .path import waypoint_json
+
+    doc = res.to_json()
+    if not waypoints:
+        fh.write(dumps(doc) + "\n")
+        return
+    marker = "\u0000waypoints\u0000"
+    doc["waypoints"] = marker
+    before, after = dumps(doc).split(json.dumps(marker))
+    fh.write(before + "[")
+    for k, p in enumerate(res.iter_waypoints()):
+        entry = dumps(waypoint_json(p)).replace("\n", "\n    ")
+        fh.write(("," if k else "") + "\n    " + entry)
+    fh.write("\n  ]" + after + "\n")

@@ -1,7 +1,7 @@
 """The JSON contract: schemas of every ``--json`` output, shipped with the package.
 
 Each output object names its schema in its ``schema`` field, ``singscan.<name>/<version>``
-(``singscan.check/1``, ``singscan.path/1``, …); the JSON Schema (draft 2020-12)
+(``singscan.check/1``, ``singscan.path/2``, …); the JSON Schema (draft 2020-12)
 for it is ``schemas/<name>.json`` inside the package.  Objects may carry more
 fields than a schema lists (``additionalProperties`` is allowed): removing or
 renaming a field bumps the version, adding one does not.
