@@ -107,7 +107,8 @@ def main() -> None:
                 if label.startswith("before") and K > a.before_max:
                     continue
                 for mode in a.modes:
-                    args = ["path", str(UR5), str(traj), *extra] + (["--json"] if mode == "json" else [])
+                    args = ["path", str(UR5), str(traj), *extra]
+                    args += ["--json"] if mode == "json" else []
                     sec, rss, size, code = run(src, args)
                     print(
                         f"{K:>10} {label:<24} {mode:<5} {sec:>8.1f} {rss:>9.0f} "

@@ -191,7 +191,9 @@ def test_out_files(tmp_path):
     run_cli("sweep", "--grid", "11", "--out", str(csv), "--json", check_rc=0)
     data = np.load(npz)
     assert data["q"].shape == (121, 2)
-    assert set(data["classification"]) == {"regular", "boundary", "interior"}
+    assert data["classification"].dtype == np.uint8
+    names = data["classification_legend"][data["classification"]]
+    assert set(names) == {"regular", "boundary", "interior"}
     lines = csv.read_text().splitlines()
     assert len(lines) == 122
     assert lines[0].startswith("joint1,joint2,x,y,z,sigma_min,condition_number")

@@ -127,6 +127,7 @@ def sweep(
 ) -> None:
     """Cover joint space; find, describe and classify every singular family."""
     from .report import dumps, render_sweep, write_samples
+    from .samples_file import SampleWriter
     from .sampling import make_plan
     from .sweep import resolve_workers, run_sweep
 
@@ -147,9 +148,9 @@ def sweep(
         held = robot_from_options(robot, frame, task, None, length_scale)
         r = r.holding(dict(zip(held.joints, parse_q(q, held, deg))))
     plan = make_plan(r.limits, method, n_samples, counts, seed)
-    sweep_settings = SweepSettings(
-        band=band, keep_samples=out_file is not None or plot_file is not None
-    )
+    # --out streams the samples to disk as chunks finish; only --plot keeps them.
+    sweep_settings = SweepSettings(band=band, keep_samples=plot_file is not None)
+    sink = SampleWriter(out_file) if out_file is not None else None
     show = not quiet and err.is_terminal and plan.chunks > 1
     if show:
         from rich.progress import Progress
@@ -163,9 +164,10 @@ def sweep(
                 sweep_settings,
                 n_workers,
                 progress=lambda done, total: bar.update(task_id, completed=done),
+                sink=sink,
             )
     else:
-        res = run_sweep(r, plan, settings, sweep_settings, n_workers)
+        res = run_sweep(r, plan, settings, sweep_settings, n_workers, sink=sink)
     if out_file is not None:
         write_samples(res, out_file)
     if plot_file is not None and res.per_sample is not None:

@@ -1,4 +1,4 @@
-"""The per-sample file of a sweep: ``.npz`` arrays (schema ``singscan.sweep-samples/1``)
+"""The per-sample file of a sweep: ``.npz`` arrays (schema ``singscan.sweep-samples/2``)
 or ``.csv`` rows.
 
 One module holds the format, its writer and its reader, so that drawing a map
@@ -8,15 +8,34 @@ sweep run with ``keep_samples``, what a drawing needs: robot metadata, the
 swept joints (``axes``) and the refined points of every family (the singular
 set itself).  Joint values are in rad (revolute) and the model's length unit
 (prismatic); positions in the model's length unit.
+
+Streaming.  ``sweep --out`` hands a :class:`SampleWriter` to the sweep: each
+chunk's arrays are appended, as the chunk finishes, to one raw spool file per
+array in a private directory next to the target, so memory does not grow with
+the sweep.  At the end the class column is filled in (a ``uint8`` code per
+sample, ``classification_legend`` naming the codes: classes are known only
+once the families are classified), and the ``.npz`` is assembled: a zip whose
+members are ``.npy`` files, each written as its header followed by a byte copy
+of its spool, uncompressed (``ZIP_STORED``: deflating gigabytes of floats
+costs more than the sweep and saves little), ZIP64 where a member needs it.
+It is written under a temporary name and renamed into place, so a failed or
+interrupted write never leaves a truncated file under the target's name.
+``np.load`` reads the result like any ``.npz``; :func:`load_arrays` decodes
+the class column back to names.  Version 1 files (classes as strings) still load.
 """
 
 from __future__ import annotations
 
 import csv
 import math
+import os
+import shutil
+import tempfile
+import weakref
 import zipfile
+from collections.abc import Iterator
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import IO, TYPE_CHECKING
 
 import numpy as np
 
@@ -26,7 +45,15 @@ if TYPE_CHECKING:
     from .sweep import SweepResult
 
 #: The ``schema`` entry of the ``.npz`` files written by ``sweep --out``.
-SAMPLES_SCHEMA = "singscan.sweep-samples/1"
+SAMPLES_SCHEMA = "singscan.sweep-samples/2"
+#: Older files :func:`load_arrays` still reads (classes stored as strings).
+READABLE_SCHEMAS = ("singscan.sweep-samples/1", SAMPLES_SCHEMA)
+#: Names of the ``classification`` codes (``classification_legend`` in the file).
+CLASS_LEGEND = ("regular", "boundary", "interior")
+#: Bytes copied at a time when assembling a file from its spools.
+COPY_BLOCK = 1 << 22
+#: Samples formatted at a time when writing ``.csv`` rows.
+CSV_BLOCK = 65536
 
 #: Arrays a sweep file must hold for drawing (the writer stores more).
 REQUIRED = (
@@ -69,24 +96,8 @@ CSV_COLUMNS = (
 )
 
 
-def sample_arrays(res: SweepResult) -> dict[str, np.ndarray]:
-    """The arrays of the ``.npz`` of ``--out``.
-
-    Args:
-        res: a sweep run with ``SweepSettings(keep_samples=True)``.
-
-    Returns:
-        Name → array: the metadata of :data:`REQUIRED` and more, ``family_*``
-        arrays for the refined family points, and one entry per per-sample
-        array (``q`` in rad / length unit, ``sigma_min`` unit-free, …).
-
-    Raises:
-        ValueError: the sweep kept no per-sample arrays.
-    """
-    if res.per_sample is None:
-        raise ValueError(
-            "the sweep kept no per-sample arrays: run it with SweepSettings(keep_samples=True)"
-        )
+def _metadata(res: SweepResult) -> dict[str, np.ndarray]:
+    """Everything in the file but the per-sample arrays."""
     r = res.robot
     return dict(
         schema=np.array(SAMPLES_SCHEMA),
@@ -109,44 +120,235 @@ def sample_arrays(res: SweepResult) -> dict[str, np.ndarray]:
         ),
         family_class=np.array([c for f in res.families for c in f.classes], dtype=str),
         family_label=np.array([f.label(r) for f in res.families], dtype=str),
-        **res.per_sample,
+        classification_legend=np.array(CLASS_LEGEND),
     )
+
+
+def sample_arrays(res: SweepResult) -> dict[str, np.ndarray]:
+    """The arrays of a sweep file, from a sweep that kept them in memory.
+
+    Args:
+        res: a sweep run with ``SweepSettings(keep_samples=True)``.
+
+    Returns:
+        Name → array: the metadata of :data:`REQUIRED` and more, ``family_*``
+        arrays for the refined family points, and one entry per per-sample
+        array (``q`` in rad / length unit, ``sigma_min`` unit-free,
+        ``classification`` as class names, …).
+
+    Raises:
+        ValueError: the sweep kept no per-sample arrays.
+    """
+    if res.per_sample is None:
+        raise ValueError(
+            "the sweep kept no per-sample arrays: run it with SweepSettings(keep_samples=True)"
+        )
+    return {**_metadata(res), **res.per_sample}
+
+
+def class_assignments(res: SweepResult) -> Iterator[tuple[np.ndarray, str]]:
+    """``(sample indices, class)`` of the singular samples each classified family
+    member represents (every other sample is regular)."""
+    for f in res.families:
+        for m, kind in zip(f.members, f.classes):
+            if m.singular_sample and m.represents is not None:
+                yield np.asarray(m.represents), kind
+
+
+class SampleWriter:
+    """A sweep file written as the sweep runs: chunks spooled to disk, the file
+    assembled at the end (see the module docstring).
+
+    Args:
+        path: the target, ``*.npz`` (arrays) or anything else (``.csv`` rows).
+
+    Raises:
+        OptionError: no spool directory can be made next to ``path``.
+    """
+
+    def __init__(self, path: str | Path) -> None:
+        self.path = Path(path)
+        try:
+            self.dir = Path(
+                tempfile.mkdtemp(
+                    prefix=f".{self.path.name}.", suffix=".spool", dir=self.path.parent
+                )
+            )
+        except OSError as exc:
+            raise OptionError(
+                f"{{out}}: cannot write {path}: {exc.strerror}", parameter="out"
+            ) from None
+        # Removed however the run ends (an interrupt, an error, exit).
+        self._cleanup = weakref.finalize(self, shutil.rmtree, self.dir, True)
+        self.count = 0
+        self.layout: dict[str, tuple[np.dtype, tuple[int, ...]]] = {}
+        self._files: dict[str, IO[bytes]] = {}
+
+    def add(self, arrays: dict[str, np.ndarray]) -> None:
+        """Append one chunk's per-sample arrays (equal lengths, the same names,
+        dtypes and trailing shapes every time)."""
+        if not self.layout:
+            for name, a in arrays.items():
+                self.layout[name] = (np.asarray(a).dtype, np.asarray(a).shape[1:])
+                self._files[name] = open(self.dir / f"{name}.raw", "wb")
+        rows = {len(a) for a in arrays.values()}
+        if set(arrays) != set(self.layout) or len(rows) != 1:
+            raise ValueError("every chunk must hold the same arrays, of one length")
+        for name, a in arrays.items():
+            dtype, tail = self.layout[name]
+            a = np.ascontiguousarray(a, dtype=dtype)
+            if a.shape[1:] != tail:
+                raise ValueError(f"{name}: shape {a.shape[1:]} after the first, not {tail}")
+            self._files[name].write(a.data.cast("B"))
+        # Counted last: rows of a chunk cut short by an interrupt are ignored.
+        self.count += rows.pop()
+
+    def close(self) -> None:
+        """Drop the spools (the target, if written, stays)."""
+        for fh in self._files.values():
+            fh.close()
+        self._files.clear()
+        self._cleanup()
+
+    def finish(self, res: SweepResult) -> None:
+        """Write the file: the spools, the class of every sample, the metadata.
+
+        Args:
+            res: the aggregated sweep the chunks came from (its families give
+                the classes).  Nothing is written when no chunk was added.
+
+        Raises:
+            OSError: the file cannot be written (disk full, permissions).
+        """
+        try:
+            if not self.layout:
+                return
+            for fh in self._files.values():
+                fh.flush()
+            codes = self.dir / "classification.raw"
+            with open(codes, "wb") as fh:
+                fh.truncate(self.count)  # zeros: regular
+            if self.count:
+                cls = np.memmap(codes, dtype=np.uint8, mode="r+", shape=(self.count,))
+                for index, kind in class_assignments(res):
+                    cls[index[index < self.count]] = CLASS_LEGEND.index(kind)
+                cls.flush()
+                del cls
+            members = [
+                (name, dtype, (self.count, *tail), self.dir / f"{name}.raw")
+                for name, (dtype, tail) in self.layout.items()
+            ]
+            members.append(("classification", np.dtype(np.uint8), (self.count,), codes))
+            tmp = self.dir / "out.tmp"
+            if self.path.suffix == ".npz":
+                _write_npz(tmp, _metadata(res), members)
+            else:
+                _write_csv(
+                    tmp, list(res.robot.joints), self.count, dict((m[0], m) for m in members)
+                )
+            os.replace(tmp, self.path)
+        finally:
+            self.close()
+
+
+def _write_npz(
+    path: Path,
+    meta: dict[str, np.ndarray],
+    members: list[tuple[str, np.dtype, tuple[int, ...], Path]],
+) -> None:
+    with zipfile.ZipFile(path, "w", zipfile.ZIP_STORED, allowZip64=True) as zf:
+        for name, value in meta.items():
+            with zf.open(f"{name}.npy", "w") as fh:
+                np.lib.format.write_array(fh, np.asanyarray(value), allow_pickle=False)
+        for name, dtype, shape, src in members:
+            nbytes = math.prod(shape) * dtype.itemsize
+            header = {
+                "descr": np.lib.format.dtype_to_descr(dtype),
+                "fortran_order": False,
+                "shape": shape,
+            }
+            big = nbytes + 65536 > zipfile.ZIP64_LIMIT
+            with zf.open(f"{name}.npy", "w", force_zip64=big) as fh, open(src, "rb") as raw:
+                np.lib.format.write_array_header_1_0(fh, header)
+                left = nbytes
+                while left:
+                    block = raw.read(min(COPY_BLOCK, left))
+                    if not block:
+                        raise OSError(f"spool of {name} ends early")
+                    fh.write(block)
+                    left -= len(block)
+
+
+def _blocks(
+    members: dict[str, tuple[str, np.dtype, tuple[int, ...], Path]], count: int
+) -> Iterator[dict[str, np.ndarray]]:
+    """The spooled arrays, :data:`CSV_BLOCK` samples at a time."""
+    files = {name: open(m[3], "rb") for name, m in members.items()}
+    try:
+        for lo in range(0, count, CSV_BLOCK):
+            rows = min(CSV_BLOCK, count - lo)
+            out = {}
+            for name, (_, dtype, shape, _) in members.items():
+                width = math.prod(shape[1:])
+                a = np.fromfile(files[name], dtype=dtype, count=rows * width)
+                out[name] = a.reshape((rows, *shape[1:]))
+            yield out
+    finally:
+        for fh in files.values():
+            fh.close()
+
+
+def _write_csv(
+    path: Path,
+    joints: list[str],
+    count: int,
+    members: dict[str, tuple[str, np.dtype, tuple[int, ...], Path]],
+) -> None:
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(joints + list(CSV_COLUMNS))
+        for data in _blocks(members, count):
+            for k in range(len(data["q"])):
+                kappa = data["condition_number"][k]
+                w.writerow(
+                    [f"{v:.10g}" for v in data["q"][k]]
+                    + [f"{v:.10g}" for v in data["position"][k]]
+                    + [
+                        f"{data['sigma_min'][k]:.10g}",
+                        f"{kappa:.10g}" if math.isfinite(kappa) else "",
+                        f"{data['manipulability'][k]:.10g}",
+                        CLASS_LEGEND[data["classification"][k]],
+                        int(data["singular"][k]),
+                        int(data["ill_conditioned"][k]),
+                        int(data["gimbal_lock"][k]),
+                    ]
+                )
 
 
 def write_samples(res: SweepResult, path: str) -> None:
     """Write the per-sample results for users' own plots.
 
     Args:
-        res: a sweep; nothing is written when it kept no per-sample arrays.
-        path: ``*.npz`` for the arrays of :func:`sample_arrays`, anything else
+        res: a sweep that streamed its samples to a :class:`SampleWriter`
+            (``run_sweep(..., sink=SampleWriter(path))``: finished here), or one
+            that kept them in memory; nothing is written when it has neither.
+        path: ``*.npz`` for the arrays of :func:`sample_arrays` (classes as
+            ``uint8`` codes named by ``classification_legend``), anything else
             for ``.csv`` rows (joint values, position, σ_min, κ, w, class, flags;
             κ empty where infinite).
+
+    Raises:
+        OSError: the file cannot be written.
     """
-    data = res.per_sample
-    if data is None:
+    sink = res.sample_sink
+    if isinstance(sink, SampleWriter) and sink.path == Path(path):
+        sink.finish(res)
         return
-    if path.endswith(".npz"):
-        arrays: dict[str, Any] = sample_arrays(res)
-        np.savez_compressed(path, **arrays)
+    if res.per_sample is None:
         return
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(list(res.robot.joints) + list(CSV_COLUMNS))
-        for k in range(len(data["q"])):
-            kappa = data["condition_number"][k]
-            w.writerow(
-                [f"{v:.10g}" for v in data["q"][k]]
-                + [f"{v:.10g}" for v in data["position"][k]]
-                + [
-                    f"{data['sigma_min'][k]:.10g}",
-                    f"{kappa:.10g}" if math.isfinite(kappa) else "",
-                    f"{data['manipulability'][k]:.10g}",
-                    data["classification"][k],
-                    int(data["singular"][k]),
-                    int(data["ill_conditioned"][k]),
-                    int(data["gimbal_lock"][k]),
-                ]
-            )
+    writer = SampleWriter(path)
+    writer.add({k: v for k, v in res.per_sample.items() if k != "classification"})
+    writer.finish(res)
 
 
 def load_arrays(path: str | Path) -> dict[str, np.ndarray]:
@@ -178,11 +380,19 @@ def load_arrays(path: str | Path) -> dict[str, np.ndarray]:
         raise OptionError(
             f"{{path}}: {path} is not a readable .npz file", parameter="path"
         ) from None
-    if str(data.get("schema", "")) != SAMPLES_SCHEMA:
+    if str(data.get("schema", "")) not in READABLE_SCHEMAS:
         raise OptionError(
             f"{{path}}: {path} is not a singscan sweep file (schema {SAMPLES_SCHEMA} expected)",
             parameter="path",
         )
+    legend = data.get("classification_legend")
+    cls = data.get("classification")
+    if legend is not None and cls is not None and cls.dtype.kind in "iu":
+        if cls.size and int(cls.max()) >= legend.size:
+            raise OptionError(
+                f"{{path}}: {path} has class codes outside its legend", parameter="path"
+            )
+        data["classification"] = legend.astype(str)[cls]
     missing = [k for k in REQUIRED if k not in data]
     if missing:
         raise OptionError(f"{{path}}: {path} lacks {', '.join(missing)}", parameter="path")

@@ -25,6 +25,7 @@ import os
 import signal
 import time
 from collections.abc import Callable, Iterator
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -45,6 +46,7 @@ from .sweep_result import (  # noqa: F401 (sweep API)
     WORST,
     Accumulator,
     ChunkResult,
+    SampleSink,
     SweepResult,
     SweepSettings,
     aggregate,
@@ -231,6 +233,7 @@ def run_sweep(
     sweep: SweepSettings | None = None,
     workers: int = 1,
     progress: Callable[[int, int], None] | None = None,
+    sink: SampleSink | None = None,
 ) -> SweepResult:
     """Cover joint space, measure every sample and find the singular families.
 
@@ -245,6 +248,9 @@ def run_sweep(
             budgets, whether per-sample arrays are kept.
         workers: processes evaluating chunks (≥ 1).
         progress: called with (chunks done, chunks in all) after each chunk.
+        sink: receives each chunk's per-sample arrays as it finishes, in sample
+            order (:class:`singscan.samples_file.SampleWriter` for ``--out``);
+            they are kept in memory as well only with ``sweep.keep_samples``.
 
     Returns:
         The :class:`SweepResult` (counts, statistics, families, worst samples).
@@ -253,7 +259,9 @@ def run_sweep(
     sweep = sweep or SweepSettings()
     rg = generic_rank(robot, settings.tol)
     t0 = time.perf_counter()
-    acc = Accumulator(sweep.keep_samples)
+    acc = Accumulator(sweep.keep_samples, sink)
+    if sink is not None:
+        sweep = replace(sweep, keep_samples=True)  # chunks produce their arrays
     partial = False
     pool = None
     try:

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -61,6 +61,13 @@ class SweepSettings:
             raise OptionError(f"{{band}} must be in (0, 1), got {self.band!r}", parameter="band")
 
 
+class SampleSink(Protocol):
+    """Where per-sample arrays go as chunks finish (e.g.
+    :class:`singscan.samples_file.SampleWriter`), in sample order."""
+
+    def add(self, arrays: dict[str, np.ndarray]) -> None: ...
+
+
 @dataclass
 class ChunkResult:
     """What one chunk contributes; merged in chunk order, so results do not
@@ -102,6 +109,8 @@ class SweepResult:
     partial: bool
     per_sample: dict[str, np.ndarray] | None = None
     classified_points: int = 0
+    #: Where the per-sample arrays were streamed, if anywhere.
+    sample_sink: SampleSink | None = None
 
     def quantiles(self, hist: np.ndarray, probs=(0.0, 0.01, 0.05, 0.5, 0.95, 0.99, 1.0)) -> dict:
         """Quantiles of a measure from its log10 histogram (0.01-decade bins) over
@@ -193,10 +202,12 @@ class Accumulator:
     """Running totals of chunk results, merged in chunk order.
 
     Only fixed-size state grows with the sweep (counters, histograms, the
-    worst samples); refined points are capped per chunk.
+    worst samples); refined points are capped per chunk.  Per-sample arrays
+    are kept with ``keep_samples`` and handed to ``sink`` when there is one.
     """
 
-    def __init__(self, keep_samples: bool) -> None:
+    def __init__(self, keep_samples: bool, sink: SampleSink | None = None) -> None:
+        self.sink = sink
         self.chunks = 0
         self.samples = 0
         self.singular = self.ill = self.gimbal = self.in_band = 0
@@ -208,6 +219,9 @@ class Accumulator:
         self.per_sample: list[dict[str, np.ndarray]] | None = [] if keep_samples else None
 
     def add(self, r: ChunkResult) -> None:
+        # The sink first: a chunk it has not taken (an interrupt) is not counted.
+        if self.sink is not None and r.arrays is not None:
+            self.sink.add(r.arrays)
         self.chunks += 1
         self.samples += r.count
         self.singular += r.singular
@@ -293,4 +307,5 @@ def aggregate(
         partial=partial,
         per_sample=per_sample,
         classified_points=classified,
+        sample_sink=acc.sink,
     )
