@@ -7,17 +7,22 @@ singscan's own analysis code.
 
 from __future__ import annotations
 
+import io
+import json
 import math
 import os
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
 import pytest
 
+import singscan.cli
 from singscan.loading import load_robot
+from singscan.schema import validate
 
 REPO = Path(__file__).resolve().parents[1]
 ROBOTS = REPO / "robots"
@@ -212,6 +217,109 @@ def ur5_urdf_path() -> Path:
     path = Path(getModelPath(rel)) / rel
     assert path.is_file(), path
     return path
+
+
+# ---------------------------------------------------------------------------
+# Every JSON document the CLI prints in a test is checked against its schema
+# ---------------------------------------------------------------------------
+#: How many JSON outputs the check has validated this session (tests/test_json_check.py).
+JSON_CHECKED = {"documents": 0}
+
+
+def strict_loads(text: str) -> Any:
+    """``json.loads`` refusing the NaN / Infinity tokens Python would accept."""
+
+    def refuse(token):
+        raise AssertionError(f"non-standard JSON constant {token} in the output")
+
+    return json.loads(text, parse_constant=refuse)
+
+
+def check_output_json(argv, text: str) -> None:
+    """Assert that what a ``--json`` run printed is one strict JSON document valid
+    against the shipped schema its ``schema`` field names (no output: nothing to check)."""
+    argv = [str(a) for a in argv]
+    if "--json" not in argv or not text.strip():
+        return
+    where = "singscan " + " ".join(argv)
+    try:
+        doc = strict_loads(text)
+    except ValueError as exc:
+        raise AssertionError(f"{where}: --json output is not JSON ({exc})") from None
+    if not isinstance(doc, dict) or not isinstance(doc.get("schema"), str):
+        raise AssertionError(f"{where}: --json output has no 'schema' field")
+    import jsonschema
+
+    try:
+        validate(doc)
+    except jsonschema.ValidationError as exc:
+        path = "/".join(map(str, exc.absolute_path))
+        raise AssertionError(
+            f"{where}: {doc['schema']} invalid at {path!r}: {exc.message}"
+        ) from None
+    JSON_CHECKED["documents"] += 1
+
+
+class _Tee(io.TextIOBase):
+    """Writes through to ``target`` and keeps a copy."""
+
+    def __init__(self, target) -> None:
+        self.target = target
+        self.parts: list[str] = []
+
+    def write(self, s: str) -> int:
+        self.parts.append(s)
+        return self.target.write(s)
+
+    def flush(self) -> None:
+        self.target.flush()
+
+    def isatty(self) -> bool:
+        return self.target.isatty()
+
+    def __getattr__(self, name):
+        return getattr(self.target, name)
+
+
+_REAL_MAIN = singscan.cli.main
+
+
+def checked_main(argv=None) -> None:
+    """``singscan.cli.main`` with its stdout checked by :func:`check_output_json`."""
+    tee = _Tee(sys.stdout)
+    sys.stdout = tee
+    try:
+        _REAL_MAIN(argv)
+    finally:
+        sys.stdout = tee.target
+        check_output_json(sys.argv[1:] if argv is None else argv, "".join(tee.parts))
+
+
+# Installed before any test module runs `from singscan.cli import main`.
+singscan.cli.main = checked_main  # type: ignore[assignment]
+
+_REAL_RUN = subprocess.run
+
+
+def _is_singscan(cmd) -> bool:
+    if isinstance(cmd, (str, bytes)) or not cmd:
+        return False
+    parts = [str(c) for c in cmd]
+    return Path(parts[0]).name == "singscan" or "singscan.cli" in parts[:3]
+
+
+def checked_run(cmd, *args, **kwargs):
+    """``subprocess.run`` checking the stdout of singscan ``--json`` runs."""
+    proc = _REAL_RUN(cmd, *args, **kwargs)
+    if _is_singscan(cmd) and isinstance(proc.stdout, (str, bytes)):
+        out = proc.stdout.decode() if isinstance(proc.stdout, bytes) else proc.stdout
+        parts = [str(c) for c in cmd]
+        start = 3 if "singscan.cli" in parts[:3] else 1
+        check_output_json(parts[start:], out)
+    return proc
+
+
+subprocess.run = checked_run
 
 
 # ---------------------------------------------------------------------------
