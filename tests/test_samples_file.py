@@ -127,3 +127,9 @@ def test_rows_of_an_interrupted_chunk_are_not_counted(tmp_path):
 def test_no_spool_next_to_a_missing_directory(tmp_path):
     with pytest.raises(OptionError, match="cannot write"):
         SampleWriter(tmp_path / "missing" / "x.npz")
+
+
+def test_a_directory_is_refused_before_the_sweep(tmp_path):
+    (tmp_path / "existing.npz").mkdir()
+    with pytest.raises(OptionError, match="is a directory"):
+        SampleWriter(tmp_path / "existing.npz")

@@ -163,11 +163,14 @@ class SampleWriter:
         path: the target, ``*.npz`` (arrays) or anything else (``.csv`` rows).
 
     Raises:
-        OptionError: no spool directory can be made next to ``path``.
+        OptionError: ``path`` is a directory, or no spool directory can be
+            made next to it.
     """
 
     def __init__(self, path: str | Path) -> None:
         self.path = Path(path)
+        if self.path.is_dir():
+            raise OptionError(f"{{out}}: {path} is a directory, not a file name", parameter="out")
         try:
             self.dir = Path(
                 tempfile.mkdtemp(
