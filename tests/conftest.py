@@ -267,8 +267,8 @@ class _Tee(io.TextIOBase):
         self.target = target
         self.parts: list[str] = []
 
-    def write(self, s: str) -> int:
-        self.parts.append(s)
+    def write(self, s) -> int:
+        self.parts.append(s.decode(errors="replace") if isinstance(s, bytes) else s)
         return self.target.write(s)
 
     def flush(self) -> None:
