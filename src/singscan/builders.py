@@ -17,7 +17,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import RobotSpecError
+from . import limbs as limbs_mod
+from . import metrics
+from .exceptions import LimbChoiceError, RobotSpecError
 from .robot import ROW_NAMES, TASKS, Robot, is_continuous, is_prismatic
 
 
@@ -264,6 +266,44 @@ def _length_scale(
     return value
 
 
+def default_frame(model: pin.Model, where: str) -> str:
+    """The end effector of the model's only limb.
+
+    Args:
+        model: the Pinocchio model.
+        where: the robot's name, prefixing error messages.
+
+    Returns:
+        The frame name.
+
+    Raises:
+        LimbChoiceError: the model has several limbs (the error lists them).
+        RobotSpecError: nothing moves, or no branch has an end effector.
+    """
+    found = limbs_mod.limbs(model)
+    if len(found) == 1:
+        return found[0].frame
+    if found:
+        raise LimbChoiceError(where, found)
+    if not limbs_mod.moving_joints(model):
+        raise RobotSpecError(f"{where}: the model has no 1-DOF joint, nothing moves to analyse")
+    raise RobotSpecError(
+        f"{where}: no end-effector frame found (every branch ends in sensors): give a frame"
+    )
+
+
+def frame_index(model: pin.Model, frame: str, where: str) -> int:
+    """Index of the frame named ``frame`` (a body frame when a joint frame shares its name).
+
+    Raises:
+        RobotSpecError: the model has no such frame.
+    """
+    try:
+        return limbs_mod.frame_index(model, frame)
+    except KeyError:
+        raise RobotSpecError(f"{where}: unknown frame {frame!r}") from None
+
+
 def build_robot(
     model: pin.Model,
     *,
@@ -283,10 +323,12 @@ def build_robot(
         model: the Pinocchio model (kept, not copied: do not modify it afterwards).
         name: display name, also used to prefix error messages.
         source: what the robot came from, reported in JSON.
-        frame: end-effector frame name; default the model's last frame.
+        frame: end-effector frame name; default the end effector of the
+            model's only limb (:func:`singscan.limbs.limbs`).
         task: a task name (``full``, ``position``, ``orientation``,
             ``planar``) or task rows among ``x y z wx wy wz``; default
-            ``default_task``.
+            ``default_task``, or ``position`` for a point contact when that is
+            ``full`` (:func:`singscan.limbs.default_task`).
         joints: names of the moving joints, in the order of ``q``; default
             the 1-DOF joints that move the frame (a floating base and
             multi-DOF joints never move).
@@ -304,6 +346,7 @@ def build_robot(
         The :class:`Robot`.
 
     Raises:
+        LimbChoiceError: no ``frame`` and the model has several limbs.
         RobotSpecError: an unknown frame or joint, a multi-DOF or repeated
             joint, bad limits, task or length scale, or kinematics that cannot
             be evaluated (a model can parse and yet give non-finite Jacobians).
@@ -313,13 +356,13 @@ def build_robot(
         raise RobotSpecError(f"{where}: frame must be a frame name, got {frame!r}")
     if joints is not None and (isinstance(joints, str) or not isinstance(joints, (list, tuple))):
         raise RobotSpecError(f"{where}: joints must be a list of joint names, got {joints!r}")
-    frame_name = frame if frame is not None else model.frames[len(model.frames) - 1].name
-    if not model.existFrame(frame_name):
-        raise RobotSpecError(f"{where}: unknown frame {frame_name!r}")
-    frame_id = model.getFrameId(frame_name)
+    frame_name = frame if frame is not None else default_frame(model, where)
+    frame_id = frame_index(model, frame_name, where)
     ids = select_joints(model, joints, frame_id, where)
     prismatic = np.array([is_prismatic(model.joints[j]) for j in ids])
     lim = _model_limits(model, ids) if limits is None else check_limits(limits, len(ids), where)
+    if task is None and default_task == "full":
+        default_task = limbs_mod.default_task(frame_name, len(ids))
     rows = resolve_task(task if task is not None else default_task, where)
     scale = _length_scale(model, ids, frame_id, lim, prismatic, length_scale, where)
     if q_ref is None:
@@ -346,4 +389,33 @@ def build_robot(
         ) from None
     if not np.all(np.isfinite(J)):
         raise RobotSpecError(f"{where}: the kinematics give non-finite Jacobians")
+    if length_scale is not None:
+        reach = _length_scale(model, ids, frame_id, lim, prismatic, None, where)
+        at_reach = Robot.from_recipe(
+            model, name, source, frame_name, rows, robot.joints, lim, reach, robot.q_ref
+        )
+        _check_scale_keeps_rank(robot, at_reach, where)
     return robot
+
+
+def _generic_rank(robot: Robot) -> int:
+    rng = np.random.default_rng(0)
+    return metrics.generic_rank(robot.jacobian, lambda k: robot.sample(rng, k))
+
+
+def _check_scale_keeps_rank(robot: Robot, at_reach: Robot, where: str) -> None:
+    """Refuse a length scale so far from the arm's size that the rank depends on it.
+
+    The scaled Jacobian weighs linear rows by ``1/L`` against angular rows
+    (and prismatic columns by ``L``); when ``L`` is many orders of magnitude
+    from the arm's reach, one kind falls below the rank tolerance and the
+    generic rank changes with ``L`` (a UR5 at ``L = 1e7`` reads rank 3).
+    """
+    with np.errstate(all="ignore"):  # 1/L can be huge: an overflow is an answer here
+        given, reach = _generic_rank(robot), _generic_rank(at_reach)
+    if given != reach:
+        raise RobotSpecError(
+            f"{where}: length_scale {robot.length_scale:g} is too far from the arm's size "
+            f"(reach {at_reach.length_scale:.3g}): the generic rank would be {given} instead "
+            f"of {reach}; use a length scale near the reach, or leave it out"
+        )

@@ -15,6 +15,7 @@ from rich.text import Text
 
 from .analysis import Analysis
 from .json_safe import dumps, json_safe  # noqa: F401 (report API)
+from .limbs import end_effectors
 from .robot import Robot
 from .samples_file import SAMPLES_SCHEMA, sample_arrays, write_samples  # noqa: F401 (report API)
 from .units import degree_factor
@@ -142,12 +143,34 @@ def info_json(robot: Robot, generic_rank: int) -> dict[str, Any]:
         ],
         "frames": [f.name for f in model.frames],
         "generic_rank": generic_rank,
+        "end_effectors": end_effectors_json(robot),
     }
 
 
-def render_info(robot: Robot, generic_rank: int, console: Console) -> None:
-    """The ``info`` table: joints (limits in rad / length unit), frame, task, generic rank."""
-    t = Table(title=f"{robot.name}  ({robot.source})")
+def end_effectors_json(robot: Robot) -> list[dict[str, Any]]:
+    """The end effectors found in the robot's model (one per limb), with chain lengths."""
+    return [
+        {"frame": e.frame, "chain": e.chain, "preferred": e.preferred}
+        for e in end_effectors(robot.model)
+    ]
+
+
+def end_effectors_line(robot: Robot) -> str:
+    """``end effectors: tool0 (6 joints)``: the line ``info`` prints about them."""
+    found = end_effectors_json(robot)
+    if not found:
+        return "end effectors: none found"
+    return "end effectors: " + ", ".join(
+        f"{e['frame']} ({e['chain']} joint{'s' if e['chain'] != 1 else ''})" for e in found
+    )
+
+
+def render_info(
+    robot: Robot, generic_rank: int, console: Console, title: str | None = None
+) -> None:
+    """The ``info`` table: joints (limits in rad / length unit), frame, task, generic rank;
+    then, without a ``title`` (one limb among several), the end effectors and frames."""
+    t = Table(title=title or f"{robot.name}  ({robot.source})")
     t.add_column("#", justify="right")
     t.add_column("joint")
     t.add_column("type")
@@ -161,8 +184,10 @@ def render_info(robot: Robot, generic_rank: int, console: Console) -> None:
         f"generic rank [cyan]{generic_rank}[/]  length scale "
         f"[cyan]{robot.length_scale:.4g}[/] length units per radian"
     )
-    frames = [f.name for f in robot.model.frames]
-    console.print(f"frames ({len(frames)}): " + ", ".join(frames))
+    if title is None:
+        console.print(end_effectors_line(robot), markup=False, highlight=False)
+        frames = [f.name for f in robot.model.frames]
+        console.print(f"frames ({len(frames)}): " + ", ".join(frames))
 
 
 def render_robots(builtin: dict[str, str], erd: list[str], console: Console) -> None:

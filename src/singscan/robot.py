@@ -36,6 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from .exceptions import ConfigurationError
+from .limbs import frame_index
 
 ROW_NAMES: tuple[str, ...] = ("x", "y", "z", "wx", "wy", "wz")
 TASKS: dict[str, tuple[str, ...]] = {
@@ -120,6 +121,7 @@ class Robot:
         # The recipe, not the state: pinocchio.Model pickles (~20 kB for a
         # 6-7 joint arm) and rebuilding takes under a millisecond, whereas a
         # file path need not exist on the machine that unpickles.
+        check_serialisable(self.model)
         return (_unpickle, self._recipe(self.q_ref))
 
     def _recipe(self, q_ref: np.ndarray) -> tuple[Any, ...]:
@@ -169,7 +171,8 @@ class Robot:
             name=name,
             model=model,
             frame=frame,
-            frame_id=int(model.getFrameId(frame)),
+            # A joint frame may share the name: the body frame is meant.
+            frame_id=frame_index(model, frame),
             joints=[str(j) for j in joints],
             joint_ids=ids,
             idx_q=np.array([m.idx_q for m in jm], dtype=int),
@@ -324,9 +327,7 @@ class Robot:
         Returns:
             The ``(m, n)`` Jacobian.
         """
-        J6 = pin.computeFrameJacobian(
-            self.model, self._data, self.to_pinocchio(q), self.frame_id, pin.LOCAL_WORLD_ALIGNED
-        )
+        J6 = frame_jacobian(self.model, self._data, self.to_pinocchio(q), self.frame_id)
         J = J6[np.ix_(self.rows, self.idx_v)]
         return J * self.row_scale[:, None] * self.joint_scale[None, :] if scaled else J
 
@@ -338,9 +339,7 @@ class Robot:
         Computed together because the probes need both at every iteration.
         """
         fq = self.to_pinocchio(q)
-        J6 = pin.computeFrameJacobian(
-            self.model, self._data, fq, self.frame_id, pin.LOCAL_WORLD_ALIGNED
-        )
+        J6 = frame_jacobian(self.model, self._data, fq, self.frame_id)
         pin.updateFramePlacement(self.model, self._data, self.frame_id)
         M = self._data.oMf[self.frame_id]
         e6 = np.concatenate(
@@ -369,6 +368,49 @@ class Robot:
             "task": list(self.task),
             "length_scale": self.length_scale,
         }
+
+
+def frame_jacobian(model: pin.Model, data: pin.Data, q: np.ndarray, frame_id: int) -> np.ndarray:
+    """Pinocchio's frame Jacobian in ``LOCAL_WORLD_ALIGNED``, always ``(6, nv)``.
+
+    Pinocchio hands a one-column matrix back as a vector, so a one-joint
+    model would otherwise give a ``(6,)`` array; the frame placement in
+    ``data.oMf[frame_id]`` is updated too.
+
+    Args:
+        model: the Pinocchio model; data: its workspace (overwritten).
+        q: Pinocchio configuration ``(nq,)``.
+        frame_id: Pinocchio index of the frame.
+
+    Returns:
+        The ``(6, nv)`` Jacobian (linear rows in the model's length unit per
+        rad or per length unit, angular rows in rad/rad or rad per length unit).
+    """
+    J6 = pin.computeFrameJacobian(model, data, q, frame_id, pin.LOCAL_WORLD_ALIGNED)
+    return np.asarray(J6).reshape(6, model.nv)
+
+
+def has_mimic_joints(model: pin.Model) -> bool:
+    """Whether a Pinocchio model has mimic joints (joints that follow another)."""
+    return any("Mimic" in jm.shortname() for jm in model.joints)
+
+
+def check_serialisable(model: pin.Model) -> None:
+    """Refuse to serialise a model that Pinocchio cannot rebuild.
+
+    Pinocchio 4.1 writes mimic joints (pickle or text archive) but the model it
+    reads back crashes the process when evaluated, so such a robot stays in
+    the process that loaded it (and in forked workers, which share memory).
+
+    Raises:
+        ConfigurationError: the model has mimic joints.
+    """
+    if has_mimic_joints(model):
+        raise ConfigurationError(
+            "a robot with mimic joints cannot be sent to another process or machine "
+            "(Pinocchio 4.1 does not read mimic joints back); run it in one process, "
+            "or with local --workers where processes fork"
+        )
 
 
 def _unpickle(*recipe: Any) -> Robot:
