@@ -37,15 +37,8 @@ def run(argv, capfd) -> tuple[int, str, str]:
     return code, out, err
 
 
-#: urdfdom's C++ diagnostics ("Error:   …" / "         at line …" pairs), printed
-#: before the one error line: issue 10 item 12, being captured on h-loaders.
-URDFDOM_NOISE = ("Error:   ", "         at line ")
-
-
-def assert_property(argv, capfd, noise: tuple[str, ...] = ()) -> int:
+def assert_property(argv, capfd) -> int:
     code, out, err = run(argv, capfd)
-    if noise:
-        err = "".join(line for line in err.splitlines(True) if not line.startswith(noise))
     assert code in CODES, (argv, code, err)
     assert "Traceback" not in err, (argv, err)
     assert len(err.strip().splitlines()) <= MAX_STDERR_LINES, (argv, err)
@@ -148,7 +141,7 @@ def urdfs(draw) -> str:
 def test_urdf_snippets(tmp_path, capfd, text):
     path = tmp_path / "r.urdf"
     path.write_text(text)
-    assert_property(["info", path, "--json"], capfd, noise=URDFDOM_NOISE)
+    assert_property(["info", path, "--json"], capfd)
 
 
 @st.composite

@@ -83,36 +83,31 @@ ROWS = [
         ["info", "one.yaml", "--json"],
         0,
         files=ONE_PLANAR,
-        xfail=item(1, LOADERS),
     ),
     Row(
         "1R-planar-check",
         ["check", "one.yaml", "--q", "0.3", "--json"],
         0,
         files=ONE_PLANAR,
-        xfail=item(1, LOADERS),
     ),
     Row(
         "1R-planar-sweep",
         ["sweep", "one.yaml", "--grid", "5", "--json"],
         0,
         files=ONE_PLANAR,
-        xfail=item(1, LOADERS),
     ),
     Row(
         "1R-dh-check",
         ["check", "one.yaml", "--q", "0.3", "--json"],
         0,
         files=ONE_DH,
-        xfail=item(1, LOADERS),
     ),
-    Row("1R-urdf-info", ["info", "one.urdf", "--json"], 0, files=ONE_URDF, xfail=item(1, LOADERS)),
+    Row("1R-urdf-info", ["info", "one.urdf", "--json"], 0, files=ONE_URDF),
     Row(
         "1R-mjcf-info",
         ["info", "one.xml", "--json"],
         0,
         files={"one.xml": MJCF_HINGE},
-        xfail=item(1, LOADERS),
     ),
     Row(
         "task-wz",
@@ -143,7 +138,6 @@ ROWS = [
         2,
         "UTF-8",
         files={"b.yaml": b"\xff\xfe\x00\x01binary"},
-        xfail=item(5, LOADERS),
     ),
     Row(
         "stdout-full",
@@ -160,7 +154,6 @@ ROWS = [
         0,
         "-0.5,",
         files={"slide.xml": MJCF_SLIDE},
-        xfail=item(7, LOADERS),
     ),
     # 8. URDF/MJCF mistakes are errors
     Row(
@@ -169,7 +162,6 @@ ROWS = [
         2,
         "limit",
         files={"r.urdf": urdf(rev("j1", "base", "l1", lo=1, hi=-1) + rev("j2", "l1", "l2", 1))},
-        xfail=item(8, LOADERS),
     ),
     Row(
         "urdf-zero-axis",
@@ -177,7 +169,6 @@ ROWS = [
         2,
         "axis",
         files={"r.urdf": urdf(rev("j1", "base", "l1", axis="0 0 0") + rev("j2", "l1", "l2", 1))},
-        xfail=item(8, LOADERS),
     ),
     Row(
         "mjcf-missing-include",
@@ -185,7 +176,6 @@ ROWS = [
         2,
         "missing_part.xml",
         files={"inc.xml": MJCF_INCLUDE},
-        xfail=item(8, LOADERS),
     ),
     # 9. length scales that change the generic rank
     Row(
@@ -226,7 +216,6 @@ ROWS = [
                 rev("j1", "base", "l1"), '<link name="base"/><link name="l1"/><link name="orphan"/>'
             )
         },
-        xfail=item(12, LOADERS),
     ),
     Row(
         "urdf-not-a-robot",
@@ -234,7 +223,6 @@ ROWS = [
         2,
         "",
         files={"r.urdf": "<html><body/></html>\n"},
-        xfail=item(12, LOADERS),
     ),
     # 13. unknown schema versions
     Row(
@@ -252,7 +240,6 @@ ROWS = [
         "",
         "mjcf-graph.cpp",
         files={"page.xml": "<html><body/></html>\n"},
-        xfail=item(14, LOADERS),
     ),
     Row(
         "symlink-loop",
@@ -261,7 +248,6 @@ ROWS = [
         "",
         "not found",
         files={"loop.yaml": "@loop.yaml"},
-        xfail=item(14, LOADERS),
     ),
     # 15. lenient parsing
     Row(
