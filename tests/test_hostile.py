@@ -182,8 +182,7 @@ ROWS = [
         "length-scale-1e7",
         ["info", "ur5", "--length-scale", "1e7"],
         2,
-        "--length-scale",
-        xfail=item(9, LOADERS),
+        "too far from the arm",
     ),
     Row(
         "length-scale-1e-300",
@@ -202,8 +201,7 @@ ROWS = [
             "--json",
         ],
         2,
-        "--length-scale",
-        xfail=item(9, LOADERS),
+        "too far from the arm",
     ),
     # 12. urdfdom diagnostics captured: one line
     Row(
