@@ -95,9 +95,17 @@ def check(
     euler: str = opt.EulerOpt,
     gimbal_tol: float = opt.GimbalOpt,
     json: bool = opt.JsonOpt,
+    explain: bool = typer.Option(
+        False,
+        "--explain",
+        help="Also print the evidence behind the boundary/interior verdict: each tested "
+        "direction, the displacements ε probed on both sides, the witness configuration "
+        "of each reached side, the best residual of each side not reached.",
+    ),
     fail_on: str | None = opt.FailOpt,
 ) -> None:
-    """Analyse one configuration: rank, classification, conditioning, gimbal lock."""
+    """Analyse one configuration: rank, classification (with its evidence), conditioning,
+    gimbal lock."""
     from .report import dumps, render_check
 
     settings = settings_from(tol, kappa, euler, gimbal_tol)
@@ -107,7 +115,7 @@ def check(
     if json:
         print(dumps(a.to_json()))
     else:
-        render_check(a, out, deg)
+        render_check(a, out, deg, explain)
     if conditions & set(a.flags):
         raise typer.Exit(1)
 
@@ -120,6 +128,7 @@ def sweep(
     grid: str | None = opt.SweepGridOpt,
     seed: int = opt.SeedOpt,
     band: float = opt.BandOpt,
+    structure: bool = opt.StructureOpt,
     workers: str = opt.WorkersOpt,
     q: str | None = opt.HeldQOpt,
     deg: bool = opt.DegOpt,
@@ -174,6 +183,7 @@ def sweep(
         band=band,
         keep_samples=part_of is None
         and (plot_file is not None or (out_file is not None and engine_run)),
+        structure=structure,
     )
     limbs: list[Robot] = []
     one_chain = (joints, q, out_file, plot_file, scheduler, shard, checkpoint)
