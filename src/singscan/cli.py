@@ -161,6 +161,7 @@ def sweep(
     swept in turn: one report section (one JSON entry) per limb.
     """
     from .report import dumps, render_sweep, write_samples
+    from .samples_file import SampleWriter
     from .sampling import make_plan
     from .sweep import resolve_workers, run_sweep
 
@@ -179,9 +180,14 @@ def sweep(
 
         plot.require_matplotlib()
         check_writable(plot_file, "plot", plot.FORMATS, ignore_case=True)
+    engine_run = bool(scheduler) or part_of is not None or checkpoint is not None
+    # A local --out streams the samples to disk as chunks finish; only --plot
+    # (or an engine run's --out) keeps them in memory.
+    sink = SampleWriter(out_file) if out_file is not None and not engine_run else None
     sweep_settings = SweepSettings(
         band=band,
-        keep_samples=part_of is None and (out_file is not None or plot_file is not None),
+        keep_samples=part_of is None
+        and (plot_file is not None or (out_file is not None and engine_run)),
         structure=structure,
     )
     limbs: list[Robot] = []
@@ -208,7 +214,7 @@ def sweep(
         )
     show = not quiet and err.is_terminal and plan.chunks > 1
     with progress_bar(show, plan.chunk, err) as progress:
-        if scheduler or part_of is not None or checkpoint is not None:
+        if engine_run:
             from .engines import open_engine, sweep_on
             from .shards import sweep_shard
 
@@ -223,7 +229,9 @@ def sweep(
             finally:
                 engine.close()
         else:
-            res = run_sweep(r, plan, settings, sweep_settings, n_workers, progress=progress)
+            res = run_sweep(
+                r, plan, settings, sweep_settings, n_workers, progress=progress, sink=sink
+            )
     if part_of is not None:
         text = json_module.dumps(part, allow_nan=False)
         if out_file is not None:
@@ -429,6 +437,7 @@ def path_command(
     step: float = opt.StepOpt,
     margin: float | None = opt.MarginOpt,
     deg: bool = opt.PathDegOpt,
+    waypoints: bool = opt.WaypointsOpt,
     frame: str | None = opt.FrameOpt,
     limb: str | None = opt.LimbOpt,
     task: str | None = opt.TaskOpt,
@@ -447,7 +456,7 @@ def path_command(
     anywhere on the path, or σ_min/σ_max drops below --margin.
     """
     from .path import check_path, validate_margin, validate_step
-    from .report import dumps, render_path
+    from .report import render_path, write_path_json
     from .trajectory import read_trajectory
 
     if first is None:
@@ -461,9 +470,9 @@ def path_command(
     traj = read_trajectory(trajectory, r, deg)
     res = check_path(r, traj, settings, step=step, margin=margin)
     if json:
-        print(dumps(res.to_json()))
+        write_path_json(res, sys.stdout, waypoints)
     else:
-        render_path(res, out, deg)
+        render_path(res, out, deg, waypoints)
     if conditions & set(res.flags) or res.below_margin:
         raise typer.Exit(1)
 

@@ -529,6 +529,12 @@ MarginOpt = typer.Option(
     parser=strict_float,
 )
 PathDegOpt = typer.Option(False, "--deg", help="Trajectory values in degrees (revolute joints).")
+WaypointsOpt = typer.Option(
+    False,
+    "--waypoints",
+    help="Also report every waypoint analysed (a table, or `waypoints` in the JSON), "
+    "streamed; by default only the summary and the events.",
+)
 
 
 def error_message(exc: SingscanError, command: str | None = None) -> str:
