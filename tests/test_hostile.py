@@ -3,8 +3,7 @@
 Each row is a command line plus the files it needs; the expectation is an
 exit code and, for refusals (exit 2), one ``error:`` line on stderr holding a
 fragment (and, where the defect was a misleading message, a fragment it must
-not hold).  No row may print a traceback.  Rows whose fix is being made on
-another branch are strict xfails naming it, so that merging the fix flips them.
+not hold).  No row may print a traceback.
 """
 
 from __future__ import annotations
@@ -145,7 +144,6 @@ ROWS = [
         2,
         "",
         stdout_to="/dev/full",
-        xfail=item(5, CLISIG),
     ),
     # 7. MJCF slide ranges are lengths, not degrees
     Row(
@@ -228,7 +226,6 @@ ROWS = [
         ["schema", "singscan.check/2"],
         2,
         "check/2",
-        xfail=item(13, CLISIG),
     ),
     # 14. misleading messages
     Row(
@@ -253,31 +250,27 @@ ROWS = [
         ["check", "--q", "0.1", "0.2", "--q", "0.3", "0.4"],
         2,
         "--q",
-        xfail=item(15, CLISIG),
     ),
-    Row("q-empty-item", ["check", "--q=0.3,,1"], 2, "--q", xfail=item(15, CLISIG)),
-    Row("q-underscore", ["check", "--q", "1_0", "0"], 2, "--q", xfail=item(15, CLISIG)),
-    Row("q-arabic-indic", ["check", "--q", "\u0661", "0"], 2, "--q", xfail=item(15, CLISIG)),
+    Row("q-empty-item", ["check", "--q=0.3,,1"], 2, "--q"),
+    Row("q-underscore", ["check", "--q", "1_0", "0"], 2, "--q"),
+    Row("q-arabic-indic", ["check", "--q", "\u0661", "0"], 2, "--q"),
     Row(
         "joints-empty",
         ["sweep", "--joints", "", "--grid", "5"],
         2,
         "--joints",
-        xfail=item(15, CLISIG),
     ),
     Row(
         "samples-and-grid",
         ["sweep", "--samples", "100", "--grid", "5"],
         2,
         "--grid",
-        xfail=item(15, CLISIG),
     ),
     Row(
         "gimbal-tol-5",
         ["check", "--q", "0", "0", "--gimbal-tol", "5"],
         2,
         "--gimbal-tol",
-        xfail=item(15, CLISIG),
     ),
     # Inputs that were already handled well stay so.
     Row("bad-q-count", ["check", "--q", "0.1"], 2, "1 q value"),
