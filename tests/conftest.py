@@ -19,6 +19,13 @@ import pytest
 
 from singscan.loading import load_robot
 
+# The suite never reads or fills the user's cache: one fresh directory per run,
+# inherited by the `singscan` subprocesses the tests start.
+if "SINGSCAN_CACHE_DIR" not in os.environ:
+    import tempfile
+
+    os.environ["SINGSCAN_CACHE_DIR"] = tempfile.mkdtemp(prefix="singscan-test-cache-")
+
 REPO = Path(__file__).resolve().parents[1]
 ROBOTS = REPO / "robots"
 SINGSCAN = Path(sys.executable).with_name("singscan")

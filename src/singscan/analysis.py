@@ -80,8 +80,7 @@ def generic_rank(robot: Robot, tol: float = metrics.DEFAULT_TOL) -> int:
     cache = _GENERIC_RANKS.setdefault(robot, {})
     key = (tuple(int(r) for r in robot.rows), float(tol))
     if key not in cache:
-        rng = np.random.default_rng(12345)
-        rank = metrics.generic_rank(robot.jacobian, lambda k: robot.sample(rng, k), tol)
+        rank = _generic_rank_on_disk(robot, float(tol))
         if rank == 0:
             raise RobotSpecError(
                 f"{robot.name}: the joints {', '.join(robot.joints)} never move "
@@ -90,6 +89,20 @@ def generic_rank(robot: Robot, tol: float = metrics.DEFAULT_TOL) -> int:
             )
         cache[key] = rank
     return cache[key]
+
+
+def _generic_rank_on_disk(robot: Robot, tol: float) -> int:
+    """The estimate of :func:`generic_rank`, kept on disk between runs: it is a
+    pure function of the robot (its pickled recipe) and ``tol``."""
+    import pickle
+
+    from .cache import cached
+
+    def compute() -> int:
+        rng = np.random.default_rng(12345)
+        return int(metrics.generic_rank(robot.jacobian, lambda k: robot.sample(rng, k), tol))
+
+    return cached("generic-rank", pickle.dumps((robot, tol)), compute)
 
 
 @dataclass

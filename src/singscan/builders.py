@@ -30,8 +30,9 @@ def _add_chain(
 ) -> None:
     parent = 0
     # The analysis is kinematic: any inertia does, and a non-zero one keeps
-    # Pinocchio's dynamics algorithms well defined for users who call them.
-    inertia = pin.Inertia.Random()
+    # Pinocchio's dynamics algorithms well defined for users who call them; a
+    # fixed one keeps the model, its pickle and its cache key deterministic.
+    inertia = pin.Inertia.FromSphere(1.0, 0.1)
     for k, (M, pris) in enumerate(zip(placements, prismatic)):
         jm = pin.JointModelPZ() if pris else pin.JointModelRZ()
         parent = model.addJoint(parent, jm, M, names[k])

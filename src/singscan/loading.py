@@ -96,6 +96,16 @@ def _load_example_robot_data(name: str) -> pin.Model:
     names = _example_robot_data_names()
     if name not in names:
         raise RobotSpecError(f"unknown example-robot-data robot {name!r} (see `singscan robots`)")
+    from .cache import cached, distribution_versions
+
+    # Building the model parses its URDF and the meshes of its geometry (~0.3 s
+    # for a UR5); the model is a pure function of the name and the versions the
+    # cache key holds, and pickles in ~1 ms.
+    key = name.encode() + distribution_versions("example-robot-data-loaders", "example-robot-data")
+    return cached("erd-model", key, lambda: _build_example_robot_data(name))
+
+
+def _build_example_robot_data(name: str) -> pin.Model:
     import example_robot_data
 
     try:

@@ -165,29 +165,10 @@ def _coverage(plan: Plan, index: int) -> np.ndarray:
     if plan.method == "random":
         rng = np.random.default_rng(np.random.SeedSequence([plan.seed, index]))
         return lo + (hi - lo) * rng.random((stop - start, len(lo)))
-    import warnings
+    from .sobol import points
 
-    from scipy.stats import qmc
-
-    # Skipping ahead costs time linear in the distance, so each process keeps
-    # its engine and moves forward from where its previous chunk ended.
-    key = (plan.seed, len(lo))
-    cached = _SOBOL.get(key)
-    if cached is None or cached[0] > start:
-        cached = (0, qmc.Sobol(d=len(lo), scramble=True, seed=plan.seed))
-    position, engine = cached
-    with warnings.catch_warnings():
-        # Chunks are powers of two except the last: the balance warning does not apply.
-        warnings.simplefilter("ignore", UserWarning)
-        if start > position:
-            engine.fast_forward(start - position)
-        unit = engine.random(stop - start)
-    _SOBOL.clear()
-    _SOBOL[key] = (stop, engine)
-    return lo + (hi - lo) * unit
-
-
-_SOBOL: dict = {}
+    # The scrambled sequence of scipy.stats.qmc.Sobol(seed=plan.seed), indexed directly.
+    return lo + (hi - lo) * points(len(lo), plan.seed, start, stop)
 
 
 def chunks(plan: Plan) -> Iterator[tuple[int, np.ndarray]]:
