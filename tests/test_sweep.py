@@ -270,3 +270,17 @@ def test_slice_sweep_varies_two_joints_of_the_whole_arm(ur5):
     assert any(j == 4 and angle_close(v, 0.0) for j, v, _ in fams)  # wrist
     assert any(j == 2 and angle_close(v, 0.0) for j, v, _ in fams)  # elbow
     assert res.to_json()["settings"]["axes"] == ["elbow_joint", "wrist_2_joint"]
+
+
+def test_worst_samples_selection_equals_a_full_stable_sort():
+    from singscan.sweep import _smallest
+
+    rng = np.random.default_rng(5)
+    for values in (
+        rng.random(5000),
+        np.round(rng.random(5000), 2),  # many ties
+        np.r_[np.full(4990, np.nan), rng.random(10)],
+        np.r_[np.full(4995, np.nan), rng.random(5)],
+        rng.random(7),
+    ):
+        assert np.array_equal(_smallest(values, 10), np.argsort(values, kind="stable")[:10])

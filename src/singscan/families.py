@@ -79,13 +79,37 @@ def normal_magnitudes(
         ``(n,)`` values ``|∂s/∂q_j|`` in unit-free joint coordinates
         (one-sided differences), normalised to unit length (zeros if all vanish).
     """
+    return normals(robot, np.asarray(q, dtype=float)[None, :], rg, tol, backend)[0]
+
+
+def normals(
+    robot: Robot, Q: np.ndarray, rg: int, tol: float, backend: str | None = None
+) -> np.ndarray:
+    """:func:`normal_magnitudes` of many points, in one batched evaluation.
+
+    Args:
+        robot: the robot.
+        Q: ``(P, n)`` points on (or near) the singular set (rad / length unit).
+        rg: the generic rank.
+        tol: relative rank tolerance.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+
+    Returns:
+        ``(P, n)``: row i is the normal at ``Q[i]``, as in :func:`normal_magnitudes`.
+    """
+    Q = np.asarray(Q, dtype=float).reshape(-1, robot.n)
+    P, n = Q.shape
+    if P == 0:
+        return np.zeros((0, n))
     h = 1e-5
     # Steps and derivatives in unit-free joint coordinates (prismatic q / L).
-    Q = np.vstack([q, q + h * np.diag(robot.joint_scale)])
-    _, s = _ratio_and_sigma(robot, Q, rg, tol, backend)
-    g = np.abs(s[1:] - s[0]) / h
-    norm = np.linalg.norm(g)
-    return g / norm if norm > 0 else g
+    steps = h * np.diag(robot.joint_scale)
+    stacked = np.concatenate([Q[:, None, :], Q[:, None, :] + steps[None]], axis=1)
+    _, s = _ratio_and_sigma(robot, stacked.reshape(-1, n), rg, tol, backend)
+    s = s.reshape(P, n + 1)
+    g = np.abs(s[:, 1:] - s[:, :1]) / h
+    norm = np.linalg.norm(g, axis=1)
+    return np.divide(g, norm[:, None], out=g.copy(), where=norm[:, None] > 0)
 
 
 def refine(
@@ -105,30 +129,70 @@ def refine(
         tol: relative rank tolerance; refined means ``σ_{r_g}/σ_1 < tol / 10``.
         axes: the joints that may move (a sweep over a slice stays in it);
             empty for all.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
 
     Returns:
         The refined point within the joint limits, or ``None`` when the
         projection does not get there (no singular set nearby).
     """
-    q = q0.copy()
+    return refine_many(robot, np.asarray(q0, dtype=float)[None, :], rg, tol, axes, backend)[0]
+
+
+def refine_many(
+    robot: Robot,
+    Q0: np.ndarray,
+    rg: int,
+    tol: float,
+    axes: tuple[int, ...] = (),
+    backend: str | None = None,
+) -> list[np.ndarray | None]:
+    """:func:`refine` of many samples at once: every Newton iteration evaluates
+    the points still moving and their difference steps in one batch.
+
+    Each point follows exactly the iteration of :func:`refine` (the batch only
+    shares the evaluation call), so its result does not depend on the others
+    beyond the evaluation's documented accuracy.
+
+    Args:
+        robot: the robot.
+        Q0: ``(P, n)`` starting samples (rad / length unit).
+        rg: the generic rank.
+        tol: relative rank tolerance; refined means ``σ_{r_g}/σ_1 < tol / 10``.
+        axes: the joints that may move; empty for all.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+
+    Returns:
+        One entry per sample: the refined point, or ``None`` (see :func:`refine`).
+    """
+    q = np.array(Q0, dtype=float).reshape(-1, robot.n)
+    P, n = q.shape
+    out: list[np.ndarray | None] = [None] * P
     # Rows: unit steps of the unit-free joint coordinates that may move.
     eye = np.diag(robot.joint_scale)
     eye = eye[list(axes)] if axes else eye
+    k = eye.shape[0]
+    scale = np.asarray(robot.joint_scale)
+    active = np.arange(P)
     for _ in range(NEWTON_ITERATIONS):
-        Q = np.vstack([q, q + FD_STEP * eye])
-        ratio, s = _ratio_and_sigma(robot, Q, rg, tol, backend)
-        if ratio[0] < tol / 10:
-            return robot.clip(q) if np.all(q == robot.clip(q)) else None
-        g = (s[1:] - s[0]) / FD_STEP  # gradient in unit-free coordinates
-        gg = float(g @ g)
-        if gg == 0.0:
-            return None
-        step = (s[0] / gg) * (g @ eye)  # back to q
-        # A long step means the linear model is poor here: no singular set is close.
-        if np.linalg.norm(step / robot.joint_scale) > 0.5:
-            return None
-        q = q - step
-    return None
+        if active.size == 0:
+            break
+        qa = q[active]
+        stacked = np.concatenate([qa[:, None, :], qa[:, None, :] + FD_STEP * eye[None]], axis=1)
+        ratio, s = _ratio_and_sigma(robot, stacked.reshape(-1, n), rg, tol, backend)
+        ratio, s = ratio.reshape(-1, k + 1), s.reshape(-1, k + 1)
+        done = ratio[:, 0] < tol / 10
+        for i in active[done]:
+            out[i] = robot.clip(q[i]) if np.all(q[i] == robot.clip(q[i])) else None
+        g = (s[:, 1:] - s[:, :1]) / FD_STEP  # gradients in unit-free coordinates
+        gg = np.einsum("ij,ij->i", g, g)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = (s[:, 0] / gg)[:, None] * (g @ eye)  # back to q
+            # A long step means the linear model is poor here: no singular set is close.
+            short = np.linalg.norm(step / scale, axis=1) <= 0.5
+        moving = ~done & (gg != 0.0) & short
+        q[active[moving]] -= step[moving]
+        active = active[moving]
+    return out
 
 
 @dataclass(frozen=True)

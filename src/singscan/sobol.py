@@ -108,10 +108,27 @@ def points(d: int, seed: int, start: int, stop: int) -> np.ndarray:
     if not 0 <= start <= stop <= 1 << BITS:
         raise ValueError(f"start, stop must satisfy 0 ≤ start ≤ stop ≤ 2^{BITS}")
     v, shift = scrambled(d, seed)
+    n = stop - start
+    # The first point directly, then x_i = x_{i-1} ⊕ v_{ctz(i)}, since
+    # gray(i) ⊕ gray(i - 1) = 2^ctz(i): per coordinate, a gather and one
+    # cumulative XOR over contiguous uint32.
+    gray = start ^ (start >> 1)
+    first = shift.copy()
+    for k in range(BITS):
+        if (gray >> k) & 1:
+            first ^= v[:, k]
     i = np.arange(start, stop, dtype=np.int64)
-    gray = i ^ (i >> 1)
-    x = np.broadcast_to(shift, (i.size, d)).copy()
-    for k in range(max(int(stop - 1).bit_length(), 1)):
-        on = ((gray >> k) & 1).astype(bool)
-        x[on] ^= v[:, k]
-    return x * (1.0 / (1 << BITS))
+    ctz = _CTZ37[(i & -i) % 37]  # 2^k mod 37 is distinct for k < 36
+    table = v.astype(np.uint32)
+    x = np.empty((d, n), dtype=np.uint32)
+    for j in range(d):
+        np.take(table[j], ctz, out=x[j])
+        if n:
+            x[j, 0] = first[j]
+        np.bitwise_xor.accumulate(x[j], out=x[j])
+    return np.ascontiguousarray(x.T * (1.0 / (1 << BITS)))
+
+
+_CTZ37 = np.zeros(37, dtype=np.intp)
+for _k in range(36):
+    _CTZ37[(1 << _k) % 37] = _k

@@ -32,7 +32,7 @@ import numpy as np
 from .analysis import Settings, generic_rank
 from .euler import abs_det_T
 from .exceptions import OptionError
-from .families import Refined, normal_magnitudes, refine
+from .families import Refined, normals, refine_many
 from .kernels import evaluate, prepare
 from .metrics import condition_numbers
 from .robot import Robot
@@ -55,6 +55,18 @@ def _hist(values: np.ndarray) -> np.ndarray:
     with np.errstate(divide="ignore"):
         logs = np.log10(np.maximum(values, 1e-300))
     return np.histogram(np.clip(logs, HIST_EDGES[0], HIST_EDGES[-1]), bins=HIST_EDGES)[0]
+
+
+def _smallest(values: np.ndarray, k: int) -> np.ndarray:
+    """Indices of the ``k`` smallest values in ascending order, ties by index:
+    ``np.argsort(values, kind="stable")[:k]`` without sorting everything."""
+    if values.size <= 4 * k:
+        return np.argsort(values, kind="stable")[:k]
+    kth = np.partition(values, k - 1)[k - 1]
+    if not kth == kth:  # fewer than k non-NaN values: argsort puts NaN last
+        return np.argsort(values, kind="stable")[:k]
+    candidates = np.flatnonzero(values <= kth)  # in index order
+    return candidates[np.argsort(values[candidates], kind="stable")[:k]]
 
 
 def run_chunk(
@@ -82,7 +94,7 @@ def run_chunk(
     det_t = abs_det_T(settings.euler, b.rotation)
     gimbal = det_t < settings.gimbal_tol
     in_band_mask = ratio < sweep.band
-    order = np.argsort(ratio, kind="stable")[:WORST]
+    order = _smallest(ratio, WORST)
     worst = [
         (float(ratio[i]), float(b.sigma_min[i]), float(kappa[i]), Q[i].tolist()) for i in order
     ]
@@ -105,32 +117,28 @@ def run_chunk(
         for lo in range(0, sing.size, 4096):
             d = ((Q[sing[lo : lo + 4096], None, :] - Q[None, reps, :]) ** 2).sum(-1)
             owner[lo : lo + 4096] = np.argmin(d, axis=1)
+    near = np.flatnonzero(in_band_mask & ~singular)
+    if near.size > share:
+        near = near[np.linspace(0, near.size - 1, share).round().astype(int)] if share else near[:0]
+    projected = refine_many(robot, Q[near], rg, settings.tol, plan.axes, settings.backend)
+    found = [(int(i), q) for i, q in zip(near, projected) if q is not None]
+    # One batched evaluation for the normals of every point this chunk keeps.
+    points = np.array([Q[i] for i in reps] + [q for _, q in found]).reshape(-1, robot.n)
+    normal = normals(robot, points, rg, settings.tol, settings.backend)
     for k, i in enumerate(reps):
         mine = sing[owner == k]
         refined.append(
             Refined(
                 Q[i].copy(),
-                normal_magnitudes(robot, Q[i], rg, settings.tol, settings.backend),
+                normal[k].copy(),
                 start + int(i),
                 True,
                 weight=int(mine.size),
                 represents=start + mine if sweep.keep_samples else None,
             )
         )
-    near = np.flatnonzero(in_band_mask & ~singular)
-    if near.size > share:
-        near = near[np.linspace(0, near.size - 1, share).round().astype(int)] if share else near[:0]
-    for i in near:
-        q = refine(robot, Q[i], rg, settings.tol, plan.axes, settings.backend)
-        if q is not None:
-            refined.append(
-                Refined(
-                    q,
-                    normal_magnitudes(robot, q, rg, settings.tol, settings.backend),
-                    start + int(i),
-                    False,
-                )
-            )
+    for k, (i, q) in enumerate(found):
+        refined.append(Refined(q, normal[len(reps) + k].copy(), start + i, False))
     arrays = None
     if sweep.keep_samples:
         arrays = {
