@@ -112,3 +112,39 @@ def test_without_numba(tmp_path):
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
+
+
+def test_small_jobs_skip_numba_start_up_in_a_fresh_process():
+    # A fresh interpreter: numba is not loaded yet, so auto weighs its start-up.
+    code = (
+        "from singscan.kernels.backend import backend_for, NUMBA_MIN_SAMPLES as M\n"
+        "print(backend_for(None, 1000), backend_for('auto', M - 1),"
+        " backend_for('numba', 10), backend_for('pinocchio', 10**7))\n"
+        "print(backend_for('auto', M))\n"
+    )
+    env = {k: v for k, v in os.environ.items() if k != "SINGSCAN_BACKEND"}
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
+    ).stdout.split()
+    if HAVE_NUMBA:
+        assert out == ["numpy", "numpy", "numba", "pinocchio", "numba"]
+    else:
+        assert out[:2] == ["numpy", "numpy"] and out[-1] == "numpy"
+
+
+def test_a_sweep_uses_one_backend_for_all_its_chunks(monkeypatch):
+    robot = shipped_robots()["planar_2r"]
+    seen = set()
+    real = kernels.evaluate
+
+    def spy(robot, Q, rg, tol, backend=None):
+        seen.add(backend)
+        return real(robot, Q, rg, tol, backend=backend)
+
+    import singscan.families
+    import singscan.sweep
+
+    monkeypatch.setattr(singscan.sweep, "evaluate", spy)
+    monkeypatch.setattr(singscan.families, "evaluate", spy)
+    run_sweep(robot, make_plan(robot.limits, "random", 3000, None, 0, chunk=1000))
+    assert len(seen) == 1 and seen <= {"numpy", "numba"}

@@ -25,6 +25,7 @@ import os
 import signal
 import time
 from collections.abc import Callable, Iterator
+from dataclasses import replace
 from typing import Any
 
 import numpy as np
@@ -33,7 +34,7 @@ from .analysis import Settings, generic_rank
 from .euler import abs_det_T
 from .exceptions import OptionError
 from .families import Refined, normals, refine_many
-from .kernels import evaluate, prepare
+from .kernels import backend_for, evaluate, prepare
 from .metrics import condition_numbers
 from .robot import Robot
 from .sampling import Plan, chunk
@@ -258,6 +259,9 @@ def run_sweep(
         The :class:`SweepResult` (counts, statistics, families, worst samples).
     """
     settings = settings or Settings()
+    # One backend for the whole sweep, from its size (never from the chunk
+    # or the worker), so that the result does not depend on how it ran.
+    settings = replace(settings, backend=backend_for(settings.backend, plan.total))
     sweep = sweep or SweepSettings()
     rg = generic_rank(robot, settings.tol)
     t0 = time.perf_counter()

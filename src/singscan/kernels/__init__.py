@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..robot import Robot
-from .backend import BACKENDS, resolve_backend
+from .backend import BACKENDS, NUMBA_MIN_SAMPLES, backend_for, resolve_backend
 from .batch import Batch
 from .chain import ChainKernel, UnsupportedChain, chain_kernel, unsupported_reason
 from .evaluation import evaluate_numba, evaluate_numpy
@@ -36,9 +36,11 @@ from .screen import fast_measures
 
 __all__ = [
     "BACKENDS",
+    "NUMBA_MIN_SAMPLES",
     "Batch",
     "ChainKernel",
     "UnsupportedChain",
+    "backend_for",
     "chain_kernel",
     "evaluate",
     "evaluate_reference",

@@ -22,6 +22,12 @@ BACKENDS = ("auto", "numba", "numpy", "pinocchio")
 #: The environment variable read when ``backend`` is ``None``.
 ENV_VAR = "SINGSCAN_BACKEND"
 
+#: Below this many configurations ``auto`` runs a sweep with numpy: importing
+#: numba and loading its compiled code (~0.5 s idle, from the on-disk cache)
+#: costs more than it saves (numba ~1.6 M/s, numpy ~0.5 M/s per core: the
+#: break-even is ~3·10⁵; bench/startup.py measures both).
+NUMBA_MIN_SAMPLES = 300_000
+
 _numba: dict[str, ModuleType | str] = {}
 
 
@@ -83,3 +89,27 @@ def resolve_backend(backend: str | None = None) -> str:
     if name == "numba":
         require_numba()
     return name
+
+
+def backend_for(backend: str | None, samples: int) -> str:
+    """The backend a batch job of ``samples`` configurations runs with: as
+    :func:`resolve_backend`, except that ``auto`` picks numpy below
+    :data:`NUMBA_MIN_SAMPLES` unless numba is already loaded in this process.
+
+    Args:
+        backend: as in :func:`resolve_backend`.
+        samples: configurations the job evaluates (≥ 0).
+
+    Returns:
+        ``numba``, ``numpy`` or ``pinocchio``.
+
+    Raises:
+        OptionError: an unknown backend name.
+        MissingExtraError: numba is asked for but not importable.
+    """
+    name = backend
+    if name is None:
+        name = os.environ.get(ENV_VAR, "auto").strip().lower() or "auto"
+    if name == "auto" and samples < NUMBA_MIN_SAMPLES and "module" not in _numba:
+        return "numpy"
+    return resolve_backend(backend)

@@ -285,13 +285,19 @@ def _block_measures(J, m, n, nb, rg, tol, A, tri, X, D, lam, smax, smin, manip, 
                     d = A[eqq, ln] - A[epp, ln]
                     t = 2.0 * apq / (abs(d) + math.sqrt(d * d + 4.0 * apq * apq) + 1e-300)
                     t = -t if d < 0.0 else t
+                    # A lane that has converged here is left exactly as it is
+                    # (t = 0: the identity, A_pq kept and counted in the error
+                    # bound), so the block's other lanes never drive its entries
+                    # towards denormals, which cost ~100 cycles each.
+                    small = abs(apq) <= SKIP * D[0, ln]
+                    t = 0.0 if small else t
                     # c is an int loop index above; numba types each assignment apart, mypy not.
                     c = 1.0 / math.sqrt(1.0 + t * t)  # type: ignore[assignment]
                     X[0, ln] = c
                     X[1, ln] = t * c
                     A[epp, ln] -= t * apq
                     A[eqq, ln] += t * apq
-                    A[epq, ln] = 0.0
+                    A[epq, ln] = apq if small else 0.0
                 for r in range(k):
                     if r == pp or r == qq:
                         continue
