@@ -114,22 +114,18 @@ def test_without_numba(tmp_path):
     assert out.stdout.strip() == "ok"
 
 
-def test_small_jobs_skip_numba_start_up_in_a_fresh_process():
-    # A fresh interpreter: numba is not loaded yet, so auto weighs its start-up.
-    code = (
-        "from singscan.kernels.backend import backend_for, NUMBA_MIN_SAMPLES as M\n"
-        "print(backend_for(None, 1000), backend_for('auto', M - 1),"
-        " backend_for('numba', 10), backend_for('pinocchio', 10**7))\n"
-        "print(backend_for('auto', M))\n"
-    )
-    env = {k: v for k, v in os.environ.items() if k != "SINGSCAN_BACKEND"}
-    out = subprocess.run(
-        [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
-    ).stdout.split()
+def test_small_jobs_skip_numba_start_up(monkeypatch):
+    from singscan.kernels.backend import NUMBA_MIN_SAMPLES, backend_for
+
+    monkeypatch.delenv("SINGSCAN_BACKEND", raising=False)
+    assert backend_for(None, 1000) == "numpy"
+    assert backend_for("auto", NUMBA_MIN_SAMPLES - 1) == "numpy"
+    assert backend_for("auto", NUMBA_MIN_SAMPLES) == ("numba" if HAVE_NUMBA else "numpy")
+    assert backend_for("pinocchio", 10**7) == "pinocchio"
     if HAVE_NUMBA:
-        assert out == ["numpy", "numpy", "numba", "pinocchio", "numba"]
-    else:
-        assert out[:2] == ["numpy", "numpy"] and out[-1] == "numpy"
+        assert backend_for("numba", 10) == "numba"  # an explicit choice is obeyed
+    monkeypatch.setenv("SINGSCAN_BACKEND", "pinocchio")
+    assert backend_for(None, 10) == "pinocchio"
 
 
 def test_a_sweep_uses_one_backend_for_all_its_chunks(monkeypatch):

@@ -284,3 +284,19 @@ def test_worst_samples_selection_equals_a_full_stable_sort():
         rng.random(7),
     ):
         assert np.array_equal(_smallest(values, 10), np.argsort(values, kind="stable")[:10])
+
+
+def test_auto_workers_use_one_process_where_more_cannot_pay_off():
+    from singscan.sweep import POOL_START, WORKER_RATE, auto_workers, resolve_workers
+
+    assert auto_workers(1000, "numba", 2) == 1
+    assert auto_workers(10**7, "numba", 2) == 2
+    assert auto_workers(10**7, "numba", 1) == 1
+    # The model's break-even: w workers must save 10 % over one.
+    rate, cost = WORKER_RATE["numba"], POOL_START["fork"]
+    n_even = int(2 * cost * rate / 0.4)  # serial/2 + 2c < 0.9 serial  <=>  n > 5 c r
+    assert auto_workers(n_even - 1000, "numba", 2) == 1
+    assert auto_workers(n_even + 1000, "numba", 2) == 2
+    assert auto_workers(10**6, "numba", 2, "spawn") == 1  # spawning imports everything again
+    assert resolve_workers("auto", samples=500) == 1
+    assert resolve_workers("3", samples=500) == 3  # an explicit count is obeyed

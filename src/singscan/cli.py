@@ -147,6 +147,7 @@ def sweep(
         held = robot_from_options(robot, frame, task, None, length_scale)
         r = r.holding(dict(zip(held.joints, parse_q(q, held, deg))))
     plan = make_plan(r.limits, method, n_samples, counts, seed)
+    n_workers = resolve_workers(workers, plan.total, settings.backend)  # auto: by sweep size
     sweep_settings = SweepSettings(
         band=band, keep_samples=out_file is not None or plot_file is not None
     )

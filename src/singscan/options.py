@@ -293,7 +293,10 @@ BandOpt = typer.Option(
     help="Samples with σ_min/σ_max below this are refined onto the singular set.",
 )
 WorkersOpt = typer.Option(
-    "1", "--workers", help="Processes: a positive integer or auto (the machine's cores)."
+    "1",
+    "--workers",
+    help="Processes: a positive integer, or auto (as many of the machine's cores as pay "
+    "off for the sweep's size: 1 for small sweeps).",
 )
 HeldQOpt = typer.Option(
     None,

@@ -196,12 +196,60 @@ def _worker_run(index: int) -> ChunkResult:
     return run_chunk(w["robot"], w["plan"], index, w["settings"], w["sweep"], w["rg"])
 
 
-def resolve_workers(value: str | int | None) -> int:
+#: Seconds to start a pool of worker processes and get their first result,
+#: per worker (bench/startup.py measures it): forked workers inherit the
+#: loaded code; spawned ones import singscan (and numba) themselves.
+POOL_START = {"fork": 0.04, "spawn": 1.2}
+#: Configurations per second one worker sweeps (kernel, sampling and
+#: post-processing; bench/sweep_throughput.py measures it), by backend.
+WORKER_RATE = {"numba": 1.2e6, "numpy": 3.5e5, "pinocchio": 1.5e5}
+
+
+def _cores() -> int:
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return max(1, os.cpu_count() or 1)
+
+
+def auto_workers(samples: int, backend: str, cores: int, start_method: str = "fork") -> int:
+    """The number of workers that sweeps ``samples`` configurations fastest.
+
+    With ``r`` the one-worker rate (:data:`WORKER_RATE`) and ``c`` the start-up
+    cost of a worker (:data:`POOL_START`), ``w`` workers take about
+    ``samples / (w·r) + w·c``; one worker takes ``samples / r`` and starts
+    nothing.  More workers are used only where they save at least 10 %.
+
+    Args:
+        samples: configurations in the sweep (≥ 0).
+        backend: ``numba``, ``numpy`` or ``pinocchio``.
+        cores: processors available (≥ 1).
+        start_method: ``fork`` or ``spawn``.
+
+    Returns:
+        A worker count in ``[1, cores]``.
+    """
+    serial = samples / WORKER_RATE.get(backend, WORKER_RATE["numpy"])
+    cost = POOL_START.get(start_method, POOL_START["spawn"])
+    best, best_time = 1, serial
+    for w in range(2, max(1, cores) + 1):
+        t = serial / w + w * cost
+        if t < 0.9 * best_time:
+            best, best_time = w, t
+    return best
+
+
+def resolve_workers(
+    value: str | int | None, samples: int | None = None, backend: str | None = None
+) -> int:
     """The number of worker processes.
 
     Args:
-        value: a positive integer, its text, ``"auto"`` (the cores this process
-            may run on) or ``None`` (1).
+        value: a positive integer, its text, ``"auto"`` or ``None`` (1).
+            ``auto`` is the cores this process may run on, or, when ``samples``
+            is given, as many of them as pay off for a sweep of that size
+            (:func:`auto_workers`).
+        samples: the sweep's configurations, for ``auto``.
+        backend: the sweep's backend (as ``Settings.backend``), for ``auto``.
 
     Returns:
         A positive integer.
@@ -213,12 +261,12 @@ def resolve_workers(value: str | int | None) -> int:
         return 1
     if isinstance(value, str):
         if value.strip().lower() == "auto":
-            return max(
-                1,
-                len(os.sched_getaffinity(0))
-                if hasattr(os, "sched_getaffinity")
-                else (os.cpu_count() or 1),
-            )
+            if samples is None:
+                return _cores()
+            import multiprocessing as mp
+
+            method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+            return auto_workers(samples, backend_for(backend, samples), _cores(), method)
         try:
             value = int(value)
         except ValueError:

@@ -94,7 +94,8 @@ def resolve_backend(backend: str | None = None) -> str:
 def backend_for(backend: str | None, samples: int) -> str:
     """The backend a batch job of ``samples`` configurations runs with: as
     :func:`resolve_backend`, except that ``auto`` picks numpy below
-    :data:`NUMBA_MIN_SAMPLES` unless numba is already loaded in this process.
+    :data:`NUMBA_MIN_SAMPLES`.  The choice depends on nothing else (not on
+    what this process has loaded already), so a job's result is reproducible.
 
     Args:
         backend: as in :func:`resolve_backend`.
@@ -110,6 +111,6 @@ def backend_for(backend: str | None, samples: int) -> str:
     name = backend
     if name is None:
         name = os.environ.get(ENV_VAR, "auto").strip().lower() or "auto"
-    if name == "auto" and samples < NUMBA_MIN_SAMPLES and "module" not in _numba:
+    if name == "auto" and samples < NUMBA_MIN_SAMPLES:
         return "numpy"
     return resolve_backend(backend)
