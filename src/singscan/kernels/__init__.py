@@ -101,7 +101,9 @@ def jacobians(
     Args:
         robot: the robot.
         Q: ``(N, n)`` joint values (rad for revolute, m for prismatic joints).
-        backend: as in :func:`prepare`.
+        backend: as in :func:`prepare`; ``auto`` (or ``None``) is numpy below
+            :data:`~singscan.kernels.backend.NUMBA_MIN_SAMPLES` rows
+            (:func:`~singscan.kernels.backend.backend_for`).
 
     Returns:
         ``(J, R, p)``: ``J`` ``(N, m, n)`` the unit-free task Jacobians
@@ -114,7 +116,7 @@ def jacobians(
         MissingExtraError: ``numba`` asked for but not importable.
     """
     Q = np.asarray(Q, dtype=float)
-    name = resolve_backend(backend)
+    name = backend_for(backend, Q.shape[0])
     kernel = _kernel_for(robot, name, Q.shape[0])
     if kernel is None:
         return jacobians_pinocchio(robot, Q)
@@ -140,7 +142,7 @@ def evaluate(
         generic_rank: r_g, the rank of ``J`` at a generic configuration
             (0 ≤ r_g ≤ min(m, n)); σ_min is σ_{r_g}.
         tol: relative rank tolerance in (0, 1).
-        backend: as in :func:`prepare`.
+        backend: as in :func:`jacobians`.
 
     Returns:
         A :class:`Batch` of ``N`` rows.
@@ -153,7 +155,7 @@ def evaluate(
     Q = np.asarray(Q, dtype=float)
     if Q.ndim != 2 or Q.shape[1] != robot.n:
         raise ValueError(f"Q must have shape (N, {robot.n}), got {Q.shape}")
-    name = resolve_backend(backend)
+    name = backend_for(backend, Q.shape[0])
     kernel = _kernel_for(robot, name, Q.shape[0])
     if kernel is None:
         return evaluate_reference(robot, Q, generic_rank, tol)

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .backend import numba_module, resolve_backend
+from .backend import backend_for, numba_module
 from .batch import empty_batch
 from .folding import Number, add, mul
 from .reference import svd_into
@@ -182,7 +182,7 @@ def fast_measures(
         J: ``(N, m, n)`` unit-free Jacobians.
         generic_rank: r_g, the index of σ_min (0 ≤ r_g ≤ min(m, n)).
         tol: relative rank tolerance (σ_i > tol·σ_1 counts).
-        backend: see :func:`~singscan.kernels.backend.resolve_backend`; the
+        backend: see :func:`~singscan.kernels.backend.backend_for` (by ``N``); the
             Gram eigenvalues come from the compiled Jacobi (numba) or from
             LAPACK ``eigvalsh`` (numpy, pinocchio).
 
@@ -194,7 +194,7 @@ def fast_measures(
     out = empty_batch(N)
     if N == 0:
         return out.sigma_max, out.sigma_min, out.manipulability, out.rank
-    nb = numba_module() if resolve_backend(backend) == "numba" else None
+    nb = numba_module() if backend_for(backend, N) == "numba" else None
     if nb is not None:
         ok = np.empty(N, dtype=np.bool_)
         nb.gram_measures(

@@ -1,0 +1,101 @@
+"""Fixed costs users feel: wall time of short ``singscan`` commands, each in a
+fresh process (the installed console script next to this interpreter).
+
+    python bench/startup.py [--repeat 5]
+
+Prints the machine's load (``os.getloadavg``) before and after, and for each
+command the median and min of ``--repeat`` runs (after one untimed warm-up run
+that fills the on-disk cache and numba's cache, as any second use would):
+
+* ``singscan --help``                        (target ≤ 0.3 s)
+* ``singscan check ur5`` regular / singular  (targets ≤ 0.4 s / ≤ 1 s)
+* ``singscan sweep ur5 --samples 1000``      (target ≤ 0.4 s)
+* the same sweep with ``SINGSCAN_CACHE=0``   (what the cache saves)
+* in-process figures: importing numba and loading the compiled kernels, and
+  starting a forked pool of 2 workers (the inputs of ``--workers auto``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+SINGSCAN = str(Path(sys.executable).with_name("singscan"))
+REGULAR = "0.3 -1.2 1.4 -0.6 1.1 0.4"
+SINGULAR = "0.3 -1.2 1.4 -0.6 0 0.4"  # θ5 = 0: the UR5 wrist singularity
+
+COMMANDS = [
+    ("singscan --help", [SINGSCAN, "--help"], {}, 0.3),
+    ("check ur5 (regular)", [SINGSCAN, "check", "ur5", "--q", REGULAR], {}, 0.4),
+    ("check ur5 (singular)", [SINGSCAN, "check", "ur5", "--q", SINGULAR], {}, 1.0),
+    ("sweep ur5 --samples 1000", [SINGSCAN, "sweep", "ur5", "--samples", "1000"], {}, 0.4),
+    (
+        "  same, SINGSCAN_CACHE=0",
+        [SINGSCAN, "sweep", "ur5", "--samples", "1000"],
+        {"SINGSCAN_CACHE": "0"},
+        None,
+    ),
+]
+
+
+def wall(cmd: list[str], env: dict[str, str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(cmd, env={**os.environ, **env}, capture_output=True, check=False)
+    return time.perf_counter() - t0
+
+
+def in_process(repeat: int) -> list[tuple[str, float]]:
+    code = r"""
+import time, numpy as np
+t0 = time.perf_counter()
+from singscan.kernels.backend import require_numba
+nb = require_numba()
+t1 = time.perf_counter()
+from singscan.loading import load_robot
+from singscan import kernels
+r = load_robot("ur5")
+kernels.evaluate(r, r.sample(np.random.default_rng(0), 64), 6, 1e-6, backend="numba")
+t2 = time.perf_counter()
+import multiprocessing as mp
+t3 = time.perf_counter()
+with mp.get_context("fork").Pool(2) as pool:
+    pool.map(abs, [1, 2])
+t4 = time.perf_counter()
+print(t1 - t0, t2 - t1, t4 - t3)
+"""
+    rows: list[list[float]] = []
+    for _ in range(repeat):
+        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        if out.returncode != 0:
+            return []
+        rows.append([float(x) for x in out.stdout.split()])
+    names = ["import numba", "first numba call (cached code)", "fork pool of 2 + 1 task"]
+    return [(n, statistics.median(col)) for n, col in zip(names, zip(*rows))]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+    print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    print(f"{'command':28} {'median s':>9} {'min s':>7} {'target':>7}")
+    for name, cmd, env, target in COMMANDS:
+        wall(cmd, env)  # warm-up: caches filled, files in the page cache
+        times = [wall(cmd, env) for _ in range(args.repeat)]
+        med = statistics.median(times)
+        verdict = "" if target is None else ("ok" if med <= target else "ABOVE")
+        tgt = "" if target is None else f"≤{target:g}"
+        print(f"{name:28} {med:9.3f} {min(times):7.3f} {tgt:>7} {verdict}", flush=True)
+    for name, value in in_process(args.repeat):
+        print(f"{name:28} {value:9.3f}")
+    print(f"load average after:  {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+
+
+if __name__ == "__main__":
+    main()
