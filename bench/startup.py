@@ -4,7 +4,7 @@ fresh process (the installed console script next to this interpreter).
     python bench/startup.py [--repeat 5]
 
 Prints the machine's load (``os.getloadavg``) before and after, and for each
-command the median and min of ``--repeat`` runs (after one untimed warm-up run
+command the median and min wall time and the median CPU time of ``--repeat`` runs (after one untimed warm-up run
 that fills the on-disk cache and numba's cache, as any second use would):
 
 * ``singscan --help``                        (target ≤ 0.3 s)
@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -44,10 +45,15 @@ COMMANDS = [
 ]
 
 
-def wall(cmd: list[str], env: dict[str, str]) -> float:
+def wall(cmd: list[str], env: dict[str, str]) -> tuple[float, float]:
+    """(wall seconds, CPU seconds user + system) of one run of ``cmd``."""
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
     subprocess.run(cmd, env={**os.environ, **env}, capture_output=True, check=False)
-    return time.perf_counter() - t0
+    dt = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return dt, cpu
 
 
 def in_process(repeat: int) -> list[tuple[str, float]]:
@@ -84,14 +90,18 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
-    print(f"{'command':28} {'median s':>9} {'min s':>7} {'target':>7}")
+    # CPU time (user + system) is what a loaded machine inflates least: on an
+    # idle machine wall ≈ CPU for these single-threaded commands.
+    print(f"{'command':28} {'wall med':>9} {'min':>7} {'CPU med':>8} {'target':>7}")
     for name, cmd, env, target in COMMANDS:
         wall(cmd, env)  # warm-up: caches filled, files in the page cache
-        times = [wall(cmd, env) for _ in range(args.repeat)]
-        med = statistics.median(times)
+        runs = [wall(cmd, env) for _ in range(args.repeat)]
+        med = statistics.median(t for t, _ in runs)
+        cpu = statistics.median(c for _, c in runs)
         verdict = "" if target is None else ("ok" if med <= target else "ABOVE")
         tgt = "" if target is None else f"≤{target:g}"
-        print(f"{name:28} {med:9.3f} {min(times):7.3f} {tgt:>7} {verdict}", flush=True)
+        low = min(t for t, _ in runs)
+        print(f"{name:28} {med:9.3f} {low:7.3f} {cpu:8.3f} {tgt:>7} {verdict}", flush=True)
     for name, value in in_process(args.repeat):
         print(f"{name:28} {value:9.3f}")
     print(f"load average after:  {' '.join(f'{x:.2f}' for x in os.getloadavg())}")

@@ -126,6 +126,11 @@ def test_small_jobs_skip_numba_start_up(monkeypatch):
         assert backend_for("numba", 10) == "numba"  # an explicit choice is obeyed
     monkeypatch.setenv("SINGSCAN_BACKEND", "pinocchio")
     assert backend_for(None, 10) == "pinocchio"
+    monkeypatch.delenv("SINGSCAN_BACKEND")
+    if HAVE_NUMBA:
+        kernels.backend.require_numba()  # loaded: a small evaluation may reuse it
+        assert backend_for(None, 10, reuse_loaded=True) == "numba"
+        assert backend_for(None, 10) == "numpy"  # a sweep's choice ignores what is loaded
 
 
 def test_a_sweep_uses_one_backend_for_all_its_chunks(monkeypatch):

@@ -102,7 +102,8 @@ def jacobians(
         robot: the robot.
         Q: ``(N, n)`` joint values (rad for revolute, m for prismatic joints).
         backend: as in :func:`prepare`; ``auto`` (or ``None``) is numpy below
-            :data:`~singscan.kernels.backend.NUMBA_MIN_SAMPLES` rows
+            :data:`~singscan.kernels.backend.NUMBA_MIN_SAMPLES` rows unless
+            numba is loaded already
             (:func:`~singscan.kernels.backend.backend_for`).
 
     Returns:
@@ -116,7 +117,7 @@ def jacobians(
         MissingExtraError: ``numba`` asked for but not importable.
     """
     Q = np.asarray(Q, dtype=float)
-    name = backend_for(backend, Q.shape[0])
+    name = backend_for(backend, Q.shape[0], reuse_loaded=True)
     kernel = _kernel_for(robot, name, Q.shape[0])
     if kernel is None:
         return jacobians_pinocchio(robot, Q)
@@ -155,7 +156,7 @@ def evaluate(
     Q = np.asarray(Q, dtype=float)
     if Q.ndim != 2 or Q.shape[1] != robot.n:
         raise ValueError(f"Q must have shape (N, {robot.n}), got {Q.shape}")
-    name = backend_for(backend, Q.shape[0])
+    name = backend_for(backend, Q.shape[0], reuse_loaded=True)
     kernel = _kernel_for(robot, name, Q.shape[0])
     if kernel is None:
         return evaluate_reference(robot, Q, generic_rank, tol)

@@ -91,15 +91,18 @@ def resolve_backend(backend: str | None = None) -> str:
     return name
 
 
-def backend_for(backend: str | None, samples: int) -> str:
+def backend_for(backend: str | None, samples: int, reuse_loaded: bool = False) -> str:
     """The backend a batch job of ``samples`` configurations runs with: as
     :func:`resolve_backend`, except that ``auto`` picks numpy below
-    :data:`NUMBA_MIN_SAMPLES`.  The choice depends on nothing else (not on
-    what this process has loaded already), so a job's result is reproducible.
+    :data:`NUMBA_MIN_SAMPLES` -- where numba's start-up would not pay off.
 
     Args:
         backend: as in :func:`resolve_backend`.
         samples: configurations the job evaluates (≥ 0).
+        reuse_loaded: ``auto`` also picks numba for a small job when numba is
+            loaded in this process already (nothing left to pay).  The
+            evaluation entry points do this; a sweep does not, so that its
+            result depends on its size alone, not on what ran before it.
 
     Returns:
         ``numba``, ``numpy`` or ``pinocchio``.
@@ -112,5 +115,6 @@ def backend_for(backend: str | None, samples: int) -> str:
     if name is None:
         name = os.environ.get(ENV_VAR, "auto").strip().lower() or "auto"
     if name == "auto" and samples < NUMBA_MIN_SAMPLES:
-        return "numpy"
+        if not (reuse_loaded and "module" in _numba):
+            return "numpy"
     return resolve_backend(backend)

@@ -194,7 +194,7 @@ def fast_measures(
     out = empty_batch(N)
     if N == 0:
         return out.sigma_max, out.sigma_min, out.manipulability, out.rank
-    nb = numba_module() if backend_for(backend, N) == "numba" else None
+    nb = numba_module() if backend_for(backend, N, reuse_loaded=True) == "numba" else None
     if nb is not None:
         ok = np.empty(N, dtype=np.bool_)
         nb.gram_measures(
