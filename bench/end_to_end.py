@@ -142,9 +142,7 @@ def main() -> None:
             base, kern = rates[name]
             for w in args.workers.split(","):
                 sweep_wall(name, min(samples, 2000), w)  # warm-up: caches
-                wall = statistics.median(
-                    sweep_wall(name, samples, w) for _ in range(args.repeat)
-                )
+                wall = statistics.median(sweep_wall(name, samples, w) for _ in range(args.repeat))
                 table[name, samples, w] = wall
                 ks = samples / kern
                 print(

@@ -4,8 +4,9 @@ fresh process (the installed console script next to this interpreter).
     python bench/startup.py [--repeat 5]
 
 Prints the machine's load (``os.getloadavg``) before and after, and for each
-command the median and min wall time and the median CPU time of ``--repeat`` runs (after one untimed warm-up run
-that fills the on-disk cache and numba's cache, as any second use would):
+command the median and min wall time and the median CPU time of ``--repeat``
+runs (after one untimed warm-up run that fills the on-disk cache and numba's
+cache, as any second use would):
 
 * ``singscan --help``                        (target ≤ 0.3 s)
 * ``singscan check ur5`` regular / singular  (targets ≤ 0.4 s / ≤ 1 s)
