@@ -102,7 +102,11 @@ def _generic_rank_on_disk(robot: Robot, tol: float) -> int:
         rng = np.random.default_rng(12345)
         return int(metrics.generic_rank(robot.jacobian, lambda k: robot.sample(rng, k), tol))
 
-    return cached("generic-rank", pickle.dumps((robot, tol)), compute)
+    try:
+        key = pickle.dumps((robot, tol))
+    except Exception:  # a robot that refuses to be serialised (mimic joints): no key
+        return compute()
+    return cached("generic-rank", key, compute)
 
 
 @dataclass
