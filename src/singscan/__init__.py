@@ -10,13 +10,16 @@ Every command of the CLI has its Python counterpart here: ``check`` is
 is :func:`check_path` (:func:`read_trajectory` for files), ``plot`` is
 :func:`plan_maps` + :func:`run_sweep` + :func:`singscan.plot.plot_maps`,
 ``info`` is :func:`info_json`, and :func:`dumps` prints what ``--json`` prints.
+A robot with several limbs is :func:`load_limbs` + :func:`sweep_limbs` (``sweep``)
+or :func:`singscan.limb_report.info_limbs_json` (``info``).
 """
 
 from .analysis import Analysis, Settings, analyze, generic_rank
 from .builders import build_robot
 from .exceptions import SingscanError
-from .loading import available_robots, load_robot
+from .loading import available_robots, load_limbs, load_robot
 from .maps import plan_maps
+from .multilimb import LimbSweeps, sweep_limbs
 from .path import PathResult, check_path
 from .report import dumps, info_json, write_samples
 from .robot import Robot
@@ -27,6 +30,7 @@ from .trajectory import Trajectory, read_trajectory
 __version__ = "0.1.0"
 __all__ = [
     "Analysis",
+    "LimbSweeps",
     "PathResult",
     "Plan",
     "Robot",
@@ -42,11 +46,13 @@ __all__ = [
     "dumps",
     "generic_rank",
     "info_json",
+    "load_limbs",
     "load_robot",
     "make_plan",
     "plan_maps",
     "read_trajectory",
     "run_sweep",
+    "sweep_limbs",
     "write_samples",
     "__version__",
 ]

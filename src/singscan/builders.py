@@ -17,8 +17,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from . import limbs as limbs_mod
 from . import metrics
-from .exceptions import RobotSpecError
+from .exceptions import LimbChoiceError, RobotSpecError
 from .robot import ROW_NAMES, TASKS, Robot, is_continuous, is_prismatic
 
 
@@ -265,6 +266,44 @@ def _length_scale(
     return value
 
 
+def default_frame(model: pin.Model, where: str) -> str:
+    """The end effector of the model's only limb.
+
+    Args:
+        model: the Pinocchio model.
+        where: the robot's name, prefixing error messages.
+
+    Returns:
+        The frame name.
+
+    Raises:
+        LimbChoiceError: the model has several limbs (the error lists them).
+        RobotSpecError: nothing moves, or no branch has an end effector.
+    """
+    found = limbs_mod.limbs(model)
+    if len(found) == 1:
+        return found[0].frame
+    if found:
+        raise LimbChoiceError(where, found)
+    if not limbs_mod.moving_joints(model):
+        raise RobotSpecError(f"{where}: the model has no 1-DOF joint, nothing moves to analyse")
+    raise RobotSpecError(
+        f"{where}: no end-effector frame found (every branch ends in sensors): give a frame"
+    )
+
+
+def frame_index(model: pin.Model, frame: str, where: str) -> int:
+    """Index of the frame named ``frame`` (a body frame when a joint frame shares its name).
+
+    Raises:
+        RobotSpecError: the model has no such frame.
+    """
+    try:
+        return limbs_mod.frame_index(model, frame)
+    except KeyError:
+        raise RobotSpecError(f"{where}: unknown frame {frame!r}") from None
+
+
 def build_robot(
     model: pin.Model,
     *,
@@ -284,10 +323,12 @@ def build_robot(
         model: the Pinocchio model (kept, not copied: do not modify it afterwards).
         name: display name, also used to prefix error messages.
         source: what the robot came from, reported in JSON.
-        frame: end-effector frame name; default the model's last frame.
+        frame: end-effector frame name; default the end effector of the
+            model's only limb (:func:`singscan.limbs.limbs`).
         task: a task name (``full``, ``position``, ``orientation``,
             ``planar``) or task rows among ``x y z wx wy wz``; default
-            ``default_task``.
+            ``default_task``, or ``position`` for a point contact when that is
+            ``full`` (:func:`singscan.limbs.default_task`).
         joints: names of the moving joints, in the order of ``q``; default
             the 1-DOF joints that move the frame (a floating base and
             multi-DOF joints never move).
@@ -305,6 +346,7 @@ def build_robot(
         The :class:`Robot`.
 
     Raises:
+        LimbChoiceError: no ``frame`` and the model has several limbs.
         RobotSpecError: an unknown frame or joint, a multi-DOF or repeated
             joint, bad limits, task or length scale, or kinematics that cannot
             be evaluated (a model can parse and yet give non-finite Jacobians).
@@ -314,13 +356,13 @@ def build_robot(
         raise RobotSpecError(f"{where}: frame must be a frame name, got {frame!r}")
     if joints is not None and (isinstance(joints, str) or not isinstance(joints, (list, tuple))):
         raise RobotSpecError(f"{where}: joints must be a list of joint names, got {joints!r}")
-    frame_name = frame if frame is not None else model.frames[len(model.frames) - 1].name
-    if not model.existFrame(frame_name):
-        raise RobotSpecError(f"{where}: unknown frame {frame_name!r}")
-    frame_id = model.getFrameId(frame_name)
+    frame_name = frame if frame is not None else default_frame(model, where)
+    frame_id = frame_index(model, frame_name, where)
     ids = select_joints(model, joints, frame_id, where)
     prismatic = np.array([is_prismatic(model.joints[j]) for j in ids])
     lim = _model_limits(model, ids) if limits is None else check_limits(limits, len(ids), where)
+    if task is None and default_task == "full":
+        default_task = limbs_mod.default_task(frame_name, len(ids))
     rows = resolve_task(task if task is not None else default_task, where)
     scale = _length_scale(model, ids, frame_id, lim, prismatic, length_scale, where)
     if q_ref is None:
