@@ -84,10 +84,16 @@ def test_generic_rank_is_kept_on_disk_and_a_stale_value_is_read(cache_dir):
 
 
 def test_example_robot_data_model_is_kept_and_a_corrupt_one_rebuilt(cache_dir):
+    from singscan import loading
+
+    memo = loading._example_robot_data_model  # the per-process copy in front of the disk
+    memo.cache_clear()
     first = load_robot("ur5")
     (entry,) = cache_dir.glob("erd-model-*")
+    memo.cache_clear()
     again = load_robot("ur5")  # from the entry
     assert again.model == first.model
     entry.write_bytes(entry.read_bytes()[:100])  # truncated
+    memo.cache_clear()
     rebuilt = load_robot("ur5")
     assert rebuilt.model == first.model and rebuilt.n == 6
