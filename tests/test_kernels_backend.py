@@ -112,3 +112,40 @@ def test_without_numba(tmp_path):
     )
     assert out.returncode == 0, out.stderr
     assert out.stdout.strip() == "ok"
+
+
+def test_small_jobs_skip_numba_start_up(monkeypatch):
+    from singscan.kernels.backend import NUMBA_MIN_SAMPLES, backend_for
+
+    monkeypatch.delenv("SINGSCAN_BACKEND", raising=False)
+    assert backend_for(None, 1000) == "numpy"
+    assert backend_for("auto", NUMBA_MIN_SAMPLES - 1) == "numpy"
+    assert backend_for("auto", NUMBA_MIN_SAMPLES) == ("numba" if HAVE_NUMBA else "numpy")
+    assert backend_for("pinocchio", 10**7) == "pinocchio"
+    if HAVE_NUMBA:
+        assert backend_for("numba", 10) == "numba"  # an explicit choice is obeyed
+    monkeypatch.setenv("SINGSCAN_BACKEND", "pinocchio")
+    assert backend_for(None, 10) == "pinocchio"
+    monkeypatch.delenv("SINGSCAN_BACKEND")
+    if HAVE_NUMBA:
+        kernels.backend.require_numba()  # loaded: a small evaluation may reuse it
+        assert backend_for(None, 10, reuse_loaded=True) == "numba"
+        assert backend_for(None, 10) == "numpy"  # a sweep's choice ignores what is loaded
+
+
+def test_a_sweep_uses_one_backend_for_all_its_chunks(monkeypatch):
+    robot = shipped_robots()["planar_2r"]
+    seen = set()
+    real = kernels.evaluate
+
+    def spy(robot, Q, rg, tol, backend=None):
+        seen.add(backend)
+        return real(robot, Q, rg, tol, backend=backend)
+
+    import singscan.families
+    import singscan.sweep
+
+    monkeypatch.setattr(singscan.sweep, "evaluate", spy)
+    monkeypatch.setattr(singscan.families, "evaluate", spy)
+    run_sweep(robot, make_plan(robot.limits, "random", 3000, None, 0, chunk=1000))
+    assert len(seen) == 1 and seen <= {"numpy", "numba"}

@@ -289,3 +289,33 @@ def test_slice_sweep_varies_two_joints_of_the_whole_arm(ur5):
     assert any(j == 4 and angle_close(v, 0.0) for j, v, _ in fams)  # wrist
     assert any(j == 2 and angle_close(v, 0.0) for j, v, _ in fams)  # elbow
     assert res.to_json()["settings"]["axes"] == ["elbow_joint", "wrist_2_joint"]
+
+
+def test_worst_samples_selection_equals_a_full_stable_sort():
+    from singscan.sweep import _smallest
+
+    rng = np.random.default_rng(5)
+    for values in (
+        rng.random(5000),
+        np.round(rng.random(5000), 2),  # many ties
+        np.r_[np.full(4990, np.nan), rng.random(10)],
+        np.r_[np.full(4995, np.nan), rng.random(5)],
+        rng.random(7),
+    ):
+        assert np.array_equal(_smallest(values, 10), np.argsort(values, kind="stable")[:10])
+
+
+def test_auto_workers_use_one_process_where_more_cannot_pay_off():
+    from singscan.sweep import POOL_START, WORKER_RATE, auto_workers, resolve_workers
+
+    assert auto_workers(1000, "numba", 2) == 1
+    assert auto_workers(10**7, "numba", 2) == 2
+    assert auto_workers(10**7, "numba", 1) == 1
+    # The model's break-even: w workers must save 10 % over one.
+    rate, cost = WORKER_RATE["numba"], POOL_START["fork"]
+    n_even = int(2 * cost * rate / 0.4)  # serial/2 + 2c < 0.9 serial  <=>  n > 5 c r
+    assert auto_workers(n_even - 1000, "numba", 2) == 1
+    assert auto_workers(n_even + 1000, "numba", 2) == 2
+    assert auto_workers(10**6, "numba", 2, "spawn") == 1  # spawning imports everything again
+    assert resolve_workers("auto", samples=500) == 1
+    assert resolve_workers("3", samples=500) == 3  # an explicit count is obeyed

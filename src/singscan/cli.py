@@ -212,6 +212,7 @@ def sweep(
             f"{'×'.join(map(str, plan.grid))} = {plan.total} points "
             "(use --method sobol or random for exactly that many)"
         )
+    n_workers = resolve_workers(workers, plan.total, settings.backend)  # auto: by sweep size
     show = not quiet and err.is_terminal and plan.chunks > 1
     with progress_bar(show, plan.chunk, err) as progress:
         if engine_run:

@@ -312,4 +312,4 @@ def sweep_on(
     tally, partial = run_chunks(robot, task, engine, None, checkpoint, progress)
     elapsed = time.perf_counter() - t0
     acc = tally.to_accumulator()
-    return aggregate(robot, plan, settings, sweep, rg, acc, elapsed, partial, engine.workers)
+    return aggregate(robot, plan, task.settings, sweep, rg, acc, elapsed, partial, engine.workers)

@@ -32,8 +32,8 @@ import numpy as np
 from .analysis import Settings, generic_rank
 from .euler import abs_det_T
 from .exceptions import OptionError
-from .families import Refined, normal_magnitudes, refine
-from .kernels import evaluate, prepare
+from .families import Refined, normals, refine_many
+from .kernels import backend_for, evaluate, prepare
 from .metrics import condition_numbers, floored_ratio
 from .robot import Robot
 from .sampling import Plan, chunk
@@ -57,6 +57,18 @@ def _hist(values: np.ndarray) -> np.ndarray:
     with np.errstate(divide="ignore"):
         logs = np.log10(np.maximum(values, 1e-300))
     return np.histogram(np.clip(logs, HIST_EDGES[0], HIST_EDGES[-1]), bins=HIST_EDGES)[0]
+
+
+def _smallest(values: np.ndarray, k: int) -> np.ndarray:
+    """Indices of the ``k`` smallest values in ascending order, ties by index:
+    ``np.argsort(values, kind="stable")[:k]`` without sorting everything."""
+    if values.size <= 4 * k:
+        return np.argsort(values, kind="stable")[:k]
+    kth = np.partition(values, k - 1)[k - 1]
+    if not kth == kth:  # fewer than k non-NaN values: argsort puts NaN last
+        return np.argsort(values, kind="stable")[:k]
+    candidates = np.flatnonzero(values <= kth)  # in index order
+    return candidates[np.argsort(values[candidates], kind="stable")[:k]]
 
 
 def run_chunk(
@@ -85,7 +97,7 @@ def run_chunk(
     gimbal = det_t < settings.gimbal_tol
     # The floored ratio, so that a one-row or one-joint Jacobian has a band too.
     in_band_mask = floored_ratio(b.sigma_min, b.sigma_max) < sweep.band
-    order = np.argsort(ratio, kind="stable")[:WORST]
+    order = _smallest(ratio, WORST)
     worst = [
         (float(ratio[i]), float(b.sigma_min[i]), float(kappa[i]), Q[i].tolist()) for i in order
     ]
@@ -108,32 +120,28 @@ def run_chunk(
         for lo in range(0, sing.size, 4096):
             d = ((Q[sing[lo : lo + 4096], None, :] - Q[None, reps, :]) ** 2).sum(-1)
             owner[lo : lo + 4096] = np.argmin(d, axis=1)
+    near = np.flatnonzero(in_band_mask & ~singular)
+    if near.size > share:
+        near = near[np.linspace(0, near.size - 1, share).round().astype(int)] if share else near[:0]
+    projected = refine_many(robot, Q[near], rg, settings.tol, plan.axes, settings.backend)
+    found = [(int(i), q) for i, q in zip(near, projected) if q is not None]
+    # One batched evaluation for the normals of every point this chunk keeps.
+    points = np.array([Q[i] for i in reps] + [q for _, q in found]).reshape(-1, robot.n)
+    normal = normals(robot, points, rg, settings.tol, settings.backend)
     for k, i in enumerate(reps):
         mine = sing[owner == k]
         refined.append(
             Refined(
                 Q[i].copy(),
-                normal_magnitudes(robot, Q[i], rg, settings.tol, settings.backend),
+                normal[k].copy(),
                 start + int(i),
                 True,
                 weight=int(mine.size),
                 represents=start + mine if sweep.keep_samples else None,
             )
         )
-    near = np.flatnonzero(in_band_mask & ~singular)
-    if near.size > share:
-        near = near[np.linspace(0, near.size - 1, share).round().astype(int)] if share else near[:0]
-    for i in near:
-        q = refine(robot, Q[i], rg, settings.tol, plan.axes, settings.backend)
-        if q is not None:
-            refined.append(
-                Refined(
-                    q,
-                    normal_magnitudes(robot, q, rg, settings.tol, settings.backend),
-                    start + int(i),
-                    False,
-                )
-            )
+    for k, (i, q) in enumerate(found):
+        refined.append(Refined(q, normal[len(reps) + k].copy(), start + i, False))
     arrays = None
     if sweep.keep_samples:
         arrays = {
@@ -190,12 +198,60 @@ def _worker_run(index: int) -> ChunkResult:
     return run_chunk(w["robot"], w["plan"], index, w["settings"], w["sweep"], w["rg"])
 
 
-def resolve_workers(value: str | int | None) -> int:
+#: Seconds to start a pool of worker processes and get their first result,
+#: per worker (bench/startup.py measures it): forked workers inherit the
+#: loaded code; spawned ones import singscan (and numba) themselves.
+POOL_START = {"fork": 0.04, "spawn": 1.2}
+#: Configurations per second one worker sweeps (kernel, sampling and
+#: post-processing; bench/sweep_throughput.py measures it), by backend.
+WORKER_RATE = {"numba": 1.2e6, "numpy": 3.5e5, "pinocchio": 1.5e5}
+
+
+def _cores() -> int:
+    if hasattr(os, "sched_getaffinity"):
+        return max(1, len(os.sched_getaffinity(0)))
+    return max(1, os.cpu_count() or 1)
+
+
+def auto_workers(samples: int, backend: str, cores: int, start_method: str = "fork") -> int:
+    """The number of workers that sweeps ``samples`` configurations fastest.
+
+    With ``r`` the one-worker rate (:data:`WORKER_RATE`) and ``c`` the start-up
+    cost of a worker (:data:`POOL_START`), ``w`` workers take about
+    ``samples / (w·r) + w·c``; one worker takes ``samples / r`` and starts
+    nothing.  More workers are used only where they save at least 10 %.
+
+    Args:
+        samples: configurations in the sweep (≥ 0).
+        backend: ``numba``, ``numpy`` or ``pinocchio``.
+        cores: processors available (≥ 1).
+        start_method: ``fork`` or ``spawn``.
+
+    Returns:
+        A worker count in ``[1, cores]``.
+    """
+    serial = samples / WORKER_RATE.get(backend, WORKER_RATE["numpy"])
+    cost = POOL_START.get(start_method, POOL_START["spawn"])
+    best, best_time = 1, serial
+    for w in range(2, max(1, cores) + 1):
+        t = serial / w + w * cost
+        if t < 0.9 * best_time:
+            best, best_time = w, t
+    return best
+
+
+def resolve_workers(
+    value: str | int | None, samples: int | None = None, backend: str | None = None
+) -> int:
     """The number of worker processes.
 
     Args:
-        value: a positive integer, its text, ``"auto"`` (the cores this process
-            may run on) or ``None`` (1).
+        value: a positive integer, its text, ``"auto"`` or ``None`` (1).
+            ``auto`` is the cores this process may run on, or, when ``samples``
+            is given, as many of them as pay off for a sweep of that size
+            (:func:`auto_workers`).
+        samples: the sweep's configurations, for ``auto``.
+        backend: the sweep's backend (as ``Settings.backend``), for ``auto``.
 
     Returns:
         A positive integer.
@@ -207,12 +263,12 @@ def resolve_workers(value: str | int | None) -> int:
         return 1
     if isinstance(value, str):
         if value.strip().lower() == "auto":
-            return max(
-                1,
-                len(os.sched_getaffinity(0))
-                if hasattr(os, "sched_getaffinity")
-                else (os.cpu_count() or 1),
-            )
+            if samples is None:
+                return _cores()
+            import multiprocessing as mp
+
+            method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+            return auto_workers(samples, backend_for(backend, samples), _cores(), method)
         try:
             value = int(value)
         except ValueError:
@@ -258,6 +314,9 @@ def run_sweep(
         The :class:`SweepResult` (counts, statistics, families, worst samples).
     """
     settings = settings or Settings()
+    # One backend for the whole sweep, from its size (never from the chunk
+    # or the worker), so that the result does not depend on how it ran.
+    settings = replace(settings, backend=backend_for(settings.backend, plan.total))
     sweep = sweep or SweepSettings()
     rg = generic_rank(robot, settings.tol)
     t0 = time.perf_counter()

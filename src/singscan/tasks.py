@@ -14,12 +14,12 @@ from __future__ import annotations
 import os
 from collections import OrderedDict
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 from . import __version__
 from .analysis import Settings
-from .kernels import prepare
+from .kernels import backend_for, prepare
 from .recipe import RobotRecipe, digest, recipe_of
 from .robot import Robot
 from .sampling import Plan
@@ -84,7 +84,9 @@ class SweepTask:
 def make_task(
     robot: Robot, plan: Plan, settings: Settings, sweep: SweepSettings, generic_rank: int
 ) -> SweepTask:
-    """The task of a sweep of ``robot`` (see :class:`SweepTask`)."""
+    """The task of a sweep of ``robot`` (see :class:`SweepTask`); its backend is
+    fixed from the plan's size, as :func:`singscan.sweep.run_sweep` fixes it."""
+    settings = replace(settings, backend=backend_for(settings.backend, plan.total))
     return SweepTask(recipe_of(robot), plan, settings, sweep, generic_rank)
 
 

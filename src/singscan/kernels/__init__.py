@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..robot import Robot
-from .backend import BACKENDS, resolve_backend
+from .backend import BACKENDS, NUMBA_MIN_SAMPLES, backend_for, resolve_backend
 from .batch import Batch
 from .chain import ChainKernel, UnsupportedChain, chain_kernel, unsupported_reason
 from .evaluation import evaluate_numba, evaluate_numpy
@@ -36,9 +36,11 @@ from .screen import fast_measures
 
 __all__ = [
     "BACKENDS",
+    "NUMBA_MIN_SAMPLES",
     "Batch",
     "ChainKernel",
     "UnsupportedChain",
+    "backend_for",
     "chain_kernel",
     "evaluate",
     "evaluate_reference",
@@ -99,7 +101,10 @@ def jacobians(
     Args:
         robot: the robot.
         Q: ``(N, n)`` joint values (rad for revolute, m for prismatic joints).
-        backend: as in :func:`prepare`.
+        backend: as in :func:`prepare`; ``auto`` (or ``None``) is numpy below
+            :data:`~singscan.kernels.backend.NUMBA_MIN_SAMPLES` rows unless
+            numba is loaded already
+            (:func:`~singscan.kernels.backend.backend_for`).
 
     Returns:
         ``(J, R, p)``: ``J`` ``(N, m, n)`` the unit-free task Jacobians
@@ -112,7 +117,7 @@ def jacobians(
         MissingExtraError: ``numba`` asked for but not importable.
     """
     Q = np.asarray(Q, dtype=float)
-    name = resolve_backend(backend)
+    name = backend_for(backend, Q.shape[0], reuse_loaded=True)
     kernel = _kernel_for(robot, name, Q.shape[0])
     if kernel is None:
         return jacobians_pinocchio(robot, Q)
@@ -138,7 +143,7 @@ def evaluate(
         generic_rank: r_g, the rank of ``J`` at a generic configuration
             (0 ≤ r_g ≤ min(m, n)); σ_min is σ_{r_g}.
         tol: relative rank tolerance in (0, 1).
-        backend: as in :func:`prepare`.
+        backend: as in :func:`jacobians`.
 
     Returns:
         A :class:`Batch` of ``N`` rows.
@@ -151,7 +156,7 @@ def evaluate(
     Q = np.asarray(Q, dtype=float)
     if Q.ndim != 2 or Q.shape[1] != robot.n:
         raise ValueError(f"Q must have shape (N, {robot.n}), got {Q.shape}")
-    name = resolve_backend(backend)
+    name = backend_for(backend, Q.shape[0], reuse_loaded=True)
     kernel = _kernel_for(robot, name, Q.shape[0])
     if kernel is None:
         return evaluate_reference(robot, Q, generic_rank, tol)
