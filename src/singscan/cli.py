@@ -38,7 +38,7 @@ from .options import (
     refuse_repeated_options,
     split_names,
 )
-from .outputs import GuardedStream, atomic_path, check_writable
+from .outputs import GuardedStream, atomic_path, check_writable, write_failed
 from .progress import progress_bar
 from .robot import Robot
 from .shards import parse_shard
@@ -251,8 +251,11 @@ def sweep(
         render_sweep(res, out, deg)
     sys.stdout.flush()
     if out_file is not None:
-        with atomic_path(out_file) as tmp:
-            write_samples(res, str(tmp))
+        # The streamed file is assembled under a temporary name and renamed.
+        try:
+            write_samples(res, out_file)
+        except OSError as exc:
+            raise write_failed(out_file, exc) from None
     if plot_file is not None and res.per_sample is not None:
         plot.plot_maps(plot.sweep_arrays(res), plot_file, deg=deg)
     if conditions & res.flags():

@@ -36,6 +36,20 @@ def _reason(exc: OSError) -> str:
     return exc.strerror or str(exc)
 
 
+def write_failed(path: str | Path, exc: OSError) -> OutputError:
+    """The one-line error for a file that could not be written, its remains removed.
+
+    Args:
+        path: the file being written (a partial file there is deleted).
+        exc: what the write raised.
+
+    Returns:
+        The :class:`OutputError` to raise.
+    """
+    Path(path).unlink(missing_ok=True)
+    return OutputError(f"cannot write {path}: {_reason(exc)}")
+
+
 def check_writable(
     path: str | Path,
     what: str,
