@@ -205,11 +205,23 @@ def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Se
 @app.command()
 def check(
     robot: str | None = RobotArg,
-    q: str = typer.Option(
-        ...,
+    q: str | None = typer.Option(
+        None,
         "--q",
         help="One value per moving joint, space- or "
         "comma-separated; negative values are fine: --q -1.57 0.3",
+    ),
+    q_file: str | None = typer.Option(
+        None,
+        "--q-file",
+        help="Check every pose of FILE (.csv, .json, .yaml: the trajectory formats of "
+        "`singscan path`) in one run; --fail-on trips when any pose meets it.",
+    ),
+    nearest: bool | None = typer.Option(
+        None,
+        "--nearest/--no-nearest",
+        help="Search for the nearest singular configuration (default: on for --q, "
+        "off for --q-file; the certified radius is always given).",
     ),
     deg: bool = DegOpt,
     frame: str | None = FrameOpt,
@@ -223,17 +235,27 @@ def check(
     json: bool = JsonOpt,
     fail_on: str | None = FailOpt,
 ) -> None:
-    """Analyse one configuration: rank, classification, conditioning, gimbal lock."""
+    """Analyse one configuration: rank, classification, conditioning, gimbal lock,
+    distance to the nearest singularity (certified radius and nearest found)."""
+    from .distance import clearance
     from .report import dumps, render_check
 
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     conditions = parse_fail_on(fail_on)
+    if q is None or q_file is not None:
+        if (q is None) == (q_file is None):
+            raise OptionError("check needs one of --q (one pose) or --q-file (many poses)")
+        r = robot_from_options(robot, frame, task, joints, length_scale)
+        _check_poses(r, str(q_file), deg, settings, bool(nearest), json, conditions)
+        return
     r = robot_from_options(robot, frame, task, joints, length_scale)
     a = analyze(r, parse_q(q, r, deg), settings)
+    c = clearance(r, a.q, settings, search=nearest is not False)
     if json:
-        print(dumps(a.to_json()))
+        print(dumps({**a.to_json(), "clearance": c.to_json(r)}))
     else:
         render_check(a, out, deg)
+        out.print(c.describe(r), markup=False, highlight=False)
     if conditions & set(a.flags):
         raise typer.Exit(1)
 
@@ -666,6 +688,28 @@ def main(argv: list[str] | None = None) -> None:
         err.print("interrupted", markup=False)
         sys.exit(130)
     sys.exit(code if isinstance(code, int) else 0)
+
+
+def _check_poses(
+    r: Robot,
+    q_file: str,
+    deg: bool,
+    settings: Settings,
+    nearest: bool,
+    json: bool,
+    conditions: set[str],
+) -> None:
+    """``check --q-file``: every pose of the file, one table or one JSON document."""
+    from .poses import check_poses, render_poses
+    from .report import dumps
+
+    res = check_poses(r, q_file, settings, nearest=nearest, deg=deg)
+    if json:
+        print(dumps(res.to_json()))
+    else:
+        render_poses(res, out, deg)
+    if conditions & set(res.flags):
+        raise typer.Exit(1)
 
 
 if __name__ == "__main__":
