@@ -130,3 +130,20 @@ def test_check_reports_clearance(run):
     quick = json.loads(run("check", "--q", "0.3", "0.5", "--json", "--no-nearest").stdout)
     assert quick["clearance"]["nearest"] is None
     assert quick["clearance"]["certified_radius"] == data["clearance"]["certified_radius"]
+
+
+def test_path_margin_deg(run, tmp_path):
+    traj = tmp_path / "t.csv"
+    traj.write_text("joint1,joint2\n0,30\n60,60\n")
+    proc = run("path", traj, "--deg", "--margin-deg", "3", "--json")
+    assert proc.returncode == 0, proc.stderr
+    data = json.loads(proc.stdout)
+    validate(data)
+    gap = data["clearance"]
+    assert 3 < gap["certified_radius_deg"] <= 30 and gap["below_margin"] is False
+    assert gap["nearest"]["distance_deg"] == pytest.approx(30, abs=1e-4)
+    proc = run("path", traj, "--deg", "--margin-deg", "10")
+    assert proc.returncode == 1
+    assert "margin 10°: NOT CERTIFIED" in proc.stdout and "(certified)" in proc.stdout
+    bad = run("path", traj, "--margin-deg", "-1")
+    assert bad.returncode == 2 and "--margin-deg must be a positive" in bad.stderr

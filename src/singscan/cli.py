@@ -579,6 +579,12 @@ def path_command(
         help="Exit 1 when σ_min/σ_max drops below this anywhere on the "
         f"path; also the near-singular threshold (default {NEAR_SINGULAR:g}).",
     ),
+    margin_deg: float | None = typer.Option(
+        None,
+        "--margin-deg",
+        help="Exit 1 unless the whole path is certified to stay this many degrees "
+        "(Euclidean joint distance) away from every singular configuration.",
+    ),
     deg: bool = typer.Option(
         False, "--deg", help="Trajectory values in degrees (revolute joints)."
     ),
@@ -598,6 +604,7 @@ def path_command(
     Usage: singscan path [ROBOT] TRAJECTORY.  Exit 1 when a --fail-on condition is met
     anywhere on the path, or σ_min/σ_max drops below --margin.
     """
+    from .distance import path_clearance
     from .path import check_margin, check_path, check_step
     from .report import dumps, render_path
     from .trajectory import read_trajectory
@@ -612,11 +619,22 @@ def path_command(
     r = robot_from_options(robot, frame, task, joints, length_scale)
     traj = read_trajectory(trajectory, r, deg)
     res = check_path(r, traj, settings, step=step, margin=margin)
+    gap = path_clearance(
+        r, traj.points, res.samples["s"], settings, _radians(margin_deg, "--margin-deg")
+    )
     if json:
-        print(dumps(res.to_json()))
+        print(dumps({**res.to_json(), "clearance": gap.to_json(r)}))
     else:
         render_path(res, out, deg)
-    if conditions & set(res.flags) or res.below_margin:
+        out.print(gap.describe(r), markup=False, highlight=False)
+        if gap.margin is not None:
+            out.print(
+                f"margin {margin_deg:g}°: "
+                + ("NOT CERTIFIED" if gap.below_margin else "certified"),
+                style="bold red" if gap.below_margin else "green",
+                highlight=False,
+            )
+    if conditions & set(res.flags) or res.below_margin or gap.below_margin:
         raise typer.Exit(1)
 
 
@@ -688,6 +706,15 @@ def main(argv: list[str] | None = None) -> None:
         err.print("interrupted", markup=False)
         sys.exit(130)
     sys.exit(code if isinstance(code, int) else 0)
+
+
+def _radians(value: float | None, what: str) -> float | None:
+    """A positive number of degrees as radians, or ``None``."""
+    if value is None:
+        return None
+    if not math.isfinite(value) or value <= 0:
+        raise OptionError(f"{what} must be a positive number of degrees, got {value:g}")
+    return math.radians(value)
 
 
 def _check_poses(
