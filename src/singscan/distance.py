@@ -595,3 +595,41 @@ def path_clearance(
     seg = min(int(math.floor(best_s)), K - 2) if K > 1 else None
     t = best_s - seg if seg is not None else None
     return PathClearance(min(best, bound), best_s, seg, t, q, nearest, search, margin)
+
+
+def project_to_singular(
+    robot: Robot, q: Any, settings: Settings | None = None
+) -> np.ndarray | None:
+    """Newton projection of ``q`` onto the singular set ``σ_{r_g} = 0`` (no joint limits).
+
+    Args:
+        robot: the robot.
+        q: one value per moving joint (rad / m).
+        settings: tolerances (``tol``: the set is ``σ_{r_g} ≤ tol/10 · σ_1``).
+
+    Returns:
+        A singular configuration (rad / m), or ``None`` when the projection does not converge.
+    """
+    settings = settings or Settings()
+    q = robot.check_q(q)
+    search = _Search(robot, generic_rank(robot, settings.tol), settings.tol)
+    x = search.project(q / robot.joint_scale)
+    return None if x is None else x * robot.joint_scale
+
+
+def normal_direction(
+    robot: Robot, qs: np.ndarray, rng: np.random.Generator, settings: Settings | None = None
+) -> np.ndarray:
+    """A unit normal of the singular set at ``qs`` (unit-free joint coordinates).
+
+    ``∇σ_{r_g}`` a short random step off the set points away from it: for a smooth
+    hypersurface it is the normal (up to sign), for a set of higher codimension a
+    random direction of its normal space.
+    """
+    settings = settings or Settings()
+    search = _Search(robot, generic_rank(robot, settings.tol), settings.tol)
+    x = qs / robot.joint_scale
+    d = rng.standard_normal(robot.n)
+    _, _, g = search.gradient(x + NORMAL_OFFSET * d / np.linalg.norm(d))
+    norm = float(np.linalg.norm(g))
+    return g / norm if norm > 0 else d / np.linalg.norm(d)
