@@ -772,6 +772,49 @@ def servo_thresholds_command(
             print(f"# wrote {plot_file}")
 
 
+@app.command("report")
+def report_command(
+    robot: str | None = RobotArg,
+    out_file: str = typer.Option(..., "--out", help="The report: FILE.html (self-contained)."),
+    samples: str | None = typer.Option(
+        None, "--samples", help="Sweep samples (default as `singscan sweep`)."
+    ),
+    seed: int = typer.Option(0, "--seed", help="Same seed, same report (but its date)."),
+    frame: str | None = FrameOpt,
+    task: str | None = TaskOpt,
+    joints: str | None = JointsOpt,
+    length_scale: float | None = ScaleOpt,
+    tol: float = TolOpt,
+    kappa: float = KappaOpt,
+    euler: str = EulerOpt,
+    gimbal_tol: float = GimbalOpt,
+) -> None:
+    """Write a self-contained HTML singularity report (families, pictures, statistics)."""
+    from . import plot
+    from .html_report import family_views, render_html
+    from .sampling import make_plan
+    from .sweep import run_sweep
+
+    if not out_file.lower().endswith((".html", ".htm")):
+        raise OptionError(f"--out must end in .html, got {out_file!r}")
+    if not Path(out_file).resolve().parent.is_dir():
+        raise OptionError(
+            f"cannot write {out_file}: directory {Path(out_file).parent} does not exist"
+        )
+    plot.require_matplotlib()
+    settings = settings_from(tol, kappa, euler, gimbal_tol)
+    n_samples = parse_count(samples, "--samples") if samples is not None else None
+    r = robot_from_options(robot, frame, task, joints, length_scale)
+    res = run_sweep(r, make_plan(r.limits, None, n_samples, None, seed), settings, SweepSettings())
+    data = res.to_json()
+    views = family_views(r, data, settings, seed)
+    command = "singscan " + " ".join(sys.argv[1:])
+    Path(out_file).write_text(render_html(r, data, views, command, __version__, settings))
+    print(f"wrote {out_file} ({len(views)} families, {data['summary']['samples']:,} samples)")
+    if res.partial:
+        raise typer.Exit(130)
+
+
 def _radians(value: float | None, what: str) -> float | None:
     """A positive number of degrees as radians, or ``None``."""
     if value is None:

@@ -279,7 +279,7 @@ def plot_servo(res: ServoThresholds, path: str) -> None:
     # Weights: each curve is the share of its samples per bin (bins are log-spaced).
     ax.hist(
         finite,
-        bins=bins,
+        bins=list(bins),
         weights=np.full(finite.size, 1 / max(finite.size, 1)),
         color="0.75",
         label="joint space (uniform)",
@@ -291,7 +291,7 @@ def plot_servo(res: ServoThresholds, path: str) -> None:
         v = values[np.isfinite(values)]
         ax.hist(
             v,
-            bins=bins,
+            bins=list(bins),
             weights=np.full(v.size, 1 / max(v.size, 1)),
             histtype="step",
             lw=1.8,

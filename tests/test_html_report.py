@@ -1,0 +1,130 @@
+"""`singscan report`: one self-contained HTML file, checked as text and in headless Chromium."""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import re
+import shutil
+import subprocess
+
+import pytest
+
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+FLAGS = [
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+]
+WINDOW = (1280, 1400)
+# Injected into a copy of the report (the report itself has no script): records
+# load errors, console errors, how every image decoded and where the family table is.
+PROBE = """<script>
+window.__errors = [];
+window.addEventListener('error',
+  e => __errors.push(String(e.message || (e.target && e.target.tagName))), true);
+const __ce = console.error; console.error = (...a) => { __errors.push(a.join(' ')); __ce(...a); };
+window.addEventListener('load', () => {
+  const t = document.getElementById('family-table');
+  document.documentElement.setAttribute('data-check', JSON.stringify({
+    errors: __errors,
+    images: [...document.images].map(i => [i.complete, i.naturalWidth, i.naturalHeight]),
+    table_top: t ? t.getBoundingClientRect().top : null,
+    rows: t ? t.rows.length : 0}));
+});
+</script>"""
+
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory):
+    """The 2R report, made by the installed command."""
+    from conftest import run_cli
+
+    path = tmp_path_factory.mktemp("report") / "planar_2r.html"
+    proc = run_cli("report", "--out", path)
+    assert proc.returncode == 0, proc.stderr
+    assert proc.stdout.startswith(f"wrote {path} (2 families")
+    return path
+
+
+def test_self_contained(report):
+    text = report.read_text()
+    assert text.startswith("<!DOCTYPE html>")
+    # Nothing to fetch: every src/href is an embedded image or an anchor in the page.
+    refs = re.findall(r'(?:src|href)="([^"]*)"', text)
+    assert refs and all(r.startswith(("data:image/png;base64,", "#")) for r in refs)
+    assert "<script" not in text and "http://" not in text and "https://" not in text
+    images = re.findall(r'src="data:image/png;base64,([^"]+)"', text)
+    assert len(images) == 4  # two pictures for each of the two families
+    for b64 in images:
+        assert base64.b64decode(b64)[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_family_catalogue_is_the_2r(report):
+    text = html.unescape(report.read_text())
+    table = text[
+        text.index('id="family-table"') : text.index("</table>", text.index("family-table"))
+    ]
+    # θ2 = 0 (arm stretched, boundary) and θ2 = ±π (folded; equal links: interior).
+    assert re.search(r"joint2 = 0\.000</a></td><td class=\"boundary\">boundary", table)
+    assert re.search(r"joint2 = ±π</a></td><td class=\"interior\">interior", table)
+    assert "singscan report --out" in text and "Lipschitz bound L</th><td>1.323" in text
+
+
+def test_bad_out(cli):
+    proc = cli("report", "--out", "report.pdf")
+    assert proc.returncode == 2 and "--out must end in .html" in proc.stderr
+
+
+def chromium(tmp_path, *args):
+    profile = tmp_path / "profile"
+    profile.mkdir(exist_ok=True)
+    return subprocess.run(
+        [CHROMIUM, *FLAGS, f"--user-data-dir={profile}", *map(str, args)],
+        capture_output=True,
+        text=True,
+        timeout=90,
+    )
+
+
+@pytest.mark.skipif(CHROMIUM is None, reason="chromium is not installed")
+def test_in_headless_chromium(report, tmp_path):
+    probe = tmp_path / "probed.html"
+    text = report.read_text()
+    probe.write_text(text.replace("<head>", "<head>" + PROBE, 1))
+    proc = chromium(
+        tmp_path,
+        f"--window-size={WINDOW[0]},{WINDOW[1]}",
+        "--virtual-time-budget=5000",
+        "--dump-dom",
+        probe.as_uri(),
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    found = re.search(r'data-check="([^"]*)"', proc.stdout)
+    assert found, proc.stdout[:500]
+    check = json.loads(html.unescape(found.group(1)))
+    assert check["errors"] == []
+    assert len(check["images"]) == 4
+    assert all(done and w > 100 and h > 100 for done, w, h in check["images"])
+    # The family table (header + two families) is on the first screen.
+    assert check["rows"] == 3 and 0 < check["table_top"] < WINDOW[1] - 200
+
+    # The report as shipped: no console message from the page, a screenshot.
+    shot = tmp_path / "report.png"
+    proc = chromium(
+        tmp_path,
+        "--enable-logging=stderr",
+        "--v=0",
+        f"--window-size={WINDOW[0]},{WINDOW[1]}",
+        f"--screenshot={shot}",
+        report.as_uri(),
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert "CONSOLE" not in proc.stderr and "Uncaught" not in proc.stderr
+    assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and shot.stat().st_size > 20_000
