@@ -210,3 +210,19 @@ def test_2r_path_through_a_singularity(robot_2r):
     assert 0.0 <= c.radius < 1e-3
     # The lowest point is where θ2 crosses 0 (θ2 = -0.3 + 0.7 t).
     assert c.t == pytest.approx(0.3 / 0.7, abs=0.01)
+
+
+def test_redundant_arm_singular_set_of_higher_codimension(panda):
+    # The Panda stretched upright (q = 0) is singular: axes 1, 3, 5, 7 line up.  Its
+    # singular sets have codimension 2 (6 x 7 Jacobian), where σ_min is a cone.
+    rng = np.random.default_rng(11)
+    d = rng.standard_normal(7)
+    q = 0.05 * d / np.linalg.norm(d)
+    n = nearest_singularity(panda, q)
+    assert n is not None
+    assert float(radii(panda, [q], 1e-6)[0]) <= n.distance <= 0.05 + 1e-9
+    J = pin.computeFrameJacobian(
+        panda.model, panda.data, panda.to_pinocchio(n.q), panda.frame_id, pin.LOCAL_WORLD_ALIGNED
+    )
+    s = np.linalg.svd(J, compute_uv=False)
+    assert s[5] < 1e-6 * s[0]

@@ -303,47 +303,73 @@ def _wrap(robot: Robot, delta: np.ndarray) -> np.ndarray:
 
 
 class _Search:
-    """Newton projection onto ``σ_{r_g} = 0`` in unit-free coordinates."""
+    """Gauss–Newton projection onto the singular set, in unit-free coordinates.
+
+    With ``J = U Σ Vᵀ`` at the iterate, ``u = u_{r_g}`` and ``N = [v_{r_g} … v_n]``,
+    the set is ``r(x) = Nᵀ J(x)ᵀ u = 0`` to first order (a component along
+    ``v_1 … v_{r_g-1}`` is absorbed by turning ``u``): ``n - r_g + 1`` smooth
+    conditions, ``r = (σ_{r_g}, 0, …)`` at the iterate.  The minimum-norm step
+    ``Δx = -R⁺ r`` (``R = ∂r/∂x`` by forward differences) converges on sets of any
+    codimension — a plain Newton step on ``σ_{r_g}``, whose graph is a cone there,
+    oscillates on the singular sets of redundant arms.  The rows of ``R`` span the
+    normal space of the set.
+    """
 
     def __init__(self, robot: Robot, rg: int, tol: float) -> None:
         self.robot, self.rg, self.tol = robot, rg, tol
         self.scale = robot.joint_scale
         self.eye = np.eye(robot.n) * FD_STEP
 
+    def system(self, x: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray]:
+        """``σ_1``, ``σ_{r_g}``, ``r`` and ``R`` at ``x``."""
+        X = np.vstack([x, x + self.eye]) * self.scale
+        J = np.stack([self.robot.jacobian(q) for q in X])
+        U, S, Vt = np.linalg.svd(J[0])
+        u, N = U[:, self.rg - 1], Vt[self.rg - 1 :].T
+        r = np.einsum("kmn,m,nc->kc", J, u, N)  # rows: Nᵀ J(x_k)ᵀ u
+        return float(S[0]), float(S[self.rg - 1]), r[0], ((r[1:] - r[0]) / FD_STEP).T
+
     def gradient(self, x: np.ndarray) -> tuple[float, float, np.ndarray]:
-        """``σ_1``, ``s`` and ``∇s`` at ``x`` (forward differences)."""
-        X = np.vstack([x, x + self.eye])
-        s1, s = _sigmas(self.robot, X * self.scale, self.rg)
-        return float(s1[0]), float(s[0]), (s[1:] - s[0]) / FD_STEP
+        """``σ_1``, ``σ_{r_g}`` and the gradient of the signed ``σ_{r_g}`` at ``x``."""
+        s1, s, _, R = self.system(x)
+        return s1, s, R[0]
+
+    def normal_space(self, x: np.ndarray, toward: np.ndarray) -> np.ndarray:
+        """Orthonormal rows spanning the normal space of the set at a singular ``x``.
+
+        Taken a short step off the set along ``toward``, where ``u_{r_g}`` is the lost
+        direction even when the Jacobian has more rows than its generic rank.
+        """
+        norm = float(np.linalg.norm(toward))
+        _, _, _, R = self.system(x + NORMAL_OFFSET * toward / norm if norm > 0 else x)
+        _, sv, Wt = np.linalg.svd(R, full_matrices=False)
+        return Wt[sv > 1e-9 * max(float(sv[0]), 1e-300)] if sv.size else Wt[:0]
 
     def project(self, x: np.ndarray) -> np.ndarray | None:
         for _ in range(NEWTON_ITERATIONS):
-            s1, s, g = self.gradient(x)
+            s1, s, r, R = self.system(x)
             if s <= self.tol / 10 * s1:
                 return x
-            gg = float(g @ g)
-            if gg == 0.0:
-                return None
-            step = (s / gg) * g
+            step = np.linalg.lstsq(R, r, rcond=None)[0]
             norm = float(np.linalg.norm(step))
+            if norm == 0.0 or not np.isfinite(norm):
+                return None
             x = x - (step if norm <= MAX_STEP else step * (MAX_STEP / norm))
         return None
 
     def slide(self, x0: np.ndarray, xs: np.ndarray) -> np.ndarray:
         """Move the singular point ``xs`` along the set towards ``x0`` while it gets closer.
 
-        First along the tangent plane (the normal is ``∇s`` just off the set, towards
-        ``x0``), which lands on a flat set exactly; where the set is not a smooth
-        hypersurface (a cone, higher codimension) a step back towards ``x0``.
+        First in the tangent space (the offset minus its part in the normal space),
+        which stays on a flat set exactly; failing that a step back towards ``x0``.
         """
         alpha, best = 0.5, float(np.linalg.norm(xs - x0))
         for _ in range(SLIDE_ITERATIONS):
             if alpha < 1e-3 or best == 0.0:
                 break
             offset = x0 - xs
-            _, _, g = self.gradient(xs + NORMAL_OFFSET * offset / np.linalg.norm(offset))
-            gn = float(np.linalg.norm(g))
-            tangent = offset - (offset @ g) / gn**2 * g if gn > 0 else offset
+            W = self.normal_space(xs, offset)
+            tangent = offset - W.T @ (W @ offset)
             improved = False
             for move in (tangent, offset):
                 y = self.project(xs + alpha * move)
@@ -622,14 +648,11 @@ def normal_direction(
 ) -> np.ndarray:
     """A unit normal of the singular set at ``qs`` (unit-free joint coordinates).
 
-    ``∇σ_{r_g}`` a short random step off the set points away from it: for a smooth
-    hypersurface it is the normal (up to sign), for a set of higher codimension a
-    random direction of its normal space.
+    For a hypersurface the normal (up to sign); for a set of higher codimension
+    (redundant arms) a random direction of its normal space.
     """
     settings = settings or Settings()
     search = _Search(robot, generic_rank(robot, settings.tol), settings.tol)
-    x = qs / robot.joint_scale
-    d = rng.standard_normal(robot.n)
-    _, _, g = search.gradient(x + NORMAL_OFFSET * d / np.linalg.norm(d))
-    norm = float(np.linalg.norm(g))
-    return g / norm if norm > 0 else d / np.linalg.norm(d)
+    W = search.normal_space(qs / robot.joint_scale, rng.standard_normal(robot.n))
+    d = rng.standard_normal(W.shape[0]) @ W if W.shape[0] else rng.standard_normal(robot.n)
+    return d / np.linalg.norm(d)
