@@ -324,3 +324,30 @@ def displaced_pose(robot, pose: pin.SE3, u_task: np.ndarray, eps: float) -> pin.
     d6 = np.zeros(6)
     d6[task_rows(robot)] = eps * np.asarray(u_task)
     return pin.SE3(pin.exp3(d6[3:]) @ pose.rotation, pose.translation + d6[:3] * robot.length_scale)
+
+
+# A Stanford-arm-like DH chain with a prismatic third joint (metres).
+STANFORD = """name: stanford
+type: dh
+dh:
+  - {a: 0.0, alpha: -1.5707963267948966, d: 0.412, theta: 0.0}
+  - {a: 0.0, alpha: 1.5707963267948966, d: 0.154, theta: 0.0}
+  - {a: 0.0, alpha: 0.0, d: 0.0, theta: 0.0, joint: prismatic}
+  - {a: 0.0, alpha: -1.5707963267948966, d: 0.0, theta: 0.0}
+  - {a: 0.0, alpha: 1.5707963267948966, d: 0.0, theta: 0.0}
+  - {a: 0.0, alpha: 0.0, d: 0.263, theta: 0.0}
+limits:
+  - [-3.14, 3.14]
+  - [-3.14, 3.14]
+  - [0.2, 0.9]
+  - [-3.14, 3.14]
+  - [-3.14, 3.14]
+  - [-3.14, 3.14]
+"""
+
+
+@pytest.fixture(scope="session")
+def stanford(tmp_path_factory):
+    path = tmp_path_factory.mktemp("specs") / "stanford.yaml"
+    path.write_text(STANFORD)
+    return load_robot(path)

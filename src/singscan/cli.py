@@ -604,8 +604,8 @@ def path_command(
     Usage: singscan path [ROBOT] TRAJECTORY.  Exit 1 when a --fail-on condition is met
     anywhere on the path, or σ_min/σ_max drops below --margin.
     """
-    from .distance import path_clearance
     from .path import check_margin, check_path, check_step
+    from .path_clearance import path_clearance
     from .report import dumps, render_path
     from .trajectory import read_trajectory
 

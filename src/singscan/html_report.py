@@ -33,7 +33,8 @@ from typing import Any
 import numpy as np
 
 from .analysis import Settings, generic_rank
-from .distance import family_label, lipschitz_bound, project_to_singular
+from .distance import family_label, project_to_singular
+from .radius import lipschitz_bound
 from .robot import Robot
 
 #: Grid points per axis of the joint-plane pictures.

@@ -1,0 +1,147 @@
+"""Certified singularity-free radius: a Lipschitz bound of the Jacobian from the chain geometry.
+
+Coordinates.  Distances are Euclidean in the unit-free joint coordinates
+``x = q / joint_scale`` of :mod:`singscan.robot` (rad for revolute joints,
+prismatic joints in units of the length scale ``ℓ``), so for an all-revolute
+arm ``‖Δx‖`` is in radians and ``‖Δx‖·180/π`` in degrees.  ``J̃(x)`` is the
+unit-free task Jacobian and ``s(x) = σ_{r_g}(J̃(x))``.
+
+Certified radius (Weyl).  ``|σ_i(A) - σ_i(B)| ≤ ‖A - B‖₂`` for any matrices,
+so if ``‖J̃(x) - J̃(x')‖₂ ≤ L ‖x - x'‖`` then ``s`` and ``σ_1`` are
+``L``-Lipschitz, and ``x'`` keeps rank ``r_g`` (``s > tol·σ_1``) whenever
+``‖x' - x‖ < r(x) = (s(x) - tol·σ_1(x)) / ((1 + tol) L)``: no configuration
+inside that ball is singular.  ``r`` is 1-Lipschitz in ``x``.
+
+The Lipschitz bound ``L``.  In ``LOCAL_WORLD_ALIGNED`` the column of a
+revolute joint ``i`` (unit axis ``z_i`` through ``o_i``, frame origin ``p``,
+``r_i = p - o_i``) is ``(z_i × r_i / ℓ, z_i)``; a prismatic column is
+``(z_i, 0)`` once scaled.  Differentiating along joint ``k``:
+
+* revolute ``k`` upstream of or equal to ``i``: the subtree turns rigidly
+  about axis ``k``, so ``∂z_i = z_k × z_i`` and (Jacobi identity)
+  ``∂(z_i × r_i) = z_k × (z_i × r_i)``: at most ``ρ_i/ℓ`` in the linear rows,
+  ``1`` in the angular rows (``0`` when ``k = i``); a prismatic column ``i``
+  moves by ``z_k × z_i``, at most 1;
+* revolute ``k`` downstream of ``i``: only ``p`` moves, ``∂p = z_k × r_k``:
+  at most ``ρ_k/ℓ`` in the linear rows of a revolute column, 0 otherwise;
+* prismatic ``k`` (step ``ℓ`` per unit of ``x_k``): ``∂p = ℓ z_k``, so a
+  revolute column upstream moves by ``z_i × z_k``, at most 1; nothing else.
+
+``ρ_i`` bounds ``‖p - o_i‖`` from the chain: the sum of the joint-placement
+offsets after joint ``i`` up to the frame, plus the frame's offset, plus the
+largest stroke of each prismatic joint in between (held joints count at their
+reference values).  Rows outside the task drop out.  With ``M_k`` the
+Frobenius bound of ``∂J̃/∂x_k`` (root of the sum of the squares above over
+``i``), ``‖ΔJ̃‖₂ ≤ ‖ΔJ̃‖_F ≤ Σ_k M_k |Δx_k| ≤ L ‖Δx‖`` with
+``L = (Σ_k M_k²)^½`` (Cauchy–Schwarz).  Planar 2R, ``ℓ = ℓ₁ + ℓ₂``:
+``M₁² = ((ℓ₁+ℓ₂)² + ℓ₂²)/ℓ²`` and ``M₂² = 2ℓ₂²/ℓ²``, both attained at ``θ₂ = 0``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from .analysis import generic_rank
+from .robot import Robot
+
+
+def _chain_offsets(robot: Robot) -> tuple[list[int], dict[int, float], float]:
+    """Joints supporting the frame, the offset length each contributes, the frame's offset."""
+    model = robot.model
+    data = model.createData()
+    pin.forwardKinematics(model, data, robot.q_ref)
+    frame = model.frames[robot.frame_id]
+    chain = [j for j in model.supports[frame.parentJoint] if j > 0]
+    moving = dict(zip(robot.joint_ids, range(robot.n)))
+    step: dict[int, float] = {}
+    for j in chain:
+        if j in moving:
+            k = moving[j]
+            stroke = float(np.max(np.abs(robot.limits[k]))) if robot.prismatic[k] else 0.0
+            step[j] = float(np.linalg.norm(model.jointPlacements[j].translation)) + stroke
+        else:  # held at its reference value: its offset is what it is there
+            step[j] = float(np.linalg.norm(data.liMi[j].translation))
+    return chain, step, float(np.linalg.norm(frame.placement.translation))
+
+
+def lipschitz_bounds(robot: Robot) -> np.ndarray:
+    """Per-joint bounds ``M_k ≥ sup_x ‖∂J̃/∂x_k‖_F`` from the chain geometry.
+
+    Args:
+        robot: the robot (its task, frame, moving joints and length scale).
+
+    Returns:
+        ``(n,)`` unit-free bounds; ``L = ‖M‖₂`` bounds ``‖J̃(x) - J̃(x')‖₂ / ‖x - x'‖``.
+    """
+    model = robot.model
+    chain, step, tip = _chain_offsets(robot)
+    # ρ_j: bound of the distance from joint j's axis point to the frame origin.
+    rho: dict[int, float] = {}
+    total = tip
+    for j in reversed(chain):
+        rho[j] = total
+        total += step[j]
+    lin = any(r < 3 for r in robot.rows)
+    ang = any(r >= 3 for r in robot.rows)
+    ell = robot.length_scale
+    ids = robot.joint_ids
+    M2 = np.zeros(robot.n)
+    for k, jk in enumerate(ids):
+        for i, ji in enumerate(ids):
+            if ji not in rho or jk not in rho:
+                continue  # a joint that does not move the frame has a zero column
+            k_up = jk in model.supports[ji]  # k upstream of or equal to i
+            i_up = ji in model.supports[jk] and ji != jk  # i strictly upstream of k
+            lin_b = ang_b = 0.0
+            if not robot.prismatic[k]:
+                if k_up and not robot.prismatic[i]:
+                    lin_b, ang_b = rho[ji] / ell, (0.0 if i == k else 1.0)
+                elif k_up:
+                    lin_b = 1.0
+                elif i_up and not robot.prismatic[i]:
+                    lin_b = rho[jk] / ell
+            elif i_up and not robot.prismatic[i]:
+                lin_b = 1.0
+            M2[k] += (lin_b**2 if lin else 0.0) + (ang_b**2 if ang else 0.0)
+    return np.sqrt(M2)
+
+
+def lipschitz_bound(robot: Robot) -> float:
+    """``L``: ``‖J̃(x) - J̃(x')‖₂ ≤ L ‖x - x'‖₂`` for all x, x' (cached on the robot).
+
+    Args:
+        robot: the robot.
+
+    Returns:
+        The unit-free bound (the module docstring derives it).
+    """
+    key = ("lipschitz", tuple(robot.rows), robot.q_ref.tobytes(), robot.length_scale)
+    if key not in robot.cache:
+        robot.cache[key] = float(np.linalg.norm(lipschitz_bounds(robot)))
+    return robot.cache[key]
+
+
+def sigmas(robot: Robot, Q: np.ndarray, rg: int) -> tuple[np.ndarray, np.ndarray]:
+    """``(σ_1, σ_{r_g})`` of the unit-free Jacobian at each row of ``Q``."""
+    J = np.stack([robot.jacobian(q) for q in Q])
+    s = np.linalg.svd(J, compute_uv=False)
+    return s[:, 0], s[:, rg - 1]
+
+
+def radii(robot: Robot, Q: np.ndarray, tol: float, rg: int | None = None) -> np.ndarray:
+    """Certified singularity-free radii ``r(q) = (σ_{r_g} - tol σ_1) / ((1 + tol) L)``.
+
+    Args:
+        robot: the robot.
+        Q: ``(N, n)`` configurations (rad / m).
+        tol: the relative rank tolerance of :class:`singscan.analysis.Settings`.
+        rg: the generic rank (estimated when omitted).
+
+    Returns:
+        ``(N,)`` radii in unit-free joint coordinates (rad), 0 at singular configurations.
+    """
+    rg = generic_rank(robot, tol) if rg is None else rg
+    Q = np.atleast_2d(np.asarray(Q, dtype=float))
+    s1, s = sigmas(robot, Q, rg)
+    return np.maximum(0.0, s - tol * s1) / ((1.0 + tol) * lipschitz_bound(robot))

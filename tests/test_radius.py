@@ -1,0 +1,96 @@
+"""The certified radius: the Lipschitz bound of the Jacobian against finite differences on
+random configurations of several arms (and by hand for the 2R), configurations inside the
+radius against an independent SVD."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from conftest import ROBOTS, planar_2r_jacobian
+from singscan.radius import lipschitz_bound, lipschitz_bounds, radii
+from singscan.robot import load_robot
+
+
+def scaled_jacobian(robot, x):
+    """The unit-free Jacobian straight from Pinocchio (x: unit-free joint coordinates)."""
+    return robot.jacobian(x * robot.joint_scale)
+
+
+# ---------------------------------------------------------------------------
+# The Lipschitz bound
+# ---------------------------------------------------------------------------
+@pytest.mark.parametrize("links", [(1.0, 1.0), (1.0, 0.5), (0.3, 2.0)])
+def test_2r_lipschitz_bound_by_hand(tmp_path, links):
+    from conftest import write_planar_spec
+
+    l1, l2 = links
+    r = load_robot(write_planar_spec(tmp_path, links))
+    ell = l1 + l2  # the default length scale: the reach
+    M = np.sqrt([((l1 + l2) ** 2 + l2**2) / ell**2, 2 * l2**2 / ell**2])
+    assert lipschitz_bounds(r) == pytest.approx(M, rel=1e-12)
+    assert lipschitz_bound(r) == pytest.approx(float(np.linalg.norm(M)), rel=1e-12)
+    # Attained at θ2 = 0: ‖∂J/∂θ_k‖_F from the closed-form 2R Jacobian.
+    h = 1e-6
+    for k in range(2):
+        e = np.eye(2)[k] * h
+        dJ = (
+            planar_2r_jacobian([0.3, 0.0] + e, l1, l2) - planar_2r_jacobian([0.3, 0.0] - e, l1, l2)
+        ) / (2 * h)
+        assert np.linalg.norm(dJ / ell) == pytest.approx(M[k], rel=1e-6)
+
+
+@pytest.mark.parametrize("name", ["planar_3r", "puma560_dh", "ur5", "panda", "stanford"])
+def test_lipschitz_bound_holds_on_random_configurations(name, stanford):
+    r = stanford if name == "stanford" else load_robot(ROBOTS / f"{name}.yaml")
+    M, L = lipschitz_bounds(r), lipschitz_bound(r)
+    rng = np.random.default_rng(7)
+    h = 1e-6
+    worst_ratio = 0.0
+    for q in r.sample(rng, 40):
+        x = q / r.joint_scale
+        for k in range(r.n):
+            e = np.eye(r.n)[k] * h
+            dJ = (scaled_jacobian(r, x + e) - scaled_jacobian(r, x - e)) / (2 * h)
+            assert np.linalg.norm(dJ) <= M[k] * (1 + 1e-6) + 1e-9
+        for step in (1e-3, 0.1, 1.0):
+            d = rng.standard_normal(r.n)
+            d *= step / np.linalg.norm(d)
+            change = np.linalg.norm(scaled_jacobian(r, x + d) - scaled_jacobian(r, x), 2)
+            assert change <= L * step * (1 + 1e-9)
+            worst_ratio = max(worst_ratio, change / (L * step))
+    assert worst_ratio > 0.05  # the bound is not vacuous
+
+
+def test_lipschitz_bound_does_not_depend_on_units(puma, puma_mm):
+    assert lipschitz_bound(puma_mm) == pytest.approx(lipschitz_bound(puma), rel=1e-9)
+    q = [0.2, 0.7, -0.4, 0.5, 0.9, 0.1]
+    assert radii(puma_mm, [q], 1e-6)[0] == pytest.approx(radii(puma, [q], 1e-6)[0], rel=1e-6)
+
+
+# ---------------------------------------------------------------------------
+# The certified radius
+# ---------------------------------------------------------------------------
+def test_certified_radius_is_free_of_singularities(ur5):
+    rng = np.random.default_rng(3)
+    for q in ur5.sample(rng, 5):
+        r = float(radii(ur5, [q], 1e-6)[0])
+        assert r > 0
+        for _ in range(20):
+            d = rng.standard_normal(ur5.n)
+            qq = q + 0.999 * r * d / np.linalg.norm(d)
+            J = pin.computeFrameJacobian(
+                ur5.model, ur5.data, ur5.to_pinocchio(qq), ur5.frame_id, pin.LOCAL_WORLD_ALIGNED
+            )
+            assert np.linalg.svd(J, compute_uv=False)[-1] > 1e-9
+
+
+def test_2r_certified_radius_in_closed_form(robot_2r):
+    # σ_2 of the closed-form Jacobian over L by hand (ℓ = 2, L = √1.75).
+    for t2 in (0.1, 1.0, 2.0):
+        s = np.linalg.svd(planar_2r_jacobian([0.0, t2], 1.0, 1.0) / 2.0, compute_uv=False)
+        expected = (s[1] - 1e-6 * s[0]) / ((1 + 1e-6) * math.sqrt(1.75))
+        assert radii(robot_2r, [[0.0, t2]], 1e-6)[0] == pytest.approx(expected, rel=1e-9)
