@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 
 import numpy as np
 import pytest
@@ -147,3 +148,18 @@ def test_path_margin_deg(run, tmp_path):
     assert "margin 10°: NOT CERTIFIED" in proc.stdout and "(certified)" in proc.stdout
     bad = run("path", traj, "--margin-deg", "-1")
     assert bad.returncode == 2 and "--margin-deg must be a positive" in bad.stderr
+
+
+def test_new_schemas_are_self_contained():
+    """Each schema validates on its own (no $ref to another file, no network); the
+    copies of check.json's definitions they carry are kept verbatim."""
+    from singscan.schema import load_schema
+
+    check = load_schema("check")
+    poses, path, servo = load_schema("poses"), load_schema("path"), load_schema("servo")
+    assert poses["$defs"]["check"] == check
+    assert poses["$defs"]["robot"] == servo["$defs"]["robot"] == check["$defs"]["robot"]
+    assert path["$defs"]["nearest"] == check["$defs"]["nearest"]
+    for doc in (poses, path, servo):
+        refs = re.findall(r'"\$ref": "([^"]*)"', json.dumps(doc))
+        assert refs and all(r.startswith("#") for r in refs)

@@ -121,7 +121,7 @@ def path_clearance(
     if margin is not None and not (
         isinstance(margin, (int, float)) and math.isfinite(margin) and margin > 0
     ):
-        raise OptionError(f"margin must be a positive number of degrees, got {margin!r}")
+        raise OptionError(f"margin must be a positive number (rad), got {margin!r}")
     P = np.atleast_2d(np.asarray(points, dtype=float))
     K = P.shape[0]
     rg = generic_rank(robot, settings.tol)

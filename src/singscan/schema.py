@@ -69,14 +69,4 @@ def validate(obj: dict[str, Any]) -> None:
     schema = load_schema(name)
     if schema.get("title") != name:
         raise OptionError(f"{name!r} does not match the shipped {schema.get('title')!r}")
-    jsonschema.Draft202012Validator(schema, registry=registry()).validate(obj)
-
-
-def registry() -> Any:
-    """The shipped schemas by ``$id``, so one schema can refer to another (``check.json``)."""
-    from referencing import Registry, Resource
-
-    docs = [load_schema(n) for n in available()]
-    return Registry().with_resources(
-        (d["$id"], Resource.from_contents(d)) for d in docs if "$id" in d
-    )
+    jsonschema.Draft202012Validator(schema).validate(obj)
