@@ -74,7 +74,7 @@ def test_family_catalogue_is_the_2r(report):
     # θ2 = 0 (arm stretched, boundary) and θ2 = ±π (folded; equal links: interior).
     assert re.search(r"joint2 = 0\.000</a></td><td class=\"boundary\">boundary", table)
     assert re.search(r"joint2 = ±π</a></td><td class=\"interior\">interior", table)
-    assert "singscan report --out" in text and "Lipschitz bound L</th><td>1.323" in text
+    assert "singscan report --out" in text and "Lipschitz bound L</th><td>0.7071" in text
 
 
 def test_bad_out(cli):

@@ -18,14 +18,14 @@ def test_2r_path_clearance(robot_2r):
     S = np.linspace(0, 2, 101)
     c = path_clearance(robot_2r, P, S, margin=0.05)
     s = np.linalg.svd(planar_2r_jacobian([0.0, 0.5], 1.0, 1.0) / 2.0, compute_uv=False)
-    expected = (s[1] - 1e-6 * s[0]) / ((1 + 1e-6) * math.sqrt(1.75))
+    expected = (s[1] - 1e-6 * s[0]) / ((1 + 1e-6) * math.sqrt(0.5))
     # A lower bound over the continuous path: at most half the last interval
     # (0.02 · √1.25 / 2⁶) below the radius at the waypoint.
     assert expected - 0.02 * math.sqrt(1.25) / 2**6 / 2 <= c.radius <= expected
     assert c.s == pytest.approx(0.0, abs=1e-3)
     assert c.nearest is not None and c.nearest.distance == pytest.approx(0.5, abs=1e-6)
-    assert not c.below_margin  # 0.05 rad < 0.0845
-    assert path_clearance(robot_2r, P, S, margin=0.1, search=False).below_margin
+    assert not c.below_margin  # 0.05 rad < 0.158
+    assert path_clearance(robot_2r, P, S, margin=0.2, search=False).below_margin
 
 
 def test_2r_path_through_a_singularity(robot_2r):

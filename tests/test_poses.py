@@ -143,9 +143,9 @@ def test_path_margin_deg(run, tmp_path):
     gap = data["clearance"]
     assert 3 < gap["certified_radius_deg"] <= 30 and gap["below_margin"] is False
     assert gap["nearest"]["distance_deg"] == pytest.approx(30, abs=1e-4)
-    proc = run("path", traj, "--deg", "--margin-deg", "10")
+    proc = run("path", traj, "--deg", "--margin-deg", "15")
     assert proc.returncode == 1
-    assert "margin 10°: NOT CERTIFIED" in proc.stdout and "(certified)" in proc.stdout
+    assert "margin 15°: NOT CERTIFIED" in proc.stdout and "(certified)" in proc.stdout
     bad = run("path", traj, "--margin-deg", "-1")
     assert bad.returncode == 2 and "--margin-deg must be a positive" in bad.stderr
 

@@ -245,7 +245,7 @@ def render_html(
         f"<tr><th>length scale ℓ</th><td>{robot.length_scale:.4g} "
         "length units per radian</td></tr>",
         f"<tr><th>Lipschitz bound L</th><td>{lipschitz_bound(robot):.4g} "
-        "(‖ΔJ̃‖₂ ≤ L‖Δq̃‖: certified radius σ_min/L)</td></tr>",
+        "(|Δσ_i| ≤ L‖Δq̃‖: certified radius σ_min/L)</td></tr>",
         "</table>",
     ]
     n_fam = len(views)

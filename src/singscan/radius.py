@@ -35,6 +35,12 @@ Frobenius bound of ``∂J̃/∂x_k`` (root of the sum of the squares above over
 ``i``), ``‖ΔJ̃‖₂ ≤ ‖ΔJ̃‖_F ≤ Σ_k M_k |Δx_k| ≤ L ‖Δx‖`` with
 ``L = (Σ_k M_k²)^½`` (Cauchy–Schwarz).  Planar 2R, ``ℓ = ℓ₁ + ℓ₂``:
 ``M₁² = ((ℓ₁+ℓ₂)² + ℓ₂²)/ℓ²`` and ``M₂² = 2ℓ₂²/ℓ²``, both attained at ``θ₂ = 0``.
+
+The first joint.  Turning the first moving joint turns the whole Jacobian
+(``J̃ → diag(R, R) J̃``) and changes no singular value when the task rows are
+rotation-invariant (:func:`invariant_joint`), so its ``M_k`` drops out of ``L``
+(for the 2R, ``L = √2 ℓ₂/ℓ``): the bound is on how fast the singular values
+can change, which is all the certificate needs.
 """
 
 from __future__ import annotations
@@ -107,8 +113,60 @@ def lipschitz_bounds(robot: Robot) -> np.ndarray:
     return np.sqrt(M2)
 
 
+def _block_invariant(rows: set[int], axis: np.ndarray) -> bool:
+    """Whether the coordinate rows ``rows`` of a 3-vector span a subspace that every
+    rotation about ``axis`` maps onto itself."""
+    if len(rows) in (0, 3):
+        return True
+    c = int(np.argmax(np.abs(axis)))
+    if abs(axis[c]) < 1 - 1e-9:
+        return False
+    return rows in ({c}, {0, 1, 2} - {c})
+
+
+def invariant_joint(robot: Robot) -> int | None:
+    """The moving joint whose motion changes no singular value of the task Jacobian.
+
+    The first moving joint of the chain moves everything after it rigidly: a
+    prismatic one changes no column, a revolute one turns every column by the same
+    rotation ``R`` about its (fixed) axis, ``J̃ → diag(R, R) J̃``, which keeps the
+    singular values whenever the task rows span subspaces that ``R`` maps onto
+    themselves (all or none of a block; ``x y`` or ``z`` alone about a z axis).
+
+    Args:
+        robot: the robot.
+
+    Returns:
+        Its index in ``q``, or ``None``.
+    """
+    model = robot.model
+    chain, _, _ = _chain_offsets(robot)
+    moving = [k for k, j in enumerate(robot.joint_ids) if j in chain]
+    if not moving:
+        return None
+    k0 = min(moving, key=lambda k: len(model.supports[robot.joint_ids[k]]))
+    if robot.prismatic[k0]:
+        return k0
+    data = model.createData()
+    J6 = pin.computeFrameJacobian(
+        model,
+        data,
+        robot.to_pinocchio(robot.clip(np.zeros(robot.n))),
+        robot.frame_id,
+        pin.LOCAL_WORLD_ALIGNED,
+    )
+    axis = J6[3:, robot.idx_v[k0]]
+    lin = {int(r) for r in robot.rows if r < 3}
+    ang = {int(r) - 3 for r in robot.rows if r >= 3}
+    return k0 if _block_invariant(lin, axis) and _block_invariant(ang, axis) else None
+
+
 def lipschitz_bound(robot: Robot) -> float:
-    """``L``: ``‖J̃(x) - J̃(x')‖₂ ≤ L ‖x - x'‖₂`` for all x, x' (cached on the robot).
+    """``L``: ``|σ_i(J̃(x)) - σ_i(J̃(x'))| ≤ L ‖x - x'‖₂`` for all x, x' (cached on the robot).
+
+    ``L = ‖M‖₂`` over the joints other than :func:`invariant_joint`: with ``x'_0``
+    moved back to ``x_0`` the singular values stay, and the rest is Weyl's
+    inequality with ``‖J̃(x) - J̃(x'')‖₂ ≤ Σ_{k≠0} M_k |Δx_k|``.
 
     Args:
         robot: the robot.
@@ -118,7 +176,11 @@ def lipschitz_bound(robot: Robot) -> float:
     """
     key = ("lipschitz", tuple(robot.rows), robot.q_ref.tobytes(), robot.length_scale)
     if key not in robot.cache:
-        robot.cache[key] = float(np.linalg.norm(lipschitz_bounds(robot)))
+        M = lipschitz_bounds(robot)
+        k0 = invariant_joint(robot)
+        if k0 is not None:
+            M[k0] = 0.0
+        robot.cache[key] = float(np.linalg.norm(M))
     return robot.cache[key]
 
 
