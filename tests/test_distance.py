@@ -40,7 +40,11 @@ def test_ur5_wrist_singularity_found(ur5):
     assert n.distance <= 0.12 + 1e-9
     assert n.distance >= float(radii(ur5, [q], 1e-6)[0])
     J = pin.computeFrameJacobian(
-        ur5.model, ur5.data, ur5.to_pinocchio(n.q), ur5.frame_id, pin.LOCAL_WORLD_ALIGNED
+        ur5.model,
+        ur5.model.createData(),
+        ur5.to_pinocchio(n.q),
+        ur5.frame_id,
+        pin.LOCAL_WORLD_ALIGNED,
     )
     s = np.linalg.svd(J, compute_uv=False)
     assert s[-1] < 1e-6 * s[0]
@@ -77,7 +81,11 @@ def test_redundant_arm_singular_set_of_higher_codimension(panda):
     assert n is not None
     assert float(radii(panda, [q], 1e-6)[0]) <= n.distance <= 0.05 + 1e-9
     J = pin.computeFrameJacobian(
-        panda.model, panda.data, panda.to_pinocchio(n.q), panda.frame_id, pin.LOCAL_WORLD_ALIGNED
+        panda.model,
+        panda.model.createData(),
+        panda.to_pinocchio(n.q),
+        panda.frame_id,
+        pin.LOCAL_WORLD_ALIGNED,
     )
     s = np.linalg.svd(J, compute_uv=False)
     assert s[5] < 1e-6 * s[0]

@@ -106,7 +106,11 @@ def test_certified_radius_is_free_of_singularities(ur5):
             d = rng.standard_normal(ur5.n)
             qq = q + 0.999 * r * d / np.linalg.norm(d)
             J = pin.computeFrameJacobian(
-                ur5.model, ur5.data, ur5.to_pinocchio(qq), ur5.frame_id, pin.LOCAL_WORLD_ALIGNED
+                ur5.model,
+                ur5.model.createData(),
+                ur5.to_pinocchio(qq),
+                ur5.frame_id,
+                pin.LOCAL_WORLD_ALIGNED,
             )
             assert np.linalg.svd(J, compute_uv=False)[-1] > 1e-9
 

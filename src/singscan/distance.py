@@ -289,7 +289,9 @@ def nearest_singularity(
     """
     settings = settings or Settings()
     if isinstance(starts, bool) or not isinstance(starts, int) or starts < 0:
-        raise OptionError(f"starts must be a non-negative integer, got {starts!r}")
+        raise OptionError(
+            f"{{starts}} must be a non-negative integer, got {starts!r}", parameter="starts"
+        )
     q = robot.check_q(q)
     rg = generic_rank(robot, settings.tol)
     search = _Search(robot, rg, settings.tol)

@@ -45,11 +45,16 @@ can change, which is all the certificate needs.
 
 from __future__ import annotations
 
+import weakref
+
 import numpy as np
 import pinocchio as pin
 
 from .analysis import generic_rank
 from .robot import Robot
+
+#: L per robot (a Robot is immutable and hashes by identity).
+_BOUNDS: weakref.WeakKeyDictionary[Robot, float] = weakref.WeakKeyDictionary()
 
 
 def _chain_offsets(robot: Robot) -> tuple[list[int], dict[int, float], float]:
@@ -162,7 +167,7 @@ def invariant_joint(robot: Robot) -> int | None:
 
 
 def lipschitz_bound(robot: Robot) -> float:
-    """``L``: ``|σ_i(J̃(x)) - σ_i(J̃(x'))| ≤ L ‖x - x'‖₂`` for all x, x' (cached on the robot).
+    """``L``: ``|σ_i(J̃(x)) - σ_i(J̃(x'))| ≤ L ‖x - x'‖₂`` for all x, x' (cached per robot).
 
     ``L = ‖M‖₂`` over the joints other than :func:`invariant_joint`: with ``x'_0``
     moved back to ``x_0`` the singular values stay, and the rest is Weyl's
@@ -174,14 +179,13 @@ def lipschitz_bound(robot: Robot) -> float:
     Returns:
         The unit-free bound (the module docstring derives it).
     """
-    key = ("lipschitz", tuple(robot.rows), robot.q_ref.tobytes(), robot.length_scale)
-    if key not in robot.cache:
+    if robot not in _BOUNDS:
         M = lipschitz_bounds(robot)
         k0 = invariant_joint(robot)
         if k0 is not None:
             M[k0] = 0.0
-        robot.cache[key] = float(np.linalg.norm(M))
-    return robot.cache[key]
+        _BOUNDS[robot] = float(np.linalg.norm(M))
+    return _BOUNDS[robot]
 
 
 def sigmas(robot: Robot, Q: np.ndarray, rg: int) -> tuple[np.ndarray, np.ndarray]:

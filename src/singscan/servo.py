@@ -76,9 +76,10 @@ def servo_condition_numbers(robot: Robot, Q: np.ndarray) -> np.ndarray:
     import pinocchio as pin
 
     J = np.empty((Q.shape[0], 6, robot.n))
+    data = robot.model.createData()
     for k, q in enumerate(Q):
         J6 = pin.computeFrameJacobian(
-            robot.model, robot.data, robot.to_pinocchio(q), robot.frame_id, pin.LOCAL_WORLD_ALIGNED
+            robot.model, data, robot.to_pinocchio(q), robot.frame_id, pin.LOCAL_WORLD_ALIGNED
         )
         J[k] = J6[:, robot.idx_v]
     s = np.linalg.svd(J, compute_uv=False)
@@ -185,14 +186,19 @@ class ServoThresholds:
 def _check(stop_deg: float, slow_deg: float, quantile: float, starts: int, samples: int) -> None:
     for name, v in (("stop_deg", stop_deg), ("slow_deg", slow_deg)):
         if not (isinstance(v, (int, float)) and math.isfinite(v) and 0 < v < 180):
-            raise OptionError(f"{name} must be a number of degrees in (0, 180), got {v!r}")
+            raise OptionError(
+                f"{{{name}}} must be a number of degrees in (0, 180), got {v!r}", parameter=name
+            )
     if slow_deg <= stop_deg:
-        raise OptionError(f"slow_deg ({slow_deg:g}) must be larger than stop_deg ({stop_deg:g})")
+        raise OptionError(
+            f"{{slow_deg}} ({slow_deg:g}) must be larger than {{stop_deg}} ({stop_deg:g})",
+            parameter="slow_deg",
+        )
     if not (isinstance(quantile, (int, float)) and 0 <= quantile < 1):
-        raise OptionError(f"quantile must be in [0, 1), got {quantile!r}")
+        raise OptionError(f"{{quantile}} must be in [0, 1), got {quantile!r}", parameter="quantile")
     for name, n in (("starts", starts), ("samples", samples)):
         if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-            raise OptionError(f"{name} must be a positive integer, got {n!r}")
+            raise OptionError(f"{{{name}}} must be a positive integer, got {n!r}", parameter=name)
 
 
 def servo_thresholds(

@@ -24,6 +24,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+from collections import Counter
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +35,7 @@ import yaml
 
 from .exceptions import TrajectoryError
 from .robot import Robot
+from .units import from_degrees
 
 #: Column names that hold time stamps rather than a joint (case-insensitive).
 TIME_COLUMNS = ("time", "t")
@@ -91,8 +93,21 @@ def from_table(
 ) -> Trajectory:
     """Build a :class:`Trajectory` from rows of cells and optional column names.
 
-    ``labels`` name the rows in error messages (``"line 3"``, ``"point 2"``);
-    ``deg`` converts revolute joint values from degrees.
+    Args:
+        rows: one row of cells (numbers or numeric text) per waypoint.
+        robot: the robot the trajectory is for.
+        header: column names (joint names, optionally a time column); ``None``
+            for the robot's joints in order.
+        labels: names of the rows in error messages (``"line 3"``, ``"point 2"``).
+        source: where the rows came from (error messages, reports).
+        deg: revolute joint values are in degrees.
+
+    Returns:
+        The :class:`Trajectory` in rad / length unit, robot joint order.
+
+    Raises:
+        TrajectoryError: wrong column count, unknown or repeated names,
+            non-numeric or non-finite cells, times that go backwards.
     """
     where = f"{source}: " if source else ""
     labels = list(labels) if labels is not None else [f"point {k + 1}" for k in range(len(rows))]
@@ -129,8 +144,7 @@ def from_table(
             )
         time_col = time_cols[0] if time_cols else None
         joint_cols = [h for i, h in enumerate(names) if i != time_col]
-        seen: set[str] = set()
-        repeated = sorted({h for h in joint_cols if h in seen or seen.add(h)})
+        repeated = sorted(h for h, count in Counter(joint_cols).items() if count > 1)
         if repeated:
             raise TrajectoryError(
                 f"{where}{_plural('joint', len(repeated))} listed twice: {', '.join(repeated)}"
@@ -153,7 +167,7 @@ def from_table(
     for k, (label, row) in enumerate(zip(labels, rows)):
         for c, i in enumerate(order):
             points[k, c] = _number(row[i], f"{where}{label}, {names[i]}")
-        if times is not None:
+        if times is not None and time_col is not None:
             times[k] = _number(row[time_col], f"{where}{label}, {names[time_col]}")
     if times is not None and np.any(np.diff(times) < 0):
         k = int(np.flatnonzero(np.diff(times) < 0)[0]) + 1
@@ -161,8 +175,7 @@ def from_table(
             f"{where}time goes backwards at {labels[k]} ({times[k]:g} after {times[k - 1]:g})"
         )
     if deg:
-        revolute = ~np.asarray(robot.prismatic, dtype=bool)
-        points[:, revolute] = np.radians(points[:, revolute])
+        points = from_degrees(points, robot.prismatic)
     return Trajectory(points=points, times=times, joint_names=list(joints), source=source)
 
 
@@ -261,7 +274,24 @@ def _parse_structured(data: Any, src: str) -> tuple[list[str] | None, list, list
 
 
 def read_trajectory(path: str | Path, robot: Robot, deg: bool = False) -> Trajectory:
-    """Read a trajectory file (format from the suffix) and match it to ``robot``."""
+    """Read a trajectory file and match its columns to ``robot``'s joints.
+
+    Args:
+        path: a ``.csv``, ``.json``, ``.yaml``/``.yml`` file (format from the
+            suffix): rows of joint values, with an optional header naming the
+            joints (any order) and an optional time column (s).
+        robot: the robot the trajectory is for.
+        deg: revolute joint values are given in degrees (prismatic ones are
+            always in the model's length unit).
+
+    Returns:
+        The :class:`Trajectory`, joint values in rad / length unit, robot joint order.
+
+    Raises:
+        TrajectoryError: a missing or unreadable file, malformed text, unknown
+            or repeated joint names, non-numeric or non-finite values, times
+            that go backwards, or no waypoints.
+    """
     path = Path(path)
     src = str(path)
     fmt = FORMATS.get(path.suffix.lower())
