@@ -11,8 +11,8 @@ import pinocchio as pin
 import pytest
 
 from conftest import ROBOTS, planar_2r_jacobian
+from singscan.loading import load_robot
 from singscan.radius import invariant_joint, lipschitz_bound, lipschitz_bounds, radii
-from singscan.robot import load_robot
 
 
 def scaled_jacobian(robot, x):

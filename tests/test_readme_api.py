@@ -24,11 +24,11 @@ def test_python_api_example_runs(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     code = api_example()
     exec(compile(code, str(README) + ":Python API", "exec"), {"__name__": "readme"})
-    for name in ("sweep.npz", "map.png", "saved.svg"):
+    for name in ("sweep.npz", "map.png", "saved.svg", "report.html"):
         assert (tmp_path / name).stat().st_size > 0, name
 
 
 def test_python_api_example_covers_every_command():
     code = api_example()
-    for command in ("check", "sweep", "path", "plot", "info"):
+    for command in ("check", "sweep", "path", "plot", "info", "servo-thresholds", "report"):
         assert f"# singscan {command}" in code, command

@@ -10,6 +10,11 @@ Every command of the CLI has its Python counterpart here: ``check`` is
 is :func:`check_path` (:func:`read_trajectory` for files), ``plot`` is
 :func:`plan_maps` + :func:`run_sweep` + :func:`singscan.plot.plot_maps`,
 ``info`` is :func:`info_json`, and :func:`dumps` prints what ``--json`` prints.
+The distance to the nearest singularity of ``check`` is
+:func:`singscan.distance.clearance` (``path``'s: :func:`singscan.path_clearance.path_clearance`),
+``check --q-file`` is :func:`singscan.poses.check_poses`, ``servo-thresholds`` is
+:func:`singscan.servo.servo_thresholds` and ``report`` is
+:func:`singscan.html_report.build_report`.
 """
 
 from .analysis import Analysis, Settings, analyze, generic_rank

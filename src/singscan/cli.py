@@ -531,22 +531,17 @@ def report_command(
 ) -> None:
     """Write a self-contained HTML singularity report (families, pictures, statistics)."""
     from . import plot
-    from .html_report import family_views, render_html
-    from .sampling import make_plan
-    from .sweep import run_sweep
+    from .html_report import build_report
 
     target = check_writable(out_file, "out", (".html", ".htm"), ignore_case=True)
     plot.require_matplotlib()
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     n_samples = parse_count(samples, "--samples") if samples is not None else None
     r = robot_from_options(robot, frame, task, joints, length_scale)
-    res = run_sweep(r, make_plan(r.limits, None, n_samples, None, seed), settings, SweepSettings())
-    data = res.to_json()
-    views = family_views(r, data, settings, seed)
-    command = "singscan " + " ".join(sys.argv[1:])
-    target.write_text(render_html(r, data, views, command, __version__, settings))
-    print(f"wrote {out_file} ({len(views)} families, {data['summary']['samples']:,} samples)")
-    if res.partial:
+    rep = build_report(r, settings, n_samples, seed, "singscan " + " ".join(sys.argv[1:]))
+    target.write_text(rep.html)
+    print(f"wrote {out_file} ({rep.families} families, {rep.samples:,} samples)")
+    if rep.partial:
         raise typer.Exit(130)
 
 

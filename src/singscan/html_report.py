@@ -318,3 +318,48 @@ def render_html(
         "</body></html>"
     )
     return "\n".join(out) + "\n"
+
+
+@dataclass(frozen=True)
+class Report:
+    """A rendered report: the HTML, its family and sample counts, whether it is partial."""
+
+    html: str
+    families: int
+    samples: int
+    partial: bool
+
+
+def build_report(
+    robot: Robot,
+    settings: Settings | None = None,
+    samples: int | None = None,
+    seed: int = 0,
+    command: str = "",
+) -> Report:
+    """Sweep ``robot`` and render its report (what ``singscan report`` writes).
+
+    Args:
+        robot: the robot.
+        settings: per-configuration thresholds.
+        samples: sweep samples (default as ``singscan sweep``: a grid up to 3 joints).
+        seed: seed of the sweep and of the pictures.
+        command: the command line to show (default: a Python call).
+
+    Returns:
+        The :class:`Report`.
+    """
+    from . import __version__
+    from .sampling import make_plan
+    from .sweep import SweepSettings, run_sweep
+
+    settings = settings or Settings()
+    res = run_sweep(
+        robot, make_plan(robot.limits, None, samples, None, seed), settings, SweepSettings()
+    )
+    data = res.to_json()
+    views = family_views(robot, data, settings, seed)
+    text = render_html(
+        robot, data, views, command or "singscan.html_report.build_report", __version__, settings
+    )
+    return Report(text, len(views), int(data["summary"]["samples"]), res.partial)
