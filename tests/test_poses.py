@@ -163,3 +163,20 @@ def test_new_schemas_are_self_contained():
     for doc in (poses, path, servo):
         refs = re.findall(r'"\$ref": "([^"]*)"', json.dumps(doc))
         assert refs and all(r.startswith("#") for r in refs)
+
+
+def test_check_margin_deg(run, tmp_path):
+    # θ2 = 0.5: certified radius σ_2/L = 9.05° by hand (L = √0.5 for the 2R).
+    from conftest import planar_2r_jacobian
+
+    s = np.linalg.svd(planar_2r_jacobian([0.3, 0.5], 1.0, 1.0) / 2.0, compute_uv=False)
+    radius_deg = math.degrees((s[1] - 1e-6 * s[0]) / ((1 + 1e-6) * math.sqrt(0.5)))
+    assert 8 < radius_deg < 10
+    ok = run("check", "--q", "0.3", "0.5", "--no-nearest", "--margin-deg", radius_deg - 0.01)
+    assert ok.returncode == 0 and "certified" in ok.stdout and "NOT" not in ok.stdout
+    bad = run("check", "--q", "0.3", "0.5", "--no-nearest", "--margin-deg", radius_deg + 0.01)
+    assert bad.returncode == 1 and "NOT CERTIFIED" in bad.stdout
+    poses = tmp_path / "p.yaml"
+    poses.write_text("- [0.3, 0.5]\n- [1.0, 1.5]\n")
+    assert run("check", "--q-file", poses, "--margin-deg", "8").returncode == 0
+    assert run("check", "--q-file", poses, "--margin-deg", "10").returncode == 1

@@ -85,6 +85,12 @@ def check(
         help="Search for the nearest singular configuration (default: on for --q, "
         "off for --q-file; the certified radius is always given).",
     ),
+    margin_deg: float | None = typer.Option(
+        None,
+        "--margin-deg",
+        help="Exit 1 unless every pose is certified to be this many degrees (Euclidean "
+        "joint distance) away from every singular configuration.",
+    ),
     deg: bool = opt.DegOpt,
     frame: str | None = opt.FrameOpt,
     task: str | None = opt.TaskOpt,
@@ -104,11 +110,12 @@ def check(
 
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     conditions = parse_fail_on(fail_on)
+    margin = _radians(margin_deg, "--margin-deg")
     if q is None or q_file is not None:
         if (q is None) == (q_file is None):
             raise OptionError("check needs one of --q (one pose) or --q-file (many poses)")
         r = robot_from_options(robot, frame, task, joints, length_scale)
-        _check_poses(r, str(q_file), deg, settings, bool(nearest), json, conditions)
+        _check_poses(r, str(q_file), deg, settings, bool(nearest), json, conditions, margin)
         return
     r = robot_from_options(robot, frame, task, joints, length_scale)
     a = analyze(r, parse_q(q, r, deg), settings)
@@ -118,7 +125,9 @@ def check(
     else:
         render_check(a, out, deg)
         out.print(c.describe(r), markup=False, highlight=False)
-    if conditions & set(a.flags):
+        if margin is not None:
+            _print_margin(margin_deg, c.radius >= margin)
+    if conditions & set(a.flags) or (margin is not None and c.radius < margin):
         raise typer.Exit(1)
 
 
@@ -556,6 +565,14 @@ def _radians(value: float | None, what: str) -> float | None:
     return math.radians(value)
 
 
+def _print_margin(margin_deg: float | None, kept: bool) -> None:
+    out.print(
+        f"margin {margin_deg:g}°: " + ("certified" if kept else "NOT CERTIFIED"),
+        style="green" if kept else "bold red",
+        highlight=False,
+    )
+
+
 def _check_poses(
     r: Robot,
     q_file: str,
@@ -564,17 +581,23 @@ def _check_poses(
     nearest: bool,
     json: bool,
     conditions: set[str],
+    margin: float | None = None,
 ) -> None:
     """``check --q-file``: every pose of the file, one table or one JSON document."""
+    import math
+
     from .poses import check_poses, render_poses
     from .report import dumps
 
     res = check_poses(r, q_file, settings, nearest=nearest, deg=deg)
+    kept = margin is None or res.closest().clearance.radius >= margin
     if json:
         print(dumps(res.to_json()))
     else:
         render_poses(res, out, deg)
-    if conditions & set(res.flags):
+        if margin is not None:
+            _print_margin(math.degrees(margin), kept)
+    if conditions & set(res.flags) or not kept:
         raise typer.Exit(1)
 
 
