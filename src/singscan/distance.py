@@ -30,6 +30,7 @@ import numpy as np
 from .analysis import Settings, analyze, generic_rank
 from .exceptions import OptionError
 from .families import Family, Refined, family_key, normal_magnitudes
+from .metrics import RANK_FLOOR
 from .radius import lipschitz_bound, radii, sigmas
 from .robot import Robot
 
@@ -220,7 +221,7 @@ class _Search:
     def project(self, x: np.ndarray) -> np.ndarray | None:
         for _ in range(NEWTON_ITERATIONS):
             s1, s, r, R = self.system(x)
-            if s <= self.tol / 10 * s1:
+            if s <= self.tol / 10 * max(s1, RANK_FLOOR):
                 return x
             step = np.linalg.lstsq(R, r, rcond=None)[0]
             norm = float(np.linalg.norm(step))

@@ -8,9 +8,10 @@ unit-free task Jacobian and ``s(x) = σ_{r_g}(J̃(x))``.
 
 Certified radius (Weyl).  ``|σ_i(A) - σ_i(B)| ≤ ‖A - B‖₂`` for any matrices,
 so if ``‖J̃(x) - J̃(x')‖₂ ≤ L ‖x - x'‖`` then ``s`` and ``σ_1`` are
-``L``-Lipschitz, and ``x'`` keeps rank ``r_g`` (``s > tol·σ_1``) whenever
-``‖x' - x‖ < r(x) = (s(x) - tol·σ_1(x)) / ((1 + tol) L)``: no configuration
-inside that ball is singular.  ``r`` is 1-Lipschitz in ``x``.
+``L``-Lipschitz, and ``x'`` keeps rank ``r_g`` (``s > tol·max(σ_1, 1)``, the
+rank test of :mod:`singscan.metrics`) whenever
+``‖x' - x‖ < r(x) = (s(x) - tol·max(σ_1(x), 1)) / ((1 + tol) L)``: no
+configuration inside that ball is singular.  ``r`` is 1-Lipschitz in ``x``.
 
 The Lipschitz bound ``L``.  In ``LOCAL_WORLD_ALIGNED`` the column of a
 revolute joint ``i`` (unit axis ``z_i`` through ``o_i``, frame origin ``p``,
@@ -51,6 +52,7 @@ import numpy as np
 import pinocchio as pin
 
 from .analysis import generic_rank
+from .metrics import RANK_FLOOR
 from .robot import Robot
 
 #: L per robot (a Robot is immutable and hashes by identity).
@@ -196,7 +198,7 @@ def sigmas(robot: Robot, Q: np.ndarray, rg: int) -> tuple[np.ndarray, np.ndarray
 
 
 def radii(robot: Robot, Q: np.ndarray, tol: float, rg: int | None = None) -> np.ndarray:
-    """Certified singularity-free radii ``r(q) = (σ_{r_g} - tol σ_1) / ((1 + tol) L)``.
+    """Certified singularity-free radii ``r(q) = (σ_{r_g} - tol·max(σ_1, 1)) / ((1 + tol) L)``.
 
     Args:
         robot: the robot.
@@ -210,4 +212,6 @@ def radii(robot: Robot, Q: np.ndarray, tol: float, rg: int | None = None) -> np.
     rg = generic_rank(robot, tol) if rg is None else rg
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     s1, s = sigmas(robot, Q, rg)
-    return np.maximum(0.0, s - tol * s1) / ((1.0 + tol) * lipschitz_bound(robot))
+    # The rank test counts σ > tol·max(σ_1, RANK_FLOOR); that threshold is (tol·L)-Lipschitz too.
+    floor = tol * np.maximum(s1, RANK_FLOOR)
+    return np.maximum(0.0, s - floor) / ((1.0 + tol) * lipschitz_bound(robot))
