@@ -137,6 +137,8 @@ class Clearance:
 
     def describe(self, robot: Robot) -> str:
         """One line: ``no singularity within 4.1° (certified); nearest found 11.3° away (…)``."""
+        if not math.isfinite(self.radius):
+            return "no singularity at any distance (certified: the singular values never change)"
         text = f"no singularity within {angle_text(robot, self.radius)} (certified)"
         near = self.nearest
         if near is None:

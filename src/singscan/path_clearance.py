@@ -76,6 +76,8 @@ class PathClearance:
         where = f" (segment {self.segment}, t = {self.t:.3f})" if self.segment is not None else ""
         if self.radius == 0.0:
             return f"the path reaches a singular configuration{where}"
+        if not math.isfinite(self.radius):
+            return "no singularity at any distance (certified: the singular values never change)"
         text = f"no singularity within {angle_text(robot, self.radius)} of the path (certified)"
         if self.segment is not None:
             text += f", lowest on segment {self.segment} at t = {self.t:.3f}"

@@ -162,7 +162,8 @@ def invariant_joint(robot: Robot) -> int | None:
         robot.frame_id,
         pin.LOCAL_WORLD_ALIGNED,
     )
-    axis = J6[3:, robot.idx_v[k0]]
+    # Pinocchio returns a model with one velocity's Jacobian as a vector.
+    axis = np.asarray(J6).reshape(6, -1)[3:, robot.idx_v[k0]]
     lin = {int(r) for r in robot.rows if r < 3}
     ang = {int(r) - 3 for r in robot.rows if r >= 3}
     return k0 if _block_invariant(lin, axis) and _block_invariant(ang, axis) else None
@@ -214,4 +215,5 @@ def radii(robot: Robot, Q: np.ndarray, tol: float, rg: int | None = None) -> np.
     s1, s = sigmas(robot, Q, rg)
     # The rank test counts σ > tol·max(σ_1, RANK_FLOOR); that threshold is (tol·L)-Lipschitz too.
     floor = tol * np.maximum(s1, RANK_FLOOR)
-    return np.maximum(0.0, s - floor) / ((1.0 + tol) * lipschitz_bound(robot))
+    with np.errstate(divide="ignore"):  # L = 0: the singular values never change, r = ∞
+        return np.maximum(0.0, s - floor) / ((1.0 + tol) * lipschitz_bound(robot))
