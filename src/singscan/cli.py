@@ -14,6 +14,7 @@ from __future__ import annotations
 import json as json_module
 import sys
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import typer
 from rich.console import Console
@@ -22,7 +23,7 @@ from . import __version__
 from . import options as opt
 from .analysis import Settings, analyze, generic_rank
 from .exceptions import OptionError, SingscanError
-from .loading import available_robots, load_robot
+from .loading import available_robots, load_limbs, load_robot
 from .options import (
     USAGE_ERROR,
     JsonOpt,
@@ -40,6 +41,9 @@ from .robot import Robot
 from .shards import parse_shard
 from .sweep import SweepSettings
 
+if TYPE_CHECKING:
+    from .multilimb import LimbSweeps
+
 app = typer.Typer(
     add_completion=False,
     no_args_is_help=True,
@@ -56,10 +60,13 @@ def robot_from_options(
     task: str | None,
     joints: str | None,
     length_scale: float | None,
+    limb: str | None = None,
 ) -> Robot:
     """The robot the options describe (:func:`singscan.load_robot`; ``--joints`` split)."""
     names = split_names(joints) if joints else None
-    return load_robot(robot, frame=frame, task=task, joints=names, length_scale=length_scale)
+    return load_robot(
+        robot, frame=frame, limb=limb, task=task, joints=names, length_scale=length_scale
+    )
 
 
 def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Settings:
@@ -97,6 +104,7 @@ def check(
     ),
     deg: bool = opt.DegOpt,
     frame: str | None = opt.FrameOpt,
+    limb: str | None = opt.LimbOpt,
     task: str | None = opt.TaskOpt,
     joints: str | None = opt.JointsOpt,
     length_scale: float | None = opt.ScaleOpt,
@@ -118,10 +126,10 @@ def check(
     if q is None or q_file is not None:
         if (q is None) == (q_file is None):
             raise OptionError("check needs one of --q (one pose) or --q-file (many poses)")
-        r = robot_from_options(robot, frame, task, joints, length_scale)
+        r = robot_from_options(robot, frame, task, joints, length_scale, limb)
         _check_poses(r, str(q_file), deg, settings, bool(nearest), json, conditions, margin)
         return
-    r = robot_from_options(robot, frame, task, joints, length_scale)
+    r = robot_from_options(robot, frame, task, joints, length_scale, limb)
     a = analyze(r, parse_q(q, r, deg), settings)
     c = clearance(r, a.q, settings, search=nearest is not False)
     if json:
@@ -147,6 +155,7 @@ def sweep(
     q: str | None = opt.HeldQOpt,
     deg: bool = opt.DegOpt,
     frame: str | None = opt.FrameOpt,
+    limb: str | None = opt.LimbOpt,
     task: str | None = opt.TaskOpt,
     joints: str | None = opt.JointsOpt,
     length_scale: float | None = opt.ScaleOpt,
@@ -163,7 +172,11 @@ def sweep(
     shard: str | None = opt.ShardOpt,
     checkpoint: str | None = opt.CheckpointOpt,
 ) -> None:
-    """Cover joint space; find, describe and classify every singular family."""
+    """Cover joint space; find, describe and classify every singular family.
+
+    Without --frame or --limb, a robot with several limbs (legs, arms) has each limb
+    swept in turn: one report section (one JSON entry) per limb.
+    """
     from .report import dumps, render_sweep, write_samples
     from .sampling import make_plan
     from .sweep import resolve_workers, run_sweep
@@ -183,15 +196,26 @@ def sweep(
 
         plot.require_matplotlib()
         check_writable(plot_file, "plot", plot.FORMATS, ignore_case=True)
-    r = robot_from_options(robot, frame, task, joints, length_scale)
-    if q is not None:
-        held = robot_from_options(robot, frame, task, None, length_scale)
-        r = r.holding(dict(zip(held.joints, parse_q(q, held, deg))))
-    plan = make_plan(r.limits, method, n_samples, counts, seed)
     sweep_settings = SweepSettings(
         band=band,
         keep_samples=part_of is None and (out_file is not None or plot_file is not None),
     )
+    limbs: list[Robot] = []
+    one_chain = (joints, q, out_file, plot_file, scheduler, shard, checkpoint)
+    if all(v is None for v in one_chain):
+        # Options about one chain's joints, samples or engine need one limb; the rest fit all.
+        limbs = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
+        if len(limbs) > 1:
+            coverage = dict(method=method, samples=n_samples, grid=counts, seed=seed)
+            res_limbs = _sweep_each_limb(
+                limbs, coverage, settings, sweep_settings, n_workers, quiet
+            )
+            return _finish_limbs(res_limbs, json, deg, conditions)
+    r = limbs[0] if limbs else robot_from_options(robot, frame, task, joints, length_scale, limb)
+    if q is not None:
+        held = robot_from_options(robot, frame, task, None, length_scale, limb)
+        r = r.holding(dict(zip(held.joints, parse_q(q, held, deg))))
+    plan = make_plan(r.limits, method, n_samples, counts, seed)
     show = not quiet and err.is_terminal and plan.chunks > 1
     with progress_bar(show, plan.chunk, err) as progress:
         if scheduler or part_of is not None or checkpoint is not None:
@@ -233,6 +257,45 @@ def sweep(
         raise typer.Exit(130)
 
 
+def _sweep_each_limb(
+    limbs: list[Robot],
+    coverage: dict,
+    settings: Settings,
+    sweep_settings: SweepSettings,
+    workers: int,
+    quiet: bool,
+) -> LimbSweeps:
+    """:func:`singscan.multilimb.sweep_limbs`, with the progress bar of each limb."""
+    from .multilimb import sweep_limbs
+
+    # 16384: the samples per chunk of make_plan, for the rate the bar shows.
+    with progress_bar(not quiet and err.is_terminal, 16_384, err) as progress:
+        return sweep_limbs(
+            limbs,
+            **coverage,
+            settings=settings,
+            sweep=sweep_settings,
+            workers=workers,
+            progress=None
+            if progress is None
+            else (lambda limb, done, total: progress(done, total)),
+        )
+
+
+def _finish_limbs(res: LimbSweeps, json: bool, deg: bool, conditions: set[str]) -> None:
+    from .limb_report import render_limb_sweeps
+    from .report import dumps
+
+    if json:
+        print(dumps(res.to_json()))
+    else:
+        render_limb_sweeps(res, out, deg)
+    if conditions & res.flags():
+        raise typer.Exit(1)
+    if res.partial:
+        raise typer.Exit(130)
+
+
 @app.command("plot")
 def plot_command(
     robot: str | None = opt.RobotArg,
@@ -249,6 +312,7 @@ def plot_command(
     dpi: float = opt.DpiOpt,
     from_file: str | None = opt.FromOpt,
     frame: str | None = opt.FrameOpt,
+    limb: str | None = opt.LimbOpt,
     task: str | None = opt.TaskOpt,
     length_scale: float | None = opt.ScaleOpt,
     tol: float = opt.TolOpt,
@@ -272,6 +336,7 @@ def plot_command(
                 ("--grid", grid),
                 ("--samples", samples),
                 ("--frame", frame),
+                ("--limb", limb),
                 ("--task", task),
                 ("--length-scale", length_scale),
             )
@@ -288,7 +353,7 @@ def plot_command(
         from .sweep import run_sweep
 
         settings = settings_from(tol, kappa, euler, gimbal_tol)
-        r = robot_from_options(robot, frame, task, None, length_scale)
+        r = robot_from_options(robot, frame, task, None, length_scale, limb)
         plan = plot.plan_maps(
             r,
             split_names(joints) if joints is not None else None,
@@ -315,17 +380,34 @@ def plot_command(
 def info(
     robot: str | None = opt.RobotArg,
     frame: str | None = opt.FrameOpt,
+    limb: str | None = opt.LimbOpt,
     task: str | None = opt.TaskOpt,
     joints: str | None = opt.JointsOpt,
     length_scale: float | None = opt.ScaleOpt,
     tol: float = opt.TolOpt,
     json: bool = opt.JsonOpt,
 ) -> None:
-    """Joints, limits, frames, task, generic rank and length scale of a robot."""
+    """Joints, limits, frames, end effectors, task, generic rank and length scale.
+
+    Without --frame or --limb, a robot with several limbs gets one section (one JSON
+    entry) per limb.
+    """
     from .report import dumps, info_json, render_info
 
     Settings(tol=tol)
-    r = robot_from_options(robot, frame, task, joints, length_scale)
+    limbs: list[Robot] = []
+    if joints is None:
+        limbs = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
+        if len(limbs) > 1:
+            from .limb_report import info_limbs_json, render_info_limbs
+
+            ranks = [generic_rank(r, tol) for r in limbs]
+            if json:
+                print(dumps(info_limbs_json(limbs, ranks)))
+            else:
+                render_info_limbs(limbs, ranks, out)
+            return
+    r = limbs[0] if limbs else robot_from_options(robot, frame, task, joints, length_scale, limb)
     rg = generic_rank(r, tol)
     if json:
         print(dumps(info_json(r, rg)))
@@ -359,6 +441,7 @@ def path_command(
     ),
     deg: bool = opt.PathDegOpt,
     frame: str | None = opt.FrameOpt,
+    limb: str | None = opt.LimbOpt,
     task: str | None = opt.TaskOpt,
     joints: str | None = opt.JointsOpt,
     length_scale: float | None = opt.ScaleOpt,
@@ -386,7 +469,7 @@ def path_command(
     conditions = parse_fail_on(fail_on)
     validate_step(step)
     validate_margin(margin)
-    r = robot_from_options(robot, frame, task, joints, length_scale)
+    r = robot_from_options(robot, frame, task, joints, length_scale, limb)
     traj = read_trajectory(trajectory, r, deg)
     res = check_path(r, traj, settings, step=step, margin=margin)
     gap = path_clearance(
