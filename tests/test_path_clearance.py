@@ -18,7 +18,7 @@ def test_2r_path_clearance(robot_2r):
     S = np.linspace(0, 2, 101)
     c = path_clearance(robot_2r, P, S, margin=0.05)
     s = np.linalg.svd(planar_2r_jacobian([0.0, 0.5], 1.0, 1.0) / 2.0, compute_uv=False)
-    expected = (s[1] - 1e-6 * s[0]) / ((1 + 1e-6) * math.sqrt(0.5))
+    expected = (s[1] - 1e-6 * max(s[0], 1.0)) / ((1 + 1e-6) * math.sqrt(0.5))
     # A lower bound over the continuous path: at most half the last interval
     # (0.02 · √1.25 / 2⁶) below the radius at the waypoint.
     assert expected - 0.02 * math.sqrt(1.25) / 2**6 / 2 <= c.radius <= expected

@@ -170,7 +170,7 @@ def test_check_margin_deg(run, tmp_path):
     from conftest import planar_2r_jacobian
 
     s = np.linalg.svd(planar_2r_jacobian([0.3, 0.5], 1.0, 1.0) / 2.0, compute_uv=False)
-    radius_deg = math.degrees((s[1] - 1e-6 * s[0]) / ((1 + 1e-6) * math.sqrt(0.5)))
+    radius_deg = math.degrees((s[1] - 1e-6 * max(s[0], 1.0)) / ((1 + 1e-6) * math.sqrt(0.5)))
     assert 8 < radius_deg < 10
     ok = run("check", "--q", "0.3", "0.5", "--no-nearest", "--margin-deg", radius_deg - 0.01)
     assert ok.returncode == 0 and "certified" in ok.stdout and "NOT" not in ok.stdout

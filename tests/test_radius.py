@@ -119,5 +119,5 @@ def test_2r_certified_radius_in_closed_form(robot_2r):
     # σ_2 of the closed-form Jacobian over L by hand (ℓ = 2, L = √2 ℓ2/ℓ = √0.5).
     for t2 in (0.1, 1.0, 2.0):
         s = np.linalg.svd(planar_2r_jacobian([0.0, t2], 1.0, 1.0) / 2.0, compute_uv=False)
-        expected = (s[1] - 1e-6 * s[0]) / ((1 + 1e-6) * math.sqrt(0.5))
+        expected = (s[1] - 1e-6 * max(s[0], 1.0)) / ((1 + 1e-6) * math.sqrt(0.5))
         assert radii(robot_2r, [[0.0, t2]], 1e-6)[0] == pytest.approx(expected, rel=1e-9)
