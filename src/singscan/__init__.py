@@ -12,6 +12,11 @@ is :func:`check_path` (:func:`read_trajectory` for files), ``plot`` is
 ``info`` is :func:`info_json`, and :func:`dumps` prints what ``--json`` prints.
 A robot with several limbs is :func:`load_limbs` + :func:`sweep_limbs` (``sweep``)
 or :func:`singscan.limb_report.info_limbs_json` (``info``).
+The distance to the nearest singularity of ``check`` is
+:func:`singscan.distance.clearance` (``path``'s: :func:`singscan.path_clearance.path_clearance`),
+``check --q-file`` is :func:`singscan.poses.check_poses`, ``servo-thresholds`` is
+:func:`singscan.servo.servo_thresholds` and ``report`` is
+:func:`singscan.html_report.build_report`.
 """
 
 from .analysis import Analysis, Settings, analyze, generic_rank

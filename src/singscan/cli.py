@@ -83,11 +83,29 @@ def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Se
 @app.command()
 def check(
     robot: str | None = opt.RobotArg,
-    q: str = typer.Option(
-        ...,
+    q: str | None = typer.Option(
+        None,
         "--q",
         help="One value per moving joint, space- or "
         "comma-separated; negative values are fine: --q -1.57 0.3",
+    ),
+    q_file: str | None = typer.Option(
+        None,
+        "--q-file",
+        help="Check every pose of FILE (.csv, .json, .yaml: the trajectory formats of "
+        "`singscan path`) in one run; --fail-on trips when any pose meets it.",
+    ),
+    nearest: bool | None = typer.Option(
+        None,
+        "--nearest/--no-nearest",
+        help="Search for the nearest singular configuration (default: on for --q, "
+        "off for --q-file; the certified radius is always given).",
+    ),
+    margin_deg: float | None = typer.Option(
+        None,
+        "--margin-deg",
+        help="Exit 1 unless every pose is certified to be this many degrees (Euclidean "
+        "joint distance) away from every singular configuration.",
     ),
     deg: bool = opt.DegOpt,
     frame: str | None = opt.FrameOpt,
@@ -110,18 +128,30 @@ def check(
     fail_on: str | None = opt.FailOpt,
 ) -> None:
     """Analyse one configuration: rank, classification (with its evidence), conditioning,
-    gimbal lock."""
+    gimbal lock, distance to the nearest singularity (certified radius and nearest found)."""
+    from .distance import clearance
     from .report import dumps, render_check
 
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     conditions = parse_fail_on(fail_on)
+    margin = _radians(margin_deg, "--margin-deg")
+    if q is None or q_file is not None:
+        if (q is None) == (q_file is None):
+            raise OptionError("check needs one of --q (one pose) or --q-file (many poses)")
+        r = robot_from_options(robot, frame, task, joints, length_scale, limb)
+        _check_poses(r, str(q_file), deg, settings, bool(nearest), json, conditions, margin)
+        return
     r = robot_from_options(robot, frame, task, joints, length_scale, limb)
     a = analyze(r, parse_q(q, r, deg), settings)
+    c = clearance(r, a.q, settings, search=nearest is not False)
     if json:
-        print(dumps(a.to_json()))
+        print(dumps({**a.to_json(), "clearance": c.to_json(r)}))
     else:
         render_check(a, out, deg, explain)
-    if conditions & set(a.flags):
+        out.print(c.describe(r), markup=False, highlight=False)
+        if margin is not None:
+            _print_margin(margin_deg, c.radius >= margin)
+    if conditions & set(a.flags) or (margin is not None and c.radius < margin):
         raise typer.Exit(1)
 
 
@@ -440,6 +470,12 @@ def path_command(
     second: str | None = opt.TrajectoryArg,
     step: float = opt.StepOpt,
     margin: float | None = opt.MarginOpt,
+    margin_deg: float | None = typer.Option(
+        None,
+        "--margin-deg",
+        help="Exit 1 unless the whole path is certified to stay this many degrees "
+        "(Euclidean joint distance) away from every singular configuration.",
+    ),
     deg: bool = opt.PathDegOpt,
     waypoints: bool = opt.WaypointsOpt,
     frame: str | None = opt.FrameOpt,
@@ -459,7 +495,11 @@ def path_command(
     Usage: singscan path [ROBOT] TRAJECTORY.  Exit 1 when a --fail-on condition is met
     anywhere on the path, or σ_min/σ_max drops below --margin.
     """
+    import numpy as np
+
     from .path import check_path, validate_margin, validate_step
+    from .path_clearance import path_clearance
+    from .path_search import Line, checked_blocks
     from .report import render_path, write_path_json
     from .trajectory import read_trajectory
 
@@ -473,11 +513,24 @@ def path_command(
     r = robot_from_options(robot, frame, task, joints, length_scale, limb)
     traj = read_trajectory(trajectory, r, deg)
     res = check_path(r, traj, settings, step=step, margin=margin)
+    # The clearance bound needs the checked points' path parameters (floats only).
+    checked = np.unique(
+        np.concatenate(list(checked_blocks(Line(traj.points, r.joint_scale), step)))
+    )
+    gap = path_clearance(r, traj.points, checked, settings, _radians(margin_deg, "--margin-deg"))
     if json:
-        write_path_json(res, sys.stdout, waypoints)
+        write_path_json(res, sys.stdout, waypoints, extra={"clearance": gap.to_json(r)})
     else:
         render_path(res, out, deg, waypoints)
-    if conditions & set(res.flags) or res.below_margin:
+        out.print(gap.describe(r), markup=False, highlight=False)
+        if gap.margin is not None:
+            out.print(
+                f"margin {margin_deg:g}°: "
+                + ("NOT CERTIFIED" if gap.below_margin else "certified"),
+                style="bold red" if gap.below_margin else "green",
+                highlight=False,
+            )
+    if conditions & set(res.flags) or res.below_margin or gap.below_margin:
         raise typer.Exit(1)
 
 
@@ -621,6 +674,150 @@ def main(argv: list[str] | None = None) -> None:
                 os.close(devnull)
         sys.stdout = stdout.stream
     sys.exit(code)
+
+
+@app.command("servo-thresholds")
+def servo_thresholds_command(
+    robot: str | None = opt.RobotArg,
+    frame: str | None = typer.Option(
+        None, "--frame", help="The move group's tip link (default: the spec's, or the last frame)."
+    ),
+    joints: str | None = opt.JointsOpt,
+    stop_deg: float = typer.Option(
+        2.0, "--stop-deg", help="Halt within this joint-space distance (°) of a singularity."
+    ),
+    slow_deg: float = typer.Option(
+        10.0, "--slow-deg", help="Start slowing within this distance (°); above --stop-deg."
+    ),
+    quantile: float = typer.Option(
+        0.05,
+        "--quantile",
+        help="Share of the sampled approaches allowed to react later than asked.",
+    ),
+    starts: str = typer.Option(
+        "48", "--starts", help="Random configurations projected onto the singular set."
+    ),
+    samples: str = typer.Option(
+        "20000", "--samples", help="Uniform samples for the share of joint space slowed/stopped."
+    ),
+    seed: int = typer.Option(0, "--seed", help="Same seed, same thresholds."),
+    plot_file: str | None = typer.Option(
+        None, "--plot", help="Draw the κ distributions and thresholds to FILE.png or FILE.svg."
+    ),
+    json: bool = opt.JsonOpt,
+) -> None:
+    """MoveIt Servo singularity thresholds (lower / hard stop) for this arm, as a YAML snippet.
+
+    κ = σ_1/σ_6 of the unscaled 6 × n Jacobian of --frame (m, rad), as moveit_servo
+    computes it, sampled at --stop-deg and --slow-deg from each singular family.
+    """
+    from .report import dumps
+    from .servo import plot_servo, servo_thresholds
+
+    if plot_file is not None:
+        from . import plot
+
+        plot.require_matplotlib()
+        check_writable(plot_file, "plot", (".png", ".svg"))
+    r = robot_from_options(robot, frame, "full", joints, None)
+    res = servo_thresholds(
+        r,
+        stop_deg,
+        slow_deg,
+        quantile,
+        parse_count(starts, "--starts"),
+        parse_count(samples, "--samples"),
+        seed,
+    )
+    if plot_file is not None:
+        plot_servo(res, plot_file)
+    if json:
+        print(dumps(res.to_json()))
+    else:
+        command = "singscan " + " ".join(sys.argv[1:]) if sys.argv[1:] else ""
+        print(res.to_yaml(command), end="")
+        if plot_file is not None:
+            print(f"# wrote {plot_file}")
+
+
+@app.command("report")
+def report_command(
+    robot: str | None = opt.RobotArg,
+    out_file: str = typer.Option(..., "--out", help="The report: FILE.html (self-contained)."),
+    samples: str | None = typer.Option(
+        None, "--samples", help="Sweep samples (default as `singscan sweep`)."
+    ),
+    seed: int = typer.Option(0, "--seed", help="Same seed, same report (but its date)."),
+    frame: str | None = opt.FrameOpt,
+    task: str | None = opt.TaskOpt,
+    joints: str | None = opt.JointsOpt,
+    length_scale: float | None = opt.ScaleOpt,
+    tol: float = opt.TolOpt,
+    kappa: float = opt.KappaOpt,
+    euler: str = opt.EulerOpt,
+    gimbal_tol: float = opt.GimbalOpt,
+) -> None:
+    """Write a self-contained HTML singularity report (families, pictures, statistics)."""
+    from . import plot
+    from .html_report import build_report
+
+    target = check_writable(out_file, "out", (".html", ".htm"), ignore_case=True)
+    plot.require_matplotlib()
+    settings = settings_from(tol, kappa, euler, gimbal_tol)
+    n_samples = parse_count(samples, "--samples") if samples is not None else None
+    r = robot_from_options(robot, frame, task, joints, length_scale)
+    rep = build_report(r, settings, n_samples, seed, "singscan " + " ".join(sys.argv[1:]))
+    target.write_text(rep.html)
+    print(f"wrote {out_file} ({rep.families} families, {rep.samples:,} samples)")
+    if rep.partial:
+        raise typer.Exit(130)
+
+
+def _radians(value: float | None, what: str) -> float | None:
+    """A positive number of degrees as radians, or ``None``."""
+    if value is None:
+        return None
+    import math
+
+    if not math.isfinite(value) or value <= 0:
+        raise OptionError(f"{what} must be a positive number of degrees, got {value:g}")
+    return math.radians(value)
+
+
+def _print_margin(margin_deg: float | None, kept: bool) -> None:
+    out.print(
+        f"margin {margin_deg:g}°: " + ("certified" if kept else "NOT CERTIFIED"),
+        style="green" if kept else "bold red",
+        highlight=False,
+    )
+
+
+def _check_poses(
+    r: Robot,
+    q_file: str,
+    deg: bool,
+    settings: Settings,
+    nearest: bool,
+    json: bool,
+    conditions: set[str],
+    margin: float | None = None,
+) -> None:
+    """``check --q-file``: every pose of the file, one table or one JSON document."""
+    import math
+
+    from .poses import check_poses, render_poses
+    from .report import dumps
+
+    res = check_poses(r, q_file, settings, nearest=nearest, deg=deg)
+    kept = margin is None or res.closest().clearance.radius >= margin
+    if json:
+        print(dumps(res.to_json()))
+    else:
+        render_poses(res, out, deg)
+        if margin is not None:
+            _print_margin(math.degrees(margin), kept)
+    if conditions & set(res.flags) or not kept:
+        raise typer.Exit(1)
 
 
 if __name__ == "__main__":

@@ -60,6 +60,10 @@ FLAGS = {
     "scheduler": "--scheduler",
     "shard": "--shard",
     "checkpoint_dir": "--checkpoint",
+    "stop_deg": "--stop-deg",
+    "slow_deg": "--slow-deg",
+    "quantile": "--quantile",
+    "starts": "--starts",
 }
 #: Parameters a command spells its own way (``plot --from`` is ``load_arrays(path)``).
 COMMAND_FLAGS = {"plot": {"path": "--from"}}

@@ -529,16 +529,19 @@ def _render_waypoints(res: PathResult, console: Console, deg: bool, unit: str) -
         console.print(wt)
 
 
-def write_path_json(res: PathResult, fh: IO[str], waypoints: bool = False) -> None:
+def write_path_json(
+    res: PathResult, fh: IO[str], waypoints: bool = False, extra: dict[str, Any] | None = None
+) -> None:
     """The ``singscan.path/2`` JSON of ``path --json``, written to ``fh``.
 
     With ``waypoints``, the ``waypoints`` array comes last and is written one
     entry at a time as each waypoint is analysed, so memory does not grow with
-    the trajectory.  The text equals ``dumps(res.to_json(waypoints))``.
+    the trajectory.  The text equals ``dumps(res.to_json(waypoints))``; ``extra``
+    keys (e.g. ``clearance``) are added before the waypoints.
     """
     from .path import waypoint_json
 
-    doc = res.to_json()
+    doc = {**res.to_json(), **(extra or {})}
     if not waypoints:
         fh.write(dumps(doc) + "\n")
         return
