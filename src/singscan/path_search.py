@@ -153,6 +153,20 @@ def checked_blocks(line: Line, step: float, size: int = BLOCK) -> Iterator[np.nd
         yield i + (j - cum[i]) / counts[i]
 
 
+def checked_parameters(line: Line, step: float) -> np.ndarray:
+    """All checked points' path parameters at once (``O(points)`` floats; the
+    streaming check itself uses :func:`checked_blocks`).
+
+    Args:
+        line: the joint path.
+        step: largest joint move between checked points (rad / length-scale units).
+
+    Returns:
+        The increasing parameters ``s`` in ``[0, K - 1]``, waypoints included.
+    """
+    return np.unique(np.concatenate(list(checked_blocks(line, step))))
+
+
 def _jacobians_and_rotations(
     robot: Robot, Q: np.ndarray, backend: str | None = None
 ) -> tuple[np.ndarray, np.ndarray]:
