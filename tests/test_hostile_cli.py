@@ -262,6 +262,11 @@ def test_interrupts_at_any_time_answer():
             t.start()
         for t in threads:
             t.join()
+    # A harness failure (the thread raised before recording) is retried once,
+    # alone; what the command answered is never retried.
+    for r in runs:
+        if not any(x[0] == r[0] and x[1] == r[1] for x in results):
+            _interrupt(*r, results)
     assert len(results) == len(runs)
     for signum, delay, code, out, err in results:
         where = f"{signal.Signals(signum).name} after {delay}: exit {code}, stderr {err!r}"
