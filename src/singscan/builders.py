@@ -20,7 +20,8 @@ import pinocchio as pin
 from . import limbs as limbs_mod
 from . import metrics
 from .exceptions import LimbChoiceError, RobotSpecError
-from .robot import ROW_NAMES, TASKS, Robot, is_continuous, is_prismatic
+from .kinematics import ROW_NAMES, TASKS, is_continuous, is_prismatic
+from .robot import Robot
 
 
 def _add_chain(
