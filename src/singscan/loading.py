@@ -26,16 +26,8 @@ import pinocchio as pin
 import yaml
 
 from . import limbs as limbs_mod
-from .builders import (
-    build_robot,
-    check_limits,
-    default_frame,
-    dh_model,
-    finite_number,
-    frame_index,
-    planar_model,
-    select_joints,
-)
+from .builders import build_robot, dh_model, planar_model
+from .choices import check_limits, default_frame, finite_number, frame_index, select_joints
 from .exceptions import LimbChoiceError, RobotSpecError
 from .model_files import check_file, load_mjcf, load_urdf
 from .robot import Robot

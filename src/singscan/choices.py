@@ -1,0 +1,243 @@
+"""The choices that make a :class:`~singscan.robot.Robot` of a Pinocchio model,
+each validated on its own: the end-effector frame, the moving joints, their
+limits, the task rows and the length scale.
+
+:func:`singscan.builders.build_robot` makes them in that order; spec loading
+(:mod:`singscan.loading`) uses the same functions on a spec's entries, so a
+mistake reads the same whichever way the robot is made.  Every error is a
+:class:`~singscan.exceptions.RobotSpecError` prefixed by ``where`` (the
+robot's name), except a model with several limbs and no frame
+(:class:`~singscan.exceptions.LimbChoiceError`, which lists them).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from . import limbs as limbs_mod
+from . import metrics
+from .exceptions import LimbChoiceError, RobotSpecError
+from .kinematics import ROW_NAMES, TASKS, is_continuous, is_prismatic
+from .robot import Robot
+
+
+def finite_number(value: Any, what: str) -> float:
+    """``value`` as a float of sensible size (|x| ≤ 1e12).
+
+    Raises:
+        RobotSpecError: a boolean, a non-number, or a non-finite or absurd value.
+    """
+    if isinstance(value, bool):
+        raise RobotSpecError(f"{what} must be a number, got {value!r}")
+    try:
+        out = float(value)
+    except (TypeError, ValueError):
+        raise RobotSpecError(f"{what} must be a number, got {value!r}") from None
+    if not math.isfinite(out) or abs(out) > 1e12:
+        raise RobotSpecError(f"{what} must be a finite number of sensible size, got {value!r}")
+    return out
+
+
+def resolve_task(task: Any, where: str) -> tuple[str, ...]:
+    """Task rows, in ``x y z wx wy wz`` order, for a task name, a comma-separated
+    string or a list of row names.
+
+    Raises:
+        RobotSpecError: an unknown name, an empty list or repeated rows.
+    """
+    if isinstance(task, str):
+        if task in TASKS:
+            return TASKS[task]
+        task = [t.strip() for t in task.split(",") if t.strip()]
+        if len(task) == 1 and task[0] not in ROW_NAMES:
+            raise RobotSpecError(
+                f"{where}: unknown task {task[0]!r} (one of {', '.join(TASKS)}, or a list of rows)"
+            )
+    if not isinstance(task, (list, tuple)) or not task:
+        raise RobotSpecError(f"{where}: task must be one of {', '.join(TASKS)} or a list of rows")
+    rows = [str(t) for t in task]
+    bad = [r for r in rows if r not in ROW_NAMES]
+    if bad or len(set(rows)) != len(rows):
+        raise RobotSpecError(
+            f"{where}: task rows must be distinct names among {', '.join(ROW_NAMES)}, got {rows}"
+        )
+    return tuple(r for r in ROW_NAMES if r in rows)
+
+
+def _one_dof(jmodel: Any) -> bool:
+    return bool(jmodel.nv == 1)
+
+
+def select_joints(
+    model: pin.Model, joints: Sequence[str] | None, frame_id: int, where: str
+) -> list[int]:
+    """Pinocchio ids of the moving joints.
+
+    Args:
+        model: the Pinocchio model.
+        joints: joint names, or None for the 1-DOF joints that move the frame
+            (a floating base and multi-DOF joints never move).
+        frame_id: Pinocchio index of the end-effector frame.
+        where: prefix of error messages (the robot's name).
+
+    Returns:
+        The joint ids, in the order of ``q``.
+
+    Raises:
+        RobotSpecError: an unknown, multi-DOF or repeated joint, or none at all.
+    """
+    if joints is None:
+        parent = model.frames[frame_id].parentJoint
+        ids = [j for j in model.supports[parent] if j > 0 and _one_dof(model.joints[j])]
+    else:
+        ids = []
+        for jname in joints:
+            if not model.existJointName(str(jname)):
+                raise RobotSpecError(f"{where}: unknown joint {jname!r}")
+            j = model.getJointId(str(jname))
+            if not _one_dof(model.joints[j]):
+                raise RobotSpecError(
+                    f"{where}: joint {jname!r} has {model.joints[j].nv} "
+                    "degrees of freedom; only 1-DOF joints can move"
+                )
+            if j in ids:
+                raise RobotSpecError(f"{where}: joint {jname!r} listed twice")
+            ids.append(j)
+    if not ids:
+        raise RobotSpecError(f"{where}: no 1-DOF joint moves frame {model.frames[frame_id].name!r}")
+    return ids
+
+
+def model_limits(model: pin.Model, ids: Sequence[int]) -> np.ndarray:
+    """The model's limits of the joints ``ids``, or [-π, π] (revolute) and
+    [-1, 1] (prismatic) where the model gives none usable (continuous joints,
+    infinite, empty or absurd ranges)."""
+    lim = np.zeros((len(ids), 2))
+    for k, j in enumerate(ids):
+        jmod = model.joints[j]
+        lo = model.lowerPositionLimit[jmod.idx_q]
+        hi = model.upperPositionLimit[jmod.idx_q]
+        if (
+            is_continuous(jmod)
+            or not (np.isfinite(lo) and np.isfinite(hi))
+            or hi <= lo
+            or max(abs(lo), abs(hi)) > 1e6
+        ):
+            lo, hi = (-1.0, 1.0) if is_prismatic(jmod) else (-math.pi, math.pi)
+        lim[k] = (lo, hi)
+    return lim
+
+
+def check_limits(limits: Any, count: int, where: str) -> np.ndarray:
+    """``limits`` as a ``(count, 2)`` array of finite ``lower < upper`` pairs.
+
+    Raises:
+        RobotSpecError: non-numbers, a wrong shape, or an empty or infinite range.
+    """
+    try:
+        given = np.asarray(limits, dtype=float)
+    except (TypeError, ValueError):
+        raise RobotSpecError(f"{where}: limits must be [[lower, upper], ...] numbers") from None
+    if given.shape != (count, 2):
+        raise RobotSpecError(
+            f"{where}: limits needs {count} [lower, upper] pairs, got shape {list(given.shape)}"
+        )
+    if not np.all(np.isfinite(given)) or np.any(given[:, 1] <= given[:, 0]):
+        raise RobotSpecError(f"{where}: each limit must be finite with lower < upper")
+    return given
+
+
+def _reach(model: pin.Model, first_joint: int, frame_id: int, prismatic_stroke: float) -> float:
+    """Upper bound of the distance the frame can reach from the first moving joint."""
+    frame = model.frames[frame_id]
+    total = float(np.linalg.norm(frame.placement.translation))
+    j = frame.parentJoint
+    while j > first_joint:
+        total += float(np.linalg.norm(model.jointPlacements[j].translation))
+        j = model.parents[j]
+    return total + prismatic_stroke
+
+
+def pick_length_scale(
+    model: pin.Model,
+    ids: Sequence[int],
+    frame_id: int,
+    limits: np.ndarray,
+    prismatic: np.ndarray,
+    given: Any,
+    where: str,
+) -> float:
+    """The given length scale (validated), or the arm's reach (1 if zero)."""
+    if given is None:
+        stroke = float(sum(np.max(np.abs(limits[k])) for k in range(len(ids)) if prismatic[k]))
+        return _reach(model, min(ids), frame_id, stroke) or 1.0
+    value = finite_number(given, f"{where}: length_scale")
+    if value <= 0:
+        raise RobotSpecError(f"{where}: length_scale must be positive, got {value}")
+    return value
+
+
+def default_frame(model: pin.Model, where: str) -> str:
+    """The end effector of the model's only limb.
+
+    Args:
+        model: the Pinocchio model.
+        where: the robot's name, prefixing error messages.
+
+    Returns:
+        The frame name.
+
+    Raises:
+        LimbChoiceError: the model has several limbs (the error lists them).
+        RobotSpecError: nothing moves, or no branch has an end effector.
+    """
+    found = limbs_mod.limbs(model)
+    if len(found) == 1:
+        return found[0].frame
+    if found:
+        raise LimbChoiceError(where, found)
+    if not limbs_mod.moving_joints(model):
+        raise RobotSpecError(f"{where}: the model has no 1-DOF joint, nothing moves to analyse")
+    raise RobotSpecError(
+        f"{where}: no end-effector frame found (every branch ends in sensors): give a frame"
+    )
+
+
+def frame_index(model: pin.Model, frame: str, where: str) -> int:
+    """Index of the frame named ``frame`` (a body frame when a joint frame shares its name).
+
+    Raises:
+        RobotSpecError: the model has no such frame.
+    """
+    try:
+        return limbs_mod.frame_index(model, frame)
+    except KeyError:
+        raise RobotSpecError(f"{where}: unknown frame {frame!r}") from None
+
+
+def _generic_rank(robot: Robot) -> int:
+    rng = np.random.default_rng(0)
+    return metrics.generic_rank(robot.jacobian, lambda k: robot.sample(rng, k))
+
+
+def check_scale_keeps_rank(robot: Robot, at_reach: Robot, where: str) -> None:
+    """Refuse a length scale so far from the arm's size that the rank depends on it.
+
+    The scaled Jacobian weighs linear rows by ``1/L`` against angular rows
+    (and prismatic columns by ``L``); when ``L`` is many orders of magnitude
+    from the arm's reach, one kind falls below the rank tolerance and the
+    generic rank changes with ``L`` (a UR5 at ``L = 1e7`` reads rank 3).
+    """
+    with np.errstate(all="ignore"):  # 1/L can be huge: an overflow is an answer here
+        given, reach = _generic_rank(robot), _generic_rank(at_reach)
+    if given != reach:
+        raise RobotSpecError(
+            f"{where}: length_scale {robot.length_scale:g} is too far from the arm's size "
+            f"(reach {at_reach.length_scale:.3g}): the generic rank would be {given} instead "
+            f"of {reach}; use a length scale near the reach, or leave it out"
+        )
