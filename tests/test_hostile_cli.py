@@ -7,6 +7,7 @@ never a finished result thrown away, never an empty answer to Ctrl-C.
 
 from __future__ import annotations
 
+import contextlib
 import errno
 import json
 import os
@@ -241,13 +242,22 @@ def _interrupt(signum: int, delay: float | None, results: list) -> None:
         # A background job's ignored SIGINT would be inherited and kept ignored.
         preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
     )
-    deadline = time.monotonic() + 90
-    ready = _handlers_installed if delay is not None else _has_children
-    while not ready(proc.pid) and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.005)
-    time.sleep(delay or 0.3)
-    os.killpg(proc.pid, signum)
-    out, err = proc.communicate(timeout=120)
+    try:
+        deadline = time.monotonic() + 90
+        ready = _handlers_installed if delay is not None else _has_children
+        while not ready(proc.pid) and proc.poll() is None and time.monotonic() < deadline:
+            time.sleep(0.005)
+        time.sleep(delay or 0.3)
+        os.killpg(proc.pid, signum)
+        out, err = proc.communicate(timeout=120)
+    except (
+        BaseException
+    ) as exc:  # a hang (or an early exit) is an answer too: recorded, not retried
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGKILL)
+        out, err = proc.communicate()
+        results.append((signum, delay, f"{type(exc).__name__}: {exc}", out, err))
+        return
     results.append((signum, delay, proc.returncode, out, err))
 
 
@@ -262,11 +272,6 @@ def test_interrupts_at_any_time_answer():
             t.start()
         for t in threads:
             t.join()
-    # A harness failure (the thread raised before recording) is retried once,
-    # alone; what the command answered is never retried.
-    for r in runs:
-        if not any(x[0] == r[0] and x[1] == r[1] for x in results):
-            _interrupt(*r, results)
     assert len(results) == len(runs)
     for signum, delay, code, out, err in results:
         where = f"{signal.Signals(signum).name} after {delay}: exit {code}, stderr {err!r}"

@@ -1,10 +1,14 @@
-"""signals: SIGINT and SIGTERM as one KeyboardInterrupt, the first remembered, repeats held."""
+"""signals: SIGINT and SIGTERM as one KeyboardInterrupt, the first remembered, repeats held,
+swallowed ones raised again, workers out of the group's reach, teardown not interrupted."""
 
 from __future__ import annotations
 
+import multiprocessing
 import os
 import signal
+import sys
 import time
+import weakref
 
 import pytest
 
@@ -48,3 +52,105 @@ def test_an_ignored_sigint_stays_ignored():
             assert signals.received() is None and signals.exit_code() == 130
     finally:
         signal.signal(signal.SIGINT, previous)
+
+
+def _spin(seconds: float) -> None:
+    """Run bytecodes (where Python runs signal handlers) for ``seconds``."""
+    end = time.monotonic() + seconds
+    while time.monotonic() < end:
+        pass
+
+
+class _Referent:
+    pass
+
+
+def test_an_interrupt_swallowed_by_a_weakref_callback_is_raised_again(capfd):
+    # The import system's module locks die through such callbacks: a Ctrl-C
+    # landing in one was printed as "Exception ignored" and lost.
+    def callback(ref):
+        os.kill(os.getpid(), signal.SIGINT)
+        _spin(0.01)  # the handler runs (and its exception is swallowed) here
+
+    with signals.handling_interrupts():
+        with pytest.raises(signals.Interrupted) as info:
+            thing = _Referent()
+            ref = weakref.ref(thing, callback)
+            del thing
+            _spin(2.0)
+        assert info.value.signum == signal.SIGINT and signals.exit_code() == 130
+        assert ref() is None
+    assert "Exception ignored" not in capfd.readouterr().err
+
+
+def test_other_unraisable_exceptions_still_reach_the_previous_hook():
+    seen = []
+    previous = sys.unraisablehook
+    sys.unraisablehook = seen.append
+    try:
+        with signals.handling_interrupts():
+            thing = _Referent()
+            ref = weakref.ref(thing, lambda r: 1 / 0)
+            del thing
+        assert ref() is None and [type(u.exc_value) for u in seen] == [ZeroDivisionError]
+        assert sys.unraisablehook == seen.append
+    finally:
+        sys.unraisablehook = previous
+
+
+def test_a_worker_has_a_process_group_of_its_own():
+    # A signal to the command's group (Ctrl-C, timeout, a CI runner) must not
+    # kill a worker holding a lock of the pool's queues: the parent's teardown
+    # would wait for that lock for ever.
+    ctx = multiprocessing.get_context("fork")
+    with signals.held():
+        pool = ctx.Pool(1, initializer=signals.worker_init)
+    try:
+        pid, group, sigint = pool.apply(_worker_facts)
+    finally:
+        signals.teardown(pool)
+    assert group == pid != os.getpgid(0)
+    assert sigint == signal.SIG_IGN
+
+
+def _worker_facts():
+    return os.getpid(), os.getpgid(0), signal.getsignal(signal.SIGINT)
+
+
+class _SlowPool:
+    """A pool whose teardown is interrupted halfway."""
+
+    def __init__(self) -> None:
+        self.stopped = self.joined = False
+
+    def terminate(self) -> None:
+        os.kill(os.getpid(), signal.SIGINT)
+        _spin(0.05)  # held: the handler does not run here
+        self.stopped = True
+
+    def join(self) -> None:
+        self.joined = True
+
+
+def test_a_first_interrupt_during_teardown_waits_for_it_and_is_recorded():
+    with signals.handling_interrupts():
+        pool = _SlowPool()
+        try:
+            signals.teardown(pool)  # not raised: the sweep's result is still reported
+            _spin(0.01)
+        except KeyboardInterrupt:
+            pytest.fail(f"the interrupt escaped the teardown (stopped: {pool.stopped})")
+        assert pool.stopped and pool.joined
+        assert signals.received() == signal.SIGINT
+
+
+def test_a_repeated_interrupt_during_teardown_is_raised_once_it_is_done(monkeypatch):
+    with signals.handling_interrupts():
+        with pytest.raises(KeyboardInterrupt):
+            _wait_for(signal.SIGTERM)
+        monkeypatch.setattr(signals, "GRACE", 0.0)
+        pool = _SlowPool()
+        with pytest.raises(KeyboardInterrupt):
+            signals.teardown(pool)
+            _spin(0.01)
+        assert pool.stopped and pool.joined and signals.exit_code() == 143

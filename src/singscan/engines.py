@@ -28,7 +28,7 @@ from .checkpoint import Checkpoint
 from .exceptions import MissingExtraError, OptionError, SingscanError
 from .robot import Robot
 from .sampling import Plan
-from .signals import held, worker_init
+from .signals import held, teardown, worker_init
 from .sweep_result import ChunkResult, SweepResult, SweepSettings, aggregate
 from .tally import Tally
 from .tasks import SweepTask, make_task, remember, run_task
@@ -116,8 +116,7 @@ class LocalEngine:
     def close(self) -> None:
         """Stop the worker processes, if any are running."""
         if self._pool is not None:
-            self._pool.terminate()
-            self._pool.join()
+            teardown(self._pool)
             self._pool = None
 
     def __enter__(self) -> LocalEngine:
@@ -270,9 +269,10 @@ def run_chunks(
         with contextlib.closing(engine.map(task, work)) as results:
             for batch in results:
                 for r in batch:
-                    tally.add(r)
-                    if checkpoint is not None:
-                        checkpoint.save(r)
+                    with held():  # an interrupt cannot count half a chunk
+                        tally.add(r)
+                        if checkpoint is not None:
+                            checkpoint.save(r)
                 if progress:
                     progress(len(tally.chunks), total)
     except KeyboardInterrupt:

@@ -18,27 +18,51 @@ does not stop can still be stopped.
 A SIGINT that was ignored when the process started (a background job of a
 non-interactive shell, ``nohup``) stays ignored, as the shell intended.
 
+Python runs a signal handler between two bytecodes of whatever the main
+thread is running, and some of that code swallows exceptions: a weakref
+callback (the import system's module locks have one), a ``__del__``, a garbage
+collector callback.  An interrupt raised there would be printed as "Exception
+ignored" and lost, and the command would run on to its end.  While
+:func:`handling_interrupts` is active such an interrupt is caught by
+``sys.unraisablehook`` and raised again in the main thread a moment later.
+
 Worker processes leave interrupts to their parent.  A pool is built inside
 :func:`held` (interrupts blocked: one arriving while the pool is half built
 would leave workers the parent cannot yet terminate, or reach a worker before
-its handlers are set) and each worker starts with :func:`worker_init`
-(SIGINT ignored, SIGTERM back to its default, since that is how a pool stops
-its workers, then unblocked).
+its handlers are set) and each worker starts with :func:`worker_init`: it
+moves to a process group of its own, so that a signal sent to the command's
+group (a terminal's Ctrl-C, ``timeout``, a CI runner's SIGTERM) reaches only
+the parent; SIGINT is ignored and SIGTERM back to its default, since that is
+how the parent stops its workers.  A worker killed by a signal of the group
+could die holding a lock of the pool's queues, and the parent, stopping the
+pool, would wait for that lock for ever.  The parent stops a pool inside
+:func:`teardown` (interrupts held) and merges each finished chunk inside
+:func:`held`, so that an interrupt can neither leave the pool half stopped
+nor count half a chunk.
 """
 
 from __future__ import annotations
 
+import _thread
+import os
 import signal
+import sys
 import threading
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from types import FrameType
+from typing import Any
 
 #: Seconds after the first interrupt during which further ones are ignored.
 GRACE = 5.0
 
+#: Seconds after a swallowed interrupt before it is raised again.
+REDELIVER = 0.005
+
 _first: list[tuple[int, float]] = []
+# The signal of an interrupt that was swallowed and is on its way again.
+_swallowed: list[int] = []
 
 
 class Interrupted(KeyboardInterrupt):
@@ -54,11 +78,33 @@ INTERRUPTS = frozenset({signal.SIGINT, signal.SIGTERM})
 
 
 def _handler(signum: int, frame: FrameType | None) -> None:
+    if _swallowed:  # raised again: a swallowed interrupt is not a repeat
+        _swallowed.clear()
+        raise Interrupted(_first[0][0] if _first else signum)
     if _first and time.monotonic() - _first[0][1] < GRACE:
         return
     if not _first:
         _first.append((signum, time.monotonic()))
     raise Interrupted(signum)
+
+
+def _redeliver(signum: int) -> None:
+    time.sleep(REDELIVER)  # the swallowing code (and the hook) have returned by then
+    _thread.interrupt_main(signal.Signals(signum))
+
+
+def _unraisable_hook(previous: Callable[[Any], object]) -> Callable[[Any], None]:
+    def hook(unraisable: Any) -> None:
+        exc = unraisable.exc_value
+        if not isinstance(exc, Interrupted):
+            previous(unraisable)
+            return
+        # The hook runs in the main thread, where a raise would be swallowed
+        # again: another thread asks for the interrupt once this code is done.
+        _swallowed[:] = [exc.signum]
+        _thread.start_new_thread(_redeliver, (exc.signum,))
+
+    return hook
 
 
 def received() -> int | None:
@@ -87,6 +133,7 @@ def handling_interrupts() -> Iterator[None]:
         Nothing; the previous handlers are restored afterwards.
     """
     _first.clear()
+    _swallowed.clear()
     previous: dict[int, object] = {}
     # Only the main thread may set handlers (and receives signals): elsewhere, none.
     main = threading.current_thread() is threading.main_thread()
@@ -96,11 +143,15 @@ def handling_interrupts() -> Iterator[None]:
             continue
         previous[signum] = current
         signal.signal(signum, _handler)
+    previous_hook = sys.unraisablehook
+    if previous:
+        sys.unraisablehook = _unraisable_hook(previous_hook)
     try:
         yield
     finally:
         for signum, handler in previous.items():
             signal.signal(signum, handler)  # type: ignore[arg-type]
+        sys.unraisablehook = previous_hook
 
 
 @contextmanager
@@ -120,8 +171,44 @@ def held() -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
 
+def teardown(pool: Any) -> None:
+    """Stop a pool's worker processes (``terminate`` and ``join``) with interrupts held.
+
+    An interrupt that arrives meanwhile cannot leave the pool half stopped
+    (the pool's own clean-up at exit would then wait for a lock for ever);
+    it is delivered when the workers are gone.  The first interrupt of the
+    command is then recorded (:func:`exit_code`) but not raised, so that a
+    sweep whose chunks were all done is still reported; a later one (past
+    :data:`GRACE`, meant to stop a command that does not stop) is raised.
+
+    Args:
+        pool: a ``multiprocessing`` pool.
+
+    Raises:
+        KeyboardInterrupt: a repeated interrupt arrived while stopping.
+    """
+    before = received()
+    try:
+        with held():
+            pool.terminate()
+            pool.join()
+    except KeyboardInterrupt:
+        if before is not None:
+            raise
+
+
 def worker_init() -> None:
-    """Make a worker process leave interrupts to its parent (a pool's initializer)."""
+    """Make a worker process leave interrupts to its parent (a pool's initializer).
+
+    The worker moves to a process group of its own (signals sent to the
+    command's group reach only the parent), ignores SIGINT, dies of SIGTERM
+    (the parent's way of stopping it), then unblocks both.
+    """
+    if hasattr(os, "setpgid"):
+        try:
+            os.setpgid(0, 0)
+        except OSError:  # a session leader cannot: it stays in its group
+            pass
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     signal.pthread_sigmask(signal.SIG_UNBLOCK, INTERRUPTS)

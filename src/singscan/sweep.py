@@ -37,7 +37,7 @@ from .kernels import backend_for, evaluate, prepare
 from .metrics import condition_numbers, floored_ratio
 from .robot import Robot
 from .sampling import Plan, chunk
-from .signals import held, worker_init
+from .signals import held, teardown, worker_init
 from .sweep_result import (  # noqa: F401 (sweep API)
     DEFAULT_BAND,
     DEFAULT_CLASSIFY_PER_FAMILY,
@@ -349,14 +349,14 @@ def run_sweep(
         else:
             iterator = (run_chunk(robot, plan, i, settings, sweep, rg) for i in range(plan.chunks))
         for res in iterator:
-            acc.add(res)
+            with held():  # an interrupt cannot count half a chunk
+                acc.add(res)
             if progress:
                 progress(acc.chunks, plan.chunks)
     except KeyboardInterrupt:
         partial = True
     finally:
         if pool is not None:
-            pool.terminate()
-            pool.join()
+            teardown(pool)
     elapsed = time.perf_counter() - t0
     return aggregate(robot, plan, settings, sweep, rg, acc, elapsed, partial, workers)
