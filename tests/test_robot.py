@@ -45,6 +45,12 @@ def test_check_q_rejects_bad_configurations(robot_2r, q):
         robot_2r.check_q(q)
 
 
+@pytest.mark.parametrize("q, said", [([0.0], "1 q value was given"), ([], "0 q values were")])
+def test_a_wrong_count_of_q_values_says_how_many(robot_2r, q, said):
+    with pytest.raises(ConfigurationError, match=said):
+        robot_2r.check_q(q)
+
+
 # ---------------------------------------------------------------------------
 # An immutable value
 # ---------------------------------------------------------------------------

@@ -209,7 +209,7 @@ class Robot:
         if arr.size != self.n:
             raise ConfigurationError(
                 f"{self.name} has {self.n} moving joints ({', '.join(self.joints)}) "
-                f"but {arr.size} q value{'s' if arr.size != 1 else ''} were given"
+                f"but {arr.size} q value{' was' if arr.size == 1 else 's were'} given"
             )
         if not np.all(np.isfinite(arr)):
             raise ConfigurationError(f"q values must be finite, got {arr.tolist()}")
