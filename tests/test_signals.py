@@ -108,7 +108,7 @@ def test_a_worker_has_a_process_group_of_its_own():
     try:
         pid, group, sigint = pool.apply(_worker_facts)
     finally:
-        signals.teardown(pool)
+        assert signals.teardown(pool) is False  # no interrupt: nothing to say
     assert group == pid != os.getpgid(0)
     assert sigint == signal.SIG_IGN
 
@@ -136,11 +136,11 @@ def test_a_first_interrupt_during_teardown_waits_for_it_and_is_recorded():
     with signals.handling_interrupts():
         pool = _SlowPool()
         try:
-            signals.teardown(pool)  # not raised: the sweep's result is still reported
+            said = signals.teardown(pool)  # not raised: the chunks done are still reported
             _spin(0.01)
         except KeyboardInterrupt:
             pytest.fail(f"the interrupt escaped the teardown (stopped: {pool.stopped})")
-        assert pool.stopped and pool.joined
+        assert said is True and pool.stopped and pool.joined
         assert signals.received() == signal.SIGINT
 
 

@@ -171,18 +171,22 @@ def held() -> Iterator[None]:
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
 
 
-def teardown(pool: Any) -> None:
+def teardown(pool: Any) -> bool:
     """Stop a pool's worker processes (``terminate`` and ``join``) with interrupts held.
 
     An interrupt that arrives meanwhile cannot leave the pool half stopped
     (the pool's own clean-up at exit would then wait for a lock for ever);
     it is delivered when the workers are gone.  The first interrupt of the
-    command is then recorded (:func:`exit_code`) but not raised, so that a
-    sweep whose chunks were all done is still reported; a later one (past
+    command is then recorded (:func:`exit_code`) and returned, not raised, so
+    that the chunks already done are still reported; a later one (past
     :data:`GRACE`, meant to stop a command that does not stop) is raised.
 
     Args:
         pool: a ``multiprocessing`` pool.
+
+    Returns:
+        Whether an interrupt arrived while stopping (the caller stops as if
+        interrupted: a multi-limb sweep sweeps no further limb).
 
     Raises:
         KeyboardInterrupt: a repeated interrupt arrived while stopping.
@@ -195,6 +199,8 @@ def teardown(pool: Any) -> None:
     except KeyboardInterrupt:
         if before is not None:
             raise
+        return True
+    return False
 
 
 def worker_init() -> None:

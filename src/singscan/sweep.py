@@ -356,7 +356,7 @@ def run_sweep(
     except KeyboardInterrupt:
         partial = True
     finally:
-        if pool is not None:
-            teardown(pool)
+        if pool is not None and teardown(pool):
+            partial = True  # interrupted while stopping the workers: stop as if in the loop
     elapsed = time.perf_counter() - t0
     return aggregate(robot, plan, settings, sweep, rg, acc, elapsed, partial, workers)
