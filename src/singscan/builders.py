@@ -22,12 +22,10 @@ from . import limbs as limbs_mod
 from .choices import (
     check_limits,
     check_scale_keeps_rank,
-    default_frame,
-    frame_index,
+    frame_and_joints,
     model_limits,
     pick_length_scale,
     resolve_task,
-    select_joints,
 )
 from .exceptions import RobotSpecError
 from .kinematics import is_prismatic
@@ -166,13 +164,7 @@ def build_robot(
             be evaluated (a model can parse and yet give non-finite Jacobians).
     """
     where = name
-    if frame is not None and not isinstance(frame, str):
-        raise RobotSpecError(f"{where}: frame must be a frame name, got {frame!r}")
-    if joints is not None and (isinstance(joints, str) or not isinstance(joints, (list, tuple))):
-        raise RobotSpecError(f"{where}: joints must be a list of joint names, got {joints!r}")
-    frame_name = frame if frame is not None else default_frame(model, where)
-    frame_id = frame_index(model, frame_name, where)
-    ids = select_joints(model, joints, frame_id, where)
+    frame_name, frame_id, ids = frame_and_joints(model, frame, joints, where)
     prismatic = np.array([is_prismatic(model.joints[j]) for j in ids])
     lim = model_limits(model, ids) if limits is None else check_limits(limits, len(ids), where)
     if task is None and default_task == "full":

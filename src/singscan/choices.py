@@ -113,6 +113,34 @@ def select_joints(
     return ids
 
 
+def frame_and_joints(
+    model: pin.Model, frame: Any, joints: Any, where: str
+) -> tuple[str, int, list[int]]:
+    """The end-effector frame and the moving joints, as given or by default.
+
+    Args:
+        model: the Pinocchio model.
+        frame: a frame name, or None for the end effector of the model's only limb.
+        joints: a list of joint names, or None for the 1-DOF joints that move the frame.
+        where: prefix of error messages (the robot's name).
+
+    Returns:
+        The frame's name and Pinocchio index, and the moving joints' ids in the order of ``q``.
+
+    Raises:
+        LimbChoiceError: no ``frame`` and the model has several limbs.
+        RobotSpecError: a frame that is not a name or not in the model, joints
+            that are not a list, or an unknown, multi-DOF or repeated joint.
+    """
+    if frame is not None and not isinstance(frame, str):
+        raise RobotSpecError(f"{where}: frame must be a frame name, got {frame!r}")
+    if joints is not None and (isinstance(joints, str) or not isinstance(joints, (list, tuple))):
+        raise RobotSpecError(f"{where}: joints must be a list of joint names, got {joints!r}")
+    frame_name = frame if frame is not None else default_frame(model, where)
+    frame_id = frame_index(model, frame_name, where)
+    return frame_name, frame_id, select_joints(model, joints, frame_id, where)
+
+
 def model_limits(model: pin.Model, ids: Sequence[int]) -> np.ndarray:
     """The model's limits of the joints ``ids``, or [-π, π] (revolute) and
     [-1, 1] (prismatic) where the model gives none usable (continuous joints,

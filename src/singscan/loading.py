@@ -27,7 +27,7 @@ import yaml
 
 from . import limbs as limbs_mod
 from .builders import build_robot, dh_model, planar_model
-from .choices import check_limits, default_frame, finite_number, frame_index, select_joints
+from .choices import check_limits, finite_number, frame_and_joints
 from .exceptions import LimbChoiceError, RobotSpecError
 from .model_files import check_file, load_mjcf, load_urdf
 from .robot import Robot
@@ -224,14 +224,7 @@ def _spec_limits(
     model: pin.Model, spec: dict[str, Any], frame: str | None, name: str
 ) -> dict[str, tuple[float, float]]:
     """The spec's limits by joint name (its ``joints``, or the default joints of its frame)."""
-    if frame is not None and not isinstance(frame, str):
-        raise RobotSpecError(f"{name}: frame must be a frame name, got {frame!r}")
-    frame_name = frame if frame is not None else default_frame(model, name)
-    frame_id = frame_index(model, frame_name, name)
-    joints = spec.get("joints")
-    if joints is not None and (isinstance(joints, str) or not isinstance(joints, (list, tuple))):
-        raise RobotSpecError(f"{name}: joints must be a list of joint names, got {joints!r}")
-    ids = select_joints(model, joints, frame_id, name)
+    _, _, ids = frame_and_joints(model, frame, spec.get("joints"), name)
     lim = check_limits(spec["limits"], len(ids), name)
     return {model.names[j]: (float(lo), float(hi)) for j, (lo, hi) in zip(ids, lim)}
 
