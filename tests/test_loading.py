@@ -372,3 +372,12 @@ def test_spec_limits_follow_their_joints_by_name(tmp_path):
     )
     robot = load_robot(path, joints=["joint3", "joint2"])
     np.testing.assert_array_equal(robot.limits, [[-math.pi, math.pi], [-2, 2]])
+
+
+def test_a_missing_spec_named_like_a_built_in_one_says_its_name(tmp_path, monkeypatch):
+    # The README's robots/ur5.yaml exists only in a checkout; elsewhere `ur5` is the name.
+    monkeypatch.chdir(tmp_path)
+    with pytest.raises(RobotSpecError, match=r"not found: robots/ur5.yaml \(.*name: ur5\)"):
+        load_robot("robots/ur5.yaml")
+    with pytest.raises(RobotSpecError, match=r"^robot spec not found: mine.yaml$"):
+        load_robot("mine.yaml")

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import os
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -235,6 +236,12 @@ def _resolve_source(src: str) -> tuple[pin.Model, str, dict[str, Any]]:
     suffix = path.suffix.lower()
     builtins = builtin_specs()
     if suffix in (".yaml", ".yml"):
+        if path.stem in builtins and not os.path.lexists(path):
+            # The README's robots/*.yaml are the built-in specs of a checkout.
+            raise RobotSpecError(
+                f"robot spec not found: {path} (the built-in spec {path.stem!r} "
+                f"is loaded by its name: {path.stem})"
+            )
         check_file(path, "robot spec")
         spec = _read_spec(path)
         return _model_from_spec(spec, src, path.parent), str(spec.get("name", path.stem)), spec
