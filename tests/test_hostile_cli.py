@@ -189,7 +189,7 @@ def test_a_bug_is_an_internal_error(monkeypatch, capsys):
     def bug(*args, **kwargs):
         raise ZeroDivisionError("float division by zero")
 
-    monkeypatch.setattr(cli, "analyze", bug)
+    monkeypatch.setattr(cli.check, "analyze", bug)
     monkeypatch.delenv("SINGSCAN_DEBUG", raising=False)
     code, out, err = _run_main(["check", "--q", "0", "0"], capsys)
     assert code == cli.INTERNAL_ERROR == 3
@@ -289,8 +289,8 @@ def test_an_interrupted_command_says_so(command, monkeypatch, capsys):
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli, "analyze", interrupted)
-    monkeypatch.setattr(cli, "generic_rank", interrupted)
+    monkeypatch.setattr(cli.check, "analyze", interrupted)
+    monkeypatch.setattr(cli.info, "generic_rank", interrupted)
     code, out, err = _run_main(command, capsys)
     assert code == 130 and out == ""
     one_line(err, "interrupted", "interrupted")

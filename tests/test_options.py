@@ -6,7 +6,7 @@ import typer
 
 from singscan.cli import app
 from singscan.exceptions import OptionError
-from singscan.options import COMMAND_FLAGS, FLAGS, error_message
+from singscan.flags import COMMAND_FLAGS, FLAGS, error_message
 from singscan.sweep import SweepSettings
 
 

@@ -1,0 +1,61 @@
+"""What every command of the CLI shares: its two consoles, the robot and the
+settings its options describe, and the one-line messages it prints."""
+
+from __future__ import annotations
+
+import math
+
+from rich.console import Console
+
+from ..analysis import Settings
+from ..exceptions import OptionError
+from ..loading import load_robot
+from ..options import split_names
+from ..robot import Robot
+
+out = Console()
+err = Console(stderr=True)
+
+
+def robot_from_options(
+    robot: str | None,
+    frame: str | None,
+    task: str | None,
+    joints: str | None,
+    length_scale: float | None,
+    limb: str | None = None,
+) -> Robot:
+    """The robot the options describe (:func:`singscan.load_robot`; ``--joints`` split)."""
+    names = split_names(joints) if joints is not None else None
+    return load_robot(
+        robot, frame=frame, limb=limb, task=task, joints=names, length_scale=length_scale
+    )
+
+
+def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Settings:
+    """The per-configuration :class:`~singscan.Settings` of ``--tol``, ``--kappa``, ``--euler``
+    and ``--gimbal-tol`` (validated there)."""
+    return Settings(tol=tol, kappa=kappa, euler=euler, gimbal_tol=gimbal_tol)
+
+
+def say(line: str) -> None:
+    """One line on stderr, as written (no markup, no wrapping)."""
+    err.print(line, markup=False, highlight=False, soft_wrap=True)
+
+
+def to_radians(value: float | None, what: str) -> float | None:
+    """A positive number of degrees as radians, or ``None``."""
+    if value is None:
+        return None
+    if not math.isfinite(value) or value <= 0:
+        raise OptionError(f"{what} must be a positive number of degrees, got {value:g}")
+    return math.radians(value)
+
+
+def print_margin(margin_deg: float | None, kept: bool) -> None:
+    """The verdict of ``--margin-deg`` on one pose or path: certified or not."""
+    out.print(
+        f"margin {margin_deg:g}°: " + ("certified" if kept else "NOT CERTIFIED"),
+        style="green" if kept else "bold red",
+        highlight=False,
+    )

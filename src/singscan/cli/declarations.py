@@ -1,0 +1,233 @@
+"""The options and arguments several commands share (Typer reads each default
+of a command's signature as its declaration)."""
+
+from __future__ import annotations
+
+import typer
+
+from ..analysis import Settings
+from ..maps import DEFAULT_DPI, DEFAULT_GRID, DEFAULT_SAMPLES, PANEL_SIZE
+from ..options import strict_float, strict_int
+from ..path import DEFAULT_STEP, NEAR_SINGULAR
+from ..sweep import SweepSettings
+
+ROBOT_HELP = (
+    "Robot: a .yaml spec, a .urdf or .xml (MJCF) file, a built-in spec name, or an "
+    "example-robot-data name (default: the built-in planar 2R, l1 = l2 = 1)."
+)
+
+
+# Shared option definitions (typer reads the defaults as declarations).
+RobotArg = typer.Argument(None, help=ROBOT_HELP, show_default=False)
+FrameOpt = typer.Option(
+    None,
+    "--frame",
+    help="End-effector frame (default: the spec's, or the end effector of each limb).",
+)
+LimbOpt = typer.Option(
+    None,
+    "--limb",
+    help="One limb, named after its end-effector frame (`singscan info` lists them).",
+)
+TaskOpt = typer.Option(
+    None,
+    "--task",
+    help="Jacobian rows: planar (x y), position, orientation, full, or a list such as x,y,wz.",
+)
+JointsOpt = typer.Option(
+    None,
+    "--joints",
+    help="Moving joints by name (space- or "
+    "comma-separated); the others stay at the reference posture.",
+)
+ScaleOpt = typer.Option(
+    None,
+    "--length-scale",
+    help="Metres per radian used to make linear rows unit-free (default: the arm's reach).",
+    parser=strict_float,
+)
+TolOpt = typer.Option(
+    Settings.tol,
+    "--tol",
+    help="Relative rank tolerance: σ_i counts when σ_i > tol·max(σ_max, 1).",
+    parser=strict_float,
+)
+KappaOpt = typer.Option(
+    Settings.kappa,
+    "--kappa",
+    help="Condition number above which pseudoinverse IK is flagged ill-conditioned.",
+    parser=strict_float,
+)
+EulerOpt = typer.Option(
+    Settings.euler,
+    "--euler",
+    help="Euler convention for the gimbal-lock check (XYZ…ZYX, XYX…ZYZ; lower case = extrinsic).",
+)
+GimbalOpt = typer.Option(
+    Settings.gimbal_tol,
+    "--gimbal-tol",
+    help="Gimbal lock when |det T| is below this.",
+    parser=strict_float,
+)
+JsonOpt = typer.Option(False, "--json", help="Print one JSON object instead of tables.")
+FailOpt = typer.Option(
+    None,
+    "--fail-on",
+    help="Exit 1 when met: singular, ill-conditioned, gimbal-lock (comma-separated).",
+)
+DegOpt = typer.Option(False, "--deg", help="Joint values in degrees (revolute joints).")
+
+
+# Options of `sweep` (--q also of `plot`).
+MethodOpt = typer.Option(
+    None,
+    "--method",
+    help="grid, random or sobol (default: grid for ≤ 3 moving joints, else sobol).",
+)
+SweepSamplesOpt = typer.Option(
+    None, "--samples", help="Total samples (default: 101 per joint on grids, 100000 otherwise)."
+)
+SweepGridOpt = typer.Option(
+    None, "--grid", help="Grid points per joint: one value, or one per moving joint."
+)
+SeedOpt = typer.Option(
+    0, "--seed", help="Same seed, same samples, same results.", parser=strict_int
+)
+StructureOpt = typer.Option(
+    False,
+    "--structure",
+    help="Also say per family whether the singular set and its class are structural "
+    "(they survive a 1e-3 change of the link lengths and offsets) or accidental.",
+)
+BandOpt = typer.Option(
+    SweepSettings.band,
+    "--band",
+    help="Samples with σ_min/σ_max below this are refined onto the singular set.",
+    parser=strict_float,
+)
+WorkersOpt = typer.Option(
+    "1",
+    "--workers",
+    help="Processes: a positive integer, or auto (as many of the machine's cores as pay "
+    "off for the sweep's size: 1 for small sweeps).",
+)
+HeldQOpt = typer.Option(
+    None,
+    "--q",
+    help="Values of all default moving joints; joints not in --joints are held there.",
+)
+SweepOutOpt = typer.Option(None, "--out", help="Write per-sample results to FILE.npz or FILE.csv.")
+PlotFileOpt = typer.Option(
+    None, "--plot", help="Draw the maps of this sweep to FILE.png or FILE.svg."
+)
+QuietOpt = typer.Option(False, "--quiet", help="No progress bar.")
+SchedulerOpt = typer.Option(
+    None,
+    "--scheduler",
+    envvar="DASK_SCHEDULER_ADDRESS",
+    help="Run the chunks on a Dask cluster: a scheduler address (tcp://host:8786; "
+    "default $DASK_SCHEDULER_ADDRESS) or local:N for N local Dask workers. "
+    "Needs singscan[distributed].",
+)
+ShardOpt = typer.Option(
+    None,
+    "--shard",
+    help="Run only chunks k ≡ K (mod N) and write a partial result (JSON, or --out "
+    "FILE.json); combine the N parts with `singscan merge`.",
+)
+CheckpointOpt = typer.Option(
+    None,
+    "--checkpoint",
+    help="Write each finished chunk to DIR; the same command run again resumes from it.",
+)
+
+# Options of `merge`.
+PartsArg = typer.Argument(
+    ..., metavar="PART...", help="Partial results of `singscan sweep --shard K/N`, all N."
+)
+
+# Options of `plot`.
+PlotJointsOpt = typer.Option(
+    None,
+    "--joints",
+    help="The two joints of the joint-plane map (space- or "
+    "comma-separated); the others are held at --q or the reference posture.",
+)
+PlotGridOpt = typer.Option(
+    None, "--grid", help=f"Grid points per swept joint (default {DEFAULT_GRID} for two joints)."
+)
+PlotSamplesOpt = typer.Option(
+    None,
+    "--samples",
+    help=f"Sobol samples of a workspace map over more than two joints (default {DEFAULT_SAMPLES}).",
+)
+MetricOpt = typer.Option(
+    "ratio",
+    "--metric",
+    help="Colour by ratio (log10 σ_min/σ_max), manipulability or condition (log10 κ).",
+)
+KindOpt = typer.Option(
+    None,
+    "--kind",
+    help="joint, workspace or both (default: both for two joints, else the workspace).",
+)
+ProjectionOpt = typer.Option(
+    None,
+    "--projection",
+    help="Workspace projection: xy, xz, yz or all (default: xy for planar arms, else all).",
+)
+PlotDegOpt = typer.Option(False, "--deg", help="Joint axes (and --q) in degrees.")
+PlotOutOpt = typer.Option(None, "--out", help="FILE.png or FILE.svg (default: ROBOTNAME_map.png).")
+SizeOpt = typer.Option(
+    None,
+    "--size",
+    help=f"WIDTHxHEIGHT in pixels (default {PANEL_SIZE[0]}x{PANEL_SIZE[1]}, "
+    "wider for more panels).",
+)
+DpiOpt = typer.Option(
+    float(DEFAULT_DPI),
+    "--dpi",
+    help="Pixels per inch: scales the default size; with --size, it scales the text.",
+    parser=strict_float,
+)
+FromOpt = typer.Option(
+    None,
+    "--from",
+    help="Draw a sweep saved by `singscan sweep --out FILE.npz` instead of sweeping.",
+)
+
+# Options of `path`.
+PathRobotArg = typer.Argument(
+    None,
+    metavar="ROBOT",
+    show_default=False,
+    help=ROBOT_HELP + " With a single argument, that argument is TRAJECTORY.",
+)
+TrajectoryArg = typer.Argument(
+    None,
+    metavar="TRAJECTORY",
+    show_default=False,
+    help="Waypoints: .csv (header of joint names with an optional time/t column, or "
+    "one column per moving joint), .json or .yaml (a list of lists, or "
+    "{joint_names, points[, times]}).",
+)
+StepOpt = typer.Option(
+    DEFAULT_STEP,
+    "--step",
+    help="Largest joint move (rad, or m) between checked points along each straight segment.",
+    parser=strict_float,
+)
+MarginOpt = typer.Option(
+    None,
+    "--margin",
+    help="Exit 1 when σ_min/σ_max drops below this anywhere on the "
+    f"path; also the near-singular threshold (default {NEAR_SINGULAR:g}).",
+    parser=strict_float,
+)
+PathDegOpt = typer.Option(False, "--deg", help="Trajectory values in degrees (revolute joints).")
+WaypointsOpt = typer.Option(
+    False,
+    "--waypoints",
+    help="Also report every waypoint analysed (a table, or `waypoints` in the JSON), "
+    "streamed; by default only the summary and the events.",
+)

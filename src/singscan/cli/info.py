@@ -1,0 +1,79 @@
+"""``singscan info`` (the robot), ``singscan robots`` (the robots there are) and
+``singscan schema`` (the JSON Schemas of the outputs)."""
+
+from __future__ import annotations
+
+import typer
+
+from ..analysis import Settings, generic_rank
+from ..loading import available_robots, load_limbs
+from ..robot import Robot
+from . import declarations as opt
+from .common import out, robot_from_options
+
+
+def info(
+    robot: str | None = opt.RobotArg,
+    frame: str | None = opt.FrameOpt,
+    limb: str | None = opt.LimbOpt,
+    task: str | None = opt.TaskOpt,
+    joints: str | None = opt.JointsOpt,
+    length_scale: float | None = opt.ScaleOpt,
+    tol: float = opt.TolOpt,
+    json: bool = opt.JsonOpt,
+) -> None:
+    """Joints, limits, frames, end effectors, task, generic rank and length scale.
+
+    Without --frame or --limb, a robot with several limbs gets one section (one JSON
+    entry) per limb.
+    """
+    from ..report import dumps, info_json, render_info
+
+    Settings(tol=tol)
+    limbs: list[Robot] = []
+    if joints is None:
+        limbs = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
+        if len(limbs) > 1:
+            from ..limb_report import info_limbs_json, render_info_limbs
+
+            ranks = [generic_rank(r, tol) for r in limbs]
+            if json:
+                print(dumps(info_limbs_json(limbs, ranks)))
+            else:
+                render_info_limbs(limbs, ranks, out)
+            return
+    r = limbs[0] if limbs else robot_from_options(robot, frame, task, joints, length_scale, limb)
+    rg = generic_rank(r, tol)
+    if json:
+        print(dumps(info_json(r, rg)))
+    else:
+        render_info(r, rg, out)
+
+
+def robots(json: bool = opt.JsonOpt) -> None:
+    """The built-in robot specs and the example-robot-data names."""
+    from ..report import dumps, render_robots
+
+    builtin, erd = available_robots()
+    if json:
+        print(dumps({"schema": "singscan.robots/1", "builtin": builtin, "example_robot_data": erd}))
+    else:
+        render_robots(builtin, erd, out)
+
+
+def schema_command(
+    name: str | None = typer.Argument(
+        None,
+        metavar="NAME",
+        show_default=False,
+        help="check, path, info, robots, … (or singscan.check/1); omit to list them.",
+    ),
+) -> None:
+    """Print the JSON Schema (draft 2020-12) of a --json output, or list the schemas."""
+    from ..schema import available, schema_id, schema_text
+
+    if name is None:
+        for n in available():
+            print(f"{n}\t{schema_id(n)}")
+        return
+    print(schema_text(name), end="")

@@ -1,0 +1,81 @@
+"""``singscan path``: a joint trajectory, its waypoints and the segments between them."""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from ..exceptions import OptionError
+from ..options import parse_fail_on
+from . import declarations as opt
+from .common import out, robot_from_options, settings_from, to_radians
+
+
+def path_command(
+    first: str | None = opt.PathRobotArg,
+    second: str | None = opt.TrajectoryArg,
+    step: float = opt.StepOpt,
+    margin: float | None = opt.MarginOpt,
+    margin_deg: float | None = typer.Option(
+        None,
+        "--margin-deg",
+        help="Exit 1 unless the whole path is certified to stay this many degrees "
+        "(Euclidean joint distance) away from every singular configuration.",
+    ),
+    deg: bool = opt.PathDegOpt,
+    waypoints: bool = opt.WaypointsOpt,
+    frame: str | None = opt.FrameOpt,
+    limb: str | None = opt.LimbOpt,
+    task: str | None = opt.TaskOpt,
+    joints: str | None = opt.JointsOpt,
+    length_scale: float | None = opt.ScaleOpt,
+    tol: float = opt.TolOpt,
+    kappa: float = opt.KappaOpt,
+    euler: str = opt.EulerOpt,
+    gimbal_tol: float = opt.GimbalOpt,
+    json: bool = opt.JsonOpt,
+    fail_on: str | None = opt.FailOpt,
+) -> None:
+    """Check a joint trajectory: waypoints and the straight segments between them.
+
+    Usage: singscan path [ROBOT] TRAJECTORY.  Exit 1 when a --fail-on condition is met
+    anywhere on the path, or σ_min/σ_max drops below --margin.
+    """
+    import numpy as np
+
+    from ..path import check_path, validate_margin, validate_step
+    from ..path_clearance import path_clearance
+    from ..path_search import Line, checked_blocks
+    from ..report import render_path, write_path_json
+    from ..trajectory import read_trajectory
+
+    if first is None:
+        raise OptionError("path needs a TRAJECTORY file: singscan path [ROBOT] TRAJECTORY")
+    robot, trajectory = (None, first) if second is None else (first, second)
+    settings = settings_from(tol, kappa, euler, gimbal_tol)
+    conditions = parse_fail_on(fail_on)
+    validate_step(step)
+    validate_margin(margin)
+    r = robot_from_options(robot, frame, task, joints, length_scale, limb)
+    traj = read_trajectory(trajectory, r, deg)
+    res = check_path(r, traj, settings, step=step, margin=margin)
+    # The clearance bound needs the checked points' path parameters (floats only).
+    checked = np.unique(
+        np.concatenate(list(checked_blocks(Line(traj.points, r.joint_scale), step)))
+    )
+    gap = path_clearance(r, traj.points, checked, settings, to_radians(margin_deg, "--margin-deg"))
+    if json:
+        write_path_json(res, sys.stdout, waypoints, extra={"clearance": gap.to_json(r)})
+    else:
+        render_path(res, out, deg, waypoints)
+        out.print(gap.describe(r), markup=False, highlight=False)
+        if gap.margin is not None:
+            out.print(
+                f"margin {margin_deg:g}°: "
+                + ("NOT CERTIFIED" if gap.below_margin else "certified"),
+                style="bold red" if gap.below_margin else "green",
+                highlight=False,
+            )
+    if conditions & set(res.flags) or res.below_margin or gap.below_margin:
+        raise typer.Exit(1)

@@ -1,0 +1,75 @@
+"""``singscan servo-thresholds``: MoveIt Servo's singularity thresholds for an arm."""
+
+from __future__ import annotations
+
+import sys
+
+import typer
+
+from ..options import parse_count
+from ..outputs import check_writable
+from . import declarations as opt
+from .common import robot_from_options
+
+
+def servo_thresholds_command(
+    robot: str | None = opt.RobotArg,
+    frame: str | None = typer.Option(
+        None, "--frame", help="The move group's tip link (default: the spec's, or the last frame)."
+    ),
+    joints: str | None = opt.JointsOpt,
+    stop_deg: float = typer.Option(
+        2.0, "--stop-deg", help="Halt within this joint-space distance (°) of a singularity."
+    ),
+    slow_deg: float = typer.Option(
+        10.0, "--slow-deg", help="Start slowing within this distance (°); above --stop-deg."
+    ),
+    quantile: float = typer.Option(
+        0.05,
+        "--quantile",
+        help="Share of the sampled approaches allowed to react later than asked.",
+    ),
+    starts: str = typer.Option(
+        "48", "--starts", help="Random configurations projected onto the singular set."
+    ),
+    samples: str = typer.Option(
+        "20000", "--samples", help="Uniform samples for the share of joint space slowed/stopped."
+    ),
+    seed: int = typer.Option(0, "--seed", help="Same seed, same thresholds."),
+    plot_file: str | None = typer.Option(
+        None, "--plot", help="Draw the κ distributions and thresholds to FILE.png or FILE.svg."
+    ),
+    json: bool = opt.JsonOpt,
+) -> None:
+    """MoveIt Servo singularity thresholds (lower / hard stop) for this arm, as a YAML snippet.
+
+    κ = σ_1/σ_6 of the unscaled 6 × n Jacobian of --frame (m, rad), as moveit_servo
+    computes it, sampled at --stop-deg and --slow-deg from each singular family.
+    """
+    from ..report import dumps
+    from ..servo import plot_servo, servo_thresholds
+
+    if plot_file is not None:
+        from .. import plot
+
+        plot.require_matplotlib()
+        check_writable(plot_file, "plot", (".png", ".svg"))
+    r = robot_from_options(robot, frame, "full", joints, None)
+    res = servo_thresholds(
+        r,
+        stop_deg,
+        slow_deg,
+        quantile,
+        parse_count(starts, "--starts"),
+        parse_count(samples, "--samples"),
+        seed,
+    )
+    if plot_file is not None:
+        plot_servo(res, plot_file)
+    if json:
+        print(dumps(res.to_json()))
+    else:
+        command = "singscan " + " ".join(sys.argv[1:]) if sys.argv[1:] else ""
+        print(res.to_yaml(command), end="")
+        if plot_file is not None:
+            print(f"# wrote {plot_file}")

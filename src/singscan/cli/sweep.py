@@ -1,0 +1,223 @@
+"""``singscan sweep`` (one chain, each limb in turn, or on an engine) and
+``singscan merge`` (the shards of one sweep)."""
+
+from __future__ import annotations
+
+import json as json_module
+import sys
+from typing import TYPE_CHECKING
+
+import typer
+
+from .. import signals
+from ..analysis import Settings
+from ..exceptions import OptionError
+from ..loading import load_limbs
+from ..options import parse_count, parse_fail_on, parse_grid, parse_q
+from ..outputs import atomic_path, check_writable, write_failed
+from ..progress import progress_bar
+from ..robot import Robot
+from ..shards import parse_shard
+from ..sweep import SweepSettings
+from . import declarations as opt
+from .common import err, out, robot_from_options, say, settings_from
+
+if TYPE_CHECKING:
+    from ..multilimb import LimbSweeps
+
+
+def sweep(
+    robot: str | None = opt.RobotArg,
+    method: str | None = opt.MethodOpt,
+    samples: str | None = opt.SweepSamplesOpt,
+    grid: str | None = opt.SweepGridOpt,
+    seed: int = opt.SeedOpt,
+    band: float = opt.BandOpt,
+    structure: bool = opt.StructureOpt,
+    workers: str = opt.WorkersOpt,
+    q: str | None = opt.HeldQOpt,
+    deg: bool = opt.DegOpt,
+    frame: str | None = opt.FrameOpt,
+    limb: str | None = opt.LimbOpt,
+    task: str | None = opt.TaskOpt,
+    joints: str | None = opt.JointsOpt,
+    length_scale: float | None = opt.ScaleOpt,
+    tol: float = opt.TolOpt,
+    kappa: float = opt.KappaOpt,
+    euler: str = opt.EulerOpt,
+    gimbal_tol: float = opt.GimbalOpt,
+    json: bool = opt.JsonOpt,
+    out_file: str | None = opt.SweepOutOpt,
+    plot_file: str | None = opt.PlotFileOpt,
+    quiet: bool = opt.QuietOpt,
+    fail_on: str | None = opt.FailOpt,
+    scheduler: str | None = opt.SchedulerOpt,
+    shard: str | None = opt.ShardOpt,
+    checkpoint: str | None = opt.CheckpointOpt,
+) -> None:
+    """Cover joint space; find, describe and classify every singular family.
+
+    Without --frame or --limb, a robot with several limbs (legs, arms) has each limb
+    swept in turn: one report section (one JSON entry) per limb.
+    """
+    from ..report import dumps, render_sweep, write_samples
+    from ..samples_file import SampleWriter
+    from ..sampling import make_plan
+    from ..sweep import resolve_workers, run_sweep
+
+    settings = settings_from(tol, kappa, euler, gimbal_tol)
+    conditions = parse_fail_on(fail_on)
+    n_samples = parse_count(samples, "--samples") if samples is not None else None
+    counts = parse_grid(grid)
+    n_workers = resolve_workers(workers)
+    part_of = parse_shard(shard) if shard is not None else None
+    if part_of is not None and plot_file is not None:
+        raise OptionError("--shard writes a partial result: --plot needs the whole sweep")
+    if out_file is not None:
+        check_writable(out_file, "out", (".json",) if part_of else (".npz", ".csv"))
+    if plot_file is not None:
+        from .. import plot
+
+        plot.require_matplotlib()
+        check_writable(plot_file, "plot", plot.FORMATS, ignore_case=True)
+    engine_run = bool(scheduler) or part_of is not None or checkpoint is not None
+    # A local --out streams the samples to disk as chunks finish; only --plot
+    # (or an engine run's --out) keeps them in memory.
+    sink = SampleWriter(out_file) if out_file is not None and not engine_run else None
+    sweep_settings = SweepSettings(
+        band=band,
+        keep_samples=part_of is None
+        and (plot_file is not None or (out_file is not None and engine_run)),
+        structure=structure,
+    )
+    limbs: list[Robot] = []
+    one_chain = (joints, q, out_file, plot_file, scheduler, shard, checkpoint)
+    if all(v is None for v in one_chain):
+        # Options about one chain's joints, samples or engine need one limb; the rest fit all.
+        limbs = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
+        if len(limbs) > 1:
+            coverage = dict(method=method, samples=n_samples, grid=counts, seed=seed)
+            res_limbs = _sweep_each_limb(
+                limbs, coverage, settings, sweep_settings, n_workers, quiet
+            )
+            return _finish_limbs(res_limbs, json, deg, conditions)
+    r = limbs[0] if limbs else robot_from_options(robot, frame, task, joints, length_scale, limb)
+    if q is not None:
+        held = robot_from_options(robot, frame, task, None, length_scale, limb)
+        r = r.holding(dict(zip(held.joints, parse_q(q, held, deg))))
+    plan = make_plan(r.limits, method, n_samples, counts, seed)
+    if n_samples is not None and plan.total != n_samples:
+        say(
+            f"note: --samples {n_samples} on a grid of {len(plan.grid)} joints is "
+            f"{'×'.join(map(str, plan.grid))} = {plan.total} points "
+            "(use --method sobol or random for exactly that many)"
+        )
+    n_workers = resolve_workers(workers, plan.total, settings.backend)  # auto: by sweep size
+    show = not quiet and err.is_terminal and plan.chunks > 1
+    with progress_bar(show, plan.chunk, err) as progress:
+        if engine_run:
+            from ..engines import open_engine, sweep_on
+            from ..shards import sweep_shard
+
+            engine = open_engine(scheduler, n_workers)
+            try:
+                if part_of is not None:
+                    part = sweep_shard(
+                        engine, r, plan, part_of, settings, sweep_settings, checkpoint, progress
+                    )
+                else:
+                    res = sweep_on(engine, r, plan, settings, sweep_settings, checkpoint, progress)
+            finally:
+                engine.close()
+        else:
+            res = run_sweep(
+                r, plan, settings, sweep_settings, n_workers, progress=progress, sink=sink
+            )
+    if part_of is not None:
+        text = json_module.dumps(part, allow_nan=False)
+        if out_file is not None:
+            with atomic_path(out_file) as tmp:
+                tmp.write_text(text + "\n")
+        else:
+            print(text)
+        if part["partial"]:
+            raise typer.Exit(signals.exit_code())
+        return
+    # The report first: a file that fails to be written at the end (a full
+    # disk) must not take the finished sweep with it.
+    if json:
+        print(dumps(res.to_json()))
+    else:
+        render_sweep(res, out, deg)
+    sys.stdout.flush()
+    if out_file is not None:
+        # The streamed file is assembled under a temporary name and renamed.
+        try:
+            write_samples(res, out_file)
+        except OSError as exc:
+            raise write_failed(out_file, exc) from None
+    if plot_file is not None and res.per_sample is not None:
+        plot.plot_maps(plot.sweep_arrays(res), plot_file, deg=deg)
+    if conditions & res.flags():
+        raise typer.Exit(1)
+    if res.partial:
+        raise typer.Exit(signals.exit_code())
+
+
+def _sweep_each_limb(
+    limbs: list[Robot],
+    coverage: dict,
+    settings: Settings,
+    sweep_settings: SweepSettings,
+    workers: int,
+    quiet: bool,
+) -> LimbSweeps:
+    """:func:`singscan.multilimb.sweep_limbs`, with the progress bar of each limb."""
+    from ..multilimb import sweep_limbs
+
+    # 16384: the samples per chunk of make_plan, for the rate the bar shows.
+    with progress_bar(not quiet and err.is_terminal, 16_384, err) as progress:
+        return sweep_limbs(
+            limbs,
+            **coverage,
+            settings=settings,
+            sweep=sweep_settings,
+            workers=workers,
+            progress=None
+            if progress is None
+            else (lambda limb, done, total: progress(done, total)),
+        )
+
+
+def _finish_limbs(res: LimbSweeps, json: bool, deg: bool, conditions: set[str]) -> None:
+    from ..limb_report import render_limb_sweeps
+    from ..report import dumps
+
+    if json:
+        print(dumps(res.to_json()))
+    else:
+        render_limb_sweeps(res, out, deg)
+    if conditions & res.flags():
+        raise typer.Exit(1)
+    if res.partial:
+        raise typer.Exit(signals.exit_code())
+
+
+def merge_command(
+    parts: list[str] = opt.PartsArg,
+    deg: bool = opt.DegOpt,
+    json: bool = opt.JsonOpt,
+    fail_on: str | None = opt.FailOpt,
+) -> None:
+    """Merge the shards of one sweep into the result a single run gives."""
+    from ..report import dumps, render_sweep
+    from ..shards import merge_parts
+
+    conditions = parse_fail_on(fail_on)
+    res = merge_parts(parts)
+    if json:
+        print(dumps(res.to_json()))
+    else:
+        render_sweep(res, out, deg)
+    if conditions & res.flags():
+        raise typer.Exit(1)
