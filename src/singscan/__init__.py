@@ -31,8 +31,8 @@ from .robot import Robot
 from .sampling import Plan, make_plan
 from .sweep import SweepResult, SweepSettings, run_sweep
 from .trajectory import Trajectory, read_trajectory
+from .version import __version__
 
-__version__ = "0.1.0"
 __all__ = [
     "Analysis",
     "LimbSweeps",

@@ -58,7 +58,7 @@ def directory() -> Path | None:
 def _versions() -> tuple[str, ...]:
     import pinocchio
 
-    from . import __version__
+    from .version import __version__
 
     return (str(FORMAT), __version__, str(getattr(pinocchio, "__version__", "?")))
 

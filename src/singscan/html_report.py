@@ -349,9 +349,9 @@ def build_report(
     Returns:
         The :class:`Report`.
     """
-    from . import __version__
     from .sampling import make_plan
     from .sweep import SweepSettings, run_sweep
+    from .version import __version__
 
     settings = settings or Settings()
     res = run_sweep(

@@ -17,7 +17,6 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
-from . import __version__
 from .analysis import Settings
 from .kernels import backend_for, prepare
 from .recipe import RobotRecipe, digest, recipe_of
@@ -25,6 +24,7 @@ from .robot import Robot
 from .sampling import Plan
 from .sweep import run_chunk
 from .sweep_result import ChunkResult, SweepSettings
+from .version import __version__
 
 #: Test-only: a directory; a task that finds a file ``kill-once`` there removes
 #: it and kills its own process (a worker dying mid-chunk, once).

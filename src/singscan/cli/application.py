@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import typer
 
-from .. import __version__
+from ..version import __version__
 from .check import check
 from .info import info, robots, schema_command
 from .path import path_command
