@@ -142,10 +142,10 @@ def test_a_sweep_uses_one_backend_for_all_its_chunks(monkeypatch):
         seen.add(backend)
         return real(robot, Q, rg, tol, backend=backend)
 
-    import singscan.families
+    import singscan.singular_set
     import singscan.sweep
 
     monkeypatch.setattr(singscan.sweep, "evaluate", spy)
-    monkeypatch.setattr(singscan.families, "evaluate", spy)
+    monkeypatch.setattr(singscan.singular_set, "evaluate", spy)
     run_sweep(robot, make_plan(robot.limits, "random", 3000, None, 0, chunk=1000))
     assert len(seen) == 1 and seen <= {"numpy", "numba"}

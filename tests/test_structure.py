@@ -9,8 +9,9 @@ import pytest
 
 from conftest import UR5_BASE_Q, with_joint
 from singscan.analysis import Settings, generic_rank
-from singscan.families import Family, FamilyKey, FixedJoint, Refined, classify_families
+from singscan.families import Family, FamilyKey, FixedJoint, classify_families
 from singscan.sampling import make_plan
+from singscan.singular_set import Refined
 from singscan.structure import family_structure, perturbed
 from singscan.sweep import run_sweep
 

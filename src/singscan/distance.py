@@ -29,10 +29,12 @@ import numpy as np
 
 from .analysis import Settings, analyze, generic_rank
 from .exceptions import OptionError
-from .families import Family, Refined, family_key, normal_magnitudes
+from .families import Family
+from .grouping import family_key
 from .metrics import RANK_FLOOR
 from .radius import lipschitz_bound, radii, sigmas
 from .robot import Robot
+from .singular_set import Refined, normal_magnitudes
 
 #: Perturbed starts of the nearest-singularity search, besides q itself.
 DEFAULT_STARTS = 6

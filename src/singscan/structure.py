@@ -27,9 +27,11 @@ import pinocchio as pin
 
 from .analysis import Settings
 from .classify import classify
-from .families import Family, Refined, family_key, normal_magnitudes, refine, spread
+from .families import Family, spread
+from .grouping import family_key
 from .metrics import numerical_rank
 from .robot import Robot
+from .singular_set import Refined, normal_magnitudes, refine
 
 #: Relative size of the placement perturbations (fraction of the length scale).
 DEFAULT_REL = 1e-3

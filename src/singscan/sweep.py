@@ -1,8 +1,8 @@
 """Sweeps: cover joint space, measure every sample, find and name the singular families.
 
 Pipeline (one way): sample (:mod:`singscan.sampling`) → evaluate in chunks
-(:mod:`singscan.kernels`) → refine and group band samples
-(:mod:`singscan.families`) → classify a bounded number of points per family
+(:mod:`singscan.kernels`) → refine band samples onto the singular set
+(:mod:`singscan.singular_set`) → group and classify a bounded number of points per family
 (:mod:`singscan.classify`, the same test as ``check``) → aggregate
 (:mod:`singscan.sweep_result`).
 
@@ -32,12 +32,12 @@ import numpy as np
 from .analysis import Settings, generic_rank
 from .euler import abs_det_T
 from .exceptions import OptionError
-from .families import Refined, normals, refine_many
 from .kernels import backend_for, evaluate, prepare
 from .metrics import condition_numbers, floored_ratio
 from .robot import Robot
 from .sampling import Plan, chunk
 from .signals import held, worker_init
+from .singular_set import Refined, normals, refine_many
 from .sweep_result import (  # noqa: F401 (sweep API)
     DEFAULT_BAND,
     DEFAULT_CLASSIFY_PER_FAMILY,

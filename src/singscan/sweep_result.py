@@ -3,8 +3,8 @@ totals and the aggregated result with its ``singscan.sweep/1`` JSON.
 
 Aggregation (the last stage before reporting): chunk results are merged in
 chunk order, so the result does not depend on how many workers computed them;
-the refined points are grouped into families and classified
-(:mod:`singscan.families`); each singular sample counts in the class of the
+the refined points are grouped into families (:mod:`singscan.grouping`) and
+classified (:mod:`singscan.families`); each singular sample counts in the class of the
 family member that represents it.  Statistics of the σ ratio and σ_min come
 from fixed-size log10 histograms (0.01-decade bins over the regular samples),
 so memory does not grow with the sweep.
@@ -20,10 +20,12 @@ import numpy as np
 
 from .analysis import Settings
 from .exceptions import OptionError
-from .families import Family, Refined, classify_families, group
+from .families import Family, classify_families
+from .grouping import group
 from .json_safe import finite
 from .robot import Robot
 from .sampling import Plan
+from .singular_set import Refined
 
 #: σ_min/σ_max below this marks a sample for refinement onto the singular set.
 DEFAULT_BAND = 1e-2

@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .families import Refined
+from .singular_set import Refined
 from .sweep_result import HIST_EDGES, WORST, Accumulator, ChunkResult
 
 BINS = len(HIST_EDGES) - 1

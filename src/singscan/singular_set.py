@@ -1,0 +1,244 @@
+"""The singular set around a point: projecting a sample onto it, its normal, and
+the joints it fixes.
+
+Refinement.  ``s(q) = σ_{r_g}(q)`` (unit-free) vanishes exactly on the
+singular set and grows linearly away from it (``|det J|``-like for a
+codimension-1 set, cone-like for higher codimension), so the Newton
+projection ``q ← q − s ∇s / ‖∇s‖²`` lands on the set in a few steps.  ``∇s``
+is taken by forward differences.  A point counts as refined when
+``σ_{r_g}/σ_1 < tol / 10``; samples whose σ ratio has a positive local
+minimum (near-singular but no singular set nearby) are dropped.
+
+Normal.  At a refined point of a codimension-1 set the normal has components
+``|∂s/∂q_j|`` (:func:`normals`).  Where the set has codimension ≥ 2, ``σ`` grows
+cone-like and ``∇s`` is no normal; the codimension and normal space come from
+the Hessian of ``s²``, smooth across the set (:func:`normal_space`).  A normal
+space spanned by joint axes means the set fixes those joints at once
+(:func:`fixed_joints`: ``q_i = c_i`` and ``q_j = c_j``, the planar 3R's four
+collinear postures).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .kernels import evaluate
+from .metrics import floored_ratio
+from .robot import Robot
+
+#: Eigenvalues of the Hessian of s² above this fraction of the largest are normal.
+CODIM_TOL = 1e-3
+#: A normal space is spanned by joint axes when its projector's diagonal is within
+#: this of 0 or 1.
+AXIS_TOL = 0.05
+#: Finite-difference step of the Hessian of s² (unit-free joint units).
+HESS_STEP = 1e-4
+NEWTON_ITERATIONS = 30
+FD_STEP = 1e-7
+
+
+@dataclass
+class Refined:
+    """A point on the singular set, found from a sample."""
+
+    q: np.ndarray
+    normal: np.ndarray  # |∂s/∂q_j|, normalised to unit length
+    sample: int  # index of the sample it came from
+    singular_sample: bool  # the sample itself was singular (no refinement needed)
+    # Singular samples of the chunk this point stands for (itself included):
+    # their count always, their indices only when per-sample output is kept.
+    weight: int = 1
+    represents: np.ndarray | None = None
+
+
+def _ratio_and_sigma(
+    robot: Robot, Q: np.ndarray, rg: int, tol: float, backend: str | None = None
+) -> tuple[np.ndarray, np.ndarray]:
+    b = evaluate(robot, Q, rg, tol, backend=backend)
+    # Floored, so that a Jacobian with one singular value converges too.
+    return floored_ratio(b.sigma_min, b.sigma_max), b.sigma_min
+
+
+def normal_magnitudes(
+    robot: Robot, q: np.ndarray, rg: int, tol: float, backend: str | None = None
+) -> np.ndarray:
+    """The normal of the singular set at a point, component magnitudes.
+
+    Args:
+        robot: the robot.
+        q: a point on (or near) the singular set (rad / length unit).
+        rg: the generic rank.
+        tol: relative rank tolerance.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+
+    Returns:
+        ``(n,)`` values ``|∂s/∂q_j|`` in unit-free joint coordinates
+        (one-sided differences), normalised to unit length (zeros if all vanish).
+    """
+    return normals(robot, np.asarray(q, dtype=float)[None, :], rg, tol, backend)[0]
+
+
+def normals(
+    robot: Robot, Q: np.ndarray, rg: int, tol: float, backend: str | None = None
+) -> np.ndarray:
+    """:func:`normal_magnitudes` of many points, in one batched evaluation.
+
+    Args:
+        robot: the robot.
+        Q: ``(P, n)`` points on (or near) the singular set (rad / length unit).
+        rg: the generic rank.
+        tol: relative rank tolerance.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+
+    Returns:
+        ``(P, n)``: row i is the normal at ``Q[i]``, as in :func:`normal_magnitudes`.
+    """
+    Q = np.asarray(Q, dtype=float).reshape(-1, robot.n)
+    P, n = Q.shape
+    if P == 0:
+        return np.zeros((0, n))
+    h = 1e-5
+    # Steps and derivatives in unit-free joint coordinates (prismatic q / L).
+    steps = h * np.diag(robot.joint_scale)
+    stacked = np.concatenate([Q[:, None, :], Q[:, None, :] + steps[None]], axis=1)
+    _, s = _ratio_and_sigma(robot, stacked.reshape(-1, n), rg, tol, backend)
+    s = s.reshape(P, n + 1)
+    g = np.abs(s[:, 1:] - s[:, :1]) / h
+    norm = np.linalg.norm(g, axis=1)
+    return np.divide(g, norm[:, None], out=g.copy(), where=norm[:, None] > 0)
+
+
+def normal_space(
+    robot: Robot, q: np.ndarray, rg: int, tol: float, backend: str | None = None
+) -> np.ndarray:
+    """Orthonormal basis ``(n, c)`` of the normal space of the singular set at ``q``.
+
+    ``s² = σ_{r_g}²`` is smooth across the set and grows quadratically in its
+    normal directions whatever the codimension c, so the eigenvectors of its
+    Hessian (central differences, unit-free joint coordinates) with eigenvalues
+    above ``CODIM_TOL`` times the largest span the normal space.
+
+    Args:
+        robot: the robot; q: a point on the singular set (rad / m).
+        rg: generic rank; tol: rank tolerance.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+
+    Returns:
+        The basis as columns, in unit-free joint coordinates.
+    """
+    n, h = robot.n, HESS_STEP
+    E = h * np.diag(robot.joint_scale)
+    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+    pts = [q] + [q + sgn * E[i] for i in range(n) for sgn in (1, -1)]
+    for i, j in pairs:
+        pts += [q + E[i] + E[j], q + E[i] - E[j], q - E[i] + E[j], q - E[i] - E[j]]
+    _, s = _ratio_and_sigma(robot, np.array(pts), rg, tol, backend)
+    f = s**2
+    H = np.zeros((n, n))
+    for i in range(n):
+        H[i, i] = (f[1 + 2 * i] + f[2 + 2 * i] - 2 * f[0]) / h**2
+    base = 1 + 2 * n
+    for k, (i, j) in enumerate(pairs):
+        a, b, c, d = f[base + 4 * k : base + 4 * k + 4]
+        H[i, j] = H[j, i] = (a - b - c + d) / (4 * h * h)
+    lam, V = np.linalg.eigh(H)
+    return V[:, lam > CODIM_TOL * max(float(lam[-1]), 1e-300)]
+
+
+def fixed_joints(
+    robot: Robot, q: np.ndarray, rg: int, tol: float, backend: str | None = None
+) -> tuple[int, ...]:
+    """The joints held fixed by a set of codimension ≥ 2 spanned by joint axes, or ()."""
+    N = normal_space(robot, q, rg, tol, backend)
+    if N.shape[1] < 2:
+        return ()
+    diag = np.einsum("jc,jc->j", N, N)  # diagonal of the projector N Nᵀ
+    if np.all((diag < AXIS_TOL) | (diag > 1 - AXIS_TOL)):
+        joints = tuple(int(j) for j in np.flatnonzero(diag > 0.5))
+        return joints if len(joints) == N.shape[1] else ()
+    return ()
+
+
+def refine(
+    robot: Robot,
+    q0: np.ndarray,
+    rg: int,
+    tol: float,
+    axes: tuple[int, ...] = (),
+    backend: str | None = None,
+) -> np.ndarray | None:
+    """Newton projection of ``q0`` onto the singular set ``σ_{r_g} = 0``.
+
+    Args:
+        robot: the robot.
+        q0: the starting sample (rad / length unit).
+        rg: the generic rank.
+        tol: relative rank tolerance; refined means ``σ_{r_g}/σ_1 < tol / 10``.
+        axes: the joints that may move (a sweep over a slice stays in it);
+            empty for all.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+
+    Returns:
+        The refined point within the joint limits, or ``None`` when the
+        projection does not get there (no singular set nearby).
+    """
+    return refine_many(robot, np.asarray(q0, dtype=float)[None, :], rg, tol, axes, backend)[0]
+
+
+def refine_many(
+    robot: Robot,
+    Q0: np.ndarray,
+    rg: int,
+    tol: float,
+    axes: tuple[int, ...] = (),
+    backend: str | None = None,
+) -> list[np.ndarray | None]:
+    """:func:`refine` of many samples at once: every Newton iteration evaluates
+    the points still moving and their difference steps in one batch.
+
+    Each point follows exactly the iteration of :func:`refine` (the batch only
+    shares the evaluation call), so its result does not depend on the others
+    beyond the evaluation's documented accuracy.
+
+    Args:
+        robot: the robot.
+        Q0: ``(P, n)`` starting samples (rad / length unit).
+        rg: the generic rank.
+        tol: relative rank tolerance; refined means ``σ_{r_g}/σ_1 < tol / 10``.
+        axes: the joints that may move; empty for all.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+
+    Returns:
+        One entry per sample: the refined point, or ``None`` (see :func:`refine`).
+    """
+    q = np.array(Q0, dtype=float).reshape(-1, robot.n)
+    P, n = q.shape
+    out: list[np.ndarray | None] = [None] * P
+    # Rows: unit steps of the unit-free joint coordinates that may move.
+    eye = np.diag(robot.joint_scale)
+    eye = eye[list(axes)] if axes else eye
+    k = eye.shape[0]
+    scale = np.asarray(robot.joint_scale)
+    active = np.arange(P)
+    for _ in range(NEWTON_ITERATIONS):
+        if active.size == 0:
+            break
+        qa = q[active]
+        stacked = np.concatenate([qa[:, None, :], qa[:, None, :] + FD_STEP * eye[None]], axis=1)
+        ratio, s = _ratio_and_sigma(robot, stacked.reshape(-1, n), rg, tol, backend)
+        ratio, s = ratio.reshape(-1, k + 1), s.reshape(-1, k + 1)
+        done = ratio[:, 0] < tol / 10
+        for i in active[done]:
+            out[i] = robot.clip(q[i]) if np.all(q[i] == robot.clip(q[i])) else None
+        g = (s[:, 1:] - s[:, :1]) / FD_STEP  # gradients in unit-free coordinates
+        gg = np.einsum("ij,ij->i", g, g)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            step = (s[:, 0] / gg)[:, None] * (g @ eye)  # back to q
+            # A long step means the linear model is poor here: no singular set is close.
+            short = np.linalg.norm(step / scale, axis=1) <= 0.5
+        moving = ~done & (gg != 0.0) & short
+        q[active[moving]] -= step[moving]
+        active = active[moving]
+    return out
