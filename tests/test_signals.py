@@ -7,6 +7,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import threading
 import time
 import weakref
 
@@ -117,6 +118,30 @@ def _worker_facts():
     return os.getpid(), os.getpgid(0), signal.getsignal(signal.SIGINT)
 
 
+@pytest.fixture
+def other_thread():
+    """A thread that does not block signals: the kernel may deliver a
+    process-directed signal to it (Python still runs the handler in the main thread)."""
+    stop = threading.Event()
+    t = threading.Thread(target=stop.wait)
+    t.start()
+    yield t
+    stop.set()
+    t.join()
+
+
+def test_held_defers_an_interrupt_another_thread_received(other_thread):
+    with signals.handling_interrupts():
+        done = []
+        with pytest.raises(signals.Interrupted):
+            with signals.held():
+                for _ in range(20):  # one of these lands on the other thread
+                    os.kill(os.getpid(), signal.SIGINT)
+                    _spin(0.005)
+                done.append(True)
+        assert done == [True] and signals.exit_code() == 130
+
+
 class _SlowPool:
     """A pool whose teardown is interrupted halfway."""
 
@@ -132,7 +157,7 @@ class _SlowPool:
         self.joined = True
 
 
-def test_a_first_interrupt_during_teardown_waits_for_it_and_is_recorded():
+def test_a_first_interrupt_during_teardown_waits_for_it_and_is_recorded(other_thread):
     with signals.handling_interrupts():
         pool = _SlowPool()
         try:
@@ -144,7 +169,7 @@ def test_a_first_interrupt_during_teardown_waits_for_it_and_is_recorded():
         assert signals.received() == signal.SIGINT
 
 
-def test_a_repeated_interrupt_during_teardown_is_raised_once_it_is_done(monkeypatch):
+def test_a_repeated_interrupt_during_teardown_is_raised_once_it_is_done(monkeypatch, other_thread):
     with signals.handling_interrupts():
         with pytest.raises(KeyboardInterrupt):
             _wait_for(signal.SIGTERM)

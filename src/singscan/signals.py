@@ -63,6 +63,9 @@ REDELIVER = 0.005
 _first: list[tuple[int, float]] = []
 # The signal of an interrupt that was swallowed and is on its way again.
 _swallowed: list[int] = []
+# Depth of held() blocks, and the first interrupt that arrived inside them.
+_holding: list[int] = [0]
+_deferred: list[int] = []
 
 
 class Interrupted(KeyboardInterrupt):
@@ -78,6 +81,9 @@ INTERRUPTS = frozenset({signal.SIGINT, signal.SIGTERM})
 
 
 def _handler(signum: int, frame: FrameType | None) -> None:
+    if _holding[0]:  # inside held(): raised when the block ends
+        _deferred[:] = [_deferred[0] if _deferred else signum]
+        return
     if _swallowed:  # raised again: a swallowed interrupt is not a repeat
         _swallowed.clear()
         raise Interrupted(_first[0][0] if _first else signum)
@@ -134,6 +140,7 @@ def handling_interrupts() -> Iterator[None]:
     """
     _first.clear()
     _swallowed.clear()
+    _deferred.clear()
     previous: dict[int, object] = {}
     # Only the main thread may set handlers (and receives signals): elsewhere, none.
     main = threading.current_thread() is threading.main_thread()
@@ -156,19 +163,34 @@ def handling_interrupts() -> Iterator[None]:
 
 @contextmanager
 def held() -> Iterator[None]:
-    """Block SIGINT and SIGTERM in this thread while the block runs (building a pool).
+    """Hold SIGINT and SIGTERM while the block runs (building or stopping a pool,
+    merging a chunk); an interrupt that arrives meanwhile is raised when it ends.
 
-    Processes forked inside inherit the block (:func:`worker_init` lifts it);
-    an interrupt that arrives meanwhile is delivered when the block ends.
+    Two mechanisms, because either alone has a hole: the signals are blocked
+    in this thread, so that processes forked inside inherit the block
+    (:func:`worker_init` lifts it), and the handler of
+    :func:`handling_interrupts` defers them, because a signal sent to the
+    process is delivered to any thread that does not block it (the pool's own
+    threads, a progress bar's) and Python then runs the handler in the main
+    thread all the same.
 
     Yields:
         Nothing; the previous signal mask is restored afterwards.
+
+    Raises:
+        Interrupted: an interrupt arrived while the block ran (as the handler
+            raises it: a repeat within :data:`GRACE` is ignored).
     """
     mask = signal.pthread_sigmask(signal.SIG_BLOCK, INTERRUPTS)
+    _holding[0] += 1
     try:
         yield
     finally:
+        _holding[0] -= 1
         signal.pthread_sigmask(signal.SIG_SETMASK, mask)
+        if not _holding[0] and _deferred:
+            signum = _deferred.pop()
+            _handler(signum, None)
 
 
 def teardown(pool: Any) -> bool:
