@@ -18,6 +18,7 @@ from pathlib import Path
 
 import pytest
 
+import singscan.analysis
 from conftest import REPO, SINGSCAN
 from singscan import cli
 from singscan.schema import validate
@@ -189,7 +190,7 @@ def test_a_bug_is_an_internal_error(monkeypatch, capsys):
     def bug(*args, **kwargs):
         raise ZeroDivisionError("float division by zero")
 
-    monkeypatch.setattr(cli.check, "analyze", bug)
+    monkeypatch.setattr(singscan.analysis, "analyze", bug)
     monkeypatch.delenv("SINGSCAN_DEBUG", raising=False)
     code, out, err = _run_main(["check", "--q", "0", "0"], capsys)
     assert code == cli.INTERNAL_ERROR == 3
@@ -289,8 +290,8 @@ def test_an_interrupted_command_says_so(command, monkeypatch, capsys):
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt
 
-    monkeypatch.setattr(cli.check, "analyze", interrupted)
-    monkeypatch.setattr(cli.info, "generic_rank", interrupted)
+    monkeypatch.setattr(singscan.analysis, "analyze", interrupted)
+    monkeypatch.setattr(singscan.analysis, "generic_rank", interrupted)
     code, out, err = _run_main(command, capsys)
     assert code == 130 and out == ""
     one_line(err, "interrupted", "interrupted")

@@ -12,6 +12,7 @@ import numpy as np
 
 from . import metrics
 from .classify import Classification, classify
+from .defaults import DEFAULT_EULER
 from .euler import DEFAULT_GIMBAL_TOL, EulerReport, check_convention, euler_report
 from .exceptions import OptionError, RobotSpecError
 from .json_safe import finite
@@ -32,7 +33,7 @@ class Settings:
 
     tol: float = metrics.DEFAULT_TOL
     kappa: float = metrics.DEFAULT_KAPPA
-    euler: str = "ZYX"
+    euler: str = DEFAULT_EULER
     gimbal_tol: float = DEFAULT_GIMBAL_TOL
     dls_epsilon: float = metrics.DEFAULT_DLS_EPSILON
     dls_lambda_max: float = metrics.DEFAULT_DLS_LAMBDA_MAX

@@ -23,14 +23,13 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .defaults import DEFAULT_GIMBAL_TOL
 from .exceptions import OptionError
 
 _AXIS = {"X": 0, "Y": 1, "Z": 2}
 TAIT_BRYAN = ("XYZ", "XZY", "YXZ", "YZX", "ZXY", "ZYX")
 PROPER = ("XYX", "XZX", "YXY", "YZY", "ZXZ", "ZYZ")
 CONVENTIONS = TAIT_BRYAN + PROPER
-#: |det T| below this is gimbal lock: |cos β| < 1e-2 is within 0.57° of ±90° for ZYX.
-DEFAULT_GIMBAL_TOL = 1e-2
 
 
 def validate_convention(convention: str) -> str:

@@ -17,6 +17,9 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from .defaults import DEFAULT_DPI, PANEL_SIZE  # noqa: F401 (maps.PANEL_SIZE)
+from .defaults import DEFAULT_MAP_GRID as DEFAULT_GRID
+from .defaults import DEFAULT_MAP_SAMPLES as DEFAULT_SAMPLES
 from .exceptions import OptionError
 from .outputs import check_writable
 from .sampling import Plan, make_plan
@@ -30,14 +33,7 @@ PANELS = ("joint", "workspace", "both")
 PROJECTIONS = ("xy", "xz", "yz", "all")
 FORMATS = (".png", ".svg")
 
-#: Grid points per joint of the joint-plane map: a 2R map (40 401 samples)
-#: sweeps and renders in a few seconds, and its cells are about 3 px wide.
-DEFAULT_GRID = 201
-#: Sobol samples of a workspace map over more than two joints.
-DEFAULT_SAMPLES = 20_000
-DEFAULT_DPI = 100
-#: Figure size (px at DEFAULT_DPI) of one panel, and the width each extra panel adds.
-PANEL_SIZE = (700, 580)
+#: The width (px at DEFAULT_DPI) each panel beyond the first adds.
 EXTRA_PANEL_WIDTH = 520
 
 

@@ -26,16 +26,14 @@ import math
 import numpy as np
 import numpy.typing as npt
 
-#: Relative rank tolerance: σ_i counts when σ_i > tol · max(σ_1, RANK_FLOOR).
-DEFAULT_TOL = 1e-6
+from .defaults import DEFAULT_KAPPA, DEFAULT_TOL  # noqa: F401 (metrics.DEFAULT_KAPPA)
+
 #: The least σ_1 the rank tolerance is relative to: σ_i counts when
 #: σ_i > tol · max(σ_1, RANK_FLOOR).  The unit-free Jacobian's natural unit
 #: (a revolute joint's angular column, or its linear column at one length
 #: scale from the frame, has norm 1); without it a Jacobian with a single
 #: non-zero singular value (one joint, or one task row) would never lose rank.
 RANK_FLOOR = 1.0
-#: Condition number above which a configuration is ill-conditioned for pseudoinverse IK.
-DEFAULT_KAPPA = 100.0
 #: Width ε of the singular region for variable damping (unit-free σ).
 DEFAULT_DLS_EPSILON = 0.05
 #: Largest damping λ_max for variable damping (unit-free σ).

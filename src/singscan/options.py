@@ -11,14 +11,15 @@ from __future__ import annotations
 
 import math
 import re
+from typing import TYPE_CHECKING
 
-import numpy as np
 import typer
 
 from .exceptions import OptionError
 from .flags import COMMAND_FLAGS, FLAGS, error_message  # noqa: F401 (re-exported)
-from .robot import Robot
-from .units import from_degrees
+
+if TYPE_CHECKING:
+    from .robot import Robot
 
 #: Options that take several values: `--q -1.57 0.3 0` is rewritten to `--q=-1.57,0.3,0`.
 MULTI_VALUE = ("--q", "--grid", "--joints")
@@ -196,6 +197,10 @@ def parse_q(text: str, robot: Robot, deg: bool) -> list[float]:
     """
     values = parse_numbers(text, "--q")
     if deg:
+        import numpy as np
+
+        from .units import from_degrees
+
         head = values[: robot.n]
         values = (
             from_degrees(np.asarray(head), robot.prismatic[: len(head)]).tolist()

@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from .analysis import Analysis, Settings, analyze, generic_rank
+from .defaults import DEFAULT_STEP, NEAR_SINGULAR
 from .exceptions import OptionError, TrajectoryError
 from .json_safe import finite
 from .metrics import sigma_ratio
@@ -62,10 +63,6 @@ from .path_search import (
 from .robot import Robot
 from .trajectory import Trajectory
 
-#: Largest joint move between two checked points (rad, or m for prismatic joints).
-DEFAULT_STEP = 0.01
-#: σ_min/σ_max below this is near-singular when no --margin is given (κ > 1000).
-NEAR_SINGULAR = 1e-3
 #: Kinds of path events, most severe first.
 EVENT_KINDS = ("singular", "near-singular", "ill-conditioned", "gimbal-lock")
 

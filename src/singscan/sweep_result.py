@@ -19,14 +19,13 @@ from typing import Any, Protocol
 import numpy as np
 
 from .analysis import Settings
+from .defaults import DEFAULT_BAND
 from .exceptions import OptionError
 from .families import Family, Refined, classify_families, group
 from .json_safe import finite
 from .robot import Robot
 from .sampling import Plan
 
-#: σ_min/σ_max below this marks a sample for refinement onto the singular set.
-DEFAULT_BAND = 1e-2
 #: Non-singular band samples refined per sweep (each chunk refines its share).
 DEFAULT_REFINE_MAX = 1000
 #: Members of each family classified exactly (chosen to cover the family).

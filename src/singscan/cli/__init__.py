@@ -14,101 +14,50 @@ here the entry point.
 Exit codes: see :func:`main` (and the README's table).
 """
 
-from __future__ import annotations
-
-import contextlib
-import os
 import sys
-import traceback
 
-import typer
+# `app` (singscan.cli.application.app) is imported on first use, see
+# __getattr__: the entry point installs its interrupt handlers before Typer.
+TYPE_CHECKING = False
+if TYPE_CHECKING:
+    from .application import app  # noqa: F401
 
-from .. import signals
-from ..exceptions import SingscanError
-from ..flags import error_message
-from ..options import USAGE_ERROR, gather_multi_values, refuse_repeated_options
-from ..outputs import GuardedStream
-from .application import app
-from .common import say
-
-__all__ = ["INTERNAL_ERROR", "app", "main"]
+__all__ = ["INTERNAL_ERROR", "main"]
 
 #: Exit code of an internal error (a bug), apart from bad input (2) and --fail-on (1).
 INTERNAL_ERROR = 3
 
 
-def _exit_code(exc: BaseException) -> int | None:
-    """The exit code of a command that raised ``exc``; None for a bug.
-
-    Prints the one line that explains the exit, if any.
-    """
-    if isinstance(exc, typer.Exit):
-        return int(exc.exit_code)
-    if isinstance(exc, SystemExit) and isinstance(exc.code, (int, type(None))):
-        return exc.code or 0
-    if isinstance(exc, SingscanError):
-        say(f"error: {error_message(exc, _command[0] if _command else None)}")
-        return 2
-    if isinstance(exc, USAGE_ERROR):
-        ctx = getattr(exc, "ctx", None)
-        hint = (
-            f" (see `singscan {ctx.info_name} --help`)"
-            if ctx and ctx.info_name != "singscan"
-            else " (see `singscan --help`)"
-        )
-        say(f"error: {exc.format_message()}{hint}")  # type: ignore[attr-defined]
-        return 2
-    if isinstance(exc, (KeyboardInterrupt, typer.Abort)):
-        return signals.exit_code()
-    return None
-
-
-_command: list[str] = []
-
-
 def main(argv: list[str] | None = None) -> None:
-    """Entry point: every exit of the CLI, and every line it prints about one.
+    """Entry point: run one command and exit with its code.
 
     Exit codes: 0 ran; 1 a ``--fail-on`` condition was met; 2 bad input or an
     output that could not be written (one ``error:`` line on stderr); 3 an
     internal error (a bug: one ``internal error:`` line, the traceback with
-    ``SINGSCAN_DEBUG=1``); 130 interrupted by SIGINT, 143 by SIGTERM.
+    ``SINGSCAN_DEBUG=1``); 130 interrupted by SIGINT, 143 by SIGTERM (one
+    line ``interrupted``, after what an interrupted sweep covered).
+
+    The interrupt handlers come first, before Typer or any command's module is
+    imported, so a Ctrl-C during start-up is an interrupt like any other.
     """
-    stdout = GuardedStream(sys.stdout)
-    sys.stdout = stdout
-    code: int | None
-    with signals.handling_interrupts():
-        try:
-            args = gather_multi_values(list(sys.argv[1:] if argv is None else argv))
-            refuse_repeated_options(args)
-            _command[:] = [a for a in args if not a.startswith("-")][:1]
-            command = typer.main.get_command(app)
-            # No arguments at all: the help, as `singscan --help` prints it, exit 0.
-            result = command.main(args or ["--help"], prog_name="singscan", standalone_mode=False)
-            code = result if isinstance(result, int) else 0
-            stdout.flush()
-        except BaseException as exc:  # noqa: BLE001 (the one place every exit is decided)
-            code = _exit_code(exc)
-            if code is None:
-                if os.environ.get("SINGSCAN_DEBUG", "") not in ("", "0"):
-                    traceback.print_exc()
-                what = " ".join(str(exc).split())[:300]
-                say(
-                    f"internal error: {type(exc).__name__}{': ' + what if what else ''} "
-                    "(run with SINGSCAN_DEBUG=1 for the traceback)"
-                )
-                code = INTERNAL_ERROR
-        # Typer returns 130 for a KeyboardInterrupt raised anywhere in a command,
-        # silently; an interrupted sweep returns it after its partial report.
-        if code == 130 or signals.received() is not None:
-            say("interrupted")
-            code = signals.exit_code()
-        if stdout.failed:
-            # What could not be written is dropped: the interpreter's last flush
-            # would otherwise fail again on the way out.
-            with contextlib.suppress(OSError, ValueError):
-                devnull = os.open(os.devnull, os.O_WRONLY)
-                os.dup2(devnull, stdout.stream.fileno())
-                os.close(devnull)
-        sys.stdout = stdout.stream
+    try:
+        from .. import signals
+
+        with signals.handling_interrupts():
+            from .entry import run
+
+            code = run(argv)
+    except KeyboardInterrupt as exc:
+        # Only while the handlers were being installed or the entry imported.
+        sys.stderr.write("interrupted\n")
+        code = 128 + getattr(exc, "signum", 2)  # 2: SIGINT, the default handler's
     sys.exit(code)
+
+
+def __getattr__(name: str) -> object:
+    """``app``, the Typer application, imported on first use."""
+    if name == "app":
+        from .application import app
+
+        return app
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import typer
 
-from ..analysis import Settings, analyze
 from ..exceptions import OptionError
 from ..options import parse_fail_on, parse_q
-from ..robot import Robot
 from . import declarations as opt
 from .common import out, print_margin, robot_from_options, settings_from, to_radians
+
+if TYPE_CHECKING:
+    from ..analysis import Settings
+    from ..robot import Robot
 
 
 def check(
@@ -60,6 +64,7 @@ def check(
 ) -> None:
     """Analyse one configuration: rank, classification (with its evidence), conditioning,
     gimbal lock, distance to the nearest singularity (certified radius and nearest found)."""
+    from ..analysis import analyze
     from ..distance import clearance
     from ..report import dumps, render_check
 

@@ -4,14 +4,16 @@ settings its options describe, and the one-line messages it prints."""
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 from rich.console import Console
 
-from ..analysis import Settings
 from ..exceptions import OptionError
-from ..loading import load_robot
 from ..options import split_names
-from ..robot import Robot
+
+if TYPE_CHECKING:
+    from ..analysis import Settings
+    from ..robot import Robot
 
 out = Console()
 err = Console(stderr=True)
@@ -26,6 +28,8 @@ def robot_from_options(
     limb: str | None = None,
 ) -> Robot:
     """The robot the options describe (:func:`singscan.load_robot`; ``--joints`` split)."""
+    from ..loading import load_robot
+
     names = split_names(joints) if joints is not None else None
     return load_robot(
         robot, frame=frame, limb=limb, task=task, joints=names, length_scale=length_scale
@@ -35,6 +39,8 @@ def robot_from_options(
 def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Settings:
     """The per-configuration :class:`~singscan.Settings` of ``--tol``, ``--kappa``, ``--euler``
     and ``--gimbal-tol`` (validated there)."""
+    from ..analysis import Settings
+
     return Settings(tol=tol, kappa=kappa, euler=euler, gimbal_tol=gimbal_tol)
 
 

@@ -5,11 +5,20 @@ from __future__ import annotations
 
 import typer
 
-from ..analysis import Settings
-from ..maps import DEFAULT_DPI, DEFAULT_GRID, DEFAULT_SAMPLES, PANEL_SIZE
+from ..defaults import (
+    DEFAULT_BAND,
+    DEFAULT_DPI,
+    DEFAULT_EULER,
+    DEFAULT_GIMBAL_TOL,
+    DEFAULT_KAPPA,
+    DEFAULT_MAP_GRID,
+    DEFAULT_MAP_SAMPLES,
+    DEFAULT_STEP,
+    DEFAULT_TOL,
+    NEAR_SINGULAR,
+    PANEL_SIZE,
+)
 from ..options import strict_float, strict_int
-from ..path import DEFAULT_STEP, NEAR_SINGULAR
-from ..sweep import SweepSettings
 
 ROBOT_HELP = (
     "Robot: a .yaml spec, a .urdf or .xml (MJCF) file, a built-in spec name, or an "
@@ -47,24 +56,24 @@ ScaleOpt = typer.Option(
     parser=strict_float,
 )
 TolOpt = typer.Option(
-    Settings.tol,
+    DEFAULT_TOL,
     "--tol",
     help="Relative rank tolerance: σ_i counts when σ_i > tol·max(σ_max, 1).",
     parser=strict_float,
 )
 KappaOpt = typer.Option(
-    Settings.kappa,
+    DEFAULT_KAPPA,
     "--kappa",
     help="Condition number above which pseudoinverse IK is flagged ill-conditioned.",
     parser=strict_float,
 )
 EulerOpt = typer.Option(
-    Settings.euler,
+    DEFAULT_EULER,
     "--euler",
     help="Euler convention for the gimbal-lock check (XYZ…ZYX, XYX…ZYZ; lower case = extrinsic).",
 )
 GimbalOpt = typer.Option(
-    Settings.gimbal_tol,
+    DEFAULT_GIMBAL_TOL,
     "--gimbal-tol",
     help="Gimbal lock when |det T| is below this.",
     parser=strict_float,
@@ -100,7 +109,7 @@ StructureOpt = typer.Option(
     "(they survive a 1e-3 change of the link lengths and offsets) or accidental.",
 )
 BandOpt = typer.Option(
-    SweepSettings.band,
+    DEFAULT_BAND,
     "--band",
     help="Samples with σ_min/σ_max below this are refined onto the singular set.",
     parser=strict_float,
@@ -154,12 +163,13 @@ PlotJointsOpt = typer.Option(
     "comma-separated); the others are held at --q or the reference posture.",
 )
 PlotGridOpt = typer.Option(
-    None, "--grid", help=f"Grid points per swept joint (default {DEFAULT_GRID} for two joints)."
+    None, "--grid", help=f"Grid points per swept joint (default {DEFAULT_MAP_GRID} for two joints)."
 )
 PlotSamplesOpt = typer.Option(
     None,
     "--samples",
-    help=f"Sobol samples of a workspace map over more than two joints (default {DEFAULT_SAMPLES}).",
+    help="Sobol samples of a workspace map over more than two joints "
+    f"(default {DEFAULT_MAP_SAMPLES}).",
 )
 MetricOpt = typer.Option(
     "ratio",

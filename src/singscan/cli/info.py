@@ -3,13 +3,15 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import typer
 
-from ..analysis import Settings, generic_rank
-from ..loading import available_robots, load_limbs
-from ..robot import Robot
 from . import declarations as opt
 from .common import out, robot_from_options
+
+if TYPE_CHECKING:
+    from ..robot import Robot
 
 
 def info(
@@ -27,6 +29,8 @@ def info(
     Without --frame or --limb, a robot with several limbs gets one section (one JSON
     entry) per limb.
     """
+    from ..analysis import Settings, generic_rank
+    from ..loading import load_limbs
     from ..report import dumps, info_json, render_info
 
     Settings(tol=tol)
@@ -52,6 +56,7 @@ def info(
 
 def robots(json: bool = opt.JsonOpt) -> None:
     """The built-in robot specs and the example-robot-data names."""
+    from ..loading import available_robots
     from ..report import dumps, render_robots
 
     builtin, erd = available_robots()

@@ -9,8 +9,6 @@ import typer
 from .. import signals
 from ..exceptions import OptionError
 from ..options import parse_count, parse_grid, parse_q, split_names
-from ..outputs import check_writable
-from ..sweep import SweepSettings
 from . import declarations as opt
 from .common import robot_from_options, settings_from
 
@@ -68,7 +66,7 @@ def plot_command(
         data = plot.load_arrays(from_file)
         partial = False
     else:
-        from ..sweep import run_sweep
+        from ..sweep import SweepSettings, run_sweep
 
         settings = settings_from(tol, kappa, euler, gimbal_tol)
         r = robot_from_options(robot, frame, task, None, length_scale, limb)
@@ -113,6 +111,7 @@ def report_command(
     """Write a self-contained HTML singularity report (families, pictures, statistics)."""
     from .. import plot
     from ..html_report import build_report
+    from ..outputs import check_writable
 
     target = check_writable(out_file, "out", (".html", ".htm"), ignore_case=True)
     plot.require_matplotlib()

@@ -7,7 +7,6 @@ import sys
 import typer
 
 from ..options import parse_count
-from ..outputs import check_writable
 from . import declarations as opt
 from .common import robot_from_options
 
@@ -46,6 +45,7 @@ def servo_thresholds_command(
     κ = σ_1/σ_6 of the unscaled 6 × n Jacobian of --frame (m, rad), as moveit_servo
     computes it, sampled at --stop-deg and --slow-deg from each singular family.
     """
+    from ..outputs import check_writable
     from ..report import dumps
     from ..servo import plot_servo, servo_thresholds
 

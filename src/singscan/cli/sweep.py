@@ -10,20 +10,16 @@ from typing import TYPE_CHECKING
 import typer
 
 from .. import signals
-from ..analysis import Settings
 from ..exceptions import OptionError
-from ..loading import load_limbs
 from ..options import parse_count, parse_fail_on, parse_grid, parse_q
-from ..outputs import atomic_path, check_writable, write_failed
-from ..progress import progress_bar
-from ..robot import Robot
-from ..shards import parse_shard
-from ..sweep import SweepSettings
 from . import declarations as opt
 from .common import err, out, robot_from_options, say, settings_from
 
 if TYPE_CHECKING:
+    from ..analysis import Settings
     from ..multilimb import LimbSweeps
+    from ..robot import Robot
+    from ..sweep import SweepSettings
 
 
 def sweep(
@@ -60,10 +56,14 @@ def sweep(
     Without --frame or --limb, a robot with several limbs (legs, arms) has each limb
     swept in turn: one report section (one JSON entry) per limb.
     """
+    from ..loading import load_limbs
+    from ..outputs import atomic_path, check_writable, write_failed
+    from ..progress import progress_bar
     from ..report import dumps, render_sweep, write_samples
     from ..samples_file import SampleWriter
     from ..sampling import make_plan
-    from ..sweep import resolve_workers, run_sweep
+    from ..shards import parse_shard
+    from ..sweep import SweepSettings, resolve_workers, run_sweep
 
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     conditions = parse_fail_on(fail_on)
@@ -174,6 +174,7 @@ def _sweep_each_limb(
 ) -> LimbSweeps:
     """:func:`singscan.multilimb.sweep_limbs`, with the progress bar of each limb."""
     from ..multilimb import sweep_limbs
+    from ..progress import progress_bar
 
     # 16384: the samples per chunk of make_plan, for the rate the bar shows.
     with progress_bar(not quiet and err.is_terminal, 16_384, err) as progress:
