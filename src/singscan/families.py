@@ -19,10 +19,15 @@ from .analysis import Settings
 from .classify import classify
 from .metrics import numerical_rank
 from .robot import Robot
-from .singular_set import Refined
+from .singular_set import Refined, along_one_axis, ratio_and_sigma
 
 #: Fixed-joint values closer than this (rad or m) belong to one family.
 VALUE_TOL = 0.02
+#: Classified members of a fixed-joint family have σ's slope across the set at
+#: least this fraction of the family's median (see ``_apart``).
+SLOPE_FRACTION = 0.1
+#: Step (unit-free) at which that slope is measured.
+SLOPE_PROBE = 1e-4
 
 
 @dataclass(frozen=True)
@@ -205,12 +210,16 @@ def classify_families(
 
     Up to ``per_family`` members, chosen by :func:`spread` to cover the family,
     are classified with :func:`singscan.classify.classify` (the test of
-    ``check``).  When they disagree the family is mixed and up to ``per_family``
-    more are classified (farthest-point order continued) so that the counts and
-    each class's region (the range of every joint over its members) rest on more
-    points.  Every member takes the class of the nearest classified one (Euclidean
-    distance in q).  A fixed joint's value becomes the mean of its members' values
-    (circular mean for revolute joints, in rad).
+    ``check``); in a fixed-joint family with enough of them, only members away
+    from every other singular set are picked (their normal is along the joint's
+    axis and σ's slope across the set is not small: where another set crosses, the
+    class found within the probe's ε is that compound set's).  When they
+    disagree the family is mixed and up to ``per_family`` more are classified
+    (farthest-point order continued) so that the counts and each class's region
+    (the range of every joint over its members) rest on more points.  Every
+    member takes the class of the nearest classified one (Euclidean distance in
+    q).  A fixed joint's value becomes the mean of its members' values (circular
+    mean for revolute joints, in rad).
 
     Why ``per_family`` (default 6) is enough to see a mixed family: a class holding a
     fraction p of the family is missed by N independent draws with probability
@@ -235,7 +244,12 @@ def classify_families(
     done = 0
     for f in families:
         Q = np.array([m.q for m in f.members])
-        order = spread(Q, 2 * per_family)
+        pool = np.arange(len(Q))
+        if f.key.single:
+            clean = np.flatnonzero(_apart(robot, f, Q, rg, settings))
+            if len(clean) >= per_family:
+                pool = clean
+        order = [int(pool[i]) for i in spread(Q[pool], 2 * per_family)]
         picks: list[int] = []
         kinds: list[str] = []
         uncertain = 0
@@ -278,6 +292,26 @@ def classify_families(
         f.classes = [kinds[k] for k in nearest]
         f.fixed = tuple(_averaged(x, Q[:, x.index]) for x in f.fixed)
     return done
+
+
+def _apart(robot: Robot, f: Family, Q: np.ndarray, rg: int, settings: Settings) -> np.ndarray:
+    """Members of a fixed-joint family ``q_j = c`` away from every other singular set.
+
+    Where another set crosses, ``σ ∝ |q_j − c| |f₂|``: the normal is blurred by
+    ``f₂`` and the slope ``a = ∂σ/∂|q_j − c|`` falls towards 0 (the rank need not
+    drop further, so the other singular values do not show it).  A probe there
+    sees the other set within its ε, and the class found is the compound set's.
+    A member is apart when its normal is ``e_j`` and ``a`` is at least
+    ``SLOPE_FRACTION`` of the family's median.
+    """
+    j, P = f.key.joint, len(Q)
+    step = np.zeros(robot.n)
+    step[j] = SLOPE_PROBE * robot.joint_scale[j]
+    Qs = np.concatenate([Q + step, Q - step])
+    _, s = ratio_and_sigma(robot, Qs, rg, settings.tol, settings.backend)
+    a = (s[:P] + s[P:]) / (2 * SLOPE_PROBE)
+    clean = np.array([along_one_axis(m.normal) for m in f.members], dtype=bool)
+    return clean & (a >= SLOPE_FRACTION * float(np.median(a)))
 
 
 def _separation(robot: Robot, P: np.ndarray, kinds: list[str]) -> str:

@@ -10,39 +10,176 @@ codimension ≥ 2 with a normal space spanned by joint axes
 (:func:`singscan.singular_set.fixed_joints`); such a set is a *fixed-joints*
 family keyed by all its fixed values, never merged with another because their
 joint sets overlap.
+
+A normal measured next to the set rather than on it is blurred: by finite-difference
+noise, and near the meeting of two fixed-joint sets ``q_i = c_i`` and
+``q_j = c_j`` (the UR5's elbow and wrist) by the other set, since ``s`` behaves
+like ``K |q_i − c_i| |q_j − c_j|`` there (the rank drops by one only, so ``σ``
+is the product's smallest factor).  Before such a point is called a surface, each
+joint that dominates its normal is tested directly (:func:`fixed_value`): project
+onto the set moving that joint alone, from the point and from steps of every other
+joint; on ``q_j = c`` every projection lands on the same value.
 """
 
 from __future__ import annotations
 
 import math
+from types import EllipsisType
 
 import numpy as np
 
 from .families import VALUE_TOL, Family, FamilyKey, FixedJoint, snap_pi, wrap
 from .robot import Robot
-from .singular_set import Refined, fixed_joints
+from .singular_set import FIXED_TOL, Refined, fixed_joints, project_along
 
 #: Normalised normal components above this mark a joint the family depends on.
 DEPENDS_TOL = 0.05
-#: A set is ``q_j = c`` when every other normal component is below this (exact
-#: zeros up to finite-difference noise).
-FIXED_TOL = 1e-3
+#: A joint whose normal component reaches this (it outweighs all others together)
+#: is tested for a set ``q_j = c``.
+CANDIDATE_TOL = 0.7
+#: Step of that test (unit-free joint units: rad, or length / length scale).
+SLOPE_STEP = 0.05
+
+
+def fixed_value(
+    robot: Robot, q: np.ndarray, j: int, rg: int, tol: float, backend: str | None = None
+) -> float | None:
+    """The value c when the singular set through (or next to) ``q`` is ``q_j = c``.
+
+    ``q`` is projected onto the set moving ``q_j`` alone
+    (:func:`singscan.singular_set.project_along`), giving ``c``; so is
+    ``q ± δ e_k`` for every other joint k (δ = ``SLOPE_STEP``, unit-free), giving
+    ``c_k±``.  The set is ``q_j = c`` when its slope ``|c_k± − c| / δ`` is below
+    ``FIXED_TOL`` (:mod:`singscan.singular_set`) along every other joint.  Measured
+    on the set itself, the test holds where ``s`` is the product of two factors
+    (two sets meeting), whose gradient is no normal.
+
+    Args:
+        robot: the robot; q: a point on or next to the singular set (rad / m).
+        j: the joint tested.
+        rg: generic rank; tol: rank tolerance.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+
+    Returns:
+        ``c`` (rad or length unit) when the set is ``q_j = c`` there, else ``None``
+        (a surface, a set of higher codimension, or no set along ``q_j``).
+    """
+    q = np.asarray(q, dtype=float)
+    return fixed_values(robot, q[None, :], [j], rg, tol, backend)[0]
+
+
+def fixed_values(
+    robot: Robot,
+    Q: np.ndarray,
+    joints: list[int],
+    rg: int,
+    tol: float,
+    backend: str | None = None,
+    normals: np.ndarray | None = None,
+) -> list[float | None]:
+    """:func:`fixed_value` of many points at once (point i tested for ``joints[i]``).
+
+    With ``normals`` given, each point is first tested along the joint of its
+    next-largest normal component alone, which shows a surface's slope first: a
+    surface is rejected after three projections instead of ``2n − 1``.
+
+    Args:
+        robot: the robot; Q: ``(P, n)`` points (rad / m); joints: ``P`` joints.
+        rg: generic rank; tol: rank tolerance.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+        normals: ``(P, n)`` normal magnitudes at the points, if known.
+
+    Returns:
+        One entry per point, as :func:`fixed_value`.
+    """
+    Q = np.asarray(Q, dtype=float).reshape(-1, robot.n)
+    out: list[float | None] = [None] * len(Q)
+    alive = list(range(len(Q)))
+    if normals is not None and robot.n > 1:
+        firsts = []
+        for i in alive:
+            nrm = np.array(normals[i], dtype=float)
+            nrm[joints[i]] = -1.0
+            firsts.append([int(np.argmax(nrm))])
+        _, slope = _slopes(robot, Q[alive], [joints[i] for i in alive], firsts, rg, tol, backend)
+        alive = [i for i, m in zip(alive, slope) if m < FIXED_TOL]
+    if alive:
+        others = [[k for k in range(robot.n) if k != joints[i]] for i in alive]
+        c, slope = _slopes(robot, Q[alive], [joints[i] for i in alive], others, rg, tol, backend)
+        for i, ci, m in zip(alive, c, slope):
+            out[i] = float(ci) if m < FIXED_TOL else None
+    return out
+
+
+def _slopes(
+    robot: Robot,
+    Q: np.ndarray,
+    joints: list[int],
+    others: list[list[int]],
+    rg: int,
+    tol: float,
+    backend: str | None,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Per point i: ``c`` (its projection along ``joints[i]``) and the set's largest
+    slope ``|c_k± − c| / δ`` over the joints ``others[i]`` (``inf`` when a
+    projection finds no set), in one batched projection."""
+    E = SLOPE_STEP * np.diag(robot.joint_scale)
+    rows, along, owner = [], [], []
+    for i, (q, j, ks) in enumerate(zip(Q, joints, others)):
+        block = [q] + [q + E[k] for k in ks] + [q - E[k] for k in ks]
+        rows += block
+        along += [j] * len(block)
+        owner += [i] * len(block)
+    P = project_along(robot, np.array(rows), np.array(along), rg, tol, backend)
+    owner_a = np.array(owner)
+    c = np.full(len(Q), math.nan)
+    slope = np.full(len(Q), math.inf)
+    for i, j in enumerate(joints):
+        mine = P[owner_a == i, j]
+        if not np.all(np.isfinite(mine)):
+            continue
+        c[i] = mine[0]
+        d = np.abs(mine[1:] - mine[0]) / (SLOPE_STEP * robot.joint_scale[j])
+        if not robot.prismatic[j]:
+            d = np.minimum(d, 2 * math.pi / SLOPE_STEP - d)
+        slope[i] = float(d.max()) if d.size else 0.0
+    return c, slope
+
+
+def dominant(robot: Robot, r: Refined) -> int | None:
+    """The joint whose normal component outweighs all others together, when the
+    normal does not already say the set is ``q_j = c``: the joint to test with
+    :func:`fixed_value`, or ``None``."""
+    runner_up = np.sort(r.normal)[-2] if robot.n > 1 else 0.0
+    j = int(np.argmax(r.normal))
+    if r.normal[j] >= CANDIDATE_TOL and not runner_up < FIXED_TOL:
+        return j
+    return None
 
 
 def family_key(
-    robot: Robot, r: Refined, rg: int = 0, tol: float = 0.0, backend: str | None = None
+    robot: Robot,
+    r: Refined,
+    rg: int = 0,
+    tol: float = 0.0,
+    backend: str | None = None,
+    tested: float | None | EllipsisType = ...,
 ) -> tuple[FamilyKey, tuple[FixedJoint, ...], list[str]]:
     """The key that groups a refined point, its fixed joints and dependencies.
 
-    With ``rg`` given, a point whose normal is not a single joint axis is tested
-    for a set of codimension ≥ 2 fixing several joints (:func:`singscan.singular_set.fixed_joints`).
+    With ``rg`` given, a point whose normal is dominated by one joint j but not
+    only along it is tested for a set ``q_j = c`` (:func:`fixed_value`; ``tested``
+    is its result when already known), and a point whose normal is not a single
+    joint axis for a set of codimension ≥ 2 fixing several joints
+    (:func:`singscan.singular_set.fixed_joints`).
     """
     dep = [j for j in range(robot.n) if r.normal[j] > DEPENDS_TOL]
     names = [robot.joints[j] for j in dep]
 
-    def held(j: int) -> FixedJoint:
+    def held(j: int, at: float | None = None) -> FixedJoint:
         periodic = not robot.prismatic[j]
-        value = snap_pi(wrap(float(r.q[j])) if periodic else float(r.q[j]), periodic)
+        v = float(r.q[j]) if at is None else at
+        value = snap_pi(wrap(v) if periodic else v, periodic)
         return FixedJoint(j, robot.joints[j], value, periodic)
 
     # The second-largest normal component; a one-joint robot has none.
@@ -50,6 +187,12 @@ def family_key(
     if len(dep) == 1 and runner_up < FIXED_TOL:
         x = held(dep[0])
         return FamilyKey("fixed", (x.index,), x.value), (x,), names
+    j = dominant(robot, r) if rg else None
+    if j is not None:
+        c = fixed_value(robot, r.q, j, rg, tol, backend) if tested is ... else tested
+        if c is not None:
+            x = held(j, c)
+            return FamilyKey("fixed", (j,), x.value), (x,), [x.joint]
     several = fixed_joints(robot, r.q, rg, tol, backend) if rg else ()
     if several:
         xs = tuple(held(j) for j in several)
@@ -93,8 +236,23 @@ def group(
         The families, most populated first (ties in a deterministic order).
     """
     families: list[Family] = []
-    for r in refined:
-        key, fixed, names = family_key(robot, r, rg, tol, backend)
+    # The q_j = c tests of every point that needs one, in one batched projection.
+    tests: list[float | None | EllipsisType] = [...] * len(refined)
+    todo = [(i, j) for i, r in enumerate(refined) if (j := dominant(robot, r)) is not None]
+    if rg and todo:
+        values = fixed_values(
+            robot,
+            np.array([refined[i].q for i, _ in todo]),
+            [j for _, j in todo],
+            rg,
+            tol,
+            backend,
+            np.array([refined[i].normal for i, _ in todo]),
+        )
+        for (i, _), v in zip(todo, values):
+            tests[i] = v
+    for r, tested in zip(refined, tests):
+        key, fixed, names = family_key(robot, r, rg, tol, backend, tested)
         target = None
         for f in families:
             if key.kind == "fixed" and f.key.kind == "fixed":

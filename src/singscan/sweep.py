@@ -123,16 +123,21 @@ def run_chunk(
     near = np.flatnonzero(in_band_mask & ~singular)
     if near.size > share:
         near = near[np.linspace(0, near.size - 1, share).round().astype(int)] if share else near[:0]
-    projected = refine_many(robot, Q[near], rg, settings.tol, plan.axes, settings.backend)
-    found = [(int(i), q) for i, q in zip(near, projected) if q is not None]
+    # A singular sample is only within the rank tolerance of the set (near two sets
+    # that meet, up to ~1e-3 rad from both): its representatives are projected too.
+    projected = refine_many(
+        robot, Q[np.concatenate([reps, near])], rg, settings.tol, plan.axes, settings.backend
+    )
+    on_set = [Q[i] if q is None else q for i, q in zip(reps, projected)]
+    found = [(int(i), q) for i, q in zip(near, projected[reps.size :]) if q is not None]
     # One batched evaluation for the normals of every point this chunk keeps.
-    points = np.array([Q[i] for i in reps] + [q for _, q in found]).reshape(-1, robot.n)
+    points = np.array(on_set + [q for _, q in found]).reshape(-1, robot.n)
     normal = normals(robot, points, rg, settings.tol, settings.backend)
     for k, i in enumerate(reps):
         mine = sing[owner == k]
         refined.append(
             Refined(
-                Q[i].copy(),
+                np.array(on_set[k]),
                 normal[k].copy(),
                 start + int(i),
                 True,
