@@ -94,3 +94,23 @@ def test_grid_overflow_names_the_size_and_suggests_samples():
     assert "1e+18" in text and "with samples instead" in text
     assert "use --method sobol with --samples" in error_message(info.value)
     assert 10**18 > MAX_GRID_POINTS
+
+
+def test_grid_minima_are_local_minima_along_every_axis_within_the_chunk():
+    """f = (i − 3)² + |j − 5| on a 7 × 9 grid has one minimum, at (3, 5); a function
+    of i alone has its valley floor j = 0..8 as minima (ties along j); a constant has
+    none; random and Sobol plans have no grid neighbours."""
+    from singscan.sampling import grid_minima
+
+    plan = make_plan(np.array([[0.0, 1.0], [0.0, 1.0]]), "grid", None, (7, 9), 0)
+    i, j = np.unravel_index(np.arange(63), (7, 9))
+    assert grid_minima(plan, 0, (i - 3.0) ** 2 + np.abs(j - 5.0)).tolist() == [3 * 9 + 5]
+    assert grid_minima(plan, 0, (i - 3.0) ** 2 + 0.0 * j).tolist() == list(range(27, 36))
+    assert grid_minima(plan, 0, np.ones(63)).size == 0
+    # A chunk sees only its own samples: (3, 5) in chunk 1 of chunks of 30.
+    box = np.array([[0.0, 1.0], [0.0, 1.0]])
+    small = make_plan(box, "grid", None, (7, 9), 0, chunk=30)
+    f = ((i - 3.0) ** 2 + np.abs(j - 5.0))[30:60]
+    assert grid_minima(small, 1, f).tolist() == [3 * 9 + 5 - 30]
+    rnd = make_plan(np.array([[0.0, 1.0], [0.0, 1.0]]), "random", 50, None, 0)
+    assert grid_minima(rnd, 0, np.arange(50.0)).size == 0

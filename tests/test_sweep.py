@@ -319,3 +319,38 @@ def test_auto_workers_use_one_process_where_more_cannot_pay_off():
     assert auto_workers(10**6, "numba", 2, "spawn") == 1  # spawning imports everything again
     assert resolve_workers("auto", samples=500) == 1
     assert resolve_workers("3", samples=500) == 3  # an explicit count is obeyed
+
+
+def test_held_3r_folded_family_between_grid_points_is_found():
+    """Planar 3R (1, 0.8, 0.5) with joint 3 held at 0.9, swept over (q1, q2): a 2R
+    whose second link is the rigid joint-2 → tip vector, length
+    ρ = √(ℓ2² + ℓ3² + 2ℓ2ℓ3 cos q3) ≈ 1.178 at angle q2 + φ, φ = atan2(ℓ3 sin q3,
+    ℓ2 + ℓ3 cos q3) ≈ 0.339.  det J = ℓ1 ρ sin(q2 + φ): singular at q2 = −φ
+    (stretched, r = ℓ1 + ρ, the outer radius: boundary) and q2 = π − φ ≈ 2.803
+    (folded, r = ρ − ℓ1 ≈ 0.178: ρ > ℓ1, so the reach is the annulus [ρ − ℓ1, ρ + ℓ1]
+    and the folded tip is on its inner circle: boundary too).  σ/σ_max rises
+    ≈ 0.84 per rad across the folded set, so its band (1e-2) is ±0.012 rad wide while
+    the 101-point grid steps 0.063 rad: no sample falls in it."""
+    from singscan.builders import build_robot, planar_model
+
+    l1, l2, l3, t3 = 1.0, 0.8, 0.5, 0.9
+    robot = build_robot(
+        planar_model([l1, l2, l3]), name="3r", task="planar", joints=["joint1", "joint2"]
+    ).holding({"joint3": t3})
+    phi = math.atan2(l3 * math.sin(t3), l2 + l3 * math.cos(t3))
+    rho = math.hypot(l2 + l3 * math.cos(t3), l3 * math.sin(t3))
+    assert phi == pytest.approx(0.339, abs=5e-4) and math.pi - phi == pytest.approx(2.803, abs=5e-4)
+
+    def radius(q1, q2):  # closed-form forward kinematics
+        x = l1 * math.cos(q1) + l2 * math.cos(q1 + q2) + l3 * math.cos(q1 + q2 + t3)
+        y = l1 * math.sin(q1) + l2 * math.sin(q1 + q2) + l3 * math.sin(q1 + q2 + t3)
+        return math.hypot(x, y)
+
+    assert radius(0.4, -phi) == pytest.approx(l1 + rho)
+    assert radius(0.4, math.pi - phi) == pytest.approx(rho - l1)
+    res = run_sweep(robot, make_plan(robot.limits, "grid", None, (101, 101), 0))
+    found = {}
+    for f in res.families:
+        assert f.fixed and f.fixed[0].index == 1, f.label(robot)
+        found[round(f.fixed[0].value, 3)] = f.classification
+    assert found == {round(-phi, 3): "boundary", round(math.pi - phi, 3): "boundary"}

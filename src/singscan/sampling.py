@@ -17,6 +17,8 @@ import numpy as np
 from .exceptions import OptionError
 
 METHODS = ("grid", "random", "sobol")
+#: Relative difference below which two grid values tie (:func:`grid_minima`).
+TIE = 1e-9
 #: Largest grid a sweep accepts (points); beyond it, suggest --samples.
 MAX_GRID_POINTS = 10**10
 
@@ -193,3 +195,42 @@ def chunks(plan: Plan) -> Iterator[tuple[int, np.ndarray]]:
     """All chunks in order."""
     for i in range(plan.chunks):
         yield i, chunk(plan, i)
+
+
+def grid_minima(plan: Plan, index: int, values: np.ndarray) -> np.ndarray:
+    """Samples of a grid chunk at a local minimum of ``values`` along the grid axes.
+
+    A sample is a minimum when its value is at most that of each of its axis
+    neighbours within the chunk (``±1`` step along any joint, none across the grid's
+    edges) and below at least one of them; plateaus are not minima.
+
+    Args:
+        plan: the plan (other methods have no neighbours: nothing is returned).
+        index: chunk index.
+        values: ``(k,)`` one value per sample of the chunk (e.g. the σ ratio).
+
+    Returns:
+        Indices into the chunk, ascending.
+    """
+    values = np.asarray(values, dtype=float)
+    if plan.method != "grid" or values.size == 0:
+        return np.zeros(0, dtype=int)
+    start = index * plan.chunk
+    flat = np.arange(start, start + values.size)
+    idx = np.unravel_index(flat, plan.grid)
+    lowest = np.ones(values.size, dtype=bool)
+    lower_than_one = np.zeros(values.size, dtype=bool)
+    stride = 1
+    for axis in reversed(range(len(plan.grid))):
+        count = plan.grid[axis]
+        for sign in (1, -1):
+            at = np.arange(values.size) + sign * stride
+            ok = (at >= 0) & (at < values.size)
+            ok &= (idx[axis] + sign >= 0) & (idx[axis] + sign < count)
+            other = values[np.where(ok, at, 0)]
+            # Ties within rounding: a joint the value does not depend on (q1 of a
+            # planar arm) leaves a valley floor flat along it, not one minimum.
+            lowest &= ~ok | (values <= other * (1 + TIE) + TIE)
+            lower_than_one |= ok & (values < other)
+        stride *= count
+    return np.flatnonzero(lowest & lower_than_one)

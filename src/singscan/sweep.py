@@ -35,7 +35,7 @@ from .exceptions import OptionError
 from .kernels import backend_for, evaluate, prepare
 from .metrics import condition_numbers, floored_ratio
 from .robot import Robot
-from .sampling import Plan, chunk
+from .sampling import Plan, chunk, grid_minima
 from .signals import held, worker_init
 from .singular_set import Refined, normals, refine_many
 from .sweep_result import (  # noqa: F401 (sweep API)
@@ -96,7 +96,8 @@ def run_chunk(
     det_t = abs_det_T(settings.euler, b.rotation)
     gimbal = det_t < settings.gimbal_tol
     # The floored ratio, so that a one-row or one-joint Jacobian has a band too.
-    in_band_mask = floored_ratio(b.sigma_min, b.sigma_max) < sweep.band
+    floored = floored_ratio(b.sigma_min, b.sigma_max)
+    in_band_mask = floored < sweep.band
     order = _smallest(ratio, WORST)
     worst = [
         (float(ratio[i]), float(b.sigma_min[i]), float(kappa[i]), Q[i].tolist()) for i in order
@@ -120,7 +121,11 @@ def run_chunk(
         for lo in range(0, sing.size, 4096):
             d = ((Q[sing[lo : lo + 4096], None, :] - Q[None, reps, :]) ** 2).sum(-1)
             owner[lo : lo + 4096] = np.argmin(d, axis=1)
-    near = np.flatnonzero(in_band_mask & ~singular)
+    # A set whose band is narrower than the grid spacing (σ/σ_max rising fast across
+    # it) passes between grid points: it leaves a local minimum of the ratio there.
+    valley = np.zeros(len(Q), dtype=bool)
+    valley[grid_minima(plan, index, floored)] = True
+    near = np.flatnonzero((in_band_mask | valley) & ~singular)
     if near.size > share:
         near = near[np.linspace(0, near.size - 1, share).round().astype(int)] if share else near[:0]
     # A singular sample is only within the rank tolerance of the set (near two sets
