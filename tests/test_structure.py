@@ -12,7 +12,7 @@ from singscan.analysis import Settings, generic_rank
 from singscan.families import Family, FamilyKey, FixedJoint, classify_families
 from singscan.sampling import make_plan
 from singscan.singular_set import Refined
-from singscan.structure import family_structure, perturbed
+from singscan.structure import axis_structure, family_structure, perturbed, tilted
 from singscan.sweep import run_sweep
 
 
@@ -69,3 +69,92 @@ def test_ur5_wrist_2_zero_is_a_structural_set(ur5):
             m.model, data, m.to_pinocchio(members[0].q), m.frame_id, pin.LOCAL_WORLD_ALIGNED
         )
         assert np.linalg.svd(J, compute_uv=False)[-1] < 1e-9  # still singular
+
+
+# -- tilted axes (sweep --tilt) -------------------------------------------------
+
+
+def _fixed_family(robot, j, value, qs):
+    members = [
+        Refined(
+            q=np.asarray(q, dtype=float), normal=np.eye(robot.n)[j], sample=0, singular_sample=True
+        )
+        for q in qs
+    ]
+    return Family(
+        FamilyKey("fixed", (j,), value),
+        (FixedJoint(j, robot.joints[j], value, True),),
+        [robot.joints[j]],
+        members,
+    )
+
+
+def test_tilt_turns_each_axis_by_the_angle(ur5):
+    """Each joint's axis, seen from its parent, turns by exactly the tilt angle;
+    translations are kept."""
+    m = tilted(ur5, np.random.default_rng(2), 1e-3)
+    for j in ur5.joint_ids:
+        a, b = ur5.model.jointPlacements[j], m.model.jointPlacements[j]
+        np.testing.assert_allclose(a.translation, b.translation, atol=0)
+        axis = np.eye(3)["XYZ".index(ur5.model.joints[j].shortname()[-1])]  # JointModelRY …
+        cos = float((a.rotation @ axis) @ (b.rotation @ axis))
+        assert np.arccos(min(cos, 1.0)) == pytest.approx(1e-3, rel=1e-6)
+
+
+def test_tilt_keeps_the_planar_2r_stretched_set_but_not_the_3d_one(robot_2r):
+    """Planar task (x, y): the rank of the 2 × 2 Jacobian is lost where the tip's
+    distance r(θ2) to axis 1 is extremal.  With axis 2 tilted by α,
+    r² = (ℓ1 + ℓ2 cos θ2)² + ℓ2² sin²θ2 cos²α (tilt about link 1; similar about its
+    normal), so dr²/dθ2 = −2ℓ2 sin θ2 (ℓ1 + ℓ2 cos θ2 sin²α) still vanishes at θ2 = 0:
+    the set is a matter of lengths, it survives any tilt.  Position task (x, y, z):
+    rank 1 needs the columns a1 × (p − o1) and a2 × (p − o2) parallel; at θ2 = 0 they
+    are ℓ (0, 1, 0) and ℓ2 (0, cos α, sin α) — the set exists only because the axes
+    are exactly parallel and a tilt removes it."""
+    from singscan.builders import build_robot, planar_model
+
+    qs = [[t, 0.0] for t in (-2.0, -0.5, 0.7, 2.2)]
+    (planar,) = axis_structure(
+        robot_2r, [_fixed_family(robot_2r, 1, 0.0, qs)], generic_rank(robot_2r), Settings()
+    )
+    assert planar.set_kind == "structural" and planar.kept == planar.trials
+    assert planar.shift < 1e-4  # the value stays (its shift is second order here)
+    r3d = build_robot(planar_model([1.0, 1.0]), name="2r-3d", task="position")
+    (spatial,) = axis_structure(
+        r3d, [_fixed_family(r3d, 1, 0.0, qs)], generic_rank(r3d), Settings()
+    )
+    assert spatial.set_kind == "accidental" and spatial.removed == spatial.trials
+    assert "parallel" in spatial.words()
+
+
+def test_tilt_turns_the_ur5_wrist_family_into_a_surface(ur5):
+    """UR5 wrist_2 = 0: det J ∝ sin q5 because q5 = 0 makes wrist 1 ∥ wrist 3.  With
+    tilted axes they are parallel nowhere; det J still changes sign across q5 ≈ 0, so
+    a singular set remains next to it, but where depends on the other joints (q5 =
+    O(α)·g(q)): the equation q5 = 0 is due to the axis arrangement (it is structural
+    under length changes, test above)."""
+    rng = np.random.default_rng(6)
+    qs = [with_joint(q, 4, 0.0) for q in rng.uniform(-2.5, 2.5, (6, 6))]
+    (wrist,) = axis_structure(ur5, [_fixed_family(ur5, 4, 0.0, qs)], 6, Settings())
+    assert wrist.set_kind == "accidental" and wrist.moved == wrist.trials
+    doc = wrist.to_json()
+    import json
+    from importlib.resources import files
+
+    import jsonschema
+
+    schema = json.loads(files("singscan").joinpath("schemas/sweep.json").read_text())
+    item = schema["properties"]["families"]["items"]["properties"]["tilt"]
+    jsonschema.validate(doc, item)
+
+
+def test_sweep_tilt_from_the_command_line(cli):
+    """`sweep --tilt` on the 2R (planar task): both sets kept, in the JSON (validated
+    against the shipped schema by conftest) and as a line under the table."""
+    import json
+
+    out = cli("sweep", "--tilt", "--json")
+    assert out.returncode == 0, out.stderr
+    fams = json.loads(out.stdout)["families"]
+    assert [f["tilt"]["set"] for f in fams] == ["structural", "structural"]
+    table = cli("sweep", "--tilt", "--quiet")
+    assert "tilting the axes by 0.001 rad: the set persists in 3/3 models" in table.stdout

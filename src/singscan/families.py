@@ -114,6 +114,7 @@ class Family:
     uncertain: int = 0  # classified members whose verdict is not certain
     separation: str = ""  # mixed: a one-joint threshold that splits the classes, if any
     structure: dict[str, Any] | None = None  # structural / accidental (sweep --structure)
+    tilt: dict[str, Any] | None = None  # survives tilted joint axes? (sweep --tilt)
 
     @property
     def classification(self) -> str:
@@ -157,6 +158,7 @@ class Family:
             "uncertain": self.uncertain,
             "separation": self.separation,
             **({"structure": self.structure} if self.structure is not None else {}),
+            **({"tilt": self.tilt} if self.tilt is not None else {}),
         }
 
 

@@ -31,13 +31,18 @@ from .families import Family, spread
 from .grouping import family_key
 from .metrics import numerical_rank
 from .robot import Robot
-from .singular_set import Refined, normal_magnitudes, refine
+from .singular_set import Refined, normal_magnitudes, project_along, refine
 
 #: Relative size of the placement perturbations (fraction of the length scale).
 DEFAULT_REL = 1e-3
 #: A perturbed set counts as the same set when a refined point moved less than this
 #: (unit-free joint units) from where it started.
 SET_MOVE = 0.05
+#: Angle (rad) by which ``--tilt`` turns each joint's axis.
+DEFAULT_TILT = 1e-3
+#: A tilted fixed-joint set keeps its equation ``q_j = c'`` when the projections of
+#: the family's points along ``q_j`` agree within this fraction of the tilt angle.
+KEEP_SPREAD = 0.02
 
 
 @dataclass(frozen=True)
@@ -126,6 +131,187 @@ def perturbed(robot: Robot, rng: np.random.Generator, rel: float = DEFAULT_REL) 
         robot.length_scale,
         robot.q_ref,
     )
+
+
+@dataclass(frozen=True)
+class Tilt:
+    """How one family fares when the joint axes are tilted (``--tilt``).
+
+    Attributes:
+        trials: tilted models tried.
+        kept: models with the same kind of set (a fixed-joint family still
+            ``q_j = c'``, with ``|c' − c|`` up to ``shift``; another family still
+            found next to its points).
+        moved: fixed-joint families only: models where a singular set is still
+            next to every point but ``q_j`` differs from point to point (the
+            equation now involves other joints).
+        shift: the largest ``|c' − c|`` (rad or length unit) over the kept models.
+        angle: the tilt angle (rad).
+    """
+
+    trials: int
+    kept: int
+    moved: int
+    shift: float
+    angle: float
+
+    @property
+    def removed(self) -> int:
+        """Models where no singular set is next to the family's points."""
+        return self.trials - self.kept - self.moved
+
+    @property
+    def set_kind(self) -> str:
+        """structural (kept in every tilted model) | accidental."""
+        return "structural" if self.kept == self.trials else "accidental"
+
+    def words(self) -> str:
+        """What tilting does, in a sentence."""
+        text = f"tilting the axes by {self.angle:g} rad: "
+        if self.set_kind == "structural":
+            return (
+                text
+                + f"the set persists in {self.trials}/{self.trials} models"
+                + (f" (its value moves by up to {self.shift:.2g})" if self.shift > 0 else "")
+            )
+        parts = []
+        if self.removed:
+            parts.append(f"removes it in {self.removed}/{self.trials}")
+        if self.moved:
+            parts.append(
+                f"turns it into a surface through other joints in {self.moved}/{self.trials}"
+            )
+        return (
+            text
+            + " and ".join(parts)
+            + (" (it exists because axes are exactly parallel or intersecting)")
+        )
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "set": self.set_kind,
+            "trials": self.trials,
+            "kept": self.kept,
+            "moved": self.moved,
+            "removed": self.removed,
+            "shift": self.shift,
+            "angle": self.angle,
+            "words": self.words(),
+        }
+
+
+def tilted(robot: Robot, rng: np.random.Generator, angle: float = DEFAULT_TILT) -> Robot:
+    """A copy of ``robot`` with every moving joint's frame turned by ``angle``.
+
+    Each joint placement's rotation is composed with a rotation by ``angle`` about a
+    random axis perpendicular to the joint's own axis, so the axis itself tilts by
+    ``angle`` relative to its parent link (a joint mounted out of true); lengths and
+    offsets are kept.
+
+    Args:
+        robot: the robot.
+        rng: random generator.
+        angle: tilt angle (rad).
+
+    Returns:
+        A new robot (same joints, limits, task, length scale).
+    """
+    model = pin.Model(robot.model)
+    for j in robot.joint_ids:
+        M = model.jointPlacements[j]
+        axis = _joint_axis(model, j)
+        w = np.cross(axis, rng.standard_normal(3))
+        model.jointPlacements[j] = pin.SE3(
+            M.rotation @ pin.exp3(angle * w / np.linalg.norm(w)), M.translation
+        )
+    return Robot.from_recipe(
+        model,
+        robot.name,
+        robot.source,
+        robot.frame,
+        robot.task,
+        robot.joints,
+        robot.limits,
+        robot.length_scale,
+        robot.q_ref,
+    )
+
+
+def _joint_axis(model: pin.Model, j: int) -> np.ndarray:
+    """The joint's axis in its own frame: the angular part of its motion subspace
+    (the linear part for a prismatic joint)."""
+    data = model.createData()
+    pin.computeJointJacobians(model, data, pin.neutral(model))
+    column = pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL)[
+        :, model.joints[j].idx_v
+    ]
+    axis = column[3:] if np.linalg.norm(column[3:]) > 0 else column[:3]
+    return axis / np.linalg.norm(axis)
+
+
+def axis_structure(
+    robot: Robot,
+    families: list[Family],
+    rg: int,
+    settings: Settings,
+    trials: int = 3,
+    angle: float = DEFAULT_TILT,
+    seed: int = 0,
+) -> list[Tilt]:
+    """Which families exist only because joint axes are exactly parallel or intersecting.
+
+    For a fixed-joint family ``q_j = c``, the family's points are projected along
+    ``q_j`` alone onto each tilted model's singular set
+    (:func:`singscan.singular_set.project_along`): no root means the tilt removed
+    the set; roots that agree within ``KEEP_SPREAD · angle`` mean the set is still
+    ``q_j = c'``; roots that differ mean it became a surface involving other joints
+    (the equation relied on the axis arrangement).  Other families are refined
+    onto each tilted model from their points (kept when a point stays within
+    ``SET_MOVE``).
+
+    Args:
+        robot: the robot swept.
+        families: the sweep's families.
+        rg: generic rank; settings: tolerance settings.
+        trials: tilted models (≥ 1).
+        angle: tilt angle (rad).
+        seed: seed of the tilts.
+
+    Returns:
+        One :class:`Tilt` per family, in order.
+    """
+    rng = np.random.default_rng(seed)
+    models = [tilted(robot, rng, angle) for _ in range(trials)]
+    out = []
+    for f in families:
+        Q = np.array([member.q for member in f.members])
+        starts = Q[spread(Q, 6)]
+        kept = moved = 0
+        shift = 0.0
+        for m in models:
+            if f.key.single:
+                j = f.key.joint
+                c = project_along(m, starts, j, rg, settings.tol, settings.backend)[:, j]
+                if not np.all(np.isfinite(c)):
+                    continue
+                d = c - f.key.fixed_value
+                if not robot.prismatic[j]:
+                    d = np.arctan2(np.sin(d), np.cos(d))
+                scale = robot.joint_scale[j]
+                if float(np.ptp(d)) / scale <= KEEP_SPREAD * angle:
+                    kept += 1
+                    shift = max(shift, float(np.abs(d).max()))
+                else:
+                    moved += 1
+                continue
+            near = [refine(m, q0, rg, settings.tol) for q0 in starts]
+            if all(
+                q is not None and np.linalg.norm((q - q0) / m.joint_scale) <= SET_MOVE
+                for q, q0 in zip(near, starts)
+            ):
+                kept += 1
+        out.append(Tilt(trials, kept, moved, shift, angle))
+    return out
 
 
 def _same_set(robot: Robot, family: Family, q: np.ndarray, rg: int, tol: float) -> bool:

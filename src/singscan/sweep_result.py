@@ -51,6 +51,9 @@ class SweepSettings:
         structure: also say per family whether the set and its class are structural
             or accidental (:mod:`singscan.structure`; costs a few classifications
             per family).
+        tilt: also say per family whether the set survives tilting the joint axes
+            by 1e-3 rad (:func:`singscan.structure.axis_structure`): which families
+            exist only because axes are exactly parallel or intersecting.
 
     Raises:
         OptionError: ``band`` outside (0, 1).
@@ -61,6 +64,7 @@ class SweepSettings:
     classify_per_family: int = DEFAULT_CLASSIFY_PER_FAMILY
     keep_samples: bool = False
     structure: bool = False
+    tilt: bool = False
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.band) and 0 < self.band < 1):
@@ -280,6 +284,11 @@ def aggregate(
 
         for f, st in zip(families, family_structure(robot, families, rg, settings)):
             f.structure = st.to_json()
+    if sweep.tilt:
+        from .structure import axis_structure
+
+        for f, t in zip(families, axis_structure(robot, families, rg, settings)):
+            f.tilt = t.to_json()
     for f in families:
         f.band_samples = int(round(sum(acc.share[m.sample // plan.chunk] for m in f.members)))
     counts = {"regular": acc.samples - acc.singular, "boundary": 0, "interior": 0}

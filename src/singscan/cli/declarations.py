@@ -99,6 +99,13 @@ StructureOpt = typer.Option(
     help="Also say per family whether the singular set and its class are structural "
     "(they survive a 1e-3 change of the link lengths and offsets) or accidental.",
 )
+TiltOpt = typer.Option(
+    False,
+    "--tilt",
+    help="Also say per family whether the singular set survives tilting every joint "
+    "axis by 1e-3 rad (families that exist only because axes are exactly parallel or "
+    "intersecting do not).",
+)
 BandOpt = typer.Option(
     SweepSettings.band,
     "--band",

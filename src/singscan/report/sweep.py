@@ -105,6 +105,8 @@ def render_sweep(res: SweepResult, console: Console, deg: bool = False) -> None:
             console.print(f"  {f['label']}: {f['separation']}")
         if "structure" in f:
             console.print(f"  {f['label']}: {f['structure']['words']}")
+        if "tilt" in f:
+            console.print(f"  {f['label']}: {f['tilt']['words']}")
 
     wt = Table(title="worst-conditioned samples")
     wt.add_column("q" + (" (deg)" if deg else ""))
