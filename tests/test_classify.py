@@ -693,3 +693,23 @@ def test_a_search_that_did_not_converge_is_never_a_certain_boundary(robot_2r):
         c = classify(robot_2r, q, U, Vt, 1, 2, ProbeSettings(iterations=0, random_starts=4))
         assert not c.certain and c.uncertainty
         assert "UNCERTAIN" in c.reason
+
+
+def test_classifying_many_at_once_changes_nothing(robot_2r):
+    """classify_many solves the probes of several configurations in one batch; each
+    result is the one-at-a-time result, evidence and witnesses included (stretched
+    2R: boundary; folded: interior; a regular one)."""
+    from singscan.classify import classify_many
+
+    qs = [np.array([0.3, 0.0]), np.array([0.4, math.pi]), np.array([0.2, 1.0])]
+    points = []
+    for q in qs:
+        U, s, Vt = np.linalg.svd(robot_2r.jacobian(q))
+        points.append((q, U, Vt, int(np.sum(s > 1e-6 * max(s[0], 1.0)))))
+    together = classify_many(robot_2r, points, 2)
+    assert [c.kind for c in together] == ["boundary", "interior", "regular"]
+    for p, c in zip(points, together):
+        alone = classify(robot_2r, *p, 2)
+        assert (alone.kind, alone.certain, alone.reason) == (c.kind, c.certain, c.reason)
+        for ta, tc in zip(alone.evidence, c.evidence):
+            assert ta.to_json() == tc.to_json()

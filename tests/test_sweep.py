@@ -319,3 +319,35 @@ def test_auto_workers_use_one_process_where_more_cannot_pay_off():
     assert auto_workers(10**6, "numba", 2, "spawn") == 1  # spawning imports everything again
     assert resolve_workers("auto", samples=500) == 1
     assert resolve_workers("3", samples=500) == 3  # an explicit count is obeyed
+
+
+def test_classification_budget_is_shared_fairly_and_reported(r2):
+    """The 2R has two families (θ2 = 0 and θ2 = ±π).  A budget of 0 classifies
+    nothing and says so; a budget of 2 gives each family its first pick (round
+    robin) rather than two to the first; the default budget is not reached."""
+    from singscan.schema import validate
+
+    plan = make_plan(r2.limits, None, None, None, 0)  # the grid: 303 singular samples
+    full = run_sweep(r2, plan)
+    assert not full.classification_cut and not full.to_json()["summary"]["classification_cut"]
+    assert full.classified_points == sum(f.classified for f in full.families)
+    none = run_sweep(r2, plan, sweep=SweepSettings(classify_max=0))
+    j = none.to_json()
+    validate(j)
+    assert j["summary"]["classification_cut"] and j["summary"]["classified_points"] == 0
+    assert j["settings"]["classify_max"] == 0
+    assert {f["classification"] for f in j["families"]} == {"unclassified"}
+    singular = j["summary"]["singular"]
+    assert singular > 0 and j["summary"]["counts"]["unclassified"] == singular
+    two = run_sweep(r2, plan, sweep=SweepSettings(classify_max=2))
+    assert two.classification_cut and [f.classified for f in two.families] == [1, 1]
+    # Each family's one classified point agrees with the full sweep's verdict.
+    assert [f.classification for f in two.families] == [f.classification for f in full.families]
+
+
+@pytest.mark.parametrize("bad", [-1, 1.5, True])
+def test_classification_budget_must_be_a_count(bad):
+    from singscan.exceptions import OptionError
+
+    with pytest.raises(OptionError, match="classify_max"):
+        SweepSettings(classify_max=bad)

@@ -37,13 +37,14 @@ and, when reached, the witness configuration.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from .describe import describe, direction_words
-from .reach import Attempt, ProbeSettings, search, starts
+from .reach import Attempt, ProbeSettings, Request, search_many, starts
 from .robot import Robot
 from .secondorder import HESSIAN_TOL, Direction, most_blocked, reduced_hessians
 
@@ -240,6 +241,153 @@ def _candidates(lost: np.ndarray, H: np.ndarray, seed: int) -> list[Direction]:
     return found
 
 
+@dataclass(frozen=True)
+class _Pending:
+    """A singular configuration prepared for the probe: everything but the searches."""
+
+    q: np.ndarray
+    lost: np.ndarray
+    null_space: np.ndarray
+    x_star: Any
+    eigs: list[list[float]]
+    candidates: list[Direction]
+    method: str
+    eps: float
+    doubt: str
+    requests: list[Request]
+
+
+def _prepare(
+    robot: Robot,
+    q: np.ndarray,
+    U: np.ndarray,
+    Vt: np.ndarray,
+    rank: int,
+    generic_rank: int,
+    probe: ProbeSettings,
+) -> _Pending:
+    lost = lost_directions(robot, q, U, rank, generic_rank, probe.seed)
+    null_space = Vt[rank:].T
+    x_star = robot.placement(q)
+    H = reduced_hessians(robot, q, x_star, lost, null_space)
+    eigs = [np.linalg.eigvalsh(h).tolist() if h.size else [] for h in H]
+    candidates = _candidates(lost, H, probe.seed)
+    if candidates and candidates[0].local == "covered":
+        method = "second-order"  # no side is blocked locally: probe only for witnesses
+        candidates = candidates[:1]
+    else:
+        method = "reachability"
+    s = np.linalg.svd(robot.jacobian(q), compute_uv=False)
+    eps, doubt = probe_epsilon(s, rank, probe)
+    start_list = starts(robot, q, null_space, probe)
+    requests = [
+        Request(robot.displaced(x_star, sign * f * eps * d.u), start_list, f * eps)
+        for d in candidates
+        for sign in (1, -1)
+        for f in probe.ladder
+    ]
+    return _Pending(q, lost, null_space, x_star, eigs, candidates, method, eps, doubt, requests)
+
+
+def _conclude(
+    robot: Robot, p: _Pending, attempts: list[Attempt], probe: ProbeSettings
+) -> Classification:
+    lost, method = p.lost, p.method
+    tested = []
+    steps = len(probe.ladder)
+    for k, d in enumerate(p.candidates):
+        sides = []
+        for j, sign in enumerate((1, -1)):
+            local = d.local if sign > 0 else d.flipped().local
+            lo = (2 * k + j) * steps
+            sides.append(Side(sign, tuple(attempts[lo : lo + steps]), local))
+        tested.append(Tested(d, tuple(sides), direction_words(robot, p.q, p.x_star, d.u)))
+    blocked = [t for t in tested if t.blocked_sign]
+    kind = "boundary" if blocked else "interior"
+    if kind == "boundary":
+        # One certain blocked side settles it; else the first blocked side's doubt.
+        sure = [t for t in blocked for sd in t.sides if sd.sign == t.blocked_sign and sd.certain]
+        doubts = [] if sure else [sd.doubt() for t in blocked for sd in t.sides if not sd.reached]
+        doubts += [sd.doubt() for t in tested for sd in t.sides if sd.failed]
+    else:
+        doubts = [sd.doubt() for t in tested for sd in t.sides if not sd.certain]
+        if method == "second-order":
+            # The local argument is a proof; a probe that fails to confirm it is noted.
+            doubts = [
+                f"the second-order test covers every side but the probe did not confirm ({x})"
+                for x in doubts
+            ]
+    if p.doubt:
+        doubts.insert(0, p.doubt)
+    if (
+        len(lost) == 1
+        and blocked
+        and blocked[0].blocked_sign * float(blocked[0].direction.u @ lost[0]) < 0
+    ):
+        lost = -lost  # one lost direction: report it pointing to its blocked side
+    uncertainty = "; ".join(x for x in doubts if x)
+    cls = Classification(kind, lost, method, p.eigs, tuple(tested), not uncertainty, uncertainty)
+    reason = describe(
+        robot, p.q, p.x_star, kind, lost, cls.blocked_direction, p.null_space, uncertainty
+    )
+    return replace(cls, reason=reason)
+
+
+def _regular(robot: Robot) -> Classification:
+    return Classification(
+        "regular",
+        np.zeros((0, robot.m)),
+        "rank",
+        reason="regular: Jacobian has its generic rank",
+    )
+
+
+#: Singular configurations whose probes are solved in one batch by
+#: :func:`classify_many` (bounds the batch's memory: ~2000 starts each).
+BATCH_POINTS = 16
+
+
+def classify_many(
+    robot: Robot,
+    points: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray, int]],
+    generic_rank: int,
+    probe: ProbeSettings = ProbeSettings(),
+) -> list[Classification]:
+    """:func:`classify` for many configurations, their probes solved together.
+
+    Each result is exactly what :func:`classify` gives for that configuration
+    alone (the probe's rows never interact); batching only saves the per-call
+    cost of many small searches.
+
+    Args:
+        robot: the robot.
+        points: ``(q, U, Vt, rank)`` per configuration, as the arguments of
+            :func:`classify`.
+        generic_rank: the robot's generic rank.
+        probe: reachability probe settings.
+
+    Returns:
+        One :class:`Classification` per point, in order.
+    """
+    out: list[Classification] = []
+    for lo in range(0, len(points), BATCH_POINTS):
+        batch = points[lo : lo + BATCH_POINTS]
+        pending = [
+            None if rank >= generic_rank else _prepare(robot, q, U, Vt, rank, generic_rank, probe)
+            for q, U, Vt, rank in batch
+        ]
+        requests = [r for p in pending if p is not None for r in p.requests]
+        attempts = search_many(robot, requests, probe) if requests else []
+        at = 0
+        for p in pending:
+            if p is None:
+                out.append(_regular(robot))
+                continue
+            out.append(_conclude(robot, p, attempts[at : at + len(p.requests)], probe))
+            at += len(p.requests)
+    return out
+
+
 def classify(
     robot: Robot,
     q: np.ndarray,
@@ -261,68 +409,4 @@ def classify(
     Returns:
         The :class:`Classification`, with its evidence.
     """
-    if rank >= generic_rank:
-        return Classification(
-            "regular",
-            np.zeros((0, robot.m)),
-            "rank",
-            reason="regular: Jacobian has its generic rank",
-        )
-    lost = lost_directions(robot, q, U, rank, generic_rank, probe.seed)
-    null_space = Vt[rank:].T
-    x_star = robot.placement(q)
-    H = reduced_hessians(robot, q, x_star, lost, null_space)
-    eigs = [np.linalg.eigvalsh(h).tolist() if h.size else [] for h in H]
-    candidates = _candidates(lost, H, probe.seed)
-    if candidates and candidates[0].local == "covered":
-        method = "second-order"  # no side is blocked locally: probe only for witnesses
-        candidates = candidates[:1]
-    else:
-        method = "reachability"
-    s = np.linalg.svd(robot.jacobian(q), compute_uv=False)
-    eps, doubt = probe_epsilon(s, rank, probe)
-    start_list = starts(robot, q, null_space, probe)
-    tested = []
-    for d in candidates:
-        sides = []
-        for sign in (1, -1):
-            local = d.local if sign > 0 else d.flipped().local
-            attempts = tuple(
-                search(
-                    robot,
-                    robot.displaced(x_star, sign * f * eps * d.u),
-                    start_list,
-                    probe,
-                    f * eps,
-                )
-                for f in probe.ladder
-            )
-            sides.append(Side(sign, attempts, local))
-        tested.append(Tested(d, tuple(sides), direction_words(robot, q, x_star, d.u)))
-    blocked = [t for t in tested if t.blocked_sign]
-    kind = "boundary" if blocked else "interior"
-    if kind == "boundary":
-        # One certain blocked side settles it; else the first blocked side's doubt.
-        sure = [t for t in blocked for sd in t.sides if sd.sign == t.blocked_sign and sd.certain]
-        doubts = [] if sure else [sd.doubt() for t in blocked for sd in t.sides if not sd.reached]
-        doubts += [sd.doubt() for t in tested for sd in t.sides if sd.failed]
-    else:
-        doubts = [sd.doubt() for t in tested for sd in t.sides if not sd.certain]
-        if method == "second-order":
-            # The local argument is a proof; a probe that fails to confirm it is noted.
-            doubts = [
-                f"the second-order test covers every side but the probe did not confirm ({x})"
-                for x in doubts
-            ]
-    if doubt:
-        doubts.insert(0, doubt)
-    if (
-        len(lost) == 1
-        and blocked
-        and blocked[0].blocked_sign * float(blocked[0].direction.u @ lost[0]) < 0
-    ):
-        lost = -lost  # one lost direction: report it pointing to its blocked side
-    uncertainty = "; ".join(x for x in doubts if x)
-    cls = Classification(kind, lost, method, eigs, tuple(tested), not uncertainty, uncertainty)
-    reason = describe(robot, q, x_star, kind, lost, cls.blocked_direction, null_space, uncertainty)
-    return replace(cls, reason=reason)
+    return classify_many(robot, [(q, U, Vt, rank)], generic_rank, probe)[0]

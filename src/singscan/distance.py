@@ -30,6 +30,7 @@ import numpy as np
 from .analysis import Settings, analyze, generic_rank
 from .exceptions import OptionError
 from .families import Family, Refined, family_key, normal_magnitudes
+from .kernels import jacobians_pinocchio
 from .metrics import RANK_FLOOR
 from .radius import lipschitz_bound, radii, sigmas
 from .robot import Robot
@@ -198,7 +199,7 @@ class _Search:
     def system(self, x: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray]:
         """``σ_1``, ``σ_{r_g}``, ``r`` and ``R`` at ``x``."""
         X = np.vstack([x, x + self.eye]) * self.scale
-        J = np.stack([self.robot.jacobian(q) for q in X])
+        J = jacobians_pinocchio(self.robot, X)[0]  # n + 1 rows: Pinocchio beats the kernel
         U, S, Vt = np.linalg.svd(J[0])
         u, N = U[:, self.rg - 1], Vt[self.rg - 1 :].T
         r = np.einsum("kmn,m,nc->kc", J, u, N)  # rows: Nᵀ J(x_k)ᵀ u

@@ -36,7 +36,7 @@ from typing import Any, Literal
 import numpy as np
 
 from .analysis import Settings
-from .classify import classify
+from .classify import classify_many
 from .kernels import evaluate
 from .metrics import floored_ratio, numerical_rank
 from .robot import Robot
@@ -553,7 +553,12 @@ def spread(points: np.ndarray, count: int) -> list[int]:
 
 
 def classify_families(
-    robot: Robot, families: list[Family], rg: int, settings: Settings, per_family: int
+    robot: Robot,
+    families: list[Family],
+    rg: int,
+    settings: Settings,
+    per_family: int,
+    budget: int | None = None,
 ) -> int:
     """Classify members of each family exactly; the others inherit the nearest class.
 
@@ -582,30 +587,53 @@ def classify_families(
         settings: rank tolerance and probe settings.
         per_family: members classified per family (≥ 1), twice that at most when
             the family is mixed.
+        budget: points classified at most in all (``None``: no bound).  When it
+            binds, the first picks of every family come first (the first member of
+            each family, then the second, ...), then the extra picks of mixed
+            families in family order; a family left with none is ``unclassified``.
 
     Returns:
         The number of points classified.
     """
-    done = 0
-    for f in families:
-        Q = np.array([m.q for m in f.members])
-        order = spread(Q, 2 * per_family)
-        picks: list[int] = []
-        kinds: list[str] = []
-        uncertain = 0
-        for i in order:
-            if len(picks) == per_family and len(set(kinds)) < 2:
-                break
-            q = Q[i]
+    # Phase 1: the first per_family picks of every family; phase 2: the rest of
+    # the picks of the families found mixed.  Each phase is one batched probe.
+    orders = [
+        spread(Q, 2 * per_family) for Q in (np.array([m.q for m in f.members]) for f in families)
+    ]
+    chosen: list[list[int]] = [o[:per_family] for o in orders]
+    wanted = sum(map(len, chosen))
+    left = 2 * per_family * len(families) if budget is None else max(0, budget)
+    if left < wanted:  # round-robin: every family's first pick first
+        rounds = [(j, fi) for j in range(per_family) for fi, c in enumerate(chosen) if j < len(c)]
+        take = [0] * len(chosen)
+        for _, fi in rounds[:left]:
+            take[fi] += 1
+        chosen = [c[:t] for c, t in zip(chosen, take)]
+    left -= sum(map(len, chosen))
+    found: list[list[str]] = [[] for _ in families]
+    uncertain_of = [0] * len(families)
+    for phase in (0, 1):
+        todo: list[tuple[int, int]] = []
+        for fi in range(len(families)):
+            if phase == 0:
+                todo += [(fi, i) for i in chosen[fi]]
+            elif len(set(found[fi])) >= 2 and len(chosen[fi]) == per_family:
+                extra = orders[fi][per_family : per_family + left]
+                left -= len(extra)
+                chosen[fi] = chosen[fi] + extra
+                todo += [(fi, i) for i in extra]
+        points, where = [], []
+        for fi, i in todo:
+            q = families[fi].members[i].q
             U, s, Vt = np.linalg.svd(robot.jacobian(q))
-            rank = int(numerical_rank(s, settings.tol))
-            if rank < rg:
-                c = classify(robot, q, U, Vt, rank, rg, settings.probe)
-                kinds.append(c.kind)
-                uncertain += not c.certain
-            else:
-                kinds.append("regular")
-            picks.append(i)
+            points.append((q, U, Vt, int(numerical_rank(s, settings.tol))))
+            where.append(fi)
+        for fi, c in zip(where, classify_many(robot, points, rg, settings.probe)):
+            found[fi].append(c.kind)
+            uncertain_of[fi] += c.singular and not c.certain
+    done = 0
+    for f, picks, kinds, uncertain in zip(families, chosen, found, uncertain_of):
+        Q = np.array([m.q for m in f.members])
         done += len(picks)
         f.classified = len(picks)
         f.uncertain = uncertain
@@ -624,12 +652,15 @@ def classify_families(
                 }
             f.separation = _separation(robot, Q[picks], kinds)
         P = Q[picks]
-        nearest = (
-            np.argmin(((Q[:, None, :] - P[None, :, :]) ** 2).sum(-1), axis=1)
-            if len(Q)
-            else np.zeros(0, int)
-        )
-        f.classes = [kinds[k] for k in nearest]
+        if not picks:  # the budget left none for this family
+            f.classes = ["unclassified"] * len(Q)
+        else:
+            nearest = (
+                np.argmin(((Q[:, None, :] - P[None, :, :]) ** 2).sum(-1), axis=1)
+                if len(Q)
+                else np.zeros(0, int)
+            )
+            f.classes = [kinds[k] for k in nearest]
         f.fixed = tuple(_averaged(x, Q[:, x.index]) for x in f.fixed)
     return done
 

@@ -24,12 +24,13 @@ joint limit is within ε) and is reported as uncertain.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
 import pinocchio as pin
 
-from .kernels import jacobians
+from .kernels import row_jacobians
 from .robot import Robot
 
 
@@ -88,18 +89,30 @@ def log3_batch(R: np.ndarray) -> np.ndarray:
     return v * factor[:, None]
 
 
-def task_errors(robot: Robot, Q: np.ndarray, target: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
-    """Unit-free errors ``target ⊖ f(q)`` ``(S, m)`` and Jacobians ``(S, m, n)`` of many q."""
-    J, R, p = jacobians(robot, Q)
+def task_errors(
+    robot: Robot, Q: np.ndarray, target: pin.SE3 | tuple[np.ndarray, np.ndarray]
+) -> tuple[np.ndarray, np.ndarray]:
+    """Unit-free errors ``target ⊖ f(q)`` ``(S, m)`` and Jacobians ``(S, m, n)`` of many q.
+
+    Args:
+        robot: the robot.
+        Q: ``(S, n)`` configurations (rad / m).
+        target: one pose, or one per row as ``(R (S, 3, 3), p (S, 3))``.
+
+    Returns:
+        ``(e, J)``.  Each row depends on its own ``q`` and target only
+        (:func:`singscan.kernels.row_jacobians`), never on the rest of the batch.
+    """
+    Q = np.asarray(Q, dtype=float)
+    if isinstance(target, pin.SE3):
+        Rt = np.repeat(target.rotation[None, :, :], len(Q), axis=0)
+        pt = np.repeat(target.translation[None, :], len(Q), axis=0)
+    else:
+        Rt, pt = target
+    J, R, p = row_jacobians(robot, Q)
     if robot.rows.max() < 3:  # position rows only: no rotation error to compute
-        return (target.translation[None, :] - p)[:, robot.rows] * robot.row_scale, J
-    e6 = np.concatenate(
-        [
-            target.translation[None, :] - p,
-            log3_batch(target.rotation[None, :, :] @ np.transpose(R, (0, 2, 1))),
-        ],
-        axis=1,
-    )
+        return (pt - p)[:, robot.rows] * robot.row_scale, J
+    e6 = np.concatenate([pt - p, log3_batch(Rt @ np.transpose(R, (0, 2, 1)))], axis=1)
     return e6[:, robot.rows] * robot.row_scale, J
 
 
@@ -115,31 +128,59 @@ def stationarity(J: np.ndarray, e: np.ndarray) -> np.ndarray:
     return g / np.maximum(scale, 1e-300)
 
 
-def solve_batch(
-    robot: Robot, target: pin.SE3, Q0: np.ndarray, settings: ProbeSettings, goal: float
+def solve_groups(
+    robot: Robot,
+    Q0: np.ndarray,
+    group: np.ndarray,
+    targets: tuple[np.ndarray, np.ndarray],
+    goal: np.ndarray,
+    settings: ProbeSettings,
 ) -> tuple[np.ndarray, np.ndarray]:
-    """Damped least squares from every row of ``Q0`` at once; (final q, residuals).
+    """Damped least squares from every row of ``Q0`` at once, rows in groups.
 
-    A start stops when it reaches ``goal`` or stagnates (less than 1 % progress in
-    an iteration while still far from the goal: a local minimum).  The residuals
-    are those of the returned configurations.
+    Row ``i`` belongs to group ``group[i]``, which has its own target and goal.
+    A row stops when it stagnates (less than 1 % progress in an iteration while
+    still far from the goal: a local minimum); a whole group stops as soon as one
+    of its rows reaches the goal.  Groups do not interact: a group's rows follow
+    the same path whatever other groups are solved with them.
+
+    Args:
+        robot: the robot.
+        Q0: ``(S, n)`` start configurations (rad / m), projected onto the limits.
+        group: ``(S,)`` group index of each row, in ``[0, G)``.
+        targets: ``(R (G, 3, 3), p (G, 3))`` the target pose of each group.
+        goal: ``(G,)`` unit-free residual below which a group's target is reached.
+        settings: damping, step bound and iteration count.
+
+    Returns:
+        ``(Q, residuals)``: the final configurations and their unit-free residuals.
     """
     Q = robot.clip(np.array(Q0, dtype=float))
-    res = np.full(len(Q), np.inf)
-    active = np.ones(len(Q), dtype=bool)
+    group = np.asarray(group)
+    S = len(Q)
+    res = np.full(S, np.inf)  # best residual so far (stagnation test)
+    last = np.full(S, np.inf)  # residual at the current Q
+    active = np.ones(S, dtype=bool)
+    stepped = np.ones(S, dtype=bool)  # moved since its residual was computed (or never)
     eye = settings.damping**2 * np.eye(robot.m)
+    Rg, pg = targets
     for _ in range(settings.iterations):
         idx = np.flatnonzero(active)
         if idx.size == 0:
             break
-        e, J = task_errors(robot, Q[idx], target)
+        g = group[idx]
+        e, J = task_errors(robot, Q[idx], (Rg[g], pg[g]))
         r = np.linalg.norm(e, axis=1)
-        stalled = (r > 0.99 * res[idx]) & (r > 10 * goal)
+        last[idx] = r
+        stepped[idx] = False
+        gl = goal[g]
+        stalled = (r > 0.99 * res[idx]) & (r > 10 * gl)
         res[idx] = np.minimum(res[idx], r)
-        done = (r < goal) | stalled
+        hit = r < gl
+        done = hit | stalled
+        if hit.any():
+            done |= np.isin(g, g[hit])  # a reached target ends its group
         active[idx[done]] = False
-        if np.any(r < goal):
-            break
         go = ~done
         if not go.any():
             break
@@ -148,9 +189,24 @@ def solve_batch(
         dq = np.einsum("smn,sm->sn", Jg, np.linalg.solve(JJt, eg[..., None])[..., 0])
         step = np.linalg.norm(dq, axis=1, keepdims=True)
         dq *= np.minimum(1.0, settings.max_step / np.maximum(step, 1e-300))
-        Q[idx[go]] = robot.clip(Q[idx[go]] + dq * robot.joint_scale)  # q̃ step → q
-    e, _ = task_errors(robot, Q, target)
-    return Q, np.linalg.norm(e, axis=1)
+        moved = idx[go]
+        Q[moved] = robot.clip(Q[moved] + dq * robot.joint_scale)  # q̃ step → q
+        stepped[moved] = True
+    tail = np.flatnonzero(stepped)  # out of iterations after a step, or never evaluated
+    if tail.size:
+        e, _ = task_errors(robot, Q[tail], (Rg[group[tail]], pg[group[tail]]))
+        last[tail] = np.linalg.norm(e, axis=1)
+    return Q, last
+
+
+def solve_batch(
+    robot: Robot, target: pin.SE3, Q0: np.ndarray, settings: ProbeSettings, goal: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """Damped least squares from every row of ``Q0`` towards one target; (final q,
+    residuals).  One group of :func:`solve_groups`: all rows stop when one reaches
+    ``goal``."""
+    targets = (target.rotation[None, :, :].copy(), target.translation[None, :].copy())
+    return solve_groups(robot, Q0, np.zeros(len(Q0), int), targets, np.array([goal]), settings)
 
 
 def starts(
@@ -189,6 +245,91 @@ class Attempt:
     clear: bool
 
 
+@dataclass(frozen=True)
+class Request:
+    """One target for :func:`search_many`.
+
+    Attributes:
+        target: the pose to reach (task rows only count).
+        starts: start configurations ``(S, n)``, nearest first, tried in waves of
+            ``settings.wave``.
+        epsilon: distance of ``target`` from the singular pose (unit-free); sets
+            the acceptance ``accept · ε``.
+    """
+
+    target: pin.SE3
+    starts: np.ndarray
+    epsilon: float
+
+
+def search_many(
+    robot: Robot, requests: Sequence[Request], settings: ProbeSettings
+) -> list[Attempt]:
+    """:func:`search` for many targets at once: one batched solve per round.
+
+    The result is the sequential one exactly: for each target the starts are
+    tried in waves (``settings.wave``) and the first wave that reaches it gives
+    the witness.  Round 1 solves every target's first wave together; round 2 all
+    the remaining waves of the targets not reached yet (a wave's result does not
+    depend on the waves before it, so they are solved side by side, then read in
+    order).
+
+    Args:
+        robot: the robot.
+        requests: the targets, their starts and displacements.
+        settings: probe parameters.
+
+    Returns:
+        One :class:`Attempt` per request, in order.
+    """
+    n = len(requests)
+    goals = np.array([settings.accept * r.epsilon for r in requests])
+    Rt = np.array([r.target.rotation for r in requests]).reshape(n, 3, 3)
+    pt = np.array([r.target.translation for r in requests]).reshape(n, 3)
+    w = settings.wave
+    # waves[i]: (Q, residuals) of each wave of request i solved so far, in order.
+    waves: list[list[tuple[np.ndarray, np.ndarray]]] = [[] for _ in range(n)]
+    first = [(i, 0) for i in range(n)]
+    rest = [(i, lo) for i, r in enumerate(requests) for lo in range(w, len(r.starts), w)]
+    for rnd, jobs in enumerate((first, rest)):
+        if rnd == 1:  # only the targets the first waves did not reach
+            jobs = [(i, lo) for i, lo in jobs if float(waves[i][0][1].min()) >= goals[i]]
+        if not jobs:
+            continue
+        Q0 = np.vstack([requests[i].starts[lo : lo + w] for i, lo in jobs])
+        sizes = [len(requests[i].starts[lo : lo + w]) for i, lo in jobs]
+        gid = np.repeat(np.arange(len(jobs)), sizes)
+        idx = np.array([i for i, _ in jobs])
+        Q, res = solve_groups(robot, Q0, gid, (Rt[idx], pt[idx]), goals[idx], settings)
+        bounds = np.concatenate([[0], np.cumsum(sizes)])
+        for k, (i, _) in enumerate(jobs):
+            waves[i].append((Q[bounds[k] : bounds[k + 1]], res[bounds[k] : bounds[k + 1]]))
+    out: list[Attempt | None] = [None] * n
+    pending: list[tuple[int, float, np.ndarray, int]] = []
+    for i, r in enumerate(requests):
+        best, best_q, tried = math.inf, r.starts[0], 0
+        for Q, res in waves[i]:
+            tried += len(Q)
+            j = int(np.argmin(res))
+            if res[j] < goals[i]:
+                out[i] = Attempt(r.epsilon, True, float(res[j]), Q[j].copy(), tried, True)
+                break
+            if res[j] < best:
+                best, best_q = float(res[j]), Q[j].copy()
+        else:
+            pending.append((i, best, best_q, tried))
+    if pending:
+        # Whether each best start has converged (stationary), in one batch.
+        sel = np.array([i for i, *_ in pending])
+        e, J = task_errors(robot, np.array([q for *_, q, _ in pending]), (Rt[sel], pt[sel]))
+        still = stationarity(J, e) <= settings.stationary
+        for (i, best, _, tried), converged in zip(pending, still):
+            eps = requests[i].epsilon
+            clear = best >= settings.clear * eps and bool(converged)
+            out[i] = Attempt(eps, False, best, None, tried, clear)
+    return [a for a in out if a is not None]
+
+
 def search(
     robot: Robot,
     target: pin.SE3,
@@ -210,20 +351,9 @@ def search(
         The :class:`Attempt`.  Starts run in waves, so an easy target costs one wave.
     """
     eps = settings.epsilon if epsilon is None else epsilon
-    goal = settings.accept * eps
-    best, best_q, tried = math.inf, start_list[0], 0
-    for lo in range(0, len(start_list), settings.wave):
-        wave = start_list[lo : lo + settings.wave]
-        Q, res = solve_batch(robot, target, wave, settings, goal)
-        tried += len(wave)
-        i = int(np.argmin(res))
-        if res[i] < goal:
-            return Attempt(eps, True, float(res[i]), Q[i].copy(), tried, True)
-        if res[i] < best:
-            best, best_q = float(res[i]), Q[i].copy()
-    e, J = task_errors(robot, best_q[None, :], target)
-    converged = bool(stationarity(J, e)[0] <= settings.stationary)
-    return Attempt(eps, False, best, None, tried, best >= settings.clear * eps and converged)
+    return search_many(
+        robot, [Request(target, np.asarray(start_list, dtype=float), eps)], settings
+    )[0]
 
 
 def reachable(

@@ -49,7 +49,7 @@ SAMPLES_SCHEMA = "singscan.sweep-samples/2"
 #: Older files :func:`load_arrays` still reads (classes stored as strings).
 READABLE_SCHEMAS = ("singscan.sweep-samples/1", SAMPLES_SCHEMA)
 #: Names of the ``classification`` codes (``classification_legend`` in the file).
-CLASS_LEGEND = ("regular", "boundary", "interior")
+CLASS_LEGEND = ("regular", "boundary", "interior", "unclassified")
 #: Bytes copied at a time when assembling a file from its spools.
 COPY_BLOCK = 1 << 22
 #: Samples formatted at a time when writing ``.csv`` rows.

@@ -40,6 +40,7 @@ from .sampling import Plan, chunk
 from .signals import held, worker_init
 from .sweep_result import (  # noqa: F401 (sweep API)
     DEFAULT_BAND,
+    DEFAULT_CLASSIFY_MAX,
     DEFAULT_CLASSIFY_PER_FAMILY,
     DEFAULT_REFINE_MAX,
     HIST_EDGES,

@@ -13,6 +13,7 @@ so memory does not grow with the sweep.
 from __future__ import annotations
 
 import math
+import time
 from dataclasses import dataclass
 from typing import Any, Protocol
 
@@ -31,6 +32,12 @@ DEFAULT_BAND = 1e-2
 DEFAULT_REFINE_MAX = 1000
 #: Members of each family classified exactly (chosen to cover the family).
 DEFAULT_CLASSIFY_PER_FAMILY = 6
+#: Points classified per sweep at most, all families together: 20 families
+#: classified in full (10 of them mixed, with their extra picks).  A count, not
+#: a time, so that the result does not depend on the machine.  Each point costs
+#: one batched reachability probe (~5-15 ms on one core for a 6-7 DOF arm;
+#: bench/classification.py measures it).
+DEFAULT_CLASSIFY_MAX = 180
 #: Histogram of log10(σ ratio) and log10 σ_min: bins over [-17, 1].
 HIST_EDGES = np.linspace(-17.0, 1.0, 1801)
 WORST = 10
@@ -45,24 +52,36 @@ class SweepSettings:
             near-singular and refined onto the singular set (unit-free).
         refine_max: near-singular samples refined per sweep.
         classify_per_family: members of each family classified exactly.
+        classify_max: points classified per sweep at most (≥ 0), all families
+            together; past it the first picks of every family come first and a
+            family left with none is ``unclassified``
+            (:func:`singscan.families.classify_families`).
         keep_samples: keep per-sample arrays (``--out``, maps).
         structure: also say per family whether the set and its class are structural
             or accidental (:mod:`singscan.structure`; costs a few classifications
             per family).
 
     Raises:
-        OptionError: ``band`` outside (0, 1).
+        OptionError: ``band`` outside (0, 1); ``classify_max`` not a
+            non-negative integer.
     """
 
     band: float = DEFAULT_BAND
     refine_max: int = DEFAULT_REFINE_MAX
     classify_per_family: int = DEFAULT_CLASSIFY_PER_FAMILY
+    classify_max: int = DEFAULT_CLASSIFY_MAX
     keep_samples: bool = False
     structure: bool = False
 
     def __post_init__(self) -> None:
         if not (math.isfinite(self.band) and 0 < self.band < 1):
             raise OptionError(f"{{band}} must be in (0, 1), got {self.band!r}", parameter="band")
+        m = self.classify_max
+        if isinstance(m, bool) or not isinstance(m, int) or m < 0:
+            raise OptionError(
+                f"{{classify_max}} must be a non-negative integer, got {m!r}",
+                parameter="classify_max",
+            )
 
 
 class SampleSink(Protocol):
@@ -113,6 +132,12 @@ class SweepResult:
     partial: bool
     per_sample: dict[str, np.ndarray] | None = None
     classified_points: int = 0
+    #: Whether ``classify_max`` stopped the classification before every family
+    #: had its ``classify_per_family`` points (twice that when mixed).
+    classification_cut: bool = False
+    #: Wall time of the classification (s), after ``elapsed`` (which covers the
+    #: evaluation); not in the JSON, whose only timings are elapsed_s and the rate.
+    classification_s: float = 0.0
     #: Where the per-sample arrays were streamed, if anywhere.
     sample_sink: SampleSink | None = None
 
@@ -156,6 +181,7 @@ class SweepResult:
                 "gimbal_tol": self.settings.gimbal_tol,
                 "refine_max": self.sweep.refine_max,
                 "classify_per_family": self.sweep.classify_per_family,
+                "classify_max": self.sweep.classify_max,
                 "workers": self.workers,
                 "limits": r.limits.tolist(),
                 # A slice: the joints that vary; the others are held at `held_q`.
@@ -172,6 +198,7 @@ class SweepResult:
                 "gimbal_lock": self.gimbal_lock,
                 "in_band": self.in_band,
                 "classified_points": self.classified_points,
+                "classification_cut": self.classification_cut,
                 "elapsed_s": self.elapsed,
                 "configs_per_s": cps,
                 "sigma_ratio_quantiles": ratio_q,
@@ -272,7 +299,13 @@ def aggregate(
         The :class:`SweepResult`.
     """
     families = group(robot, acc.refined, rg, settings.tol, settings.backend)
-    classified = classify_families(robot, families, rg, settings, sweep.classify_per_family)
+    t0 = time.perf_counter()
+    per = sweep.classify_per_family
+    classified = classify_families(robot, families, rg, settings, per, sweep.classify_max)
+    classification_s = time.perf_counter() - t0
+    # Without a bound every family gets per_family points (2x when mixed), or all
+    # its members when it has fewer.
+    cut = any(f.classified < min(len(f.members), per * (2 if f.mixed else 1)) for f in families)
     if sweep.structure:
         from .structure import family_structure
 
@@ -285,8 +318,9 @@ def aggregate(
         for m, kind in zip(f.members, f.classes):
             if m.singular_sample:
                 # A member whose SVD in classify_families finds it regular (a rank
-                # disagreement right at the tolerance) counts as regular.
-                counts[kind] += m.weight
+                # disagreement right at the tolerance) counts as regular; one of a
+                # family the budget left unclassified, as unclassified.
+                counts[kind] = counts.get(kind, 0) + m.weight
     per_sample = None
     if acc.per_sample:
         per_sample = {k: np.concatenate([c[k] for c in acc.per_sample]) for k in acc.per_sample[0]}
@@ -316,5 +350,7 @@ def aggregate(
         partial=partial,
         per_sample=per_sample,
         classified_points=classified,
+        classification_cut=cut,
+        classification_s=classification_s,
         sample_sink=acc.sink,
     )

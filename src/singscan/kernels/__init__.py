@@ -27,7 +27,7 @@ from __future__ import annotations
 import numpy as np
 
 from ..robot import Robot
-from .backend import BACKENDS, NUMBA_MIN_SAMPLES, backend_for, resolve_backend
+from .backend import BACKENDS, NUMBA_MIN_SAMPLES, backend_for, requested_backend, resolve_backend
 from .batch import Batch
 from .chain import ChainKernel, UnsupportedChain, chain_kernel, unsupported_reason
 from .evaluation import evaluate_numba, evaluate_numpy
@@ -50,6 +50,7 @@ __all__ = [
     "measures",
     "prepare",
     "resolve_backend",
+    "row_jacobians",
     "unsupported_reason",
 ]
 
@@ -123,6 +124,37 @@ def jacobians(
         return jacobians_pinocchio(robot, Q)
     if name == "numba":
         return kernel.jacobians_numba(Q)
+    return kernel.jacobians_numpy(Q)
+
+
+def row_jacobians(
+    robot: Robot, Q: np.ndarray, backend: str | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`jacobians` whose every row is the same whatever batch it is computed in.
+
+    For iterative searches that solve many problems together (the reachability
+    probe): a configuration's Jacobian, and so the search's path, must not depend
+    on what else is in the batch, nor on its size, nor on whether numba happens to
+    be loaded.  The numpy chain kernel (elementwise over the batch) is used when
+    the robot has one, Pinocchio (one call per row) otherwise or when the backend
+    is ``pinocchio``.
+
+    Args:
+        robot: the robot.
+        Q: ``(N, n)`` joint values (rad / m).
+        backend: ``pinocchio`` for the reference; any other value (or ``None``,
+            ``$SINGSCAN_BACKEND``) uses the numpy kernel.  Never imports numba.
+
+    Returns:
+        ``(J, R, p)`` as :func:`jacobians`.
+
+    Raises:
+        OptionError: unknown backend name.
+    """
+    Q = np.asarray(Q, dtype=float)
+    kernel = chain_kernel(robot) if requested_backend(backend) != "pinocchio" else None
+    if kernel is None:
+        return jacobians_pinocchio(robot, Q)
     return kernel.jacobians_numpy(Q)
 
 

@@ -62,6 +62,29 @@ def require_numba() -> ModuleType:
     return module
 
 
+def requested_backend(backend: str | None = None) -> str:
+    """The backend name asked for, ``auto`` unresolved (nothing is imported).
+
+    Args:
+        backend: a name of :data:`BACKENDS`, or ``None`` for ``$SINGSCAN_BACKEND``
+            (unset or empty: ``auto``).
+
+    Returns:
+        One of :data:`BACKENDS`.
+
+    Raises:
+        OptionError: not a known name.
+    """
+    if backend is None:
+        name = os.environ.get(ENV_VAR, "auto").strip().lower() or "auto"
+        if name not in BACKENDS:
+            raise OptionError(f"{ENV_VAR}={name!r}: use one of {', '.join(BACKENDS)}")
+        return name
+    if backend not in BACKENDS:
+        raise OptionError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    return backend
+
+
 def resolve_backend(backend: str | None = None) -> str:
     """The backend that will run: ``numba``, ``numpy`` or ``pinocchio``.
 
@@ -76,14 +99,7 @@ def resolve_backend(backend: str | None = None) -> str:
         OptionError: ``backend`` (or ``$SINGSCAN_BACKEND``) is not a known name.
         MissingExtraError: numba is asked for but not importable.
     """
-    if backend is None:
-        name = os.environ.get(ENV_VAR, "auto").strip().lower() or "auto"
-        if name not in BACKENDS:
-            raise OptionError(f"{ENV_VAR}={name!r}: use one of {', '.join(BACKENDS)}")
-    elif backend in BACKENDS:
-        name = backend
-    else:
-        raise OptionError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    name = requested_backend(backend)
     if name == "auto":
         return "numba" if numba_module() is not None else "numpy"
     if name == "numba":
