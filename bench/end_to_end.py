@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -165,6 +166,32 @@ def main() -> None:
                 f"  panda / ur5 wall at {samples:.0e}, 1 worker: "
                 f"{table['panda', samples, '1'] / table['ur5', samples, '1']:.2f}"
             )
+    print("\ntargets of issue 11 (this run):")
+    for samples, want in ((1_000_000, 4.0), (10_000_000, 5.0)):
+        if ("ur5", samples, "1") in table:
+            got = samples / table["ur5", samples, "1"] / rates["ur5"][0]
+            verdict = "ok" if got >= want else "BELOW"
+            print(
+                f"  ur5 {samples:.0e}, 1 worker: {got:.2f}x baseline "
+                f"(target >= {want:g}x) {verdict}"
+            )
+    if ("ur5", 10_000_000, "1") in table and ("ur5", 10_000_000, "2") in table:
+        got = table["ur5", 10_000_000, "1"] / table["ur5", 10_000_000, "2"]
+        verdict = "ok" if got >= 1.8 else "BELOW"
+        print(f"  ur5 1e+07, 2 workers / 1 worker: {got:.2f}x (target >= 1.8x, idle) {verdict}")
+    for (name, samples, w), wall in sorted(table.items()):
+        if w == "auto" and (name, samples, "1") in table:
+            best = min(table[name, samples, "1"], table.get((name, samples, "2"), math.inf))
+            verdict = "ok" if wall <= 1.1 * best else "SLOWER"
+            print(
+                f"  {name} {samples:.0e}, --workers auto: {wall:.2f} s, best fixed count "
+                f"{best:.2f} s (target: never slower; 10 % noise allowed) {verdict}"
+            )
+    for samples in sizes:
+        if ("panda", samples, "1") in table and ("ur5", samples, "1") in table:
+            got = table["panda", samples, "1"] / table["ur5", samples, "1"]
+            verdict = "ok" if got <= 1.15 else "ABOVE"
+            print(f"  panda / ur5 at {samples:.0e}: {got:.2f} (target <= 1.15) {verdict}")
     robot = load_robot("ur5")
     generic, mixed = jacobi_check(robot, 6)
     print(

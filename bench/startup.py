@@ -13,7 +13,11 @@ cache, as any second use would):
 * ``singscan sweep ur5 --samples 1000``      (target ≤ 0.4 s)
 * the same sweep with ``SINGSCAN_CACHE=0``   (what the cache saves)
 * in-process figures: importing numba and loading the compiled kernels, and
-  starting a forked pool of 2 workers (the inputs of ``--workers auto``).
+  starting a forked pool of 2 workers (the inputs of ``--workers auto``);
+* the floor of the 1e3-sample sweep: the interpreter, numpy, pinocchio,
+  singscan and the model load, the sweep's own work and its classification,
+  each timed inside a fresh process, and the heavy modules it imported (none of
+  numba, scipy.stats, scipy.optimize, matplotlib, dask is expected).
 """
 
 from __future__ import annotations
@@ -86,6 +90,61 @@ print(t1 - t0, t2 - t1, t4 - t3)
     return [(n, statistics.median(col)) for n, col in zip(names, zip(*rows))]
 
 
+FLOOR = r"""
+import time
+t0 = time.perf_counter()
+import numpy
+t1 = time.perf_counter()
+import pinocchio
+t2 = time.perf_counter()
+from singscan.loading import load_robot
+t3 = time.perf_counter()
+robot = load_robot("ur5")
+t4 = time.perf_counter()
+from singscan.sampling import make_plan
+from singscan.sweep import run_sweep
+t5 = time.perf_counter()
+res = run_sweep(robot, make_plan(robot.limits, None, 1000, None, 0))
+t6 = time.perf_counter()
+import sys
+heavy = sorted(m for m in ("numba", "scipy.stats", "scipy.optimize", "matplotlib", "dask")
+               if m in sys.modules)
+print(t1 - t0, t2 - t1, t3 - t2, t4 - t3, t5 - t4, t6 - t5 - res.classification_s,
+      res.classification_s, ",".join(heavy) or "-")
+"""
+
+
+def floor(repeat: int) -> list[tuple[str, float]]:
+    """Where a 10³-sample UR5 sweep's time goes, in a fresh process (medians)."""
+    base: list[float] = []
+    rows: list[list[float]] = []
+    heavy = set()
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "pass"], check=True)
+        base.append(time.perf_counter() - t0)
+        out = subprocess.run([sys.executable, "-c", FLOOR], capture_output=True, text=True)
+        if out.returncode != 0:
+            return []
+        *nums, mods = out.stdout.split()
+        rows.append([float(x) for x in nums])
+        heavy.add(mods)
+    names = [
+        "  import numpy",
+        "  import pinocchio",
+        "  import singscan (loading)",
+        "  load ur5 (example-robot-data)",
+        "  import the sweep modules",
+        "  sweep 1e3: evaluate+refine+group",
+        "  sweep 1e3: classification",
+    ]
+    meds = [statistics.median(col) for col in zip(*rows)]
+    out = [("python -c pass (interpreter)", statistics.median(base))]
+    out += list(zip(names, meds))
+    print(f"  heavy modules imported by a 1e3 sweep: {', '.join(sorted(heavy))}")
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--repeat", type=int, default=5)
@@ -105,6 +164,9 @@ def main() -> None:
         print(f"{name:28} {med:9.3f} {low:7.3f} {cpu:8.3f} {tgt:>7} {verdict}", flush=True)
     for name, value in in_process(args.repeat):
         print(f"{name:28} {value:9.3f}")
+    print("the floor of a 1e3-sample UR5 sweep, in-process parts (median s):")
+    for name, value in floor(args.repeat):
+        print(f"{name:36} {value:9.3f}")
     print(f"load average after:  {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
 
 

@@ -342,9 +342,10 @@ def _regular(robot: Robot) -> Classification:
     )
 
 
-#: Singular configurations whose probes are solved in one batch by
-#: :func:`classify_many` (bounds the batch's memory: ~2000 starts each).
-BATCH_POINTS = 16
+#: Singular configurations prepared at a time by :func:`classify_many` (their
+#: probes are then solved in batches of at most :data:`singscan.reach.MAX_ROWS`
+#: starts; this bounds the memory of the requests: ~300 starts × 6 targets each).
+BATCH_POINTS = 128
 
 
 def classify_many(

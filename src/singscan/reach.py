@@ -245,6 +245,24 @@ class Attempt:
     clear: bool
 
 
+#: Starts solved together at most (bounds the memory of a batch: ~1.5 kB a row).
+MAX_ROWS = 16384
+
+
+def _slices(jobs: list, sizes: list[int]) -> list[list]:
+    """Consecutive runs of ``jobs`` of at most :data:`MAX_ROWS` rows in all
+    (a job larger than that alone)."""
+    out: list[list] = []
+    rows = 0
+    for job, size in zip(jobs, sizes):
+        if not out or rows + size > MAX_ROWS:
+            out.append([])
+            rows = 0
+        out[-1].append(job)
+        rows += size
+    return out
+
+
 @dataclass(frozen=True)
 class Request:
     """One target for :func:`search_many`.
@@ -294,16 +312,15 @@ def search_many(
     for rnd, jobs in enumerate((first, rest)):
         if rnd == 1:  # only the targets the first waves did not reach
             jobs = [(i, lo) for i, lo in jobs if float(waves[i][0][1].min()) >= goals[i]]
-        if not jobs:
-            continue
-        Q0 = np.vstack([requests[i].starts[lo : lo + w] for i, lo in jobs])
-        sizes = [len(requests[i].starts[lo : lo + w]) for i, lo in jobs]
-        gid = np.repeat(np.arange(len(jobs)), sizes)
-        idx = np.array([i for i, _ in jobs])
-        Q, res = solve_groups(robot, Q0, gid, (Rt[idx], pt[idx]), goals[idx], settings)
-        bounds = np.concatenate([[0], np.cumsum(sizes)])
-        for k, (i, _) in enumerate(jobs):
-            waves[i].append((Q[bounds[k] : bounds[k + 1]], res[bounds[k] : bounds[k + 1]]))
+        for part in _slices(jobs, [len(requests[i].starts[lo : lo + w]) for i, lo in jobs]):
+            Q0 = np.vstack([requests[i].starts[lo : lo + w] for i, lo in part])
+            sizes = [len(requests[i].starts[lo : lo + w]) for i, lo in part]
+            gid = np.repeat(np.arange(len(part)), sizes)
+            idx = np.array([i for i, _ in part])
+            Q, res = solve_groups(robot, Q0, gid, (Rt[idx], pt[idx]), goals[idx], settings)
+            bounds = np.concatenate([[0], np.cumsum(sizes)])
+            for k, (i, _) in enumerate(part):
+                waves[i].append((Q[bounds[k] : bounds[k + 1]], res[bounds[k] : bounds[k + 1]]))
     out: list[Attempt | None] = [None] * n
     pending: list[tuple[int, float, np.ndarray, int]] = []
     for i, r in enumerate(requests):

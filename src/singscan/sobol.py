@@ -36,8 +36,20 @@ def _direction_table() -> tuple[np.ndarray, np.ndarray]:
         return table["poly"].astype(np.int64), table["vinit"].astype(np.int64)
 
 
+@cache
 def _direction_numbers(d: int) -> np.ndarray:
-    """``(d, BITS)`` unscrambled direction numbers ``v[j, k]`` (integers < 2^BITS)."""
+    """``(d, BITS)`` unscrambled direction numbers ``v[j, k]`` (integers < 2^BITS).
+
+    Kept in the on-disk cache (:mod:`singscan.cache`): reading scipy's table (a
+    0.6 MB archive, and locating it imports scipy) costs more than a small sweep's
+    sampling.  The table is Joe & Kuo's published one, fixed for every version.
+    """
+    from . import cache as disk
+
+    return disk.cached("sobol", f"{d},{BITS}".encode(), lambda: _compute_directions(d))
+
+
+def _compute_directions(d: int) -> np.ndarray:
     poly, vinit = _direction_table()
     if d > poly.shape[0]:
         raise ValueError(f"d must be at most {poly.shape[0]}, got {d}")

@@ -31,6 +31,28 @@ NUMBA_MIN_SAMPLES = 300_000
 _numba: dict[str, ModuleType | str] = {}
 
 
+def _numba_without_blas() -> None:
+    """Import numba's array support without its BLAS probe.
+
+    On first use numba imports ``numba.np.arraymath``, which imports
+    ``scipy.linalg`` (~0.15 s) only to learn whether ``np.dot`` can be compiled.
+    The kernels use no BLAS, so the probe is answered "no" (import blocked for
+    that one module) unless scipy.linalg is loaded already; a later numba
+    function that needs BLAS fails to compile loudly, never silently.
+    """
+    import sys
+
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    key = "scipy.linalg.cython_blas"
+    sys.modules[key] = None  # type: ignore[assignment]  # `import` raises ImportError
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        if sys.modules.get(key, 0) is None:
+            del sys.modules[key]
+
+
 def numba_module() -> ModuleType | None:
     """The compiled kernels module, or ``None`` when numba is not usable.
 
@@ -38,6 +60,7 @@ def numba_module() -> ModuleType | None:
     """
     if not _numba:
         try:
+            _numba_without_blas()
             from . import compiled
 
             _numba["module"] = compiled
