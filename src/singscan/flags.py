@@ -17,6 +17,7 @@ FLAGS = {
     "euler": "--euler",
     "gimbal_tol": "--gimbal-tol",
     "band": "--band",
+    "classify_max": "--classify-max",
     "workers": "--workers",
     "samples": "--samples",
     "grid": "--grid",

@@ -105,6 +105,14 @@ BandOpt = typer.Option(
     help="Samples with σ_min/σ_max below this are refined onto the singular set.",
     parser=strict_float,
 )
+ClassifyMaxOpt = typer.Option(
+    SweepSettings.classify_max,
+    "--classify-max",
+    help="Classify at most this many family points in all (each costs a reachability "
+    "probe); past it every family gets its first points first, and JSON says "
+    "summary.classification_cut.",
+    parser=strict_int,
+)
 WorkersOpt = typer.Option(
     "1",
     "--workers",

@@ -34,6 +34,7 @@ def sweep(
     seed: int = opt.SeedOpt,
     band: float = opt.BandOpt,
     structure: bool = opt.StructureOpt,
+    classify_max: int = opt.ClassifyMaxOpt,
     workers: str = opt.WorkersOpt,
     q: str | None = opt.HeldQOpt,
     deg: bool = opt.DegOpt,
@@ -89,6 +90,7 @@ def sweep(
         keep_samples=part_of is None
         and (plot_file is not None or (out_file is not None and engine_run)),
         structure=structure,
+        classify_max=classify_max,
     )
     limbs: list[Robot] = []
     one_chain = (joints, q, out_file, plot_file, scheduler, shard, checkpoint)

@@ -74,7 +74,9 @@ def render_sweep(res: SweepResult, console: Console, deg: bool = False) -> None:
 
     ft = Table(
         title=f"singular families ({len(j['families'])}; "
-        f"{sm['classified_points']} points classified)"
+        f"{sm['classified_points']} points classified"
+        + ("; --classify-max reached" if sm.get("classification_cut") else "")
+        + ")"
     )
     ft.add_column("family")
     ft.add_column("class")
