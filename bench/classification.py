@@ -60,8 +60,8 @@ def main() -> None:
     sizes = [int(float(x)) for x in args.sizes.split(",")]
     print(f"load average before: {load()}   cpus {os.cpu_count()}")
     print(
-        f"{'robot':6} {'samples':>8} {'wall s':>7} {'eval s':>7} {'classify s':>10} "
-        f"{'share':>6} {'points':>6} {'cut':>4}"
+        f"{'robot':6} {'samples':>8} {'wall s':>7} {'CPU s':>6} {'eval s':>7} "
+        f"{'classify s':>10} {'share':>6} {'points':>6} {'cut':>4}"
     )
     last = {}
     for name in args.robots.split(","):
@@ -71,12 +71,12 @@ def main() -> None:
             run_sweep(robot, make_plan(robot.limits, None, min(n, 2000), None, 1))  # warm-up
             if n >= 300_000:  # the size that uses numba: load it before timing
                 run_sweep(robot, make_plan(robot.limits, None, n, None, 1))
-            t0 = time.perf_counter()
+            t0, c0 = time.perf_counter(), time.process_time()
             res = run_sweep(robot, plan)
-            wall = time.perf_counter() - t0
+            wall, cpu = time.perf_counter() - t0, time.process_time() - c0
             cs = res.classification_s
             print(
-                f"{name:6} {n:8.0e} {wall:7.2f} {res.elapsed:7.2f} {cs:10.3f} "
+                f"{name:6} {n:8.0e} {wall:7.2f} {cpu:6.2f} {res.elapsed:7.2f} {cs:10.3f} "
                 f"{cs / wall:6.0%} {res.classified_points:6d} "
                 f"{'yes' if res.classification_cut else 'no':>4}",
                 flush=True,

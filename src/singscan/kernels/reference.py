@@ -6,7 +6,11 @@ apply (backend ``pinocchio``, unsupported chains, small numpy batches).
 
 from __future__ import annotations
 
+import threading
+import weakref
+
 import numpy as np
+import pinocchio as pin
 
 from ..metrics import RANK_FLOOR
 from ..robot import Robot, frame_jacobian
@@ -37,6 +41,21 @@ def pinocchio_configurations(robot: Robot, Q: np.ndarray) -> np.ndarray:
     return full
 
 
+# A Pinocchio workspace per robot and thread (createData costs ~15 µs, a call on a
+# few rows ~30 µs): the Robot value holds none to share, and threads must not share one.
+_LOCAL = threading.local()
+
+
+def _workspace(robot: Robot) -> pin.Data:
+    cache = getattr(_LOCAL, "data", None)
+    if cache is None:
+        cache = _LOCAL.data = weakref.WeakKeyDictionary()
+    data = cache.get(robot)
+    if data is None:
+        data = cache[robot] = robot.model.createData()
+    return data
+
+
 def jacobians_pinocchio(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Reference kinematics: one Pinocchio ``computeFrameJacobian``
     (``LOCAL_WORLD_ALIGNED``) per configuration.
@@ -53,7 +72,7 @@ def jacobians_pinocchio(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.nda
     Q = np.asarray(Q, dtype=float)
     N = Q.shape[0]
     model, fid = robot.model, robot.frame_id
-    data = model.createData()  # a private workspace: the Robot value holds none to share
+    data = _workspace(robot)
     J6 = np.empty((N, 6, model.nv))
     R = np.empty((N, 3, 3))
     p = np.empty((N, 3))
