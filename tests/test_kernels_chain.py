@@ -146,3 +146,25 @@ def test_kernel_is_rebuilt_when_the_robot_changes(tmp_path):
     J0, _, p0 = kernels.jacobians_pinocchio(robot, Q)
     np.testing.assert_allclose(b.position, p0, atol=1e-10)
     assert_measures_equal((b.sigma_max, b.sigma_min, b.manipulability, b.rank), J0, 4)
+
+
+def _leaves(x):
+    if isinstance(x, (list, tuple)):
+        return [leaf for v in x for leaf in _leaves(v)]
+    return [x]
+
+
+def test_compiled_program_is_the_direct_arithmetic_bit_for_bit(shipped, mixed):
+    """entries() runs the straight-line program recorded from entries_reference():
+    every entry (constants as floats, the rest as arrays) is identical, for the
+    shipped arms and the mixed URDF (continuous, prismatic, unaligned joints), in
+    batches of 1, 7 and 500, beyond the limits too."""
+    rng = np.random.default_rng(11)
+    for name, robot in all_robots(shipped, mixed):
+        kernel = kernels.chain_kernel(robot)
+        for count in (1, 7, 500):
+            Qt = np.ascontiguousarray((robot.sample(rng, count) * 2.5).T)
+            fast, slow = _leaves(kernel.entries(Qt)), _leaves(kernel.entries_reference(Qt))
+            assert len(fast) == len(slow), name
+            for a, b in zip(fast, slow):
+                assert type(a) is type(b) and np.array_equal(a, b), name

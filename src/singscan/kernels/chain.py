@@ -22,6 +22,7 @@ when it is built and refuses the robot if they differ.
 from __future__ import annotations
 
 import weakref
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -30,6 +31,7 @@ import pinocchio as pin
 from ..robot import Robot
 from .backend import require_numba
 from .folding import add, lin, mul, sub
+from .program import compile_entries
 from .reference import jacobians_pinocchio
 from .trig import sincos
 
@@ -149,6 +151,7 @@ class ChainKernel:
         self.rowpos = np.full(6, -1, dtype=np.int64)
         self.rowpos[self.rows] = np.arange(self.m)
         self.k = min(self.m, self.n)
+        self._program: Callable[[np.ndarray], tuple[list, list, list]] | None = None
         if check:
             self._self_check(robot)
 
@@ -174,6 +177,18 @@ class ChainKernel:
         the configurations ``Qt`` (``(n, B)``: one row per joint), as nested
         lists of ``(B,)`` arrays or Python floats (entries constant over the batch).
 
+        The arithmetic of :meth:`entries_reference`, compiled once per kernel into
+        a straight-line program (:mod:`~singscan.kernels.program`): the same
+        operations on the same operands, so the same numbers, bit for bit, for a
+        fraction of the per-call cost.
+        """
+        if self._program is None:
+            self._program = compile_entries(self.entries_reference, sincos)
+        return self._program(Qt)
+
+    def entries_reference(self, Qt: Any, trig: Any = sincos) -> tuple[list, list, list]:
+        """:meth:`entries` computed directly (``trig``: the sin/cos function).
+
         Entries are built functionally (no in-place updates of shared values),
         skipping the multiplications by exact 0 and ±1 that axis-aligned joints
         produce -- most of a UR5's placements.
@@ -183,7 +198,7 @@ class ChainKernel:
         axes, origins = [], []
         rev = [i for i in range(self.steps) if self.kinds[i] == 0]
         if rev:  # all revolute joints at once: one call, (len(rev), B)
-            sn_all, cs_all = sincos(Qt[self.cols[rev]])
+            sn_all, cs_all = trig(Qt[self.cols[rev]])
             trig = {i: (sn_all[j], cs_all[j]) for j, i in enumerate(rev)}
         for i in range(self.steps):
             C, c = self.CR[i], self.Cp[i]
