@@ -61,16 +61,17 @@ def log3_batch(R: np.ndarray) -> np.ndarray:
     """
     tr = R[:, 0, 0] + R[:, 1, 1] + R[:, 2, 2]
     diag = np.stack([R[:, 0, 0], R[:, 1, 1], R[:, 2, 2]], axis=1)
+    dmax = diag.max(axis=1)
     quat = np.empty((len(R), 4))  # (w, x, y, z)
-    use_w = tr >= diag.max(axis=1)
+    use_w = tr >= dmax
     w = 0.5 * np.sqrt(np.maximum(1.0 + tr, 1e-300))
     quat[:, 0] = w
     quat[:, 1] = (R[:, 2, 1] - R[:, 1, 2]) / (4 * w)
     quat[:, 2] = (R[:, 0, 2] - R[:, 2, 0]) / (4 * w)
     quat[:, 3] = (R[:, 1, 0] - R[:, 0, 1]) / (4 * w)
-    for i in range(3):
+    for i in range(3 if not use_w.all() else 0):  # small rotations: the w branch only
         j, k = (i + 1) % 3, (i + 2) % 3
-        sel = ~use_w & (diag[:, i] >= diag.max(axis=1))
+        sel = ~use_w & (diag[:, i] >= dmax)
         use_w |= sel  # later axes must not overwrite this row
         if not sel.any():
             continue
