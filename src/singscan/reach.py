@@ -185,7 +185,7 @@ def solve_groups(
         go = ~done
         if not go.any():
             break
-        Jg, eg = J[go], e[go]
+        Jg, eg = (J, e) if go.all() else (J[go], e[go])
         JJt = Jg @ np.transpose(Jg, (0, 2, 1)) + eye
         dq = np.einsum("smn,sm->sn", Jg, np.linalg.solve(JJt, eg[..., None])[..., 0])
         step = np.linalg.norm(dq, axis=1, keepdims=True)
