@@ -45,6 +45,7 @@ from typing import Any
 import numpy as np
 
 from .analysis import Settings, analyze, generic_rank
+from .defaults import DEFAULT_STEP, NEAR_SINGULAR
 from .exceptions import OptionError, TrajectoryError
 from .path_events import Dips
 from .path_result import (
@@ -67,11 +68,6 @@ from .path_search import (
 )
 from .robot import Robot
 from .trajectory import Trajectory
-
-#: Largest joint move between two checked points (rad, or m for prismatic joints).
-DEFAULT_STEP = 0.01
-#: σ_min/σ_max below this is near-singular when no --margin is given (κ > 1000).
-NEAR_SINGULAR = 1e-3
 
 __all__ = [
     "DEFAULT_STEP",
