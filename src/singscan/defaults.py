@@ -15,6 +15,12 @@ DEFAULT_EULER = "ZYX"
 DEFAULT_GIMBAL_TOL = 1e-2
 #: σ_min/σ_max below this marks a sample for refinement onto the singular set.
 DEFAULT_BAND = 1e-2
+#: Family points classified per sweep at most, all families together: 20 families
+#: classified in full (10 of them mixed, with their extra picks).  A count, not a
+#: time, so that the result does not depend on the machine; each point costs one
+#: batched reachability probe (~5-15 ms on one core for a 6-7 DOF arm;
+#: bench/classification.py measures it).
+DEFAULT_CLASSIFY_MAX = 180
 
 #: Grid points per joint of the joint-plane map: a 2R map (40 401 samples)
 #: sweeps and renders in a few seconds, and its cells are about 3 px wide.

@@ -20,7 +20,7 @@ from typing import Any, Protocol
 import numpy as np
 
 from .analysis import Settings
-from .defaults import DEFAULT_BAND
+from .defaults import DEFAULT_BAND, DEFAULT_CLASSIFY_MAX
 from .exceptions import OptionError
 from .families import Family, classify_families
 from .grouping import group
@@ -33,12 +33,6 @@ from .singular_set import Refined
 DEFAULT_REFINE_MAX = 1000
 #: Members of each family classified exactly (chosen to cover the family).
 DEFAULT_CLASSIFY_PER_FAMILY = 6
-#: Points classified per sweep at most, all families together: 20 families
-#: classified in full (10 of them mixed, with their extra picks).  A count, not
-#: a time, so that the result does not depend on the machine.  Each point costs
-#: one batched reachability probe (~5-15 ms on one core for a 6-7 DOF arm;
-#: bench/classification.py measures it).
-DEFAULT_CLASSIFY_MAX = 180
 #: Histogram of log10(σ ratio) and log10 σ_min: bins over [-17, 1].
 HIST_EDGES = np.linspace(-17.0, 1.0, 1801)
 WORST = 10

@@ -7,6 +7,7 @@ import typer
 
 from ..defaults import (
     DEFAULT_BAND,
+    DEFAULT_CLASSIFY_MAX,
     DEFAULT_DPI,
     DEFAULT_EULER,
     DEFAULT_GIMBAL_TOL,
@@ -115,7 +116,7 @@ BandOpt = typer.Option(
     parser=strict_float,
 )
 ClassifyMaxOpt = typer.Option(
-    SweepSettings.classify_max,
+    DEFAULT_CLASSIFY_MAX,
     "--classify-max",
     help="Classify at most this many family points in all (each costs a reachability "
     "probe); past it every family gets its first points first, and JSON says "
