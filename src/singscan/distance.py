@@ -10,7 +10,7 @@ The certified radius (:mod:`singscan.radius`) is the guarantee; this module
 finds the nearest singular configuration.
 
 Nearest singularity found.  From ``x₀`` and a few perturbed starts, a
-Gauss–Newton projection (see :class:`_Search`) lands on the singular set; the
+Gauss–Newton projection (:class:`singscan.projection.SingularSearch`) lands on the singular set; the
 landed point then slides along the set towards ``x₀`` (a step along the
 tangent part of the offset, or back towards ``x₀``, projected again and kept
 when closer) until the offset is normal to the set.  The result is a *local*
@@ -31,8 +31,7 @@ from .analysis import Settings, analyze, generic_rank
 from .exceptions import OptionError
 from .families import Family
 from .grouping import family_key
-from .kernels import jacobians_pinocchio
-from .metrics import RANK_FLOOR
+from .projection import SingularSearch, run_steps
 from .radius import lipschitz_bound, radii, sigmas
 from .robot import Robot
 from .singular_set import Refined, normal_magnitudes
@@ -41,13 +40,6 @@ from .singular_set import Refined, normal_magnitudes
 DEFAULT_STARTS = 6
 #: Radius of the perturbed starts (unit-free joint coordinates, rad).
 START_RADIUS = 0.3
-#: Largest Newton step (unit-free); longer steps are shortened to it.
-MAX_STEP = 0.5
-NEWTON_ITERATIONS = 40
-SLIDE_ITERATIONS = 40
-FD_STEP = 1e-7
-#: Distance off the singular set at which its normal is estimated (unit-free).
-NORMAL_OFFSET = 1e-4
 
 
 @dataclass(frozen=True)
@@ -180,87 +172,6 @@ def _wrap(robot: Robot, delta: np.ndarray) -> np.ndarray:
     return np.where(robot.prismatic, delta, wrapped)
 
 
-class _Search:
-    """Gauss–Newton projection onto the singular set, in unit-free coordinates.
-
-    With ``J = U Σ Vᵀ`` at the iterate, ``u = u_{r_g}`` and ``N = [v_{r_g} … v_n]``,
-    the set is ``r(x) = Nᵀ J(x)ᵀ u = 0`` to first order (a component along
-    ``v_1 … v_{r_g-1}`` is absorbed by turning ``u``): ``n - r_g + 1`` smooth
-    conditions, ``r = (σ_{r_g}, 0, …)`` at the iterate.  The minimum-norm step
-    ``Δx = -R⁺ r`` (``R = ∂r/∂x`` by forward differences) converges on sets of any
-    codimension — a plain Newton step on ``σ_{r_g}``, whose graph is a cone there,
-    oscillates on the singular sets of redundant arms.  The rows of ``R`` span the
-    normal space of the set.
-    """
-
-    def __init__(self, robot: Robot, rg: int, tol: float) -> None:
-        self.robot, self.rg, self.tol = robot, rg, tol
-        self.scale = robot.joint_scale
-        self.eye = np.eye(robot.n) * FD_STEP
-
-    def system(self, x: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray]:
-        """``σ_1``, ``σ_{r_g}``, ``r`` and ``R`` at ``x``."""
-        X = np.vstack([x, x + self.eye]) * self.scale
-        J = jacobians_pinocchio(self.robot, X)[0]  # n + 1 rows: Pinocchio beats the kernel
-        U, S, Vt = np.linalg.svd(J[0])
-        u, N = U[:, self.rg - 1], Vt[self.rg - 1 :].T
-        r = np.einsum("kmn,m,nc->kc", J, u, N)  # rows: Nᵀ J(x_k)ᵀ u
-        return float(S[0]), float(S[self.rg - 1]), r[0], ((r[1:] - r[0]) / FD_STEP).T
-
-    def gradient(self, x: np.ndarray) -> tuple[float, float, np.ndarray]:
-        """``σ_1``, ``σ_{r_g}`` and the gradient of the signed ``σ_{r_g}`` at ``x``."""
-        s1, s, _, R = self.system(x)
-        return s1, s, R[0]
-
-    def normal_space(self, x: np.ndarray, toward: np.ndarray) -> np.ndarray:
-        """Orthonormal rows spanning the normal space of the set at a singular ``x``.
-
-        Taken a short step off the set along ``toward``, where ``u_{r_g}`` is the lost
-        direction even when the Jacobian has more rows than its generic rank.
-        """
-        norm = float(np.linalg.norm(toward))
-        _, _, _, R = self.system(x + NORMAL_OFFSET * toward / norm if norm > 0 else x)
-        _, sv, Wt = np.linalg.svd(R, full_matrices=False)
-        return Wt[sv > 1e-9 * max(float(sv[0]), 1e-300)] if sv.size else Wt[:0]
-
-    def project(self, x: np.ndarray) -> np.ndarray | None:
-        for _ in range(NEWTON_ITERATIONS):
-            s1, s, r, R = self.system(x)
-            if s <= self.tol / 10 * max(s1, RANK_FLOOR):
-                return x
-            step = np.linalg.lstsq(R, r, rcond=None)[0]
-            norm = float(np.linalg.norm(step))
-            if norm == 0.0 or not np.isfinite(norm):
-                return None
-            x = x - (step if norm <= MAX_STEP else step * (MAX_STEP / norm))
-        return None
-
-    def slide(self, x0: np.ndarray, xs: np.ndarray) -> np.ndarray:
-        """Move the singular point ``xs`` along the set towards ``x0`` while it gets closer.
-
-        First in the tangent space (the offset minus its part in the normal space),
-        which stays on a flat set exactly; failing that a step back towards ``x0``.
-        """
-        alpha, best = 0.5, float(np.linalg.norm(xs - x0))
-        for _ in range(SLIDE_ITERATIONS):
-            if alpha < 1e-3 or best == 0.0:
-                break
-            offset = x0 - xs
-            W = self.normal_space(xs, offset)
-            tangent = offset - W.T @ (W @ offset)
-            improved = False
-            for move in (tangent, offset):
-                y = self.project(xs + alpha * move)
-                if y is None:
-                    continue
-                d = float(np.linalg.norm(y - x0))
-                if d < best - 1e-12:
-                    xs, best, improved = y, d, True
-                    break
-            alpha = min(1.0, alpha * 2) if improved else alpha / 2
-        return xs
-
-
 def family_label(robot: Robot, q: np.ndarray, rg: int, tol: float) -> str:
     """The family a singular configuration belongs to, labelled as ``singscan sweep`` does."""
     normal = normal_magnitudes(robot, q, rg, tol)
@@ -300,17 +211,18 @@ def nearest_singularity(
         )
     q = robot.check_q(q)
     rg = generic_rank(robot, settings.tol)
-    search = _Search(robot, rg, settings.tol)
+    search = SingularSearch(robot, rg, settings.tol)
     x0 = q / robot.joint_scale
     rng = np.random.default_rng(seed)
     dirs = rng.standard_normal((starts, robot.n))
     dirs /= np.maximum(np.linalg.norm(dirs, axis=1, keepdims=True), 1e-12)
     best: tuple[float, np.ndarray] | None = None
-    for x in [x0, *(x0 + START_RADIUS * d for d in dirs)]:
-        xs = search.project(x)
+    found = run_steps(
+        search, [search.nearest_steps(x0, x) for x in [x0, *(x0 + START_RADIUS * d for d in dirs)]]
+    )
+    for xs in found:
         if xs is None:
             continue
-        xs = search.slide(x0, xs)
         d = float(np.linalg.norm(_wrap(robot, (xs - x0) * robot.joint_scale) / robot.joint_scale))
         if best is None or d < best[0]:
             best = (d, xs)
@@ -372,7 +284,7 @@ def project_to_singular(
     """
     settings = settings or Settings()
     q = robot.check_q(q)
-    search = _Search(robot, generic_rank(robot, settings.tol), settings.tol)
+    search = SingularSearch(robot, generic_rank(robot, settings.tol), settings.tol)
     x = search.project(q / robot.joint_scale)
     return None if x is None else x * robot.joint_scale
 
@@ -386,7 +298,7 @@ def normal_direction(
     (redundant arms) a random direction of its normal space.
     """
     settings = settings or Settings()
-    search = _Search(robot, generic_rank(robot, settings.tol), settings.tol)
+    search = SingularSearch(robot, generic_rank(robot, settings.tol), settings.tol)
     W = search.normal_space(qs / robot.joint_scale, rng.standard_normal(robot.n))
     d = rng.standard_normal(W.shape[0]) @ W if W.shape[0] else rng.standard_normal(robot.n)
     return d / np.linalg.norm(d)

@@ -1,0 +1,155 @@
+"""Gauss–Newton search for singular configurations, in unit-free joint coordinates
+``x = q / joint_scale`` (see :mod:`singscan.distance`, which uses it to find the
+nearest singularity).
+
+The searches are generators that ask for the system at a point and receive it,
+so that :func:`run_steps` can run many of them in step with one batched
+Jacobian evaluation per round; each follows exactly the path it follows alone.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Generator
+from typing import Any
+
+import numpy as np
+
+from .kernels import jacobians_pinocchio
+from .metrics import RANK_FLOOR
+from .robot import Robot
+
+#: Largest Newton step (unit-free); longer steps are shortened to it.
+MAX_STEP = 0.5
+NEWTON_ITERATIONS = 40
+SLIDE_ITERATIONS = 40
+FD_STEP = 1e-7
+#: Distance off the singular set at which its normal is estimated (unit-free).
+NORMAL_OFFSET = 1e-4
+
+
+class SingularSearch:
+    """Gauss–Newton projection onto the singular set, in unit-free coordinates.
+
+    With ``J = U Σ Vᵀ`` at the iterate, ``u = u_{r_g}`` and ``N = [v_{r_g} … v_n]``,
+    the set is ``r(x) = Nᵀ J(x)ᵀ u = 0`` to first order (a component along
+    ``v_1 … v_{r_g-1}`` is absorbed by turning ``u``): ``n - r_g + 1`` smooth
+    conditions, ``r = (σ_{r_g}, 0, …)`` at the iterate.  The minimum-norm step
+    ``Δx = -R⁺ r`` (``R = ∂r/∂x`` by forward differences) converges on sets of any
+    codimension — a plain Newton step on ``σ_{r_g}``, whose graph is a cone there,
+    oscillates on the singular sets of redundant arms.  The rows of ``R`` span the
+    normal space of the set.
+    """
+
+    def __init__(self, robot: Robot, rg: int, tol: float) -> None:
+        self.robot, self.rg, self.tol = robot, rg, tol
+        self.scale = robot.joint_scale
+        self.eye = np.eye(robot.n) * FD_STEP
+
+    def system(self, x: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray]:
+        """``σ_1``, ``σ_{r_g}``, ``r`` and ``R`` at ``x``."""
+        return self.systems([x])[0]
+
+    def systems(self, xs: list[np.ndarray]) -> list[tuple[float, float, np.ndarray, np.ndarray]]:
+        """:meth:`system` at many points, their Jacobians in one call."""
+        n = self.robot.n
+        X = np.vstack([np.vstack([x, x + self.eye]) for x in xs]) * self.scale
+        Js = jacobians_pinocchio(self.robot, X)[0]  # Pinocchio beats the kernel on few rows
+        out = []
+        for k in range(len(xs)):
+            J = Js[k * (n + 1) : (k + 1) * (n + 1)]
+            U, S, Vt = np.linalg.svd(J[0])
+            u, N = U[:, self.rg - 1], Vt[self.rg - 1 :].T
+            r = np.einsum("kmn,m,nc->kc", J, u, N)  # rows: Nᵀ J(x_k)ᵀ u
+            out.append((float(S[0]), float(S[self.rg - 1]), r[0], ((r[1:] - r[0]) / FD_STEP).T))
+        return out
+
+    # The searches are generators: each ``yield x`` asks for :meth:`system` at x
+    # and receives it, so that many of them can run in step (:func:`run_steps`).
+    def normal_space_steps(self, x: np.ndarray, toward: np.ndarray) -> Steps:
+        norm = float(np.linalg.norm(toward))
+        _, _, _, R = yield (x + NORMAL_OFFSET * toward / norm if norm > 0 else x)
+        _, sv, Wt = np.linalg.svd(R, full_matrices=False)
+        return Wt[sv > 1e-9 * max(float(sv[0]), 1e-300)] if sv.size else Wt[:0]
+
+    def normal_space(self, x: np.ndarray, toward: np.ndarray) -> np.ndarray:
+        """Orthonormal rows spanning the normal space of the set at a singular ``x``.
+
+        Taken a short step off the set along ``toward``, where ``u_{r_g}`` is the lost
+        direction even when the Jacobian has more rows than its generic rank.
+        """
+        return run_steps(self, [self.normal_space_steps(x, toward)])[0]
+
+    def project_steps(self, x: np.ndarray) -> Steps:
+        for _ in range(NEWTON_ITERATIONS):
+            s1, s, r, R = yield x
+            if s <= self.tol / 10 * max(s1, RANK_FLOOR):
+                return x
+            step = np.linalg.lstsq(R, r, rcond=None)[0]
+            norm = float(np.linalg.norm(step))
+            if norm == 0.0 or not np.isfinite(norm):
+                return None
+            x = x - (step if norm <= MAX_STEP else step * (MAX_STEP / norm))
+        return None
+
+    def project(self, x: np.ndarray) -> np.ndarray | None:
+        """Newton projection of ``x`` onto the set (``None``: no convergence)."""
+        return run_steps(self, [self.project_steps(x)])[0]
+
+    def slide_steps(self, x0: np.ndarray, xs: np.ndarray) -> Steps:
+        """Move the singular point ``xs`` along the set towards ``x0`` while it gets closer.
+
+        First in the tangent space (the offset minus its part in the normal space),
+        which stays on a flat set exactly; failing that a step back towards ``x0``.
+        """
+        alpha, best = 0.5, float(np.linalg.norm(xs - x0))
+        for _ in range(SLIDE_ITERATIONS):
+            if alpha < 1e-3 or best == 0.0:
+                break
+            offset = x0 - xs
+            W = yield from self.normal_space_steps(xs, offset)
+            tangent = offset - W.T @ (W @ offset)
+            improved = False
+            for move in (tangent, offset):
+                y = yield from self.project_steps(xs + alpha * move)
+                if y is None:
+                    continue
+                d = float(np.linalg.norm(y - x0))
+                if d < best - 1e-12:
+                    xs, best, improved = y, d, True
+                    break
+            alpha = min(1.0, alpha * 2) if improved else alpha / 2
+        return xs
+
+    def nearest_steps(self, x0: np.ndarray, x: np.ndarray) -> Steps:
+        """Project ``x`` onto the set, then slide towards ``x0`` (``None``: no landing)."""
+        xs = yield from self.project_steps(x)
+        if xs is None:
+            return None
+        return (yield from self.slide_steps(x0, xs))
+
+
+#: A search of :class:`SingularSearch` as a generator (see :func:`run_steps`).
+Steps = Generator[np.ndarray, tuple[float, float, np.ndarray, np.ndarray], Any]
+
+
+def run_steps(search: SingularSearch, steps: list[Steps]) -> list[Any]:
+    """Run searches in step: each round evaluates what every unfinished one asks for
+    in one :meth:`SingularSearch.systems` call.  Each search follows exactly the path it
+    follows alone (its numbers are computed row by row)."""
+    out: list[Any] = [None] * len(steps)
+    want: dict[int, np.ndarray] = {}
+    for i, g in enumerate(steps):
+        try:
+            want[i] = next(g)
+        except StopIteration as stop:
+            out[i] = stop.value
+    while want:
+        keys = list(want)
+        answers = search.systems([want[i] for i in keys])
+        for i, answer in zip(keys, answers):
+            try:
+                want[i] = steps[i].send(answer)
+            except StopIteration as stop:
+                out[i] = stop.value
+                del want[i]
+    return out
