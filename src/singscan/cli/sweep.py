@@ -30,6 +30,7 @@ def sweep(
     seed: int = opt.SeedOpt,
     band: float = opt.BandOpt,
     structure: bool = opt.StructureOpt,
+    tilt: bool = opt.TiltOpt,
     classify_max: int = opt.ClassifyMaxOpt,
     workers: str = opt.WorkersOpt,
     q: str | None = opt.HeldQOpt,
@@ -90,6 +91,7 @@ def sweep(
         keep_samples=part_of is None
         and (plot_file is not None or (out_file is not None and engine_run)),
         structure=structure,
+        tilt=tilt,
         classify_max=classify_max,
     )
     limbs: list[Robot] = []
