@@ -40,6 +40,7 @@ from .signals import held, teardown, worker_init
 from .singular_set import Refined, normals, refine_many
 from .sweep_result import (  # noqa: F401 (sweep API)
     DEFAULT_BAND,
+    DEFAULT_CLASSIFY_MAX,
     DEFAULT_CLASSIFY_PER_FAMILY,
     DEFAULT_REFINE_MAX,
     HIST_EDGES,

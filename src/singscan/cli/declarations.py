@@ -7,6 +7,7 @@ import typer
 
 from ..defaults import (
     DEFAULT_BAND,
+    DEFAULT_CLASSIFY_MAX,
     DEFAULT_DPI,
     DEFAULT_EULER,
     DEFAULT_GIMBAL_TOL,
@@ -120,6 +121,14 @@ BandOpt = typer.Option(
     "--band",
     help="Samples with σ_min/σ_max below this are refined onto the singular set.",
     parser=strict_float,
+)
+ClassifyMaxOpt = typer.Option(
+    DEFAULT_CLASSIFY_MAX,
+    "--classify-max",
+    help="Classify at most this many family points in all (each costs a reachability "
+    "probe); past it every family gets its first points first, and JSON says "
+    "summary.classification_cut.",
+    parser=strict_int,
 )
 WorkersOpt = typer.Option(
     "1",

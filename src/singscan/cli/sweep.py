@@ -31,6 +31,7 @@ def sweep(
     band: float = opt.BandOpt,
     structure: bool = opt.StructureOpt,
     tilt: bool = opt.TiltOpt,
+    classify_max: int = opt.ClassifyMaxOpt,
     workers: str = opt.WorkersOpt,
     q: str | None = opt.HeldQOpt,
     deg: bool = opt.DegOpt,
@@ -91,6 +92,7 @@ def sweep(
         and (plot_file is not None or (out_file is not None and engine_run)),
         structure=structure,
         tilt=tilt,
+        classify_max=classify_max,
     )
     limbs: list[Robot] = []
     one_chain = (joints, q, out_file, plot_file, scheduler, shard, checkpoint)

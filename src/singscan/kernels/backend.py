@@ -31,6 +31,28 @@ NUMBA_MIN_SAMPLES = 300_000
 _numba: dict[str, ModuleType | str] = {}
 
 
+def _numba_without_blas() -> None:
+    """Import numba's array support without its BLAS probe.
+
+    On first use numba imports ``numba.np.arraymath``, which imports
+    ``scipy.linalg`` (~0.15 s) only to learn whether ``np.dot`` can be compiled.
+    The kernels use no BLAS, so the probe is answered "no" (import blocked for
+    that one module) unless scipy.linalg is loaded already; a later numba
+    function that needs BLAS fails to compile loudly, never silently.
+    """
+    import sys
+
+    if "numba.np.arraymath" in sys.modules or "scipy.linalg" in sys.modules:
+        return
+    key = "scipy.linalg.cython_blas"
+    sys.modules[key] = None  # type: ignore[assignment]  # `import` raises ImportError
+    try:
+        import numba.np.arraymath  # noqa: F401
+    finally:
+        if sys.modules.get(key, 0) is None:
+            del sys.modules[key]
+
+
 def numba_module() -> ModuleType | None:
     """The compiled kernels module, or ``None`` when numba is not usable.
 
@@ -38,6 +60,7 @@ def numba_module() -> ModuleType | None:
     """
     if not _numba:
         try:
+            _numba_without_blas()
             from . import compiled
 
             _numba["module"] = compiled
@@ -62,6 +85,29 @@ def require_numba() -> ModuleType:
     return module
 
 
+def requested_backend(backend: str | None = None) -> str:
+    """The backend name asked for, ``auto`` unresolved (nothing is imported).
+
+    Args:
+        backend: a name of :data:`BACKENDS`, or ``None`` for ``$SINGSCAN_BACKEND``
+            (unset or empty: ``auto``).
+
+    Returns:
+        One of :data:`BACKENDS`.
+
+    Raises:
+        OptionError: not a known name.
+    """
+    if backend is None:
+        name = os.environ.get(ENV_VAR, "auto").strip().lower() or "auto"
+        if name not in BACKENDS:
+            raise OptionError(f"{ENV_VAR}={name!r}: use one of {', '.join(BACKENDS)}")
+        return name
+    if backend not in BACKENDS:
+        raise OptionError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    return backend
+
+
 def resolve_backend(backend: str | None = None) -> str:
     """The backend that will run: ``numba``, ``numpy`` or ``pinocchio``.
 
@@ -76,14 +122,7 @@ def resolve_backend(backend: str | None = None) -> str:
         OptionError: ``backend`` (or ``$SINGSCAN_BACKEND``) is not a known name.
         MissingExtraError: numba is asked for but not importable.
     """
-    if backend is None:
-        name = os.environ.get(ENV_VAR, "auto").strip().lower() or "auto"
-        if name not in BACKENDS:
-            raise OptionError(f"{ENV_VAR}={name!r}: use one of {', '.join(BACKENDS)}")
-    elif backend in BACKENDS:
-        name = backend
-    else:
-        raise OptionError(f"backend must be one of {', '.join(BACKENDS)}, got {backend!r}")
+    name = requested_backend(backend)
     if name == "auto":
         return "numba" if numba_module() is not None else "numpy"
     if name == "numba":
