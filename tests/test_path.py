@@ -263,11 +263,11 @@ def test_rich_output_names_the_event(capsys, tmp_path):
 # Streaming: blocks of checked points, summary, waypoints on request
 # ---------------------------------------------------------------------------
 def small_blocks(monkeypatch, size):
-    import singscan.path as path_module
+    import singscan.path_walk as walk_module
     from singscan.path_search import checked_blocks
 
     monkeypatch.setattr(
-        path_module, "checked_blocks", lambda line, step: checked_blocks(line, step, size)
+        walk_module, "checked_blocks", lambda line, step: checked_blocks(line, step, size)
     )
 
 

@@ -39,14 +39,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
-from .analysis import Settings, analyze, generic_rank
+from .analysis import Settings
 from .exceptions import OptionError, TrajectoryError
-from .path_events import Dips
+from .path_clearance import ClearanceScan
 from .path_result import (
     EVENT_KINDS,
     SUMMARY_KINDS,
@@ -55,18 +54,10 @@ from .path_result import (
     ratio_of,
     waypoint_json,
 )
-from .path_search import (
-    SEARCH_TOL,
-    Line,
-    checked_blocks,
-    ill_conditioned_length,
-    joint_distance,
-    measure_checked,
-    search_gimbal,
-    search_ratio,
-)
+from .path_search import SEARCH_TOL, joint_distance
+from .path_walk import Walk
 from .robot import Robot
-from .trajectory import Trajectory
+from .trajectory import Trajectory, TrajectoryFile, WaypointSource
 
 #: Largest joint move between two checked points (rad, or m for prismatic joints).
 DEFAULT_STEP = 0.01
@@ -138,8 +129,8 @@ def validate_margin(margin: float | None) -> float | None:
     return float(margin)
 
 
-def _as_trajectory(robot: Robot, points: Any, times: Sequence[float] | None) -> Trajectory:
-    if isinstance(points, Trajectory):
+def _as_source(robot: Robot, points: Any, times: Sequence[float] | None) -> WaypointSource:
+    if isinstance(points, (Trajectory, TrajectoryFile)):
         return points
     try:
         P = np.asarray(points, dtype=float)
@@ -165,14 +156,23 @@ def check_path(
     step: float = DEFAULT_STEP,
     margin: float | None = None,
     times: Sequence[float] | None = None,
+    clearance: bool = False,
+    clearance_margin: float | None = None,
 ) -> PathResult:
     """Check a trajectory: every waypoint and the straight segments between them.
 
     See the module docstring for the definitions (ρ = σ_min/σ_max, events, search).
+    The trajectory is read and checked :data:`~singscan.trajectory.WAYPOINT_BLOCK`
+    waypoints at a time, so memory does not grow with its length when it is a
+    :class:`~singscan.trajectory.TrajectoryFile`.  A ``KeyboardInterrupt``
+    (Ctrl-C; SIGTERM under the CLI) stops the check: the result then covers the
+    path up to :attr:`PathResult.reached` and is marked ``interrupted``.
 
     Args:
         robot: the robot.
-        points: a :class:`~singscan.trajectory.Trajectory` or a ``(K, n)`` array
+        points: a :class:`~singscan.trajectory.Trajectory`, a
+            :class:`~singscan.trajectory.TrajectoryFile`
+            (:func:`~singscan.trajectory.open_trajectory`) or a ``(K, n)`` array
             of waypoints in robot joint order (rad revolute, length unit prismatic).
         settings: rank tolerance, κ threshold, Euler convention, gimbal tolerance.
         step: largest unit-free joint move between checked points (rad; prismatic
@@ -180,108 +180,30 @@ def check_path(
         margin: bound on σ_min/σ_max in (0, 1), also the near-singular threshold;
             ``None`` for :data:`NEAR_SINGULAR`.
         times: one time stamp per waypoint (s), when ``points`` is an array.
+        clearance: also compute the certified clearance of the path
+            (:mod:`singscan.path_clearance`, as ``singscan path`` does).
+        clearance_margin: the clearance required (unit-free, rad), or ``None``.
 
     Returns:
-        The :class:`PathResult`: analysed waypoints, events, worst point,
-        ill-conditioned fraction of the path length.
+        The :class:`PathResult`: events, worst point, per-condition totals,
+        ill-conditioned fraction of the path length (and the clearance).
 
     Raises:
-        OptionError: ``step`` or ``margin`` out of range, or a step that would
-            check more than :data:`~singscan.path_search.MAX_CHECKED_POINTS` points.
-        TrajectoryError: ``points`` or ``times`` of the wrong shape or not finite.
+        OptionError: ``step``, ``margin`` or ``clearance_margin`` out of range,
+            or a step that would check more than
+            :data:`~singscan.path_search.MAX_CHECKED_POINTS` points between
+            the waypoints of one block.
+        TrajectoryError: ``points`` or ``times`` of the wrong shape or not
+            finite, or a bad row of a trajectory file (named by its line).
     """
     settings = settings or Settings()
     step = validate_step(step)
     margin = validate_margin(margin)
-    traj = _as_trajectory(robot, points, times)
-    line = Line(traj.points, robot.joint_scale)
-    near = margin if margin is not None else NEAR_SINGULAR
-    threshold = max(near, 1.0 / settings.kappa)
-    rg = generic_rank(robot, settings.tol)
-
-    def point(s: float, kind: str | None = None) -> PathPoint:
-        k = int(round(s))
-        if joint_distance(line.q(s), line.P[k], line.scale) <= 10 * SEARCH_TOL:
-            s = float(k)  # a waypoint the search could only approach
-        a = analyze(robot, line.q(s), settings)
-        if float(s).is_integer():
-            time = float(traj.times[k]) if traj.times is not None else None
-            return PathPoint(s, None, None, k, time, a, kind)
-        i = line.segment(s)
-        t = s - i
-        time = None
-        if traj.times is not None:
-            time = float(traj.times[i] + t * (traj.times[i + 1] - traj.times[i]))
-        return PathPoint(s, i, t, None, time, a, kind)
-
-    def ratio_event(s: float) -> PathPoint | None:
-        p = point(s)
-        a = p.analysis
-        kind = (
-            "singular"
-            if a.singular
-            else "near-singular"
-            if p.ratio < near
-            else "ill-conditioned"
-            if a.ill_conditioned
-            else None
-        )
-        return replace(p, kind=kind) if kind else None
-
-    def gimbal_event(s: float) -> PathPoint | None:
-        p = point(s)
-        return replace(p, kind="gimbal-lock") if p.analysis.euler.gimbal_lock else None
-
-    # Blocks of checked points, reduced as they are measured: dips that reach
-    # a block's end stay open until the next block says whether they go on.
-    events: list[PathPoint] = []
-    streams = (
-        Dips(threshold, ratio_event, events),
-        Dips(settings.gimbal_tol, gimbal_event, events),
-    )
-    lowest = (math.inf, 0.0)
-    counts = dict.fromkeys(EVENT_KINDS, 0)
-    checked = 0
-    ill_length = total_length = 0.0
-    for block, S in enumerate(checked_blocks(line, step)):
-        smp = measure_checked(robot, line, S, rg, settings)
-        fresh = slice(0 if block == 0 else 1, None)  # the shared first point counted once
-        checked += S[fresh].size
-        total_length += float(smp.length.sum())
-        ill_length += ill_conditioned_length(smp, settings.kappa)
-        wp = np.zeros(S.size, bool)
-        wp[fresh] = S[fresh] == np.round(S[fresh])
-        counts["singular"] += int(np.sum(wp & smp.singular))
-        counts["near-singular"] += int(np.sum(wp & ~smp.singular & (smp.ratio < near)))
-        counts["ill-conditioned"] += int(np.sum(wp & (smp.ratio < 1.0 / settings.kappa)))
-        counts["gimbal-lock"] += int(np.sum(wp & (smp.gimbal < settings.gimbal_tol)))
-        refined = search_ratio(robot, line, smp, rg, threshold, settings.tol, settings.backend)
-        jmin = int(np.argmin(smp.ratio))
-        lowest = min([lowest, (float(smp.ratio[jmin]), float(S[jmin]))])
-        lowest = min([lowest] + [(v, s) for s, v in refined])
-        streams[0].add(S, smp.ratio, refined)
-        streams[1].add(S, smp.gimbal, search_gimbal(robot, line, smp, settings))
-    for stream in streams:
-        stream.close()
-    events.sort(key=lambda e: (e.s, EVENT_KINDS.index(str(e.kind))))
-    worst = min([point(lowest[1]), *(replace(e, kind=None) for e in events)], key=lambda p: p.ratio)
-    if total_length > 0:
-        fraction = ill_length / total_length
-    else:  # every waypoint is the same configuration
-        fraction = 1.0 if analyze(robot, traj.points[0], settings).ill_conditioned else 0.0
-
-    return PathResult(
-        robot=robot,
-        trajectory=traj,
-        settings=settings,
-        step=step,
-        margin=margin,
-        near=near,
-        generic_rank=rg,
-        events=events,
-        worst=worst,
-        ill_conditioned_fraction=fraction,
-        length=total_length,
-        checked_points=checked,
-        waypoint_counts=counts,
-    )
+    traj = _as_source(robot, points, times)
+    scan = ClearanceScan(robot, settings, clearance_margin) if clearance else None
+    walk = Walk(robot, settings, margin if margin is not None else NEAR_SINGULAR, scan)
+    try:
+        walk.run(traj, step)
+    except KeyboardInterrupt:
+        return walk.result(traj, step, margin, interrupted=True)
+    return walk.result(traj, step, margin, interrupted=False)

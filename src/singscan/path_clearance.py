@@ -21,6 +21,7 @@ import numpy as np
 from .analysis import Settings, generic_rank
 from .distance import Nearest, angle_text, in_degrees, nearest_singularity
 from .exceptions import OptionError
+from .path_line import Line
 from .radius import radii
 from .robot import Robot
 
@@ -90,6 +91,100 @@ class PathClearance:
         return text
 
 
+class ClearanceScan:
+    """The certified clearance of a path, computed block by block of checked points.
+
+    Each block's intervals are halved (:data:`PATH_DEPTH` times) against the
+    lowest radius found so far on the whole path; a block whose survivors
+    still have a lower bound keeps it.  The result is the lowest of those
+    bounds and of the radii found, so memory does not grow with the path and
+    a path of one block gets exactly the whole-path bound.
+    """
+
+    def __init__(self, robot: Robot, settings: Settings, margin: float | None) -> None:
+        if margin is not None and not (
+            isinstance(margin, (int, float)) and math.isfinite(margin) and margin > 0
+        ):
+            raise OptionError(f"margin must be a positive number (rad), got {margin!r}")
+        self.robot, self.settings, self.margin = robot, settings, margin
+        self.rg = generic_rank(robot, settings.tol)
+        self.best = (math.inf, 0.0, np.zeros(robot.n))  # lowest radius found: (r, s, q)
+        self.bound: tuple[float, float, np.ndarray] | None = None  # lowest bound left
+
+    def _radius(self, line: Line, params: np.ndarray) -> np.ndarray:
+        out = np.empty(params.size)
+        for a in range(0, params.size, 2048):
+            Q = line.q_many(params[a : a + 2048])
+            out[a : a + 2048] = radii(self.robot, Q, self.settings.tol, self.rg)
+        return out
+
+    def advance(
+        self, line: Line, S: np.ndarray
+    ) -> tuple[tuple[float, float, np.ndarray], tuple[float, float, np.ndarray] | None]:
+        """The state after the checked points ``S`` (increasing path parameters on
+        ``line``), without taking it (:meth:`commit` does; :meth:`add` does both)."""
+        best, bound = self.best, self.bound
+
+        def found(r: float, s: float) -> None:
+            nonlocal best
+            if r < best[0]:
+                best = (r, s, line.q(s))
+
+        S = np.asarray(S, dtype=float)
+        R = self._radius(line, S)
+        k = int(np.argmin(R))
+        found(float(R[k]), float(S[k]))
+        lo, hi, rlo, rhi = S[:-1], S[1:], R[:-1], R[1:]
+        scale = self.robot.joint_scale
+        for depth in range(PATH_DEPTH + 1):
+            d = np.linalg.norm((line.q_many(hi) - line.q_many(lo)) / scale, axis=1)
+            lb = np.maximum(0.0, (rlo + rhi - d) / 2)
+            keep = lb < best[0]
+            lo, hi, rlo, rhi, lb = lo[keep], hi[keep], rlo[keep], rhi[keep], lb[keep]
+            if lo.size == 0:
+                break
+            if depth == PATH_DEPTH:
+                j = int(np.argmin(lb))
+                if bound is None or lb[j] < bound[0]:
+                    at = float(lo[j] if rlo[j] <= rhi[j] else hi[j])
+                    bound = (float(lb[j]), at, line.q(at))
+                break
+            mid = (lo + hi) / 2
+            rm = self._radius(line, mid)
+            j = int(np.argmin(rm))
+            found(float(rm[j]), float(mid[j]))
+            lo, hi = np.concatenate([lo, mid]), np.concatenate([mid, hi])
+            rlo, rhi = np.concatenate([rlo, rm]), np.concatenate([rm, rhi])
+        return best, bound
+
+    def commit(
+        self,
+        state: tuple[tuple[float, float, np.ndarray], tuple[float, float, np.ndarray] | None],
+    ) -> None:
+        """Take a state :meth:`advance` returned."""
+        self.best, self.bound = state
+
+    def add(self, line: Line, S: np.ndarray) -> None:
+        """Take the checked points ``S`` (increasing path parameters on ``line``)."""
+        self.commit(self.advance(line, S))
+
+    def result(self, waypoints: int, search: bool = True) -> PathClearance:
+        """The clearance of the path taken so far, of ``waypoints`` waypoints.
+
+        Args:
+            waypoints: the number of waypoints of the path (for segment and t).
+            search: search for the nearest singularity from the lowest point.
+        """
+        low = self.best
+        if self.bound is not None and self.bound[0] < low[0]:
+            low = self.bound
+        radius, best_s, q = low
+        nearest = nearest_singularity(self.robot, q, self.settings) if search else None
+        seg = min(int(math.floor(best_s)), waypoints - 2) if waypoints > 1 else None
+        t = best_s - seg if seg is not None else None
+        return PathClearance(radius, best_s, seg, t, q, nearest, search, self.margin)
+
+
 def path_clearance(
     robot: Robot,
     points: np.ndarray,
@@ -103,12 +198,15 @@ def path_clearance(
     ``r`` is 1-Lipschitz in ``x``, so between checked points ``j, j+1`` at
     distance ``d`` it stays above ``(r_j + r_{j+1} - d)/2``; intervals whose bound
     is below the lowest checked radius are halved :data:`PATH_DEPTH` times.
+    (:func:`singscan.path.check_path` with ``clearance=True`` computes the same
+    block by block, on a trajectory of any length.)
 
     Args:
         robot: the robot.
         points: ``(K, n)`` waypoints (rad / m).
         s: increasing path parameters of the checked points in ``[0, K-1]``
-            (waypoint ``i`` at ``s = i``), such as ``PathResult.samples["s"]``.
+            (waypoint ``i`` at ``s = i``), such as
+            :func:`singscan.path_search.checked_parameters` gives.
         settings: tolerances.
         margin: required clearance (unit-free, rad), or ``None``.
         search: search for the nearest singularity from the lowest point.
@@ -119,54 +217,7 @@ def path_clearance(
     Raises:
         OptionError: ``margin`` is not a positive number.
     """
-    settings = settings or Settings()
-    if margin is not None and not (
-        isinstance(margin, (int, float)) and math.isfinite(margin) and margin > 0
-    ):
-        raise OptionError(f"margin must be a positive number (rad), got {margin!r}")
+    scan = ClearanceScan(robot, settings or Settings(), margin)
     P = np.atleast_2d(np.asarray(points, dtype=float))
-    K = P.shape[0]
-    rg = generic_rank(robot, settings.tol)
-
-    def at(params: np.ndarray) -> np.ndarray:
-        if K == 1:
-            return np.repeat(P, params.size, axis=0)
-        i = np.minimum(np.floor(params).astype(int), K - 2)
-        return P[i] + (params - i)[:, None] * (P[i + 1] - P[i])
-
-    def radius(params: np.ndarray) -> np.ndarray:
-        out = np.empty(params.size)
-        for a in range(0, params.size, 2048):
-            out[a : a + 2048] = radii(robot, at(params[a : a + 2048]), settings.tol, rg)
-        return out
-
-    S = np.asarray(s, dtype=float)
-    R = radius(S)
-    k = int(np.argmin(R))
-    best, best_s = float(R[k]), float(S[k])
-    lo, hi, rlo, rhi = S[:-1], S[1:], R[:-1], R[1:]
-    bound = best
-    for depth in range(PATH_DEPTH + 1):
-        d = np.linalg.norm((at(hi) - at(lo)) / robot.joint_scale, axis=1)
-        lb = np.maximum(0.0, (rlo + rhi - d) / 2)
-        keep = lb < best
-        lo, hi, rlo, rhi, lb = lo[keep], hi[keep], rlo[keep], rhi[keep], lb[keep]
-        if lo.size == 0:
-            break
-        if depth == PATH_DEPTH:
-            j = int(np.argmin(lb))
-            bound = float(lb[j])
-            best_s = float(lo[j] if rlo[j] <= rhi[j] else hi[j])
-            break
-        mid = (lo + hi) / 2
-        rm = radius(mid)
-        j = int(np.argmin(rm))
-        if rm[j] < best:
-            best, best_s = float(rm[j]), float(mid[j])
-        lo, hi = np.concatenate([lo, mid]), np.concatenate([mid, hi])
-        rlo, rhi = np.concatenate([rlo, rm]), np.concatenate([rm, rhi])
-    q = at(np.array([best_s]))[0]
-    nearest = nearest_singularity(robot, q, settings) if search else None
-    seg = min(int(math.floor(best_s)), K - 2) if K > 1 else None
-    t = best_s - seg if seg is not None else None
-    return PathClearance(min(best, bound), best_s, seg, t, q, nearest, search, margin)
+    scan.add(Line(P, robot.joint_scale), np.asarray(s, dtype=float))
+    return scan.result(P.shape[0], search)

@@ -3,19 +3,34 @@
 A *dip* is a stretch of path below a threshold; its lowest point is the event
 (see :mod:`singscan.path`).  Blocks of checked points arrive one at a time and
 share their boundary point, so a dip that reaches the end of a block stays
-open until the next block says whether it goes on.
+open until the next block says whether it goes on.  A dip is analysed while
+its block is at hand (an open one is carried with its analysis, since the
+waypoints around it may be gone when it ends), and :meth:`Dips.step` changes
+nothing until :meth:`Dips.commit`, so that a block given up half-way (an
+interrupt) leaves no trace.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 
 import numpy as np
 
 from .path_result import PathPoint
 from .path_search import dips
 
-__all__ = ["Dips"]
+__all__ = ["Dip", "Dips"]
+
+
+@dataclass(frozen=True)
+class Dip:
+    """The lowest point of a dip so far: path parameter, value, and its event
+    (``None`` when that point is not an event of this measure)."""
+
+    s: float
+    value: float
+    event: PathPoint | None
 
 
 class Dips:
@@ -26,37 +41,53 @@ class Dips:
     threshold, the last dip of one block and the first of the next are one.
     """
 
-    def __init__(
-        self,
-        threshold: float,
-        event: Callable[[float], PathPoint | None],
-        events: list[PathPoint],
-    ) -> None:
+    def __init__(self, threshold: float) -> None:
         self.threshold = threshold
-        self.event = event
-        self.events = events
-        self.open: tuple[float, float] | None = None
+        self.open: Dip | None = None
 
-    def _emit(self, dip: tuple[float, float]) -> None:
-        e = self.event(dip[0])
-        if e is not None:
-            self.events.append(e)
+    def step(
+        self,
+        S: np.ndarray,
+        values: np.ndarray,
+        refined: list[tuple[float, float]],
+        event: Callable[[float], PathPoint | None],
+    ) -> tuple[list[PathPoint], Dip | None]:
+        """The events a block ends and the dip it leaves open (state unchanged).
 
-    def add(self, S: np.ndarray, values: np.ndarray, refined: list[tuple[float, float]]) -> None:
-        found = dips(S, values, self.threshold, refined)
+        Args:
+            S: the block's checked path parameters (its first is the previous block's last).
+            values: the measure at ``S``.
+            refined: searched minima ``(s, value)`` between the checked points.
+            event: the event at a path parameter of this block, or ``None``.
+
+        Returns:
+            The events of the dips that end in this block, and the dip still
+            open at its end (to :meth:`commit`).
+        """
+        found: list[Dip | tuple[float, float]] = list(dips(S, values, self.threshold, refined))
+        ended: list[Dip | tuple[float, float]] = []
         if self.open is not None:
             if found and values[0] < self.threshold:
                 first = found[0]
-                found[0] = first if first[1] < self.open[1] else self.open
+                if isinstance(first, tuple) and not first[1] < self.open.value:
+                    found[0] = self.open
             else:
-                self._emit(self.open)
-            self.open = None
-        if found and values[-1] < self.threshold:
-            self.open = found.pop()
-        for dip in found:
-            self._emit(dip)
+                ended.append(self.open)
+        left = found.pop() if found and values[-1] < self.threshold else None
+        ended += found
 
-    def close(self) -> None:
-        if self.open is not None:
-            self._emit(self.open)
-            self.open = None
+        def analysed(d: Dip | tuple[float, float]) -> Dip:
+            return d if isinstance(d, Dip) else Dip(d[0], d[1], event(d[0]))
+
+        events = [e for e in (analysed(d).event for d in ended) if e is not None]
+        return events, None if left is None else analysed(left)
+
+    def commit(self, left: Dip | None) -> None:
+        """Take the open dip a :meth:`step` returned."""
+        self.open = left
+
+    def close(self) -> list[PathPoint]:
+        """The event of the dip still open at the end of the path (analysed already)."""
+        out = [] if self.open is None or self.open.event is None else [self.open.event]
+        self.open = None
+        return out

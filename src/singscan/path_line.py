@@ -45,17 +45,33 @@ def joint_distance(a: np.ndarray, b: np.ndarray, scale: np.ndarray | float = 1.0
 
 
 class Line:
-    """The piecewise-linear joint path through the waypoints ``P`` (``(K, n)``)."""
+    """The piecewise-linear joint path through the waypoints ``P`` (``(K, n)``).
 
-    def __init__(self, P: np.ndarray, scale: np.ndarray) -> None:
+    ``P[0]`` is waypoint ``offset`` of the trajectory, so that a window of a
+    long trajectory works in the trajectory's own path parameter ``s``.
+    """
+
+    def __init__(self, P: np.ndarray, scale: np.ndarray, offset: int = 0) -> None:
         self.P = P
         self.K = P.shape[0]
         self.scale = scale
+        self.offset = offset
         self.seg_len = (
             np.max(np.abs(np.diff(P, axis=0)) / scale, axis=1)
             if self.K > 1 and P.shape[1]
             else np.zeros(max(self.K - 1, 0))
         )
+
+    @overload
+    def local(self, s: float) -> int: ...
+
+    @overload
+    def local(self, s: np.ndarray) -> np.ndarray: ...
+
+    def local(self, s: np.ndarray | float) -> np.ndarray | int:
+        """Row of ``P`` where the segment holding ``s`` starts (the last one at the end)."""
+        i = np.clip(np.floor(s).astype(int) - self.offset, 0, max(self.K - 2, 0))
+        return int(i) if np.ndim(i) == 0 else i
 
     @overload
     def segment(self, s: float) -> int: ...
@@ -65,20 +81,24 @@ class Line:
 
     def segment(self, s: np.ndarray | float) -> np.ndarray | int:
         """Index of the segment holding ``s`` (the last one for ``s = K - 1``)."""
-        i = np.minimum(np.floor(s).astype(int), max(self.K - 2, 0))
-        return int(i) if np.ndim(i) == 0 else i
+        return self.offset + self.local(s)
+
+    def waypoint(self, k: int) -> np.ndarray:
+        """Waypoint ``k`` of the trajectory (one of this line's)."""
+        return self.P[k - self.offset]
 
     def q(self, s: float) -> np.ndarray:
-        if self.K == 1:
-            return self.P[0].copy()
-        i = self.segment(s)
-        return self.P[i] + (s - i) * (self.P[i + 1] - self.P[i])
+        return self.q_many(np.array([s], dtype=float))[0]
 
     def q_many(self, s: np.ndarray) -> np.ndarray:
         if self.K == 1:
             return np.repeat(self.P[:1], np.size(s), axis=0)
-        i = self.segment(s)
-        return self.P[i] + (s - i)[:, None] * (self.P[i + 1] - self.P[i])
+        i = self.local(s)
+        t = s - (self.offset + i)
+        Q = self.P[i] + t[:, None] * (self.P[i + 1] - self.P[i])
+        end = t == 1.0  # the last waypoint itself, not a rounding of it
+        Q[end] = self.P[i[end] + 1]
+        return Q
 
     def xatol(self, s: float) -> float:
         """Search tolerance in ``s`` for :data:`SEARCH_TOL` in ``q`` near ``s``.
@@ -86,7 +106,7 @@ class Line:
         Brent stops with a bracket of at most 4/3 of its tolerance around the
         minimum, hence the half.
         """
-        return 0.5 * SEARCH_TOL / max(float(self.seg_len[self.segment(s)]), SEARCH_TOL)
+        return 0.5 * SEARCH_TOL / max(float(self.seg_len[self.local(s)]), SEARCH_TOL)
 
 
 def checked_counts(line: Line, step: float) -> np.ndarray:
@@ -119,7 +139,7 @@ def checked_blocks(line: Line, step: float, size: int = BLOCK) -> Iterator[np.nd
     """
     counts = checked_counts(line, step)
     if counts.size == 0:
-        yield np.zeros(1)
+        yield np.full(1, float(line.offset))
         return
     # Checked point j (0 … N) is the end of interval j: segment i holds the
     # points cum[i] … cum[i+1], at s = i + (j - cum[i]) / counts[i].
@@ -127,7 +147,7 @@ def checked_blocks(line: Line, step: float, size: int = BLOCK) -> Iterator[np.nd
     for lo in range(0, int(cum[-1]), size):
         j = np.arange(lo, min(lo + size, int(cum[-1])) + 1)
         i = np.minimum(np.searchsorted(cum, j, "right") - 1, counts.size - 1)
-        yield i + (j - cum[i]) / counts[i]
+        yield (line.offset + i) + (j - cum[i]) / counts[i]
 
 
 def checked_parameters(line: Line, step: float) -> np.ndarray:

@@ -106,7 +106,7 @@ def measure_checked(
         prev = (J[-1], R[-1])
     ratio = sigma_ratio(smin, smax) if rg > 0 else np.ones(M)
     g2 = gim * gim
-    seg = line.segment(S[:-1]) if M > 1 else np.zeros(0, int)
+    seg = line.local(S[:-1]) if M > 1 else np.zeros(0, int)
     return CheckedPoints(
         s=S,
         ratio=ratio,

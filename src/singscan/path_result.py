@@ -9,16 +9,20 @@ serialises to ``singscan.path/2``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .analysis import Analysis, Settings, analyze
 from .json_safe import finite
 from .metrics import sigma_ratio
 from .path_line import SEARCH_TOL
 from .robot import Robot
-from .trajectory import Trajectory
+from .trajectory import WaypointSource
+
+if TYPE_CHECKING:
+    from .path_clearance import PathClearance
 
 __all__ = [
     "EVENT_KINDS",
@@ -105,8 +109,15 @@ class PathResult:
     """Everything ``singscan path`` reports about a trajectory.
 
     Only the events, the worst point and per-condition totals are kept, so
-    memory does not grow with the trajectory beyond its waypoints themselves;
-    :meth:`iter_waypoints` analyses every waypoint on request, one at a time.
+    memory does not grow with the trajectory (a trajectory file is read again
+    for :meth:`iter_waypoints`, which analyses every waypoint on request, one
+    at a time).
+
+    waypoint_total: waypoints read (all of them, unless ``interrupted``);
+    interrupted: the check was stopped (Ctrl-C, SIGTERM) after checking the
+    path up to ``reached`` (a path parameter; every total and event covers
+    ``[0, reached]`` only); clearance: the certified clearance of the part
+    checked, when asked for.
 
     waypoint_counts: waypoints meeting each condition of :data:`EVENT_KINDS`,
     from the checked measures (singular: rank below generic; near-singular:
@@ -115,7 +126,7 @@ class PathResult:
     """
 
     robot: Robot
-    trajectory: Trajectory
+    trajectory: WaypointSource
     settings: Settings
     step: float
     margin: float | None
@@ -127,6 +138,10 @@ class PathResult:
     length: float
     checked_points: int
     waypoint_counts: dict[str, int] = field(default_factory=dict)
+    waypoint_total: int = 0
+    interrupted: bool = False
+    reached: float = 0.0
+    clearance: PathClearance | None = None
 
     @property
     def min_ratio(self) -> float:
@@ -147,11 +162,12 @@ class PathResult:
 
     def iter_waypoints(self) -> Iterator[PathPoint]:
         """Every waypoint analysed (:func:`singscan.analysis.analyze`), one at a time."""
-        traj = self.trajectory
-        for k in range(len(traj)):
-            time = float(traj.times[k]) if traj.times is not None else None
-            q = traj.points[k]
-            yield PathPoint(float(k), None, None, k, time, analyze(self.robot, q, self.settings))
+        for b in self.trajectory.blocks():
+            for j, q in enumerate(b.points):
+                k = b.start + j
+                time = float(b.times[j]) if b.times is not None else None
+                a = analyze(self.robot, q, self.settings)
+                yield PathPoint(float(k), None, None, k, time, a)
 
     @property
     def waypoints(self) -> list[PathPoint]:
@@ -186,15 +202,16 @@ class PathResult:
         """
         s = self.settings
         traj = self.trajectory
-        out = {
+        K = self.waypoint_total
+        out: dict[str, Any] = {
             "schema": "singscan.path/2",
             "robot": self.robot.summary(),
             "generic_rank": self.generic_rank,
             "trajectory": {
                 "source": traj.source,
-                "waypoints": len(traj),
-                "segments": max(len(traj) - 1, 0),
-                "has_time": traj.times is not None,
+                "waypoints": K,
+                "segments": max(K - 1, 0),
+                "has_time": traj.has_time,
                 "joint_names": list(traj.joint_names),
                 "length": self.length,
             },
@@ -218,7 +235,11 @@ class PathResult:
             "ill_conditioned_fraction": self.ill_conditioned_fraction,
             "below_margin": self.below_margin,
             "flags": self.flags,
+            "interrupted": self.interrupted,
+            "reached": {"s": self.reached, "waypoint": int(math.floor(self.reached))},
         }
+        if self.clearance is not None:
+            out["clearance"] = self.clearance.to_json(self.robot)
         if waypoints:
             out["waypoints"] = [waypoint_json(p) for p in self.iter_waypoints()]
         return out

@@ -1,4 +1,4 @@
-"""Joint trajectories: reading waypoints from CSV, JSON or YAML files.
+"""Joint trajectories: waypoints in memory, or read from CSV, JSON or YAML files.
 
 A trajectory is a sequence of waypoints ``q_0 … q_{K-1}``, one value per
 moving joint of the robot (rad for revolute joints, m for prismatic ones),
@@ -17,15 +17,20 @@ optionally with a time stamp per waypoint (s).  Accepted shapes:
 Named columns are matched to the robot's moving joints and reordered; a
 missing, unknown or repeated joint name is an error, as is a ragged row, a
 value that is not a finite number, or time stamps that go backwards.
+
+Memory.  A CSV file is read row by row: :func:`open_trajectory` checks its
+header and first row and returns a :class:`TrajectoryFile` whose
+:meth:`~TrajectoryFile.blocks` reads :data:`WAYPOINT_BLOCK` waypoints at a
+time, so a trajectory of any length is checked in bounded memory (a bad row
+is reported, by line, when the reading reaches it).  A JSON or YAML file is
+one document and is parsed in one piece: it may have at most
+:data:`MAX_DOCUMENT_BYTES` bytes (write longer trajectories as CSV).
 """
 
 from __future__ import annotations
 
-import csv
 import json
-import math
-from collections import Counter
-from collections.abc import Sequence
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,17 +40,40 @@ import yaml
 
 from .exceptions import TrajectoryError
 from .robot import Robot
+from .trajectory_csv import TrajectoryFile, open_csv
+from .trajectory_table import (
+    TIME_COLUMNS,
+    WAYPOINT_BLOCK,
+    Columns,
+    WaypointBlock,
+    WaypointSource,
+    plural,
+)
 from .units import from_degrees
 
-#: Column names that hold time stamps rather than a joint (case-insensitive).
-TIME_COLUMNS = ("time", "t")
 FORMATS = {".csv": "csv", ".json": "json", ".yaml": "yaml", ".yml": "yaml"}
 MAPPING_KEYS = ("joint_names", "points", "times")
+#: A JSON/YAML trajectory is parsed in one piece, so its size is bounded (bytes).
+MAX_DOCUMENT_BYTES = 32 * 2**20
+
+__all__ = [
+    "FORMATS",
+    "MAX_DOCUMENT_BYTES",
+    "TIME_COLUMNS",
+    "WAYPOINT_BLOCK",
+    "Trajectory",
+    "TrajectoryFile",
+    "WaypointBlock",
+    "WaypointSource",
+    "from_table",
+    "open_trajectory",
+    "read_trajectory",
+]
 
 
 @dataclass
 class Trajectory:
-    """Waypoints in the robot's joint order.
+    """Waypoints in the robot's joint order, in memory.
 
     points: ``(K, n)`` joint values (rad / m); times: ``(K,)`` seconds or ``None``;
     joint_names: the robot's moving joints (the column order of ``points``);
@@ -60,27 +88,16 @@ class Trajectory:
     def __len__(self) -> int:
         return int(self.points.shape[0])
 
+    @property
+    def has_time(self) -> bool:
+        """Whether the waypoints have time stamps."""
+        return self.times is not None
 
-def _is_time(name: str, robot: Robot) -> bool:
-    # A robot joint literally named "t" stays a joint.
-    return name.strip().lower() in TIME_COLUMNS and name not in robot.joints
-
-
-def _number(value: Any, where: str) -> float:
-    """A finite float from a cell; JSON/YAML numbers, or text that parses as one."""
-    if isinstance(value, bool) or not isinstance(value, (int, float, str)):
-        raise TrajectoryError(f"{where}: {value!r} is not a number")
-    try:
-        out = float(value)
-    except ValueError:
-        raise TrajectoryError(f"{where}: {value!r} is not a number") from None
-    if not math.isfinite(out):
-        raise TrajectoryError(f"{where}: {value!r} is not finite")
-    return out
-
-
-def _plural(word: str, count: int) -> str:
-    return word if count == 1 else word + "s"
+    def blocks(self, size: int = WAYPOINT_BLOCK) -> Iterator[WaypointBlock]:
+        """The waypoints, ``size`` at a time (views, no copies)."""
+        for lo in range(0, len(self), size):
+            times = None if self.times is None else self.times[lo : lo + size]
+            yield WaypointBlock(lo, self.points[lo : lo + size], times)
 
 
 def from_table(
@@ -114,117 +131,42 @@ def from_table(
     if len(rows) == 0:
         raise TrajectoryError(f"{where}empty trajectory: no waypoints")
     width = len(header) if header is not None else len(rows[0])
+    ref = "the header" if header is not None else labels[0]
     for label, row in zip(labels, rows):
         if len(row) != width:
-            ref = "the header" if header is not None else labels[0]
             raise TrajectoryError(
                 f"{where}ragged rows: {label} has {len(row)} "
-                f"{_plural('value', len(row))}, {ref} has {width}"
+                f"{plural('value', len(row))}, {ref} has {width}"
             )
-    joints = robot.joints
-    if header is None:
-        if width != robot.n:
-            hint = (
-                " (add a header row naming the columns to include a time column)"
-                if width == robot.n + 1
-                else ""
-            )
-            raise TrajectoryError(
-                f"{where}{width} {_plural('column', width)} per waypoint, but {robot.name} has "
-                f"{robot.n} moving joints ({', '.join(joints)}){hint}"
-            )
-        names = list(joints)
-        time_col = None
-    else:
-        names = [str(h).strip() for h in header]
-        time_cols = [i for i, h in enumerate(names) if _is_time(h, robot)]
-        if len(time_cols) > 1:
-            raise TrajectoryError(
-                f"{where}more than one time column ({', '.join(names[i] for i in time_cols)})"
-            )
-        time_col = time_cols[0] if time_cols else None
-        joint_cols = [h for i, h in enumerate(names) if i != time_col]
-        repeated = sorted(h for h, count in Counter(joint_cols).items() if count > 1)
-        if repeated:
-            raise TrajectoryError(
-                f"{where}{_plural('joint', len(repeated))} listed twice: {', '.join(repeated)}"
-            )
-        unknown = [h for h in joint_cols if h not in joints]
-        missing = [j for j in joints if j not in joint_cols]
-        if unknown or missing:
-            parts = []
-            if unknown:
-                parts.append(f"unknown {_plural('joint', len(unknown))} {', '.join(unknown)}")
-            if missing:
-                parts.append(f"missing {_plural('joint', len(missing))} {', '.join(missing)}")
-            raise TrajectoryError(
-                f"{where}joint names do not match {robot.name}: "
-                f"{'; '.join(parts)} (its moving joints: {', '.join(joints)})"
-            )
-    order = [names.index(j) for j in joints]
-    points = np.empty((len(rows), robot.n))
-    times = np.empty(len(rows)) if time_col is not None else None
-    for k, (label, row) in enumerate(zip(labels, rows)):
-        for c, i in enumerate(order):
-            points[k, c] = _number(row[i], f"{where}{label}, {names[i]}")
-        if times is not None and time_col is not None:
-            times[k] = _number(row[time_col], f"{where}{label}, {names[time_col]}")
-    if times is not None and np.any(np.diff(times) < 0):
-        k = int(np.flatnonzero(np.diff(times) < 0)[0]) + 1
-        raise TrajectoryError(
-            f"{where}time goes backwards at {labels[k]} ({times[k]:g} after {times[k - 1]:g})"
-        )
+    cols = Columns.of(robot, header, rows[0], labels[0], source)
+    points, times = cols.convert(rows, labels)
     if deg:
         points = from_degrees(points, robot.prismatic)
-    return Trajectory(points=points, times=times, joint_names=list(joints), source=source)
+    return Trajectory(points=points, times=times, joint_names=list(robot.joints), source=source)
 
 
-def _read_text(path: Path) -> str:
+def _check_file(path: Path) -> None:
     if not path.exists():
         raise TrajectoryError(f"trajectory file not found: {path}")
     if path.is_dir():
         raise TrajectoryError(f"trajectory path is a directory, not a file: {path}")
+
+
+def _read_text(path: Path) -> str:
+    _check_file(path)
+    size = path.stat().st_size
+    if size > MAX_DOCUMENT_BYTES:
+        raise TrajectoryError(
+            f"{path}: {size / 2**20:.0f} MiB is more than a {path.suffix} trajectory may have "
+            f"({MAX_DOCUMENT_BYTES // 2**20} MiB: it is parsed in one piece); write it as "
+            ".csv, which is read row by row"
+        )
     try:
         return path.read_text(encoding="utf-8-sig")
     except UnicodeDecodeError:
         raise TrajectoryError(f"{path}: not a UTF-8 text file") from None
     except OSError as exc:
         raise TrajectoryError(f"cannot read {path}: {exc.strerror}") from None
-
-
-def _parse_csv(text: str, src: str) -> tuple[list[str] | None, list[list[str]], list[str]]:
-    lines = [
-        (k + 1, line)
-        for k, line in enumerate(text.splitlines())
-        if line.strip() and not line.lstrip().startswith("#")
-    ]
-    if not lines:
-        raise TrajectoryError(f"{src}: empty trajectory: no waypoints")
-    first = lines[0][1]
-    delimiter = "," if "," in first else "\t" if "\t" in first else ";" if ";" in first else ","
-    cells = [
-        [c.strip() for c in row]
-        for row in csv.reader((line for _, line in lines), delimiter=delimiter)
-    ]
-    labels = [f"line {k}" for k, _ in lines]
-
-    def numeric(c: str) -> bool:
-        try:
-            float(c)
-        except ValueError:
-            return False
-        return True
-
-    head = cells[0]
-    kinds = [numeric(c) for c in head]
-    if not any(kinds):
-        return head, cells[1:], labels[1:]
-    if not all(kinds):
-        bad = head[kinds.index(False)]
-        raise TrajectoryError(
-            f"{src}: {labels[0]}: {bad!r} is not a number (a header row must name every column)"
-        )
-    return None, cells, labels
 
 
 def _parse_structured(data: Any, src: str) -> tuple[list[str] | None, list, list[str]]:
@@ -235,7 +177,7 @@ def _parse_structured(data: Any, src: str) -> tuple[list[str] | None, list, list
         unknown = sorted(str(k) for k in data if k not in MAPPING_KEYS)
         if unknown:
             raise TrajectoryError(
-                f"{src}: unknown {_plural('key', len(unknown))} "
+                f"{src}: unknown {plural('key', len(unknown))} "
                 f"{', '.join(unknown)} (allowed: {', '.join(MAPPING_KEYS)})"
             )
         if "points" not in data:
@@ -273,8 +215,71 @@ def _parse_structured(data: Any, src: str) -> tuple[list[str] | None, list, list
     return header, data, labels
 
 
+def _read_document(path: Path, fmt: str, robot: Robot, deg: bool) -> Trajectory:
+    src = str(path)
+    text = _read_text(path)
+    if not text.strip():
+        raise TrajectoryError(f"{src}: empty trajectory: no waypoints")
+    if fmt == "json":
+        try:
+            data = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise TrajectoryError(
+                f"{src}: malformed JSON at line {exc.lineno} ({exc.msg})"
+            ) from None
+    else:
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError as exc:
+            mark = getattr(exc, "problem_mark", None)
+            at = f" at line {mark.line + 1}" if mark is not None else ""
+            raise TrajectoryError(f"{src}: malformed YAML{at}") from None
+    del text
+    header, rows, labels = _parse_structured(data, src)
+    return from_table(rows, robot, header=header, labels=labels, source=src, deg=deg)
+
+
+def open_trajectory(
+    path: str | Path, robot: Robot, deg: bool = False
+) -> TrajectoryFile | Trajectory:
+    """Open a trajectory file for reading in bounded memory.
+
+    Args:
+        path: a ``.csv``, ``.json``, ``.yaml``/``.yml`` file (format from the
+            suffix), as for :func:`read_trajectory`.
+        robot: the robot the trajectory is for.
+        deg: revolute joint values are given in degrees.
+
+    Returns:
+        For CSV, a :class:`TrajectoryFile` (header and first row checked, the
+        rest read and checked block by block); for JSON/YAML, the whole
+        :class:`Trajectory` (a document is parsed in one piece, up to
+        :data:`MAX_DOCUMENT_BYTES`).
+
+    Raises:
+        TrajectoryError: as :func:`read_trajectory`, for what can be seen
+            before the rows are read (all of it for JSON/YAML).
+    """
+    path = Path(path)
+    fmt = FORMATS.get(path.suffix.lower())
+    if fmt is None:
+        if not path.exists():
+            raise TrajectoryError(f"trajectory file not found: {path}")
+        raise TrajectoryError(
+            f"{path}: unknown trajectory format {path.suffix or '(none)'!r} "
+            "(use .csv, .json, .yaml or .yml)"
+        )
+    _check_file(path)
+    if fmt == "csv":
+        return open_csv(path, robot, deg)
+    return _read_document(path, fmt, robot, deg)
+
+
 def read_trajectory(path: str | Path, robot: Robot, deg: bool = False) -> Trajectory:
-    """Read a trajectory file and match its columns to ``robot``'s joints.
+    """Read a whole trajectory file and match its columns to ``robot``'s joints.
+
+    Memory grows with the trajectory (``(K, n)`` floats); :func:`open_trajectory`
+    reads a CSV file block by block instead.
 
     Args:
         path: a ``.csv``, ``.json``, ``.yaml``/``.yml`` file (format from the
@@ -290,37 +295,13 @@ def read_trajectory(path: str | Path, robot: Robot, deg: bool = False) -> Trajec
     Raises:
         TrajectoryError: a missing or unreadable file, malformed text, unknown
             or repeated joint names, non-numeric or non-finite values, times
-            that go backwards, or no waypoints.
+            that go backwards, no waypoints, or a JSON/YAML file larger than
+            :data:`MAX_DOCUMENT_BYTES`.
     """
-    path = Path(path)
-    src = str(path)
-    fmt = FORMATS.get(path.suffix.lower())
-    if fmt is None:
-        if not path.exists():
-            raise TrajectoryError(f"trajectory file not found: {path}")
-        raise TrajectoryError(
-            f"{src}: unknown trajectory format {path.suffix or '(none)'!r} "
-            "(use .csv, .json, .yaml or .yml)"
-        )
-    text = _read_text(path)
-    if fmt == "csv":
-        header, rows, labels = _parse_csv(text, src)
-    else:
-        if not text.strip():
-            raise TrajectoryError(f"{src}: empty trajectory: no waypoints")
-        if fmt == "json":
-            try:
-                data = json.loads(text)
-            except json.JSONDecodeError as exc:
-                raise TrajectoryError(
-                    f"{src}: malformed JSON at line {exc.lineno} ({exc.msg})"
-                ) from None
-        else:
-            try:
-                data = yaml.safe_load(text)
-            except yaml.YAMLError as exc:
-                mark = getattr(exc, "problem_mark", None)
-                at = f" at line {mark.line + 1}" if mark is not None else ""
-                raise TrajectoryError(f"{src}: malformed YAML{at}") from None
-        header, rows, labels = _parse_structured(data, src)
-    return from_table(rows, robot, header=header, labels=labels, source=src, deg=deg)
+    opened = open_trajectory(path, robot, deg)
+    if isinstance(opened, Trajectory):
+        return opened
+    blocks = list(opened.blocks())
+    points = np.concatenate([b.points for b in blocks])
+    times = None if not opened.has_time else np.concatenate([b.times for b in blocks])
+    return Trajectory(points, times, list(opened.joint_names), opened.source)

@@ -61,12 +61,19 @@ def _where(p: PathPoint) -> str:
 def render_path(
     res: PathResult, console: Console, deg: bool = False, waypoints: bool = False
 ) -> None:
-    """The ``path`` report: verdict, worst point, the summary table, the events
-    and, with ``waypoints``, every waypoint (printed in blocks as analysed)."""
+    """The ``path`` report: verdict, worst point, the summary table, the events,
+    the clearance (when computed) and, with ``waypoints``, every waypoint
+    (printed in blocks as analysed; not after an interrupted check)."""
     r = res.robot
     traj = res.trajectory
-    K = len(traj)
+    K = res.waypoint_total
     head = Text()
+    if res.interrupted:
+        head.append(
+            f"INTERRUPTED: the path is checked up to waypoint {int(res.reached)} "
+            f"(s = {res.reached:.6g}) of the {K:,} read; everything below covers that part\n",
+            style="bold yellow",
+        )
     head.append(
         f"{K} waypoint{'s' if K != 1 else ''}, {max(K - 1, 0)} segment"
         f"{'s' if K != 2 else ''}, {res.checked_points:,} points checked "
@@ -106,6 +113,7 @@ def render_path(
                 f"margin {res.margin:g}: kept (σ_min/σ_max ≥ {w.ratio:.3g})\n", style="green"
             )
     title = f"{r.name} · frame {r.frame} · task {' '.join(r.task)}"
+    title += "  [PARTIAL: interrupted]" if res.interrupted else ""
     console.print(Panel(head, title=title, subtitle=traj.source or "", expand=False))
 
     unit = " (deg)" if deg else ""
@@ -121,7 +129,9 @@ def render_path(
             fmt(srow["last_s"], 8),
         )
     console.print(st)
-    if waypoints:
+    if res.clearance is not None:
+        console.print(res.clearance.describe(r), markup=False, highlight=False)
+    if waypoints and not res.interrupted:
         _render_waypoints(res, console, deg, unit)
 
     if not res.events:
@@ -129,12 +139,12 @@ def render_path(
     et = Table(title="events (lowest point of each dip)")
     et.add_column("kind")
     et.add_column("where")
-    if traj.times is not None:
+    if traj.has_time:
         et.add_column("time (s)", justify="right")
     _point_columns(et, unit, "classification")
     for e in res.events:
         row: list[str | Text] = [Text(_kind(e), style=KIND_STYLE.get(_kind(e), "")), _where(e)]
-        if traj.times is not None:
+        if traj.has_time:
             row.append(f"{e.time:.4g}")
         row += _point_cells(e.analysis, r, deg)
         et.add_row(*row)
@@ -150,12 +160,12 @@ WAYPOINT_BLOCK = 500
 
 
 def _render_waypoints(res: PathResult, console: Console, deg: bool, unit: str) -> None:
-    r, times = res.robot, res.trajectory.times
+    r, timed = res.robot, res.trajectory.has_time
 
     def table(first: bool) -> Table:
         wt = Table(title="waypoints" if first else None, show_header=first)
         wt.add_column("#", justify="right")
-        if times is not None:
+        if timed:
             wt.add_column("time (s)", justify="right")
         _point_columns(wt, unit, "class")
         wt.add_column("det T", justify="right")
@@ -163,20 +173,26 @@ def _render_waypoints(res: PathResult, console: Console, deg: bool, unit: str) -
         return wt
 
     wt = table(True)
-    for p in res.iter_waypoints():
-        a = p.analysis
-        row: list[str | Text] = [str(p.waypoint)]
-        if times is not None:
-            row.append(f"{p.time:.4g}")
-        row += _point_cells(a, r, deg)
-        row += [
-            Text(f"{a.euler.det_T:.3g}", style="yellow" if a.euler.gimbal_lock else ""),
-            ", ".join(a.flags),
-        ]
-        wt.add_row(*row)
-        if wt.row_count == WAYPOINT_BLOCK:
+    try:
+        for p in res.iter_waypoints():
+            a = p.analysis
+            row: list[str | Text] = [str(p.waypoint)]
+            if timed:
+                row.append(f"{p.time:.4g}")
+            row += _point_cells(a, r, deg)
+            row += [
+                Text(f"{a.euler.det_T:.3g}", style="yellow" if a.euler.gimbal_lock else ""),
+                ", ".join(a.flags),
+            ]
+            wt.add_row(*row)
+            if wt.row_count == WAYPOINT_BLOCK:
+                console.print(wt)
+                wt = table(False)
+    except KeyboardInterrupt:
+        if wt.row_count:
             console.print(wt)
-            wt = table(False)
+        console.print("waypoints: INTERRUPTED after the rows above", style="bold yellow")
+        raise
     if wt.row_count:
         console.print(wt)
 
@@ -189,19 +205,26 @@ def write_path_json(
     With ``waypoints``, the ``waypoints`` array comes last and is written one
     entry at a time as each waypoint is analysed, so memory does not grow with
     the trajectory.  The text equals ``dumps(res.to_json(waypoints))``; ``extra``
-    keys (e.g. ``clearance``) are added before the waypoints.
+    keys are added before the waypoints.  After an interrupted check the
+    waypoints are not listed; an interrupt during the listing closes the
+    array, adds ``"waypoints_complete": false`` (the document stays valid) and
+    is raised again.
     """
     from ..path import waypoint_json
 
     doc = {**res.to_json(), **(extra or {})}
-    if not waypoints:
+    if not waypoints or res.interrupted:
         fh.write(dumps(doc) + "\n")
         return
     marker = "\u0000waypoints\u0000"
     doc["waypoints"] = marker
     before, after = dumps(doc).split(json.dumps(marker))
     fh.write(before + "[")
-    for k, p in enumerate(res.iter_waypoints()):
-        entry = dumps(waypoint_json(p)).replace("\n", "\n    ")
-        fh.write(("," if k else "") + "\n    " + entry)
+    try:
+        for k, p in enumerate(res.iter_waypoints()):
+            entry = dumps(waypoint_json(p)).replace("\n", "\n    ")
+            fh.write(("," if k else "") + "\n    " + entry)
+    except KeyboardInterrupt:
+        fh.write('\n  ],\n  "waypoints_complete": false' + after + "\n")
+        raise
     fh.write("\n  ]" + after + "\n")

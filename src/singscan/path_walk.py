@@ -1,0 +1,254 @@
+"""The streaming walk of :func:`singscan.path.check_path`: a trajectory checked block by block.
+
+Waypoints arrive :data:`~singscan.trajectory.WAYPOINT_BLOCK` at a time; each
+block becomes a :class:`Window` (a :class:`~singscan.path_line.Line` that
+starts at the last waypoint of the block before, so no segment is lost) and
+its checked points are measured, searched and reduced in blocks of
+:data:`~singscan.path_line.BLOCK` intervals (definitions in
+:mod:`singscan.path`).  What is kept between blocks does not grow with the
+path: the events, totals, the lowest point so far, the dips still open and
+the clearance scan.  A block's results replace the state only once the block
+is done, with interrupts held, so that a ``KeyboardInterrupt`` leaves the
+state of the last finished block and :meth:`Walk.result` reports the path up
+to there.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass, replace
+from typing import NamedTuple
+
+import numpy as np
+
+from .analysis import Analysis, Settings, analyze, generic_rank
+from .path_clearance import ClearanceScan
+from .path_events import Dips
+from .path_result import EVENT_KINDS, PathPoint, PathResult
+from .path_search import (
+    SEARCH_TOL,
+    Line,
+    checked_blocks,
+    ill_conditioned_length,
+    joint_distance,
+    measure_checked,
+    search_gimbal,
+    search_ratio,
+)
+from .robot import Robot
+from .signals import held
+from .trajectory import WAYPOINT_BLOCK, WaypointSource
+
+__all__ = ["Place", "Walk", "Window", "windows"]
+
+
+class Place(NamedTuple):
+    """Where a point of the path lies, and its configuration (not analysed yet)."""
+
+    s: float
+    segment: int | None
+    t: float | None
+    waypoint: int | None
+    time: float | None
+    q: np.ndarray
+
+    def point(self, a: Analysis, kind: str | None = None) -> PathPoint:
+        return PathPoint(self.s, self.segment, self.t, self.waypoint, self.time, a, kind)
+
+
+@dataclass(frozen=True)
+class Window:
+    """The waypoints at hand: a line through them and their time stamps."""
+
+    line: Line
+    times: np.ndarray | None
+
+    def place(self, s: float) -> Place:
+        line, T = self.line, self.times
+        k = int(round(s))
+        if joint_distance(line.q(s), line.waypoint(k), line.scale) <= 10 * SEARCH_TOL:
+            s = float(k)  # a waypoint the search could only approach
+        q = line.q(s)
+        if float(s).is_integer():
+            time = float(T[k - line.offset]) if T is not None else None
+            return Place(s, None, None, k, time, q)
+        i = line.segment(s)
+        t = s - i
+        time = None
+        if T is not None:
+            j = i - line.offset
+            time = float(T[j] + t * (T[j + 1] - T[j]))
+        return Place(s, i, t, None, time, q)
+
+
+def windows(traj: WaypointSource, scale: np.ndarray) -> Iterator[tuple[int, Window]]:
+    """(waypoints read, window) for each block of waypoints, each window starting
+    at the last waypoint of the one before (the segment between them is its)."""
+    last: tuple[np.ndarray, np.ndarray | None] | None = None
+    for b in traj.blocks(WAYPOINT_BLOCK):
+        P, T, start = b.points, b.times, b.start
+        if last is not None:
+            P = np.concatenate([last[0], P])
+            T = None if T is None or last[1] is None else np.concatenate([last[1], T])
+            start -= 1
+        last = (b.points[-1:], None if b.times is None else b.times[-1:])
+        yield b.start + len(b.points), Window(Line(P, scale, start), T)
+
+
+class Walk:
+    """The state of a path check, advanced one block of checked points at a time.
+
+    Each block is measured, searched and reduced into new values first, and
+    those replace the state at once (interrupts held), so that an interrupt
+    leaves the state of the last finished block.
+    """
+
+    def __init__(
+        self, robot: Robot, settings: Settings, near: float, scan: ClearanceScan | None
+    ) -> None:
+        self.robot, self.settings, self.near, self.scan = robot, settings, near, scan
+        self.rg = generic_rank(robot, settings.tol)
+        self.threshold = max(near, 1.0 / settings.kappa)
+        self.dips = (Dips(self.threshold), Dips(settings.gimbal_tol))
+        self.events: list[PathPoint] = []
+        self.counts = dict.fromkeys(EVENT_KINDS, 0)
+        self.lowest: tuple[float, float, Place] | None = None  # (ρ, s, where)
+        self.checked = 0
+        self.ill_length = self.total_length = 0.0
+        self.blocks = 0
+        self.read = 0
+        self.reached = 0.0
+        self.first: np.ndarray | None = None  # waypoint 0
+
+    def analyse(self, q: np.ndarray) -> Analysis:
+        return analyze(self.robot, q, self.settings)
+
+    def ratio_kind(self, p: PathPoint) -> str | None:
+        a = p.analysis
+        return (
+            "singular"
+            if a.singular
+            else "near-singular"
+            if p.ratio < self.near
+            else "ill-conditioned"
+            if a.ill_conditioned
+            else None
+        )
+
+    def ratio_event(self, win: Window, s: float) -> PathPoint | None:
+        where = win.place(s)
+        p = where.point(self.analyse(where.q))
+        kind = self.ratio_kind(p)
+        return replace(p, kind=kind) if kind else None
+
+    def gimbal_event(self, win: Window, s: float) -> PathPoint | None:
+        where = win.place(s)
+        p = where.point(self.analyse(where.q))
+        return replace(p, kind="gimbal-lock") if p.analysis.euler.gimbal_lock else None
+
+    def run(self, traj: WaypointSource, step: float) -> None:
+        for read, win in windows(traj, self.robot.joint_scale):
+            self.read = read
+            for S in checked_blocks(win.line, step):
+                self.block(win, S)
+
+    def block(self, win: Window, S: np.ndarray) -> None:
+        robot, settings, rg, line, near = self.robot, self.settings, self.rg, win.line, self.near
+        smp = measure_checked(robot, line, S, rg, settings)
+        fresh = slice(0 if self.blocks == 0 else 1, None)  # the shared first point counted once
+        wp = np.zeros(S.size, bool)
+        wp[fresh] = S[fresh] == np.round(S[fresh])
+        counts = {
+            "singular": int(np.sum(wp & smp.singular)),
+            "near-singular": int(np.sum(wp & ~smp.singular & (smp.ratio < near))),
+            "ill-conditioned": int(np.sum(wp & (smp.ratio < 1.0 / settings.kappa))),
+            "gimbal-lock": int(np.sum(wp & (smp.gimbal < settings.gimbal_tol))),
+        }
+        refined = search_ratio(robot, line, smp, rg, self.threshold, settings.tol, settings.backend)
+        jmin = int(np.argmin(smp.ratio))
+        low = min([(float(smp.ratio[jmin]), float(S[jmin]))] + [(v, s) for s, v in refined])
+        lowest = self.lowest
+        if lowest is None or low < lowest[:2]:
+            lowest = (low[0], low[1], win.place(low[1]))
+        ratio_events, ratio_open = self.dips[0].step(
+            S, smp.ratio, refined, lambda s: self.ratio_event(win, s)
+        )
+        gimbal = search_gimbal(robot, line, smp, settings)
+        gimbal_events, gimbal_open = self.dips[1].step(
+            S, smp.gimbal, gimbal, lambda s: self.gimbal_event(win, s)
+        )
+        first = self.first if self.first is not None else line.q(float(S[0]))
+        scanned = self.scan.advance(line, S) if self.scan is not None else None
+        with held():
+            self.checked += S[fresh].size
+            self.total_length += float(smp.length.sum())
+            self.ill_length += ill_conditioned_length(smp, settings.kappa)
+            for kind, n in counts.items():
+                self.counts[kind] += n
+            self.lowest, self.first = lowest, first
+            self.events += ratio_events + gimbal_events
+            self.dips[0].commit(ratio_open)
+            self.dips[1].commit(gimbal_open)
+            if self.scan is not None and scanned is not None:
+                self.scan.commit(scanned)
+            self.blocks += 1
+            self.reached = float(S[-1])
+
+    def result(
+        self, traj: WaypointSource, step: float, margin: float | None, interrupted: bool
+    ) -> PathResult:
+        """The result of the blocks finished (the whole path unless ``interrupted``)."""
+        if self.lowest is None:  # stopped before the first block: waypoint 0 alone
+            self.alone(traj)
+        assert self.lowest is not None and self.first is not None
+        events = sorted(
+            self.events + self.dips[0].close() + self.dips[1].close(),
+            key=lambda e: (e.s, EVENT_KINDS.index(str(e.kind))),
+        )
+        where = self.lowest[2]
+        worst = where.point(self.analyse(where.q))
+        worst = min([worst, *(replace(e, kind=None) for e in events)], key=lambda p: p.ratio)
+        if self.total_length > 0:
+            fraction = self.ill_length / self.total_length
+        else:  # every waypoint checked is the same configuration
+            fraction = 1.0 if self.analyse(self.first).ill_conditioned else 0.0
+        gap = None
+        if self.scan is not None and (self.blocks or not interrupted):
+            gap = self.scan.result(self.read, search=not interrupted)
+        return PathResult(
+            robot=self.robot,
+            trajectory=traj,
+            settings=self.settings,
+            step=step,
+            margin=margin,
+            near=self.near,
+            generic_rank=self.rg,
+            events=events,
+            worst=worst,
+            ill_conditioned_fraction=fraction,
+            length=self.total_length,
+            checked_points=max(self.checked, 1),
+            waypoint_counts=self.counts,
+            waypoint_total=self.read,
+            interrupted=interrupted,
+            reached=self.reached,
+            clearance=gap,
+        )
+
+    def alone(self, traj: WaypointSource) -> None:
+        """Waypoint 0 checked alone: an interrupt came before the first block was done."""
+        b = next(iter(traj.blocks(1)))
+        where = Place(
+            0.0, None, None, 0, None if b.times is None else float(b.times[0]), b.points[0]
+        )
+        p = where.point(self.analyse(where.q))
+        a, settings = p.analysis, self.settings
+        self.counts["singular"] += int(a.singular)
+        self.counts["near-singular"] += int(not a.singular and p.ratio < self.near)
+        self.counts["ill-conditioned"] += int(p.ratio < 1.0 / settings.kappa)
+        self.counts["gimbal-lock"] += int(a.euler.gimbal_lock)
+        kind = self.ratio_kind(p)
+        self.events += [replace(p, kind=kind)] if kind else []
+        self.events += [replace(p, kind="gimbal-lock")] if a.euler.gimbal_lock else []
+        self.lowest, self.first = (p.ratio, 0.0, where), where.q
+        self.checked, self.read = 1, max(self.read, 1)

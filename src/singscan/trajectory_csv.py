@@ -1,0 +1,149 @@
+"""CSV trajectories read row by row, so that a trajectory of any length fits in memory.
+
+:func:`open_csv` reads the header (if any) and the first row, matching the
+columns to the robot (:class:`~singscan.trajectory_table.Columns`); the
+returned :class:`TrajectoryFile` reads the whole file again each time its
+:meth:`~TrajectoryFile.blocks` is iterated, checking each block of rows as it
+converts it (an error names its line).  The format is described in
+:mod:`singscan.trajectory`.
+"""
+
+from __future__ import annotations
+
+import csv
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+from .exceptions import TrajectoryError
+from .robot import Robot
+from .trajectory_table import WAYPOINT_BLOCK, Columns, WaypointBlock
+from .units import from_degrees
+
+__all__ = ["TrajectoryFile", "data_lines", "open_csv"]
+
+
+def data_lines(path: Path) -> Iterator[tuple[int, str]]:
+    """(line number, text) of the lines that are not blank or comments."""
+    try:
+        with path.open(encoding="utf-8-sig") as fh:
+            for k, line in enumerate(fh):
+                if line.strip() and not line.lstrip().startswith("#"):
+                    yield k + 1, line
+    except UnicodeDecodeError:
+        raise TrajectoryError(f"{path}: not a UTF-8 text file") from None
+    except OSError as exc:
+        raise TrajectoryError(f"cannot read {path}: {exc.strerror}") from None
+
+
+@dataclass(frozen=True)
+class TrajectoryFile:
+    """A CSV trajectory read row by row: :meth:`blocks` reads the file again each time.
+
+    Its header and first row were checked by :func:`open_trajectory`; every
+    other row is checked as it is read (the error names its line).
+    """
+
+    path: Path
+    robot: Robot
+    columns: Columns
+    header: bool
+    delimiter: str
+    deg: bool
+    source: str | None
+    joint_names: list[str]
+
+    @property
+    def has_time(self) -> bool:
+        """Whether the waypoints have time stamps (a time column)."""
+        return self.columns.time_col is not None
+
+    def _rows(self) -> Iterator[tuple[str, list[str]]]:
+        numbers: list[int] = []
+
+        def lines() -> Iterator[str]:
+            for k, line in data_lines(self.path):
+                numbers.append(k)
+                yield line
+
+        rows = csv.reader(lines(), delimiter=self.delimiter)
+        if self.header:
+            next(rows)
+            numbers.clear()
+        for row in rows:
+            label = f"line {numbers[-1]}"
+            numbers.clear()
+            yield label, [c.strip() for c in row]
+
+    def blocks(self, size: int = WAYPOINT_BLOCK) -> Iterator[WaypointBlock]:
+        """The waypoints, ``size`` at a time, in rad / length unit and robot order.
+
+        Raises:
+            TrajectoryError: a ragged row, a cell that is not a finite number,
+                a time stamp before the previous one, an unreadable file.
+        """
+        start, previous = 0, None
+        labels: list[str] = []
+        rows: list[list[str]] = []
+
+        def block() -> WaypointBlock:
+            self.columns.check_widths(rows, labels)
+            points, times = self.columns.convert(rows, labels, previous, text=True)
+            if self.deg:
+                points = from_degrees(points, self.robot.prismatic)
+            return WaypointBlock(start, points, times)
+
+        for label, row in self._rows():
+            labels.append(label)
+            rows.append(row)
+            if len(rows) == size:
+                out = block()
+                yield out
+                start += len(rows)
+                previous = None if out.times is None else float(out.times[-1])
+                labels, rows = [], []
+        if rows:
+            yield block()
+
+
+def _numeric(c: str) -> bool:
+    try:
+        float(c)
+    except ValueError:
+        return False
+    return True
+
+
+def open_csv(path: Path, robot: Robot, deg: bool) -> TrajectoryFile:
+    """Check the header (if any) and the first row of a CSV trajectory; the rest is read later.
+
+    Raises:
+        TrajectoryError: no waypoints, a header that does not name every column
+            or does not match the robot's joints, a wrong column count.
+    """
+    src = str(path)
+    first: list[tuple[int, str]] = []
+    for item in data_lines(path):
+        first.append(item)
+        if len(first) == 2:
+            break
+    if not first:
+        raise TrajectoryError(f"{src}: empty trajectory: no waypoints")
+    text = first[0][1]
+    delimiter = "," if "," in text else "\t" if "\t" in text else ";" if ";" in text else ","
+    cells = [
+        [c.strip() for c in row] for row in csv.reader([t for _, t in first], delimiter=delimiter)
+    ]
+    kinds = [_numeric(c) for c in cells[0]]
+    header = not any(kinds)
+    if not header and not all(kinds):
+        bad = cells[0][kinds.index(False)]
+        raise TrajectoryError(
+            f"{src}: line {first[0][0]}: {bad!r} is not a number "
+            "(a header row must name every column)"
+        )
+    if header and len(first) < 2:
+        raise TrajectoryError(f"{src}: empty trajectory: no waypoints")
+    row, k = (cells[1], first[1][0]) if header else (cells[0], first[0][0])
+    cols = Columns.of(robot, cells[0] if header else None, row, f"line {k}", src)
+    return TrajectoryFile(path, robot, cols, header, delimiter, deg, src, list(robot.joints))
