@@ -12,6 +12,13 @@ the same session, the runs of ``--before REV`` (a git revision, exported
 with ``git archive`` to a temporary directory), so the two can be compared on
 the same machine at the same load.  ``--waypoints-flag`` adds ``--waypoints``
 (every waypoint in the output) to the current tree's runs.
+
+What to expect: the CSV file is read 4096 waypoints at a time and checked in
+blocks, so this tree's peak RSS is the same at 10⁵ and 10⁶ waypoints (the
+interpreter, numpy/scipy/pinocchio and a few MB of blocks); a tree that
+parses the whole file into lists (before the streaming reader) grows by about
+1 KB per waypoint.  The last line prints the growth of each tree's peak from
+the smallest to the largest trajectory.
 """
 
 from __future__ import annotations
@@ -100,6 +107,7 @@ def main() -> None:
             f"{'waypoints':>10} {'tree':<24} {'mode':<5} {'time s':>8} {'peak MiB':>9} "
             f"{'output MB':>9} exit"
         )
+        peaks: dict[tuple[str, str], list[tuple[int, float]]] = {}
         for K in a.waypoints:
             traj = Path(tmp) / f"ur5_{K}.csv"
             write_trajectory(traj, K)
@@ -110,11 +118,20 @@ def main() -> None:
                     args = ["path", str(UR5), str(traj), *extra]
                     args += ["--json"] if mode == "json" else []
                     sec, rss, size, code = run(src, args)
+                    peaks.setdefault((label, mode), []).append((K, rss))
                     print(
                         f"{K:>10} {label:<24} {mode:<5} {sec:>8.1f} {rss:>9.0f} "
                         f"{size / 1e6:>9.2f} {code}",
                         flush=True,
                     )
+            traj.unlink()
+        for (label, mode), runs in peaks.items():
+            if len(runs) > 1:
+                (k0, r0), (k1, r1) = runs[0], runs[-1]
+                print(
+                    f"peak growth {label} {mode}: {r1 - r0:+.0f} MiB from {k0:,} to {k1:,} "
+                    f"waypoints ({(r1 - r0) * 2**20 / (k1 - k0):.0f} B per waypoint)"
+                )
 
 
 if __name__ == "__main__":

@@ -75,8 +75,8 @@ def render_path(
             style="bold yellow",
         )
     head.append(
-        f"{K} waypoint{'s' if K != 1 else ''}, {max(K - 1, 0)} segment"
-        f"{'s' if K != 2 else ''}, {res.checked_points:,} points checked "
+        f"{K} waypoint{'s' if K != 1 else ''}{' read' if res.interrupted else ''}, "
+        f"{max(K - 1, 0)} segment{'s' if K != 2 else ''}, {res.checked_points:,} points checked "
         f"(step {res.step:g} rad, path length {res.length:.4g} rad)\n"
     )
     if res.events:
