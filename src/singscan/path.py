@@ -202,8 +202,12 @@ def check_path(
     traj = _as_source(robot, points, times)
     scan = ClearanceScan(robot, settings, clearance_margin) if clearance else None
     walk = Walk(robot, settings, margin if margin is not None else NEAR_SINGULAR, scan)
+    interrupted = False
     try:
         walk.run(traj, step)
     except KeyboardInterrupt:
+        interrupted = True
+    try:
+        return walk.result(traj, step, margin, interrupted)
+    except KeyboardInterrupt:  # while analysing the worst point or searching the nearest
         return walk.result(traj, step, margin, interrupted=True)
-    return walk.result(traj, step, margin, interrupted=False)

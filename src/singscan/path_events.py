@@ -87,7 +87,6 @@ class Dips:
         self.open = left
 
     def close(self) -> list[PathPoint]:
-        """The event of the dip still open at the end of the path (analysed already)."""
-        out = [] if self.open is None or self.open.event is None else [self.open.event]
-        self.open = None
-        return out
+        """The event of the dip still open at the end of the path (analysed already;
+        the state is unchanged, so the path's result can be asked for again)."""
+        return [] if self.open is None or self.open.event is None else [self.open.event]

@@ -10,6 +10,7 @@ path.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterator
 from typing import overload
 
@@ -88,7 +89,13 @@ class Line:
         return self.P[k - self.offset]
 
     def q(self, s: float) -> np.ndarray:
-        return self.q_many(np.array([s], dtype=float))[0]
+        if self.K == 1:
+            return self.P[0].copy()
+        i = min(max(math.floor(s) - self.offset, 0), self.K - 2)
+        t = s - (self.offset + i)
+        if t == 1.0:  # the last waypoint itself, not a rounding of it
+            return self.P[i + 1].copy()
+        return self.P[i] + t * (self.P[i + 1] - self.P[i])
 
     def q_many(self, s: np.ndarray) -> np.ndarray:
         if self.K == 1:

@@ -47,6 +47,7 @@ from .trajectory_table import (
     Columns,
     WaypointBlock,
     WaypointSource,
+    check_widths,
     plural,
 )
 from .units import from_degrees
@@ -131,13 +132,7 @@ def from_table(
     if len(rows) == 0:
         raise TrajectoryError(f"{where}empty trajectory: no waypoints")
     width = len(header) if header is not None else len(rows[0])
-    ref = "the header" if header is not None else labels[0]
-    for label, row in zip(labels, rows):
-        if len(row) != width:
-            raise TrajectoryError(
-                f"{where}ragged rows: {label} has {len(row)} "
-                f"{plural('value', len(row))}, {ref} has {width}"
-            )
+    check_widths(rows, labels, width, "the header" if header is not None else labels[0], where)
     cols = Columns.of(robot, header, rows[0], labels[0], source)
     points, times = cols.convert(rows, labels)
     if deg:

@@ -32,6 +32,7 @@ __all__ = [
     "TIME_COLUMNS",
     "WAYPOINT_BLOCK",
     "Columns",
+    "check_widths",
     "WaypointBlock",
     "WaypointSource",
     "number",
@@ -64,6 +65,19 @@ def number(value: Any, where: str) -> float:
     if not math.isfinite(out):
         raise TrajectoryError(f"{where}: {value!r} is not finite")
     return out
+
+
+def check_widths(
+    rows: Sequence[Sequence[Any]], labels: Sequence[str], width: int, ref: str, where: str
+) -> None:
+    """Raises TrajectoryError at the first row without ``width`` cells (``ref``: what
+    has that many, in the message; ``where``: its prefix)."""
+    for label, row in zip(labels, rows):
+        if len(row) != width:
+            raise TrajectoryError(
+                f"{where}ragged rows: {label} has {len(row)} "
+                f"{plural('value', len(row))}, {ref} has {width}"
+            )
 
 
 @dataclass(frozen=True)
@@ -147,12 +161,7 @@ class Columns:
 
     def check_widths(self, rows: Sequence[Sequence[Any]], labels: Sequence[str]) -> None:
         """Raises TrajectoryError at the first row without :attr:`width` cells."""
-        for label, row in zip(labels, rows):
-            if len(row) != self.width:
-                raise TrajectoryError(
-                    f"{self.where}ragged rows: {label} has {len(row)} "
-                    f"{plural('value', len(row))}, {self.ref} has {self.width}"
-                )
+        check_widths(rows, labels, self.width, self.ref, self.where)
 
     def convert(
         self,
