@@ -17,7 +17,6 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, replace
-from typing import NamedTuple
 
 import numpy as np
 
@@ -42,7 +41,8 @@ from .trajectory import WAYPOINT_BLOCK, WaypointSource
 __all__ = ["Place", "Walk", "Window", "windows"]
 
 
-class Place(NamedTuple):
+@dataclass(frozen=True)
+class Place:
     """Where a point of the path lies, and its configuration (not analysed yet)."""
 
     s: float
