@@ -8,12 +8,18 @@ from __future__ import annotations
 
 import io
 import json
+import os
+import signal
+import subprocess
+import time
 import tracemalloc
+from pathlib import Path
 
 import numpy as np
 import pytest
 
 import singscan.path_walk as walk_module
+from conftest import SINGSCAN
 from singscan.path import check_path
 from singscan.path_search import checked_blocks
 from singscan.report import write_path_json
@@ -150,3 +156,46 @@ def test_an_interrupted_waypoint_listing_stays_valid_json(monkeypatch, robot_2r)
     validate(doc)
     assert [w["index"] for w in doc["waypoints"]] == [0, 1]
     assert doc["waypoints_complete"] is False
+
+
+def _reading(pid: int, path) -> bool:
+    """Whether process ``pid`` has ``path`` open: the walk is reading the trajectory."""
+    try:
+        return any(os.path.realpath(fd) == str(path) for fd in Path(f"/proc/{pid}/fd").iterdir())
+    except (FileNotFoundError, ProcessLookupError, PermissionError):
+        return False
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_an_interrupted_path_command_prints_the_path_checked(tmp_path, signum):
+    # 200,000 waypoints crossing θ2 = 0 every 1,571: minutes of checking.
+    K = 200_000
+    k = np.arange(K)[:, None]
+    path = (tmp_path / "long.csv").resolve()
+    np.savetxt(path, np.hstack([0.3 + 0 * k, 0.8 * np.sin(0.002 * k)]), fmt="%.9f", delimiter=",")
+    proc = subprocess.Popen(
+        [str(SINGSCAN), "path", str(path), "--json"],
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    deadline = time.monotonic() + 120
+    while not _reading(proc.pid, path) and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.01)
+    time.sleep(1.0)
+    os.killpg(proc.pid, signum)
+    out, err = proc.communicate(timeout=120)
+    assert proc.returncode == 128 + signum, err
+    assert err.strip().splitlines()[-1] == "interrupted" and "Traceback" not in err
+    doc = json.loads(out)
+    validate(doc)
+    assert doc["interrupted"] is True
+    reached = doc["reached"]
+    assert 0 <= reached["waypoint"] < K - 1 and reached["waypoint"] == int(reached["s"])
+    assert doc["trajectory"]["waypoints"] < K
+    # Every event found lies on the part checked, and each is a crossing of θ2 = 0.
+    assert all(e["s"] <= reached["s"] and e["kind"] == "singular" for e in doc["events"])
+    for e in doc["events"]:
+        assert e["q"][1] == pytest.approx(0.0, abs=1e-8)

@@ -6,6 +6,7 @@ import sys
 
 import typer
 
+from .. import signals
 from ..exceptions import OptionError
 from ..options import parse_fail_on
 from . import declarations as opt
@@ -42,13 +43,9 @@ def path_command(
     Usage: singscan path [ROBOT] TRAJECTORY.  Exit 1 when a --fail-on condition is met
     anywhere on the path, or σ_min/σ_max drops below --margin.
     """
-    import numpy as np
-
     from ..path import check_path, validate_margin, validate_step
-    from ..path_clearance import path_clearance
-    from ..path_search import Line, checked_blocks
     from ..report import render_path, write_path_json
-    from ..trajectory import read_trajectory
+    from ..trajectory import open_trajectory
 
     if first is None:
         raise OptionError("path needs a TRAJECTORY file: singscan path [ROBOT] TRAJECTORY")
@@ -58,24 +55,26 @@ def path_command(
     validate_step(step)
     validate_margin(margin)
     r = robot_from_options(robot, frame, task, joints, length_scale, limb)
-    traj = read_trajectory(trajectory, r, deg)
-    res = check_path(r, traj, settings, step=step, margin=margin)
-    # The clearance bound needs the checked points' path parameters (floats only).
-    checked = np.unique(
-        np.concatenate(list(checked_blocks(Line(traj.points, r.joint_scale), step)))
+    clearance_margin = to_radians(margin_deg, "--margin-deg")
+    # A CSV file is read block by block as it is checked; Ctrl-C / SIGTERM gives
+    # the result of the path checked so far, marked interrupted.
+    traj = open_trajectory(trajectory, r, deg)
+    res = check_path(
+        r, traj, settings, step, margin, clearance=True, clearance_margin=clearance_margin
     )
-    gap = path_clearance(r, traj.points, checked, settings, to_radians(margin_deg, "--margin-deg"))
+    gap = res.clearance
     if json:
-        write_path_json(res, sys.stdout, waypoints, extra={"clearance": gap.to_json(r)})
+        write_path_json(res, sys.stdout, waypoints)
     else:
         render_path(res, out, deg, waypoints)
-        out.print(gap.describe(r), markup=False, highlight=False)
-        if gap.margin is not None:
+        if gap is not None and gap.margin is not None:
             out.print(
                 f"margin {margin_deg:g}°: "
                 + ("NOT CERTIFIED" if gap.below_margin else "certified"),
                 style="bold red" if gap.below_margin else "green",
                 highlight=False,
             )
-    if conditions & set(res.flags) or res.below_margin or gap.below_margin:
+    if res.interrupted:  # after its report
+        raise typer.Exit(signals.exit_code())
+    if conditions & set(res.flags) or res.below_margin or (gap is not None and gap.below_margin):
         raise typer.Exit(1)
