@@ -44,6 +44,7 @@ from typing import Any
 import numpy as np
 
 from .analysis import Settings
+from .defaults import DEFAULT_STEP, NEAR_SINGULAR
 from .exceptions import OptionError, TrajectoryError
 from .path_clearance import ClearanceScan
 from .path_result import (
@@ -58,11 +59,6 @@ from .path_search import SEARCH_TOL, joint_distance
 from .path_walk import Walk
 from .robot import Robot
 from .trajectory import Trajectory, TrajectoryFile, WaypointSource
-
-#: Largest joint move between two checked points (rad, or m for prismatic joints).
-DEFAULT_STEP = 0.01
-#: σ_min/σ_max below this is near-singular when no --margin is given (κ > 1000).
-NEAR_SINGULAR = 1e-3
 
 __all__ = [
     "DEFAULT_STEP",
