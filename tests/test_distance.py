@@ -52,6 +52,24 @@ def test_ur5_wrist_singularity_found(ur5):
     assert n.moves(ur5)[0]["joint"] == "wrist_2_joint"
 
 
+@pytest.mark.parametrize(
+    "q, joint",
+    [
+        ([0.3, -1.0, 0.003, 0.4, 0.002, 0.2], "wrist_2_joint"),
+        ([0.1, -1.2, 0.002, 0.7, 0.004, 0.2], "elbow_joint"),
+    ],
+)
+def test_ur5_label_near_where_elbow_and_wrist_sets_meet(ur5, q, joint):
+    # det J = a2·a3·sin q3·sin q5·(shoulder term): near q3 = q5 = 0 the nearest
+    # singular set is q3 = 0 or q5 = 0, each a set fixing one joint, never a
+    # "surface" (the σ_min gradient there mixes both normals).
+    n = nearest_singularity(ur5, np.array(q))
+    assert n is not None
+    assert n.family == f"{joint} = 0.000"
+    j = ur5.joints.index(joint)
+    assert abs(math.sin(n.q[j])) < 5e-4  # the other set is ≥ 2e-3 away
+
+
 def test_singular_pose_is_at_distance_zero(robot_2r):
     c = clearance(robot_2r, [0.4, 0.0])
     assert c.radius == 0.0

@@ -176,7 +176,7 @@ def family_label(robot: Robot, q: np.ndarray, rg: int, tol: float) -> str:
     """The family a singular configuration belongs to, labelled as ``singscan sweep`` does."""
     normal = normal_magnitudes(robot, q, rg, tol)
     key, fixed, names = family_key(
-        robot, Refined(q=q, normal=normal, sample=0, singular_sample=True)
+        robot, Refined(q=q, normal=normal, sample=0, singular_sample=True), rg, tol
     )
     return Family(key, fixed, names).label(robot)
 
