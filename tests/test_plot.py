@@ -374,10 +374,19 @@ def test_require_matplotlib_without_it(monkeypatch):
     assert issubclass(MissingExtraError, SingscanError)  # the CLI's exit code 2
 
 
-@pytest.mark.parametrize("command", [["plot"], ["sweep", "--grid", "5", "--plot"]])
-def test_cli_without_matplotlib_exits_2(tmp_path, command):
-    target = tmp_path / "m.png"
-    argv = command + [str(target)] if command[0] == "sweep" else command + ["--out", str(target)]
+@pytest.mark.parametrize(
+    "command, feature",
+    [
+        (["plot", "--out"], "singscan plot needs matplotlib"),
+        (["sweep", "--grid", "5", "--plot"], "sweep --plot needs matplotlib"),
+        (["report", "--out"], "singscan report (its pictures) needs matplotlib"),
+        (["servo-thresholds", "--plot"], "servo-thresholds --plot needs matplotlib"),
+    ],
+)
+def test_cli_without_matplotlib_exits_2(tmp_path, command, feature):
+    # The error names the command's own feature, not another one's.
+    target = tmp_path / ("m.html" if command[0] == "report" else "m.png")
+    argv = command + [str(target)]
     code = (
         "import sys; sys.modules['matplotlib'] = None\n"
         f"from singscan.cli import main\nmain({argv!r})"
@@ -390,4 +399,5 @@ def test_cli_without_matplotlib_exits_2(tmp_path, command):
     lines = proc.stderr.splitlines()
     assert len(lines) == 1 and lines[0].startswith("error: ")
     assert "pip install 'singscan[plot]'" in lines[0]
+    assert feature in lines[0]
     assert not target.exists()

@@ -78,3 +78,21 @@ def test_path_is_unit_free_with_a_prismatic_joint(pair):
     assert [e["kind"] for e in a["events"]] == [e["kind"] for e in b["events"]]
     assert a["min_ratio"] == pytest.approx(b["min_ratio"], rel=1e-6)
     json.dumps(a, allow_nan=False)
+
+
+def test_length_scale_is_in_the_specs_own_unit(tmp_path):
+    # --length-scale is length per radian in the spec's unit: 0.5 for the metre
+    # arm is 500 for the millimetre one, and both give the same scaled Jacobian.
+    from singscan.cli.declarations import ScaleOpt
+
+    assert "metres" not in ScaleOpt.help.lower()
+    assert "own length unit" in ScaleOpt.help
+    rpr(tmp_path, 1.0), rpr(tmp_path, 1000.0)
+    m = singscan.load_robot(str(tmp_path / "rpr_m.yaml"), length_scale=0.5)
+    mm = singscan.load_robot(str(tmp_path / "rpr_mm.yaml"), length_scale=500.0)
+    q = np.array([0.3, 0.1, -0.7])
+    np.testing.assert_allclose(
+        singscan.analyze(m, q).singular_values,
+        singscan.analyze(mm, to_mm(q)).singular_values,
+        rtol=1e-9,
+    )

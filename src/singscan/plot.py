@@ -74,8 +74,11 @@ INSTALL_HINT = "pip install 'singscan[plot]'"
 # ---------------------------------------------------------------------------
 # The optional dependency
 # ---------------------------------------------------------------------------
-def require_matplotlib() -> None:
+def require_matplotlib(feature: str = "drawing maps") -> None:
     """Check that the ``plot`` extra is installed, before any work is done.
+
+    Args:
+        feature: what needs it, as the error names it (``"singscan report"``).
 
     Raises:
         MissingExtraError: matplotlib cannot be imported (exit code 2 in the CLI).
@@ -85,7 +88,7 @@ def require_matplotlib() -> None:
         import matplotlib.figure  # noqa: F401
     except ImportError:
         raise MissingExtraError(
-            f"drawing maps needs matplotlib, which is not installed: {INSTALL_HINT}"
+            f"{feature} needs matplotlib (the 'plot' extra), which is not installed: {INSTALL_HINT}"
         ) from None
 
 

@@ -53,7 +53,10 @@ JointsOpt = typer.Option(
 ScaleOpt = typer.Option(
     None,
     "--length-scale",
-    help="Metres per radian used to make linear rows unit-free (default: the arm's reach).",
+    help=(
+        "Length per radian, in the robot's own length unit (m, or mm for a mm spec), "
+        "used to make linear rows unit-free (default: the arm's reach)."
+    ),
     parser=strict_float,
 )
 TolOpt = typer.Option(

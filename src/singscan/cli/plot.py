@@ -39,7 +39,7 @@ def plot_command(
     """Draw singularity maps (PNG or SVG): joint plane and workspace, from a sweep."""
     from .. import plot
 
-    plot.require_matplotlib()
+    plot.require_matplotlib("singscan plot")
     plot.validate_options(out_file, metric, kind, projection, dpi)
     pixels = plot.parse_size(size) if size is not None else None
     if from_file is not None:
@@ -114,7 +114,7 @@ def report_command(
     from ..outputs import check_writable
 
     target = check_writable(out_file, "out", (".html", ".htm"), ignore_case=True)
-    plot.require_matplotlib()
+    plot.require_matplotlib("singscan report (its pictures)")
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     n_samples = parse_count(samples, "--samples") if samples is not None else None
     r = robot_from_options(robot, frame, task, joints, length_scale)

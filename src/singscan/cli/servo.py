@@ -52,7 +52,7 @@ def servo_thresholds_command(
     if plot_file is not None:
         from .. import plot
 
-        plot.require_matplotlib()
+        plot.require_matplotlib("servo-thresholds --plot")
         check_writable(plot_file, "plot", (".png", ".svg"))
     r = robot_from_options(robot, frame, "full", joints, None)
     res = servo_thresholds(

@@ -80,7 +80,7 @@ def sweep(
     if plot_file is not None:
         from .. import plot
 
-        plot.require_matplotlib()
+        plot.require_matplotlib("sweep --plot")
         check_writable(plot_file, "plot", plot.FORMATS, ignore_case=True)
     engine_run = bool(scheduler) or part_of is not None or checkpoint is not None
     # A local --out streams the samples to disk as chunks finish; only --plot
