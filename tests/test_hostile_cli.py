@@ -300,3 +300,78 @@ def test_an_interrupted_command_says_so(command, monkeypatch, capsys):
     code, out, err = _run_main(command, capsys)
     assert code == 130 and out == ""
     one_line(err, "interrupted", "interrupted")
+
+
+# ---------------------------------------------------------------------------
+# Ctrl-C while a finished sweep's families are classified, or after the report.
+# ---------------------------------------------------------------------------
+def _signal_self(signum: int) -> None:
+    os.kill(os.getpid(), signum)
+    for _ in range(200):  # the handler runs at a bytecode boundary of the main thread
+        time.sleep(0.001)
+
+
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)])
+@pytest.mark.parametrize("json_out", [True, False])
+def test_an_interrupt_while_classifying_still_prints_the_report(
+    signum, code, json_out, monkeypatch, capsys
+):
+    import singscan.families
+    import singscan.sweep_result
+    from singscan import signals
+
+    real_many = singscan.families.classify_many
+    real_families = singscan.sweep_result.classify_families
+
+    def interrupted_probe(*args, **kwargs):
+        _signal_self(signum)  # the first interrupt: every sample is evaluated by now
+        return real_many(*args, **kwargs)
+
+    def second_signal(*args, **kwargs):
+        if args[-1] == 0:  # the wrap-up after the interrupt: a repeat must not lose it
+            _signal_self(signal.SIGINT)
+        return real_families(*args, **kwargs)
+
+    monkeypatch.setattr(singscan.families, "classify_many", interrupted_probe)
+    monkeypatch.setattr(singscan.sweep_result, "classify_families", second_signal)
+    monkeypatch.setattr(signals, "GRACE", 0.0)  # a repeat would be raised, not ignored
+    argv = ["sweep", "robots/planar_2r.yaml", "--grid", "41"] + (["--json"] if json_out else [])
+    monkeypatch.chdir(REPO)
+    got, out, err = _run_main(argv, capsys)
+    assert got == code
+    assert err.strip().splitlines()[-1] == "interrupted"
+    if json_out:
+        data = json.loads(out)
+        validate(data)
+        sm = data["summary"]
+        assert sm["samples"] == 41 * 41 and sm["partial"] is True
+        assert sm["classification_cut"] is True and sm["classified_points"] == 0
+        assert sm["counts"]["unclassified"] == sm["singular"] > 0
+        assert {f["classification"] for f in data["families"]} == {"unclassified"}
+    else:
+        assert "[PARTIAL: interrupted]" in out
+        assert "interrupted: families not classified" in " ".join(out.split())  # wrapped
+        assert "unclassified" in out.split("classes", 1)[1].splitlines()[0]
+
+
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_an_interrupt_after_the_report_keeps_the_exit_code(signum):
+    # The signal arrives once the report is out and the exit code decided, as the
+    # interpreter shuts down: the run keeps its code, and says nothing more.
+    code = (
+        "import atexit, os, sys\n"
+        f"atexit.register(os.kill, os.getpid(), {int(signum)})\n"
+        "sys.argv = ['singscan', 'check', '--q', '0', '0', '--json', '--fail-on', 'singular']\n"
+        "from singscan.cli import main\n"
+        "main()\n"
+    )
+    proc = subprocess.run(
+        [str(Path(SINGSCAN).parent / "python"), "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=120,
+        cwd=REPO,
+    )
+    assert proc.returncode == 1, proc.stderr  # --fail-on singular: the 2R at q = 0 is singular
+    assert json.loads(proc.stdout)["rank"] == 1
+    assert proc.stderr == ""

@@ -179,3 +179,14 @@ def test_a_repeated_interrupt_during_teardown_is_raised_once_it_is_done(monkeypa
             signals.teardown(pool)
             _spin(0.01)
         assert pool.stopped and pool.joined and signals.exit_code() == 143
+
+
+def test_once_settled_interrupts_are_ignored():
+    with signals.handling_interrupts():
+        signals.settle()
+        _wait_for(signal.SIGINT)  # the output is written and the code decided: no raise
+        _wait_for(signal.SIGTERM)
+        assert signals.received() is None
+    with signals.handling_interrupts():  # the next command starts unsettled
+        with pytest.raises(KeyboardInterrupt):
+            _wait_for(signal.SIGINT)

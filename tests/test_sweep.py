@@ -386,3 +386,59 @@ def test_held_3r_folded_family_between_grid_points_is_found():
         assert f.fixed and f.fixed[0].index == 1, f.label(robot)
         found[round(f.fixed[0].value, 3)] = f.classification
     assert found == {round(-phi, 3): "boundary", round(math.pi - phi, 3): "boundary"}
+
+
+# -- an interrupted sweep reports at once, its families honestly unclassified ------------
+def _no_probe(monkeypatch):
+    """Make classifying a family member record the call instead of probing."""
+    import singscan.families
+
+    calls = []
+    real = singscan.families.classify_many
+
+    def counted(*args, **kwargs):
+        calls.append(1)
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(singscan.families, "classify_many", counted)
+    return calls
+
+
+def _all_unclassified(res):
+    assert res.partial is True and res.classification_cut is True
+    assert res.families and res.classified_points == 0
+    assert {f.classification for f in res.families} == {"unclassified"}
+    singular = res.samples - res.counts["regular"]
+    assert singular > 0 and res.counts["unclassified"] == singular
+    assert res.counts["boundary"] == res.counts["interior"] == 0
+    singscan.schema.validate(res.to_json())
+
+
+def test_an_interrupted_sweep_classifies_nothing_after_the_interrupt(robot_2r, monkeypatch):
+    # Classifying can take seconds: after Ctrl-C the sweep reports what it
+    # covered without it (θ2 = 0 and θ2 = π are singular: families are found).
+    calls = _no_probe(monkeypatch)
+    plan = make_plan(robot_2r.limits, "grid", None, [251], 0)
+    assert plan.chunks >= 3
+
+    def stop(done, total):
+        if done == 2:
+            raise KeyboardInterrupt
+
+    res = run_sweep(robot_2r, plan, progress=stop)
+    assert 0 < res.samples < plan.total
+    assert calls == []
+    _all_unclassified(res)
+
+
+def test_an_interrupt_while_classifying_keeps_the_covered_sweep(robot_2r, monkeypatch):
+    import singscan.families
+
+    def interrupted(*args, **kwargs):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(singscan.families, "classify_many", interrupted)
+    plan = make_plan(robot_2r.limits, "grid", None, [41], 0)
+    res = run_sweep(robot_2r, plan)
+    assert res.samples == plan.total  # every sample was evaluated: nothing lost
+    _all_unclassified(res)

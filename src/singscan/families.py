@@ -254,7 +254,8 @@ def classify_families(
     """
     # Phase 1: the first per_family picks of every family; phase 2: the rest of
     # the picks of the families found mixed.  Each phase is one batched probe.
-    orders = [_order(robot, f, rg, settings, per_family) for f in families]
+    # A budget of 0 (an interrupted sweep's) probes nothing: no order to compute.
+    orders = [_order(robot, f, rg, settings, per_family) if budget != 0 else [] for f in families]
     chosen: list[list[int]] = [o[:per_family] for o in orders]
     wanted = sum(map(len, chosen))
     left = 2 * per_family * len(families) if budget is None else max(0, budget)
@@ -277,6 +278,8 @@ def classify_families(
                 left -= len(extra)
                 chosen[fi] = chosen[fi] + extra
                 todo += [(fi, i) for i in extra]
+        if not todo:
+            continue
         points, where = [], []
         for fi, i in todo:
             q = families[fi].members[i].q
@@ -297,6 +300,7 @@ def classify_families(
             k: Q[picks[kinds.index(k)]].tolist() for k in ("boundary", "interior") if k in kinds
         }
         f.regions = {}
+        f.separation = ""
         if f.mixed:
             for k in f.kinds:
                 P = Q[[p for p, kind in zip(picks, kinds) if kind == k]]

@@ -66,6 +66,8 @@ _swallowed: list[int] = []
 # Depth of held() blocks, and the first interrupt that arrived inside them.
 _holding: list[int] = [0]
 _deferred: list[int] = []
+# Whether the command's exit code is decided (settle): interrupts are then ignored.
+_settled: list[bool] = [False]
 
 
 class Interrupted(KeyboardInterrupt):
@@ -81,6 +83,8 @@ INTERRUPTS = frozenset({signal.SIGINT, signal.SIGTERM})
 
 
 def _handler(signum: int, frame: FrameType | None) -> None:
+    if _settled[0]:  # the report is out and the exit code decided: nothing to stop
+        return
     if _holding[0]:  # inside held(): raised when the block ends
         _deferred[:] = [_deferred[0] if _deferred else signum]
         return
@@ -141,6 +145,7 @@ def handling_interrupts() -> Iterator[None]:
     _first.clear()
     _swallowed.clear()
     _deferred.clear()
+    _settled[0] = False
     previous: dict[int, object] = {}
     # Only the main thread may set handlers (and receives signals): elsewhere, none.
     main = threading.current_thread() is threading.main_thread()
@@ -159,6 +164,22 @@ def handling_interrupts() -> Iterator[None]:
         for signum, handler in previous.items():
             signal.signal(signum, handler)  # type: ignore[arg-type]
         sys.unraisablehook = previous_hook
+
+
+def settle() -> None:
+    """Ignore every later interrupt: the command's output is written and its exit
+    code decided (an interrupt in the last moments must not turn a finished run
+    into an interrupted one, nor pass unreported)."""
+    _settled[0] = True
+
+
+def ignore_until_exit() -> None:
+    """Ignore SIGINT and SIGTERM in this process from now on (its entry point
+    calls it once the exit code is decided, after the handlers of
+    :func:`handling_interrupts` are gone, for the interpreter's own shutdown)."""
+    if threading.current_thread() is threading.main_thread():
+        for signum in INTERRUPTS:
+            signal.signal(signum, signal.SIG_IGN)
 
 
 @contextmanager

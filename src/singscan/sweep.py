@@ -306,8 +306,10 @@ def run_sweep(
     """Cover joint space, measure every sample and find the singular families.
 
     Ctrl-C (KeyboardInterrupt, raised in the calling thread) stops the sweep
-    and returns what was covered, marked ``partial``; the result never depends
-    on ``workers``.
+    and returns what was covered, marked ``partial``, promptly: its families
+    are grouped but not classified (``unclassified``, ``classification_cut``),
+    also when it arrives while a finished sweep's families are classified; the
+    result never depends on ``workers``.
 
     Args:
         robot: the robot.

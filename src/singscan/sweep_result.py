@@ -14,8 +14,9 @@ from __future__ import annotations
 
 import math
 import time
-from dataclasses import dataclass
-from typing import Any, Protocol
+from collections.abc import Callable
+from dataclasses import dataclass, replace
+from typing import Any, Protocol, TypeVar
 
 import numpy as np
 
@@ -27,7 +28,10 @@ from .grouping import group
 from .json_safe import finite
 from .robot import Robot
 from .sampling import Plan
+from .signals import held
 from .singular_set import Refined
+
+_T = TypeVar("_T")
 
 #: Non-singular band samples refined per sweep (each chunk refines its share).
 DEFAULT_REFINE_MAX = 1000
@@ -291,30 +295,102 @@ def aggregate(
         rg: the generic rank.
         acc: the merged chunk results.
         elapsed: wall time of the evaluation (s).
-        partial: whether the sweep was interrupted.
+        partial: whether the sweep was interrupted (its families are then
+            left unclassified).
         workers: processes that evaluated it.
 
     Returns:
-        The :class:`SweepResult`.
+        The :class:`SweepResult`, ``partial`` too when an interrupt arrived
+        while it was built.
     """
-    families = group(robot, acc.refined, rg, settings.tol, settings.backend)
+    # An interrupted sweep reports promptly: grouping is bounded and held; the
+    # classification, which can take seconds, is skipped (or stopped by an
+    # interrupt) and every family is then left unclassified, as a budget of 0
+    # leaves it (a bookkeeping pass, no probe); the bookkeeping after it is held.
+    families, stopped = _held(lambda: group(robot, acc.refined, rg, settings.tol, settings.backend))
+    partial = partial or stopped
     t0 = time.perf_counter()
     per = sweep.classify_per_family
-    classified = classify_families(robot, families, rg, settings, per, sweep.classify_max)
+    classified = 0
+    if not partial:
+        try:
+            classified = classify_families(robot, families, rg, settings, per, sweep.classify_max)
+        except KeyboardInterrupt:
+            partial = True
+    if partial:
+        classified, _ = _held(lambda: classify_families(robot, families, rg, settings, per, 0))
     classification_s = time.perf_counter() - t0
     # Without a bound every family gets per_family points (2x when mixed), or all
     # its members when it has fewer.
     cut = any(f.classified < min(len(f.members), per * (2 if f.mixed else 1)) for f in families)
-    if sweep.structure:
-        from .structure import family_structure
+    try:
+        if sweep.structure and not partial:
+            from .structure import family_structure
 
-        for f, st in zip(families, family_structure(robot, families, rg, settings)):
-            f.structure = st.to_json()
-    if sweep.tilt:
-        from .structure import axis_structure
+            for f, st in zip(families, family_structure(robot, families, rg, settings)):
+                f.structure = st.to_json()
+        if sweep.tilt and not partial:
+            from .structure import axis_structure
 
-        for f, t in zip(families, axis_structure(robot, families, rg, settings)):
-            f.tilt = t.to_json()
+            for f, t in zip(families, axis_structure(robot, families, rg, settings)):
+                f.tilt = t.to_json()
+    except KeyboardInterrupt:
+        partial = True
+        for f in families:  # all or none: a report does not describe half the families
+            f.structure = f.tilt = None
+    was_partial = partial
+
+    def finish() -> SweepResult:
+        return _assemble(
+            robot,
+            plan,
+            settings,
+            sweep,
+            rg,
+            acc,
+            elapsed,
+            was_partial,
+            workers,
+            families,
+            classified,
+            cut,
+            classification_s,
+        )
+
+    res, stopped = _held(finish)
+    return replace(res, partial=True) if stopped else res
+
+
+def _held(step: Callable[[], _T]) -> tuple[_T, bool]:
+    """Run ``step`` to its end with interrupts held: its value, and whether an
+    interrupt arrived meanwhile (recorded by :mod:`singscan.signals`, not raised)."""
+    value: list[_T] = []
+    try:
+        with held():
+            value.append(step())
+    except KeyboardInterrupt:
+        if not value:  # raised by step itself, not held
+            raise
+        return value[0], True
+    return value[0], False
+
+
+def _assemble(
+    robot: Robot,
+    plan: Plan,
+    settings: Settings,
+    sweep: SweepSettings,
+    rg: int,
+    acc: Accumulator,
+    elapsed: float,
+    partial: bool,
+    workers: int,
+    families: list[Family],
+    classified: int,
+    cut: bool,
+    classification_s: float,
+) -> SweepResult:
+    """The :class:`SweepResult` of classified families: per-sample classes and counts."""
     for f in families:
         f.band_samples = int(round(sum(acc.share[m.sample // plan.chunk] for m in f.members)))
     counts = {"regular": acc.samples - acc.singular, "boundary": 0, "interior": 0}

@@ -46,11 +46,17 @@ def main(argv: list[str] | None = None) -> None:
         with signals.handling_interrupts():
             from .entry import run
 
-            code = run(argv)
+            code = run(argv)  # settles: later interrupts are ignored
     except KeyboardInterrupt as exc:
         # Only while the handlers were being installed or the entry imported.
         sys.stderr.write("interrupted\n")
         code = 128 + getattr(exc, "signum", 2)  # 2: SIGINT, the default handler's
+    if argv is None:
+        # The process's own entry point: an interrupt during the interpreter's
+        # shutdown must not replace the decided code (nor kill it silently).
+        from .. import signals
+
+        signals.ignore_until_exit()
     sys.exit(code)
 
 

@@ -56,7 +56,9 @@ def run(argv: list[str] | None = None) -> int:
 
     Call it with the interrupt handlers installed (:func:`singscan.cli.main`
     does): an interrupt then ends the command with its exit code and the line
-    ``interrupted``.
+    ``interrupted``.  Once the output is written and the exit code decided,
+    later interrupts are ignored (:func:`singscan.signals.settle`): a finished
+    report keeps its real exit code.
 
     Returns:
         The exit code (see :func:`singscan.cli.main`).
@@ -75,6 +77,8 @@ def run(argv: list[str] | None = None) -> int:
         result = command.main(args or ["--help"], prog_name="singscan", standalone_mode=False)
         code = result if isinstance(result, int) else 0
         stdout.flush()
+        # The output is written and the code decided: a later interrupt changes nothing.
+        signals.settle()
     except BaseException as exc:  # noqa: BLE001 (the one place every exit is decided)
         code = _exit_code(exc)
         if code is None:
@@ -91,6 +95,7 @@ def run(argv: list[str] | None = None) -> int:
     if code == 130 or signals.received() is not None:
         sys.stderr.write("interrupted\n")
         code = signals.exit_code()
+    signals.settle()
     if stdout.failed:
         # What could not be written is dropped: the interpreter's last flush
         # would otherwise fail again on the way out.

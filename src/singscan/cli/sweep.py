@@ -148,12 +148,19 @@ def sweep(
             raise typer.Exit(signals.exit_code())
         return
     # The report first: a file that fails to be written at the end (a full
-    # disk) must not take the finished sweep with it.
-    if json:
-        print(dumps(res.to_json()))
-    else:
-        render_sweep(res, out, deg)
-    sys.stdout.flush()
+    # disk) must not take the finished sweep with it.  An interrupt while it is
+    # printed waits for its end (a report is never cut off); the files are then
+    # still written and the exit code is the interrupt's.
+    interrupted = False
+    try:
+        with signals.held():
+            if json:
+                print(dumps(res.to_json()))
+            else:
+                render_sweep(res, out, deg)
+            sys.stdout.flush()
+    except KeyboardInterrupt:
+        interrupted = True
     if out_file is not None:
         # The streamed file is assembled under a temporary name and renamed.
         try:
@@ -164,7 +171,7 @@ def sweep(
         plot.plot_maps(plot.sweep_arrays(res), plot_file, deg=deg)
     if conditions & res.flags():
         raise typer.Exit(1)
-    if res.partial:
+    if res.partial or interrupted:
         raise typer.Exit(signals.exit_code())
 
 
@@ -198,13 +205,19 @@ def _finish_limbs(res: LimbSweeps, json: bool, deg: bool, conditions: set[str]) 
     from ..limb_report import render_limb_sweeps
     from ..report import dumps
 
-    if json:
-        print(dumps(res.to_json()))
-    else:
-        render_limb_sweeps(res, out, deg)
+    interrupted = False
+    try:
+        with signals.held():  # as for one chain: the report is never cut off
+            if json:
+                print(dumps(res.to_json()))
+            else:
+                render_limb_sweeps(res, out, deg)
+            sys.stdout.flush()
+    except KeyboardInterrupt:
+        interrupted = True
     if conditions & res.flags():
         raise typer.Exit(1)
-    if res.partial:
+    if res.partial or interrupted:
         raise typer.Exit(signals.exit_code())
 
 

@@ -52,6 +52,14 @@ def render_sweep(res: SweepResult, console: Console, deg: bool = False) -> None:
             (f"boundary {c['boundary']:,}", CLASS_STYLE["boundary"]),
             "   ",
             (f"interior {c['interior']:,}", CLASS_STYLE["interior"]),
+            *(
+                (
+                    "   ",
+                    (f"unclassified {c['unclassified']:,}", CLASS_STYLE.get("unclassified", "")),
+                )
+                if c.get("unclassified")
+                else ()
+            ),
         ),
     )
     cov.add_row(
@@ -75,7 +83,15 @@ def render_sweep(res: SweepResult, console: Console, deg: bool = False) -> None:
     ft = Table(
         title=f"singular families ({len(j['families'])}; "
         f"{sm['classified_points']} points classified"
-        + ("; --classify-max reached" if sm.get("classification_cut") else "")
+        + (
+            (
+                "; interrupted: families not classified"
+                if res.partial
+                else "; --classify-max reached"
+            )
+            if sm.get("classification_cut")
+            else ""
+        )
         + ")"
     )
     ft.add_column("family")
