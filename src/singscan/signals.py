@@ -52,7 +52,9 @@ import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from types import FrameType
-from typing import Any
+from typing import Any, TypeVar
+
+_T = TypeVar("_T")
 
 #: Seconds after the first interrupt during which further ones are ignored.
 GRACE = 5.0
@@ -212,6 +214,31 @@ def held() -> Iterator[None]:
         if not _holding[0] and _deferred:
             signum = _deferred.pop()
             _handler(signum, None)
+
+
+def run_held(step: Callable[[], _T]) -> tuple[_T, bool]:
+    """Run ``step`` to its end inside :func:`held`.
+
+    Args:
+        step: the work that must not be cut off (it should be short: the
+            command cannot be stopped meanwhile).
+
+    Returns:
+        Its value, and whether an interrupt arrived meanwhile (recorded for
+        :func:`exit_code`, not raised: the caller reports as interrupted).
+
+    Raises:
+        KeyboardInterrupt: raised by ``step`` itself.
+    """
+    value: list[_T] = []
+    try:
+        with held():
+            value.append(step())
+    except KeyboardInterrupt:
+        if not value:
+            raise
+        return value[0], True
+    return value[0], False
 
 
 def teardown(pool: Any) -> bool:

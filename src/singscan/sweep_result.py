@@ -14,9 +14,8 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable
 from dataclasses import dataclass, replace
-from typing import Any, Protocol, TypeVar
+from typing import Any, Protocol
 
 import numpy as np
 
@@ -28,10 +27,8 @@ from .grouping import group
 from .json_safe import finite
 from .robot import Robot
 from .sampling import Plan
-from .signals import held
+from .signals import run_held
 from .singular_set import Refined
-
-_T = TypeVar("_T")
 
 #: Non-singular band samples refined per sweep (each chunk refines its share).
 DEFAULT_REFINE_MAX = 1000
@@ -307,7 +304,9 @@ def aggregate(
     # classification, which can take seconds, is skipped (or stopped by an
     # interrupt) and every family is then left unclassified, as a budget of 0
     # leaves it (a bookkeeping pass, no probe); the bookkeeping after it is held.
-    families, stopped = _held(lambda: group(robot, acc.refined, rg, settings.tol, settings.backend))
+    families, stopped = run_held(
+        lambda: group(robot, acc.refined, rg, settings.tol, settings.backend)
+    )
     partial = partial or stopped
     t0 = time.perf_counter()
     per = sweep.classify_per_family
@@ -318,7 +317,7 @@ def aggregate(
         except KeyboardInterrupt:
             partial = True
     if partial:
-        classified, _ = _held(lambda: classify_families(robot, families, rg, settings, per, 0))
+        classified, _ = run_held(lambda: classify_families(robot, families, rg, settings, per, 0))
     classification_s = time.perf_counter() - t0
     # Without a bound every family gets per_family points (2x when mixed), or all
     # its members when it has fewer.
@@ -357,22 +356,8 @@ def aggregate(
             classification_s,
         )
 
-    res, stopped = _held(finish)
+    res, stopped = run_held(finish)
     return replace(res, partial=True) if stopped else res
-
-
-def _held(step: Callable[[], _T]) -> tuple[_T, bool]:
-    """Run ``step`` to its end with interrupts held: its value, and whether an
-    interrupt arrived meanwhile (recorded by :mod:`singscan.signals`, not raised)."""
-    value: list[_T] = []
-    try:
-        with held():
-            value.append(step())
-    except KeyboardInterrupt:
-        if not value:  # raised by step itself, not held
-            raise
-        return value[0], True
-    return value[0], False
 
 
 def _assemble(
