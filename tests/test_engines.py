@@ -154,3 +154,19 @@ def test_cli_without_dask_exits_2_with_the_install_hint(capsys, monkeypatch):
     err = capsys.readouterr().err
     assert exc.value.code == 2 and err.count("\n") == 1
     assert "pip install 'singscan[distributed]'" in err
+
+
+def _worker_signals():
+    import os
+    import signal
+
+    return os.getpgid(0), signal.getsignal(signal.SIGINT) == signal.SIG_IGN
+
+
+def test_local_cluster_workers_leave_interrupts_to_singscan(cluster):
+    # A signal to the command's group (Ctrl-C, `timeout -s TERM`) must reach
+    # only singscan, which stops the cluster, as with a local pool's workers.
+    got = cluster.client.run(_worker_signals)
+    assert len(got) == 2
+    for pgid, ignores_sigint in got.values():
+        assert pgid != os.getpgid(0) and ignores_sigint

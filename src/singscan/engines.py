@@ -18,6 +18,8 @@ from __future__ import annotations
 import contextlib
 import logging
 import math
+import os
+import signal
 import time
 import uuid
 from collections.abc import Callable, Generator, Sequence
@@ -28,7 +30,7 @@ from .checkpoint import Checkpoint
 from .exceptions import MissingExtraError, OptionError, SingscanError
 from .robot import Robot
 from .sampling import Plan
-from .signals import held, teardown, worker_init
+from .signals import held, received, teardown, worker_init
 from .sweep_result import ChunkResult, SweepResult, SweepSettings, aggregate
 from .tally import Tally
 from .tasks import SweepTask, make_task, remember, run_task
@@ -127,6 +129,17 @@ class LocalEngine:
 
 
 # -- Dask --------------------------------------------------------------------------
+#: A Dask preload (the text of a module: see ``distributed.preloading``) run in
+#: each worker process of a ``local:N`` cluster: :func:`singscan.signals.worker_init`.
+WORKER_PRELOAD = (
+    "import threading\n"
+    "from singscan.signals import worker_init\n"
+    "def dask_setup(worker):\n"
+    "    if threading.current_thread() is threading.main_thread():\n"
+    "        worker_init()\n"
+)
+
+
 class DaskEngine:
     """A Dask cluster: a running scheduler's address, or ``local:N`` for a
     ``LocalCluster`` of N worker processes started (and stopped) here."""
@@ -145,14 +158,25 @@ class DaskEngine:
         logging.getLogger("distributed").setLevel(logging.CRITICAL)
         if address.lower().startswith("local:"):
             n = _positive(address[6:], scheduler)
-            self._cluster = distributed.LocalCluster(
-                n_workers=n,
-                threads_per_worker=1,
-                processes=True,
-                dashboard_address=None,
-                silence_logs=logging.CRITICAL,
-            )
-            self.client = distributed.Client(self._cluster)
+            # As a local pool's: the cluster starts with interrupts held (its
+            # threads, and so the worker processes they start, inherit the
+            # block) and each worker leaves interrupts to this process
+            # (WORKER_PRELOAD); a signal to the command's group reaches only
+            # singscan, which stops the cluster.
+            try:
+                with held():
+                    self._cluster = distributed.LocalCluster(
+                        n_workers=n,
+                        threads_per_worker=1,
+                        processes=True,
+                        dashboard_address=None,
+                        silence_logs=logging.CRITICAL,
+                        preload=[WORKER_PRELOAD],
+                    )
+                    self.client = distributed.Client(self._cluster)
+            except KeyboardInterrupt:
+                self.close()
+                raise
         else:
             try:
                 self.client = distributed.Client(address, timeout=CONNECT_TIMEOUT)
@@ -192,9 +216,19 @@ class DaskEngine:
         if self._futures:
             self.client.cancel(self._futures)
             self._futures = []
-        self.client.close()
+        if getattr(self, "client", None) is not None:
+            self.client.close()
         if self._cluster is not None:
+            if received() is not None:
+                # Interrupted: the workers' running chunks are not waited for
+                # (up to seconds each); they die of SIGTERM (see WORKER_PRELOAD).
+                for nanny in list(self._cluster.workers.values()):
+                    pid = getattr(getattr(nanny, "process", None), "pid", None)
+                    if pid:
+                        with contextlib.suppress(OSError):
+                            os.kill(pid, signal.SIGTERM)
             self._cluster.close()
+            self._cluster = None
 
     def __enter__(self) -> DaskEngine:
         return self
