@@ -173,3 +173,19 @@ def test_sweep_with_spawned_workers(monkeypatch):
 
     assert any(near(v, -phi) for v in found), found
     assert all(near(v, -phi) or near(v, math.pi - phi) for v in found), found
+
+
+def test_with_model_keeps_the_choices_and_uses_the_new_lengths(robot_2r):
+    import pinocchio as pin
+
+    model = pin.Model(robot_2r.model)
+    j2 = robot_2r.joint_ids[1]
+    M = model.jointPlacements[j2]
+    # Link 1 shortened from 1.0 to 0.5: the tip follows the 2R closed form with ℓ1 = 0.5.
+    model.jointPlacements[j2] = pin.SE3(M.rotation, M.translation * 0.5)
+    shorter = robot_2r.with_model(model)
+    assert shorter.joints == robot_2r.joints and shorter.task == robot_2r.task
+    assert np.array_equal(shorter.limits, robot_2r.limits)
+    q = np.array([0.4, 1.1])
+    assert np.allclose(shorter.placement(q).translation[:2], planar_2r_fk(q, 0.5, 1.0))
+    assert np.allclose(robot_2r.placement(q).translation[:2], planar_2r_fk(q, 1.0, 1.0))

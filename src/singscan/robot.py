@@ -178,6 +178,28 @@ class Robot:
             source=source,
         )
 
+    def with_model(self, model: pin.Model) -> Robot:
+        """The same robot (joints, frame, task, limits, length scale, held joints)
+        on another Pinocchio model of the same tree, e.g. with perturbed placements.
+
+        Args:
+            model: a model with the same joint and frame names as :attr:`model`.
+
+        Returns:
+            A new :class:`Robot`; ``self`` is unchanged.
+        """
+        return Robot.from_recipe(
+            model,
+            self.name,
+            self.source,
+            self.frame,
+            self.task,
+            self.joints,
+            self.limits,
+            self.length_scale,
+            self.q_ref,
+        )
+
     # -- sizes ------------------------------------------------------------
     @property
     def n(self) -> int:

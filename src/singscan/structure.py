@@ -120,17 +120,7 @@ def perturbed(robot: Robot, rng: np.random.Generator, rel: float = DEFAULT_REL) 
         F.placement.rotation, F.placement.translation + size * d / np.linalg.norm(d)
     )
     model.frames[robot.frame_id] = F
-    return Robot.from_recipe(
-        model,
-        robot.name,
-        robot.source,
-        robot.frame,
-        robot.task,
-        robot.joints,
-        robot.limits,
-        robot.length_scale,
-        robot.q_ref,
-    )
+    return robot.with_model(model)
 
 
 @dataclass(frozen=True)
@@ -224,17 +214,7 @@ def tilted(robot: Robot, rng: np.random.Generator, angle: float = DEFAULT_TILT) 
         model.jointPlacements[j] = pin.SE3(
             M.rotation @ pin.exp3(angle * w / np.linalg.norm(w)), M.translation
         )
-    return Robot.from_recipe(
-        model,
-        robot.name,
-        robot.source,
-        robot.frame,
-        robot.task,
-        robot.joints,
-        robot.limits,
-        robot.length_scale,
-        robot.q_ref,
-    )
+    return robot.with_model(model)
 
 
 def _joint_axis(model: pin.Model, j: int) -> np.ndarray:
