@@ -316,12 +316,12 @@ def _signal_self(signum: int) -> None:
 def test_an_interrupt_while_classifying_still_prints_the_report(
     signum, code, json_out, monkeypatch, capsys
 ):
+    import singscan.aggregation
     import singscan.families
-    import singscan.sweep_result
     from singscan import signals
 
     real_many = singscan.families.classify_many
-    real_families = singscan.sweep_result.classify_families
+    real_families = singscan.aggregation.classify_families
 
     def interrupted_probe(*args, **kwargs):
         _signal_self(signum)  # the first interrupt: every sample is evaluated by now
@@ -333,7 +333,7 @@ def test_an_interrupt_while_classifying_still_prints_the_report(
         return real_families(*args, **kwargs)
 
     monkeypatch.setattr(singscan.families, "classify_many", interrupted_probe)
-    monkeypatch.setattr(singscan.sweep_result, "classify_families", second_signal)
+    monkeypatch.setattr(singscan.aggregation, "classify_families", second_signal)
     monkeypatch.setattr(signals, "GRACE", 0.0)  # a repeat would be raised, not ignored
     argv = ["sweep", "robots/planar_2r.yaml", "--grid", "41"] + (["--json"] if json_out else [])
     monkeypatch.chdir(REPO)

@@ -25,13 +25,14 @@ import uuid
 from collections.abc import Callable, Generator, Sequence
 from typing import Any, Protocol
 
+from .aggregation import aggregate
 from .analysis import Settings, generic_rank
 from .checkpoint import Checkpoint
 from .exceptions import MissingExtraError, OptionError, SingscanError
 from .robot import Robot
 from .sampling import Plan
 from .signals import held, received, teardown, worker_init
-from .sweep_result import ChunkResult, SweepResult, SweepSettings, aggregate
+from .sweep_result import ChunkResult, SweepResult, SweepSettings
 from .tally import Tally
 from .tasks import SweepTask, make_task, remember, run_task
 

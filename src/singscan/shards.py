@@ -18,6 +18,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
+from .aggregation import aggregate
 from .analysis import Settings, generic_rank
 from .checkpoint import Checkpoint
 from .engines import Engine, Progress, run_chunks
@@ -26,7 +27,7 @@ from .reach import ProbeSettings
 from .recipe import RobotRecipe
 from .robot import Robot
 from .sampling import Plan
-from .sweep_result import SweepResult, SweepSettings, aggregate
+from .sweep_result import SweepResult, SweepSettings
 from .tally import Tally
 from .tasks import SweepTask, make_task
 

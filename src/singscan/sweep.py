@@ -29,6 +29,7 @@ from typing import Any
 
 import numpy as np
 
+from .aggregation import aggregate  # noqa: F401 (sweep API)
 from .analysis import Settings, generic_rank
 from .euler import abs_det_T
 from .exceptions import OptionError
@@ -50,7 +51,6 @@ from .sweep_result import (  # noqa: F401 (sweep API)
     SampleSink,
     SweepResult,
     SweepSettings,
-    aggregate,
 )
 
 

@@ -1,0 +1,174 @@
+"""Aggregation, the last stage before reporting: the running totals of a sweep's
+chunks become its :class:`~singscan.sweep_result.SweepResult`.
+
+The refined points are grouped into families (:mod:`singscan.grouping`) and
+classified (:mod:`singscan.families`) within the sweep's classification budget;
+each singular sample counts in the class of the family member that represents
+it.  An interrupted sweep is grouped but not classified, so its partial report
+comes promptly.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import replace
+
+import numpy as np
+
+from .analysis import Settings
+from .families import Family, classify_families
+from .grouping import group
+from .robot import Robot
+from .sampling import Plan
+from .signals import run_held
+from .sweep_result import Accumulator, SweepResult, SweepSettings
+
+
+def aggregate(
+    robot: Robot,
+    plan: Plan,
+    settings: Settings,
+    sweep: SweepSettings,
+    rg: int,
+    acc: Accumulator,
+    elapsed: float,
+    partial: bool,
+    workers: int,
+) -> SweepResult:
+    """Build and classify the families and count per-sample classes.
+
+    Args:
+        robot: the robot swept.
+        plan: its coverage.
+        settings: per-configuration settings.
+        sweep: sweep settings.
+        rg: the generic rank.
+        acc: the merged chunk results.
+        elapsed: wall time of the evaluation (s).
+        partial: whether the sweep was interrupted (its families are then
+            left unclassified).
+        workers: processes that evaluated it.
+
+    Returns:
+        The :class:`SweepResult`, ``partial`` too when an interrupt arrived
+        while it was built.
+    """
+    # An interrupted sweep reports promptly: grouping is bounded and held; the
+    # classification, which can take seconds, is skipped (or stopped by an
+    # interrupt) and every family is then left unclassified, as a budget of 0
+    # leaves it (a bookkeeping pass, no probe); the bookkeeping after it is held.
+    families, stopped = run_held(
+        lambda: group(robot, acc.refined, rg, settings.tol, settings.backend)
+    )
+    partial = partial or stopped
+    t0 = time.perf_counter()
+    per = sweep.classify_per_family
+    classified = 0
+    if not partial:
+        try:
+            classified = classify_families(robot, families, rg, settings, per, sweep.classify_max)
+        except KeyboardInterrupt:
+            partial = True
+    if partial:
+        classified, _ = run_held(lambda: classify_families(robot, families, rg, settings, per, 0))
+    classification_s = time.perf_counter() - t0
+    # Without a bound every family gets per_family points (2x when mixed), or all
+    # its members when it has fewer.
+    cut = any(f.classified < min(len(f.members), per * (2 if f.mixed else 1)) for f in families)
+    try:
+        if sweep.structure and not partial:
+            from .structure import family_structure
+
+            for f, st in zip(families, family_structure(robot, families, rg, settings)):
+                f.structure = st.to_json()
+        if sweep.tilt and not partial:
+            from .structure import axis_structure
+
+            for f, t in zip(families, axis_structure(robot, families, rg, settings)):
+                f.tilt = t.to_json()
+    except KeyboardInterrupt:
+        partial = True
+        for f in families:  # all or none: a report does not describe half the families
+            f.structure = f.tilt = None
+    was_partial = partial
+
+    def finish() -> SweepResult:
+        return _assemble(
+            robot,
+            plan,
+            settings,
+            sweep,
+            rg,
+            acc,
+            elapsed,
+            was_partial,
+            workers,
+            families,
+            classified,
+            cut,
+            classification_s,
+        )
+
+    res, stopped = run_held(finish)
+    return replace(res, partial=True) if stopped else res
+
+
+def _assemble(
+    robot: Robot,
+    plan: Plan,
+    settings: Settings,
+    sweep: SweepSettings,
+    rg: int,
+    acc: Accumulator,
+    elapsed: float,
+    partial: bool,
+    workers: int,
+    families: list[Family],
+    classified: int,
+    cut: bool,
+    classification_s: float,
+) -> SweepResult:
+    """The :class:`SweepResult` of classified families: per-sample classes and counts."""
+    for f in families:
+        f.band_samples = int(round(sum(acc.share[m.sample // plan.chunk] for m in f.members)))
+    counts = {"regular": acc.samples - acc.singular, "boundary": 0, "interior": 0}
+    for f in families:
+        for m, kind in zip(f.members, f.classes):
+            if m.singular_sample:
+                # A member whose SVD in classify_families finds it regular (a rank
+                # disagreement right at the tolerance) counts as regular; one of a
+                # family the budget left unclassified, as unclassified.
+                counts[kind] = counts.get(kind, 0) + m.weight
+    per_sample = None
+    if acc.per_sample:
+        per_sample = {k: np.concatenate([c[k] for c in acc.per_sample]) for k in acc.per_sample[0]}
+        cls = np.full(acc.samples, "regular", dtype=object)
+        for f in families:
+            for m, kind in zip(f.members, f.classes):
+                if m.singular_sample and m.represents is not None:
+                    cls[m.represents] = kind
+        per_sample["classification"] = cls.astype(str)
+    return SweepResult(
+        robot=robot,
+        plan=plan,
+        settings=settings,
+        sweep=sweep,
+        generic_rank=rg,
+        workers=workers,
+        samples=acc.samples,
+        counts=counts,
+        ill_conditioned=acc.ill,
+        gimbal_lock=acc.gimbal,
+        in_band=acc.in_band,
+        hist_ratio=acc.hist_ratio,
+        hist_smin=acc.hist_smin,
+        families=families,
+        worst=acc.worst,
+        elapsed=elapsed,
+        partial=partial,
+        per_sample=per_sample,
+        classified_points=classified,
+        classification_cut=cut,
+        classification_s=classification_s,
+        sample_sink=acc.sink,
+    )
