@@ -129,7 +129,8 @@ def test_the_handlers_come_before_anything_heavy(signum):
 
 
 def test_ctrl_c_at_any_time_of_the_start_up_says_interrupted():
-    for delay in (0.02, 0.05, 0.1, 0.2, 0.4):
+    answered = 0
+    for delay in (0.02, 0.05, 0.1, 0.2, 0.4, 1.0):
         proc = start_sweep()
         time.sleep(delay)
         # Before main() installed its handlers the signal meets the interpreter's
@@ -138,5 +139,8 @@ def test_ctrl_c_at_any_time_of_the_start_up_says_interrupted():
         proc.send_signal(signal.SIGINT)
         if ours:
             assert_interrupted(proc, signal.SIGINT, f"SIGINT after {delay} s")
+            answered += 1
         else:
             proc.communicate(timeout=120)
+    # At least the later signals must have met singscan's handlers.
+    assert answered > 0

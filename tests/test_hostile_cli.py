@@ -55,6 +55,11 @@ def _run_main(argv, capsys):
         (["check", "--q", "0", "0", "--tol", "1_0"], "'1_0' is not a number"),
         (["check", "--q", "0", "0", "--kappa", "\u0661\u0660\u0660"], "is not a number"),
         (["sweep", "--seed", "1_0"], "'1_0' is not an integer"),
+        (["check", "--q", "0", "0", "--margin-deg", "1_0"], "'1_0' is not a number"),
+        (["servo-thresholds", "ur5", "--stop-deg", "1_0"], "'1_0' is not a number"),
+        (["servo-thresholds", "ur5", "--quantile", "0_5"], "'0_5' is not a number"),
+        # The limb the error asks for can be given.
+        (["servo-thresholds", "a1", "--limb", "FL_foot"], "needs at least 6"),
         (["sweep", "--samples", "1_000"], "--samples must be a positive integer"),
         (["sweep", "--grid", "1_0"], "--grid must be a positive integer"),
         (["check", "--q", "0", "0", "--joints", ""], "--joints needs at least one value"),

@@ -77,6 +77,15 @@ def test_family_catalogue_is_the_2r(report):
     assert "singscan report --out" in text and "Lipschitz bound L</th><td>0.7071" in text
 
 
+def test_one_limb_of_a_legged_robot(cli, tmp_path):
+    # A quadruped needs --limb (the error says so): the report takes it.
+    path = tmp_path / "a1.html"
+    proc = cli("report", "a1", "--limb", "FL_foot", "--samples", "300", "--out", path)
+    assert proc.returncode == 0, proc.stderr
+    assert path.read_text().startswith("<!DOCTYPE html>")
+    assert not [p for p in tmp_path.iterdir() if p != path]  # no temporary file left
+
+
 def test_bad_out(cli):
     proc = cli("report", "--out", "report.pdf")
     assert proc.returncode == 2 and "--out must end in .html" in proc.stderr

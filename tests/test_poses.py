@@ -153,16 +153,28 @@ def test_path_margin_deg(run, tmp_path):
 def test_new_schemas_are_self_contained():
     """Each schema validates on its own (no $ref to another file, no network); the
     copies of check.json's definitions they carry are kept verbatim."""
-    from singscan.schema import load_schema
+    from singscan.schema import available, load_schema
 
     check = load_schema("check")
     poses, path, servo = load_schema("poses"), load_schema("path"), load_schema("servo")
     assert poses["$defs"]["check"] == check
     assert poses["$defs"]["robot"] == servo["$defs"]["robot"] == check["$defs"]["robot"]
     assert path["$defs"]["nearest"] == check["$defs"]["nearest"]
-    for doc in (poses, path, servo):
-        refs = re.findall(r'"\$ref": "([^"]*)"', json.dumps(doc))
-        assert refs and all(r.startswith("#") for r in refs)
+    assert load_schema("info-limbs")["$defs"]["info"] == load_schema("info")
+    assert load_schema("sweep-limbs")["$defs"]["sweep"] == load_schema("sweep")
+    for name in available():
+        refs = re.findall(r'"\$ref": "([^"]*)"', json.dumps(load_schema(name)))
+        assert all(r.startswith("#") for r in refs), name
+
+
+def test_a_plain_validator_needs_nothing_but_the_schema(run):
+    # A CI consumer validates with jsonschema alone: no registry, no network.
+    import jsonschema
+
+    from singscan.schema import load_schema
+
+    out = json.loads(run("info", "a1", "--json").stdout)
+    jsonschema.Draft202012Validator(load_schema(out["schema"])).validate(out)
 
 
 def test_check_margin_deg(run, tmp_path):

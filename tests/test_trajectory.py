@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import math
+import os
 
 import numpy as np
 import pytest
@@ -136,6 +137,13 @@ def test_from_table_python_api(robot_2r):
 # ---------------------------------------------------------------------------
 def test_missing_file(capsys, tmp_path):
     assert_refused(capsys, tmp_path / "nope.csv", contains="not found")
+
+
+def test_a_fifo_is_refused_not_read(capsys, tmp_path):
+    # Reading a FIFO with no writer would block for ever.
+    fifo = tmp_path / "traj.csv"
+    os.mkfifo(fifo)
+    assert_refused(capsys, fifo, contains="is not a regular file")
 
 
 def test_directory_and_unknown_format(capsys, tmp_path):

@@ -40,7 +40,7 @@ from typing import NamedTuple
 
 import pinocchio as pin
 
-from .exceptions import RobotSpecError
+from .exceptions import RobotSpecError, SingscanError
 
 #: URDF joint types that move (the others have no axis or limits to check).
 _MOVING_URDF = ("revolute", "continuous", "prismatic")
@@ -55,28 +55,32 @@ class Mimic(NamedTuple):
     offset: float
 
 
-def check_file(path: Path, what: str = "robot file") -> None:
+def check_file(
+    path: Path, what: str = "robot file", error: type[SingscanError] = RobotSpecError
+) -> None:
     """That ``path`` names a regular file (after following symbolic links).
 
     Args:
         path: the path; what: how messages name it (``robot file``, ``robot spec``).
+        error: the exception type raised (``TrajectoryError`` for a trajectory).
 
     Raises:
-        RobotSpecError: not found, a symbolic link loop, a directory or another
-            kind of file, or no permission to look.
+        RobotSpecError: (or ``error``) not found, a symbolic link loop, a directory
+            or another kind of file (a FIFO would block the reader), or no
+            permission to look.
     """
     try:
         st = os.stat(path)
     except OSError as exc:
         if exc.errno == errno.ELOOP:
-            raise RobotSpecError(f"{what} {path}: symbolic link loop") from None
+            raise error(f"{what} {path}: symbolic link loop") from None
         if exc.errno in (errno.ENOENT, errno.ENOTDIR):
-            raise RobotSpecError(f"{what} not found: {path}") from None
-        raise RobotSpecError(f"cannot read {what} {path}: {exc.strerror}") from None
+            raise error(f"{what} not found: {path}") from None
+        raise error(f"cannot read {what} {path}: {exc.strerror}") from None
     if stat.S_ISDIR(st.st_mode):
-        raise RobotSpecError(f"{what} {path} is a directory, not a file")
+        raise error(f"{what} {path} is a directory, not a file")
     if not stat.S_ISREG(st.st_mode):
-        raise RobotSpecError(f"{what} {path} is not a regular file")
+        raise error(f"{what} {path} is not a regular file")
 
 
 def _parse_xml(path: Path) -> ET.Element:

@@ -95,7 +95,9 @@ def validate_step(step: float) -> float:
         or not math.isfinite(step)
         or step <= 0
     ):
-        raise OptionError(f"--step must be a positive number (rad), got {step!r}")
+        raise OptionError(
+            f"{{step}} must be a positive number (rad), got {step!r}", parameter="step"
+        )
     return float(step)
 
 
@@ -120,7 +122,8 @@ def validate_margin(margin: float | None) -> float | None:
         or not 0 < margin < 1
     ):
         raise OptionError(
-            f"--margin must be a number between 0 and 1 (a bound on σ_min/σ_max), got {margin!r}"
+            f"{{margin}} must be a number between 0 and 1 (a bound on σ_min/σ_max), got {margin!r}",
+            parameter="margin",
         )
     return float(margin)
 

@@ -22,6 +22,7 @@ from .analysis import Settings, generic_rank
 from .distance import Nearest, angle_text, in_degrees, nearest_singularity
 from .exceptions import OptionError
 from .path_line import Line
+from .path_measures import CHUNK
 from .radius import radii
 from .robot import Robot
 
@@ -113,9 +114,9 @@ class ClearanceScan:
 
     def _radius(self, line: Line, params: np.ndarray) -> np.ndarray:
         out = np.empty(params.size)
-        for a in range(0, params.size, 2048):
-            Q = line.q_many(params[a : a + 2048])
-            out[a : a + 2048] = radii(self.robot, Q, self.settings.tol, self.rg)
+        for a in range(0, params.size, CHUNK):
+            Q = line.q_many(params[a : a + CHUNK])
+            out[a : a + CHUNK] = radii(self.robot, Q, self.settings.tol, self.rg)
         return out
 
     def advance(

@@ -52,6 +52,7 @@ import numpy as np
 import pinocchio as pin
 
 from .analysis import generic_rank
+from .kinematics import frame_jacobian
 from .metrics import RANK_FLOOR
 from .robot import Robot
 
@@ -154,16 +155,9 @@ def invariant_joint(robot: Robot) -> int | None:
     k0 = min(moving, key=lambda k: len(model.supports[robot.joint_ids[k]]))
     if robot.prismatic[k0]:
         return k0
-    data = model.createData()
-    J6 = pin.computeFrameJacobian(
-        model,
-        data,
-        robot.to_pinocchio(robot.clip(np.zeros(robot.n))),
-        robot.frame_id,
-        pin.LOCAL_WORLD_ALIGNED,
-    )
-    # Pinocchio returns a model with one velocity's Jacobian as a vector.
-    axis = np.asarray(J6).reshape(6, -1)[3:, robot.idx_v[k0]]
+    q = robot.to_pinocchio(robot.clip(np.zeros(robot.n)))
+    J6 = frame_jacobian(model, model.createData(), q, robot.frame_id)
+    axis = J6[3:, robot.idx_v[k0]]
     lin = {int(r) for r in robot.rows if r < 3}
     ang = {int(r) - 3 for r in robot.rows if r >= 3}
     return k0 if _block_invariant(lin, axis) and _block_invariant(ang, axis) else None

@@ -200,16 +200,6 @@ def solve_groups(
     return Q, last
 
 
-def solve_batch(
-    robot: Robot, target: pin.SE3, Q0: np.ndarray, settings: ProbeSettings, goal: float
-) -> tuple[np.ndarray, np.ndarray]:
-    """Damped least squares from every row of ``Q0`` towards one target; (final q,
-    residuals).  One group of :func:`solve_groups`: all rows stop when one reaches
-    ``goal``."""
-    targets = (target.rotation[None, :, :].copy(), target.translation[None, :].copy())
-    return solve_groups(robot, Q0, np.zeros(len(Q0), int), targets, np.array([goal]), settings)
-
-
 def starts(
     robot: Robot, q: np.ndarray, null_space: np.ndarray, settings: ProbeSettings
 ) -> np.ndarray:

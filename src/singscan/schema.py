@@ -6,6 +6,10 @@ for it is ``schemas/<name>.json`` inside the package.  Objects may carry more
 fields than a schema lists (``additionalProperties`` is allowed): removing or
 renaming a field bumps the version, adding one does not.
 
+Each schema is self-contained: a schema that includes another (``poses`` the
+``check`` object, ``sweep-limbs`` the ``sweep`` object) carries a verbatim copy
+of it under ``$defs``, so any JSON Schema validator can use it alone, offline.
+
 Whatever ``schemas/*.json`` exist are available; nothing here lists them.
 """
 
@@ -81,14 +85,4 @@ def validate(obj: dict[str, Any]) -> None:
     schema = load_schema(name)
     if schema.get("title") != name:
         raise OptionError(f"{name!r} does not match the shipped {schema.get('title')!r}")
-    jsonschema.Draft202012Validator(schema, registry=_registry()).validate(obj)
-
-
-def _registry() -> Any:
-    """Every shipped schema by its ``$id``: the per-limb schemas refer to the others."""
-    from referencing import Registry, Resource
-
-    docs = [load_schema(n) for n in available()]
-    return Registry().with_resources(
-        (d["$id"], Resource.from_contents(d)) for d in docs if "$id" in d
-    )
+    jsonschema.Draft202012Validator(schema).validate(obj)

@@ -39,6 +39,7 @@ import numpy as np
 import yaml
 
 from .exceptions import TrajectoryError
+from .model_files import check_file
 from .robot import Robot
 from .trajectory_csv import TrajectoryFile, open_csv
 from .trajectory_table import (
@@ -141,10 +142,7 @@ def from_table(
 
 
 def _check_file(path: Path) -> None:
-    if not path.exists():
-        raise TrajectoryError(f"trajectory file not found: {path}")
-    if path.is_dir():
-        raise TrajectoryError(f"trajectory path is a directory, not a file: {path}")
+    check_file(path, "trajectory file", TrajectoryError)
 
 
 def _read_text(path: Path) -> str:

@@ -7,7 +7,7 @@ from typing import TYPE_CHECKING
 import typer
 
 from ..exceptions import OptionError
-from ..options import parse_fail_on, parse_q
+from ..options import parse_fail_on, parse_q, strict_float
 from . import declarations as opt
 from .common import out, print_margin, robot_from_options, settings_from, to_radians
 
@@ -41,6 +41,7 @@ def check(
         "--margin-deg",
         help="Exit 1 unless every pose is certified to be this many degrees (Euclidean "
         "joint distance) away from every singular configuration.",
+        parser=strict_float,
     ),
     deg: bool = opt.DegOpt,
     frame: str | None = opt.FrameOpt,

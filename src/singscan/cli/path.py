@@ -8,9 +8,9 @@ import typer
 
 from .. import signals
 from ..exceptions import OptionError
-from ..options import parse_fail_on
+from ..options import parse_fail_on, strict_float
 from . import declarations as opt
-from .common import out, robot_from_options, settings_from, to_radians
+from .common import out, print_margin, robot_from_options, settings_from, to_radians
 
 
 def path_command(
@@ -23,6 +23,7 @@ def path_command(
         "--margin-deg",
         help="Exit 1 unless the whole path is certified to stay this many degrees "
         "(Euclidean joint distance) away from every singular configuration.",
+        parser=strict_float,
     ),
     deg: bool = opt.PathDegOpt,
     waypoints: bool = opt.WaypointsOpt,
@@ -68,12 +69,7 @@ def path_command(
     else:
         render_path(res, out, deg, waypoints)
         if gap is not None and gap.margin is not None:
-            out.print(
-                f"margin {margin_deg:g}°: "
-                + ("NOT CERTIFIED" if gap.below_margin else "certified"),
-                style="bold red" if gap.below_margin else "green",
-                highlight=False,
-            )
+            print_margin(margin_deg, not gap.below_margin)
     if res.interrupted:  # after its report
         raise typer.Exit(signals.exit_code())
     if conditions & set(res.flags) or res.below_margin or (gap is not None and gap.below_margin):

@@ -100,6 +100,7 @@ def report_command(
     ),
     seed: int = typer.Option(0, "--seed", help="Same seed, same report (but its date)."),
     frame: str | None = opt.FrameOpt,
+    limb: str | None = opt.LimbOpt,
     task: str | None = opt.TaskOpt,
     joints: str | None = opt.JointsOpt,
     length_scale: float | None = opt.ScaleOpt,
@@ -111,15 +112,19 @@ def report_command(
     """Write a self-contained HTML singularity report (families, pictures, statistics)."""
     from .. import plot
     from ..html_report import build_report
-    from ..outputs import check_writable
+    from ..outputs import atomic_path, check_writable, write_failed
 
     target = check_writable(out_file, "out", (".html", ".htm"), ignore_case=True)
     plot.require_matplotlib("singscan report (its pictures)")
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     n_samples = parse_count(samples, "--samples") if samples is not None else None
-    r = robot_from_options(robot, frame, task, joints, length_scale)
+    r = robot_from_options(robot, frame, task, joints, length_scale, limb)
     rep = build_report(r, settings, n_samples, seed, "singscan " + " ".join(sys.argv[1:]))
-    target.write_text(rep.html)
+    try:
+        with atomic_path(target) as tmp:
+            tmp.write_text(rep.html, encoding="utf-8")
+    except OSError as exc:
+        raise write_failed(target, exc) from None
     print(f"wrote {out_file} ({rep.families} families, {rep.samples:,} samples)")
     if rep.partial:
-        raise typer.Exit(130)
+        raise typer.Exit(signals.exit_code())

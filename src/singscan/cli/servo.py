@@ -6,7 +6,7 @@ import sys
 
 import typer
 
-from ..options import parse_count
+from ..options import parse_count, strict_float
 from . import declarations as opt
 from .common import robot_from_options
 
@@ -16,17 +16,25 @@ def servo_thresholds_command(
     frame: str | None = typer.Option(
         None, "--frame", help="The move group's tip link (default: the spec's, or the last frame)."
     ),
+    limb: str | None = opt.LimbOpt,
     joints: str | None = opt.JointsOpt,
     stop_deg: float = typer.Option(
-        2.0, "--stop-deg", help="Halt within this joint-space distance (°) of a singularity."
+        2.0,
+        "--stop-deg",
+        help="Halt within this joint-space distance (°) of a singularity.",
+        parser=strict_float,
     ),
     slow_deg: float = typer.Option(
-        10.0, "--slow-deg", help="Start slowing within this distance (°); above --stop-deg."
+        10.0,
+        "--slow-deg",
+        help="Start slowing within this distance (°); above --stop-deg.",
+        parser=strict_float,
     ),
     quantile: float = typer.Option(
         0.05,
         "--quantile",
         help="Share of the sampled approaches allowed to react later than asked.",
+        parser=strict_float,
     ),
     starts: str = typer.Option(
         "48", "--starts", help="Random configurations projected onto the singular set."
@@ -45,7 +53,7 @@ def servo_thresholds_command(
     κ = σ_1/σ_6 of the unscaled 6 × n Jacobian of --frame (m, rad), as moveit_servo
     computes it, sampled at --stop-deg and --slow-deg from each singular family.
     """
-    from ..outputs import check_writable
+    from ..outputs import atomic_path, check_writable, write_failed
     from ..report import dumps
     from ..servo import plot_servo, servo_thresholds
 
@@ -53,8 +61,8 @@ def servo_thresholds_command(
         from .. import plot
 
         plot.require_matplotlib("servo-thresholds --plot")
-        check_writable(plot_file, "plot", (".png", ".svg"))
-    r = robot_from_options(robot, frame, "full", joints, None)
+        check_writable(plot_file, "plot", plot.FORMATS, ignore_case=True)
+    r = robot_from_options(robot, frame, "full", joints, None, limb)
     res = servo_thresholds(
         r,
         stop_deg,
@@ -65,7 +73,11 @@ def servo_thresholds_command(
         seed,
     )
     if plot_file is not None:
-        plot_servo(res, plot_file)
+        try:
+            with atomic_path(plot_file) as tmp:
+                plot_servo(res, str(tmp))
+        except OSError as exc:
+            raise write_failed(plot_file, exc) from None
     if json:
         print(dumps(res.to_json()))
     else:
