@@ -103,6 +103,41 @@ class ChunkResult:
     refined: list[Refined]
     arrays: dict[str, np.ndarray] | None = None  # per-sample arrays, when kept
 
+    # Pickled compactly (a worker's result crosses a pipe): each histogram as
+    # its non-zero span in the smallest unsigned type that holds its counts,
+    # ~1/20 of the two 1800-bin int64 arrays.
+    def __getstate__(self) -> dict[str, Any]:
+        state = dict(self.__dict__)
+        for key in _HISTS:
+            state[key] = _pack(state[key])
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        state = dict(state)
+        for key in _HISTS:
+            state[key] = _unpack(state[key])
+        self.__dict__.update(state)
+
+
+_HISTS = ("hist_ratio", "hist_smin")
+
+
+def _pack(hist: np.ndarray) -> tuple[int, int, np.ndarray]:
+    nz = np.flatnonzero(hist)
+    if nz.size == 0:
+        return len(hist), 0, np.zeros(0, dtype=np.uint8)
+    span = hist[nz[0] : nz[-1] + 1]
+    return len(hist), int(nz[0]), span.astype(np.min_scalar_type(int(span.max())))
+
+
+def _unpack(packed: Any) -> np.ndarray:
+    if isinstance(packed, np.ndarray):
+        return packed
+    size, start, span = packed
+    hist = np.zeros(size, dtype=np.int64)
+    hist[start : start + len(span)] = span
+    return hist
+
 
 @dataclass
 class SweepResult:
