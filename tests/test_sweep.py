@@ -306,19 +306,65 @@ def test_worst_samples_selection_equals_a_full_stable_sort():
 
 
 def test_auto_workers_use_one_process_where_more_cannot_pay_off():
-    from singscan.sweep import POOL_START, WORKER_RATE, auto_workers, resolve_workers
+    from singscan.sweep import POOL_START, REFINE_COST, WORKER_RATE, auto_workers, resolve_workers
 
     assert auto_workers(1000, "numba", 2) == 1
+    assert auto_workers(0, "numba", 2) == 1
     assert auto_workers(10**7, "numba", 2) == 2
     assert auto_workers(10**7, "numba", 1) == 1
-    # The model's break-even: w workers must save 10 % over one.
-    rate, cost = WORKER_RATE["numba"], POOL_START["fork"]
-    n_even = int(2 * cost * rate / 0.4)  # serial/2 + 2c < 0.9 serial  <=>  n > 5 c r
-    assert auto_workers(n_even - 1000, "numba", 2) == 1
-    assert auto_workers(n_even + 1000, "numba", 2) == 2
+    # Many cores: t₁/w + w c is least near w = √(t₁/c) ≈ 14, not at 16.
+    assert 8 < auto_workers(10**7, "numba", 16) < 16
+    # One chunk, or a second one of a few samples, leaves nothing to share out.
+    assert auto_workers(16_384, "numpy", 2) == 1
+    assert auto_workers(16_384 + 100, "numpy", 2) == 1
+    # Three chunks, the last nearly empty: the busiest of 2 workers still has 2 of them.
+    assert auto_workers(2 * 16_384 + 100, "numpy", 2) == 1
+    assert auto_workers(2 * 16_384 + 100, "numpy", 3) == 3
+    # Two equal chunks: t₁/2 + 2c < 0.9 t₁  <=>  t₁ > 5c, which a numpy sweep's
+    # refinement alone exceeds; a spawned pool (c > 1 s) does not pay off.
+    rate, refine, cost = WORKER_RATE["numpy"], REFINE_COST["numpy"], POOL_START["fork"]
+    assert refine + 2 * 16_384 / rate > 5 * cost
+    assert auto_workers(2 * 16_384, "numpy", 2) == 2
+    assert auto_workers(2 * 16_384, "numpy", 2, "spawn") == 1
     assert auto_workers(10**6, "numba", 2, "spawn") == 1  # spawning imports everything again
+    assert auto_workers(10**5, "numpy", 2, chunk=10**5) == 1  # one chunk of the caller's size
     assert resolve_workers("auto", samples=500) == 1
     assert resolve_workers("3", samples=500) == 3  # an explicit count is obeyed
+
+
+def test_schedule_covers_every_chunk_once_in_order_and_ends_with_single_chunks():
+    from singscan.sweep import MAX_BATCH, schedule
+
+    for n, w in ((0, 2), (1, 2), (7, 2), (611, 2), (611, 8), (100, 1)):
+        got = schedule(range(n), w)
+        assert [i for b in got for i in b] == list(range(n))
+        assert all(1 <= len(b) <= MAX_BATCH for b in got)
+        if n >= 4 * w:  # the last 4w chunks go one by one: workers finish within a chunk
+            assert all(len(b) == 1 for b in got[-w:])
+    assert len(schedule(range(611), 2)) < 611 / 4  # few messages from a long sweep
+    assert schedule([5, 9, 12], 1, most=2) == [[5], [9], [12]]
+
+
+def test_histogram_equals_numpy_histogram_bin_for_bin():
+    """sweep._hist bins log10 values as np.histogram over HIST_EDGES does, edges,
+    values a rounding step below them, out-of-range values and NaN included."""
+    from singscan.sweep import HIST_EDGES, _hist
+
+    rng = np.random.default_rng(7)
+    for _ in range(20):
+        values = np.concatenate(
+            [
+                10 ** rng.uniform(-20, 3, 3000),
+                10 ** HIST_EDGES[rng.integers(0, len(HIST_EDGES), 300)],
+                10 ** np.nextafter(HIST_EDGES, -np.inf)[rng.integers(0, len(HIST_EDGES), 300)],
+                [0.0, 1e-300, np.inf, 10.0, 1e-17, 1.0, np.nan],
+            ]
+        )
+        with np.errstate(divide="ignore"):
+            logs = np.clip(np.log10(np.maximum(values, 1e-300)), HIST_EDGES[0], HIST_EDGES[-1])
+        want = np.histogram(logs, bins=HIST_EDGES)[0]
+        assert np.array_equal(_hist(values), want)
+    assert _hist(np.zeros(0)).shape == (len(HIST_EDGES) - 1,)
 
 
 def test_classification_budget_is_shared_fairly_and_reported(r2):

@@ -32,6 +32,7 @@ from .exceptions import MissingExtraError, OptionError, SingscanError
 from .robot import Robot
 from .sampling import Plan
 from .signals import held, received, teardown, worker_init
+from .sweep import schedule
 from .sweep_result import ChunkResult, SweepResult, SweepSettings
 from .tally import Tally
 from .tasks import SweepTask, make_task, remember, run_task
@@ -100,7 +101,8 @@ class LocalEngine:
     ) -> Generator[list[ChunkResult], None, None]:
         if self.workers == 1 or len(batches) < 2:
             for b in batches:
-                yield run_task(task, b)
+                for i in b:  # chunk by chunk: an interrupt loses at most one
+                    yield run_task(task, [i])
             return
         import multiprocessing as mp
 
@@ -298,7 +300,11 @@ def run_chunks(
     if progress:
         progress(len(tally.chunks), total)
     remember(task, robot)
-    work = batches(todo, task.plan.chunk, engine.workers, getattr(engine, "task_samples", 0))
+    task_samples = getattr(engine, "task_samples", 0)
+    if task_samples:
+        work = batches(todo, task.plan.chunk, engine.workers, task_samples)
+    else:  # local processes: guided batches (few messages, an even finish)
+        work = schedule(todo, engine.workers)
     partial = False
     try:
         with contextlib.closing(engine.map(task, work)) as results:

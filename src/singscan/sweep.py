@@ -23,7 +23,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import replace
 from typing import Any
 
@@ -53,11 +53,25 @@ from .sweep_result import (  # noqa: F401 (sweep API)
     SweepSettings,
 )
 
+_BINS = len(HIST_EDGES) - 1
+_PER_UNIT = _BINS / (HIST_EDGES[-1] - HIST_EDGES[0])
+
 
 def _hist(values: np.ndarray) -> np.ndarray:
+    """Counts of log10(values) (clipped to the edges) in the bins of ``HIST_EDGES``:
+    ``np.histogram(..., bins=HIST_EDGES)[0]``, bin for bin (the same index
+    computation and edge corrections as numpy's equal-width path), without
+    numpy's per-call overhead (half the time on a 16 k-sample chunk)."""
     with np.errstate(divide="ignore"):
         logs = np.log10(np.maximum(values, 1e-300))
-    return np.histogram(np.clip(logs, HIST_EDGES[0], HIST_EDGES[-1]), bins=HIST_EDGES)[0]
+    logs = np.clip(logs, HIST_EDGES[0], HIST_EDGES[-1])
+    logs = logs[~np.isnan(logs)]  # np.histogram leaves NaN out
+    idx = ((logs - HIST_EDGES[0]) * _PER_UNIT).astype(np.intp)
+    np.minimum(idx, _BINS - 1, out=idx)
+    # Rounding can put a value one bin off: compare it with the bin's own edges.
+    idx -= logs < HIST_EDGES[idx]
+    idx += (logs >= HIST_EDGES[idx + 1]) & (idx != _BINS - 1)
+    return np.bincount(idx, minlength=_BINS)
 
 
 def _smallest(values: np.ndarray, k: int) -> np.ndarray:
@@ -204,18 +218,54 @@ def _worker_init(
     _WORKER.update(robot=robot, settings=settings, sweep=sweep, plan=plan, rg=rg)
 
 
-def _worker_run(index: int) -> ChunkResult:
+def _worker_run(indices: list[int]) -> list[ChunkResult]:
     w = _WORKER
-    return run_chunk(w["robot"], w["plan"], index, w["settings"], w["sweep"], w["rg"])
+    robot, plan, settings, sweep, rg = (w[k] for k in ("robot", "plan", "settings", "sweep", "rg"))
+    return [run_chunk(robot, plan, i, settings, sweep, rg) for i in indices]
 
 
-#: Seconds to start a pool of worker processes and get their first result,
-#: per worker (bench/startup.py measures it): forked workers inherit the
-#: loaded code; spawned ones import singscan (and numba) themselves.
+#: Chunks a worker sends back in one message at most.  A multiprocessing pool's
+#: worker-handler thread wakes for every message and polls until the result
+#: thread has read it (CPU the parent takes from the workers): a few hundred
+#: 16 k-sample messages cost it ~0.1 s idle, up to ~1 s on a loaded machine.
+MAX_BATCH = 8
+
+
+def schedule(indices: Sequence[int], workers: int, most: int = MAX_BATCH) -> list[list[int]]:
+    """Chunk indices in consecutive batches for ``workers`` processes, guided:
+    each batch is a quarter of the remaining chunks' share per worker, between
+    1 and ``most`` chunks, so that batches are large while there is much left
+    and single chunks at the end (the workers finish within one chunk).
+
+    Args:
+        indices: the chunks to run, in order.
+        workers: processes taking batches (≥ 1).
+        most: chunks per batch at most (≥ 1).
+
+    Returns:
+        The batches; concatenated, ``indices``.
+    """
+    out: list[list[int]] = []
+    i, n = 0, len(indices)
+    while i < n:
+        k = max(1, min(most, (n - i) // (4 * max(1, workers))))
+        out.append(list(indices[i : i + k]))
+        i += k
+    return out
+
+
+#: Seconds to start a pool of worker processes, get their first result and
+#: stop them, per worker (bench/startup.py measures the start): forked workers
+#: inherit the loaded code; spawned ones import singscan (and numba) themselves.
 POOL_START = {"fork": 0.04, "spawn": 1.2}
-#: Configurations per second one worker sweeps (kernel, sampling and
-#: post-processing; bench/sweep_throughput.py measures it), by backend.
-WORKER_RATE = {"numba": 1.2e6, "numpy": 3.5e5, "pinocchio": 1.5e5}
+#: Configurations per second one worker evaluates (kernel, sampling and the
+#: per-sample statistics), by backend; bench/sweep_throughput.py measures it.
+WORKER_RATE = {"numba": 1.3e6, "numpy": 3.3e5, "pinocchio": 1.5e5}
+#: Seconds one worker spends refining a sweep's band samples onto the singular
+#: set at the default budget (``DEFAULT_REFINE_MAX`` points, shared out over
+#: the chunks), by backend: the CPU of a 10⁵-sample UR5 sweep's chunks less its
+#: share of the rate above.
+REFINE_COST = {"numba": 0.2, "numpy": 0.3, "pinocchio": 0.3}
 
 
 def _cores() -> int:
@@ -224,35 +274,48 @@ def _cores() -> int:
     return max(1, os.cpu_count() or 1)
 
 
-def auto_workers(samples: int, backend: str, cores: int, start_method: str = "fork") -> int:
+def auto_workers(
+    samples: int, backend: str, cores: int, start_method: str = "fork", chunk: int = 16_384
+) -> int:
     """The number of workers that sweeps ``samples`` configurations fastest.
 
-    With ``r`` the one-worker rate (:data:`WORKER_RATE`) and ``c`` the start-up
-    cost of a worker (:data:`POOL_START`), ``w`` workers take about
-    ``samples / (w·r) + w·c``; one worker takes ``samples / r`` and starts
-    nothing.  More workers are used only where they save at least 10 %.
+    One worker evaluates the sweep's chunks in ``t₁ = R + samples / r``
+    (``r``: :data:`WORKER_RATE`, ``R``: :data:`REFINE_COST`); ``w`` workers
+    share its ``k = ⌈samples / chunk⌉`` chunks, the busiest taking ``⌈k / w⌉``
+    whole ones (that share of the work, at most all of it), and each costs
+    ``c`` to start (:data:`POOL_START`):
+    ``t_w = t₁ min(1, ⌈k / w⌉ chunk / samples) + w c``.  More workers are used
+    only where they save at least 10 % of ``t₁``.
 
     Args:
         samples: configurations in the sweep (≥ 0).
         backend: ``numba``, ``numpy`` or ``pinocchio``.
         cores: processors available (≥ 1).
         start_method: ``fork`` or ``spawn``.
+        chunk: samples per chunk (``Plan.chunk``).
 
     Returns:
         A worker count in ``[1, cores]``.
     """
-    serial = samples / WORKER_RATE.get(backend, WORKER_RATE["numpy"])
+    if samples <= 0:
+        return 1
+    key = backend if backend in WORKER_RATE else "numpy"
+    serial = REFINE_COST[key] + samples / WORKER_RATE[key]
     cost = POOL_START.get(start_method, POOL_START["spawn"])
+    k = -(-samples // max(1, chunk))
     best, best_time = 1, serial
-    for w in range(2, max(1, cores) + 1):
-        t = serial / w + w * cost
-        if t < 0.9 * best_time:
+    for w in range(2, min(max(1, cores), k) + 1):
+        t = serial * min(1.0, -(-k // w) * chunk / samples) + w * cost
+        if t < best_time and t < 0.9 * serial:
             best, best_time = w, t
     return best
 
 
 def resolve_workers(
-    value: str | int | None, samples: int | None = None, backend: str | None = None
+    value: str | int | None,
+    samples: int | None = None,
+    backend: str | None = None,
+    chunk: int = 16_384,
 ) -> int:
     """The number of worker processes.
 
@@ -263,6 +326,7 @@ def resolve_workers(
             (:func:`auto_workers`).
         samples: the sweep's configurations, for ``auto``.
         backend: the sweep's backend (as ``Settings.backend``), for ``auto``.
+        chunk: the sweep's samples per chunk (``Plan.chunk``), for ``auto``.
 
     Returns:
         A positive integer.
@@ -279,7 +343,7 @@ def resolve_workers(
             import multiprocessing as mp
 
             method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-            return auto_workers(samples, backend_for(backend, samples), _cores(), method)
+            return auto_workers(samples, backend_for(backend, samples), _cores(), method, chunk)
         try:
             value = int(value)
         except ValueError:
@@ -358,7 +422,8 @@ def run_sweep(
             with held():
                 pool = ctx.Pool(workers, initializer=_worker_init, initargs=initargs)
             # Ordered results keep the merge, and so the output, independent of workers.
-            iterator = pool.imap(_worker_run, range(plan.chunks))
+            results = pool.imap(_worker_run, schedule(range(plan.chunks), workers))
+            iterator = (r for batch in results for r in batch)
         else:
             iterator = (run_chunk(robot, plan, i, settings, sweep, rg) for i in range(plan.chunks))
         for res in iterator:
