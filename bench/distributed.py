@@ -24,9 +24,15 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 import time
 from pathlib import Path
+
+# The Dask workers start as a user's Python does: writing and reusing bytecode
+# (an environment that sets PYTHONDONTWRITEBYTECODE recompiles every source at
+# every start, ~0.1 s of the cold figures).
+DONT_WRITE_BYTECODE = os.environ.pop("PYTHONDONTWRITEBYTECODE", None)
 
 REPO = Path(__file__).resolve().parents[1]
 # This file is named like the `distributed` package: keep its folder off the path.
@@ -59,6 +65,8 @@ def main() -> None:
     robot = load_robot(args.robot)
     plan = make_plan(robot.limits, "sobol", args.samples, None, 0)
     print(f"{args.robot}: {plan.total:,} Sobol samples in {plan.chunks} chunks of {plan.chunk:,}")
+    if DONT_WRITE_BYTECODE is not None:
+        print("PYTHONDONTWRITEBYTECODE was set; the Dask workers start without it (as a user's)")
     rows = []
 
     def report(name: str, res, rate_of: float | None = None) -> float:

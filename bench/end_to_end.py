@@ -9,7 +9,11 @@ For the UR5 and the Panda (example-robot-data), at each size and with
 ratio to the baseline rate (a Python loop of ``pinocchio.computeFrameJacobian``
 and one batched SVD, measured here), the kernel's share (the size divided by
 ``singscan.kernels.evaluate``'s numba rate, measured here) and the rest
-(start-up, sampling, refinement, classification, report).  Then the Jacobi
+(start-up, sampling, refinement, classification, report), and the median CPU
+time of the command and its worker processes (user + system: on a loaded
+machine less noisy than the wall).  The commands run without
+PYTHONDONTWRITEBYTECODE (as a user's Python, which keeps compiled bytecode),
+whatever this process's environment.  Then the Jacobi
 check: the compiled screen's cost per configuration on generic UR5 Jacobians
 and on batches where one lane of every 64-lane block needs the most sweeps (a
 lane that kept rotating converged neighbours would push them into denormals
@@ -23,6 +27,7 @@ import argparse
 import json
 import math
 import os
+import resource
 import statistics
 import subprocess
 import sys
@@ -74,15 +79,25 @@ def kernel_rate(robot, rg: int, n: int = 200_000) -> float:
     return n / min(times)
 
 
-def sweep_wall(name: str, samples: int, workers: str) -> float:
+#: The commands run as a user's Python runs them: writing and reusing bytecode
+#: (an environment that sets PYTHONDONTWRITEBYTECODE recompiles every source at
+#: every start, ~0.1 s).
+CHILD_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
+def sweep_wall(name: str, samples: int, workers: str) -> tuple[float, float]:
+    """Wall and CPU seconds (user + system, its worker processes included) of one command."""
     cmd = [SINGSCAN, "sweep", name, "--samples", str(samples), "--workers", workers, "--json"]
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    out = subprocess.run(cmd, capture_output=True, text=True)
+    out = subprocess.run(cmd, capture_output=True, text=True, env=CHILD_ENV)
     dt = time.perf_counter() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
     if out.returncode != 0:
         raise SystemExit(f"{' '.join(cmd)} failed: {out.stderr.strip()}")
     json.loads(out.stdout)  # a complete result
-    return dt
+    cpu = after.ru_utime - before.ru_utime + after.ru_stime - before.ru_stime
+    return dt, cpu
 
 
 def jacobi_check(robot, rg: int) -> tuple[float, float]:
@@ -122,6 +137,8 @@ def main() -> None:
     args = ap.parse_args()
     sizes = [int(float(x)) for x in args.sizes.split(",")]
     print(f"load average before: {load()}   cpus {os.cpu_count()}")
+    if "PYTHONDONTWRITEBYTECODE" in os.environ:
+        print("PYTHONDONTWRITEBYTECODE is set here; the commands run without it (as a user's)")
     if numba_module() is None:
         raise SystemExit("numba is not importable: pip install 'singscan[fast]'")
     rates = {}
@@ -135,7 +152,7 @@ def main() -> None:
         )
     print(
         f"\n{'robot':6} {'samples':>9} {'workers':>7} {'wall med':>9} {'rate/s':>11} "
-        f"{'x base':>7} {'kernel s':>9} {'other s':>8}"
+        f"{'x base':>7} {'kernel s':>9} {'other s':>8} {'cpu med':>8}"
     )
     table: dict[tuple[str, int, str], float] = {}
     for samples in sizes:
@@ -143,12 +160,14 @@ def main() -> None:
             base, kern = rates[name]
             for w in args.workers.split(","):
                 sweep_wall(name, min(samples, 2000), w)  # warm-up: caches
-                wall = statistics.median(sweep_wall(name, samples, w) for _ in range(args.repeat))
+                runs = [sweep_wall(name, samples, w) for _ in range(args.repeat)]
+                wall = statistics.median(r[0] for r in runs)
+                cpu = statistics.median(r[1] for r in runs)
                 table[name, samples, w] = wall
                 ks = samples / kern
                 print(
                     f"{name:6} {samples:9.0e} {w:>7} {wall:9.2f} {samples / wall:11,.0f} "
-                    f"{samples / wall / base:6.2f}x {ks:9.2f} {wall - ks:8.2f}",
+                    f"{samples / wall / base:6.2f}x {ks:9.2f} {wall - ks:8.2f} {cpu:8.2f}",
                     flush=True,
                 )
     print("\nratios (same run):")
