@@ -10,18 +10,82 @@ comes promptly.
 
 from __future__ import annotations
 
+import os
 import time
+from collections.abc import Callable, Sequence
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
 from .analysis import Settings
+from .classify import Classification, ProbeSettings, classify_many
 from .families import Family, classify_families
 from .grouping import group
 from .robot import Robot
 from .sampling import Plan
-from .signals import run_held
+from .signals import held, run_held, teardown, worker_init
 from .sweep_result import Accumulator, SweepResult, SweepSettings
+
+#: Points to classify below which a sweep with several workers still classifies
+#: in this process alone (a forked helper costs ~20 ms; a point's probe ~10 ms).
+SHARED_CLASSIFY_MIN = 8
+
+Point = tuple[np.ndarray, np.ndarray, np.ndarray, int]
+_ROBOT: list[Robot] = []
+
+
+def _classify_part(points: list[Point], rg: int, probe: ProbeSettings) -> list[Classification]:
+    return classify_many(_ROBOT[0], points, rg, probe)
+
+
+def shared_classifier(workers: int) -> Callable[..., list[Classification]]:
+    """:func:`singscan.classify.classify_many`, with the points shared out among
+    up to ``workers`` processes (this one and forked helpers) when there are
+    enough of them.
+
+    A point's classification does not depend on the points classified with it
+    (``classify_many``'s rows never interact), so the results are those of one
+    process.  The points are dealt out in turn (point i to process i mod w):
+    neighbours in the list (a family's picks) cost alike, so the shares do too.
+
+    Args:
+        workers: the sweep's worker processes (≥ 1); 1 classifies here only.
+
+    Returns:
+        A function with ``classify_many``'s arguments and results.
+    """
+
+    def classify(
+        robot: Robot, points: Sequence[Point], rg: int, probe: ProbeSettings
+    ) -> list[Classification]:
+        import multiprocessing as mp
+
+        if hasattr(os, "sched_getaffinity"):
+            cores = len(os.sched_getaffinity(0))
+        else:
+            cores = os.cpu_count() or 1
+        w = min(workers, cores, len(points) // (SHARED_CLASSIFY_MIN // 2))
+        if w < 2 or len(points) < SHARED_CLASSIFY_MIN or "fork" not in mp.get_all_start_methods():
+            return classify_many(robot, points, rg, probe)
+        parts = [list(points[k::w]) for k in range(w)]
+        _ROBOT[:] = [robot]  # forked helpers inherit it (and its kernels)
+        pool: Any = None
+        try:
+            with held():  # as the sweep's pool: see singscan.signals
+                pool = mp.get_context("fork").Pool(w - 1, initializer=worker_init)
+            theirs = pool.starmap_async(_classify_part, [(p, rg, probe) for p in parts[1:]])
+            results = [classify_many(robot, parts[0], rg, probe), *theirs.get()]
+        finally:
+            _ROBOT.clear()
+            if pool is not None and teardown(pool):
+                raise KeyboardInterrupt  # arrived while the helpers stopped
+        out: list[Classification] = [None] * len(points)  # type: ignore[list-item]
+        for k, part in enumerate(results):
+            out[k::w] = part
+        return out
+
+    return classify
 
 
 def aggregate(
@@ -66,7 +130,9 @@ def aggregate(
     classified = 0
     if not partial:
         try:
-            classified = classify_families(robot, families, rg, settings, per, sweep.classify_max)
+            classified = classify_families(
+                robot, families, rg, settings, per, sweep.classify_max, shared_classifier(workers)
+            )
         except KeyboardInterrupt:
             partial = True
     if partial:

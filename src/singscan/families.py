@@ -10,13 +10,14 @@ points :mod:`singscan.singular_set` refines onto the singular set.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
 
 from .analysis import Settings
-from .classify import classify_many
+from .classify import Classification, classify_many
 from .metrics import numerical_rank
 from .robot import Robot
 from .singular_set import Refined, along_one_axis, ratio_and_sigma
@@ -212,6 +213,7 @@ def classify_families(
     settings: Settings,
     per_family: int,
     budget: int | None = None,
+    classify: Callable[..., list[Classification]] = classify_many,
 ) -> int:
     """Classify members of each family exactly; the others inherit the nearest class.
 
@@ -248,6 +250,9 @@ def classify_families(
             binds, the first picks of every family come first (the first member of
             each family, then the second, ...), then the extra picks of mixed
             families in family order; a family left with none is ``unclassified``.
+        classify: :func:`singscan.classify.classify_many` or a function that
+            gives the same results (the sweep's, which shares the points out
+            among processes).
 
     Returns:
         The number of points classified.
@@ -286,7 +291,7 @@ def classify_families(
             U, s, Vt = np.linalg.svd(robot.jacobian(q))
             points.append((q, U, Vt, int(numerical_rank(s, settings.tol))))
             where.append(fi)
-        for fi, c in zip(where, classify_many(robot, points, rg, settings.probe)):
+        for fi, c in zip(where, classify(robot, points, rg, settings.probe)):
             found[fi].append(c.kind)
             uncertain_of[fi] += c.singular and not c.certain
     done = 0

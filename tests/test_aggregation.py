@@ -1,0 +1,55 @@
+"""aggregation: a sweep's classification shared out among processes gives the
+classes of one process, and the known classes of the 2R."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from singscan import aggregation
+from singscan.aggregation import SHARED_CLASSIFY_MIN, shared_classifier
+from singscan.analysis import Settings
+from singscan.classify import classify_many
+from singscan.metrics import numerical_rank
+
+
+def _points(robot, qs):
+    out = []
+    for q in qs:
+        q = np.asarray(q, dtype=float)
+        U, s, Vt = np.linalg.svd(robot.jacobian(q))
+        out.append((q, U, Vt, int(numerical_rank(s, Settings().tol))))
+    return out
+
+
+def test_shared_classification_equals_one_process_and_the_2r_classes(robot_2r, monkeypatch):
+    """Equal links: θ2 = 0 puts the hand on the outer circle |p| = 2ℓ (boundary);
+    θ2 = π at the origin, inside the disk the arm reaches (interior)."""
+    rng = np.random.default_rng(11)
+    t1 = rng.uniform(-math.pi, math.pi, 12)
+    qs = [(a, 0.0) for a in t1[:5]] + [(a, math.pi) for a in t1[5:10]] + [(t1[10], 1.0)]
+    points = _points(robot_2r, qs)
+    assert len(points) >= SHARED_CLASSIFY_MIN
+    probe = Settings().probe
+    want = classify_many(robot_2r, points, 2, probe)
+    # Two cores even on a one-core runner, so that a helper is forked.
+    monkeypatch.setattr(aggregation.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    got = shared_classifier(2)(robot_2r, points, 2, probe)
+    assert [c.kind for c in got] == ["boundary"] * 5 + ["interior"] * 5 + ["regular"]
+    assert [repr(c) for c in got] == [repr(c) for c in want]
+
+    # One worker, or too few points to repay a helper: no process is started.
+    import multiprocessing
+
+    def no_pool(*args, **kwargs):
+        raise AssertionError("a helper process was started")
+
+    monkeypatch.setattr(multiprocessing, "get_context", no_pool)
+    assert [repr(c) for c in shared_classifier(1)(robot_2r, points, 2, probe)] == list(
+        map(repr, want)
+    )
+    few = points[: SHARED_CLASSIFY_MIN - 1]
+    assert [c.kind for c in shared_classifier(2)(robot_2r, few, 2, probe)] == [
+        c.kind for c in want[: len(few)]
+    ]
