@@ -13,8 +13,9 @@ from collections.abc import Generator
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
-from .kernels import jacobians_pinocchio
+from .kernels.reference import pinocchio_configurations
 from .metrics import RANK_FLOOR
 from .robot import Robot
 
@@ -44,24 +45,51 @@ class SingularSearch:
         self.robot, self.rg, self.tol = robot, rg, tol
         self.scale = robot.joint_scale
         self.eye = np.eye(robot.n) * FD_STEP
+        self._data = robot.model.createData()  # own workspace: the robot's is not ours
 
     def system(self, x: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray]:
         """``σ_1``, ``σ_{r_g}``, ``r`` and ``R`` at ``x``."""
         return self.systems([x])[0]
 
     def systems(self, xs: list[np.ndarray]) -> list[tuple[float, float, np.ndarray, np.ndarray]]:
-        """:meth:`system` at many points, their Jacobians in one call."""
-        n = self.robot.n
-        X = np.vstack([np.vstack([x, x + self.eye]) for x in xs]) * self.scale
-        Js = jacobians_pinocchio(self.robot, X)[0]  # Pinocchio beats the kernel on few rows
+        """:meth:`system` at many points: their Jacobians in one loop, their SVDs in one call.
+
+        The numbers are those of one point at a time (a stacked SVD factors each
+        matrix on its own), so a search's path does not depend on its company.
+        """
+        n, k = self.robot.n, len(xs)
+        X = np.empty((k, n + 1, n))
+        X[:, 0] = xs
+        X[:, 1:] = np.asarray(xs)[:, None, :] + self.eye
+        Js = self._jacobians(X.reshape(k * (n + 1), n) * self.scale)
+        Js = Js.reshape(k, n + 1, *Js.shape[1:])
+        U, S, Vt = np.linalg.svd(Js[:, 0])
         out = []
-        for k in range(len(xs)):
-            J = Js[k * (n + 1) : (k + 1) * (n + 1)]
-            U, S, Vt = np.linalg.svd(J[0])
-            u, N = U[:, self.rg - 1], Vt[self.rg - 1 :].T
+        for J, Uk, Sk, Vtk in zip(Js, U, S, Vt):
+            u, N = Uk[:, self.rg - 1], Vtk[self.rg - 1 :].T
             r = np.einsum("kmn,m,nc->kc", J, u, N)  # rows: Nᵀ J(x_k)ᵀ u
-            out.append((float(S[0]), float(S[self.rg - 1]), r[0], ((r[1:] - r[0]) / FD_STEP).T))
+            out.append((float(Sk[0]), float(Sk[self.rg - 1]), r[0], ((r[1:] - r[0]) / FD_STEP).T))
         return out
+
+    def _jacobians(self, Q: np.ndarray) -> np.ndarray:
+        """The unit-free task Jacobians ``(N, m, n)`` at the rows of ``Q`` (rad / m).
+
+        The numbers of :func:`singscan.kernels.jacobians_pinocchio` (Pinocchio beats
+        the compiled kernel on a few rows), without the placements it also returns.
+        """
+        robot = self.robot
+        model, data, fid, nv = robot.model, self._data, robot.frame_id, robot.model.nv
+        J6 = np.empty((Q.shape[0], 6, nv))
+        # Pinocchio hands one column back as a 6-vector (see kinematics.frame_jacobian).
+        into = J6 if nv > 1 else J6[:, :, 0]
+        jacobian, world = pin.computeFrameJacobian, pin.LOCAL_WORLD_ALIGNED
+        for k, qk in enumerate(pinocchio_configurations(robot, Q)):
+            into[k] = jacobian(model, data, qk, fid, world)
+        return (
+            J6[:, robot.rows][:, :, robot.idx_v]
+            * robot.row_scale[:, None]
+            * robot.joint_scale[None, None, :]
+        )
 
     # The searches are generators: each ``yield x`` asks for :meth:`system` at x
     # and receives it, so that many of them can run in step (:func:`run_steps`).
