@@ -42,6 +42,7 @@ def check(
         help="Exit 1 unless every pose is certified to be this many degrees (Euclidean "
         "joint distance) away from every singular configuration.",
         parser=strict_float,
+        metavar=opt.FLOAT,
     ),
     deg: bool = opt.DegOpt,
     frame: str | None = opt.FrameOpt,

@@ -21,6 +21,10 @@ from ..defaults import (
 )
 from ..options import strict_float, strict_int
 
+# Typer before 0.29 names the metavar of an option with a parser after the function
+# (``--tol <strict_float>``): these name the value instead.
+FLOAT, INT = "<float>", "<int>"
+
 ROBOT_HELP = (
     "Robot: a .yaml spec, a .urdf or .xml (MJCF) file, a built-in spec name, or an "
     "example-robot-data name (default: the built-in planar 2R, l1 = l2 = 1)."
@@ -58,18 +62,21 @@ ScaleOpt = typer.Option(
         "used to make linear rows unit-free (default: the arm's reach)."
     ),
     parser=strict_float,
+    metavar=FLOAT,
 )
 TolOpt = typer.Option(
     DEFAULT_TOL,
     "--tol",
     help="Relative rank tolerance: σ_i counts when σ_i > tol·max(σ_max, 1).",
     parser=strict_float,
+    metavar=FLOAT,
 )
 KappaOpt = typer.Option(
     DEFAULT_KAPPA,
     "--kappa",
     help="Condition number above which pseudoinverse IK is flagged ill-conditioned.",
     parser=strict_float,
+    metavar=FLOAT,
 )
 EulerOpt = typer.Option(
     DEFAULT_EULER,
@@ -81,6 +88,7 @@ GimbalOpt = typer.Option(
     "--gimbal-tol",
     help="Gimbal lock when |det T| is below this.",
     parser=strict_float,
+    metavar=FLOAT,
 )
 JsonOpt = typer.Option(False, "--json", help="Print one JSON object instead of tables.")
 FailOpt = typer.Option(
@@ -104,7 +112,7 @@ SweepGridOpt = typer.Option(
     None, "--grid", help="Grid points per joint: one value, or one per moving joint."
 )
 SeedOpt = typer.Option(
-    0, "--seed", help="Same seed, same samples, same results.", parser=strict_int
+    0, "--seed", help="Same seed, same samples, same results.", parser=strict_int, metavar=INT
 )
 StructureOpt = typer.Option(
     False,
@@ -124,6 +132,7 @@ BandOpt = typer.Option(
     "--band",
     help="Samples with σ_min/σ_max below this are refined onto the singular set.",
     parser=strict_float,
+    metavar=FLOAT,
 )
 ClassifyMaxOpt = typer.Option(
     DEFAULT_CLASSIFY_MAX,
@@ -132,6 +141,7 @@ ClassifyMaxOpt = typer.Option(
     "probe); past it every family gets its first points first, and JSON says "
     "summary.classification_cut.",
     parser=strict_int,
+    metavar=INT,
 )
 WorkersOpt = typer.Option(
     "1",
@@ -218,6 +228,7 @@ DpiOpt = typer.Option(
     "--dpi",
     help="Pixels per inch: scales the default size; with --size, it scales the text.",
     parser=strict_float,
+    metavar=FLOAT,
 )
 FromOpt = typer.Option(
     None,
@@ -245,6 +256,7 @@ StepOpt = typer.Option(
     "--step",
     help="Largest joint move (rad, or m) between checked points along each straight segment.",
     parser=strict_float,
+    metavar=FLOAT,
 )
 MarginOpt = typer.Option(
     None,
@@ -252,6 +264,7 @@ MarginOpt = typer.Option(
     help="Exit 1 when σ_min/σ_max drops below this anywhere on the "
     f"path; also the near-singular threshold (default {NEAR_SINGULAR:g}).",
     parser=strict_float,
+    metavar=FLOAT,
 )
 PathDegOpt = typer.Option(False, "--deg", help="Trajectory values in degrees (revolute joints).")
 WaypointsOpt = typer.Option(

@@ -24,6 +24,7 @@ def path_command(
         help="Exit 1 unless the whole path is certified to stay this many degrees "
         "(Euclidean joint distance) away from every singular configuration.",
         parser=strict_float,
+        metavar=opt.FLOAT,
     ),
     deg: bool = opt.PathDegOpt,
     waypoints: bool = opt.WaypointsOpt,

@@ -23,18 +23,21 @@ def servo_thresholds_command(
         "--stop-deg",
         help="Halt within this joint-space distance (°) of a singularity.",
         parser=strict_float,
+        metavar=opt.FLOAT,
     ),
     slow_deg: float = typer.Option(
         10.0,
         "--slow-deg",
         help="Start slowing within this distance (°); above --stop-deg.",
         parser=strict_float,
+        metavar=opt.FLOAT,
     ),
     quantile: float = typer.Option(
         0.05,
         "--quantile",
         help="Share of the sampled approaches allowed to react later than asked.",
         parser=strict_float,
+        metavar=opt.FLOAT,
     ),
     starts: str = typer.Option(
         "48", "--starts", help="Random configurations projected onto the singular set."
