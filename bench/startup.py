@@ -3,6 +3,10 @@ fresh process (the installed console script next to this interpreter).
 
     python bench/startup.py [--repeat 5]
 
+Every child runs with ``PYTHONDONTWRITEBYTECODE`` removed from its environment,
+as a user's Python runs (it writes and reuses bytecode; with the variable set,
+each start recompiles singscan's sources, ~0.1 s).
+
 Prints the machine's load (``os.getloadavg``) before and after, and for each
 command the median and min wall time and the median CPU time of ``--repeat``
 runs (after one untimed warm-up run that fills the on-disk cache and numba's
@@ -50,11 +54,15 @@ COMMANDS = [
 ]
 
 
+#: The children's environment: this one without PYTHONDONTWRITEBYTECODE.
+CHILD_ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def wall(cmd: list[str], env: dict[str, str]) -> tuple[float, float]:
     """(wall seconds, CPU seconds user + system) of one run of ``cmd``."""
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.perf_counter()
-    subprocess.run(cmd, env={**os.environ, **env}, capture_output=True, check=False)
+    subprocess.run(cmd, env={**CHILD_ENV, **env}, capture_output=True, check=False)
     dt = time.perf_counter() - t0
     after = resource.getrusage(resource.RUSAGE_CHILDREN)
     cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
@@ -82,7 +90,9 @@ print(t1 - t0, t2 - t1, t4 - t3)
 """
     rows: list[list[float]] = []
     for _ in range(repeat):
-        out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
+        out = subprocess.run(
+            [sys.executable, "-c", code], env=CHILD_ENV, capture_output=True, text=True
+        )
         if out.returncode != 0:
             return []
         rows.append([float(x) for x in out.stdout.split()])
@@ -121,9 +131,11 @@ def floor(repeat: int) -> list[tuple[str, float]]:
     heavy = set()
     for _ in range(repeat):
         t0 = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "pass"], check=True)
+        subprocess.run([sys.executable, "-c", "pass"], env=CHILD_ENV, check=True)
         base.append(time.perf_counter() - t0)
-        out = subprocess.run([sys.executable, "-c", FLOOR], capture_output=True, text=True)
+        out = subprocess.run(
+            [sys.executable, "-c", FLOOR], env=CHILD_ENV, capture_output=True, text=True
+        )
         if out.returncode != 0:
             return []
         *nums, mods = out.stdout.split()
@@ -150,6 +162,12 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     print(f"load average before: {' '.join(f'{x:.2f}' for x in os.getloadavg())}")
+    unset = "PYTHONDONTWRITEBYTECODE" in os.environ
+    print(
+        "children run with PYTHONDONTWRITEBYTECODE "
+        + ("removed from their environment" if unset else "unset (as here)")
+        + " (bytecode written and reused, as a user's Python does)"
+    )
     # CPU time (user + system) is what a loaded machine inflates least: on an
     # idle machine wall ≈ CPU for these single-threaded commands.
     print(f"{'command':28} {'wall med':>9} {'min':>7} {'CPU med':>8} {'target':>7}")
