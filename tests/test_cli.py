@@ -168,6 +168,21 @@ def test_version(cli):
     assert proc.returncode == 0 and proc.stdout.startswith("singscan ")
 
 
+def test_help_names_the_values_of_strict_options(capsys):
+    """Options read by a strict parser show the kind of value, not the parser's name."""
+    for command, flag, kind in (
+        ("check", "--tol", "<float>"),
+        ("check", "--margin-deg", "<float>"),
+        ("sweep", "--seed", "<int>"),
+        ("path", "--step", "<float>"),
+        ("servo-thresholds", "--stop-deg", "<float>"),
+    ):
+        code, out, err = run_main(capsys, [command, "--help"])
+        assert code == 0, err
+        assert f"{flag} {kind}" in " ".join(out.split()), (command, flag)
+        assert "strict_" not in out
+
+
 def test_joints_option_on_ur5_spec(cli):
     proc = cli(
         "check",
