@@ -45,6 +45,19 @@ def test_check_negative_values_space_separated(cli):
     assert data["condition_number"] == pytest.approx(s[0] / s[1], rel=1e-9)
 
 
+@pytest.mark.parametrize("value", ["-1.57 0.3", "-1.57,0.3", " -1.57, 0.3 "])
+def test_check_one_quoted_list_starting_negative(cli, value):
+    """A quoted list whose first value is negative is values, not an option name."""
+    data = ok_json(cli, "check", "--q", value)
+    assert data["q"] == [-1.57, 0.3]
+
+
+def test_a_quoted_option_lookalike_is_still_an_option(cli):
+    """Only numbers are taken as values: a quoted ``"-x 1"`` is still an option name."""
+    proc = cli("check", "--q", "0", "0", "-x 1")
+    assert proc.returncode == 2 and proc.stderr.startswith("error:")
+
+
 def test_check_equals_sign_comma_separated(cli):
     data = ok_json(cli, "check", "--q=-1.57,0.3")
     assert data["q"] == [-1.57, 0.3]

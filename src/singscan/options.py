@@ -38,11 +38,18 @@ USAGE_ERROR: type[Exception] = next(
 )
 
 
+def _numbers(tok: str) -> bool:
+    """True for one number or a comma/space-separated list of them (``"-0.4 -2.0"``)."""
+    items = [t for t in re.split(r"[\s,]+", tok) if t]
+    return bool(items) and all(_NUMBER.match(t) for t in items)
+
+
 def gather_multi_values(argv: list[str]) -> list[str]:
     """Join the values after a multi-value option into one comma-separated value.
 
     Values run until the next option (a token starting with ``-`` that is not
-    a number), so negative numbers are values, not option names.
+    a number, nor a quoted list of numbers), so negative numbers are values,
+    not option names.
     """
     result: list[str] = []
     i = 0
@@ -51,7 +58,7 @@ def gather_multi_values(argv: list[str]) -> list[str]:
         if tok in MULTI_VALUE:
             values = []
             i += 1
-            while i < len(argv) and not (argv[i].startswith("-") and not _NUMBER.match(argv[i])):
+            while i < len(argv) and not (argv[i].startswith("-") and not _numbers(argv[i])):
                 values.append(argv[i])
                 i += 1
             result.append(f"{tok}={','.join(values)}")
