@@ -130,8 +130,9 @@ def aggregate(
     classified = 0
     if not partial:
         try:
+            shared = shared_classifier(workers) if workers > 1 else None
             classified = classify_families(
-                robot, families, rg, settings, per, sweep.classify_max, shared_classifier(workers)
+                robot, families, rg, settings, per, sweep.classify_max, classify=shared
             )
         except KeyboardInterrupt:
             partial = True

@@ -213,7 +213,7 @@ def classify_families(
     settings: Settings,
     per_family: int,
     budget: int | None = None,
-    classify: Callable[..., list[Classification]] = classify_many,
+    classify: Callable[..., list[Classification]] | None = None,
 ) -> int:
     """Classify members of each family exactly; the others inherit the nearest class.
 
@@ -250,9 +250,9 @@ def classify_families(
             binds, the first picks of every family come first (the first member of
             each family, then the second, ...), then the extra picks of mixed
             families in family order; a family left with none is ``unclassified``.
-        classify: :func:`singscan.classify.classify_many` or a function that
-            gives the same results (the sweep's, which shares the points out
-            among processes).
+        classify: a function that gives the results of
+            :func:`singscan.classify.classify_many` (the default), such as the
+            sweep's, which shares the points out among processes.
 
     Returns:
         The number of points classified.
@@ -291,7 +291,8 @@ def classify_families(
             U, s, Vt = np.linalg.svd(robot.jacobian(q))
             points.append((q, U, Vt, int(numerical_rank(s, settings.tol))))
             where.append(fi)
-        for fi, c in zip(where, classify(robot, points, rg, settings.probe)):
+        run = classify_many if classify is None else classify
+        for fi, c in zip(where, run(robot, points, rg, settings.probe)):
             found[fi].append(c.kind)
             uncertain_of[fi] += c.singular and not c.certain
     done = 0
