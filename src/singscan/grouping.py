@@ -30,7 +30,7 @@ import numpy as np
 
 from .families import VALUE_TOL, Family, FamilyKey, FixedJoint, snap_pi, wrap
 from .robot import Robot
-from .singular_set import FIXED_TOL, Refined, fixed_joints, project_along
+from .singular_set import FIXED_TOL, Refined, fixed_joints, fixed_joints_many, project_along
 
 #: Normalised normal components above this mark a joint the family depends on.
 DEPENDS_TOL = 0.05
@@ -96,11 +96,9 @@ def fixed_values(
     out: list[float | None] = [None] * len(Q)
     alive = list(range(len(Q)))
     if normals is not None and robot.n > 1:
-        firsts = []
-        for i in alive:
-            nrm = np.array(normals[i], dtype=float)
-            nrm[joints[i]] = -1.0
-            firsts.append([int(np.argmax(nrm))])
+        nrm = np.array(normals, dtype=float).reshape(-1, robot.n)
+        nrm[np.arange(len(nrm)), joints] = -1.0
+        firsts = [[int(k)] for k in np.argmax(nrm, axis=1)]
         _, slope = _slopes(robot, Q[alive], [joints[i] for i in alive], firsts, rg, tol, backend)
         alive = [i for i, m in zip(alive, slope) if m < FIXED_TOL]
     if alive:
@@ -124,26 +122,32 @@ def _slopes(
     slope ``|c_k± − c| / δ`` over the joints ``others[i]`` (``inf`` when a
     projection finds no set), in one batched projection."""
     E = SLOPE_STEP * np.diag(robot.joint_scale)
-    rows, along, owner = [], [], []
-    for i, (q, j, ks) in enumerate(zip(Q, joints, others)):
-        block = [q] + [q + E[k] for k in ks] + [q - E[k] for k in ks]
-        rows += block
-        along += [j] * len(block)
-        owner += [i] * len(block)
-    P = project_along(robot, np.array(rows), np.array(along), rg, tol, backend)
-    owner_a = np.array(owner)
-    c = np.full(len(Q), math.nan)
-    slope = np.full(len(Q), math.inf)
-    for i, j in enumerate(joints):
-        mine = P[owner_a == i, j]
-        if not np.all(np.isfinite(mine)):
-            continue
-        c[i] = mine[0]
-        d = np.abs(mine[1:] - mine[0]) / (SLOPE_STEP * robot.joint_scale[j])
-        if not robot.prismatic[j]:
-            d = np.minimum(d, 2 * math.pi / SLOPE_STEP - d)
-        slope[i] = float(d.max()) if d.size else 0.0
-    return c, slope
+    # Point i's block of rows: q, then q + E_k for its joints k, then q - E_k.
+    m = np.array([len(ks) for ks in others], dtype=int)
+    starts = np.cumsum(1 + 2 * m) - (1 + 2 * m)
+    owner = np.repeat(np.arange(len(Q)), 1 + 2 * m)
+    k = np.array([k for ks in others for k in ks], dtype=int)
+    kowner = np.repeat(np.arange(len(Q)), m)
+    rank = np.arange(len(k)) - np.repeat(np.cumsum(m) - m, m)  # k's place in its list
+    at = starts[kowner] + 1 + rank
+    rows = np.empty((len(owner), robot.n))
+    rows[starts] = Q
+    rows[at] = Q[kowner] + E[k]
+    rows[at + m[kowner]] = Q[kowner] - E[k]
+    J = np.asarray(joints, dtype=int)[owner]
+    P = project_along(robot, rows, J, rg, tol, backend)
+    mine = P[np.arange(len(P)), J]  # each row's projected value of its point's joint
+    c0 = mine[starts]
+    d = np.abs(mine - c0[owner]) / (SLOPE_STEP * robot.joint_scale[J])
+    d = np.where(robot.prismatic[J], d, np.minimum(d, 2 * math.pi / SLOPE_STEP - d))
+    d[starts] = -math.inf  # a point's own row is no slope
+    slope = np.full(len(Q), -math.inf)
+    np.fmax.at(slope, owner, d)  # NaN (no set found) is left to `found`
+    slope[m == 0] = 0.0
+    # A point counts only when every one of its projections found the set.
+    found = np.bincount(owner, weights=~np.isfinite(mine), minlength=len(Q)) == 0
+    c = np.where(found, c0, math.nan)
+    return c, np.where(found, slope, math.inf)
 
 
 def dominant(robot: Robot, r: Refined) -> int | None:
@@ -157,6 +161,53 @@ def dominant(robot: Robot, r: Refined) -> int | None:
     return None
 
 
+def _held(robot: Robot, r: Refined, j: int, at: float | None = None) -> FixedJoint:
+    """Joint ``j`` held at ``at`` (default: its value at ``r``), wrapped and ±π snapped."""
+    periodic = not robot.prismatic[j]
+    v = float(r.q[j]) if at is None else at
+    value = snap_pi(wrap(v) if periodic else v, periodic)
+    return FixedJoint(j, robot.joints[j], value, periodic)
+
+
+Keyed = tuple[FamilyKey, tuple[FixedJoint, ...], list[str]]
+
+
+def _direct_key(
+    robot: Robot,
+    r: Refined,
+    rg: int,
+    tol: float,
+    backend: str | None,
+    tested: float | None | EllipsisType,
+) -> Keyed | None:
+    """:func:`family_key` where the normal or the ``q_j = c`` test decides it;
+    ``None`` when it takes the normal space (:func:`_axes_key`)."""
+    dep = [j for j in range(robot.n) if r.normal[j] > DEPENDS_TOL]
+    # The second-largest normal component; a one-joint robot has none.
+    runner_up = np.sort(r.normal)[-2] if robot.n > 1 else 0.0
+    if len(dep) == 1 and runner_up < FIXED_TOL:
+        x = _held(robot, r, dep[0])
+        return FamilyKey("fixed", (x.index,), x.value), (x,), [x.joint]
+    j = dominant(robot, r) if rg else None
+    if j is not None:
+        c = fixed_value(robot, r.q, j, rg, tol, backend) if tested is ... else tested
+        if c is not None:
+            x = _held(robot, r, j, c)
+            return FamilyKey("fixed", (j,), x.value), (x,), [x.joint]
+    return None
+
+
+def _axes_key(robot: Robot, r: Refined, several: tuple[int, ...]) -> Keyed:
+    """:func:`family_key` past :func:`_direct_key`: a fixed-joints key when the
+    normal space fixes the joints ``several``, else a surface."""
+    if several:
+        xs = tuple(_held(robot, r, j) for j in several)
+        key = FamilyKey("fixed", several, None, tuple(x.value for x in xs))
+        return key, xs, [x.joint for x in xs]
+    dep = [j for j in range(robot.n) if r.normal[j] > DEPENDS_TOL]
+    return FamilyKey("surface", tuple(dep)), (), [robot.joints[j] for j in dep]
+
+
 def family_key(
     robot: Robot,
     r: Refined,
@@ -164,7 +215,7 @@ def family_key(
     tol: float = 0.0,
     backend: str | None = None,
     tested: float | None | EllipsisType = ...,
-) -> tuple[FamilyKey, tuple[FixedJoint, ...], list[str]]:
+) -> Keyed:
     """The key that groups a refined point, its fixed joints and dependencies.
 
     With ``rg`` given, a point whose normal is dominated by one joint j but not
@@ -173,32 +224,10 @@ def family_key(
     joint axis for a set of codimension ≥ 2 fixing several joints
     (:func:`singscan.singular_set.fixed_joints`).
     """
-    dep = [j for j in range(robot.n) if r.normal[j] > DEPENDS_TOL]
-    names = [robot.joints[j] for j in dep]
-
-    def held(j: int, at: float | None = None) -> FixedJoint:
-        periodic = not robot.prismatic[j]
-        v = float(r.q[j]) if at is None else at
-        value = snap_pi(wrap(v) if periodic else v, periodic)
-        return FixedJoint(j, robot.joints[j], value, periodic)
-
-    # The second-largest normal component; a one-joint robot has none.
-    runner_up = np.sort(r.normal)[-2] if robot.n > 1 else 0.0
-    if len(dep) == 1 and runner_up < FIXED_TOL:
-        x = held(dep[0])
-        return FamilyKey("fixed", (x.index,), x.value), (x,), names
-    j = dominant(robot, r) if rg else None
-    if j is not None:
-        c = fixed_value(robot, r.q, j, rg, tol, backend) if tested is ... else tested
-        if c is not None:
-            x = held(j, c)
-            return FamilyKey("fixed", (j,), x.value), (x,), [x.joint]
-    several = fixed_joints(robot, r.q, rg, tol, backend) if rg else ()
-    if several:
-        xs = tuple(held(j) for j in several)
-        key = FamilyKey("fixed", several, None, tuple(x.value for x in xs))
-        return key, xs, [x.joint for x in xs]
-    return FamilyKey("surface", tuple(dep)), (), names
+    keyed = _direct_key(robot, r, rg, tol, backend, tested)
+    if keyed is not None:
+        return keyed
+    return _axes_key(robot, r, fixed_joints(robot, r.q, rg, tol, backend) if rg else ())
 
 
 def _same_fixed(robot: Robot, a: FamilyKey, b: FamilyKey) -> bool:
@@ -251,8 +280,14 @@ def group(
         )
         for (i, _), v in zip(todo, values):
             tests[i] = v
-    for r, tested in zip(refined, tests):
-        key, fixed, names = family_key(robot, r, rg, tol, backend, tested)
+    keyed = [_direct_key(robot, r, rg, tol, backend, t) for r, t in zip(refined, tests)]
+    # The points the direct tests leave undecided: their normal spaces in one batch.
+    rest = [i for i, k in enumerate(keyed) if k is None]
+    Q = np.array([refined[i].q for i in rest]).reshape(-1, robot.n)
+    several = fixed_joints_many(robot, Q, rg, tol, backend) if rg else [()] * len(rest)
+    axes_of = dict(zip(rest, several))
+    for i, (r, k) in enumerate(zip(refined, keyed)):
+        key, fixed, names = k if k is not None else _axes_key(robot, r, axes_of[i])
         target = None
         for f in families:
             if key.kind == "fixed" and f.key.kind == "fixed":

@@ -159,37 +159,109 @@ def normal_space(
     Returns:
         The basis as columns, in unit-free joint coordinates.
     """
-    n, h = robot.n, HESS_STEP
-    E = h * np.diag(robot.joint_scale)
+    return normal_spaces(robot, np.asarray(q, dtype=float)[None, :], rg, tol, backend)[0]
+
+
+def _hessian_offsets(robot: Robot) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int]]]:
+    """The steps of the central-difference Hessian of :func:`normal_space`.
+
+    Returns ``(single, (first, second), pairs)``: the ``2n`` points are
+    ``q + single[k]`` (``+E_i, -E_i`` for every i), the ``4`` per pair (i, j)
+    ``(q + first[k]) + second[k]`` (``±E_i`` then ``±E_j``), in the order of
+    ``pairs``; ``E = HESS_STEP`` times the unit step of each joint.
+    """
+    n = robot.n
+    E = HESS_STEP * np.diag(robot.joint_scale)
     pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
-    pts = [q] + [q + sgn * E[i] for i in range(n) for sgn in (1, -1)]
-    for i, j in pairs:
-        pts += [q + E[i] + E[j], q + E[i] - E[j], q - E[i] + E[j], q - E[i] - E[j]]
-    _, s = ratio_and_sigma(robot, np.array(pts), rg, tol, backend)
-    f = s**2
-    H = np.zeros((n, n))
-    for i in range(n):
-        H[i, i] = (f[1 + 2 * i] + f[2 + 2 * i] - 2 * f[0]) / h**2
-    base = 1 + 2 * n
-    for k, (i, j) in enumerate(pairs):
-        a, b, c, d = f[base + 4 * k : base + 4 * k + 4]
-        H[i, j] = H[j, i] = (a - b - c + d) / (4 * h * h)
+    single = np.array([sgn * E[i] for i in range(n) for sgn in (1, -1)]).reshape(2 * n, n)
+    signs = ((1, 1), (1, -1), (-1, 1), (-1, -1))
+    first = np.array([a * E[i] for i, _ in pairs for a, _ in signs]).reshape(-1, n)
+    second = np.array([b * E[j] for _, j in pairs for _, b in signs]).reshape(-1, n)
+    return single, np.stack([first, second]), pairs
+
+
+def normal_spaces(
+    robot: Robot, Q: np.ndarray, rg: int, tol: float, backend: str | None = None
+) -> list[np.ndarray]:
+    """:func:`normal_space` of many points: one evaluation of all their
+    difference points, one batched eigendecomposition.
+
+    Each basis is the one :func:`normal_space` finds for the point alone, up to
+    the evaluation's documented accuracy (a large batch may run on another
+    backend than one point's ``2n² + 1`` difference points would).
+
+    Args:
+        robot: the robot; Q: ``(P, n)`` points on the singular set (rad / m).
+        rg: generic rank; tol: rank tolerance.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+
+    Returns:
+        ``P`` bases ``(n, c_i)``, as :func:`normal_space`.
+    """
+    Q = np.asarray(Q, dtype=float).reshape(-1, robot.n)
+    P, n, h = len(Q), robot.n, HESS_STEP
+    if P == 0:
+        return []
+    single, (first, second), pairs = _hessian_offsets(robot)
+    # The points q, q ± E_i, (q ± E_i) ± E_j, summed in that order.
+    pts = np.concatenate(
+        [Q[:, None, :], Q[:, None, :] + single[None], (Q[:, None, :] + first[None]) + second[None]],
+        axis=1,
+    )
+    K = pts.shape[1]
+    _, s = ratio_and_sigma(robot, pts.reshape(-1, n), rg, tol, backend)
+    f = (s**2).reshape(P, K)
+    H = np.zeros((P, n, n))
+    idx = np.arange(n)
+    H[:, idx, idx] = (f[:, 1 + 2 * idx] + f[:, 2 + 2 * idx] - 2 * f[:, :1]) / h**2
+    if pairs:
+        base = 1 + 2 * n
+        quad = f[:, base:].reshape(P, len(pairs), 4)
+        a, b, c, d = quad[..., 0], quad[..., 1], quad[..., 2], quad[..., 3]
+        off = (a - b - c + d) / (4 * h * h)
+        i, j = np.array(pairs).T
+        H[:, i, j] = off
+        H[:, j, i] = off
     lam, V = np.linalg.eigh(H)
-    return V[:, lam > CODIM_TOL * max(float(lam[-1]), 1e-300)]
+    top = np.maximum(lam[:, -1], 1e-300)
+    return [V[p][:, lam[p] > CODIM_TOL * float(top[p])] for p in range(P)]
 
 
 def fixed_joints(
     robot: Robot, q: np.ndarray, rg: int, tol: float, backend: str | None = None
 ) -> tuple[int, ...]:
     """The joints held fixed by a set of codimension ≥ 2 spanned by joint axes, or ()."""
-    N = normal_space(robot, q, rg, tol, backend)
-    if N.shape[1] < 2:
-        return ()
-    diag = np.einsum("jc,jc->j", N, N)  # diagonal of the projector N Nᵀ
-    if np.all((diag < AXIS_TOL) | (diag > 1 - AXIS_TOL)):
-        joints = tuple(int(j) for j in np.flatnonzero(diag > 0.5))
-        return joints if len(joints) == N.shape[1] else ()
-    return ()
+    return fixed_joints_many(robot, np.asarray(q, dtype=float)[None, :], rg, tol, backend)[0]
+
+
+def fixed_joints_many(
+    robot: Robot, Q: np.ndarray, rg: int, tol: float, backend: str | None = None
+) -> list[tuple[int, ...]]:
+    """:func:`fixed_joints` of many points, from one :func:`normal_spaces` call.
+
+    The normal space ``N`` (``n × c``) is spanned by joint axes when the
+    diagonal of its projector ``N Nᵀ`` is within ``AXIS_TOL`` of 0 or 1; the
+    joints with diagonal 1 are then held fixed, and there are ``c`` of them.
+
+    Args:
+        robot: the robot; Q: ``(P, n)`` points on the singular set (rad / m).
+        rg: generic rank; tol: rank tolerance.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+
+    Returns:
+        One tuple per point: the joint indices held fixed, or ``()`` (codimension
+        below 2, or a normal space not spanned by joint axes).
+    """
+    out: list[tuple[int, ...]] = []
+    for N in normal_spaces(robot, Q, rg, tol, backend):
+        joints: tuple[int, ...] = ()
+        if N.shape[1] >= 2:
+            diag = np.einsum("jc,jc->j", N, N)  # diagonal of the projector N Nᵀ
+            if np.all((diag < AXIS_TOL) | (diag > 1 - AXIS_TOL)):
+                held = tuple(int(j) for j in np.flatnonzero(diag > 0.5))
+                joints = held if len(held) == N.shape[1] else ()
+        out.append(joints)
+    return out
 
 
 def refine(
