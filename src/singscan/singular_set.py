@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels import evaluate
+from .kernels import evaluate, jacobians
 from .metrics import floored_ratio
 from .robot import Robot
 
@@ -84,6 +84,37 @@ def ratio_and_sigma(
     b = evaluate(robot, Q, rg, tol, backend=backend)
     # Floored, so that a Jacobian with one singular value converges too.
     return floored_ratio(b.sigma_min, b.sigma_max), b.sigma_min
+
+
+#: Configurations per Jacobian stack of :func:`sigma_near_set` (bounds its memory).
+SVD_BLOCK = 8192
+
+
+def sigma_near_set(robot: Robot, Q: np.ndarray, rg: int, backend: str | None = None) -> np.ndarray:
+    """``σ_{r_g}`` (unit-free) of configurations next to the singular set, from a
+    full SVD of each task Jacobian.
+
+    :func:`singscan.kernels.evaluate` certifies the Gram screen's σ only away from
+    the set and takes a full SVD of the rest; points within ~1e-4 of the set (the
+    Hessian steps of :func:`normal_space`) are all of the rest, so the screen is
+    skipped and ``σ`` is that same SVD's.
+
+    Args:
+        robot: the robot; Q: ``(P, n)`` configurations (rad / length unit).
+        rg: generic rank (``σ_0 = 0``).
+        backend: Jacobian backend (:func:`singscan.kernels.jacobians`).
+
+    Returns:
+        ``(P,)`` values ``σ_{r_g}``.
+    """
+    Q = np.asarray(Q, dtype=float).reshape(-1, robot.n)
+    out = np.zeros(len(Q))
+    if rg == 0:
+        return out
+    for a in range(0, len(Q), SVD_BLOCK):
+        J, _, _ = jacobians(robot, Q[a : a + SVD_BLOCK], backend)
+        out[a : a + SVD_BLOCK] = np.linalg.svd(J, compute_uv=False)[:, rg - 1]
+    return out
 
 
 def along_one_axis(normal: np.ndarray) -> bool:
@@ -209,8 +240,7 @@ def normal_spaces(
         axis=1,
     )
     K = pts.shape[1]
-    _, s = ratio_and_sigma(robot, pts.reshape(-1, n), rg, tol, backend)
-    f = (s**2).reshape(P, K)
+    f = (sigma_near_set(robot, pts.reshape(-1, n), rg, backend) ** 2).reshape(P, K)
     H = np.zeros((P, n, n))
     idx = np.arange(n)
     H[:, idx, idx] = (f[:, 1 + 2 * idx] + f[:, 2 + 2 * idx] - 2 * f[:, :1]) / h**2
