@@ -10,7 +10,7 @@ import pytest
 
 from conftest import PUMA_A2, PUMA_A3, PUMA_D4, PUMA_DH, dh_fk, puma_rho
 from singscan import analyze
-from singscan.grouping import family_key
+from singscan.grouping import family_key, fixed_value, fixed_values
 from singscan.sampling import make_plan
 from singscan.singular_set import Refined, normals
 from singscan.sweep import run_sweep
@@ -193,3 +193,28 @@ def test_puma_sweep_reports_only_the_derived_families(puma):
                 assert np.abs(Q[:, 2] - elbow).max() < 2e-3
                 labels.add("elbow")
     assert sorted(labels) == ["elbow", "shoulder", "wrist"] and len(res.families) == 3
+
+
+def test_fixed_values_of_many_points_find_the_ur5_elbow_and_wrist(ur5):
+    """det J ∝ sin q3 sin q5 · shoulder: next to q5 = 0 the set along q5 is q5 = 0
+    (any other joint), next to q3 = π it is q3 = π; on the shoulder surface (solved
+    for q4 by hand) no joint is held fixed.  One batched call says so for all, and
+    with normals given (a surface rejected early) too."""
+    rng = np.random.default_rng(7)
+    Q = rng.uniform(-2.5, 2.5, (6, 6))
+    Q[:3, 4] = [2e-3, -1e-3, 5e-4]  # next to the wrist
+    Q[3:5, 2] = [math.pi - 1e-3, math.pi + 2e-3]  # next to the folded elbow
+    Q[3:5, 4] = [1.0, -1.2]
+    q = Q[5] = [0.5, 1.0, 1.0, 0.0, 1.1, -0.3]
+    # a2 c2 + a3 c23 + d5 sin(q2 + q3 + q4) = 0  →  q4
+    x = -(UR5_A2 * math.cos(q[1]) + UR5_A3 * math.cos(q[1] + q[2])) / UR5_D5
+    q[3] = math.asin(x) - q[1] - q[2]
+    assert abs(ur5_shoulder(q)) < 1e-12
+    joints = [4, 4, 4, 2, 2, 1]
+    for normals_given in (None, normals(ur5, Q, 6, 1e-6)):
+        c = fixed_values(ur5, Q, joints, 6, 1e-6, normals=normals_given)
+        assert all(abs(v) < 1e-6 for v in c[:3])
+        assert all(_is_angle(v, math.pi, 1e-6) for v in c[3:5])
+        assert c[5] is None
+    assert fixed_value(ur5, Q[0], 4, 6, 1e-6) == pytest.approx(c[0], abs=1e-9)
+    assert fixed_values(ur5, np.zeros((0, 6)), [], 6, 1e-6) == []
