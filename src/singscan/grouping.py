@@ -169,7 +169,8 @@ def _held(robot: Robot, r: Refined, j: int, at: float | None = None) -> FixedJoi
     return FixedJoint(j, robot.joints[j], value, periodic)
 
 
-Keyed = tuple[FamilyKey, tuple[FixedJoint, ...], list[str]]
+#: A family key, its fixed joints and the names of the joints it depends on.
+_Keyed = tuple[FamilyKey, tuple[FixedJoint, ...], list[str]]
 
 
 def _direct_key(
@@ -179,7 +180,7 @@ def _direct_key(
     tol: float,
     backend: str | None,
     tested: float | None | EllipsisType,
-) -> Keyed | None:
+) -> _Keyed | None:
     """:func:`family_key` where the normal or the ``q_j = c`` test decides it;
     ``None`` when it takes the normal space (:func:`_axes_key`)."""
     dep = [j for j in range(robot.n) if r.normal[j] > DEPENDS_TOL]
@@ -197,7 +198,7 @@ def _direct_key(
     return None
 
 
-def _axes_key(robot: Robot, r: Refined, several: tuple[int, ...]) -> Keyed:
+def _axes_key(robot: Robot, r: Refined, several: tuple[int, ...]) -> _Keyed:
     """:func:`family_key` past :func:`_direct_key`: a fixed-joints key when the
     normal space fixes the joints ``several``, else a surface."""
     if several:
@@ -215,7 +216,7 @@ def family_key(
     tol: float = 0.0,
     backend: str | None = None,
     tested: float | None | EllipsisType = ...,
-) -> Keyed:
+) -> tuple[FamilyKey, tuple[FixedJoint, ...], list[str]]:
     """The key that groups a refined point, its fixed joints and dependencies.
 
     With ``rg`` given, a point whose normal is dominated by one joint j but not
