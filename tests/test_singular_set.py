@@ -9,8 +9,10 @@ import numpy as np
 import pytest
 
 from singscan.analysis import generic_rank
+from singscan.kernels import evaluate
 from singscan.loading import load_robot
 from singscan.singular_set import (
+    SVD_BLOCK,
     fixed_joints,
     fixed_joints_many,
     normal_magnitudes,
@@ -126,3 +128,15 @@ def test_sigma_near_set_matches_the_2r_closed_form(r2):
     expected = D / np.sqrt((F + np.sqrt(F**2 - 4 * D**2)) / 2)
     np.testing.assert_allclose(sigma_near_set(r2, Q, 2), expected, rtol=1e-9, atol=1e-15)
     assert np.array_equal(sigma_near_set(r2, Q, 0), np.zeros(len(Q)))
+
+
+def test_sigma_near_set_is_the_evaluation_s_sigma_next_to_the_set():
+    """Next to the set the Gram screen certifies nothing and evaluate takes a full SVD
+    of the same Jacobians: σ agrees bit for bit, whatever the batch size (below the
+    numpy kernel's minimum batch, and across two SVD blocks)."""
+    ur5 = load_robot("ur5")
+    Q = ur5.sample(np.random.default_rng(2), SVD_BLOCK + 1)
+    Q[:, 4] = np.linspace(-1e-4, 1e-4, len(Q))  # next to the wrist set q5 = 0
+    for n in (5, 200, len(Q)):
+        b = evaluate(ur5, Q[:n], 6, 1e-6)
+        assert np.array_equal(sigma_near_set(ur5, Q[:n], 6), b.sigma_min)

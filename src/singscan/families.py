@@ -19,7 +19,7 @@ from .analysis import Settings
 from .classify import classify_many
 from .metrics import numerical_rank
 from .robot import Robot
-from .singular_set import Refined, along_one_axis, ratio_and_sigma
+from .singular_set import Refined, along_one_axis, sigma_near_set
 
 #: Fixed-joint values closer than this (rad or m) belong to one family.
 VALUE_TOL = 0.02
@@ -350,7 +350,7 @@ def _apart(robot: Robot, f: Family, Q: np.ndarray, rg: int, settings: Settings) 
     step = np.zeros(robot.n)
     step[j] = SLOPE_PROBE * robot.joint_scale[j]
     Qs = np.concatenate([Q + step, Q - step])
-    _, s = ratio_and_sigma(robot, Qs, rg, settings.tol, settings.backend)
+    s = sigma_near_set(robot, Qs, rg, settings.backend)  # 1e-4 from the set: a full SVD
     a = (s[:P] + s[P:]) / (2 * SLOPE_PROBE)
     clean = np.array([along_one_axis(m.normal) for m in f.members], dtype=bool)
     return clean & (a >= SLOPE_FRACTION * float(np.median(a)))

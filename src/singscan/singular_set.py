@@ -27,7 +27,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .kernels import evaluate, jacobians
+from .kernels import backend_for, evaluate, jacobians
 from .metrics import floored_ratio
 from .robot import Robot
 
@@ -109,11 +109,15 @@ def sigma_near_set(robot: Robot, Q: np.ndarray, rg: int, backend: str | None = N
     """
     Q = np.asarray(Q, dtype=float).reshape(-1, robot.n)
     out = np.zeros(len(Q))
-    if rg == 0:
+    if rg == 0 or len(Q) == 0:
         return out
-    for a in range(0, len(Q), SVD_BLOCK):
-        J, _, _ = jacobians(robot, Q[a : a + SVD_BLOCK], backend)
-        out[a : a + SVD_BLOCK] = np.linalg.svd(J, compute_uv=False)[:, rg - 1]
+    # The backend evaluate would pick for the whole batch, and blocks of equal size,
+    # so that no short last block falls back to Pinocchio where the batch would not.
+    name = backend_for(backend, len(Q), reuse_loaded=True)
+    size = -(-len(Q) // -(-len(Q) // SVD_BLOCK))
+    for a in range(0, len(Q), size):
+        J, _, _ = jacobians(robot, Q[a : a + size], name)
+        out[a : a + size] = np.linalg.svd(J, compute_uv=False)[:, rg - 1]
     return out
 
 
@@ -145,7 +149,8 @@ def normal_magnitudes(
 def normals(
     robot: Robot, Q: np.ndarray, rg: int, tol: float, backend: str | None = None
 ) -> np.ndarray:
-    """:func:`normal_magnitudes` of many points, in one batched evaluation.
+    """:func:`normal_magnitudes` of many points, in one batched evaluation
+    (:func:`sigma_near_set`: the points and their steps are next to the set).
 
     Args:
         robot: the robot.
@@ -165,8 +170,7 @@ def normals(
     # Steps and derivatives in unit-free joint coordinates (prismatic q / L).
     steps = h * np.diag(robot.joint_scale)
     stacked = np.concatenate([Q[:, None, :], Q[:, None, :] + steps[None]], axis=1)
-    _, s = ratio_and_sigma(robot, stacked.reshape(-1, n), rg, tol, backend)
-    s = s.reshape(P, n + 1)
+    s = sigma_near_set(robot, stacked.reshape(-1, n), rg, backend).reshape(P, n + 1)
     g = np.abs(s[:, 1:] - s[:, :1]) / h
     norm = np.linalg.norm(g, axis=1)
     return np.divide(g, norm[:, None], out=g.copy(), where=norm[:, None] > 0)
