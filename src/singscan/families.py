@@ -18,8 +18,9 @@ import numpy as np
 from .analysis import Settings
 from .classify import classify_many
 from .metrics import numerical_rank
+from .normal_space import sigma_near_set
 from .robot import Robot
-from .singular_set import Refined, along_one_axis, sigma_near_set
+from .singular_set import Refined, along_one_axis
 
 #: Fixed-joint values closer than this (rad or m) belong to one family.
 VALUE_TOL = 0.02

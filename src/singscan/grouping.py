@@ -7,7 +7,7 @@ set is ``q_j = c`` locally: a *fixed-joint* family, keyed by ``(j, c)`` with
 revolute values wrapped to (-π, π] and ±π merged.  Otherwise the family is a
 surface keyed by the set of joints it depends on — unless the set has
 codimension ≥ 2 with a normal space spanned by joint axes
-(:func:`singscan.singular_set.fixed_joints`); such a set is a *fixed-joints*
+(:func:`singscan.normal_space.fixed_joints`); such a set is a *fixed-joints*
 family keyed by all its fixed values, never merged with another because their
 joint sets overlap.
 
@@ -29,8 +29,9 @@ from types import EllipsisType
 import numpy as np
 
 from .families import VALUE_TOL, Family, FamilyKey, FixedJoint, snap_pi, wrap
+from .normal_space import fixed_joints, fixed_joints_many
 from .robot import Robot
-from .singular_set import FIXED_TOL, Refined, fixed_joints, fixed_joints_many, project_along
+from .singular_set import FIXED_TOL, Refined, project_along
 
 #: Normalised normal components above this mark a joint the family depends on.
 DEPENDS_TOL = 0.05
@@ -223,7 +224,7 @@ def family_key(
     only along it is tested for a set ``q_j = c`` (:func:`fixed_value`; ``tested``
     is its result when already known), and a point whose normal is not a single
     joint axis for a set of codimension ≥ 2 fixing several joints
-    (:func:`singscan.singular_set.fixed_joints`).
+    (:func:`singscan.normal_space.fixed_joints`).
     """
     keyed = _direct_key(robot, r, rg, tol, backend, tested)
     if keyed is not None:

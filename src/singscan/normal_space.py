@@ -1,0 +1,184 @@
+"""The normal space of the singular set at a point: its codimension, and the
+joints a set of codimension ≥ 2 holds fixed.
+
+``s² = σ_{r_g}²`` is smooth across the singular set and grows quadratically in
+its normal directions whatever the codimension, so the eigenvectors of its
+Hessian with large eigenvalues span the normal space (:func:`normal_space`).
+Where ``σ`` grows cone-like (codimension ≥ 2) the gradient of ``σ`` is no normal
+(:func:`singscan.singular_set.normals` is for codimension 1).  A normal space
+spanned by joint axes means the set fixes those joints at once
+(:func:`fixed_joints`: ``q_i = c_i`` and ``q_j = c_j``, the planar 3R's four
+collinear postures).  σ at points next to the set comes from a full SVD
+(:func:`sigma_near_set`): the batched evaluation's Gram screen certifies none
+of them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .kernels import backend_for, jacobians
+from .robot import Robot
+
+#: Eigenvalues of the Hessian of s² above this fraction of the largest are normal.
+CODIM_TOL = 1e-3
+#: A normal space is spanned by joint axes when its projector's diagonal is within
+#: this of 0 or 1.
+AXIS_TOL = 0.05
+#: Finite-difference step of the Hessian of s² (unit-free joint units).
+HESS_STEP = 1e-4
+#: Configurations per Jacobian stack of :func:`sigma_near_set` (bounds its memory).
+SVD_BLOCK = 8192
+
+
+def sigma_near_set(robot: Robot, Q: np.ndarray, rg: int, backend: str | None = None) -> np.ndarray:
+    """``σ_{r_g}`` (unit-free) of configurations next to the singular set, from a
+    full SVD of each task Jacobian.
+
+    :func:`singscan.kernels.evaluate` certifies the Gram screen's σ only away from
+    the set and takes a full SVD of the rest; points within ~1e-4 of the set (the
+    Hessian steps of :func:`normal_space`) are all of the rest, so the screen is
+    skipped and ``σ`` is that same SVD's.
+
+    Args:
+        robot: the robot; Q: ``(P, n)`` configurations (rad / length unit).
+        rg: generic rank (``σ_0 = 0``).
+        backend: Jacobian backend (:func:`singscan.kernels.jacobians`).
+
+    Returns:
+        ``(P,)`` values ``σ_{r_g}``.
+    """
+    Q = np.asarray(Q, dtype=float).reshape(-1, robot.n)
+    out = np.zeros(len(Q))
+    if rg == 0 or len(Q) == 0:
+        return out
+    # The backend evaluate would pick for the whole batch, and blocks of equal size,
+    # so that no short last block falls back to Pinocchio where the batch would not.
+    name = backend_for(backend, len(Q), reuse_loaded=True)
+    size = -(-len(Q) // -(-len(Q) // SVD_BLOCK))
+    for a in range(0, len(Q), size):
+        J, _, _ = jacobians(robot, Q[a : a + size], name)
+        out[a : a + size] = np.linalg.svd(J, compute_uv=False)[:, rg - 1]
+    return out
+
+
+def normal_space(
+    robot: Robot, q: np.ndarray, rg: int, tol: float, backend: str | None = None
+) -> np.ndarray:
+    """Orthonormal basis ``(n, c)`` of the normal space of the singular set at ``q``.
+
+    ``s² = σ_{r_g}²`` is smooth across the set and grows quadratically in its
+    normal directions whatever the codimension c, so the eigenvectors of its
+    Hessian (central differences, unit-free joint coordinates) with eigenvalues
+    above ``CODIM_TOL`` times the largest span the normal space.
+
+    Args:
+        robot: the robot; q: a point on the singular set (rad / m).
+        rg: generic rank; tol: rank tolerance.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+
+    Returns:
+        The basis as columns, in unit-free joint coordinates.
+    """
+    return normal_spaces(robot, np.asarray(q, dtype=float)[None, :], rg, tol, backend)[0]
+
+
+def _hessian_offsets(robot: Robot) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int]]]:
+    """The steps of the central-difference Hessian of :func:`normal_space`.
+
+    Returns ``(single, (first, second), pairs)``: the ``2n`` points are
+    ``q + single[k]`` (``+E_i, -E_i`` for every i), the ``4`` per pair (i, j)
+    ``(q + first[k]) + second[k]`` (``±E_i`` then ``±E_j``), in the order of
+    ``pairs``; ``E = HESS_STEP`` times the unit step of each joint.
+    """
+    n = robot.n
+    E = HESS_STEP * np.diag(robot.joint_scale)
+    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
+    single = np.array([sgn * E[i] for i in range(n) for sgn in (1, -1)]).reshape(2 * n, n)
+    signs = ((1, 1), (1, -1), (-1, 1), (-1, -1))
+    first = np.array([a * E[i] for i, _ in pairs for a, _ in signs]).reshape(-1, n)
+    second = np.array([b * E[j] for _, j in pairs for _, b in signs]).reshape(-1, n)
+    return single, np.stack([first, second]), pairs
+
+
+def normal_spaces(
+    robot: Robot, Q: np.ndarray, rg: int, tol: float, backend: str | None = None
+) -> list[np.ndarray]:
+    """:func:`normal_space` of many points: one evaluation of all their
+    difference points, one batched eigendecomposition.
+
+    Each basis is the one :func:`normal_space` finds for the point alone, up to
+    the evaluation's documented accuracy (a large batch may run on another
+    backend than one point's ``2n² + 1`` difference points would).
+
+    Args:
+        robot: the robot; Q: ``(P, n)`` points on the singular set (rad / m).
+        rg: generic rank; tol: rank tolerance.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+
+    Returns:
+        ``P`` bases ``(n, c_i)``, as :func:`normal_space`.
+    """
+    Q = np.asarray(Q, dtype=float).reshape(-1, robot.n)
+    P, n, h = len(Q), robot.n, HESS_STEP
+    if P == 0:
+        return []
+    single, (first, second), pairs = _hessian_offsets(robot)
+    # The points q, q ± E_i, (q ± E_i) ± E_j, summed in that order.
+    pts = np.concatenate(
+        [Q[:, None, :], Q[:, None, :] + single[None], (Q[:, None, :] + first[None]) + second[None]],
+        axis=1,
+    )
+    K = pts.shape[1]
+    f = (sigma_near_set(robot, pts.reshape(-1, n), rg, backend) ** 2).reshape(P, K)
+    H = np.zeros((P, n, n))
+    idx = np.arange(n)
+    H[:, idx, idx] = (f[:, 1 + 2 * idx] + f[:, 2 + 2 * idx] - 2 * f[:, :1]) / h**2
+    if pairs:
+        base = 1 + 2 * n
+        quad = f[:, base:].reshape(P, len(pairs), 4)
+        a, b, c, d = quad[..., 0], quad[..., 1], quad[..., 2], quad[..., 3]
+        off = (a - b - c + d) / (4 * h * h)
+        i, j = np.array(pairs).T
+        H[:, i, j] = off
+        H[:, j, i] = off
+    lam, V = np.linalg.eigh(H)
+    top = np.maximum(lam[:, -1], 1e-300)
+    return [V[p][:, lam[p] > CODIM_TOL * float(top[p])] for p in range(P)]
+
+
+def fixed_joints(
+    robot: Robot, q: np.ndarray, rg: int, tol: float, backend: str | None = None
+) -> tuple[int, ...]:
+    """The joints held fixed by a set of codimension ≥ 2 spanned by joint axes, or ()."""
+    return fixed_joints_many(robot, np.asarray(q, dtype=float)[None, :], rg, tol, backend)[0]
+
+
+def fixed_joints_many(
+    robot: Robot, Q: np.ndarray, rg: int, tol: float, backend: str | None = None
+) -> list[tuple[int, ...]]:
+    """:func:`fixed_joints` of many points, from one :func:`normal_spaces` call.
+
+    The normal space ``N`` (``n × c``) is spanned by joint axes when the
+    diagonal of its projector ``N Nᵀ`` is within ``AXIS_TOL`` of 0 or 1; the
+    joints with diagonal 1 are then held fixed, and there are ``c`` of them.
+
+    Args:
+        robot: the robot; Q: ``(P, n)`` points on the singular set (rad / m).
+        rg: generic rank; tol: rank tolerance.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+
+    Returns:
+        One tuple per point: the joint indices held fixed, or ``()`` (codimension
+        below 2, or a normal space not spanned by joint axes).
+    """
+    out: list[tuple[int, ...]] = []
+    for N in normal_spaces(robot, Q, rg, tol, backend):
+        joints: tuple[int, ...] = ()
+        if N.shape[1] >= 2:
+            diag = np.einsum("jc,jc->j", N, N)  # diagonal of the projector N Nᵀ
+            if np.all((diag < AXIS_TOL) | (diag > 1 - AXIS_TOL)):
+                held = tuple(int(j) for j in np.flatnonzero(diag > 0.5))
+                joints = held if len(held) == N.shape[1] else ()
+        out.append(joints)
+    return out
