@@ -17,6 +17,7 @@ import numpy as np
 
 from .analysis import Settings
 from .classify import classify_many
+from .median import median
 from .metrics import numerical_rank
 from .normal_space import sigma_near_set
 from .robot import Robot
@@ -354,7 +355,7 @@ def _apart(robot: Robot, f: Family, Q: np.ndarray, rg: int, settings: Settings) 
     s = sigma_near_set(robot, Qs, rg, settings.backend)  # 1e-4 from the set: a full SVD
     a = (s[:P] + s[P:]) / (2 * SLOPE_PROBE)
     clean = np.array([along_one_axis(m.normal) for m in f.members], dtype=bool)
-    return clean & (a >= SLOPE_FRACTION * float(np.median(a)))
+    return clean & (a >= SLOPE_FRACTION * float(median(a)))
 
 
 def _separation(robot: Robot, P: np.ndarray, kinds: list[str]) -> str:

@@ -29,6 +29,7 @@ from types import EllipsisType
 import numpy as np
 
 from .families import VALUE_TOL, Family, FamilyKey, FixedJoint, snap_pi, wrap
+from .median import median
 from .normal_space import fixed_joints, fixed_joints_many
 from .robot import Robot
 from .singular_set import FIXED_TOL, Refined, project_along
@@ -333,7 +334,7 @@ def group(
     # its points (points near another singular set have noisy normals).
     for f in families:
         if f.key.kind == "surface":
-            med = np.median(np.array([m.normal for m in f.members]), axis=0)
+            med = median(np.array([m.normal for m in f.members]))
             dep = [j for j in f.key.joints if med[j] > DEPENDS_TOL] or list(f.key.joints)
             f.depends_on = [robot.joints[j] for j in dep]
     # Most populated first; ties by key so the order is deterministic.

@@ -43,6 +43,7 @@ import numpy as np
 from .analysis import Settings
 from .distance import family_label, normal_direction, project_to_singular
 from .exceptions import OptionError
+from .median import median
 from .robot import ROW_NAMES, Robot
 
 #: moveit_servo's defaults (lower_singularity_threshold, hard_stop_singularity_threshold).
@@ -100,7 +101,7 @@ class FamilySamples:
         def stats(k: np.ndarray) -> dict[str, float]:
             return {
                 "min": float(np.min(k)),
-                "median": float(np.median(k)),
+                "median": float(median(k)),
                 "max": float(np.max(k)),
             }
 
