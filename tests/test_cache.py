@@ -97,3 +97,41 @@ def test_example_robot_data_model_is_kept_and_a_corrupt_one_rebuilt(cache_dir):
     memo.cache_clear()
     rebuilt = load_robot("ur5")
     assert rebuilt.model == first.model and rebuilt.n == 6
+
+
+def test_distribution_versions_read_from_dist_info_names_match_importlib_metadata():
+    """The fast path (directory names) agrees with importlib.metadata's answer."""
+    from importlib.metadata import version
+
+    from singscan.cache import distribution_versions
+
+    names = ("numpy", "pin", "example-robot-data-loaders", "example-robot-data", "PyYAML")
+    assert distribution_versions(*names) == repr([version(n) for n in names]).encode()
+
+
+def test_distribution_versions_take_the_first_path_entry_and_doubt_an_ambiguous_one(
+    tmp_path, monkeypatch
+):
+    import sys
+
+    from singscan import cache
+
+    first, second = tmp_path / "a", tmp_path / "b"
+    (first / "Foo_Bar-1.2.dist-info").mkdir(parents=True)
+    (second / "foo_bar-9.0.dist-info").mkdir(parents=True)
+    (first / "twice-1.0.dist-info").mkdir()
+    (first / "twice-2.0.dist-info").mkdir()
+    (first / "old-0.1.egg-info").mkdir()
+    monkeypatch.setattr(sys, "path", [str(first), str(second)])
+    found = cache._dist_info_versions()
+    assert found["foo_bar"] == "1.2"  # as `import` would: the first entry wins
+    assert found["twice"] is None and found["old"] is None
+    assert cache._normalized("Foo.Bar-baz") == "foo_bar_baz"
+    # An inconclusive name goes to importlib.metadata, whose answer is kept whole.
+    for d in first.iterdir():
+        version = d.name.split("-")[1].rsplit(".", 1)[0]
+        (d / "METADATA").write_text(f"Metadata-Version: 2.1\nName: x\nVersion: {version}\n")
+    assert cache.distribution_versions("twice") == cache._metadata_versions("twice")
+    assert cache.distribution_versions("twice") in (b"['1.0']", b"['2.0']")
+    assert cache.distribution_versions("Foo-Bar") == b"['1.2']"
+    assert cache.distribution_versions("no-such-distribution") == b"['?']"

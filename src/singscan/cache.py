@@ -65,7 +65,55 @@ def _versions() -> tuple[str, ...]:
 
 def distribution_versions(*names: str) -> bytes:
     """The installed versions of the distributions ``names``, as key bytes
-    (``?`` for one that is not installed)."""
+    (``?`` for one that is not installed).
+
+    Read from the names of their ``NAME-VERSION.dist-info`` directories on
+    ``sys.path`` (one directory listing per path entry); where that is not
+    conclusive (an ``.egg-info`` install, or two ``.dist-info`` of one name in a
+    directory), from :mod:`importlib.metadata`, whose import and scan cost
+    ~15 ms of every command.
+    """
+    listed = _dist_info_versions()
+    out = []
+    for name in names:
+        version = listed.get(_normalized(name))
+        if version is None:
+            return _metadata_versions(*names)
+        out.append(version)
+    return repr(out).encode()
+
+
+def _normalized(name: str) -> str:
+    """A distribution name as it appears in ``.dist-info`` directory names (PEP 503/427)."""
+    return "_".join(name.lower().replace(".", "-").replace("_", "-").split("-"))
+
+
+def _dist_info_versions() -> dict[str, str | None]:
+    """Normalized distribution name → its version, from the first ``sys.path``
+    entry that holds it (import order); ``None`` where that entry is not
+    conclusive (an ``.egg-info``, or two ``.dist-info`` of one name)."""
+    import sys
+
+    seen: dict[str, str | None] = {}
+    for entry in sys.path:
+        try:
+            items = os.listdir(entry or ".")
+        except OSError:
+            continue
+        here: dict[str, list[str]] = {}
+        for item in items:
+            stem, dot, kind = item.rpartition(".")
+            if not dot or kind not in ("dist-info", "egg-info") or "-" not in stem:
+                continue
+            name, _, version = stem.partition("-")
+            here.setdefault(_normalized(name), []).append(version if kind == "dist-info" else "")
+        for key, versions in here.items():
+            if key not in seen:
+                seen[key] = versions[0] if len(versions) == 1 and versions[0] else None
+    return seen
+
+
+def _metadata_versions(*names: str) -> bytes:
     from importlib.metadata import PackageNotFoundError, version
 
     out = []
