@@ -1,5 +1,4 @@
-"""The singular set around a point: projecting a sample onto it, its normal, and
-the joints it fixes.
+"""The singular set around a point: projecting a sample onto it, and its normal.
 
 Refinement.  ``s(q) = σ_{r_g}(q)`` (unit-free) vanishes exactly on the
 singular set and grows linearly away from it (``|det J|``-like for a
@@ -14,11 +13,9 @@ but no singular set nearby) are dropped.
 
 Normal.  At a refined point of a codimension-1 set the normal has components
 ``|∂s/∂q_j|`` (:func:`normals`).  Where the set has codimension ≥ 2, ``σ`` grows
-cone-like and ``∇s`` is no normal; the codimension and normal space come from
-the Hessian of ``s²``, smooth across the set (:func:`normal_space`).  A normal
-space spanned by joint axes means the set fixes those joints at once
-(:func:`fixed_joints`: ``q_i = c_i`` and ``q_j = c_j``, the planar 3R's four
-collinear postures).
+cone-like and ``∇s`` is no normal: the codimension, the normal space and the
+joints a set fixes come from :mod:`singscan.normal_space` (``normal_space`` and
+``fixed_joints`` stay importable from here).
 """
 
 from __future__ import annotations
@@ -29,18 +26,17 @@ import numpy as np
 
 from .kernels import evaluate
 from .metrics import floored_ratio
+from .normal_space import AXIS_TOL as AXIS_TOL
+from .normal_space import CODIM_TOL as CODIM_TOL
+from .normal_space import HESS_STEP as HESS_STEP
+from .normal_space import fixed_joints as fixed_joints
+from .normal_space import normal_space as normal_space
+from .normal_space import sigma_near_set
 from .robot import Robot
 
 #: A normal is along one joint axis when every other component is below this
 #: (exact zeros up to finite-difference noise).
 FIXED_TOL = 1e-3
-#: Eigenvalues of the Hessian of s² above this fraction of the largest are normal.
-CODIM_TOL = 1e-3
-#: A normal space is spanned by joint axes when its projector's diagonal is within
-#: this of 0 or 1.
-AXIS_TOL = 0.05
-#: Finite-difference step of the Hessian of s² (unit-free joint units).
-HESS_STEP = 1e-4
 NEWTON_ITERATIONS = 30
 FD_STEP = 1e-7
 #: Once singular (σ ratio below tol / 10), up to this many more Newton steps, until
@@ -114,7 +110,9 @@ def normal_magnitudes(
 def normals(
     robot: Robot, Q: np.ndarray, rg: int, tol: float, backend: str | None = None
 ) -> np.ndarray:
-    """:func:`normal_magnitudes` of many points, in one batched evaluation.
+    """:func:`normal_magnitudes` of many points, in one batched evaluation
+    (:func:`singscan.normal_space.sigma_near_set`: the points and their steps are next
+    to the set).
 
     Args:
         robot: the robot.
@@ -134,62 +132,10 @@ def normals(
     # Steps and derivatives in unit-free joint coordinates (prismatic q / L).
     steps = h * np.diag(robot.joint_scale)
     stacked = np.concatenate([Q[:, None, :], Q[:, None, :] + steps[None]], axis=1)
-    _, s = ratio_and_sigma(robot, stacked.reshape(-1, n), rg, tol, backend)
-    s = s.reshape(P, n + 1)
+    s = sigma_near_set(robot, stacked.reshape(-1, n), rg, backend).reshape(P, n + 1)
     g = np.abs(s[:, 1:] - s[:, :1]) / h
     norm = np.linalg.norm(g, axis=1)
     return np.divide(g, norm[:, None], out=g.copy(), where=norm[:, None] > 0)
-
-
-def normal_space(
-    robot: Robot, q: np.ndarray, rg: int, tol: float, backend: str | None = None
-) -> np.ndarray:
-    """Orthonormal basis ``(n, c)`` of the normal space of the singular set at ``q``.
-
-    ``s² = σ_{r_g}²`` is smooth across the set and grows quadratically in its
-    normal directions whatever the codimension c, so the eigenvectors of its
-    Hessian (central differences, unit-free joint coordinates) with eigenvalues
-    above ``CODIM_TOL`` times the largest span the normal space.
-
-    Args:
-        robot: the robot; q: a point on the singular set (rad / m).
-        rg: generic rank; tol: rank tolerance.
-        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
-
-    Returns:
-        The basis as columns, in unit-free joint coordinates.
-    """
-    n, h = robot.n, HESS_STEP
-    E = h * np.diag(robot.joint_scale)
-    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
-    pts = [q] + [q + sgn * E[i] for i in range(n) for sgn in (1, -1)]
-    for i, j in pairs:
-        pts += [q + E[i] + E[j], q + E[i] - E[j], q - E[i] + E[j], q - E[i] - E[j]]
-    _, s = ratio_and_sigma(robot, np.array(pts), rg, tol, backend)
-    f = s**2
-    H = np.zeros((n, n))
-    for i in range(n):
-        H[i, i] = (f[1 + 2 * i] + f[2 + 2 * i] - 2 * f[0]) / h**2
-    base = 1 + 2 * n
-    for k, (i, j) in enumerate(pairs):
-        a, b, c, d = f[base + 4 * k : base + 4 * k + 4]
-        H[i, j] = H[j, i] = (a - b - c + d) / (4 * h * h)
-    lam, V = np.linalg.eigh(H)
-    return V[:, lam > CODIM_TOL * max(float(lam[-1]), 1e-300)]
-
-
-def fixed_joints(
-    robot: Robot, q: np.ndarray, rg: int, tol: float, backend: str | None = None
-) -> tuple[int, ...]:
-    """The joints held fixed by a set of codimension ≥ 2 spanned by joint axes, or ()."""
-    N = normal_space(robot, q, rg, tol, backend)
-    if N.shape[1] < 2:
-        return ()
-    diag = np.einsum("jc,jc->j", N, N)  # diagonal of the projector N Nᵀ
-    if np.all((diag < AXIS_TOL) | (diag > 1 - AXIS_TOL)):
-        joints = tuple(int(j) for j in np.flatnonzero(diag > 0.5))
-        return joints if len(joints) == N.shape[1] else ()
-    return ()
 
 
 def refine(
