@@ -10,13 +10,14 @@ points :mod:`singscan.singular_set` refines onto the singular set.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field, replace
 from typing import Any, Literal
 
 import numpy as np
 
 from .analysis import Settings
-from .classify import classify_many
+from .classify import Classification, classify_many
 from .median import median
 from .metrics import numerical_rank
 from .normal_space import sigma_near_set
@@ -214,6 +215,7 @@ def classify_families(
     settings: Settings,
     per_family: int,
     budget: int | None = None,
+    classify: Callable[..., list[Classification]] | None = None,
 ) -> int:
     """Classify members of each family exactly; the others inherit the nearest class.
 
@@ -250,6 +252,9 @@ def classify_families(
             binds, the first picks of every family come first (the first member of
             each family, then the second, ...), then the extra picks of mixed
             families in family order; a family left with none is ``unclassified``.
+        classify: a function that gives the results of
+            :func:`singscan.classify.classify_many` (the default), such as the
+            sweep's, which shares the points out among processes.
 
     Returns:
         The number of points classified.
@@ -288,7 +293,8 @@ def classify_families(
             U, s, Vt = np.linalg.svd(robot.jacobian(q))
             points.append((q, U, Vt, int(numerical_rank(s, settings.tol))))
             where.append(fi)
-        for fi, c in zip(where, classify_many(robot, points, rg, settings.probe)):
+        run = classify_many if classify is None else classify
+        for fi, c in zip(where, run(robot, points, rg, settings.probe)):
             found[fi].append(c.kind)
             uncertain_of[fi] += c.singular and not c.certain
     done = 0
