@@ -53,3 +53,32 @@ def test_shared_classification_equals_one_process_and_the_2r_classes(robot_2r, m
     assert [c.kind for c in shared_classifier(2)(robot_2r, few, 2, probe)] == [
         c.kind for c in want[: len(few)]
     ]
+
+
+def test_a_one_worker_sweep_may_share_its_classification(robot_2r, monkeypatch):
+    """run_sweep(workers=1, classify_workers=2) (``--workers auto`` on a sweep too small
+    for a chunk pool) forks a classification helper, and its families and counts are
+    those of one process: θ2 = 0 a boundary, θ2 = ±π interior (equal links)."""
+    import multiprocessing
+
+    from singscan.sampling import make_plan
+    from singscan.sweep import run_sweep
+
+    plan = make_plan(robot_2r.limits, "grid", None, [61, 61], 0)
+    alone = run_sweep(robot_2r, plan)
+    monkeypatch.setattr(aggregation.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    started = []
+    real = multiprocessing.get_context
+
+    def watched(method=None):
+        started.append(method)
+        return real(method)
+
+    monkeypatch.setattr(multiprocessing, "get_context", watched)
+    shared = run_sweep(robot_2r, plan, classify_workers=2)
+    assert started == ["fork"]  # the chunks ran here; one helper classified
+    assert shared.counts == alone.counts
+    kinds = [(f.key.sort_text(), f.classes) for f in shared.families]
+    assert kinds == [(f.key.sort_text(), f.classes) for f in alone.families]
+    by_value = {round(abs(f.key.value), 6): set(f.classes) for f in shared.families}
+    assert by_value == {0.0: {"boundary"}, round(math.pi, 6): {"interior"}}

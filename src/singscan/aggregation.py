@@ -98,6 +98,7 @@ def aggregate(
     elapsed: float,
     partial: bool,
     workers: int,
+    classify_workers: int | None = None,
 ) -> SweepResult:
     """Build and classify the families and count per-sample classes.
 
@@ -112,6 +113,9 @@ def aggregate(
         partial: whether the sweep was interrupted (its families are then
             left unclassified).
         workers: processes that evaluated it.
+        classify_workers: processes that may share the family classification
+            (:func:`shared_classifier`; it forks helpers only for enough points);
+            default ``workers``.  The result does not depend on it.
 
     Returns:
         The :class:`SweepResult`, ``partial`` too when an interrupt arrived
@@ -130,7 +134,8 @@ def aggregate(
     classified = 0
     if not partial:
         try:
-            shared = shared_classifier(workers) if workers > 1 else None
+            cw = workers if classify_workers is None else classify_workers
+            shared = shared_classifier(cw) if cw > 1 else None
             classified = classify_families(
                 robot, families, rg, settings, per, sweep.classify_max, classify=shared
             )

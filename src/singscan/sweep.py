@@ -366,6 +366,7 @@ def run_sweep(
     workers: int = 1,
     progress: Callable[[int, int], None] | None = None,
     sink: SampleSink | None = None,
+    classify_workers: int | None = None,
 ) -> SweepResult:
     """Cover joint space, measure every sample and find the singular families.
 
@@ -386,6 +387,10 @@ def run_sweep(
         sink: receives each chunk's per-sample arrays as it finishes, in sample
             order (:class:`singscan.samples_file.SampleWriter` for ``--out``);
             they are kept in memory as well only with ``sweep.keep_samples``.
+        classify_workers: processes that may share the family classification
+            (default ``workers``; ``--workers auto`` gives the usable cores: the
+            classification forks helpers only when it has enough points, whatever
+            the chunks needed).
 
     Returns:
         The :class:`SweepResult` (counts, statistics, families, worst samples).
@@ -437,4 +442,6 @@ def run_sweep(
         if pool is not None and teardown(pool):
             partial = True  # interrupted while stopping the workers: stop as if in the loop
     elapsed = time.perf_counter() - t0
-    return aggregate(robot, plan, settings, sweep, rg, acc, elapsed, partial, workers)
+    return aggregate(
+        robot, plan, settings, sweep, rg, acc, elapsed, partial, workers, classify_workers
+    )

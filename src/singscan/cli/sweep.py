@@ -134,8 +134,18 @@ def sweep(
             finally:
                 engine.close()
         else:
+            # auto: the chunks get what pays off for their number, the family
+            # classification what pays off for its points (decided when known).
+            share = resolve_workers(workers) if workers.strip().lower() == "auto" else None
             res = run_sweep(
-                r, plan, settings, sweep_settings, n_workers, progress=progress, sink=sink
+                r,
+                plan,
+                settings,
+                sweep_settings,
+                n_workers,
+                progress=progress,
+                sink=sink,
+                classify_workers=share,
             )
     if part_of is not None:
         text = json_module.dumps(part, allow_nan=False)
