@@ -147,7 +147,8 @@ WorkersOpt = typer.Option(
     "1",
     "--workers",
     help="Processes: a positive integer, or auto (as many of the machine's cores as pay "
-    "off for the sweep's size: 1 for small sweeps).",
+    "off: for the samples by the sweep's size, 1 for small sweeps; for the family "
+    "classification by its number of points).",
 )
 HeldQOpt = typer.Option(
     None,
