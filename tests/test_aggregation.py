@@ -4,6 +4,7 @@ classes of one process, and the known classes of the 2R."""
 from __future__ import annotations
 
 import math
+import signal
 
 import numpy as np
 
@@ -34,7 +35,7 @@ def test_shared_classification_equals_one_process_and_the_2r_classes(robot_2r, m
     probe = Settings().probe
     want = classify_many(robot_2r, points, 2, probe)
     # Two cores even on a one-core runner, so that a helper is forked.
-    monkeypatch.setattr(aggregation.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    monkeypatch.setattr(aggregation, "cores", lambda: 2)
     got = shared_classifier(2)(robot_2r, points, 2, probe)
     assert [c.kind for c in got] == ["boundary"] * 5 + ["interior"] * 5 + ["regular"]
     assert [repr(c) for c in got] == [repr(c) for c in want]
@@ -66,7 +67,7 @@ def test_a_one_worker_sweep_may_share_its_classification(robot_2r, monkeypatch):
 
     plan = make_plan(robot_2r.limits, "grid", None, [61, 61], 0)
     alone = run_sweep(robot_2r, plan)
-    monkeypatch.setattr(aggregation.os, "sched_getaffinity", lambda pid: {0, 1}, raising=False)
+    monkeypatch.setattr(aggregation, "cores", lambda: 2)
     started = []
     real = multiprocessing.get_context
 
@@ -81,4 +82,31 @@ def test_a_one_worker_sweep_may_share_its_classification(robot_2r, monkeypatch):
     kinds = [(f.key.sort_text(), f.classes) for f in shared.families]
     assert kinds == [(f.key.sort_text(), f.classes) for f in alone.families]
     by_value = {round(abs(f.key.value), 6): set(f.classes) for f in shared.families}
+    assert by_value == {0.0: {"boundary"}, round(math.pi, 6): {"interior"}}
+
+
+def test_an_interrupt_while_the_helpers_stop_keeps_the_finished_classes(robot_2r, monkeypatch):
+    """Every point classified, then an interrupt while the helper processes stop
+    (recorded by the teardown, not raised): the sweep is partial, its families keep
+    their classes (a finished computation is not thrown away)."""
+    import time
+
+    from singscan import signals
+    from singscan.sampling import make_plan
+    from singscan.sweep import run_sweep
+
+    monkeypatch.setattr(aggregation, "cores", lambda: 2)
+    real = aggregation.teardown
+
+    def interrupted_teardown(pool):
+        real(pool)
+        signals._first[:] = [(signal.SIGINT, time.monotonic())]  # what the handler records
+        return True
+
+    monkeypatch.setattr(aggregation, "teardown", interrupted_teardown)
+    monkeypatch.setattr(signals, "_first", [])
+    plan = make_plan(robot_2r.limits, "grid", None, [61, 61], 0)
+    res = run_sweep(robot_2r, plan, classify_workers=2)
+    assert res.partial
+    by_value = {round(abs(f.key.value), 6): set(f.classes) for f in res.families}
     assert by_value == {0.0: {"boundary"}, round(math.pi, 6): {"interior"}}

@@ -60,3 +60,17 @@ def test_coverage_options_are_checked_for_every_limb_before_sweeping(arms):
         sweep_limbs(arms, method="grid", grid=[5, 5, 5], seed=0)
     with pytest.raises(ValueError, match="robots"):
         sweep_limbs([], samples=10)
+
+
+def test_auto_workers_are_chosen_per_limb_from_its_own_plan(arms, monkeypatch):
+    """``workers="auto"`` resolves each limb's count from its sample count: a 25-point
+    grid is one chunk, which one process sweeps fastest, whatever the cores."""
+    import singscan.workers
+
+    monkeypatch.setattr(singscan.workers, "cores", lambda: 8)
+    res = sweep_limbs(arms, method="grid", grid=[25], seed=0, workers="auto")
+    alone = sweep_limbs(arms, method="grid", grid=[25], seed=0)
+    assert [r.workers for r in res.results] == [1, 1]
+    assert [r.to_json()["families"] for r in res.results] == [
+        r.to_json()["families"] for r in alone.results
+    ]

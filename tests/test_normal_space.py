@@ -89,3 +89,33 @@ def test_sigma_near_set_is_the_evaluation_s_sigma_next_to_the_set():
     for n in (5, 200, len(Q)):
         b = evaluate(ur5, Q[:n], 6, 1e-6)
         assert np.array_equal(sigma_near_set(ur5, Q[:n], 6), b.sigma_min)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda"])
+def test_a_batch_gives_each_point_its_own_normal_space_bit_for_bit(name, request):
+    """Default backend: a UR5 point's 73 difference points alone would run on
+    Pinocchio (fewer rows than the numpy kernel takes), 8 points' 584 on the kernel;
+    each point's basis must not depend on the others in the batch."""
+    from singscan.normal_space import normal_space, normal_spaces
+
+    robot = request.getfixturevalue(name)
+    rng = np.random.default_rng(5)
+    Q = robot.sample(rng, 8)
+    Q[:, 4 if name == "ur5" else 5] = 0.0  # on a wrist singular set
+    together = normal_spaces(robot, Q, 6, 1e-6)
+    for q, basis in zip(Q, together):
+        assert np.array_equal(normal_space(robot, q, 6, 1e-6), basis)
+
+
+def test_points_in_blocks_give_the_bases_of_one_batch(ur5, monkeypatch):
+    """Blocks bound the memory (SVD_BLOCK difference points); the bases do not change."""
+    from singscan import normal_space as ns
+
+    Q = ur5.sample(np.random.default_rng(9), 5)
+    Q[:, 2] = 0.0  # elbow stretched: on the set
+    whole = ns.normal_spaces(ur5, Q, 6, 1e-6)
+    monkeypatch.setattr(ns, "SVD_BLOCK", 2 * 73)  # two points per block
+    blocked = ns.normal_spaces(ur5, Q, 6, 1e-6)
+    assert len(blocked) == 5
+    assert all(np.array_equal(a, b) for a, b in zip(whole, blocked))
+    assert all(b.shape == (6, 1) for b in blocked)  # q3 = 0: a surface, one normal

@@ -7,6 +7,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+import pytest
 
 from singscan.projection import SingularSearch, run_steps
 
@@ -78,3 +79,15 @@ def test_system_of_the_2r_from_its_analytic_jacobian(robot_2r):
     assert R.shape == (1, 2)
     sign = math.copysign(1.0, r[0] * (U[:, 1] @ jac(q) @ Vt[1]))
     assert np.allclose(R[0], sign * np.array(grad), atol=1e-6)
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda", "robot_2r"])
+def test_the_search_jacobians_are_the_reference_ones(name, request):
+    """SingularSearch keeps its own Pinocchio loop (no placements): its Jacobians
+    must stay those of kernels.jacobians_pinocchio, bit for bit."""
+    from singscan.kernels import jacobians_pinocchio
+
+    robot = request.getfixturevalue(name)
+    X = robot.sample(np.random.default_rng(3), 7)
+    search = SingularSearch(robot, robot.m if robot.m <= robot.n else robot.n, 1e-6)
+    assert np.array_equal(search._jacobians(X), jacobians_pinocchio(robot, X)[0])

@@ -10,7 +10,6 @@ comes promptly.
 
 from __future__ import annotations
 
-import os
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import replace
@@ -24,19 +23,27 @@ from .families import Family, classify_families
 from .grouping import group
 from .robot import Robot
 from .sampling import Plan
-from .signals import held, run_held, teardown, worker_init
+from .signals import held, received, run_held, teardown, worker_init
 from .sweep_result import Accumulator, SweepResult, SweepSettings
+from .workers import cores
 
 #: Points to classify below which a sweep with several workers still classifies
 #: in this process alone (a forked helper costs ~20 ms; a point's probe ~10 ms).
 SHARED_CLASSIFY_MIN = 8
 
 Point = tuple[np.ndarray, np.ndarray, np.ndarray, int]
-_ROBOT: list[Robot] = []
+#: The robot of a classification helper process (set once, in the helper only).
+_HELPER_ROBOT: list[Robot] = []
+
+
+def _helper_init(robot: Robot) -> None:
+    # Forked: the robot (and its kernels) arrive with the process, not pickled.
+    worker_init()
+    _HELPER_ROBOT[:] = [robot]
 
 
 def _classify_part(points: list[Point], rg: int, probe: ProbeSettings) -> list[Classification]:
-    return classify_many(_ROBOT[0], points, rg, probe)
+    return classify_many(_HELPER_ROBOT[0], points, rg, probe)
 
 
 def shared_classifier(workers: int) -> Callable[..., list[Classification]]:
@@ -61,25 +68,23 @@ def shared_classifier(workers: int) -> Callable[..., list[Classification]]:
     ) -> list[Classification]:
         import multiprocessing as mp
 
-        if hasattr(os, "sched_getaffinity"):
-            cores = len(os.sched_getaffinity(0))
-        else:
-            cores = os.cpu_count() or 1
-        w = min(workers, cores, len(points) // (SHARED_CLASSIFY_MIN // 2))
+        w = min(workers, cores(), len(points) // (SHARED_CLASSIFY_MIN // 2))
         if w < 2 or len(points) < SHARED_CLASSIFY_MIN or "fork" not in mp.get_all_start_methods():
             return classify_many(robot, points, rg, probe)
         parts = [list(points[k::w]) for k in range(w)]
-        _ROBOT[:] = [robot]  # forked helpers inherit it (and its kernels)
         pool: Any = None
         try:
             with held():  # as the sweep's pool: see singscan.signals
-                pool = mp.get_context("fork").Pool(w - 1, initializer=worker_init)
+                pool = mp.get_context("fork").Pool(
+                    w - 1, initializer=_helper_init, initargs=(robot,)
+                )
             theirs = pool.starmap_async(_classify_part, [(p, rg, probe) for p in parts[1:]])
             results = [classify_many(robot, parts[0], rg, probe), *theirs.get()]
         finally:
-            _ROBOT.clear()
-            if pool is not None and teardown(pool):
-                raise KeyboardInterrupt  # arrived while the helpers stopped
+            # An interrupt while the helpers stop, every point classified, is
+            # recorded (signals.received) and the classes are kept.
+            if pool is not None:
+                teardown(pool)
         out: list[Classification] = [None] * len(points)  # type: ignore[list-item]
         for k, part in enumerate(results):
             out[k::w] = part
@@ -132,7 +137,9 @@ def aggregate(
     t0 = time.perf_counter()
     per = sweep.classify_per_family
     classified = 0
+    kept = False  # interrupted once every family was classified: classes kept
     if not partial:
+        before = received()
         try:
             cw = workers if classify_workers is None else classify_workers
             shared = shared_classifier(cw) if cw > 1 else None
@@ -141,7 +148,10 @@ def aggregate(
             )
         except KeyboardInterrupt:
             partial = True
-    if partial:
+        else:
+            # Recorded, not raised (by a pool's teardown): the classes are done.
+            partial = kept = received() != before
+    if partial and not kept:
         classified, _ = run_held(lambda: classify_families(robot, families, rg, settings, per, 0))
     classification_s = time.perf_counter() - t0
     # Without a bound every family gets per_family points (2x when mixed), or all

@@ -303,6 +303,8 @@ def run_chunks(
     task_samples = getattr(engine, "task_samples", 0)
     if task_samples:
         work = batches(todo, task.plan.chunk, engine.workers, task_samples)
+    elif checkpoint is not None:  # every chunk saved as it finishes: an interrupt loses one
+        work = schedule(todo, engine.workers, most=1)
     else:  # local processes: guided batches (few messages, an even finish)
         work = schedule(todo, engine.workers)
     partial = False

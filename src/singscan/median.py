@@ -12,7 +12,7 @@ import numpy as np
 
 
 def median(a: np.ndarray) -> np.ndarray:
-    """Median of ``a`` along axis 0 (a scalar array for 1-D input).
+    """Median of ``a`` along axis 0 (a 0-d array for 1-D input).
 
     Args:
         a: ``(N, ...)`` finite values, ``N ≥ 1``.
@@ -29,5 +29,5 @@ def median(a: np.ndarray) -> np.ndarray:
     s = np.sort(a, axis=0)
     mid = s.shape[0] // 2
     if s.shape[0] % 2:
-        return s[mid]
-    return (s[mid - 1] + s[mid]) / 2
+        return np.asarray(s[mid])
+    return np.asarray((s[mid - 1] + s[mid]) / 2)

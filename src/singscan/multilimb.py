@@ -17,7 +17,7 @@ from typing import Any
 from .analysis import Settings
 from .robot import Robot
 from .sampling import make_plan
-from .sweep import SweepResult, SweepSettings, run_sweep
+from .sweep import SweepResult, SweepSettings, resolve_workers, run_sweep
 
 
 @dataclass(frozen=True)
@@ -67,7 +67,7 @@ def sweep_limbs(
     seed: int = 0,
     settings: Settings | None = None,
     sweep: SweepSettings | None = None,
-    workers: int = 1,
+    workers: int | str = 1,
     progress: Callable[[str, int, int], None] | None = None,
 ) -> LimbSweeps:
     """Sweep every limb with the same coverage options.
@@ -76,7 +76,11 @@ def sweep_limbs(
         robots: one :class:`Robot` per limb (:func:`singscan.loading.load_limbs`).
         method, samples, grid, seed: coverage of each limb's joint space, as
             :func:`singscan.sampling.make_plan` takes them.
-        settings, sweep, workers: as :func:`singscan.sweep.run_sweep` takes them.
+        settings, sweep: as :func:`singscan.sweep.run_sweep` takes them.
+        workers: processes, or ``"auto"``: then each limb's chunks get the count
+            that pays off for its own plan (:func:`singscan.sweep.resolve_workers`)
+            and its family classification is shared among the usable cores
+            (``run_sweep``'s ``classify_workers``).
         progress: called with (limb, chunks done, chunks) after each chunk.
 
     Returns:
@@ -95,7 +99,13 @@ def sweep_limbs(
         step = None
         if progress is not None:
             step = _progress_for(progress, r.frame)
-        res = run_sweep(r, plan, settings, sweep, workers, progress=step)
+        if isinstance(workers, str) and workers.strip().lower() == "auto":
+            backend = (settings or Settings()).backend
+            count = resolve_workers(workers, plan.total, backend, plan.chunk)
+            share: int | None = resolve_workers(workers)
+        else:
+            count, share = resolve_workers(workers), None
+        res = run_sweep(r, plan, settings, sweep, count, progress=step, classify_workers=share)
         results.append(res)
         if res.partial:
             break

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .kernels import backend_for, jacobians
+from .kernels import jacobian_source, jacobians
 from .robot import Robot
 
 #: Eigenvalues of the Hessian of s² above this fraction of the largest are normal.
@@ -31,19 +31,29 @@ HESS_STEP = 1e-4
 SVD_BLOCK = 8192
 
 
-def sigma_near_set(robot: Robot, Q: np.ndarray, rg: int, backend: str | None = None) -> np.ndarray:
+def sigma_near_set(
+    robot: Robot, Q: np.ndarray, rg: int, backend: str | None = None, per_point: int = 0
+) -> np.ndarray:
     """``σ_{r_g}`` (unit-free) of configurations next to the singular set, from a
     full SVD of each task Jacobian.
 
-    :func:`singscan.kernels.evaluate` certifies the Gram screen's σ only away from
-    the set and takes a full SVD of the rest; points within ~1e-4 of the set (the
-    Hessian steps of :func:`normal_space`) are all of the rest, so the screen is
-    skipped and ``σ`` is that same SVD's.
+    :func:`singscan.kernels.evaluate` certifies the Gram screen's σ only where
+    its error bound is below ``1e-7 σ_{r_g}``, which for a 6-joint arm needs
+    ``σ_{r_g} ≳ 5e-4``, and takes a full SVD of the rest.  Points within ~1e-4
+    (unit-free) of the set, such as the Hessian steps of :func:`normal_space`,
+    would be certified only where ``|∇σ| ≳ 4``.  None was on the shipped robots
+    (UR5, Panda, PUMA, planar arms at 10⁵ samples), so the screen is skipped and
+    ``σ`` is that same SVD's.  A certified point would differ from ``evaluate``
+    by at most the screen's bound.
 
     Args:
         robot: the robot; Q: ``(P, n)`` configurations (rad / length unit).
         rg: generic rank (``σ_0 = 0``).
         backend: Jacobian backend (:func:`singscan.kernels.jacobians`).
+        per_point: rows that belong to one point (its difference points); the
+            Jacobians are then computed as for that many rows alone
+            (:func:`singscan.kernels.jacobian_source`), so each point's σ is the
+            same whatever else is in the batch.  0: as for the whole batch.
 
     Returns:
         ``(P,)`` values ``σ_{r_g}``.
@@ -52,9 +62,9 @@ def sigma_near_set(robot: Robot, Q: np.ndarray, rg: int, backend: str | None = N
     out = np.zeros(len(Q))
     if rg == 0 or len(Q) == 0:
         return out
-    # The backend evaluate would pick for the whole batch, and blocks of equal size,
-    # so that no short last block falls back to Pinocchio where the batch would not.
-    name = backend_for(backend, len(Q), reuse_loaded=True)
+    # One source for every block (a short last block must not fall back to
+    # Pinocchio where the others do not); blocks of equal size.
+    name = jacobian_source(robot, backend, per_point or len(Q))
     size = -(-len(Q) // -(-len(Q) // SVD_BLOCK))
     for a in range(0, len(Q), size):
         J, _, _ = jacobians(robot, Q[a : a + size], name)
@@ -107,9 +117,9 @@ def normal_spaces(
     """:func:`normal_space` of many points: one evaluation of all their
     difference points, one batched eigendecomposition.
 
-    Each basis is the one :func:`normal_space` finds for the point alone, up to
-    the evaluation's documented accuracy (a large batch may run on another
-    backend than one point's ``2n² + 1`` difference points would).
+    Each basis is, bit for bit, the one :func:`normal_space` finds for the point
+    alone: the Jacobians of every point's ``2n² + 1`` difference points come
+    from the source one point's would use, whatever the batch.
 
     Args:
         robot: the robot; Q: ``(P, n)`` points on the singular set (rad / m).
@@ -120,9 +130,19 @@ def normal_spaces(
         ``P`` bases ``(n, c_i)``, as :func:`normal_space`.
     """
     Q = np.asarray(Q, dtype=float).reshape(-1, robot.n)
+    # Points in blocks of at most SVD_BLOCK difference points (bounded memory);
+    # a point's basis does not depend on its block.
+    per = max(1, SVD_BLOCK // (2 * robot.n**2 + 1))
+    out: list[np.ndarray] = []
+    for a in range(0, len(Q), per):
+        out += _normal_spaces_block(robot, Q[a : a + per], rg, backend)
+    return out
+
+
+def _normal_spaces_block(
+    robot: Robot, Q: np.ndarray, rg: int, backend: str | None
+) -> list[np.ndarray]:
     P, n, h = len(Q), robot.n, HESS_STEP
-    if P == 0:
-        return []
     single, (first, second), pairs = _hessian_offsets(robot)
     # The points q, q ± E_i, (q ± E_i) ± E_j, summed in that order.
     pts = np.concatenate(
@@ -130,7 +150,7 @@ def normal_spaces(
         axis=1,
     )
     K = pts.shape[1]
-    f = (sigma_near_set(robot, pts.reshape(-1, n), rg, backend) ** 2).reshape(P, K)
+    f = (sigma_near_set(robot, pts.reshape(-1, n), rg, backend, per_point=K) ** 2).reshape(P, K)
     H = np.zeros((P, n, n))
     idx = np.arange(n)
     H[:, idx, idx] = (f[:, 1 + 2 * idx] + f[:, 2 + 2 * idx] - 2 * f[:, :1]) / h**2

@@ -146,9 +146,9 @@ ClassifyMaxOpt = typer.Option(
 WorkersOpt = typer.Option(
     "1",
     "--workers",
-    help="Processes: a positive integer, or auto (as many of the machine's cores as pay "
-    "off: for the samples by the sweep's size, 1 for small sweeps; for the family "
-    "classification by its number of points).",
+    help="Processes: a positive integer, or auto: for the chunks, as many cores as pay "
+    "off for the sample count (1 for small sweeps); for the family classification, all "
+    "cores once it has 8 points or more.",
 )
 HeldQOpt = typer.Option(
     None,

@@ -71,7 +71,7 @@ def sweep(
     conditions = parse_fail_on(fail_on)
     n_samples = parse_count(samples, "--samples") if samples is not None else None
     counts = parse_grid(grid)
-    n_workers = resolve_workers(workers)
+    resolve_workers(workers)  # a bad value is refused before anything is loaded
     part_of = parse_shard(shard) if shard is not None else None
     if part_of is not None and plot_file is not None:
         raise OptionError("--shard writes a partial result: --plot needs the whole sweep")
@@ -101,9 +101,7 @@ def sweep(
         limbs = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
         if len(limbs) > 1:
             coverage = dict(method=method, samples=n_samples, grid=counts, seed=seed)
-            res_limbs = _sweep_each_limb(
-                limbs, coverage, settings, sweep_settings, n_workers, quiet
-            )
+            res_limbs = _sweep_each_limb(limbs, coverage, settings, sweep_settings, workers, quiet)
             return _finish_limbs(res_limbs, json, deg, conditions)
     r = limbs[0] if limbs else robot_from_options(robot, frame, task, joints, length_scale, limb)
     if q is not None:
@@ -116,7 +114,7 @@ def sweep(
             f"{'×'.join(map(str, plan.grid))} = {plan.total} points "
             "(use --method sobol or random for exactly that many)"
         )
-    n_workers = resolve_workers(workers, plan.total, settings.backend)  # auto: by sweep size
+    n_workers = resolve_workers(workers, plan.total, settings.backend, plan.chunk)  # auto: by size
     show = not quiet and err.is_terminal and plan.chunks > 1
     with progress_bar(show, plan.chunk, err) as progress:
         if engine_run:
@@ -190,7 +188,7 @@ def _sweep_each_limb(
     coverage: dict,
     settings: Settings,
     sweep_settings: SweepSettings,
-    workers: int,
+    workers: str,
     quiet: bool,
 ) -> LimbSweeps:
     """:func:`singscan.multilimb.sweep_limbs`, with the progress bar of each limb."""

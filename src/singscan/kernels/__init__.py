@@ -47,6 +47,7 @@ __all__ = [
     "fast_measures",
     "jacobians",
     "jacobians_pinocchio",
+    "jacobian_source",
     "measures",
     "prepare",
     "resolve_backend",
@@ -66,6 +67,30 @@ def _kernel_for(robot: Robot, name: str, N: int) -> ChainKernel | None:
     if kernel is None or (name == "numpy" and N < NUMPY_MIN_BATCH):
         return None
     return kernel
+
+
+def jacobian_source(robot: Robot, backend: str | None, rows: int) -> str:
+    """The backend :func:`jacobians` uses for a batch of ``rows`` configurations:
+    ``numba``, ``numpy`` (the chain kernel) or ``pinocchio``.
+
+    Passing it back to :func:`jacobians` makes a larger batch compute its rows
+    exactly as a batch of ``rows`` would (each row of a kernel depends on its
+    own configuration only), so that a point's numbers do not depend on how
+    many other points share its batch.
+
+    Args:
+        robot: the robot.
+        backend: as in :func:`jacobians`.
+        rows: the batch size the choice is made for (≥ 0).
+
+    Returns:
+        The backend name.
+
+    Raises:
+        OptionError: unknown backend name.
+    """
+    name = backend_for(backend, rows, reuse_loaded=True)
+    return name if _kernel_for(robot, name, rows) is not None else "pinocchio"
 
 
 def prepare(robot: Robot, backend: str | None = None) -> str:
