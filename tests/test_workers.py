@@ -42,3 +42,21 @@ def test_schedule_covers_every_chunk_once_in_order_and_ends_with_single_chunks()
             assert all(len(b) == 1 for b in got[-w:])
     assert len(schedule(range(611), 2)) < 611 / 4  # few messages from a long sweep
     assert schedule([5, 9, 12], 1, most=2) == [[5], [9], [12]]
+
+
+def test_plan_workers_splits_auto_between_chunks_and_classification(monkeypatch):
+    """``auto``: the chunk count from the cost model, every usable core for the
+    classification; a count: that count for both."""
+    import pytest
+
+    from singscan import workers
+    from singscan.exceptions import OptionError
+
+    monkeypatch.setattr(workers, "cores", lambda: 4)
+    assert workers.plan_workers("auto", 1000, "numpy") == (1, 4)  # one chunk
+    assert workers.plan_workers(" AUTO ", 10**7, "numba")[1] == 4
+    assert workers.plan_workers("auto", 10**7, "numba")[0] > 1
+    assert workers.plan_workers(3, 1000, "numpy") == (3, None)
+    assert workers.plan_workers("2", 1000, "numpy") == (2, None)
+    with pytest.raises(OptionError):
+        workers.plan_workers("0", 1000, "numpy")

@@ -122,34 +122,24 @@ def _slopes(
 ) -> tuple[np.ndarray, np.ndarray]:
     """Per point i: ``c`` (its projection along ``joints[i]``) and the set's largest
     slope ``|c_k± − c| / δ`` over the joints ``others[i]`` (``inf`` when a
-    projection finds no set), in one batched projection."""
-    E = SLOPE_STEP * np.diag(robot.joint_scale)
-    # Point i's block of rows: q, then q + E_k for its joints k, then q - E_k.
-    m = np.array([len(ks) for ks in others], dtype=int)
-    starts = np.cumsum(1 + 2 * m) - (1 + 2 * m)
-    owner = np.repeat(np.arange(len(Q)), 1 + 2 * m)
-    k = np.array([k for ks in others for k in ks], dtype=int)
-    kowner = np.repeat(np.arange(len(Q)), m)
-    rank = np.arange(len(k)) - np.repeat(np.cumsum(m) - m, m)  # k's place in its list
-    at = starts[kowner] + 1 + rank
-    rows = np.empty((len(owner), robot.n))
-    rows[starts] = Q
-    rows[at] = Q[kowner] + E[k]
-    rows[at + m[kowner]] = Q[kowner] - E[k]
-    J = np.asarray(joints, dtype=int)[owner]
-    P = project_along(robot, rows, J, rg, tol, backend)
-    mine = P[np.arange(len(P)), J]  # each row's projected value of its point's joint
-    c0 = mine[starts]
-    d = np.abs(mine - c0[owner]) / (SLOPE_STEP * robot.joint_scale[J])
-    d = np.where(robot.prismatic[J], d, np.minimum(d, 2 * math.pi / SLOPE_STEP - d))
-    d[starts] = -math.inf  # a point's own row is no slope
-    slope = np.full(len(Q), -math.inf)
-    np.fmax.at(slope, owner, d)  # NaN (no set found) is left to `found`
-    slope[m == 0] = 0.0
+    projection finds no set), in one batched projection.  Every point steps the
+    same number of joints (``others`` is ``P × m``)."""
+    P, n = len(Q), robot.n
+    if P == 0:
+        return np.zeros(0), np.zeros(0)
+    J0 = np.asarray(joints, dtype=int)
+    steps = (SLOPE_STEP * np.diag(robot.joint_scale))[np.asarray(others, dtype=int).reshape(P, -1)]
+    # Point i's rows: q, then q + E_k for its joints k, then q − E_k.
+    rows = np.concatenate([Q[:, None, :], Q[:, None, :] + steps, Q[:, None, :] - steps], axis=1)
+    J = np.repeat(J0, rows.shape[1])
+    proj = project_along(robot, rows.reshape(-1, n), J, rg, tol, backend)
+    mine = proj[np.arange(len(proj)), J].reshape(P, -1)  # each row's value of its joint
+    d = np.abs(mine[:, 1:] - mine[:, :1]) / (SLOPE_STEP * robot.joint_scale[J0])[:, None]
+    d = np.where(robot.prismatic[J0][:, None], d, np.minimum(d, 2 * math.pi / SLOPE_STEP - d))
+    slope = d.max(axis=1) if d.shape[1] else np.zeros(P)
     # A point counts only when every one of its projections found the set.
-    found = np.bincount(owner, weights=~np.isfinite(mine), minlength=len(Q)) == 0
-    c = np.where(found, c0, math.nan)
-    return c, np.where(found, slope, math.inf)
+    found = np.isfinite(mine).all(axis=1)
+    return np.where(found, mine[:, 0], math.nan), np.where(found, slope, math.inf)
 
 
 def dominant(robot: Robot, r: Refined) -> int | None:

@@ -17,7 +17,7 @@ from typing import Any
 from .analysis import Settings
 from .robot import Robot
 from .sampling import make_plan
-from .sweep import SweepResult, SweepSettings, resolve_workers, run_sweep
+from .sweep import SweepResult, SweepSettings, run_sweep
 
 
 @dataclass(frozen=True)
@@ -77,10 +77,8 @@ def sweep_limbs(
         method, samples, grid, seed: coverage of each limb's joint space, as
             :func:`singscan.sampling.make_plan` takes them.
         settings, sweep: as :func:`singscan.sweep.run_sweep` takes them.
-        workers: processes, or ``"auto"``: then each limb's chunks get the count
-            that pays off for its own plan (:func:`singscan.sweep.resolve_workers`)
-            and its family classification is shared among the usable cores
-            (``run_sweep``'s ``classify_workers``).
+        workers: processes, or ``"auto"``: decided for each limb from its own
+            plan (:func:`singscan.workers.plan_workers`).
         progress: called with (limb, chunks done, chunks) after each chunk.
 
     Returns:
@@ -99,13 +97,7 @@ def sweep_limbs(
         step = None
         if progress is not None:
             step = _progress_for(progress, r.frame)
-        if isinstance(workers, str) and workers.strip().lower() == "auto":
-            backend = (settings or Settings()).backend
-            count = resolve_workers(workers, plan.total, backend, plan.chunk)
-            share: int | None = resolve_workers(workers)
-        else:
-            count, share = resolve_workers(workers), None
-        res = run_sweep(r, plan, settings, sweep, count, progress=step, classify_workers=share)
+        res = run_sweep(r, plan, settings, sweep, workers, progress=step)
         results.append(res)
         if res.partial:
             break

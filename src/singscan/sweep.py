@@ -56,6 +56,7 @@ from .workers import (  # noqa: F401 (sweep API)
     REFINE_COST,
     WORKER_RATE,
     auto_workers,
+    plan_workers,
     resolve_workers,
     schedule,
 )
@@ -237,7 +238,7 @@ def run_sweep(
     plan: Plan,
     settings: Settings | None = None,
     sweep: SweepSettings | None = None,
-    workers: int = 1,
+    workers: int | str = 1,
     progress: Callable[[int, int], None] | None = None,
     sink: SampleSink | None = None,
     classify_workers: int | None = None,
@@ -256,15 +257,16 @@ def run_sweep(
         settings: rank tolerance, κ threshold, Euler convention, gimbal tolerance, probe.
         sweep: band threshold on σ_min/σ_max, refinement and classification
             budgets, whether per-sample arrays are kept.
-        workers: processes evaluating chunks (≥ 1).
+        workers: processes evaluating chunks (≥ 1), or ``"auto"``
+            (:func:`singscan.workers.plan_workers`: as many as pay off for the
+            sweep's size, and the usable cores for its family classification).
         progress: called with (chunks done, chunks in all) after each chunk.
         sink: receives each chunk's per-sample arrays as it finishes, in sample
             order (:class:`singscan.samples_file.SampleWriter` for ``--out``);
             they are kept in memory as well only with ``sweep.keep_samples``.
         classify_workers: processes that may share the family classification
-            (default ``workers``; ``--workers auto`` gives the usable cores: the
-            classification forks helpers only when it has enough points, whatever
-            the chunks needed).
+            (it forks helpers only when it has enough points); default: as
+            ``workers`` decides.
 
     Returns:
         The :class:`SweepResult` (counts, statistics, families, worst samples).
@@ -273,6 +275,9 @@ def run_sweep(
     # One backend for the whole sweep, from its size (never from the chunk
     # or the worker), so that the result does not depend on how it ran.
     settings = replace(settings, backend=backend_for(settings.backend, plan.total))
+    workers, share = plan_workers(workers, plan.total, settings.backend, plan.chunk)
+    if classify_workers is None:
+        classify_workers = share
     sweep = sweep or SweepSettings()
     rg = generic_rank(robot, settings.tol)
     t0 = time.perf_counter()

@@ -147,3 +147,26 @@ def resolve_workers(
             f"{{workers}} must be a positive integer or 'auto', got {value!r}", parameter="workers"
         )
     return value
+
+
+def plan_workers(
+    value: str | int | None, samples: int, backend: str | None, chunk: int = 16_384
+) -> tuple[int, int | None]:
+    """The processes of one sweep: for its chunks, and for its family classification.
+
+    Args:
+        value: as :func:`resolve_workers` takes it.
+        samples, backend, chunk: the sweep's size, backend and samples per chunk.
+
+    Returns:
+        ``(chunk workers, classification processes)``.  For ``auto`` the chunks
+        get what pays off for ``samples`` (:func:`auto_workers`) and the
+        classification the usable cores (it forks helpers only once it has
+        enough points); otherwise both are the count given (``None``: the same).
+
+    Raises:
+        OptionError: a value :func:`resolve_workers` refuses.
+    """
+    if isinstance(value, str) and value.strip().lower() == "auto":
+        return resolve_workers(value, samples, backend, chunk), cores()
+    return resolve_workers(value), None

@@ -114,13 +114,13 @@ def sweep(
             f"{'×'.join(map(str, plan.grid))} = {plan.total} points "
             "(use --method sobol or random for exactly that many)"
         )
-    n_workers = resolve_workers(workers, plan.total, settings.backend, plan.chunk)  # auto: by size
     show = not quiet and err.is_terminal and plan.chunks > 1
     with progress_bar(show, plan.chunk, err) as progress:
         if engine_run:
             from ..engines import open_engine, sweep_on
             from ..shards import sweep_shard
 
+            n_workers = resolve_workers(workers, plan.total, settings.backend, plan.chunk)
             engine = open_engine(scheduler, n_workers)
             try:
                 if part_of is not None:
@@ -132,18 +132,8 @@ def sweep(
             finally:
                 engine.close()
         else:
-            # auto: the chunks get what pays off for their number, the family
-            # classification what pays off for its points (decided when known).
-            share = resolve_workers(workers) if workers.strip().lower() == "auto" else None
             res = run_sweep(
-                r,
-                plan,
-                settings,
-                sweep_settings,
-                n_workers,
-                progress=progress,
-                sink=sink,
-                classify_workers=share,
+                r, plan, settings, sweep_settings, workers, progress=progress, sink=sink
             )
     if part_of is not None:
         text = json_module.dumps(part, allow_nan=False)
