@@ -41,6 +41,8 @@ FLAGS = {
     "slow_deg": "--slow-deg",
     "quantile": "--quantile",
     "starts": "--starts",
+    "xacro_args": "--xacro-arg",
+    "package_paths": "--package-path",
 }
 #: Parameters a command spells its own way (``plot --from`` is ``load_arrays(path)``).
 COMMAND_FLAGS = {"plot": {"path": "--from"}}

@@ -1,14 +1,17 @@
-"""Loading robots: spec files (planar, DH, URDF, MJCF, example-robot-data),
-URDF/MJCF files, the built-in specs and example-robot-data names, all through
-:func:`load_robot`; :func:`available_robots` lists what can be loaded by name.
+"""Loading robots: spec files (planar, DH, URDF, MJCF, xacro, example-robot-data),
+URDF/MJCF/xacro files, standard input (``-``), the built-in specs and
+example-robot-data names, all through :func:`load_robot`;
+:func:`available_robots` lists what can be loaded by name.
 
 A spec is a YAML mapping::
 
     name: my_arm            # display name (default: the file name)
-    type: planar | dh | urdf | mjcf | example-robot-data
+    type: planar | dh | urdf | mjcf | xacro | example-robot-data
     links: [1.0, 0.5]       # planar: link lengths
     dh: [{a, alpha, d, theta, joint, name}, ...]   # dh: rows, base to tip
-    path: arm.urdf          # urdf/mjcf: relative to the spec
+    path: arm.urdf          # urdf/mjcf/xacro: relative to the spec
+    args: {ur_type: ur5e}   # xacro: its arguments
+    package_paths: {ur_description: ../ur_description}  # xacro: $(find NAME), relative to the spec
     robot: ur5              # example-robot-data name
     frame, task, joints, limits, length_scale      # see build_robot
 """
@@ -18,7 +21,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import os
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -32,8 +35,15 @@ from .choices import check_limits, finite_number, frame_and_joints
 from .exceptions import LimbChoiceError, RobotSpecError
 from .model_files import check_file, load_mjcf, load_urdf
 from .robot import Robot
+from .ros_input import (
+    as_file,
+    description_kind,
+    expand_xacro,
+    parse_assignments,
+    read_stdin,
+)
 
-SPEC_TYPES = ("planar", "dh", "urdf", "mjcf", "example-robot-data")
+SPEC_TYPES = ("planar", "dh", "urdf", "mjcf", "xacro", "example-robot-data")
 SPEC_KEYS = {
     "name",
     "type",
@@ -46,7 +56,11 @@ SPEC_KEYS = {
     "joints",
     "limits",
     "length_scale",
+    "args",
+    "package_paths",
 }
+#: ``ROBOT`` that reads the description from standard input.
+STDIN_SOURCE = "-"
 BUILTIN_DIR = Path(__file__).parent / "robots"
 DEFAULT_ROBOT = "planar_2r"
 
@@ -136,6 +150,58 @@ def _load_file_model(path: Path, kind: str) -> pin.Model:
     return load_urdf(path) if kind == "urdf" else load_mjcf(path)
 
 
+class XacroOptions(NamedTuple):
+    """What a xacro source is expanded with (``--xacro-arg``, ``--package-path``)."""
+
+    args: dict[str, str]
+    package_paths: dict[str, str]
+
+
+def _model_from_text(text: str, where: str) -> pin.Model:
+    """A model of a URDF or MJCF text (told apart by its root element)."""
+    kind = description_kind(text, where)
+    with as_file(text, where, kind) as path:
+        return _load_file_model(path, kind)
+
+
+@functools.lru_cache(maxsize=1)
+def _stdin_text() -> str:
+    # Standard input can be read once: every limb of the robot comes from that read.
+    return read_stdin()
+
+
+@functools.lru_cache(maxsize=4)
+def _xacro_model(path: str, args: tuple, package_paths: tuple, _state: tuple) -> pin.Model:
+    text = expand_xacro(Path(path), dict(args), dict(package_paths))
+    return _model_from_text(text, path)
+
+
+def _load_xacro(path: Path, options: XacroOptions) -> pin.Model:
+    # Each limb is built from the same expansion: expand once, hand out copies.  The
+    # key holds what the expansion reads besides the options: the file's time
+    # stamp and the package search path.
+    try:
+        stamp = os.stat(path).st_mtime_ns
+    except OSError:
+        stamp = -1  # expand_xacro says what is wrong with the file
+    env = tuple(os.environ.get(v, "") for v in ("ROS_PACKAGE_PATH", "AMENT_PREFIX_PATH"))
+    key = (str(path), tuple(options.args.items()), tuple(options.package_paths.items()))
+    return pin.Model(_xacro_model(*key, (stamp, env)))
+
+
+def _spec_xacro(spec: dict[str, Any], where: str, base: Path, given: XacroOptions) -> XacroOptions:
+    """The spec's ``args`` and ``package_paths`` (relative to it), under the given ones."""
+    for key in ("args", "package_paths"):
+        if spec.get(key) is not None and not isinstance(spec[key], dict):
+            raise RobotSpecError(f"{where}: {key!r} must be a mapping of names to values")
+    args = parse_assignments(spec.get("args"), "args", ":=")
+    paths = {
+        k: str((base / v).resolve())
+        for k, v in parse_assignments(spec.get("package_paths"), "package_paths", "=").items()
+    }
+    return XacroOptions({**args, **given.args}, {**paths, **given.package_paths})
+
+
 def _read_spec(path: Path) -> dict[str, Any]:
     try:
         text = path.read_bytes().decode("utf-8")
@@ -206,7 +272,9 @@ def _dh_from_spec(spec: dict[str, Any], where: str) -> pin.Model:
     return dh_model(parsed)
 
 
-def _model_from_spec(spec: dict[str, Any], where: str, base: Path) -> pin.Model:
+def _model_from_spec(
+    spec: dict[str, Any], where: str, base: Path, xacro: XacroOptions
+) -> pin.Model:
     kind = spec["type"]
     if kind == "planar":
         return _planar_from_spec(spec, where)
@@ -216,6 +284,12 @@ def _model_from_spec(spec: dict[str, Any], where: str, base: Path) -> pin.Model:
         if "path" not in spec:
             raise RobotSpecError(f"{where}: type {kind} needs 'path'")
         return _load_file_model((base / str(spec["path"])).resolve(), kind)
+    if kind == "xacro":
+        if "path" not in spec:
+            raise RobotSpecError(f"{where}: type xacro needs 'path'")
+        return _load_xacro(
+            (base / str(spec["path"])).resolve(), _spec_xacro(spec, where, base, xacro)
+        )
     if "robot" not in spec:
         raise RobotSpecError(f"{where}: type example-robot-data needs 'robot'")
     return _load_example_robot_data(str(spec["robot"]))
@@ -230,8 +304,16 @@ def _spec_limits(
     return {model.names[j]: (float(lo), float(hi)) for j, (lo, hi) in zip(ids, lim)}
 
 
-def _resolve_source(src: str) -> tuple[pin.Model, str, dict[str, Any]]:
+def _xacro_stem(path: Path) -> str:
+    """``ur5e.urdf.xacro`` → ``ur5e``, the name the expanded URDF would have."""
+    stem = path.stem
+    return Path(stem).stem if Path(stem).suffix.lower() in (".urdf", ".xml", ".mjcf") else stem
+
+
+def _resolve_source(src: str, xacro: XacroOptions) -> tuple[pin.Model, str, dict[str, Any]]:
     """The model, display name and spec (empty for bare files) of a source."""
+    if src == STDIN_SOURCE:
+        return _model_from_text(_stdin_text(), "<stdin>"), "stdin", {}
     path = Path(src)
     suffix = path.suffix.lower()
     builtins = builtin_specs()
@@ -244,16 +326,20 @@ def _resolve_source(src: str) -> tuple[pin.Model, str, dict[str, Any]]:
             )
         check_file(path, "robot spec")
         spec = _read_spec(path)
-        return _model_from_spec(spec, src, path.parent), str(spec.get("name", path.stem)), spec
+        model = _model_from_spec(spec, src, path.parent, xacro)
+        return model, str(spec.get("name", path.stem)), spec
+    if suffix == ".xacro":
+        return _load_xacro(path, xacro), _xacro_stem(path), {}
     if suffix in (".urdf", ".xml", ".mjcf"):
         return _load_file_model(path, "urdf" if suffix == ".urdf" else "mjcf"), path.stem, {}
     if src in builtins:
         spec = _read_spec(builtins[src])
-        return _model_from_spec(spec, src, builtins[src].parent), str(spec.get("name", src)), spec
+        model = _model_from_spec(spec, src, builtins[src].parent, xacro)
+        return model, str(spec.get("name", src)), spec
     if path.suffix or "/" in src:
         raise RobotSpecError(
-            f"cannot load {src!r}: expected a .yaml/.yml spec, a .urdf or "
-            ".xml (MJCF) file, or a robot name (see `singscan robots`)"
+            f"cannot load {src!r}: expected a .yaml/.yml spec, a .urdf, .xml (MJCF) "
+            "or .xacro file, - (standard input), or a robot name (see `singscan robots`)"
         )
     return _load_example_robot_data(src), src, {"type": "example-robot-data"}
 
@@ -267,6 +353,8 @@ def load_robot(
     joints: Sequence[str] | None = None,
     limits: Sequence[Sequence[float]] | None = None,
     length_scale: float | None = None,
+    xacro_args: Sequence[str] | Mapping[str, str] | None = None,
+    package_paths: Sequence[str] | Mapping[str, str | Path] | None = None,
 ) -> Robot:
     """Load a robot by path or name.
 
@@ -275,10 +363,11 @@ def load_robot(
     name), the others their model limits.
 
     Args:
-        source: a ``.yaml``/``.yml`` spec, a ``.urdf`` or ``.xml``/``.mjcf``
-            (MJCF) file, a built-in spec name or an example-robot-data name;
-            None is the built-in planar 2R (ℓ1 = ℓ2 = 1 m, joints in [-π, π],
-            task ``planar``).
+        source: a ``.yaml``/``.yml`` spec, a ``.urdf``, ``.xml``/``.mjcf``
+            (MJCF) or ``.xacro`` file, ``"-"`` (a URDF or MJCF on standard
+            input, see :mod:`singscan.ros_input`), a built-in spec name or an
+            example-robot-data name; None is the built-in planar 2R
+            (ℓ1 = ℓ2 = 1 m, joints in [-π, π], task ``planar``).
         frame: end-effector frame name; default the spec's, or the end
             effector of the model's only limb.
         limb: one of the limbs :func:`singscan.limbs.limbs` finds, by name
@@ -287,6 +376,11 @@ def load_robot(
         joints: names of the moving joints, in the order of ``q``.
         limits: ``[[lower, upper], ...]`` per moving joint (rad or m).
         length_scale: length units per radian (> 0); default the arm's reach.
+        xacro_args: xacro arguments, ``{"ur_type": "ur5e"}`` or
+            ``["ur_type:=ur5e"]``; over a spec's ``args``.
+        package_paths: ROS package directories for ``$(find NAME)``,
+            ``{"NAME": DIR}`` or ``["NAME=DIR"]``; before a spec's
+            ``package_paths``, ``$ROS_PACKAGE_PATH`` and ``$AMENT_PREFIX_PATH``.
 
     Returns:
         The :class:`~singscan.robot.Robot`.
@@ -298,7 +392,11 @@ def load_robot(
             or a choice the model does not have (see ``build_robot``).
     """
     src = DEFAULT_ROBOT if source is None else str(source)
-    model, name, spec = _resolve_source(src)
+    xacro = XacroOptions(
+        parse_assignments(xacro_args, "xacro_args", ":="),
+        parse_assignments(package_paths, "package_paths", "="),
+    )
+    model, name, spec = _resolve_source(src, xacro)
     default_task = "planar" if spec.get("type") == "planar" else "full"
     if limb is not None:
         frame = _limb_frame(model, name, str(limb), frame)
@@ -349,11 +447,14 @@ def load_limbs(
     limb: str | None = None,
     task: Any = None,
     length_scale: float | None = None,
+    xacro_args: Sequence[str] | Mapping[str, str] | None = None,
+    package_paths: Sequence[str] | Mapping[str, str | Path] | None = None,
 ) -> list[Robot]:
     """Every limb of a robot, one :class:`~singscan.robot.Robot` each.
 
     Args:
-        source, frame, limb, task, length_scale: as :func:`load_robot` takes them.
+        source, frame, limb, task, length_scale, xacro_args, package_paths: as
+            :func:`load_robot` takes them.
 
     Returns:
         One robot per limb, in model order; a single robot when ``frame``,
@@ -362,10 +463,10 @@ def load_limbs(
     Raises:
         RobotSpecError: as :func:`load_robot` (but never ``LimbChoiceError``).
     """
+    common: dict[str, Any] = dict(
+        task=task, length_scale=length_scale, xacro_args=xacro_args, package_paths=package_paths
+    )
     try:
-        return [load_robot(source, frame=frame, limb=limb, task=task, length_scale=length_scale)]
+        return [load_robot(source, frame=frame, limb=limb, **common)]
     except LimbChoiceError as exc:
-        return [
-            load_robot(source, frame=lb.frame, task=task, length_scale=length_scale)
-            for lb in exc.limbs
-        ]
+        return [load_robot(source, frame=lb.frame, **common) for lb in exc.limbs]

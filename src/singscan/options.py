@@ -68,6 +68,10 @@ def gather_multi_values(argv: list[str]) -> list[str]:
     return result
 
 
+#: Options given once per value (``--xacro-arg a:=1 --xacro-arg b:=2``).
+REPEATABLE = frozenset({"--help", "--xacro-arg", "--package-path"})
+
+
 def refuse_repeated_options(argv: list[str]) -> None:
     """Refuse an option given twice (Click would silently keep the last one).
 
@@ -84,7 +88,7 @@ def refuse_repeated_options(argv: list[str]) -> None:
         if not tok.startswith("--") or _NUMBER.match(tok):
             continue
         name = tok.split("=", 1)[0]
-        if name in seen and name != "--help":
+        if name in seen and name not in REPEATABLE:
             raise OptionError(f"{name} is given more than once: give it once")
         seen.add(name)
 

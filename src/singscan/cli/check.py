@@ -18,6 +18,8 @@ if TYPE_CHECKING:
 
 def check(
     robot: str | None = opt.RobotArg,
+    xacro_arg: list[str] | None = opt.XacroArgOpt,
+    package_path: list[str] | None = opt.PackagePathOpt,
     q: str | None = typer.Option(
         None,
         "--q",
@@ -76,10 +78,28 @@ def check(
     if q is None or q_file is not None:
         if (q is None) == (q_file is None):
             raise OptionError("check needs one of --q (one pose) or --q-file (many poses)")
-        r = robot_from_options(robot, frame, task, joints, length_scale, limb)
+        r = robot_from_options(
+            robot,
+            frame,
+            task,
+            joints,
+            length_scale,
+            limb,
+            xacro_args=xacro_arg,
+            package_paths=package_path,
+        )
         _check_poses(r, str(q_file), deg, settings, bool(nearest), json, conditions, margin)
         return
-    r = robot_from_options(robot, frame, task, joints, length_scale, limb)
+    r = robot_from_options(
+        robot,
+        frame,
+        task,
+        joints,
+        length_scale,
+        limb,
+        xacro_args=xacro_arg,
+        package_paths=package_path,
+    )
     a = analyze(r, parse_q(q, r, deg), settings)
     c = clearance(r, a.q, settings, search=nearest is not False)
     if json:

@@ -26,13 +26,22 @@ def robot_from_options(
     joints: str | None,
     length_scale: float | None,
     limb: str | None = None,
+    xacro_args: list[str] | None = None,
+    package_paths: list[str] | None = None,
 ) -> Robot:
     """The robot the options describe (:func:`singscan.load_robot`; ``--joints`` split)."""
     from ..loading import load_robot
 
     names = split_names(joints) if joints is not None else None
     return load_robot(
-        robot, frame=frame, limb=limb, task=task, joints=names, length_scale=length_scale
+        robot,
+        frame=frame,
+        limb=limb,
+        task=task,
+        joints=names,
+        length_scale=length_scale,
+        xacro_args=xacro_args,
+        package_paths=package_paths,
     )
 
 

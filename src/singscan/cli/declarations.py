@@ -26,13 +26,27 @@ from ..options import strict_float, strict_int
 FLOAT, INT = "<float>", "<int>"
 
 ROBOT_HELP = (
-    "Robot: a .yaml spec, a .urdf or .xml (MJCF) file, a built-in spec name, or an "
-    "example-robot-data name (default: the built-in planar 2R, l1 = l2 = 1)."
+    "Robot: a .yaml spec, a .urdf, .xml (MJCF) or .xacro file, - (a URDF or MJCF on "
+    "standard input), a built-in spec name, or an example-robot-data name (default: "
+    "the built-in planar 2R, l1 = l2 = 1)."
 )
 
 
 # Shared option definitions (typer reads the defaults as declarations).
 RobotArg = typer.Argument(None, help=ROBOT_HELP, show_default=False)
+XacroArgOpt = typer.Option(
+    None,
+    "--xacro-arg",
+    help="A xacro argument NAME:=VALUE for a .xacro ROBOT (repeatable).",
+    show_default=False,
+)
+PackagePathOpt = typer.Option(
+    None,
+    "--package-path",
+    help="NAME=DIR: where ROS package NAME is, for $(find NAME) in a xacro ROBOT "
+    "(repeatable; then $ROS_PACKAGE_PATH and $AMENT_PREFIX_PATH/share/NAME).",
+    show_default=False,
+)
 FrameOpt = typer.Option(
     None,
     "--frame",

@@ -16,6 +16,8 @@ if TYPE_CHECKING:
 
 def info(
     robot: str | None = opt.RobotArg,
+    xacro_arg: list[str] | None = opt.XacroArgOpt,
+    package_path: list[str] | None = opt.PackagePathOpt,
     frame: str | None = opt.FrameOpt,
     limb: str | None = opt.LimbOpt,
     task: str | None = opt.TaskOpt,
@@ -36,7 +38,15 @@ def info(
     Settings(tol=tol)
     limbs: list[Robot] = []
     if joints is None:
-        limbs = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
+        limbs = load_limbs(
+            robot,
+            frame=frame,
+            limb=limb,
+            task=task,
+            length_scale=length_scale,
+            xacro_args=xacro_arg,
+            package_paths=package_path,
+        )
         if len(limbs) > 1:
             from ..limb_report import info_limbs_json, render_info_limbs
 
@@ -46,7 +56,20 @@ def info(
             else:
                 render_info_limbs(limbs, ranks, out)
             return
-    r = limbs[0] if limbs else robot_from_options(robot, frame, task, joints, length_scale, limb)
+    r = (
+        limbs[0]
+        if limbs
+        else robot_from_options(
+            robot,
+            frame,
+            task,
+            joints,
+            length_scale,
+            limb,
+            xacro_args=xacro_arg,
+            package_paths=package_path,
+        )
+    )
     rg = generic_rank(r, tol)
     if json:
         print(dumps(info_json(r, rg)))

@@ -16,6 +16,8 @@ from .common import out, print_margin, robot_from_options, settings_from, to_rad
 def path_command(
     first: str | None = opt.PathRobotArg,
     second: str | None = opt.TrajectoryArg,
+    xacro_arg: list[str] | None = opt.XacroArgOpt,
+    package_path: list[str] | None = opt.PackagePathOpt,
     step: float = opt.StepOpt,
     margin: float | None = opt.MarginOpt,
     margin_deg: float | None = typer.Option(
@@ -56,7 +58,16 @@ def path_command(
     conditions = parse_fail_on(fail_on)
     validate_step(step)
     validate_margin(margin)
-    r = robot_from_options(robot, frame, task, joints, length_scale, limb)
+    r = robot_from_options(
+        robot,
+        frame,
+        task,
+        joints,
+        length_scale,
+        limb,
+        xacro_args=xacro_arg,
+        package_paths=package_path,
+    )
     clearance_margin = to_radians(margin_deg, "--margin-deg")
     # A CSV file is read block by block as it is checked; Ctrl-C / SIGTERM gives
     # the result of the path checked so far, marked interrupted.

@@ -15,6 +15,8 @@ from .common import robot_from_options, settings_from
 
 def plot_command(
     robot: str | None = opt.RobotArg,
+    xacro_arg: list[str] | None = opt.XacroArgOpt,
+    package_path: list[str] | None = opt.PackagePathOpt,
     joints: str | None = opt.PlotJointsOpt,
     q: str | None = opt.HeldQOpt,
     grid: str | None = opt.PlotGridOpt,
@@ -69,7 +71,16 @@ def plot_command(
         from ..sweep import SweepSettings, run_sweep
 
         settings = settings_from(tol, kappa, euler, gimbal_tol)
-        r = robot_from_options(robot, frame, task, None, length_scale, limb)
+        r = robot_from_options(
+            robot,
+            frame,
+            task,
+            None,
+            length_scale,
+            limb,
+            xacro_args=xacro_arg,
+            package_paths=package_path,
+        )
         plan = plot.plan_maps(
             r,
             split_names(joints) if joints is not None else None,
@@ -94,6 +105,8 @@ def plot_command(
 
 def report_command(
     robot: str | None = opt.RobotArg,
+    xacro_arg: list[str] | None = opt.XacroArgOpt,
+    package_path: list[str] | None = opt.PackagePathOpt,
     out_file: str = typer.Option(..., "--out", help="The report: FILE.html (self-contained)."),
     samples: str | None = typer.Option(
         None, "--samples", help="Sweep samples (default as `singscan sweep`)."
@@ -118,7 +131,16 @@ def report_command(
     plot.require_matplotlib("singscan report (its pictures)")
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     n_samples = parse_count(samples, "--samples") if samples is not None else None
-    r = robot_from_options(robot, frame, task, joints, length_scale, limb)
+    r = robot_from_options(
+        robot,
+        frame,
+        task,
+        joints,
+        length_scale,
+        limb,
+        xacro_args=xacro_arg,
+        package_paths=package_path,
+    )
     rep = build_report(r, settings, n_samples, seed, "singscan " + " ".join(sys.argv[1:]))
     try:
         with atomic_path(target) as tmp:

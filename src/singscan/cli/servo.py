@@ -13,6 +13,8 @@ from .common import robot_from_options
 
 def servo_thresholds_command(
     robot: str | None = opt.RobotArg,
+    xacro_arg: list[str] | None = opt.XacroArgOpt,
+    package_path: list[str] | None = opt.PackagePathOpt,
     frame: str | None = typer.Option(
         None, "--frame", help="The move group's tip link (default: the spec's, or the last frame)."
     ),
@@ -65,7 +67,9 @@ def servo_thresholds_command(
 
         plot.require_matplotlib("servo-thresholds --plot")
         check_writable(plot_file, "plot", plot.FORMATS, ignore_case=True)
-    r = robot_from_options(robot, frame, "full", joints, None, limb)
+    r = robot_from_options(
+        robot, frame, "full", joints, None, limb, xacro_args=xacro_arg, package_paths=package_path
+    )
     res = servo_thresholds(
         r,
         stop_deg,

@@ -24,6 +24,8 @@ if TYPE_CHECKING:
 
 def sweep(
     robot: str | None = opt.RobotArg,
+    xacro_arg: list[str] | None = opt.XacroArgOpt,
+    package_path: list[str] | None = opt.PackagePathOpt,
     method: str | None = opt.MethodOpt,
     samples: str | None = opt.SweepSamplesOpt,
     grid: str | None = opt.SweepGridOpt,
@@ -98,14 +100,44 @@ def sweep(
     one_chain = (joints, q, out_file, plot_file, scheduler, shard, checkpoint)
     if all(v is None for v in one_chain):
         # Options about one chain's joints, samples or engine need one limb; the rest fit all.
-        limbs = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
+        limbs = load_limbs(
+            robot,
+            frame=frame,
+            limb=limb,
+            task=task,
+            length_scale=length_scale,
+            xacro_args=xacro_arg,
+            package_paths=package_path,
+        )
         if len(limbs) > 1:
             coverage = dict(method=method, samples=n_samples, grid=counts, seed=seed)
             res_limbs = _sweep_each_limb(limbs, coverage, settings, sweep_settings, workers, quiet)
             return _finish_limbs(res_limbs, json, deg, conditions)
-    r = limbs[0] if limbs else robot_from_options(robot, frame, task, joints, length_scale, limb)
+    r = (
+        limbs[0]
+        if limbs
+        else robot_from_options(
+            robot,
+            frame,
+            task,
+            joints,
+            length_scale,
+            limb,
+            xacro_args=xacro_arg,
+            package_paths=package_path,
+        )
+    )
     if q is not None:
-        held = robot_from_options(robot, frame, task, None, length_scale, limb)
+        held = robot_from_options(
+            robot,
+            frame,
+            task,
+            None,
+            length_scale,
+            limb,
+            xacro_args=xacro_arg,
+            package_paths=package_path,
+        )
         r = r.holding(dict(zip(held.joints, parse_q(q, held, deg))))
     plan = make_plan(r.limits, method, n_samples, counts, seed)
     if n_samples is not None and plan.total != n_samples:

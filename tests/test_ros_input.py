@@ -1,0 +1,319 @@
+"""xacro files and robot descriptions on standard input.
+
+The truth: a two-macro xacro arm (an argument, ``$(arg)``, a ``$(find pkg)``
+include, a ``package://`` mesh that does not exist) and the same arm written
+by hand as plain URDF, here; their analyses must agree exactly.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from conftest import SINGSCAN, strict_loads
+from singscan.exceptions import MissingExtraError, RobotSpecError
+from singscan.loading import load_robot
+from singscan.ros_input import STDIN_LIMIT, find_package, read_stdin
+
+pytest.importorskip("xacro")
+
+PACKAGE_XML = """<?xml version="1.0"?>
+<package format="3"><name>arm_pkg</name><version>0.1.0</version>
+<description>test</description><maintainer email="a@b.c">a</maintainer>
+<license>BSD</license></package>
+"""
+
+MACROS = """<?xml version="1.0"?>
+<robot xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <xacro:macro name="segment" params="name length">
+    <link name="${name}">
+      <visual><geometry>
+        <mesh filename="package://arm_meshes/meshes/${name}.stl"/>
+      </geometry></visual>
+      <inertial><origin xyz="0 0 ${length/2}"/><mass value="1"/>
+        <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/></inertial>
+    </link>
+  </xacro:macro>
+  <xacro:macro name="revolute" params="name parent child z axis">
+    <joint name="${name}" type="revolute">
+      <parent link="${parent}"/><child link="${child}"/>
+      <origin xyz="0 0 ${z}" rpy="0 0 0"/><axis xyz="${axis}"/>
+      <limit lower="${-pi}" upper="${pi}" effort="10" velocity="1"/>
+    </joint>
+  </xacro:macro>
+</robot>
+"""
+
+ARM_XACRO = """<?xml version="1.0"?>
+<robot name="arm" xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <xacro:arg name="upper" default="0.5"/>
+  <xacro:include filename="$(find arm_pkg)/urdf/macros.xacro"/>
+  <link name="base"/>
+  <xacro:segment name="l1" length="0.3"/>
+  <xacro:segment name="l2" length="$(arg upper)"/>
+  <xacro:segment name="l3" length="0.4"/>
+  <link name="tip"/>
+  <xacro:revolute name="j1" parent="base" child="l1" z="0.1" axis="0 0 1"/>
+  <xacro:revolute name="j2" parent="l1" child="l2" z="0.3" axis="0 1 0"/>
+  <xacro:revolute name="j3" parent="l2" child="l3" z="$(arg upper)" axis="0 1 0"/>
+  <joint name="tip_joint" type="fixed">
+    <parent link="l3"/><child link="tip"/><origin xyz="0 0 0.4"/>
+  </joint>
+</robot>
+"""
+
+
+def plain_urdf(upper: float) -> str:
+    """The arm as plain URDF, written out by hand (no xacro involved)."""
+
+    def link(name, length):
+        return (
+            f'<link name="{name}"><inertial><origin xyz="0 0 {length / 2}"/><mass value="1"/>'
+            '<inertia ixx="0.01" ixy="0" ixz="0" iyy="0.01" iyz="0" izz="0.01"/>'
+            "</inertial></link>"
+        )
+
+    def joint(name, parent, child, z, axis):
+        return (
+            f'<joint name="{name}" type="revolute"><parent link="{parent}"/>'
+            f'<child link="{child}"/><origin xyz="0 0 {z}" rpy="0 0 0"/>'
+            f'<axis xyz="{axis}"/><limit lower="-3.141592653589793" '
+            'upper="3.141592653589793" effort="10" velocity="1"/></joint>'
+        )
+
+    return (
+        '<?xml version="1.0"?><robot name="arm"><link name="base"/>'
+        + link("l1", 0.3)
+        + link("l2", upper)
+        + link("l3", 0.4)
+        + '<link name="tip"/>'
+        + joint("j1", "base", "l1", 0.1, "0 0 1")
+        + joint("j2", "l1", "l2", 0.3, "0 1 0")
+        + joint("j3", "l2", "l3", upper, "0 1 0")
+        + '<joint name="tip_joint" type="fixed"><parent link="l3"/><child link="tip"/>'
+        '<origin xyz="0 0 0.4"/></joint></robot>'
+    )
+
+
+@pytest.fixture(scope="module")
+def ws(tmp_path_factory) -> Path:
+    """A workspace: the package ``pkgs/arm_pkg``, the xacro arm, its plain twin."""
+    root = tmp_path_factory.mktemp("xacro")
+    pkg = root / "pkgs" / "arm_pkg"
+    (pkg / "urdf").mkdir(parents=True)
+    (pkg / "package.xml").write_text(PACKAGE_XML)
+    (pkg / "urdf" / "macros.xacro").write_text(MACROS)
+    (root / "arm.urdf.xacro").write_text(ARM_XACRO)
+    (root / "plain").mkdir()
+    (root / "plain" / "arm.urdf").write_text(plain_urdf(0.6))
+    return root
+
+
+def run(*args, cwd: Path, stdin: bytes | None = None, env=None) -> subprocess.CompletedProcess:
+    return subprocess.run(
+        [str(SINGSCAN), *map(str, args)],
+        input=stdin,
+        capture_output=True,
+        cwd=str(cwd),
+        timeout=120,
+        env=env,
+    )
+
+
+#: Fields that differ between two runs of the same input (timings), or name the input.
+VARYING = {"source", "elapsed_s", "configs_per_s"}
+
+
+def without_source(doc):
+    if isinstance(doc, dict):
+        return {k: without_source(v) for k, v in doc.items() if k not in VARYING}
+    if isinstance(doc, list):
+        return [without_source(v) for v in doc]
+    return doc
+
+
+XACRO = ["arm.urdf.xacro", "--xacro-arg", "upper:=0.6", "--package-path", "arm_pkg=pkgs/arm_pkg"]
+
+
+@pytest.mark.parametrize(
+    "command",
+    [
+        ["check", "--q", "0.1", "0.2", "0.3"],
+        ["check", "--q", "0.4", "-0.7", "0"],  # elbow straight: singular
+        ["sweep", "--grid", "13", "--quiet"],
+        ["info"],
+    ],
+)
+def test_xacro_analysis_equals_plain_urdf(ws, command):
+    name, rest = command[0], command[1:]
+    a = run(name, *XACRO, *rest, "--json", cwd=ws)
+    b = run(name, "plain/arm.urdf", *rest, "--json", cwd=ws)
+    assert a.returncode == b.returncode == 0, a.stderr + b.stderr
+    da, db = strict_loads(a.stdout), strict_loads(b.stdout)
+    assert without_source(da) == without_source(db)
+    assert json.dumps(da).count("arm.urdf.xacro") >= 1
+
+
+def test_xacro_argument_changes_the_arm(ws):
+    default = load_robot(ws / "arm.urdf.xacro", package_paths={"arm_pkg": ws / "pkgs/arm_pkg"})
+    longer = load_robot(
+        ws / "arm.urdf.xacro",
+        xacro_args={"upper": "0.6"},
+        package_paths={"arm_pkg": ws / "pkgs/arm_pkg"},
+    )
+    q = [0.0, 0.0, 0.0]
+    # Straight up: the tip is at z = 0.1 + 0.3 + upper + 0.4.
+    assert default.placement(q).translation[2] == pytest.approx(1.3)
+    assert longer.placement(q).translation[2] == pytest.approx(1.4)
+    assert default.name == longer.name == "arm"
+
+
+def test_ros_package_path_and_ament_prefix(ws, monkeypatch, tmp_path):
+    monkeypatch.delenv("AMENT_PREFIX_PATH", raising=False)
+    monkeypatch.setenv("ROS_PACKAGE_PATH", str(ws / "pkgs"))
+    assert find_package("arm_pkg", {}) == ws / "pkgs" / "arm_pkg"
+    assert list(load_robot(ws / "arm.urdf.xacro").joints) == ["j1", "j2", "j3"]
+    monkeypatch.delenv("ROS_PACKAGE_PATH")
+    share = tmp_path / "install" / "share" / "arm_pkg"
+    (share / "urdf").mkdir(parents=True)
+    (share / "urdf" / "macros.xacro").write_text(MACROS)
+    monkeypatch.setenv("AMENT_PREFIX_PATH", f"/nonexistent:{tmp_path / 'install'}")
+    assert find_package("arm_pkg", {}) == share
+    assert list(load_robot(ws / "arm.urdf.xacro").joints) == ["j1", "j2", "j3"]
+    assert find_package("no_such_pkg", {}) is None
+    # An explicit path wins over the environment.
+    assert find_package("arm_pkg", {"arm_pkg": ws / "pkgs" / "arm_pkg"}) == ws / "pkgs/arm_pkg"
+
+
+def test_spec_type_xacro(ws):
+    (ws / "spec.yaml").write_text(
+        "name: arm_spec\ntype: xacro\npath: arm.urdf.xacro\nargs: {upper: 0.6}\n"
+        "package_paths: {arm_pkg: pkgs/arm_pkg}\nframe: tip\n"
+    )
+    r = load_robot(ws / "spec.yaml")
+    assert r.name == "arm_spec" and r.frame == "tip"
+    assert r.placement([0, 0, 0]).translation[2] == pytest.approx(1.4)
+    # The command line's arguments go over the spec's.
+    r2 = load_robot(ws / "spec.yaml", xacro_args=["upper:=0.5"])
+    assert r2.placement([0, 0, 0]).translation[2] == pytest.approx(1.3)
+
+
+def one_error_line(proc) -> str:
+    err = proc.stderr.decode()
+    lines = err.strip().splitlines()
+    assert proc.returncode == 2, err
+    assert len(lines) == 1 and lines[0].startswith("error: "), err
+    assert "Traceback" not in err
+    return lines[0]
+
+
+def test_bad_xacro(ws):
+    pkg = ws / "pkgs" / "arm_pkg" / "urdf"
+    (pkg / "broken.xacro").write_text(MACROS.replace("</xacro:macro>", "</xacro:macr>", 1))
+    (ws / "broken.urdf.xacro").write_text(ARM_XACRO.replace("macros.xacro", "broken.xacro"))
+    (ws / "noarg.urdf.xacro").write_text(ARM_XACRO.replace('<xacro:arg name="upper"', "<x"))
+    (ws / "noparam.urdf.xacro").write_text(ARM_XACRO.replace('name="l3" length="0.4"', 'name="l3"'))
+    pp = ["--package-path", "arm_pkg=pkgs/arm_pkg"]
+    line = one_error_line(run("check", "noarg.urdf.xacro", *pp, "--q", "0 0 0", cwd=ws))
+    assert "noarg.urdf.xacro" in line and "upper" in line
+    line = one_error_line(run("check", "noparam.urdf.xacro", *pp, "--q", "0 0 0", cwd=ws))
+    assert "noparam.urdf.xacro" in line and "length" in line and "segment" in line
+    line = one_error_line(run("check", "broken.urdf.xacro", *pp, "--q", "0 0 0", cwd=ws))
+    # The file and line of the malformed macro (the first </xacro:macro> is on line 11).
+    assert "broken.xacro" in line and ":11:" in line and "broken.urdf.xacro" in line
+    env = {k: v for k, v in __import__("os").environ.items() if "PACKAGE" not in k}
+    env.pop("AMENT_PREFIX_PATH", None)
+    line = one_error_line(run("check", "arm.urdf.xacro", "--q", "0 0 0", cwd=ws, env=env))
+    assert "arm.urdf.xacro" in line and "arm_pkg" in line and "--package-path" in line
+    line = one_error_line(run("info", "arm.urdf.xacro", "--package-path", "arm_pkg", cwd=ws))
+    assert "--package-path takes NAME=DIR" in line
+    line = one_error_line(run("info", "missing.urdf.xacro", cwd=ws))
+    assert "missing.urdf.xacro" in line
+
+
+def test_without_the_xacro_package(ws, monkeypatch):
+    monkeypatch.setitem(sys.modules, "xacro", None)
+    with pytest.raises(MissingExtraError, match=r"pip install 'singscan\[ros\]'"):
+        load_robot(ws / "arm.urdf.xacro", package_paths={"arm_pkg": ws / "pkgs/arm_pkg"})
+    code = (
+        "import sys; sys.modules['xacro'] = None; from singscan.cli import main; "
+        "main(['info', 'arm.urdf.xacro'])"
+    )
+    proc = subprocess.run([sys.executable, "-c", code], capture_output=True, cwd=ws, timeout=60)
+    line = one_error_line(proc)
+    assert "pip install 'singscan[ros]'" in line
+
+
+# -- standard input --------------------------------------------------------
+MJCF = """<mujoco model="two"><worldbody><body name="a"><joint name="j1" type="hinge"
+axis="0 0 1" range="-180 180"/><geom type="capsule" fromto="0 0 0 1 0 0" size="0.05"/>
+<body name="b" pos="1 0 0"><joint name="j2" type="hinge" axis="0 0 1" range="-180 180"/>
+<geom type="capsule" fromto="0 0 0 1 0 0" size="0.05"/><site name="tip" pos="1 0 0"/>
+</body></body></worldbody></mujoco>
+"""
+
+
+def test_stdin_urdf_and_ros2_param_form(ws):
+    text = plain_urdf(0.6).encode()
+    file_run = run("check", "plain/arm.urdf", "--q", "0.1 0.2 0.3", "--json", cwd=ws)
+    expected = without_source(strict_loads(file_run.stdout))
+    for data in (text, b"String value is: " + text + b"\n"):
+        proc = run("check", "-", "--q", "0.1 0.2 0.3", "--json", cwd=ws, stdin=data)
+        assert proc.returncode == 0, proc.stderr
+        doc = strict_loads(proc.stdout)
+        assert doc["robot"]["source"] == "-"
+        got = without_source(doc)
+        # The name is the file's stem for a file, "stdin" for standard input.
+        got["robot"]["name"] = expected["robot"]["name"]
+        assert got == expected
+
+
+def test_stdin_mjcf(ws):
+    proc = run("info", "-", "--json", cwd=ws, stdin=MJCF.encode())
+    assert proc.returncode == 0, proc.stderr
+    doc = strict_loads(proc.stdout)
+    assert [j["name"] for j in doc["joints"]] == ["j1", "j2"]
+
+
+def test_stdin_robot_of_several_limbs_is_read_once(ws):
+    # A robot with two limbs is loaded once per limb: standard input is read once.
+    arm = plain_urdf(0.5)
+    body = arm[arm.index('<link name="l1"') : arm.index("</robot>")]
+    twin = body.replace('name="l', 'name="m').replace('link="l', 'link="m')
+    twin = twin.replace('name="j', 'name="k').replace('"tip', '"tip2')
+    twin = twin.replace('<parent link="base"/>', '<parent link="base"/>')
+    two = arm.replace("</robot>", twin + "</robot>")
+    proc = run("info", "-", "--json", cwd=ws, stdin=two.encode())
+    assert proc.returncode == 0, proc.stderr.decode()
+    assert [lb["robot"]["frame"] for lb in strict_loads(proc.stdout)["limbs"]] == ["tip", "tip2"]
+
+
+@pytest.mark.parametrize(
+    "data, words",
+    [
+        (b"", "empty"),
+        (b"   \n", "empty"),
+        (b"String value is: \n", "empty"),
+        (b"\x89PNG\r\n\x1a\n\x00\x00\x00\rIHDR", "binary"),
+        (b"\xff\xfe<robot/>", "UTF-8"),
+        (b"<robot name='x'><link", "not valid XML"),
+        (b"<sdf version='1.6'/>", "neither a URDF"),
+    ],
+)
+def test_stdin_bad_input(ws, data, words):
+    line = one_error_line(run("check", "-", "--q", "0", cwd=ws, stdin=data))
+    assert words in line
+
+
+def test_stdin_over_the_limit(ws):
+    data = b"<robot name='big'>" + b" " * STDIN_LIMIT + b"</robot>"
+    line = one_error_line(run("info", "-", cwd=ws, stdin=data))
+    assert "more than 16 MiB" in line
+    with pytest.raises(RobotSpecError, match="more than"):
+        read_stdin(io.BytesIO(b"x" * 2048), limit=1024)
+    assert read_stdin(io.BytesIO(b"\xef\xbb\xbf<robot/>"), limit=1024) == "<robot/>"
