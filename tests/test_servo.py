@@ -99,6 +99,12 @@ def test_bad_arguments(ur5, kwargs, message):
         servo_thresholds(ur5, **kwargs)
 
 
-def test_too_few_joints(robot_2r):
-    with pytest.raises(OptionError, match="at least 6"):
-        servo_condition_numbers(robot_2r, np.zeros((1, 2)))
+def test_fewer_joints_divide_by_sigma_n(robot_2r):
+    """A 2R arm: Servo (with moveit2 PR #3750) divides by σ_2 of its 6 x 2 Jacobian,
+    whose rows are x, y (the planar Jacobian) and wz = (1, 1)."""
+    from conftest import planar_2r_jacobian
+
+    q = np.array([0.3, 0.9])
+    J = np.vstack([planar_2r_jacobian(q, 1.0, 1.0), [1.0, 1.0]])
+    s = np.linalg.svd(J, compute_uv=False)
+    assert servo_condition_numbers(robot_2r, q[None])[0] == pytest.approx(s[0] / s[1])

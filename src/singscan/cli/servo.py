@@ -8,7 +8,7 @@ import typer
 
 from ..options import parse_count, strict_float
 from . import declarations as opt
-from .common import robot_from_options
+from .common import robot_from_options, say
 
 
 def servo_thresholds_command(
@@ -51,17 +51,28 @@ def servo_thresholds_command(
     plot_file: str | None = typer.Option(
         None, "--plot", help="Draw the κ distributions and thresholds to FILE.png or FILE.svg."
     ),
+    output_format: str = typer.Option(
+        "yaml",
+        "--format",
+        help="yaml: the two thresholds, flat; moveit: a ROS 2 parameter file fragment "
+        "with Servo's own nesting (servo_node, ros__parameters, moveit_servo) and all "
+        "three singularity parameters.",
+    ),
     json: bool = opt.JsonOpt,
 ) -> None:
     """MoveIt Servo singularity thresholds (lower / hard stop) for this arm, as a YAML snippet.
 
     κ = σ_1/σ_6 of the unscaled 6 × n Jacobian of --frame (m, rad), as moveit_servo
-    computes it, sampled at --stop-deg and --slow-deg from each singular family.
+    2.15.0 computes it (src/utils/common.cpp, velocityScalingFactorForSingularity),
+    sampled at --stop-deg and --slow-deg on both sides of each singular family.
     """
+    from ..exceptions import OptionError
     from ..outputs import atomic_path, check_writable, write_failed
     from ..report import dumps
     from ..servo import plot_servo, servo_thresholds
 
+    if output_format not in ("yaml", "moveit"):
+        raise OptionError(f"--format must be yaml or moveit, got {output_format!r}")
     if plot_file is not None:
         from .. import plot
 
@@ -85,10 +96,12 @@ def servo_thresholds_command(
                 plot_servo(res, str(tmp))
         except OSError as exc:
             raise write_failed(plot_file, exc) from None
+    for warning in res.warnings:
+        say(f"warning: {warning}")
     if json:
         print(dumps(res.to_json()))
     else:
         command = "singscan " + " ".join(sys.argv[1:]) if sys.argv[1:] else ""
-        print(res.to_yaml(command), end="")
+        print(res.to_moveit(command) if output_format == "moveit" else res.to_yaml(command), end="")
         if plot_file is not None:
             print(f"# wrote {plot_file}")
