@@ -61,7 +61,7 @@ def test_self_contained(report):
     assert refs and all(r.startswith(("data:image/png;base64,", "#")) for r in refs)
     assert "<script" not in text and "http://" not in text and "https://" not in text
     images = re.findall(r'src="data:image/png;base64,([^"]+)"', text)
-    assert len(images) == 4  # two pictures for each of the two families
+    assert len(images) == 6  # three pictures (plane, workspace, posture) for each of two families
     for b64 in images:
         assert base64.b64decode(b64)[:8] == b"\x89PNG\r\n\x1a\n"
 
@@ -119,7 +119,7 @@ def test_in_headless_chromium(report, tmp_path):
     assert found, proc.stdout[:500]
     check = json.loads(html.unescape(found.group(1)))
     assert check["errors"] == []
-    assert len(check["images"]) == 4
+    assert len(check["images"]) == 6  # plane, workspace and posture of each of two families
     assert all(done and w > 100 and h > 100 for done, w, h in check["images"])
     # The family table (header + two families) is on the first screen.
     assert check["rows"] == 3 and 0 < check["table_top"] < WINDOW[1] - 200

@@ -34,6 +34,7 @@ import numpy as np
 
 from .analysis import Settings, generic_rank
 from .distance import family_label, project_to_singular
+from .posture import posture_png
 from .radius import lipschitz_bound
 from .robot import Robot
 
@@ -307,7 +308,10 @@ def render_html(
             f'<span class="{e(f["classification"])}">{e(f["classification"])}</span></h2>'
             '<div class="fam">'
             f'<img src="{_uri(v.plane)}" alt="joint-plane map of family {k}">'
-            f'<img src="{_uri(v.workspace)}" alt="workspace picture of family {k}"></div>'
+            f'<img src="{_uri(v.workspace)}" alt="workspace picture of family {k}">'
+            # The arm at the family's example: singscan.posture.
+            f'<img src="{_uri(posture_png(robot, f["example_q"], "posture: " + f["label"]))}" '
+            f'alt="posture of family {k}"></div>'
         )
     out.append(
         "<h2>Method</h2><p>Rank, σ and κ of the unit-free task Jacobian (linear rows "

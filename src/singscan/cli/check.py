@@ -65,6 +65,12 @@ def check(
         "of each reached side, the best residual of each side not reached.",
     ),
     fail_on: str | None = opt.FailOpt,
+    plot_file: str | None = typer.Option(
+        None,
+        "--plot",
+        help="Draw the posture at --q to FILE.png or FILE.svg: the arm as a 3-D stick "
+        "figure, the lost task direction as an arrow, the self-motion faintly.",
+    ),
 ) -> None:
     """Analyse one configuration: rank, classification (with its evidence), conditioning,
     gimbal lock, distance to the nearest singularity (certified radius and nearest found)."""
@@ -75,6 +81,8 @@ def check(
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     conditions = parse_fail_on(fail_on)
     margin = to_radians(margin_deg, "--margin-deg")
+    if plot_file is not None:
+        _check_plot_file(plot_file, q_file)
     if q is None or q_file is not None:
         if (q is None) == (q_file is None):
             raise OptionError("check needs one of --q (one pose) or --q-file (many poses)")
@@ -101,6 +109,10 @@ def check(
         package_paths=package_path,
     )
     a = analyze(r, parse_q(q, r, deg), settings)
+    if plot_file is not None:
+        from ..posture import write_posture
+
+        write_posture(r, a.q, plot_file)
     c = clearance(r, a.q, settings, search=nearest is not False)
     if json:
         print(dumps({**a.to_json(), "clearance": c.to_json(r)}))
@@ -109,8 +121,21 @@ def check(
         out.print(c.describe(r), markup=False, highlight=False)
         if margin is not None:
             print_margin(margin_deg, c.radius >= margin)
+        if plot_file is not None:
+            out.print(f"wrote {plot_file} (posture)", markup=False, highlight=False)
     if conditions & set(a.flags) or (margin is not None and c.radius < margin):
         raise typer.Exit(1)
+
+
+def _check_plot_file(plot_file: str, q_file: str | None) -> None:
+    """``--plot``: one posture (needs --q), a writable .png/.svg, matplotlib installed."""
+    from .. import plot
+    from ..outputs import check_writable
+
+    if q_file is not None:
+        raise OptionError("--plot draws one posture: give --q, not --q-file")
+    plot.require_matplotlib("check --plot")
+    check_writable(plot_file, "plot", plot.FORMATS, ignore_case=True)
 
 
 def _check_poses(

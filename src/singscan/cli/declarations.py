@@ -223,7 +223,8 @@ MetricOpt = typer.Option(
 KindOpt = typer.Option(
     None,
     "--kind",
-    help="joint, workspace or both (default: both for two joints, else the workspace).",
+    help="joint, workspace or both (default: both for two joints, else the workspace); "
+    "posture: the arm at --q as a 3-D stick figure, its lost direction and self-motion.",
 )
 ProjectionOpt = typer.Option(
     None,

@@ -42,6 +42,10 @@ def plot_command(
     from .. import plot
 
     plot.require_matplotlib("singscan plot")
+    if kind == "posture":
+        return _plot_posture(
+            robot, q, deg, out_file, frame, limb, task, length_scale, xacro_arg, package_path
+        )
     plot.validate_options(out_file, metric, kind, projection, dpi)
     pixels = plot.parse_size(size) if size is not None else None
     if from_file is not None:
@@ -101,6 +105,33 @@ def plot_command(
     print(f"wrote {target} ({plot.describe(fig)})")
     if partial:
         raise typer.Exit(signals.exit_code())
+
+
+def _plot_posture(
+    robot: str | None,
+    q: str | None,
+    deg: bool,
+    out_file: str | None,
+    frame: str | None,
+    limb: str | None,
+    task: str | None,
+    length_scale: float | None,
+    xacro_arg: list[str] | None,
+    package_path: list[str] | None,
+) -> None:
+    """``plot --kind posture``: the stick figure at --q (singscan.posture)."""
+    from .. import plot
+    from ..outputs import check_writable
+    from ..posture import write_posture
+
+    if out_file is not None:
+        check_writable(out_file, "out", plot.FORMATS, ignore_case=True)
+    if q is None:
+        raise OptionError("--kind posture draws the arm at one configuration: give --q")
+    r = robot_from_options(robot, frame, task, None, length_scale, limb, xacro_arg, package_path)
+    target = out_file or f"{r.name}_posture.png"
+    write_posture(r, parse_q(q, r, deg), target)
+    print(f"wrote {target} (posture of {r.name})")
 
 
 def report_command(
