@@ -14,7 +14,7 @@ from .servo import servo_thresholds_command
 from .sweep import merge_command, sweep
 
 app = typer.Typer(
-    add_completion=False,
+    add_completion=True,  # --install-completion, --show-completion: no start-up cost (docs)
     no_args_is_help=True,
     rich_markup_mode=None,
     help="Find and classify the singularities of robot manipulators.",
