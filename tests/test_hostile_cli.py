@@ -59,7 +59,8 @@ def _run_main(argv, capsys):
         (["servo-thresholds", "ur5", "--stop-deg", "1_0"], "'1_0' is not a number"),
         (["servo-thresholds", "ur5", "--quantile", "0_5"], "'0_5' is not a number"),
         # The limb the error asks for can be given.
-        (["servo-thresholds", "a1", "--limb", "FL_foot"], "needs at least 6"),
+        # A 3-joint leg: its 6 x 3 Jacobian never loses rank (Servo's κ = σ1/σ3 stays finite).
+        (["servo-thresholds", "a1", "--limb", "FL_foot"], "no singular configuration of a1"),
         (["sweep", "--samples", "1_000"], "--samples must be a positive integer"),
         (["sweep", "--grid", "1_0"], "--grid must be a positive integer"),
         (["check", "--q", "0", "0", "--joints", ""], "--joints needs at least one value"),

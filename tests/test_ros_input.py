@@ -234,6 +234,8 @@ def test_bad_xacro(ws):
     assert "--package-path takes NAME=DIR" in line
     line = one_error_line(run("info", "missing.urdf.xacro", cwd=ws))
     assert "missing.urdf.xacro" in line
+    line = one_error_line(run("info", "plain/arm.urdf", "--xacro-arg", "upper:=1", cwd=ws))
+    assert "--xacro-arg and --package-path are for a xacro robot" in line
 
 
 def test_without_the_xacro_package(ws, monkeypatch):

@@ -81,6 +81,7 @@ def test_cli_yaml_snippet(cli, tmp_path):
     data = yaml.safe_load(proc.stdout)
     assert set(data) == {"lower_singularity_threshold", "hard_stop_singularity_threshold"}
     assert 1 < data["lower_singularity_threshold"] < data["hard_stop_singularity_threshold"]
+    assert all(type(v) is float for v in data.values())  # doubles, as ROS 2 types them
     assert "of joint space" in proc.stdout
     assert png.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
 

@@ -256,6 +256,8 @@ def test_moveit_format_nesting(cli):
     }
     assert 1 < params["lower_singularity_threshold"] < params["hard_stop_singularity_threshold"]
     assert params["leaving_singularity_threshold_multiplier"] == 2.0
+    # ROS 2 parameters are typed: Servo's are doubles, so each value must read as a float.
+    assert all(type(v) is float for v in params.values()), params
     assert "moveit_servo 2.15.0, src/utils/common.cpp, velocityScalingFactorForSingularity" in (
         proc.stdout
     )

@@ -397,6 +397,14 @@ def load_robot(
         parse_assignments(package_paths, "package_paths", "="),
     )
     model, name, spec = _resolve_source(src, xacro)
+    if (xacro.args or xacro.package_paths) and not (
+        Path(src).suffix.lower() == ".xacro" or spec.get("type") == "xacro"
+    ):
+        raise RobotSpecError(
+            f"{{xacro_args}} and {{package_paths}} are for a xacro robot (a .xacro file or a "
+            f"spec of type xacro); {src} is not one",
+            parameter="xacro_args",
+        )
     default_task = "planar" if spec.get("type") == "planar" else "full"
     if limb is not None:
         frame = _limb_frame(model, name, str(limb), frame)

@@ -62,7 +62,11 @@ def parse_assignments(items: Sequence[str] | Mapping[str, Any] | None, flag: str
     if items is None:
         return {}
     if isinstance(items, Mapping):
-        pairs = [(str(k), "" if v is None else str(v)) for k, v in items.items()]
+        # YAML reads `true` and `0.5` as values; xacro reads text (`true`, not `True`).
+        pairs = [
+            (str(k), "" if v is None else str(v).lower() if isinstance(v, bool) else str(v))
+            for k, v in items.items()
+        ]
     else:
         pairs = []
         for item in items:

@@ -156,6 +156,16 @@ def servo_velocity_scale(
     return 1.0 - (kappa - lower) / (upper - lower)
 
 
+def _ros_double(value: float) -> str:
+    """A YAML double for a ROS 2 parameter file: fixed point with a decimal point.
+
+    ROS 2 parameters are typed: ``30`` is an integer and a double parameter
+    refuses it, and YAML 1.1 reads ``1e+03`` as a string.  κ thresholds are
+    ≥ 1, so one decimal is finer than any threshold needs.
+    """
+    return f"{value:.1f}"
+
+
 def _within_deg(kappa_along: np.ndarray, threshold: float) -> float:
     """The largest scanned distance (°) with κ ≥ threshold, over approaches: the median."""
     above = kappa_along >= threshold  # (approaches, distances)
@@ -267,8 +277,8 @@ class ServoThresholds:
     def to_yaml(self, command: str = "") -> str:
         """The snippet to paste into the servo parameters (the two thresholds)."""
         lines = self._header(command) + [
-            f"lower_singularity_threshold: {self.lower:.4g}",
-            f"hard_stop_singularity_threshold: {self.hard_stop:.4g}",
+            f"lower_singularity_threshold: {_ros_double(self.lower)}",
+            f"hard_stop_singularity_threshold: {_ros_double(self.hard_stop)}",
         ]
         return "\n".join(lines) + "\n"
 
@@ -285,9 +295,10 @@ class ServoThresholds:
             f"{node}:",
             "  ros__parameters:",
             "    moveit_servo:",
-            f"      lower_singularity_threshold: {self.lower:.4g}",
-            f"      hard_stop_singularity_threshold: {self.hard_stop:.4g}",
-            f"      leaving_singularity_threshold_multiplier: {SERVO_LEAVING_MULTIPLIER:g}"
+            f"      lower_singularity_threshold: {_ros_double(self.lower)}",
+            f"      hard_stop_singularity_threshold: {_ros_double(self.hard_stop)}",
+            "      leaving_singularity_threshold_multiplier: "
+            f"{_ros_double(SERVO_LEAVING_MULTIPLIER)}"
             "  # Servo's default",
         ]
         return "\n".join(lines) + "\n"
@@ -418,7 +429,16 @@ def servo_thresholds(
         if qs is not None:
             found.setdefault(family_label(robot, qs, rg, settings.tol), []).append(qs)
     if not found:
-        raise OptionError(f"no singular configuration of {robot.name} found from {starts} starts")
+        hint = (
+            f" (a 6x{robot.n} Jacobian may never lose rank: then Servo's kappa stays "
+            "finite everywhere and no threshold is needed)"
+            if robot.n < 6
+            else ""
+        )
+        raise OptionError(
+            f"no singular configuration of {robot.name} found from {{starts}} = {starts}{hint}",
+            parameter="starts",
+        )
     families = []
     for label, points in sorted(found.items(), key=lambda kv: -len(kv[1])):
         Q_stop, Q_slow, Q_along = [], [], []
