@@ -201,6 +201,9 @@ def test_spec_type_xacro(ws):
     # The command line's arguments go over the spec's.
     r2 = load_robot(ws / "spec.yaml", xacro_args=["upper:=0.5"])
     assert r2.placement([0, 0, 0]).translation[2] == pytest.approx(1.3)
+    (ws / "stray.yaml").write_text("type: planar\nlinks: [1, 1]\nargs: {a: 1}\n")
+    with pytest.raises(RobotSpecError, match="args belong to type xacro, not planar"):
+        load_robot(ws / "stray.yaml")
 
 
 def one_error_line(proc) -> str:

@@ -276,6 +276,9 @@ def _model_from_spec(
     spec: dict[str, Any], where: str, base: Path, xacro: XacroOptions
 ) -> pin.Model:
     kind = spec["type"]
+    stray = sorted(k for k in ("args", "package_paths") if k in spec and kind != "xacro")
+    if stray:
+        raise RobotSpecError(f"{where}: {', '.join(stray)} belong to type xacro, not {kind}")
     if kind == "planar":
         return _planar_from_spec(spec, where)
     if kind == "dh":
