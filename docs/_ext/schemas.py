@@ -1,0 +1,111 @@
+"""The JSON reference, generated from the schemas shipped in ``singscan/schemas/``.
+
+When the build starts, each shipped schema becomes one page,
+``reference/schemas/<name>.md`` (generated, not committed): its title and description,
+a table of every field (nested fields as dotted paths, ``[]`` for array items) with its
+type, whether it is required and its description, and the schema document itself.
+A new schema file appears in the site without any edit here.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Any
+
+from sphinx.application import Sphinx
+
+from singscan import schema as shipped
+
+OUT = Path(__file__).resolve().parents[1] / "reference" / "schemas"
+
+
+def _cell(text: str) -> str:
+    """One Markdown table cell: one line, pipes escaped."""
+    return " ".join(str(text).split()).replace("|", "\\|")
+
+
+def _type(node: dict[str, Any]) -> str:
+    if "$ref" in node:
+        return f"see `{node['$ref']}`"
+    kinds = node.get("type")
+    if kinds is None:
+        for key in ("anyOf", "oneOf"):
+            if key in node:
+                return " or ".join(_type(n) for n in node[key])
+        if "const" in node:
+            return f"`{json.dumps(node['const'])}`"
+        if "enum" in node:
+            return "one of " + ", ".join(f"`{json.dumps(v)}`" for v in node["enum"])
+        return "any"
+    text = " or ".join(kinds) if isinstance(kinds, list) else str(kinds)
+    if "enum" in node:
+        text += " (" + ", ".join(f"`{json.dumps(v)}`" for v in node["enum"]) + ")"
+    if "const" in node:
+        text += f" (`{json.dumps(node['const'])}`)"
+    items = node.get("items")
+    if isinstance(items, dict) and items:
+        text += f" of {_type(items)}"
+    return text
+
+
+def _rows(node: dict[str, Any], prefix: str, out: list[str]) -> None:
+    """Table rows for the properties of ``node`` and, recursively, of their parts."""
+    required = set(node.get("required", []))
+    for name, sub in node.get("properties", {}).items():
+        if not isinstance(sub, dict):
+            continue
+        path = f"{prefix}{name}"
+        out.append(
+            f"| `{path}` | {_cell(_type(sub))} | {'yes' if name in required else ''} "
+            f"| {_cell(sub.get('description', ''))} |"
+        )
+        _rows(sub, f"{path}.", out)
+        items = sub.get("items")
+        if isinstance(items, dict):
+            _rows(items, f"{path}[].", out)
+
+
+def page(stem: str) -> str:
+    """The Markdown page of one shipped schema."""
+    text = shipped.schema_text(stem)
+    doc = json.loads(text)
+    title = doc.get("title", f"singscan.{stem}")
+    lines = [
+        f"# `{title}`",
+        "",
+        "Generated from the schema shipped with singscan "
+        f"(`singscan/schemas/{stem}.json`; `singscan schema {stem}` prints it).",
+        "",
+        doc.get("description", ""),
+        "",
+        "## Fields",
+        "",
+        "| field | type | required | description |",
+        "| --- | --- | --- | --- |",
+    ]
+    _rows(doc, "", lines)
+    defs = doc.get("$defs", {})
+    for name, sub in defs.items():
+        if isinstance(sub, dict):
+            _rows(sub, f"$defs/{name}: ", lines)
+    lines += ["", "## The schema document", "", "```json", text.rstrip(), "```", ""]
+    return "\n".join(lines)
+
+
+def generate(app: Sphinx) -> None:
+    OUT.mkdir(parents=True, exist_ok=True)
+    wanted = {f"{stem}.md": page(stem) for stem in shipped.available()}
+    for old in OUT.glob("*.md"):
+        if old.name not in wanted:
+            old.unlink()
+    for name, text in wanted.items():
+        target = OUT / name
+        # Rewrite only what changed, so an incremental build does not re-read every page.
+        if not target.exists() or target.read_text() != text:
+            target.write_text(text)
+
+
+def setup(app: Sphinx) -> dict[str, Any]:
+    app.connect("builder-inited", generate)
+    return {"version": "1", "parallel_read_safe": True, "parallel_write_safe": True}
