@@ -1,9 +1,9 @@
 """Command-line interface: a thin layer over the Python API.
 
-Each command parses its options, calls the library (see the README's
-"Python API" for the same work from Python) and prints the result.  Library
-errors name the Python parameter at fault (``band must be in (0, 1)``); the
-CLI alone spells parameters as flags (``--band``), through
+Each command parses its options, calls the library (the documentation's
+"Python API example", docs/examples/python-api.md, does the same work from
+Python) and prints the result.  Library errors name the Python parameter at
+fault (``band must be in (0, 1)``); the CLI alone spells parameters as flags (``--band``), through
 :data:`singscan.flags.FLAGS`.
 
 One module per group of commands (:mod:`singscan.cli.check`,
@@ -11,7 +11,7 @@ One module per group of commands (:mod:`singscan.cli.check`,
 :mod:`singscan.cli.declarations`, the application in :mod:`singscan.cli.application`;
 here the entry point.
 
-Exit codes: see :func:`main` (and the README's table).
+Exit codes: see :func:`main` (and the table in docs/reference/cli.md).
 """
 
 import sys
