@@ -1,4 +1,4 @@
-"""Executed examples: the ``runpython`` directive runs its code while the site is built.
+"""Executed examples: ``runpython`` and ``runcommand`` run while the site is built.
 
 A page's ``runpython`` blocks share one namespace, in the order they appear, and run
 in a fresh temporary directory (so the files an example writes land there, not in
@@ -6,7 +6,11 @@ the checkout).  The block is shown as Python code followed by what it printed.  
 exception fails the build (a warning, and CI builds with ``-W``), so an example that
 no longer matches the library cannot stay published.
 
-tests/test_docs_examples.py runs the same blocks under pytest.
+tests/test_readme_api.py runs the Python API page's blocks under pytest.
+
+``runcommand`` runs one ``singscan`` command line (the checkout's package, from the
+checkout's root, so ``robots/ur5.yaml`` resolves) and shows it as a console session;
+a return code other than ``:returncode:`` (default 0) fails the build.
 """
 
 from __future__ import annotations
@@ -14,8 +18,12 @@ from __future__ import annotations
 import contextlib
 import io
 import os
+import shlex
+import subprocess
+import sys
 import tempfile
 import traceback
+from pathlib import Path
 from typing import Any
 
 from docutils import nodes
@@ -24,6 +32,8 @@ from sphinx.application import Sphinx
 from sphinx.util import logging
 
 logger = logging.getLogger(__name__)
+
+REPO = Path(__file__).resolve().parents[2]
 
 
 class RunPython(Directive):
@@ -69,6 +79,51 @@ class RunPython(Directive):
         return result
 
 
+class RunCommand(Directive):
+    """Run one ``singscan …`` command line; show it and what it printed."""
+
+    has_content = True
+    option_spec = {"returncode": directives.nonnegative_int}
+
+    def run(self) -> list[nodes.Node]:
+        env = self.state.document.settings.env
+        line = " ".join(self.content).strip()
+        words = shlex.split(line)
+        if not words or words[0] != "singscan":
+            raise self.error(f"runcommand runs singscan commands, not {line!r}")
+        expected = self.options.get("returncode", 0)
+        child_env = dict(os.environ, COLUMNS="88", TERM="dumb")
+        child_env["PYTHONPATH"] = os.pathsep.join(
+            [str(REPO / "src"), *filter(None, [os.environ.get("PYTHONPATH")])]
+        )
+        done = subprocess.run(
+            [sys.executable, "-m", "singscan.cli", *words[1:]],
+            cwd=REPO,
+            env=child_env,
+            capture_output=True,
+            text=True,
+            timeout=300,
+            check=False,
+        )
+        text = f"$ {line}\n{done.stdout}{done.stderr}"
+        if done.returncode != expected:
+            logger.warning(
+                "command exited %d, not %d: %s\n%s",
+                done.returncode,
+                expected,
+                line,
+                done.stderr,
+                location=(env.docname, self.lineno),
+                type="runcommand",
+            )
+        if expected:
+            text += f"$ echo $?\n{done.returncode}\n"
+        block = nodes.literal_block(text, text, language="console")
+        block["classes"].append("runcommand")
+        return [block]
+
+
 def setup(app: Sphinx) -> dict[str, Any]:
     app.add_directive("runpython", RunPython)
+    app.add_directive("runcommand", RunCommand)
     return {"version": "1", "parallel_read_safe": False, "parallel_write_safe": True}
