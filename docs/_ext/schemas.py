@@ -2,8 +2,9 @@
 
 When the build starts, each shipped schema becomes one page,
 ``reference/schemas/<name>.md`` (generated, not committed): its title and description,
-a table of every field (nested fields as dotted paths, ``[]`` for array items) with its
-type, whether it is required and its description, and the schema document itself.
+a table of every field (nested fields as dotted paths, ``[]`` for array items, local
+``$ref`` definitions followed) with its type, whether it is required and its
+description, and the schema document itself.
 A new schema file appears in the site without any edit here.
 """
 
@@ -25,14 +26,36 @@ def _cell(text: str) -> str:
     return " ".join(str(text).split()).replace("|", "\\|")
 
 
-def _type(node: dict[str, Any]) -> str:
-    if "$ref" in node:
-        return f"see `{node['$ref']}`"
+def _deref(node: dict[str, Any], root: dict[str, Any]) -> dict[str, Any]:
+    """The definition a local ``$ref`` (``#/$defs/name``) points to, else ``node``.
+
+    An ``allOf`` of objects is read as one object: its parts' fields together.
+    """
+    if isinstance(node.get("allOf"), list):
+        merged: dict[str, Any] = {"type": "object", "properties": {}, "required": []}
+        for part in node["allOf"]:
+            part = _deref(part, root) if isinstance(part, dict) else {}
+            merged["properties"].update(part.get("properties", {}))
+            merged["required"] += list(part.get("required", []))
+            merged.setdefault("description", part.get("description"))
+        rest = {k: v for k, v in node.items() if k != "allOf"}
+        return {**merged, **rest}
+    ref = node.get("$ref")
+    if not isinstance(ref, str) or not ref.startswith("#/"):
+        return node
+    target: Any = root
+    for part in ref[2:].split("/"):
+        target = target.get(part, {}) if isinstance(target, dict) else {}
+    return {**target, **{k: v for k, v in node.items() if k != "$ref"}}
+
+
+def _type(node: dict[str, Any], root: dict[str, Any]) -> str:
+    node = _deref(node, root)
     kinds = node.get("type")
     if kinds is None:
         for key in ("anyOf", "oneOf"):
             if key in node:
-                return " or ".join(_type(n) for n in node[key])
+                return " or ".join(_type(n, root) for n in node[key])
         if "const" in node:
             return f"`{json.dumps(node['const'])}`"
         if "enum" in node:
@@ -45,25 +68,37 @@ def _type(node: dict[str, Any]) -> str:
         text += f" (`{json.dumps(node['const'])}`)"
     items = node.get("items")
     if isinstance(items, dict) and items:
-        text += f" of {_type(items)}"
+        text += f" of {_type(items, root)}"
     return text
 
 
-def _rows(node: dict[str, Any], prefix: str, out: list[str]) -> None:
-    """Table rows for the properties of ``node`` and, recursively, of their parts."""
+def _rows(
+    node: dict[str, Any], root: dict[str, Any], prefix: str, out: list[str], seen: frozenset
+) -> None:
+    """Table rows for the properties of ``node`` and, recursively, of their parts.
+
+    A local ``$ref`` is followed (its fields appear under the referring field's path),
+    once per path: a definition that refers to itself is not unrolled.
+    """
+    node = _deref(node, root)
     required = set(node.get("required", []))
     for name, sub in node.get("properties", {}).items():
         if not isinstance(sub, dict):
             continue
         path = f"{prefix}{name}"
+        ref = sub.get("$ref")
+        description = sub.get("description") or _deref(sub, root).get("description", "")
         out.append(
-            f"| `{path}` | {_cell(_type(sub))} | {'yes' if name in required else ''} "
-            f"| {_cell(sub.get('description', ''))} |"
+            f"| `{path}` | {_cell(_type(sub, root))} | {'yes' if name in required else ''} "
+            f"| {_cell(description)} |"
         )
-        _rows(sub, f"{path}.", out)
-        items = sub.get("items")
+        if ref in seen:
+            continue
+        inner = seen | {ref} if ref else seen
+        _rows(sub, root, f"{path}.", out, inner)
+        items = _deref(sub, root).get("items")
         if isinstance(items, dict):
-            _rows(items, f"{path}[].", out)
+            _rows(items, root, f"{path}[].", out, inner | {items.get("$ref")})
 
 
 def page(stem: str) -> str:
@@ -84,11 +119,7 @@ def page(stem: str) -> str:
         "| field | type | required | description |",
         "| --- | --- | --- | --- |",
     ]
-    _rows(doc, "", lines)
-    defs = doc.get("$defs", {})
-    for name, sub in defs.items():
-        if isinstance(sub, dict):
-            _rows(sub, f"$defs/{name}: ", lines)
+    _rows(doc, doc, "", lines, frozenset())
     lines += ["", "## The schema document", "", "```json", text.rstrip(), "```", ""]
     return "\n".join(lines)
 

@@ -1,0 +1,81 @@
+"""The documentation site's generators (docs/_ext): what they produce from the package.
+
+The full build (``sphinx-build -W -n docs build/docs``) runs in CI; these check the parts
+that could go quietly wrong without a warning: a schema field or a command left out of
+the generated reference, an absolute value turned into a literal backslash.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("sphinx")
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "docs" / "_ext"))
+
+import bars  # noqa: E402
+import schemas  # noqa: E402
+
+from singscan import schema as shipped  # noqa: E402
+
+
+def test_every_field_of_every_shipped_schema_has_a_row():
+    for stem in shipped.available():
+        page = schemas.page(stem)
+        doc = json.loads(shipped.schema_text(stem))
+        assert page.startswith(f"# `{doc['title']}`"), stem
+        for name in doc["properties"]:
+            assert f"| `{name}` |" in page, (stem, name)
+        # Nested fields appear as dotted paths, through $ref definitions too.
+    check = schemas.page("check")
+    doc = json.loads(shipped.schema_text("check"))
+    euler = doc["properties"]["euler"]
+    if "$ref" in euler:
+        euler = doc["$defs"][euler["$ref"].rsplit("/", 1)[1]]
+    assert euler["properties"]
+    for name in euler["properties"]:
+        assert f"| `euler.{name}` |" in check, name
+
+
+def test_a_pipe_in_a_description_does_not_split_the_table_row():
+    assert schemas._cell("rank | second-order\n reachability") == (
+        "rank \\| second-order reachability"
+    )
+
+
+def test_absolute_values_are_escaped_outside_literals_only():
+    lines = [
+        "|det T| < tol, ``|a|`` and :math:`|x|` stay",
+        "Example::",
+        "",
+        "    |x| verbatim",
+        "after |J_a||J_b|",
+        "| a line block",
+    ]
+    bars.process(None, "function", "f", None, None, lines)
+    assert lines == [
+        "\\|det T\\| < tol, ``|a|`` and :math:`|x|` stay",
+        "Example::",
+        "",
+        "    |x| verbatim",
+        "after \\|J_a\\|\\|J_b\\|",
+        "| a line block",
+    ]
+
+
+def test_cli_reference_has_every_command():
+    import cli_reference
+    import typer.main
+
+    from singscan.cli.application import app
+
+    root = typer.main.get_command(app)
+    ctx = root.make_context("singscan", [], resilient_parsing=True)
+    names = root.list_commands(ctx)
+    assert {"check", "sweep", "path", "plot", "report", "servo-thresholds"} <= set(names)
+    for name in names:
+        text = cli_reference._help(root.get_command(ctx, name), name, ctx)
+        assert text.startswith(f"Usage: singscan {name}"), name
