@@ -79,3 +79,15 @@ def test_cli_reference_has_every_command():
     for name in names:
         text = cli_reference._help(root.get_command(ctx, name), name, ctx)
         assert text.startswith(f"Usage: singscan {name}"), name
+
+
+def test_every_relative_link_of_the_readme_exists():
+    """The README is the way into the docs pages: none of its links may point nowhere."""
+    repo = Path(__file__).resolve().parents[1]
+    import re
+
+    links = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", (repo / "README.md").read_text())
+    local = [link for link in links if "://" not in link]
+    assert len(local) >= 15, local
+    for link in local:
+        assert (repo / link).exists(), link
