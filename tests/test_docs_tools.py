@@ -8,6 +8,7 @@ the generated reference, an absolute value turned into a literal backslash.
 from __future__ import annotations
 
 import json
+import re
 import sys
 from pathlib import Path
 
@@ -84,8 +85,6 @@ def test_cli_reference_has_every_command():
 def test_every_relative_link_of_the_readme_exists():
     """The README is the way into the docs pages: none of its links may point nowhere."""
     repo = Path(__file__).resolve().parents[1]
-    import re
-
     links = re.findall(r"\]\(([^)#]+)(?:#[^)]*)?\)", (repo / "README.md").read_text())
     local = [link for link in links if "://" not in link]
     assert len(local) >= 15, local
