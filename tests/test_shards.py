@@ -15,7 +15,7 @@ from singscan.exceptions import OptionError
 from singscan.loading import load_robot
 from singscan.sampling import make_plan
 from singscan.schema import load_schema
-from singscan.shards import Shard, parse_shard, sweep_shard
+from singscan.shards import Shard, parse_shard, part_digest, sweep_shard
 
 # 2R arm, 300 × 300 grid: 90 000 samples in 6 chunks of 16 384.
 SWEEP = ["sweep", "planar_2r", "--grid", "300"]
@@ -121,8 +121,12 @@ def test_merge_refuses_interrupted_and_broken_parts(capsys, parts, tmp_path):
     code, _, err = run(capsys, "merge", paths[0], paths[1], cut)
     assert code == 2 and "interrupted shard 2/3 (1 of 2 chunks)" in err
     obj = json.loads(paths[2].read_text())
-    obj["plan"]["seed"] = 7  # contents no longer match the fingerprint
+    obj["plan"]["seed"] = 7  # contents no longer match the digest, nor the fingerprint
     edited = tmp_path / "edited.json"
+    edited.write_text(json.dumps(obj))
+    code, _, err = run(capsys, "merge", paths[0], paths[1], edited)
+    assert code == 2 and "digest" in err and "edited" in err
+    obj["digest"] = part_digest(obj)  # digest recomputed: the fingerprint still catches it
     edited.write_text(json.dumps(obj))
     code, _, err = run(capsys, "merge", paths[0], paths[1], edited)
     assert code == 2 and "fingerprint" in err

@@ -5,9 +5,16 @@ Layout of ``DIR``:
 * ``checkpoint.json`` — the sweep's fingerprint (robot, plan, settings) and a
   readable description; a directory written for another sweep is refused.
 * ``chunk-<index>.json`` — one finished chunk: its fingerprint, index and
-  tally (see :mod:`singscan.tally`), written to a temporary file and renamed,
-  so a file is either whole or absent.  A file that does not parse, or does not
-  match, is recomputed, never trusted.
+  tally (see :mod:`singscan.tally`), and ``digest``, the SHA-256 of the
+  canonical JSON of those three (:func:`singscan.recipe.digest`); written to a
+  temporary file and renamed, so a file is either whole or absent.  A file
+  that does not parse, does not match the sweep's fingerprint or its index, or
+  whose contents no longer match its digest (edited, or bit rot on a shared
+  file system — even into other valid JSON) is recomputed, never trusted.  A
+  chunk name taken by something that is not a file (a directory) is refused
+  before the sweep starts, since the chunk could not be saved there.  A chunk
+  that cannot be saved (disk full) is reported in :attr:`Checkpoint.unsaved`
+  and left for the next run to recompute: the sweep itself goes on.
 
 Per-sample arrays (``--out``, ``--plot``) are not kept in checkpoints.
 """
@@ -15,6 +22,7 @@ Per-sample arrays (``--out``, ``--plot``) are not kept in checkpoints.
 from __future__ import annotations
 
 import json
+import logging
 import os
 import tempfile
 from collections.abc import Iterable
@@ -23,9 +31,12 @@ from pathlib import Path
 from typing import Any
 
 from .exceptions import OptionError
+from .recipe import digest
 from .sweep_result import ChunkResult
 from .tally import Tally
 from .tasks import SweepTask
+
+_log = logging.getLogger(__name__)
 
 SCHEMA = "singscan.checkpoint/1"
 HEADER = "checkpoint.json"
@@ -53,6 +64,8 @@ class Checkpoint:
         self.dir = Path(directory)
         self.task = task
         self.recomputed = 0
+        #: Chunk files that could not be written, with the reason.
+        self.unsaved: list[tuple[Path, str]] = []
         if self.dir.exists() and not self.dir.is_dir():
             raise OptionError(
                 f"{{checkpoint_dir}} {self.dir} is a file, not a directory",
@@ -70,11 +83,11 @@ class Checkpoint:
                 )
             try:
                 self.dir.mkdir(parents=True, exist_ok=True)
+                self._write(header, self._header())
             except OSError as exc:
                 raise OptionError(
                     f"{{checkpoint_dir}} {self.dir}: {exc.strerror}", parameter="checkpoint_dir"
                 ) from None
-            self._write(header, self._header())
 
     def _header(self) -> dict[str, Any]:
         t = self.task
@@ -118,17 +131,30 @@ class Checkpoint:
         return self.dir / f"chunk-{index:08d}.json"
 
     def load(self, indices: Iterable[int]) -> Tally:
-        """The finished chunks among ``indices``; unreadable ones are left to recompute."""
+        """The finished chunks among ``indices``; unreadable ones are left to recompute.
+
+        Raises:
+            OptionError: a chunk's name is taken by a directory (or anything
+                but a file): the chunk could be neither read nor saved.
+        """
         tally = Tally()
         fp = self.task.fingerprint
         for i in indices:
             p = self.path(i)
             if not p.exists():
                 continue
+            if not p.is_file():
+                raise OptionError(
+                    f"{{checkpoint_dir}} {p} is a {'directory' if p.is_dir() else 'special file'}"
+                    ", not a chunk file: remove it (the chunk is then recomputed)",
+                    parameter="checkpoint_dir",
+                )
             try:
                 obj = json.loads(p.read_text())
                 if obj["fingerprint"] != fp or obj["index"] != i:
                     raise ValueError("another chunk")
+                if obj["digest"] != _payload_digest(obj):
+                    raise ValueError("edited")
                 one = Tally.from_json(obj["tally"])
                 if one.chunks != {i}:
                     raise ValueError("another chunk")
@@ -139,11 +165,32 @@ class Checkpoint:
         return tally
 
     def save(self, r: ChunkResult) -> None:
-        """Write one finished chunk (atomically)."""
+        """Write one finished chunk (atomically).
+
+        A chunk that cannot be written (disk full, permissions changed) is
+        added to :attr:`unsaved`, not raised: the sweep's result does not
+        depend on it, and a resumed run recomputes the chunk.
+        """
         one = Tally()
         one.add(r)
-        obj = {"fingerprint": self.task.fingerprint, "index": r.index, "tally": one.to_json()}
-        self._write(self.path(r.index), obj)
+        obj: dict[str, Any] = {
+            "fingerprint": self.task.fingerprint,
+            "index": r.index,
+            "tally": one.to_json(),
+        }
+        obj["digest"] = _payload_digest(obj)
+        path = self.path(r.index)
+        try:
+            self._write(path, obj)
+        except OSError as exc:
+            self.unsaved.append((path, exc.strerror or str(exc)))
+            if len(self.unsaved) == 1:  # once: a full disk would say it for every chunk
+                _log.warning(
+                    "warning: checkpoint: cannot save %s (%s); the sweep goes on, and a "
+                    "resumed run recomputes the chunks not saved",
+                    path,
+                    self.unsaved[0][1],
+                )
 
     def _write(self, path: Path, obj: dict[str, Any]) -> None:
         fd, tmp = tempfile.mkstemp(dir=self.dir, prefix=".tmp-", suffix=".json")
@@ -156,6 +203,11 @@ class Checkpoint:
         except BaseException:
             _unlink_quietly(tmp)
             raise
+
+
+def _payload_digest(obj: dict[str, Any]) -> str:
+    """SHA-256 of a chunk file's contents but its ``digest`` (canonical JSON)."""
+    return digest({k: v for k, v in obj.items() if k != "digest"})
 
 
 def _unlink_quietly(path: str) -> None:

@@ -19,6 +19,7 @@ import contextlib
 import logging
 import math
 import os
+import re
 import signal
 import time
 import uuid
@@ -254,10 +255,8 @@ def open_engine(scheduler: str | None, workers: int = 1) -> LocalEngine | DaskEn
 
 
 def _positive(text: str, scheduler: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
+    # ASCII digits only: int() also reads full-width and other Unicode digits.
+    n = int(text) if re.fullmatch(r"\s*\d+\s*", text, re.ASCII) else 0
     if n < 1:
         raise OptionError(
             f"{{scheduler}} local:N needs a positive N, got {scheduler!r}", parameter="scheduler"

@@ -49,7 +49,7 @@ def parse_size(text: str) -> tuple[int, int]:
     Raises:
         OptionError: ``size`` is not of that form or out of range.
     """
-    m = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*(px)?\s*", text)
+    m = re.fullmatch(r"\s*(\d+)\s*[xX×]\s*(\d+)\s*(px)?\s*", text, re.ASCII)
     if not m:
         raise OptionError(
             f"{{size}} takes WIDTHxHEIGHT in pixels, such as 800x600; got {text!r}",

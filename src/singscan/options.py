@@ -89,6 +89,37 @@ def refuse_repeated_options(argv: list[str]) -> None:
         seen.add(name)
 
 
+def refuse_empty_values(argv: list[str]) -> None:
+    """Refuse an empty (or blank) argument: ``--checkpoint ""``, ``--scheduler=``.
+
+    Without this check an empty value means "no value" to some options (no
+    checkpoint, no scheduler, no ``--fail-on`` condition) and the command runs
+    without what was asked for, silently.  No singscan option or argument has
+    a meaningful empty value.
+
+    Args:
+        argv: the arguments as given (before :func:`gather_multi_values`).
+
+    Raises:
+        OptionError: an argument is empty or only white space.
+    """
+    previous = ""
+    for tok in argv:
+        if tok == "--":
+            break
+        if tok.startswith("--") and "=" in tok:
+            name, value = tok.split("=", 1)
+            if not value.strip() and name not in MULTI_VALUE:
+                raise OptionError(f"{name} has an empty value: give one, or leave {name} out")
+        elif not tok.strip() and previous not in MULTI_VALUE:  # those say "needs a value"
+            if previous.startswith("--") and "=" not in previous:
+                raise OptionError(
+                    f"{previous} has an empty value: give one, or leave {previous} out"
+                )
+            raise OptionError("an argument is empty: remove it, or give its value")
+        previous = tok
+
+
 def split_items(text: str, what: str) -> list[str]:
     """The items of a comma- or space-separated option value, none empty.
 

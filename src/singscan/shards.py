@@ -3,7 +3,11 @@
 Shard K of N covers the chunks k ≡ K (mod N) of the plan (an interleave, so
 every shard gets samples from the whole plan and about the same work).  It
 writes a *partial result* (``singscan.partial/1``): the sweep's fingerprint,
-the robot's recipe, plan and settings, and the tally of its chunks.
+the robot's recipe, plan and settings, the tally of its chunks, and
+``digest``, the SHA-256 of the canonical JSON of all the rest
+(:func:`singscan.recipe.digest`), so that a part edited after it was written
+(its tally, its shard, its ``partial`` flag) — or corrupted into other valid
+JSON — is refused by name instead of merged.
 :func:`merge_parts` checks that the parts are the N shards of one sweep — same
 fingerprint, each shard once, every chunk covered — and aggregates them into
 the result one run would have given (``singscan.sweep/1``).
@@ -12,6 +16,7 @@ the result one run would have given (``singscan.sweep/1``).
 from __future__ import annotations
 
 import json
+import re
 import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
@@ -24,7 +29,7 @@ from .checkpoint import Checkpoint
 from .engines import Engine, Progress, run_chunks
 from .exceptions import OptionError
 from .reach import ProbeSettings
-from .recipe import RobotRecipe
+from .recipe import RobotRecipe, digest
 from .robot import Robot
 from .sampling import Plan
 from .sweep_result import SweepResult, SweepSettings
@@ -55,12 +60,11 @@ def parse_shard(text: str) -> Shard:
     Raises:
         OptionError: not two integers with 0 ≤ K < N.
     """
-    try:
-        k, n = (int(p) for p in text.split("/"))
-    except ValueError:
-        raise OptionError(
-            f"{{shard}} must be K/N (e.g. 0/4), got {text!r}", parameter="shard"
-        ) from None
+    # ASCII digits only: int() also reads full-width and other Unicode digits ('０/3').
+    m = re.fullmatch(r"\s*([-+]?\d+)\s*/\s*([-+]?\d+)\s*", text, re.ASCII)
+    if m is None:
+        raise OptionError(f"{{shard}} must be K/N (e.g. 0/4), got {text!r}", parameter="shard")
+    k, n = int(m.group(1)), int(m.group(2))
     if not (n >= 1 and 0 <= k < n):
         raise OptionError(f"{{shard}} K/N needs 0 ≤ K < N, got {text!r}", parameter="shard")
     return Shard(k, n)
@@ -74,8 +78,8 @@ def part_json(
     partial: bool,
     elapsed: float,
 ) -> dict[str, Any]:
-    """The ``singscan.partial/1`` object of one shard's run."""
-    return {
+    """The ``singscan.partial/1`` object of one shard's run (``digest`` last)."""
+    obj: dict[str, Any] = {
         "schema": SCHEMA,
         **task.describe(),
         "shard": {"index": shard.index, "count": shard.count},
@@ -90,6 +94,13 @@ def part_json(
         "generic_rank": task.generic_rank,
         "tally": tally.to_json(),
     }
+    obj["digest"] = part_digest(obj)
+    return obj
+
+
+def part_digest(obj: dict[str, Any]) -> str:
+    """SHA-256 (hex) of a partial result's canonical JSON, its ``digest`` left out."""
+    return digest({k: v for k, v in obj.items() if k != "digest"})
 
 
 def sweep_shard(
@@ -148,8 +159,9 @@ def read_part(path: str | Path) -> Part:
     """Read and check one partial result.
 
     Raises:
-        OptionError: unreadable, not a partial result, or its contents do not
-            match its own fingerprint (edited, or another singscan version).
+        OptionError: unreadable, not a partial result, its contents do not
+            match its digest (edited or corrupted) or its own fingerprint
+            (another singscan version).
     """
     where = str(path)
     try:
@@ -160,6 +172,16 @@ def read_part(path: str | Path) -> Part:
         raise OptionError(f"{where} is not JSON (truncated?)") from None
     if not isinstance(obj, dict) or obj.get("schema") != SCHEMA:
         raise OptionError(f"{where} is not a singscan partial result ({SCHEMA})")
+    if obj.get("digest") != part_digest(obj):
+        raise OptionError(
+            f"{where} does not match its digest: "
+            + (
+                "it has none (written by another singscan version?)"
+                if "digest" not in obj
+                else "edited or corrupted since it was written"
+            )
+            + ": run that shard again"
+        )
     try:
         s = obj["settings"]
         settings = Settings(**{**s, "probe": ProbeSettings(**s["probe"])})

@@ -136,6 +136,8 @@ def resolve_workers(
             method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
             return auto_workers(samples, backend_for(backend, samples), cores(), method, chunk)
         try:
+            if not value.strip().isascii():  # int() also reads full-width digits
+                raise ValueError(value)
             value = int(value)
         except ValueError:
             raise OptionError(

@@ -14,7 +14,12 @@ import typer
 from .. import signals
 from ..exceptions import SingscanError
 from ..flags import error_message
-from ..options import USAGE_ERROR, gather_multi_values, refuse_repeated_options
+from ..options import (
+    USAGE_ERROR,
+    gather_multi_values,
+    refuse_empty_values,
+    refuse_repeated_options,
+)
 from ..outputs import GuardedStream
 from . import INTERNAL_ERROR
 from .common import say
@@ -69,7 +74,9 @@ def run(argv: list[str] | None = None) -> int:
     try:
         from .application import app
 
-        args = gather_multi_values(list(sys.argv[1:] if argv is None else argv))
+        given = list(sys.argv[1:] if argv is None else argv)
+        refuse_empty_values(given)
+        args = gather_multi_values(given)
         refuse_repeated_options(args)
         _command[:] = [a for a in args if not a.startswith("-")][:1]
         command = typer.main.get_command(app)

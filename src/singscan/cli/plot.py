@@ -8,7 +8,7 @@ import typer
 
 from .. import signals
 from ..exceptions import OptionError
-from ..options import parse_count, parse_grid, parse_q, split_names
+from ..options import parse_count, parse_grid, parse_q, split_names, strict_int
 from . import declarations as opt
 from .common import robot_from_options, settings_from
 
@@ -98,7 +98,13 @@ def report_command(
     samples: str | None = typer.Option(
         None, "--samples", help="Sweep samples (default as `singscan sweep`)."
     ),
-    seed: int = typer.Option(0, "--seed", help="Same seed, same report (but its date)."),
+    seed: int = typer.Option(
+        0,
+        "--seed",
+        help="Same seed, same report (but its date).",
+        parser=strict_int,
+        metavar=opt.INT,
+    ),
     frame: str | None = opt.FrameOpt,
     limb: str | None = opt.LimbOpt,
     task: str | None = opt.TaskOpt,

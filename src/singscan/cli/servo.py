@@ -6,7 +6,7 @@ import sys
 
 import typer
 
-from ..options import parse_count, strict_float
+from ..options import parse_count, strict_float, strict_int
 from . import declarations as opt
 from .common import robot_from_options
 
@@ -45,7 +45,9 @@ def servo_thresholds_command(
     samples: str = typer.Option(
         "20000", "--samples", help="Uniform samples for the share of joint space slowed/stopped."
     ),
-    seed: int = typer.Option(0, "--seed", help="Same seed, same thresholds."),
+    seed: int = typer.Option(
+        0, "--seed", help="Same seed, same thresholds.", parser=strict_int, metavar=opt.INT
+    ),
     plot_file: str | None = typer.Option(
         None, "--plot", help="Draw the κ distributions and thresholds to FILE.png or FILE.svg."
     ),
