@@ -166,6 +166,8 @@ def _worker_signals():
 def test_local_cluster_workers_leave_interrupts_to_singscan(cluster):
     # A signal to the command's group (Ctrl-C, `timeout -s TERM`) must reach
     # only singscan, which stops the cluster, as with a local pool's workers.
+    # A worker killed by an earlier test is restarted by its nanny: wait for it.
+    cluster.client.wait_for_workers(2, timeout=60)
     got = cluster.client.run(_worker_signals)
     assert len(got) == 2
     for pgid, ignores_sigint in got.values():

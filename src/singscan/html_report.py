@@ -27,6 +27,7 @@ import datetime as dt
 import html
 import io
 import math
+import signal
 from dataclasses import dataclass
 from typing import Any
 
@@ -36,6 +37,7 @@ from .analysis import Settings, generic_rank
 from .distance import family_label, project_to_singular
 from .radius import lipschitz_bound
 from .robot import Robot
+from .signals import Interrupted, received
 
 #: Grid points per axis of the joint-plane pictures.
 PLANE_GRID = 61
@@ -347,7 +349,11 @@ def build_report(
         command: the command line to show (default: a Python call).
 
     Returns:
-        The :class:`Report`.
+        The :class:`Report` (never of an interrupted sweep: ``partial`` is false).
+
+    Raises:
+        KeyboardInterrupt: Ctrl-C (or SIGTERM under the CLI) stopped the sweep
+            or the drawing; no report is made of what was covered.
     """
     from .sampling import make_plan
     from .sweep import SweepSettings, run_sweep
@@ -357,6 +363,10 @@ def build_report(
     res = run_sweep(
         robot, make_plan(robot.limits, None, samples, None, seed), settings, SweepSettings()
     )
+    if res.partial or received() is not None:
+        # A report is one artefact: a catalogue and pictures of part of a sweep
+        # would look complete (and drawing them would delay the exit).
+        raise Interrupted(received() or signal.SIGINT)
     data = res.to_json()
     views = family_views(robot, data, settings, seed)
     text = render_html(

@@ -101,6 +101,24 @@ def check_writable(
     return p
 
 
+def partial_path(path: str | Path) -> Path:
+    """Where an interrupted run writes the file asked for as ``path``.
+
+    ``NAME.partial.EXT`` beside it: the name asked for only ever holds a whole
+    result, while what an interrupted sweep covered is kept, under a name that
+    says so (``s.npz`` → ``s.partial.npz``; the suffix, which chooses the
+    format, is kept).
+
+    Args:
+        path: the file name given (``--out``, ``--plot``).
+
+    Returns:
+        The name for the partial file.
+    """
+    p = Path(path)
+    return p.with_name(f"{p.stem}.partial{p.suffix}")
+
+
 @contextmanager
 def atomic_path(path: str | Path) -> Iterator[Path]:
     """A temporary name for ``path``, renamed to ``path`` when the block succeeds.

@@ -121,6 +121,9 @@ def _metadata(res: SweepResult) -> dict[str, np.ndarray]:
         family_class=np.array([c for f in res.families for c in f.classes], dtype=str),
         family_label=np.array([f.label(r) for f in res.families], dtype=str),
         classification_legend=np.array(CLASS_LEGEND),
+        # An interrupted sweep's file says so, and how much of the plan it covers.
+        partial=np.array(bool(res.partial)),
+        samples_planned=np.array(res.plan.total),
     )
 
 
@@ -213,12 +216,13 @@ class SampleWriter:
         self._files.clear()
         self._cleanup()
 
-    def finish(self, res: SweepResult) -> None:
+    def finish(self, res: SweepResult, path: str | Path | None = None) -> None:
         """Write the file: the spools, the class of every sample, the metadata.
 
         Args:
             res: the aggregated sweep the chunks came from (its families give
                 the classes).  Nothing is written when no chunk was added.
+            path: where to write it (default: the target given at creation).
 
         Raises:
             OSError: the file cannot be written (disk full, permissions).
@@ -249,7 +253,7 @@ class SampleWriter:
                 _write_csv(
                     tmp, list(res.robot.joints), self.count, dict((m[0], m) for m in members)
                 )
-            os.replace(tmp, self.path)
+            os.replace(tmp, self.path if path is None else path)
         finally:
             self.close()
 
@@ -328,8 +332,13 @@ def _write_csv(
                 )
 
 
-def write_samples(res: SweepResult, path: str) -> None:
+def write_samples(res: SweepResult, path: str) -> Path | None:
     """Write the per-sample results for users' own plots.
+
+    An interrupted sweep (``res.partial``) is written to ``NAME.partial.EXT``
+    (:func:`singscan.outputs.partial_path`), never under ``path``: a ``.csv``
+    has no room to say it is partial; a ``.npz`` also says so inside
+    (``partial``, and ``samples_planned`` beside the samples it holds).
 
     Args:
         res: a sweep that streamed its samples to a :class:`SampleWriter`
@@ -340,18 +349,28 @@ def write_samples(res: SweepResult, path: str) -> None:
             for ``.csv`` rows (joint values, position, σ_min, κ, w, class, flags;
             κ empty where infinite).
 
+    Returns:
+        The file written, or None when there was nothing to write.
+
     Raises:
         OSError: the file cannot be written.
     """
+    from .outputs import partial_path
+
+    target = partial_path(path) if res.partial else Path(path)
     sink = res.sample_sink
     if isinstance(sink, SampleWriter) and sink.path == Path(path):
-        sink.finish(res)
-        return
+        if not sink.layout:
+            sink.close()
+            return None
+        sink.finish(res, target)
+        return target
     if res.per_sample is None:
-        return
-    writer = SampleWriter(path)
+        return None
+    writer = SampleWriter(target)
     writer.add({k: v for k, v in res.per_sample.items() if k != "classification"})
     writer.finish(res)
+    return target
 
 
 def load_arrays(path: str | Path) -> dict[str, np.ndarray]:

@@ -10,7 +10,7 @@ from .. import signals
 from ..exceptions import OptionError
 from ..options import parse_count, parse_grid, parse_q, split_names, strict_int
 from . import declarations as opt
-from .common import robot_from_options, settings_from
+from .common import robot_from_options, say, settings_from
 
 
 def plot_command(
@@ -38,6 +38,7 @@ def plot_command(
 ) -> None:
     """Draw singularity maps (PNG or SVG): joint plane and workspace, from a sweep."""
     from .. import plot
+    from ..outputs import partial_path
 
     plot.require_matplotlib("singscan plot")
     plot.validate_options(out_file, metric, kind, projection, dpi)
@@ -83,12 +84,19 @@ def plot_command(
             raise typer.Exit(signals.exit_code())
         data = plot.sweep_arrays(res)
         partial = res.partial
-    target = out_file or plot.default_path(data)
+    asked = out_file or plot.default_path(data)
+    # An interrupted sweep's maps go to NAME.partial.EXT: the name asked for
+    # only ever holds the maps of a whole sweep.
+    target = partial_path(asked) if partial else asked
     fig = plot.plot_maps(
         data, target, kind=kind, metric=metric, projection=projection, deg=deg, size=pixels, dpi=dpi
     )
     print(f"wrote {target} ({plot.describe(fig)})")
     if partial:
+        say(
+            f"note: interrupted: {target} draws {res.samples:,} of {res.plan.total:,} "
+            f"samples; {asked} is not written"
+        )
         raise typer.Exit(signals.exit_code())
 
 
@@ -125,12 +133,18 @@ def report_command(
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     n_samples = parse_count(samples, "--samples") if samples is not None else None
     r = robot_from_options(robot, frame, task, joints, length_scale, limb)
-    rep = build_report(r, settings, n_samples, seed, "singscan " + " ".join(sys.argv[1:]))
     try:
+        # An interrupted sweep makes no report (build_report raises), and an
+        # interrupt while the page is drawn or written leaves no file either:
+        # a page of part of a sweep would look complete.
+        rep = build_report(r, settings, n_samples, seed, "singscan " + " ".join(sys.argv[1:]))
         with atomic_path(target) as tmp:
             tmp.write_text(rep.html, encoding="utf-8")
+            if signals.received() is not None:  # one that arrived but was not raised
+                raise signals.Interrupted(signals.received() or 2)
     except OSError as exc:
         raise write_failed(target, exc) from None
+    except KeyboardInterrupt:
+        say(f"note: interrupted: {out_file} is not written (a report covers a whole sweep)")
+        raise
     print(f"wrote {out_file} ({rep.families} families, {rep.samples:,} samples)")
-    if rep.partial:
-        raise typer.Exit(signals.exit_code())

@@ -20,6 +20,7 @@ if TYPE_CHECKING:
     from ..multilimb import LimbSweeps
     from ..robot import Robot
     from ..sweep import SweepSettings
+    from ..sweep_result import SweepResult
 
 
 def sweep(
@@ -59,7 +60,7 @@ def sweep(
     swept in turn: one report section (one JSON entry) per limb.
     """
     from ..loading import load_limbs
-    from ..outputs import atomic_path, check_writable, write_failed
+    from ..outputs import atomic_path, check_writable, partial_path, write_failed
     from ..progress import progress_bar
     from ..report import dumps, render_sweep, write_samples
     from ..samples_file import SampleWriter
@@ -160,17 +161,31 @@ def sweep(
     except KeyboardInterrupt:
         interrupted = True
     if out_file is not None:
-        # The streamed file is assembled under a temporary name and renamed.
+        # The streamed file is assembled under a temporary name and renamed;
+        # an interrupted sweep's goes to NAME.partial.EXT (see write_samples).
         try:
-            write_samples(res, out_file)
+            written = write_samples(res, out_file)
         except OSError as exc:
-            raise write_failed(out_file, exc) from None
+            raise write_failed(partial_path(out_file) if res.partial else out_file, exc) from None
+        _say_partial(res, out_file, written)
     if plot_file is not None and res.per_sample is not None:
-        plot.plot_maps(plot.sweep_arrays(res), plot_file, deg=deg)
+        drawn = partial_path(plot_file) if res.partial else plot_file
+        plot.plot_maps(plot.sweep_arrays(res), drawn, deg=deg)
+        _say_partial(res, plot_file, drawn)
     if conditions & res.flags():
         raise typer.Exit(1)
     if res.partial or interrupted:
         raise typer.Exit(signals.exit_code())
+
+
+def _say_partial(res: SweepResult, asked: str, written: object) -> None:
+    """The note that an interrupted sweep's file is not under the name asked for."""
+    if res.partial:
+        what = f"wrote {written}" if written is not None else "no sample was covered"
+        say(
+            f"note: interrupted: {what} ({res.samples:,} of {res.plan.total:,} samples); "
+            f"{asked} is not written"
+        )
 
 
 def _sweep_each_limb(
