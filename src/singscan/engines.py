@@ -166,6 +166,7 @@ class DaskEngine:
         self.task_samples = task_samples
         self._futures: list[Any] = []
         self._cluster: Any = None
+        self._spawn: Callable[[], None] | None = None
         address = scheduler.strip()
         logging.getLogger("distributed").setLevel(logging.CRITICAL)
         if address.lower().startswith("local:"):
@@ -175,6 +176,9 @@ class DaskEngine:
             # block) and each worker leaves interrupts to this process
             # (WORKER_PRELOAD); a signal to the command's group reaches only
             # singscan, which stops the cluster.
+            # The workers start ignoring SIGINT (see quiet_spawn): until their
+            # preload has run they are still in the command's process group.
+            self._spawn = quiet_spawn()
             try:
                 with held():
                     self._cluster = distributed.LocalCluster(
@@ -246,12 +250,67 @@ class DaskEngine:
                             os.kill(pid, signal.SIGTERM)
             self._cluster.close()
             self._cluster = None
+        if self._spawn is not None:
+            self._spawn()
+            self._spawn = None
 
     def __enter__(self) -> DaskEngine:
         return self
 
     def __exit__(self, *exc: object) -> None:
         self.close()
+
+
+_QUIET_SPAWN: dict[str, Any] = {"users": 0}
+
+
+def quiet_spawn() -> Callable[[], None]:
+    """Start ``spawn``-ed processes with SIGINT ignored, until the returned call.
+
+    A ``local:N`` cluster's worker processes are spawned (a fresh interpreter)
+    and leave the command's process group only once their preload runs, after
+    seconds of imports; a Ctrl-C meanwhile reached them too, and each printed
+    a ``KeyboardInterrupt`` traceback of its imports.  An ignored SIGINT
+    survives ``exec`` and Python keeps it ignored, so ``multiprocessing``
+    spawns through a two-line ``/bin/sh`` wrapper that ignores SIGINT and
+    runs the interpreter by ``exec`` (:func:`multiprocessing.set_executable`).  The
+    workers ignore SIGINT afterwards anyway (``WORKER_PRELOAD``); SIGTERM
+    stays deadly, as the cluster's shutdown needs.  Calls nest; the last
+    return call restores the interpreter.  Not on Windows (no such groups).
+
+    Returns:
+        The call that undoes it.
+    """
+    import multiprocessing.spawn as mp_spawn
+    import shlex
+    import shutil
+    import tempfile
+
+    if os.name != "posix" or not os.path.exists("/bin/sh"):
+        return lambda: None
+    state = _QUIET_SPAWN
+    if state["users"] == 0:
+        previous = mp_spawn.get_executable()
+        folder = tempfile.mkdtemp(prefix="singscan-spawn-")
+        wrapper = os.path.join(folder, "python")
+        with open(wrapper, "w") as f:
+            f.write(f"#!/bin/sh\ntrap '' INT\nexec {shlex.quote(os.fsdecode(previous))} \"$@\"\n")
+        os.chmod(wrapper, 0o700)
+        mp_spawn.set_executable(wrapper)
+        state.update(previous=previous, folder=folder)
+    state["users"] += 1
+    done = [False]
+
+    def restore() -> None:
+        if done[0]:
+            return
+        done[0] = True
+        state["users"] -= 1
+        if state["users"] == 0:
+            mp_spawn.set_executable(state["previous"])
+            shutil.rmtree(state["folder"], ignore_errors=True)
+
+    return restore
 
 
 def open_engine(scheduler: str | None, workers: int = 1) -> LocalEngine | DaskEngine:
