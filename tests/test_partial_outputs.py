@@ -18,6 +18,7 @@ import json
 import pytest
 
 import singscan.sweep as sweep_module
+import singscan.tasks as tasks_module
 from singscan.cli import main
 from singscan.samples_file import load_arrays
 
@@ -40,6 +41,8 @@ def interrupt_after_cut(monkeypatch):
         return real(*args, **kwargs)
 
     monkeypatch.setattr(sweep_module, "run_chunk", run_chunk)
+    # Engine runs (shards) evaluate chunks through singscan.tasks' own reference.
+    monkeypatch.setattr(tasks_module, "run_chunk", run_chunk)
 
 
 def run(capsys, *args) -> tuple[int, str, str]:
