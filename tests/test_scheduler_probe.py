@@ -118,7 +118,7 @@ def test_not_a_scheduler_is_one_line_and_exit_2(kind, says):
 
 @pytest.mark.parametrize("kind", ["http", "silent", "random", "close"])
 def test_probe_names_the_address(kind):
-    from singscan.engines import SchedulerError, probe_scheduler
+    from singscan.dask_contact import SchedulerError, probe_scheduler
 
     with listener(kind) as address, pytest.raises(SchedulerError, match=address):
         probe_scheduler(address)
@@ -126,7 +126,8 @@ def test_probe_names_the_address(kind):
 
 def test_probe_lets_a_real_scheduler_through():
     from distributed import LocalCluster
-    from singscan.engines import DaskEngine, probe_scheduler
+    from singscan.dask_contact import probe_scheduler
+    from singscan.engines import DaskEngine
 
     with LocalCluster(
         n_workers=1, processes=False, protocol="tcp://", host="127.0.0.1", dashboard_address=None
@@ -143,7 +144,7 @@ def test_probe_lets_a_real_scheduler_through():
 
 
 def test_probe_leaves_other_schemes_to_dask():
-    from singscan.engines import SchedulerError, probe_scheduler
+    from singscan.dask_contact import SchedulerError, probe_scheduler
 
     probe_scheduler("tls://127.0.0.1:1")  # a TLS client speaks first: not probed
     probe_scheduler("inproc://x")
