@@ -19,6 +19,7 @@ import contextlib
 import logging
 import math
 import os
+import re
 import signal
 import time
 import uuid
@@ -28,7 +29,8 @@ from typing import Any, Protocol
 from .aggregation import aggregate
 from .analysis import Settings, generic_rank
 from .checkpoint import Checkpoint
-from .exceptions import MissingExtraError, OptionError, SingscanError
+from .dask_contact import CONNECT_TIMEOUT, SchedulerError, probe_scheduler, quiet_spawn
+from .exceptions import MissingExtraError, OptionError
 from .robot import Robot
 from .sampling import Plan
 from .signals import held, received, teardown, worker_init
@@ -40,15 +42,9 @@ from .tasks import SweepTask, make_task, remember, run_task
 #: Samples per Dask task: ≳ 1 s of work at ~1.6 M samples/s per core, so that the
 #: scheduler's few milliseconds per task stay under 1 %.
 TASK_SAMPLES = 2**21
-#: Seconds to wait for a scheduler before giving up.
-CONNECT_TIMEOUT = 3.0
 INSTALL_HINT = "pip install 'singscan[distributed]'"
 
 Progress = Callable[[int, int], None]
-
-
-class SchedulerError(SingscanError):
-    """A Dask scheduler cannot be reached or used."""
 
 
 class Engine(Protocol):
@@ -157,6 +153,7 @@ class DaskEngine:
         self.task_samples = task_samples
         self._futures: list[Any] = []
         self._cluster: Any = None
+        self._spawn: Callable[[], None] | None = None
         address = scheduler.strip()
         logging.getLogger("distributed").setLevel(logging.CRITICAL)
         if address.lower().startswith("local:"):
@@ -166,6 +163,9 @@ class DaskEngine:
             # block) and each worker leaves interrupts to this process
             # (WORKER_PRELOAD); a signal to the command's group reaches only
             # singscan, which stops the cluster.
+            # The workers start ignoring SIGINT (see quiet_spawn): until their
+            # preload has run they are still in the command's process group.
+            self._spawn = quiet_spawn()
             try:
                 with held():
                     self._cluster = distributed.LocalCluster(
@@ -173,6 +173,10 @@ class DaskEngine:
                         threads_per_worker=1,
                         processes=True,
                         dashboard_address=None,
+                        # Without a dashboard the scheduler still serves its
+                        # health routes, on port 8787 by default: a random
+                        # local port, not a warning when 8787 is taken.
+                        scheduler_kwargs={"dashboard_address": "127.0.0.1:0"},
                         silence_logs=logging.CRITICAL,
                         preload=[WORKER_PRELOAD],
                     )
@@ -181,11 +185,16 @@ class DaskEngine:
                 self.close()
                 raise
         else:
+            # Dask itself waits for ever for a handshake that does not come (an
+            # HTTP server, a silent listener) and trusts the length a stranger
+            # announces: what answers is checked first, within seconds.
+            probe_scheduler(address)
             try:
                 self.client = distributed.Client(address, timeout=CONNECT_TIMEOUT)
-            except (OSError, TimeoutError, ValueError) as exc:
+            except Exception as exc:  # noqa: BLE001 (whatever the remote end made of it)
                 raise SchedulerError(
-                    f"cannot reach the Dask scheduler at {address}: {_first_line(exc)}"
+                    f"cannot reach the Dask scheduler at {address}: "
+                    f"{_first_line(exc) or type(exc).__name__}"
                 ) from None
         self.workers = max(1, len(self.client.scheduler_info().get("workers", {})))
 
@@ -232,6 +241,9 @@ class DaskEngine:
                             os.kill(pid, signal.SIGTERM)
             self._cluster.close()
             self._cluster = None
+        if self._spawn is not None:
+            self._spawn()
+            self._spawn = None
 
     def __enter__(self) -> DaskEngine:
         return self
@@ -254,10 +266,8 @@ def open_engine(scheduler: str | None, workers: int = 1) -> LocalEngine | DaskEn
 
 
 def _positive(text: str, scheduler: str) -> int:
-    try:
-        n = int(text)
-    except ValueError:
-        n = 0
+    # ASCII digits only: int() also reads full-width and other Unicode digits.
+    n = int(text) if re.fullmatch(r"\s*\d+\s*", text, re.ASCII) else 0
     if n < 1:
         raise OptionError(
             f"{{scheduler}} local:N needs a positive N, got {scheduler!r}", parameter="scheduler"

@@ -8,9 +8,9 @@ import typer
 
 from .. import signals
 from ..exceptions import OptionError
-from ..options import parse_count, parse_grid, parse_q, split_names
+from ..options import parse_count, parse_grid, parse_q, split_names, strict_int
 from . import declarations as opt
-from .common import robot_from_options, settings_from
+from .common import robot_from_options, say, settings_from
 
 
 def plot_command(
@@ -40,6 +40,7 @@ def plot_command(
 ) -> None:
     """Draw singularity maps (PNG or SVG): joint plane and workspace, from a sweep."""
     from .. import plot
+    from ..outputs import partial_path
 
     plot.require_matplotlib("singscan plot")
     if kind == "posture":
@@ -98,12 +99,19 @@ def plot_command(
             raise typer.Exit(signals.exit_code())
         data = plot.sweep_arrays(res)
         partial = res.partial
-    target = out_file or plot.default_path(data)
+    asked = out_file or plot.default_path(data)
+    # An interrupted sweep's maps go to NAME.partial.EXT: the name asked for
+    # only ever holds the maps of a whole sweep.
+    target = partial_path(asked) if partial else asked
     fig = plot.plot_maps(
         data, target, kind=kind, metric=metric, projection=projection, deg=deg, size=pixels, dpi=dpi
     )
     print(f"wrote {target} ({plot.describe(fig)})")
     if partial:
+        say(
+            f"note: interrupted: {target} draws {res.samples:,} of {res.plan.total:,} "
+            f"samples; {asked} is not written"
+        )
         raise typer.Exit(signals.exit_code())
 
 
@@ -142,7 +150,13 @@ def report_command(
     samples: str | None = typer.Option(
         None, "--samples", help="Sweep samples (default as `singscan sweep`)."
     ),
-    seed: int = typer.Option(0, "--seed", help="Same seed, same report (but its date)."),
+    seed: int = typer.Option(
+        0,
+        "--seed",
+        help="Same seed, same report (but its date).",
+        parser=strict_int,
+        metavar=opt.INT,
+    ),
     frame: str | None = opt.FrameOpt,
     limb: str | None = opt.LimbOpt,
     task: str | None = opt.TaskOpt,
@@ -172,12 +186,18 @@ def report_command(
         xacro_args=xacro_arg,
         package_paths=package_path,
     )
-    rep = build_report(r, settings, n_samples, seed, "singscan " + " ".join(sys.argv[1:]))
     try:
+        # An interrupted sweep makes no report (build_report raises), and an
+        # interrupt while the page is drawn or written leaves no file either:
+        # a page of part of a sweep would look complete.
+        rep = build_report(r, settings, n_samples, seed, "singscan " + " ".join(sys.argv[1:]))
         with atomic_path(target) as tmp:
             tmp.write_text(rep.html, encoding="utf-8")
+            if signals.received() is not None:  # one that arrived but was not raised
+                raise signals.Interrupted(signals.received() or 2)
     except OSError as exc:
         raise write_failed(target, exc) from None
+    except KeyboardInterrupt:
+        say(f"note: interrupted: {out_file} is not written (a report covers a whole sweep)")
+        raise
     print(f"wrote {out_file} ({rep.families} families, {rep.samples:,} samples)")
-    if rep.partial:
-        raise typer.Exit(signals.exit_code())
