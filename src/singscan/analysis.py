@@ -11,7 +11,7 @@ from typing import Any
 import numpy as np
 
 from . import metrics
-from .classify import Classification, classify
+from .classify import Classification, classify_many
 from .defaults import DEFAULT_EULER
 from .euler import DEFAULT_GIMBAL_TOL, EulerReport, check_convention, euler_report
 from .exceptions import OptionError, RobotSpecError
@@ -223,13 +223,60 @@ def analyze(
         ConfigurationError: ``q`` has the wrong length or non-finite values.
         RobotSpecError: the robot's generic rank is 0.
     """
+    return analyze_many(robot, [q], settings)[0]
+
+
+def analyze_many(
+    robot: Robot, Q: Sequence[Sequence[float] | np.ndarray], settings: Settings | None = None
+) -> list[Analysis]:
+    """:func:`analyze` for many configurations, their classifications solved together.
+
+    Each result is exactly what :func:`analyze` gives for that configuration
+    alone (:func:`singscan.classify.classify_many` batches only the probes'
+    searches, whose rows never interact).
+
+    Args:
+        robot: the robot.
+        Q: configurations, one value per moving joint each (rad / m).
+        settings: thresholds; default :class:`Settings`.
+
+    Returns:
+        One :class:`Analysis` per configuration, in order.
+
+    Raises:
+        ConfigurationError: a configuration of the wrong length or with non-finite values.
+        RobotSpecError: the robot's generic rank is 0.
+    """
     settings = settings or Settings()
-    q = robot.check_q(q)
-    J = robot.jacobian(q)
-    U, s, Vt = np.linalg.svd(J)
+    qs = [robot.check_q(q) for q in Q]
+    if not qs:
+        return []
     rg = generic_rank(robot, settings.tol)
-    rank = int(metrics.numerical_rank(s, settings.tol))
-    cls = classify(robot, q, U, Vt, rank, rg, settings.probe)
+    parts = []
+    for q in qs:
+        J = robot.jacobian(q)
+        U, s, Vt = np.linalg.svd(J)
+        parts.append((q, J, U, s, Vt, int(metrics.numerical_rank(s, settings.tol))))
+    classes = classify_many(
+        robot, [(q, U, Vt, rank) for q, _, U, _, Vt, rank in parts], rg, settings.probe
+    )
+    return [
+        _analysis(robot, q, J, s, Vt, rank, rg, cls, settings)
+        for (q, J, _, s, Vt, rank), cls in zip(parts, classes)
+    ]
+
+
+def _analysis(
+    robot: Robot,
+    q: np.ndarray,
+    J: np.ndarray,
+    s: np.ndarray,
+    Vt: np.ndarray,
+    rank: int,
+    rg: int,
+    cls: Classification,
+    settings: Settings,
+) -> Analysis:
     smin = metrics.sigma_min(s, rg)
     kappa = metrics.condition_number(s, rg, settings.tol)
     lam = metrics.dls_damping(smin, settings.dls_epsilon, settings.dls_lambda_max)

@@ -23,11 +23,14 @@ from .distance import Nearest, angle_text, in_degrees, nearest_singularity
 from .exceptions import OptionError
 from .path_line import Line
 from .path_measures import CHUNK
-from .radius import radii
+from .radius import lipschitz_bound, radii, radii_from_sigmas
 from .robot import Robot
 
 #: Halvings of the intervals between checked points that may hold the lowest clearance.
 PATH_DEPTH = 6
+#: Relative error allowed for σ from the Gram screen (5e-8 promised, see
+#: :mod:`singscan.kernels.screen`), and an absolute floor (unit-free σ).
+SIGMA_SLACK, SIGMA_FLOOR = 1e-7, 1e-12
 
 
 @dataclass(frozen=True)
@@ -120,10 +123,24 @@ class ClearanceScan:
         return out
 
     def advance(
-        self, line: Line, S: np.ndarray
+        self,
+        line: Line,
+        S: np.ndarray,
+        sigmas: tuple[np.ndarray, np.ndarray] | None = None,
     ) -> tuple[tuple[float, float, np.ndarray], tuple[float, float, np.ndarray] | None]:
         """The state after the checked points ``S`` (increasing path parameters on
-        ``line``), without taking it (:meth:`commit` does; :meth:`add` does both)."""
+        ``line``), without taking it (:meth:`commit` does; :meth:`add` does both).
+
+        Args:
+            line: the joint path.
+            S: the checked points' path parameters.
+            sigmas: ``(σ_1, σ_{r_g})`` at ``S`` from the batched screen
+                (:func:`singscan.kernels.fast_measures`), if at hand.  They only
+                decide which radii are computed again exactly (one Pinocchio
+                Jacobian and SVD each, as without them): the points that may be
+                the lowest and the intervals that may survive the first halving,
+                allowing for the screen's error.  The result is the same.
+        """
         best, bound = self.best, self.bound
 
         def found(r: float, s: float) -> None:
@@ -132,13 +149,38 @@ class ClearanceScan:
                 best = (r, s, line.q(s))
 
         S = np.asarray(S, dtype=float)
-        R = self._radius(line, S)
-        k = int(np.argmin(R))
-        found(float(R[k]), float(S[k]))
-        lo, hi, rlo, rhi = S[:-1], S[1:], R[:-1], R[1:]
         scale = self.robot.joint_scale
+        lo, hi = S[:-1], S[1:]
+        if sigmas is None:
+            R = self._radius(line, S)
+            k = int(np.argmin(R))
+        else:
+            s1, srg = sigmas
+            tol = self.settings.tol
+            fast = radii_from_sigmas(self.robot, s1, srg, tol)
+            with np.errstate(divide="ignore", invalid="ignore"):
+                err = (SIGMA_SLACK * (s1 + srg) + SIGMA_FLOOR) / (
+                    (1.0 + tol) * lipschitz_bound(self.robot)
+                )
+            err = np.where(np.isfinite(fast), err, 0.0)
+            R = np.full(S.size, np.nan)
+            cand = np.flatnonzero(fast - err <= np.min(fast + err))
+            R[cand] = self._radius(line, S[cand])
+            k = int(cand[np.argmin(R[cand])])
+        found(float(R[k]), float(S[k]))
+        d = np.linalg.norm((line.q_many(hi) - line.q_many(lo)) / scale, axis=1)
+        if sigmas is not None:  # exact radii where the first halving may keep an interval
+            low = np.maximum(0.0, (fast[:-1] - err[:-1] + fast[1:] - err[1:] - d) / 2)
+            may = np.flatnonzero(low < best[0])
+            ends = np.setdiff1d(np.union1d(may, may + 1), cand)
+            R[ends] = self._radius(line, S[ends])
+            lo, hi, d = lo[may], hi[may], d[may]
+            rlo, rhi = R[may], R[may + 1]
+        else:
+            rlo, rhi = R[:-1], R[1:]
         for depth in range(PATH_DEPTH + 1):
-            d = np.linalg.norm((line.q_many(hi) - line.q_many(lo)) / scale, axis=1)
+            if depth:
+                d = np.linalg.norm((line.q_many(hi) - line.q_many(lo)) / scale, axis=1)
             lb = np.maximum(0.0, (rlo + rhi - d) / 2)
             keep = lb < best[0]
             lo, hi, rlo, rhi, lb = lo[keep], hi[keep], rlo[keep], rhi[keep], lb[keep]

@@ -50,7 +50,7 @@ class Dips:
         S: np.ndarray,
         values: np.ndarray,
         refined: list[tuple[float, float]],
-        event: Callable[[float], PathPoint | None],
+        events: Callable[[list[float]], list[PathPoint | None]],
     ) -> tuple[list[PathPoint], Dip | None]:
         """The events a block ends and the dip it leaves open (state unchanged).
 
@@ -58,7 +58,8 @@ class Dips:
             S: the block's checked path parameters (its first is the previous block's last).
             values: the measure at ``S``.
             refined: searched minima ``(s, value)`` between the checked points.
-            event: the event at a path parameter of this block, or ``None``.
+            events: the event (or ``None``) at each of some path parameters of
+                this block, analysed together (one batch per block).
 
         Returns:
             The events of the dips that end in this block, and the dip still
@@ -76,11 +77,14 @@ class Dips:
         left = found.pop() if found and values[-1] < self.threshold else None
         ended += found
 
-        def analysed(d: Dip | tuple[float, float]) -> Dip:
-            return d if isinstance(d, Dip) else Dip(d[0], d[1], event(d[0]))
+        todo = [d for d in [*ended, left] if isinstance(d, tuple)]
+        made = dict(zip(map(id, todo), events([d[0] for d in todo]) if todo else []))
 
-        events = [e for e in (analysed(d).event for d in ended) if e is not None]
-        return events, None if left is None else analysed(left)
+        def analysed(d: Dip | tuple[float, float]) -> Dip:
+            return d if isinstance(d, Dip) else Dip(d[0], d[1], made[id(d)])
+
+        out = [e for e in (analysed(d).event for d in ended) if e is not None]
+        return out, None if left is None else analysed(left)
 
     def commit(self, left: Dip | None) -> None:
         """Take the open dip a :meth:`step` returned."""

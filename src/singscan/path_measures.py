@@ -73,6 +73,8 @@ class CheckedPoints:
     sign_change: np.ndarray  # det J changes sign on the interval (square J only)
     gimbal_lb2: np.ndarray  # lower bound of (det T)² on each interval
     length: np.ndarray  # joint distance spanned by each interval
+    sigma_max: np.ndarray  # σ_1 (Gram screen, within 5e-8 relative)
+    sigma_min: np.ndarray  # σ_{r_g} (likewise)
 
 
 def measure_checked(
@@ -117,6 +119,8 @@ def measure_checked(
         # (det T)² = 1 - R_ab² and |ΔR_ab| ≤ θ, so (det T)² moves by at most 2θ.
         gimbal_lb2=(g2[:-1] + g2[1:] - 2.0 * theta) / 2.0,
         length=np.diff(S) * line.seg_len[seg] if M > 1 else np.zeros(0),
+        sigma_max=smax,
+        sigma_min=smin,
     )
 
 

@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .analysis import Analysis, Settings, analyze, generic_rank
+from .analysis import Analysis, Settings, analyze, analyze_many, generic_rank
 from .path_clearance import ClearanceScan
 from .path_events import Dips
 from .path_result import EVENT_KINDS, PathPoint, PathResult
@@ -135,16 +135,24 @@ class Walk:
             else None
         )
 
-    def ratio_event(self, win: Window, s: float) -> PathPoint | None:
-        where = win.place(s)
-        p = where.point(self.analyse(where.q))
-        kind = self.ratio_kind(p)
-        return replace(p, kind=kind) if kind else None
+    def points(self, win: Window, S: list[float]) -> list[PathPoint]:
+        """The analysed points of the path at ``S``, classified together."""
+        places = [win.place(s) for s in S]
+        found = analyze_many(self.robot, [w.q for w in places], self.settings)
+        return [w.point(a) for w, a in zip(places, found)]
 
-    def gimbal_event(self, win: Window, s: float) -> PathPoint | None:
-        where = win.place(s)
-        p = where.point(self.analyse(where.q))
-        return replace(p, kind="gimbal-lock") if p.analysis.euler.gimbal_lock else None
+    def ratio_events(self, win: Window, S: list[float]) -> list[PathPoint | None]:
+        out: list[PathPoint | None] = []
+        for p in self.points(win, S):
+            kind = self.ratio_kind(p)
+            out.append(replace(p, kind=kind) if kind else None)
+        return out
+
+    def gimbal_events(self, win: Window, S: list[float]) -> list[PathPoint | None]:
+        return [
+            replace(p, kind="gimbal-lock") if p.analysis.euler.gimbal_lock else None
+            for p in self.points(win, S)
+        ]
 
     def run(self, traj: WaypointSource, step: float) -> None:
         for read, win in windows(traj, self.robot.joint_scale):
@@ -171,14 +179,18 @@ class Walk:
         if lowest is None or low < lowest[:2]:
             lowest = (low[0], low[1], win.place(low[1]))
         ratio_events, ratio_open = self.dips[0].step(
-            S, smp.ratio, refined, lambda s: self.ratio_event(win, s)
+            S, smp.ratio, refined, lambda s: self.ratio_events(win, s)
         )
         gimbal = search_gimbal(robot, line, smp, settings)
         gimbal_events, gimbal_open = self.dips[1].step(
-            S, smp.gimbal, gimbal, lambda s: self.gimbal_event(win, s)
+            S, smp.gimbal, gimbal, lambda s: self.gimbal_events(win, s)
         )
         first = self.first if self.first is not None else line.q(float(S[0]))
-        scanned = self.scan.advance(line, S) if self.scan is not None else None
+        scanned = (
+            self.scan.advance(line, S, (smp.sigma_max, smp.sigma_min))
+            if self.scan is not None
+            else None
+        )
         with held():
             self.checked += S[fresh].size
             self.total_length += float(smp.length.sum())

@@ -207,6 +207,20 @@ def radii(robot: Robot, Q: np.ndarray, tol: float, rg: int | None = None) -> np.
     rg = generic_rank(robot, tol) if rg is None else rg
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
     s1, s = sigmas(robot, Q, rg)
+    return radii_from_sigmas(robot, s1, s, tol)
+
+
+def radii_from_sigmas(robot: Robot, s1: np.ndarray, s: np.ndarray, tol: float) -> np.ndarray:
+    """The radii of :func:`radii` from ``σ_1`` and ``σ_{r_g}`` computed elsewhere.
+
+    Args:
+        robot: the robot (for its Lipschitz bound).
+        s1: ``(N,)`` σ_1 of the unit-free Jacobians; s: ``(N,)`` their σ_{r_g}.
+        tol: the relative rank tolerance.
+
+    Returns:
+        ``(N,)`` radii (rad), as :func:`radii`.
+    """
     # The rank test counts σ > tol·max(σ_1, RANK_FLOOR); that threshold is (tol·L)-Lipschitz too.
     floor = tol * np.maximum(s1, RANK_FLOOR)
     with np.errstate(divide="ignore"):  # L = 0: the singular values never change, r = ∞
