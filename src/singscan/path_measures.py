@@ -69,7 +69,7 @@ class CheckedPoints:
     ratio: np.ndarray  # ρ = σ_min/σ_max
     singular: np.ndarray  # rank below the generic rank
     gimbal: np.ndarray  # |det T|
-    ratio_lb: np.ndarray  # Weyl lower bound of ρ on each interval (first order)
+    ratio_lb: np.ndarray  # Weyl lower bound of ρ on each interval (first order, ‖ΔJ‖_F)
     sign_change: np.ndarray  # det J changes sign on the interval (square J only)
     gimbal_lb2: np.ndarray  # lower bound of (det T)² on each interval
     length: np.ndarray  # joint distance spanned by each interval
@@ -102,7 +102,10 @@ def measure_checked(
             J, R = np.concatenate([prev[0][None], J]), np.concatenate([prev[1][None], R])
         first = start - 1 if prev is not None else start
         if J.shape[0] > 1:
-            dJ[first : stop - 1] = np.linalg.norm(J[1:] - J[:-1], ord=2, axis=(1, 2))
+            # ‖ΔJ‖_F ≥ ‖ΔJ‖₂: a cheaper, weaker bound; the search's Weyl screen
+            # takes ‖ΔJ‖₂ on the intervals it lets through, so the same are searched.
+            D = J[1:] - J[:-1]
+            dJ[first : stop - 1] = np.sqrt(np.einsum("kij,kij->k", D, D))
             cos = (np.einsum("kij,kij->k", R[:-1], R[1:]) - 1.0) / 2.0
             theta[first : stop - 1] = np.arccos(np.clip(cos, -1.0, 1.0))
         prev = (J[-1], R[-1])

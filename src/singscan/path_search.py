@@ -28,8 +28,14 @@ with parabolic steps), to :data:`SEARCH_TOL` in ``q``.  Searched intervals:
 
 Gimbal lock is searched the same way on ``|det T|``: ``(det T)² = 1 - R_ab²``
 for one entry ``R_ab`` of the rotation, so it changes by at most ``2θ`` between
-points ``θ`` rad apart; flagged intervals are searched directly.  Rounding of
-``R_ab`` near ±1 limits its location to about 1e-8 rad.
+points ``θ`` rad apart.  Intervals next to a stretch below the tolerance are
+searched directly; an interval flagged by that bound between two points
+above it is halved first (all of them together, at most :data:`SCREEN_DEPTH`
+times) like the Weyl screen, and searched only where a piece's midpoint is
+below the tolerance or a piece is still undecided: a piece the bound clears
+cannot hold a searched minimum below it, so the events are the same as
+searching every flagged interval.  Rounding of ``R_ab`` near ±1 limits the
+location to about 1e-8 rad.
 """
 
 from __future__ import annotations
@@ -39,7 +45,7 @@ from collections.abc import Callable
 import numpy as np
 
 from .analysis import Settings
-from .euler import euler_report
+from .euler import abs_det_T, euler_report
 from .path_line import (
     BLOCK,
     MAX_CHECKED_POINTS,
@@ -258,10 +264,64 @@ def search_ratio(
     return found
 
 
+def _gimbal_screen(
+    robot: Robot,
+    line: Line,
+    settings: Settings,
+    lo: np.ndarray,
+    hi: np.ndarray,
+) -> np.ndarray:
+    """Which intervals ``[lo, hi]`` may hold ``|det T|`` below the gimbal tolerance:
+    bisection under ``(det T)² ≥ (g_a² + g_b² - 2θ)/2``, one level at a time for all."""
+    euler, gtol = settings.euler, settings.gimbal_tol
+
+    def measure(s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        _, R = jacobians_and_rotations(robot, line.q_many(s), settings.backend)
+        g = abs_det_T(euler, R)
+        return R, g * g
+
+    idx = np.arange(lo.size)
+    hold = np.zeros(lo.size, bool)
+    if lo.size == 0:
+        return hold
+    (Rlo, glo), (Rhi, ghi) = measure(lo), measure(hi)
+    for depth in range(SCREEN_DEPTH + 1):
+        cos = (np.einsum("kij,kij->k", Rlo, Rhi) - 1.0) / 2.0
+        theta = np.arccos(np.clip(cos, -1.0, 1.0))
+        keep = (glo + ghi - 2.0 * theta) / 2.0 < gtol**2
+        keep &= ~hold[idx]
+        lo, hi, idx, Rlo, Rhi, glo, ghi = (x[keep] for x in (lo, hi, idx, Rlo, Rhi, glo, ghi))
+        if lo.size == 0:
+            break
+        if depth == SCREEN_DEPTH:
+            hold[idx] = True  # undecided: searched as before
+            break
+        mid = (lo + hi) / 2.0
+        Rm, gm = measure(mid)
+        dip = gm < gtol**2
+        hold[idx[dip]] = True
+        go = ~dip
+        lo, hi, mid, idx, Rlo, Rhi, Rm, glo, ghi, gm = (
+            x[go] for x in (lo, hi, mid, idx, Rlo, Rhi, Rm, glo, ghi, gm)
+        )
+        lo, hi, idx = np.concatenate([lo, mid]), np.concatenate([mid, hi]), np.tile(idx, 2)
+        Rlo, Rhi = np.concatenate([Rlo, Rm]), np.concatenate([Rm, Rhi])
+        glo, ghi = np.concatenate([glo, gm]), np.concatenate([gm, ghi])
+    return hold
+
+
 def search_gimbal(
-    robot: Robot, line: Line, smp: CheckedPoints, settings: Settings
+    robot: Robot, line: Line, smp: CheckedPoints, settings: Settings, screen: bool = True
 ) -> list[tuple[float, float]]:
-    """Minima ``(s, |det T|)`` between checked points wherever gimbal lock may hide."""
+    """Minima ``(s, |det T|)`` between checked points wherever gimbal lock may hide.
+
+    Args:
+        robot: the robot; line: the joint path; smp: the checked points' measures.
+        settings: the Euler convention and gimbal tolerance.
+        screen: halve the intervals flagged between two points above the
+            tolerance before searching them (``False``: search every one; the
+            events are the same, see the module docstring).
+    """
     if smp.s.size < 2:
         return []
     S, gim, gtol = smp.s, smp.gimbal, settings.gimbal_tol
@@ -271,9 +331,13 @@ def search_gimbal(
         return abs(euler_report(R, settings.euler, gtol).det_T)
 
     targets = _run_targets(gim, gtol, gtol)
-    targets |= set(
-        np.flatnonzero((gim[:-1] >= gtol) & (gim[1:] >= gtol) & (smp.gimbal_lb2 < gtol**2)).tolist()
+    flagged = np.flatnonzero(
+        (gim[:-1] >= gtol) & (gim[1:] >= gtol) & (smp.gimbal_lb2 < gtol**2) & (smp.length > 0)
     )
+    flagged = np.array([j for j in flagged.tolist() if j not in targets], dtype=int)
+    if screen and flagged.size:
+        flagged = flagged[_gimbal_screen(robot, line, settings, S[flagged], S[flagged + 1])]
+    targets |= set(flagged.tolist())
     return [
         _bracket(gimbal_at, S[j], S[j + 1], line.xatol(S[j]))
         for j in sorted(targets)

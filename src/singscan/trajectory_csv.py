@@ -11,9 +11,13 @@ converts it (an error names its line).  The format is described in
 from __future__ import annotations
 
 import csv
+import itertools
+import re
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from .exceptions import TrajectoryError
 from .robot import Robot
@@ -21,6 +25,13 @@ from .trajectory_table import WAYPOINT_BLOCK, Columns, WaypointBlock
 from .units import from_degrees
 
 __all__ = ["TrajectoryFile", "data_lines", "open_csv"]
+
+#: A line that is blank or a comment, as :func:`data_lines` skips them.
+_SKIPPED = re.compile(r"(?:^|\n)[^\S\n]*(?:#|\n|$)")
+
+
+class _Slow(Exception):
+    """A block the fast reader leaves to the exact one (quotes, or a bad row)."""
 
 
 def data_lines(path: Path) -> Iterator[tuple[int, str]]:
@@ -78,10 +89,77 @@ class TrajectoryFile:
     def blocks(self, size: int = WAYPOINT_BLOCK) -> Iterator[WaypointBlock]:
         """The waypoints, ``size`` at a time, in rad / length unit and robot order.
 
+        Blocks of plain numeric rows are parsed by ``numpy.loadtxt``; from the
+        first block that is not (a quoted cell, a bad or ragged row, a
+        non-finite value, time going backwards), the rows are read by the exact
+        reader, which gives the same blocks and names the first bad cell.
+
         Raises:
             TrajectoryError: a ragged row, a cell that is not a finite number,
                 a time stamp before the previous one, an unreadable file.
         """
+        start, previous = 0, None
+        try:
+            for lines in self._data_chunks(size):
+                out = self._fast_block(start, lines, previous)
+                yield out
+                start += len(lines)
+                previous = None if out.times is None else float(out.times[-1])
+            return
+        except _Slow:
+            pass
+        for out in self._exact_blocks(size):
+            if out.start >= start:
+                yield out
+
+    def _data_chunks(self, size: int) -> Iterator[list[str]]:
+        """The data lines (not blank nor comments, after the header), ``size`` at a time."""
+        try:
+            with self.path.open(encoding="utf-8-sig") as fh:
+                pending: list[str] = []
+                header = self.header
+                while chunk := list(itertools.islice(fh, size)):
+                    text = "".join(chunk)
+                    if '"' in text:
+                        raise _Slow
+                    if _SKIPPED.search(text):
+                        chunk = [t for t in chunk if t.strip() and not t.lstrip().startswith("#")]
+                    if header and chunk:
+                        chunk, header = chunk[1:], False
+                    pending += chunk
+                    while len(pending) >= size:
+                        yield pending[:size]
+                        pending = pending[size:]
+                if pending:
+                    yield pending
+        except UnicodeDecodeError:
+            raise TrajectoryError(f"{self.path}: not a UTF-8 text file") from None
+        except OSError as exc:
+            raise TrajectoryError(f"cannot read {self.path}: {exc.strerror}") from None
+
+    def _fast_block(self, start: int, lines: list[str], previous: float | None) -> WaypointBlock:
+        cols = self.columns
+        try:
+            table = np.loadtxt(
+                lines, delimiter=self.delimiter, comments=None, ndmin=2, dtype=float, quotechar=None
+            )
+        except ValueError:
+            raise _Slow from None
+        if table.shape != (len(lines), cols.width) or not np.isfinite(table).all():
+            raise _Slow
+        points = table[:, cols.order]
+        times = None
+        if cols.time_col is not None:
+            times = table[:, cols.time_col]
+            t = times if previous is None else np.concatenate([[previous], times])
+            if np.any(np.diff(t) < 0):
+                raise _Slow
+        if self.deg:
+            points = from_degrees(points, self.robot.prismatic)
+        return WaypointBlock(start, points, times)
+
+    def _exact_blocks(self, size: int) -> Iterator[WaypointBlock]:
+        """:meth:`blocks` cell by cell, with ``csv`` and ``float``: the reference."""
         start, previous = 0, None
         labels: list[str] = []
         rows: list[list[str]] = []
