@@ -227,7 +227,10 @@ def analyze(
 
 
 def analyze_many(
-    robot: Robot, Q: Sequence[Sequence[float] | np.ndarray], settings: Settings | None = None
+    robot: Robot,
+    Q: Sequence[Sequence[float] | np.ndarray],
+    settings: Settings | None = None,
+    classified: bool = True,
 ) -> list[Analysis]:
     """:func:`analyze` for many configurations, their classifications solved together.
 
@@ -239,6 +242,10 @@ def analyze_many(
         robot: the robot.
         Q: configurations, one value per moving joint each (rad / m).
         settings: thresholds; default :class:`Settings`.
+        classified: ``False`` skips the classification (the costly part): each
+            analysis then has the placeholder kind ``unclassified``, for a
+            caller that needs rank, σ, κ and the Euler check now and analyses
+            the points it keeps again later.
 
     Returns:
         One :class:`Analysis` per configuration, in order.
@@ -257,9 +264,13 @@ def analyze_many(
         J = robot.jacobian(q)
         U, s, Vt = np.linalg.svd(J)
         parts.append((q, J, U, s, Vt, int(metrics.numerical_rank(s, settings.tol))))
-    classes = classify_many(
-        robot, [(q, U, Vt, rank) for q, _, U, _, Vt, rank in parts], rg, settings.probe
-    )
+    if classified:
+        classes = classify_many(
+            robot, [(q, U, Vt, rank) for q, _, U, _, Vt, rank in parts], rg, settings.probe
+        )
+    else:
+        none = Classification("unclassified", np.zeros((0, robot.m)), "none")
+        classes = [none] * len(parts)
     return [
         _analysis(robot, q, J, s, Vt, rank, rg, cls, settings)
         for (q, J, _, s, Vt, rank), cls in zip(parts, classes)

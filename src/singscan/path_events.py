@@ -14,26 +14,29 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Generic, TypeVar
 
 import numpy as np
 
-from .path_result import PathPoint
 from .path_search import dips
 
 __all__ = ["Dip", "Dips"]
 
+#: What an event is to the caller (the walk keeps events to analyse later).
+E = TypeVar("E")
+
 
 @dataclass(frozen=True)
-class Dip:
+class Dip(Generic[E]):
     """The lowest point of a dip so far: path parameter, value, and its event
     (``None`` when that point is not an event of this measure)."""
 
     s: float
     value: float
-    event: PathPoint | None
+    event: E | None
 
 
-class Dips:
+class Dips(Generic[E]):
     """Events of one measure, block by block: each dip below ``threshold``
     becomes (at most) one event at its lowest point, once it is known to end.
 
@@ -43,15 +46,15 @@ class Dips:
 
     def __init__(self, threshold: float) -> None:
         self.threshold = threshold
-        self.open: Dip | None = None
+        self.open: Dip[E] | None = None
 
     def step(
         self,
         S: np.ndarray,
         values: np.ndarray,
         refined: list[tuple[float, float]],
-        events: Callable[[list[float]], list[PathPoint | None]],
-    ) -> tuple[list[PathPoint], Dip | None]:
+        events: Callable[[list[float]], list[E | None]],
+    ) -> tuple[list[E], Dip[E] | None]:
         """The events a block ends and the dip it leaves open (state unchanged).
 
         Args:
@@ -65,8 +68,8 @@ class Dips:
             The events of the dips that end in this block, and the dip still
             open at its end (to :meth:`commit`).
         """
-        found: list[Dip | tuple[float, float]] = list(dips(S, values, self.threshold, refined))
-        ended: list[Dip | tuple[float, float]] = []
+        found: list[Dip[E] | tuple[float, float]] = list(dips(S, values, self.threshold, refined))
+        ended: list[Dip[E] | tuple[float, float]] = []
         if self.open is not None:
             if found and values[0] < self.threshold:
                 first = found[0]
@@ -80,17 +83,17 @@ class Dips:
         todo = [d for d in [*ended, left] if isinstance(d, tuple)]
         made = dict(zip(map(id, todo), events([d[0] for d in todo]) if todo else []))
 
-        def analysed(d: Dip | tuple[float, float]) -> Dip:
+        def analysed(d: Dip[E] | tuple[float, float]) -> Dip[E]:
             return d if isinstance(d, Dip) else Dip(d[0], d[1], made[id(d)])
 
         out = [e for e in (analysed(d).event for d in ended) if e is not None]
         return out, None if left is None else analysed(left)
 
-    def commit(self, left: Dip | None) -> None:
+    def commit(self, left: Dip[E] | None) -> None:
         """Take the open dip a :meth:`step` returned."""
         self.open = left
 
-    def close(self) -> list[PathPoint]:
+    def close(self) -> list[E]:
         """The event of the dip still open at the end of the path (analysed already;
         the state is unchanged, so the path's result can be asked for again)."""
         return [] if self.open is None or self.open.event is None else [self.open.event]

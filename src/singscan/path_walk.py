@@ -38,7 +38,10 @@ from .robot import Robot
 from .signals import held
 from .trajectory import WAYPOINT_BLOCK, WaypointSource
 
-__all__ = ["Place", "Walk", "Window", "windows"]
+__all__ = ["Pending", "Place", "Walk", "Window", "windows"]
+
+#: Events classified together at the end of the walk (one batch of probes).
+CLASSIFY_BATCH = 128
 
 
 @dataclass(frozen=True)
@@ -54,6 +57,15 @@ class Place:
 
     def point(self, a: Analysis, kind: str | None = None) -> PathPoint:
         return PathPoint(self.s, self.segment, self.t, self.waypoint, self.time, a, kind)
+
+
+@dataclass(frozen=True, eq=False)
+class Pending:
+    """An event found (its place and kind); its full analysis, whose
+    classification is the costly part, is done with all the others at the end."""
+
+    where: Place
+    kind: str
 
 
 @dataclass(frozen=True)
@@ -109,8 +121,12 @@ class Walk:
         self.robot, self.settings, self.near, self.scan = robot, settings, near, scan
         self.rg = generic_rank(robot, settings.tol)
         self.threshold = max(near, 1.0 / settings.kappa)
-        self.dips = (Dips(self.threshold), Dips(settings.gimbal_tol))
-        self.events: list[PathPoint] = []
+        self.dips: tuple[Dips[Pending], Dips[Pending]] = (
+            Dips(self.threshold),
+            Dips(settings.gimbal_tol),
+        )
+        self.events: list[Pending] = []
+        self.analysed: dict[Pending, PathPoint] = {}  # events classified so far
         self.counts = dict.fromkeys(EVENT_KINDS, 0)
         self.lowest: tuple[float, float, Place] | None = None  # (ρ, s, where)
         self.checked = 0
@@ -135,24 +151,36 @@ class Walk:
             else None
         )
 
-    def points(self, win: Window, S: list[float]) -> list[PathPoint]:
-        """The analysed points of the path at ``S``, classified together."""
+    def points(self, win: Window, S: list[float]) -> list[tuple[Place, PathPoint]]:
+        """The points of the path at ``S``: rank, σ, κ and Euler check, not classified."""
         places = [win.place(s) for s in S]
-        found = analyze_many(self.robot, [w.q for w in places], self.settings)
-        return [w.point(a) for w, a in zip(places, found)]
+        found = analyze_many(self.robot, [w.q for w in places], self.settings, classified=False)
+        return [(w, w.point(a)) for w, a in zip(places, found)]
 
-    def ratio_events(self, win: Window, S: list[float]) -> list[PathPoint | None]:
-        out: list[PathPoint | None] = []
-        for p in self.points(win, S):
+    def ratio_events(self, win: Window, S: list[float]) -> list[Pending | None]:
+        out: list[Pending | None] = []
+        for where, p in self.points(win, S):
             kind = self.ratio_kind(p)
-            out.append(replace(p, kind=kind) if kind else None)
+            out.append(Pending(where, kind) if kind else None)
         return out
 
-    def gimbal_events(self, win: Window, S: list[float]) -> list[PathPoint | None]:
+    def gimbal_events(self, win: Window, S: list[float]) -> list[Pending | None]:
         return [
-            replace(p, kind="gimbal-lock") if p.analysis.euler.gimbal_lock else None
-            for p in self.points(win, S)
+            Pending(where, "gimbal-lock") if p.analysis.euler.gimbal_lock else None
+            for where, p in self.points(win, S)
         ]
+
+    def classify_events(self, pending: list[Pending]) -> list[PathPoint]:
+        """The events analysed in full, classified :data:`CLASSIFY_BATCH` at a time;
+        each finished batch is kept, so that a result asked for again goes on."""
+        todo = [e for e in pending if e not in self.analysed]
+        for lo in range(0, len(todo), CLASSIFY_BATCH):
+            part = todo[lo : lo + CLASSIFY_BATCH]
+            found = analyze_many(self.robot, [e.where.q for e in part], self.settings)
+            with held():
+                for e, a in zip(part, found):
+                    self.analysed[e] = e.where.point(a, e.kind)
+        return [self.analysed[e] for e in pending]
 
     def run(self, traj: WaypointSource, step: float) -> None:
         for read, win in windows(traj, self.robot.joint_scale):
@@ -214,7 +242,7 @@ class Walk:
             self.alone(traj)
         assert self.lowest is not None and self.first is not None
         events = sorted(
-            self.events + self.dips[0].close() + self.dips[1].close(),
+            self.classify_events(self.events + self.dips[0].close() + self.dips[1].close()),
             key=lambda e: (e.s, EVENT_KINDS.index(str(e.kind))),
         )
         where = self.lowest[2]
@@ -260,7 +288,7 @@ class Walk:
         self.counts["ill-conditioned"] += int(p.ratio < 1.0 / settings.kappa)
         self.counts["gimbal-lock"] += int(a.euler.gimbal_lock)
         kind = self.ratio_kind(p)
-        self.events += [replace(p, kind=kind)] if kind else []
-        self.events += [replace(p, kind="gimbal-lock")] if a.euler.gimbal_lock else []
+        self.events += [Pending(where, kind)] if kind else []
+        self.events += [Pending(where, "gimbal-lock")] if a.euler.gimbal_lock else []
         self.lowest, self.first = (p.ratio, 0.0, where), where.q
         self.checked, self.read = 1, max(self.read, 1)
