@@ -81,6 +81,11 @@ class Robot:
     rows: np.ndarray = field(init=False, repr=False)
     row_scale: np.ndarray = field(init=False, repr=False)
     joint_scale: np.ndarray = field(init=False, repr=False)
+    # (task rows, joint columns) of the 6 x nv frame Jacobian, and the unit-free
+    # weights as broadcastable views: built once, not at every jacobian().
+    _task_ix: tuple[np.ndarray, np.ndarray] = field(init=False, repr=False)
+    _row_w: np.ndarray = field(init=False, repr=False)
+    _col_w: np.ndarray = field(init=False, repr=False)
     # Pinocchio's algorithms need a Data to write into.  It is scratch space,
     # overwritten by every call and never read between calls, so it is not
     # part of the value (not compared, not pickled, rebuilt on unpickling).
@@ -107,6 +112,9 @@ class Robot:
         )
         # Prismatic joints move in units of L: their columns become unit-free too.
         put(self, "joint_scale", _frozen(np.where(self.prismatic, self.length_scale, 1.0)))
+        put(self, "_task_ix", np.ix_(self.rows, self.idx_v))
+        put(self, "_row_w", self.row_scale[:, None])
+        put(self, "_col_w", self.joint_scale[None, :])
         put(self, "_data", self.model.createData())
 
     def __reduce__(self) -> tuple[Any, tuple[Any, ...]]:
@@ -342,8 +350,8 @@ class Robot:
             The ``(m, n)`` Jacobian.
         """
         J6 = frame_jacobian(self.model, self._data, self.to_pinocchio(q), self.frame_id)
-        J = J6[np.ix_(self.rows, self.idx_v)]
-        return J * self.row_scale[:, None] * self.joint_scale[None, :] if scaled else J
+        J = J6[self._task_ix]
+        return J * self._row_w * self._col_w if scaled else J
 
     def task_error(self, q: np.ndarray, target: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
         """Unit-free task-space error ``target ⊖ f(q)`` and the scaled Jacobian.
