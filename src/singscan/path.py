@@ -157,6 +157,7 @@ def check_path(
     times: Sequence[float] | None = None,
     clearance: bool = False,
     clearance_margin: float | None = None,
+    per_point: bool = False,
 ) -> PathResult:
     """Check a trajectory: every waypoint and the straight segments between them.
 
@@ -182,6 +183,10 @@ def check_path(
         clearance: also compute the certified clearance of the path
             (:mod:`singscan.path_clearance`, as ``singscan path`` does).
         clearance_margin: the clearance required (unit-free, rad), or ``None``.
+        per_point: the reference route, for tests: a CSV file read cell by
+            cell, every flagged interval searched without the batched screens,
+            clearance radii all from Pinocchio, events classified one at a
+            time.  Same result, several times slower.
 
     Returns:
         The :class:`PathResult`: events, worst point, per-condition totals,
@@ -200,7 +205,8 @@ def check_path(
     margin = validate_margin(margin)
     traj = _as_source(robot, points, times)
     scan = ClearanceScan(robot, settings, clearance_margin) if clearance else None
-    walk = Walk(robot, settings, margin if margin is not None else NEAR_SINGULAR, scan)
+    near = margin if margin is not None else NEAR_SINGULAR
+    walk = Walk(robot, settings, near, scan, per_point)
     interrupted = False
     try:
         walk.run(traj, step)

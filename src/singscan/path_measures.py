@@ -78,9 +78,13 @@ class CheckedPoints:
 
 
 def measure_checked(
-    robot: Robot, line: Line, S: np.ndarray, rg: int, settings: Settings
+    robot: Robot, line: Line, S: np.ndarray, rg: int, settings: Settings, spectral: bool = False
 ) -> CheckedPoints:
-    """Evaluate every checked point, in chunks of :data:`CHUNK` configurations."""
+    """Evaluate every checked point, in chunks of :data:`CHUNK` configurations.
+
+    ``spectral``: Weyl's bound with ``‖ΔJ‖₂`` itself (an SVD per interval)
+    rather than ``‖ΔJ‖_F``; the search re-checks with ``‖ΔJ‖₂`` either way.
+    """
     M = S.size
     smin, smax, gim, det = np.empty(M), np.empty(M), np.empty(M), np.empty(M)
     rank = np.empty(M, dtype=int)
@@ -105,7 +109,11 @@ def measure_checked(
             # ‖ΔJ‖_F ≥ ‖ΔJ‖₂: a cheaper, weaker bound; the search's Weyl screen
             # takes ‖ΔJ‖₂ on the intervals it lets through, so the same are searched.
             D = J[1:] - J[:-1]
-            dJ[first : stop - 1] = np.sqrt(np.einsum("kij,kij->k", D, D))
+            dJ[first : stop - 1] = (
+                np.linalg.norm(D, ord=2, axis=(1, 2))
+                if spectral
+                else np.sqrt(np.einsum("kij,kij->k", D, D))
+            )
             cos = (np.einsum("kij,kij->k", R[:-1], R[1:]) - 1.0) / 2.0
             theta[first : stop - 1] = np.arccos(np.clip(cos, -1.0, 1.0))
         prev = (J[-1], R[-1])

@@ -36,7 +36,7 @@ from .path_search import (
 )
 from .robot import Robot
 from .signals import held
-from .trajectory import WAYPOINT_BLOCK, WaypointSource
+from .trajectory import WAYPOINT_BLOCK, TrajectoryFile, WaypointSource
 
 __all__ = ["Pending", "Place", "Walk", "Window", "windows"]
 
@@ -93,11 +93,15 @@ class Window:
         return Place(s, i, t, None, time, q)
 
 
-def windows(traj: WaypointSource, scale: np.ndarray) -> Iterator[tuple[int, Window]]:
+def windows(
+    traj: WaypointSource, scale: np.ndarray, exact: bool = False
+) -> Iterator[tuple[int, Window]]:
     """(waypoints read, window) for each block of waypoints, each window starting
-    at the last waypoint of the one before (the segment between them is its)."""
+    at the last waypoint of the one before (the segment between them is its);
+    ``exact``: a CSV file read cell by cell (the reference reader)."""
     last: tuple[np.ndarray, np.ndarray | None] | None = None
-    for b in traj.blocks(WAYPOINT_BLOCK):
+    blocks = traj.exact_blocks if exact and isinstance(traj, TrajectoryFile) else traj.blocks
+    for b in blocks(WAYPOINT_BLOCK):
         P, T, start = b.points, b.times, b.start
         if last is not None:
             P = np.concatenate([last[0], P])
@@ -116,9 +120,16 @@ class Walk:
     """
 
     def __init__(
-        self, robot: Robot, settings: Settings, near: float, scan: ClearanceScan | None
+        self,
+        robot: Robot,
+        settings: Settings,
+        near: float,
+        scan: ClearanceScan | None,
+        per_point: bool = False,
     ) -> None:
         self.robot, self.settings, self.near, self.scan = robot, settings, near, scan
+        # The reference route (tests): no screen shortcut, events classified one by one.
+        self.per_point = per_point
         self.rg = generic_rank(robot, settings.tol)
         self.threshold = max(near, 1.0 / settings.kappa)
         self.dips: tuple[Dips[Pending], Dips[Pending]] = (
@@ -174,8 +185,9 @@ class Walk:
         """The events analysed in full, classified :data:`CLASSIFY_BATCH` at a time;
         each finished batch is kept, so that a result asked for again goes on."""
         todo = [e for e in pending if e not in self.analysed]
-        for lo in range(0, len(todo), CLASSIFY_BATCH):
-            part = todo[lo : lo + CLASSIFY_BATCH]
+        size = 1 if self.per_point else CLASSIFY_BATCH
+        for lo in range(0, len(todo), size):
+            part = todo[lo : lo + size]
             found = analyze_many(self.robot, [e.where.q for e in part], self.settings)
             with held():
                 for e, a in zip(part, found):
@@ -183,14 +195,14 @@ class Walk:
         return [self.analysed[e] for e in pending]
 
     def run(self, traj: WaypointSource, step: float) -> None:
-        for read, win in windows(traj, self.robot.joint_scale):
+        for read, win in windows(traj, self.robot.joint_scale, self.per_point):
             self.read = read
             for S in checked_blocks(win.line, step):
                 self.block(win, S)
 
     def block(self, win: Window, S: np.ndarray) -> None:
         robot, settings, rg, line, near = self.robot, self.settings, self.rg, win.line, self.near
-        smp = measure_checked(robot, line, S, rg, settings)
+        smp = measure_checked(robot, line, S, rg, settings, spectral=self.per_point)
         fresh = slice(0 if self.blocks == 0 else 1, None)  # the shared first point counted once
         wp = np.zeros(S.size, bool)
         wp[fresh] = S[fresh] == np.round(S[fresh])
@@ -209,13 +221,13 @@ class Walk:
         ratio_events, ratio_open = self.dips[0].step(
             S, smp.ratio, refined, lambda s: self.ratio_events(win, s)
         )
-        gimbal = search_gimbal(robot, line, smp, settings)
+        gimbal = search_gimbal(robot, line, smp, settings, screen=not self.per_point)
         gimbal_events, gimbal_open = self.dips[1].step(
             S, smp.gimbal, gimbal, lambda s: self.gimbal_events(win, s)
         )
         first = self.first if self.first is not None else line.q(float(S[0]))
         scanned = (
-            self.scan.advance(line, S, (smp.sigma_max, smp.sigma_min))
+            self.scan.advance(line, S, None if self.per_point else (smp.sigma_max, smp.sigma_min))
             if self.scan is not None
             else None
         )

@@ -108,7 +108,7 @@ class TrajectoryFile:
             return
         except _Slow:
             pass
-        for out in self._exact_blocks(size):
+        for out in self.exact_blocks(size):
             if out.start >= start:
                 yield out
 
@@ -158,7 +158,7 @@ class TrajectoryFile:
             points = from_degrees(points, self.robot.prismatic)
         return WaypointBlock(start, points, times)
 
-    def _exact_blocks(self, size: int) -> Iterator[WaypointBlock]:
+    def exact_blocks(self, size: int = WAYPOINT_BLOCK) -> Iterator[WaypointBlock]:
         """:meth:`blocks` cell by cell, with ``csv`` and ``float``: the reference."""
         start, previous = 0, None
         labels: list[str] = []
