@@ -52,6 +52,7 @@ import numpy as np
 import pinocchio as pin
 
 from .analysis import generic_rank
+from .kernels.reference import jacobians_pinocchio
 from .kinematics import frame_jacobian
 from .metrics import RANK_FLOOR
 from .robot import Robot
@@ -187,7 +188,9 @@ def lipschitz_bound(robot: Robot) -> float:
 
 def sigmas(robot: Robot, Q: np.ndarray, rg: int) -> tuple[np.ndarray, np.ndarray]:
     """``(σ_1, σ_{r_g})`` of the unit-free Jacobian at each row of ``Q``."""
-    J = np.stack([robot.jacobian(q) for q in Q])
+    # Pinocchio's Jacobians with the selection and scaling done for the whole
+    # batch: the values of robot.jacobian (the same operations), twice as fast.
+    J = jacobians_pinocchio(robot, np.atleast_2d(np.asarray(Q, dtype=float)))[0]
     s = np.linalg.svd(J, compute_uv=False)
     return s[:, 0], s[:, rg - 1]
 
