@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from typing import TYPE_CHECKING
 
 import typer
 
@@ -12,10 +13,26 @@ from ..options import parse_fail_on, strict_float
 from . import declarations as opt
 from .common import out, print_margin, robot_from_options, settings_from, to_radians
 
+if TYPE_CHECKING:
+    from ..analysis import Settings
+    from ..robot import Robot
+
+
+#: TRAJECTORY, or several (files, directories, glob patterns) after ROBOT.
+TrajectoriesArg = typer.Argument(
+    None,
+    metavar="TRAJECTORY...",
+    show_default=False,
+    help=opt.TrajectoryArg.help
+    + " Several trajectories (after ROBOT), a directory of them or a quoted glob "
+    "pattern are checked in one process: a table (or singscan.paths/1 JSON) with "
+    "one row each and the totals.",
+)
+
 
 def path_command(
     first: str | None = opt.PathRobotArg,
-    second: str | None = opt.TrajectoryArg,
+    rest: list[str] | None = TrajectoriesArg,
     step: float = opt.StepOpt,
     margin: float | None = opt.MarginOpt,
     margin_deg: float | None = typer.Option(
@@ -42,8 +59,10 @@ def path_command(
 ) -> None:
     """Check a joint trajectory: waypoints and the straight segments between them.
 
-    Usage: singscan path [ROBOT] TRAJECTORY.  Exit 1 when a --fail-on condition is met
-    anywhere on the path, or σ_min/σ_max drops below --margin.
+    Usage: singscan path [ROBOT] TRAJECTORY, or singscan path ROBOT TRAJECTORY...
+    (files, directories, glob patterns).  Exit 1 when a --fail-on condition is met
+    anywhere on a path, or σ_min/σ_max drops below --margin; with several
+    trajectories, exit 2 when one could not be read (the others are checked).
     """
     from ..path import check_path, validate_margin, validate_step
     from ..report import render_path, write_path_json
@@ -51,13 +70,21 @@ def path_command(
 
     if first is None:
         raise OptionError("path needs a TRAJECTORY file: singscan path [ROBOT] TRAJECTORY")
-    robot, trajectory = (None, first) if second is None else (first, second)
+    robot, sources = (None, [first]) if not rest else (first, list(rest))
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     conditions = parse_fail_on(fail_on)
     validate_step(step)
     validate_margin(margin)
     r = robot_from_options(robot, frame, task, joints, length_scale, limb)
     clearance_margin = to_radians(margin_deg, "--margin-deg")
+    if len(sources) > 1 or _is_many(sources[0]):
+        if waypoints:
+            raise OptionError(
+                "--waypoints lists the waypoints of one trajectory: give a single TRAJECTORY"
+            )
+        _many(r, sources, settings, step, margin, clearance_margin, deg, conditions, json)
+        return
+    trajectory = sources[0]
     # A CSV file is read block by block as it is checked; Ctrl-C / SIGTERM gives
     # the result of the path checked so far, marked interrupted.
     traj = open_trajectory(trajectory, r, deg)
@@ -74,4 +101,44 @@ def path_command(
     if res.interrupted:  # after its report
         raise typer.Exit(signals.exit_code())
     if conditions & set(res.flags) or res.below_margin or (gap is not None and gap.below_margin):
+        raise typer.Exit(1)
+
+
+def _is_many(source: str) -> bool:
+    """A directory or a glob pattern (that is not a file's own name)."""
+    from pathlib import Path
+
+    p = Path(source)
+    return p.is_dir() or (not p.exists() and any(c in source for c in "*?["))
+
+
+def _many(
+    r: Robot,
+    sources: list[str],
+    settings: Settings,
+    step: float,
+    margin: float | None,
+    clearance_margin: float | None,
+    deg: bool,
+    conditions: set[str],
+    json: bool,
+) -> None:
+    """Several trajectories in one process: a row each and the totals."""
+    from ..path_many import check_paths, expand_sources
+    from ..report.paths import render_paths, write_paths_json
+
+    files = expand_sources(sources)
+    many = check_paths(r, files, settings, step, margin, clearance_margin, deg, conditions)
+    if json:
+        write_paths_json(many, sys.stdout)
+    else:
+        render_paths(many, out)
+    for o in many.outcomes:
+        if o.error is not None:
+            print(f"error: {o.error}", file=sys.stderr)
+    if many.interrupted:
+        raise typer.Exit(signals.exit_code())
+    if many.count("error"):
+        raise typer.Exit(2)
+    if many.count("failed"):
         raise typer.Exit(1)

@@ -1,0 +1,91 @@
+"""`singscan path ROBOT a.csv b.csv …`: many trajectories in one process.
+
+Each trajectory's entry must be what `singscan path ROBOT FILE --json` gives
+for it alone, and the 2R facts decide the verdicts independently: a path
+through θ2 = 0 is singular (det J = l1 l2 sin θ2), one with θ2 ∈ [0.5, 2.5]
+is not and keeps a certified clearance above 0.
+"""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from singscan.cli import main
+
+CROSS = [[0.2, 0.8], [0.3, -0.6], [0.4, -0.9]]  # θ2 crosses 0 on segment 0
+CLEAR = [[0.0, 0.5], [0.5, 1.5], [1.0, 2.5]]
+
+
+def run(capsys, *args) -> tuple[int, str, str]:
+    with pytest.raises(SystemExit) as exc:
+        main([str(a) for a in args])
+    out, err = capsys.readouterr()
+    return exc.value.code, out, err
+
+
+def write(path, rows):
+    path.write_text("\n".join(",".join(repr(v) for v in row) for row in rows) + "\n")
+    return path
+
+
+@pytest.fixture()
+def folder(tmp_path):
+    d = tmp_path / "motions"
+    d.mkdir()
+    write(d / "a_cross.csv", CROSS)
+    write(d / "b_clear.csv", CLEAR)
+    (d / "notes.txt").write_text("not a trajectory\n")
+    return d
+
+
+def test_each_entry_is_the_single_file_result(capsys, folder, robot_2r):
+    spec = "planar_2r"
+    code, out, _ = run(
+        capsys, "path", spec, folder / "a_cross.csv", folder / "b_clear.csv", "--json"
+    )
+    assert code == 0
+    doc = json.loads(out)
+    assert doc["schema"] == "singscan.paths/1"
+    assert [t["status"] for t in doc["trajectories"]] == ["ok", "ok"]
+    for entry in doc["trajectories"]:
+        _, alone, _ = run(capsys, "path", spec, entry["source"], "--json")
+        assert entry["result"] == json.loads(alone)
+    cross, clear = (t["result"] for t in doc["trajectories"])
+    assert cross["summary"][0]["events"] == 1 and cross["clearance"]["certified_radius"] == 0
+    assert clear["events"] == [] and clear["clearance"]["certified_radius"] > 0
+    assert doc["summary"]["events"]["singular"] == 1
+    assert doc["summary"]["trajectories"] == doc["summary"]["ok"] == 2
+
+
+def test_directory_glob_and_exit_codes(capsys, folder):
+    # A directory: its .csv files (not notes.txt), sorted; --fail-on singular fails one.
+    code, out, _ = run(capsys, "path", "planar_2r", folder, "--json", "--fail-on", "singular")
+    assert code == 1
+    doc = json.loads(out)
+    assert [t["source"].rsplit("/", 1)[1] for t in doc["trajectories"]] == [
+        "a_cross.csv",
+        "b_clear.csv",
+    ]
+    assert [t["status"] for t in doc["trajectories"]] == ["failed", "ok"]
+    # A glob naming one file (and the same file again): one entry, the many-form.
+    code, out, _ = run(
+        capsys, "path", "planar_2r", str(folder / "b_*.csv"), folder / "b_clear.csv", "--json"
+    )
+    assert code == 0 and len(json.loads(out)["trajectories"]) == 1
+    # A bad file is reported and the others are still checked: exit 2.
+    (folder / "c_bad.csv").write_text("0.1,abc\n")
+    code, out, err = run(capsys, "path", "planar_2r", folder)
+    assert code == 2
+    assert err.count("error:") == 1 and "c_bad.csv" in err and "Traceback" not in err
+    assert "3 trajectories: 2 ok, 0 failed, 1 could not be checked" in out
+
+
+def test_bad_sources_are_one_error_line(capsys, tmp_path, folder):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    for args in ([empty], [str(tmp_path / "none*.csv")], [folder, "--waypoints"]):
+        code, _, err = run(capsys, "path", "planar_2r", *args)
+        assert code == 2
+        assert err.startswith("error:") and err.count("\n") == 1
