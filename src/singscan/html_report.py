@@ -34,6 +34,7 @@ import numpy as np
 
 from .analysis import Settings, generic_rank
 from .distance import family_label, project_to_singular
+from .kernels import evaluate, jacobians
 from .radius import lipschitz_bound
 from .robot import Robot
 
@@ -66,11 +67,18 @@ def _uri(png: bytes) -> str:
     return "data:image/png;base64," + base64.b64encode(png).decode("ascii")
 
 
-def _ratio(robot: Robot, Q: np.ndarray, rg: int) -> np.ndarray:
-    J = np.stack([robot.jacobian(q) for q in Q])
-    s = np.linalg.svd(J, compute_uv=False)
+def _ratio(robot: Robot, Q: np.ndarray, rg: int, tol: float) -> np.ndarray:
+    # The batched kernels (σ within 5e-8 relative, plenty for a colour map).
+    b = evaluate(robot, Q, rg, tol)
+    s1, s = b.sigma_max, b.sigma_min
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(s[:, 0] > 0, s[:, rg - 1] / np.where(s[:, 0] > 0, s[:, 0], 1.0), 0.0)
+        return np.where(s1 > 0, s / np.where(s1 > 0, s1, 1.0), 0.0)
+
+
+def _layout(fig: Any, right: float) -> None:
+    # Fixed margins for the small fixed-size figures: tight_layout measured
+    # every tick label again for each picture (about half of their cost).
+    fig.subplots_adjust(left=0.2, right=right, bottom=0.16, top=0.96)
 
 
 def _plane_axes(robot: Robot, entry: dict[str, Any]) -> tuple[int, int]:
@@ -84,7 +92,7 @@ def _plane_axes(robot: Robot, entry: dict[str, Any]) -> tuple[int, int]:
     return a, (a + 1) % robot.n if a + 1 < robot.n else a - 1
 
 
-def _plane_picture(robot: Robot, entry: dict[str, Any], rg: int) -> bytes:
+def _plane_picture(robot: Robot, entry: dict[str, Any], rg: int, tol: float) -> bytes:
     from matplotlib.figure import Figure
 
     base = np.asarray(entry["example_q"], dtype=float)
@@ -94,7 +102,7 @@ def _plane_picture(robot: Robot, entry: dict[str, Any], rg: int) -> bytes:
     A, B = np.meshgrid(ga, gb)
     Q = np.repeat(base[None], A.size, axis=0)
     Q[:, a], Q[:, b] = A.ravel(), B.ravel()
-    value = np.log10(np.maximum(_ratio(robot, Q, rg), 1e-3)).reshape(A.shape)
+    value = np.log10(np.maximum(_ratio(robot, Q, rg, tol), 1e-3)).reshape(A.shape)
     unit = [("" if robot.prismatic[k] else "°") for k in (a, b)]
     f = [1.0 if robot.prismatic[k] else 180 / math.pi for k in (a, b)]
     fig = Figure(figsize=(3.6, 3.0), dpi=90)
@@ -105,7 +113,7 @@ def _plane_picture(robot: Robot, entry: dict[str, Any], rg: int) -> bytes:
     ax.set_ylabel(f"{robot.joints[b]} ({unit[1] or 'm'})", fontsize=8)
     ax.tick_params(labelsize=7)
     fig.colorbar(mesh, ax=ax).set_label("log10 σ_min/σ_max", fontsize=7)
-    fig.tight_layout()
+    _layout(fig, 0.84)
     return _png(fig)
 
 
@@ -124,7 +132,7 @@ def _workspace_picture(
     ax.set_xlabel(f"{names[plane[0]]} (m)", fontsize=8)
     ax.set_ylabel(f"{names[plane[1]]} (m)", fontsize=8)
     ax.tick_params(labelsize=7)
-    fig.tight_layout()
+    _layout(fig, 0.96)
     return _png(fig)
 
 
@@ -145,7 +153,7 @@ def family_views(
     settings = settings or Settings()
     rg = generic_rank(robot, settings.tol)
     rng = np.random.default_rng(seed)
-    cloud = np.array([robot.placement(q).translation for q in robot.sample(rng, CLOUD)])
+    cloud = jacobians(robot, robot.sample(rng, CLOUD))[2]  # positions, batched
     spread = np.ptp(cloud, axis=0)
     plane = (0, 1) if "z" not in robot.task or spread[2] < 1e-9 else (0, 2)
     views = []
@@ -167,7 +175,7 @@ def family_views(
             FamilyView(
                 entry,
                 tuple(examples),
-                _plane_picture(robot, entry, rg),
+                _plane_picture(robot, entry, rg, settings.tol),
                 _workspace_picture(
                     robot, cloud, np.array(on_family), entry["classification"], plane
                 ),
