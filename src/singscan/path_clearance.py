@@ -21,6 +21,7 @@ import numpy as np
 from .analysis import Settings, generic_rank
 from .distance import Nearest, angle_text, in_degrees, nearest_singularity
 from .exceptions import OptionError
+from .kernels import fast_measures, jacobians
 from .path_line import Line
 from .path_measures import CHUNK
 from .radius import lipschitz_bound, radii, radii_from_sigmas
@@ -122,6 +123,27 @@ class ClearanceScan:
             out[a : a + CHUNK] = radii(self.robot, Q, self.settings.tol, self.rg)
         return out
 
+    def _fast(self, s1: np.ndarray, srg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Radii from screened σ and a bound of their error (0 where not finite)."""
+        tol = self.settings.tol
+        fast = radii_from_sigmas(self.robot, s1, srg, tol)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            err = (SIGMA_SLACK * (s1 + srg) + SIGMA_FLOOR) / (
+                (1.0 + tol) * lipschitz_bound(self.robot)
+            )
+        return fast, np.where(np.isfinite(fast), err, 0.0)
+
+    def _fast_radius(self, line: Line, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        s1, srg = np.empty(params.size), np.empty(params.size)
+        for a in range(0, params.size, CHUNK):
+            J, _, _ = jacobians(
+                self.robot, line.q_many(params[a : a + CHUNK]), self.settings.backend
+            )
+            s1[a : a + CHUNK], srg[a : a + CHUNK], _, _ = fast_measures(
+                J, self.rg, self.settings.tol, backend=self.settings.backend
+            )
+        return self._fast(s1, srg)
+
     def advance(
         self,
         line: Line,
@@ -135,69 +157,83 @@ class ClearanceScan:
             line: the joint path.
             S: the checked points' path parameters.
             sigmas: ``(σ_1, σ_{r_g})`` at ``S`` from the batched screen
-                (:func:`singscan.kernels.fast_measures`), if at hand.  They only
-                decide which radii are computed again exactly (one Pinocchio
-                Jacobian and SVD each, as without them): the points that may be
-                the lowest and the intervals that may survive the first halving,
-                allowing for the screen's error.  The result is the same.
+                (:func:`singscan.kernels.fast_measures`), if at hand.  The radii
+                are then screened values with a bound of their error (the
+                midpoints' too, from the batched kernels), and a radius is
+                computed exactly (Pinocchio and an SVD, as without ``sigmas``)
+                only where a decision of the halving depends on it: the lowest
+                point, an interval the bound neither keeps nor drops for sure,
+                the lowest bound left.  So every decision, and the result, is
+                the one the exact radii give.
         """
         best, bound = self.best, self.bound
+        exact = sigmas is None
 
         def found(r: float, s: float) -> None:
             nonlocal best
             if r < best[0]:
                 best = (r, s, line.q(s))
 
+        def settle(s: np.ndarray, r: np.ndarray, e: np.ndarray, m: np.ndarray) -> None:
+            """Exact radii in place where ``m`` and not exact yet."""
+            m = m & (e > 0)
+            if m.any():
+                r[m] = self._radius(line, s[m])
+                e[m] = 0.0
+
+        def lowest(s: np.ndarray, r: np.ndarray, e: np.ndarray) -> int:
+            """Index of the exact lowest radius (the first of equals, as argmin)."""
+            settle(s, r, e, r - e <= np.min(r + e))
+            cand = np.flatnonzero(e == 0)
+            cand = cand[r[cand] <= np.min(r[cand])]
+            return int(cand[0])
+
         S = np.asarray(S, dtype=float)
         scale = self.robot.joint_scale
-        lo, hi = S[:-1], S[1:]
-        if sigmas is None:
-            R = self._radius(line, S)
-            k = int(np.argmin(R))
+        if exact:
+            R, E = self._radius(line, S), np.zeros(S.size)
         else:
-            s1, srg = sigmas
-            tol = self.settings.tol
-            fast = radii_from_sigmas(self.robot, s1, srg, tol)
-            with np.errstate(divide="ignore", invalid="ignore"):
-                err = (SIGMA_SLACK * (s1 + srg) + SIGMA_FLOOR) / (
-                    (1.0 + tol) * lipschitz_bound(self.robot)
-                )
-            err = np.where(np.isfinite(fast), err, 0.0)
-            R = np.full(S.size, np.nan)
-            cand = np.flatnonzero(fast - err <= np.min(fast + err))
-            R[cand] = self._radius(line, S[cand])
-            k = int(cand[np.argmin(R[cand])])
+            R, E = self._fast(*sigmas)  # type: ignore[misc]
+        k = lowest(S, R, E) if S.size else 0
         found(float(R[k]), float(S[k]))
-        d = np.linalg.norm((line.q_many(hi) - line.q_many(lo)) / scale, axis=1)
-        if sigmas is not None:  # exact radii where the first halving may keep an interval
-            low = np.maximum(0.0, (fast[:-1] - err[:-1] + fast[1:] - err[1:] - d) / 2)
-            may = np.flatnonzero(low < best[0])
-            ends = np.setdiff1d(np.union1d(may, may + 1), cand)
-            R[ends] = self._radius(line, S[ends])
-            lo, hi, d = lo[may], hi[may], d[may]
-            rlo, rhi = R[may], R[may + 1]
-        else:
-            rlo, rhi = R[:-1], R[1:]
+        lo, hi, rlo, rhi = S[:-1], S[1:], R[:-1], R[1:]
+        elo, ehi = E[:-1].copy(), E[1:].copy()
+        rlo, rhi = rlo.copy(), rhi.copy()
         for depth in range(PATH_DEPTH + 1):
-            if depth:
-                d = np.linalg.norm((line.q_many(hi) - line.q_many(lo)) / scale, axis=1)
+            d = np.linalg.norm((line.q_many(hi) - line.q_many(lo)) / scale, axis=1)
+            low = np.maximum(0.0, (rlo - elo + rhi - ehi - d) / 2)
+            high = np.maximum(0.0, (rlo + elo + rhi + ehi - d) / 2)
+            unsure = (low < best[0]) & ~(high < best[0])
+            settle(lo, rlo, elo, unsure)
+            settle(hi, rhi, ehi, unsure)
             lb = np.maximum(0.0, (rlo + rhi - d) / 2)
-            keep = lb < best[0]
-            lo, hi, rlo, rhi, lb = lo[keep], hi[keep], rlo[keep], rhi[keep], lb[keep]
+            keep = np.where(unsure, lb < best[0], high < best[0])
+            lo, hi, rlo, rhi, elo, ehi = (x[keep] for x in (lo, hi, rlo, rhi, elo, ehi))
             if lo.size == 0:
                 break
             if depth == PATH_DEPTH:
-                j = int(np.argmin(lb))
+                d = np.linalg.norm((line.q_many(hi) - line.q_many(lo)) / scale, axis=1)
+                low = np.maximum(0.0, (rlo - elo + rhi - ehi - d) / 2)
+                high = np.maximum(0.0, (rlo + elo + rhi + ehi - d) / 2)
+                cand = low <= np.min(high)
+                settle(lo, rlo, elo, cand)
+                settle(hi, rhi, ehi, cand)
+                lb = np.maximum(0.0, (rlo + rhi - d) / 2)
+                j = int(np.flatnonzero(cand)[np.argmin(lb[cand])])
                 if bound is None or lb[j] < bound[0]:
                     at = float(lo[j] if rlo[j] <= rhi[j] else hi[j])
                     bound = (float(lb[j]), at, line.q(at))
                 break
             mid = (lo + hi) / 2
-            rm = self._radius(line, mid)
-            j = int(np.argmin(rm))
+            if exact:
+                rm, em = self._radius(line, mid), np.zeros(mid.size)
+            else:
+                rm, em = self._fast_radius(line, mid)
+            j = lowest(mid, rm, em)
             found(float(rm[j]), float(mid[j]))
             lo, hi = np.concatenate([lo, mid]), np.concatenate([mid, hi])
             rlo, rhi = np.concatenate([rlo, rm]), np.concatenate([rm, rhi])
+            elo, ehi = np.concatenate([elo, em]), np.concatenate([em, ehi])
         return best, bound
 
     def commit(
