@@ -63,8 +63,9 @@ def write_clear(path: Path, K: int) -> None:
             np.savetxt(fh, base + amp * np.sin(freq * k), fmt="%.9f", delimiter=",")
 
 
-def baseline_seconds(csv: Path) -> float:
-    """The Pinocchio loop + batched SVD over every waypoint of ``csv`` (CSV not timed)."""
+def baseline_seconds(csv: Path) -> tuple[float, float]:
+    """Wall and CPU seconds of the Pinocchio loop + batched SVD over every
+    waypoint of ``csv`` (reading the CSV not timed)."""
     import pinocchio as pin
 
     from singscan import load_robot
@@ -73,7 +74,7 @@ def baseline_seconds(csv: Path) -> float:
     Q = np.loadtxt(csv, delimiter=",", skiprows=1)
     model, fid = robot.model, robot.frame_id
     data = model.createData()
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for lo in range(0, len(Q), 8192):
         part = Q[lo : lo + 8192]
         J6 = np.empty((len(part), 6, model.nv))
@@ -81,7 +82,7 @@ def baseline_seconds(csv: Path) -> float:
             J6[k] = pin.computeFrameJacobian(model, data, part[k], fid, pin.LOCAL_WORLD_ALIGNED)
         J = J6[:, robot.rows][:, :, robot.idx_v] * robot.row_scale[:, None]
         np.linalg.svd(J, compute_uv=False)
-    return time.perf_counter() - t0
+    return time.perf_counter() - t0, time.process_time() - c0
 
 
 def run(src: Path, args: list[str]) -> dict:
@@ -110,6 +111,7 @@ def run(src: Path, args: list[str]) -> dict:
 
 STAGES_CHILD = r"""
 import sys, time, json
+time.perf_counter = time.process_time  # CPU seconds: the machine may be shared
 t_start = time.perf_counter()
 import singscan.cli, singscan.path, singscan.report, singscan.trajectory
 import singscan.path_walk as pw, singscan.path_clearance as pc, singscan.trajectory_csv as tc
@@ -154,7 +156,7 @@ t_check = time.perf_counter()
 import io
 singscan.report.write_path_json(res, io.StringIO(), False)
 t_report = time.perf_counter()
-out = {"imports": t_import - t_start, "model": t_model - t0, **spent,
+out = {"start": t_start, "imports": t_import - t_start, "model": t_model - t0, **spent,
        "check (all)": t_check - t_model, "report": t_report - t_check}
 print(json.dumps(out))
 """
@@ -162,7 +164,6 @@ print(json.dumps(out))
 
 def stages(csv: Path) -> dict:
     env = dict(os.environ, PYTHONPATH=str(REPO / "src"))
-    t0 = time.perf_counter()
     p = subprocess.run(
         [sys.executable, "-c", STAGES_CHILD, str(csv)],
         env=env,
@@ -170,10 +171,8 @@ def stages(csv: Path) -> dict:
         text=True,
         check=True,
     )
-    wall = time.perf_counter() - t0
     out = json.loads(p.stdout.strip().splitlines()[-1])
-    inside = out["imports"] + out["model"] + out["check (all)"] + out["report"]
-    out["interpreter"] = wall - inside
+    out["interpreter"] = out.pop("start")
     return out
 
 
@@ -209,53 +208,65 @@ def main() -> None:
     ap.add_argument("--before", help="a git revision to time once beside this tree")
     ap.add_argument("--many", type=int, default=0, help="files for the many-trajectory run")
     ap.add_argument("--many-waypoints", type=int, default=1000)
+    ap.add_argument("--many-repeat", type=int, default=1)
+    ap.add_argument("--skip-single", action="store_true", help="only the many-file run")
     args = ap.parse_args()
     K = args.waypoints
     print(f"machine: {os.cpu_count()} cores, load {os.getloadavg()[0]:.2f} (1 min)")
     with tempfile.TemporaryDirectory() as tmp:
         csv = Path(tmp) / "ur5.csv"
-        (write_clear if args.trajectory == "clear" else write_trajectory)(csv, K)
-        run(REPO / "src", ["path", "ur5", str(csv), "--json"])  # warm caches
-        base, e2e = [], []
-        for _ in range(args.repeat):
-            base.append(baseline_seconds(csv))
-            e2e.append(run(REPO / "src", ["path", "ur5", str(csv), "--json", "--margin-deg", "1"]))
-        b = statistics.median(base)
-        wall = statistics.median(r["wall"] for r in e2e)
-        cpu = statistics.median(r["cpu"] for r in e2e)
-        rss = max(r["rss_mb"] for r in e2e)
-        print(f"{K} waypoints ({args.trajectory}), median of {args.repeat}:")
-        print(f"  baseline (Pinocchio loop + batched SVD): {b:.2f} s = {K / b / 1e3:.0f} k/s")
-        print(
-            f"  singscan path end to end: {wall:.2f} s wall ({cpu:.2f} s CPU) = "
-            f"{K / wall / 1e3:.0f} k/s = {b / wall:.2f}x the baseline; peak RSS {rss:.0f} MB"
-        )
-        if args.before:
-            old = Path(tmp) / "before"
-            old.mkdir()
-            arch = subprocess.run(
-                ["git", "-C", str(REPO), "archive", args.before, "src"],
-                capture_output=True,
-                check=True,
-            )
-            subprocess.run(["tar", "-x", "-C", str(old)], input=arch.stdout, check=True)
-            r = run(old / "src", ["path", "ur5", str(csv), "--json", "--margin-deg", "1"])
+        if not args.skip_single:
+            (write_clear if args.trajectory == "clear" else write_trajectory)(csv, K)
+            run(REPO / "src", ["path", "ur5", str(csv), "--json"])  # warm caches
+            base, e2e = [], []
+            for _ in range(args.repeat):
+                base.append(baseline_seconds(csv))
+                e2e.append(
+                    run(REPO / "src", ["path", "ur5", str(csv), "--json", "--margin-deg", "1"])
+                )
+            b = statistics.median(x[0] for x in base)
+            bc = statistics.median(x[1] for x in base)
+            wall = statistics.median(r["wall"] for r in e2e)
+            cpu = statistics.median(r["cpu"] for r in e2e)
+            rss = max(r["rss_mb"] for r in e2e)
+            print(f"{K} waypoints ({args.trajectory}), median of {args.repeat}:")
             print(
-                f"  {args.before}: {r['wall']:.2f} s wall ({r['cpu']:.2f} s CPU) = "
-                f"{K / r['wall'] / 1e3:.0f} k/s; this tree is {r['wall'] / wall:.1f}x faster"
+                f"  baseline (Pinocchio loop + batched SVD): {b:.2f} s wall ({bc:.2f} s CPU) = "
+                f"{K / b / 1e3:.0f} k/s wall, {K / bc / 1e3:.0f} k/s CPU"
             )
-        st = stages(csv)
-        print(
-            "  where the time goes (one run, s): "
-            + ", ".join(f"{k} {v:.2f}" for k, v in st.items())
-        )
+            print(
+                f"  singscan path end to end: {wall:.2f} s wall ({cpu:.2f} s CPU) = "
+                f"{K / wall / 1e3:.0f} k/s wall = {b / wall:.2f}x the baseline; "
+                f"{K / cpu / 1e3:.0f} k/s CPU = {bc / cpu:.2f}x the baseline's CPU; "
+                f"peak RSS {rss:.0f} MB"
+            )
+            if args.before:
+                old = Path(tmp) / "before"
+                old.mkdir()
+                arch = subprocess.run(
+                    ["git", "-C", str(REPO), "archive", args.before, "src"],
+                    capture_output=True,
+                    check=True,
+                )
+                subprocess.run(["tar", "-x", "-C", str(old)], input=arch.stdout, check=True)
+                r = run(old / "src", ["path", "ur5", str(csv), "--json", "--margin-deg", "1"])
+                print(
+                    f"  {args.before}: {r['wall']:.2f} s wall ({r['cpu']:.2f} s CPU) = "
+                    f"{K / r['wall'] / 1e3:.0f} k/s; this tree is {r['wall'] / wall:.1f}x faster "
+                    f"({r['cpu'] / cpu:.1f}x in CPU)"
+                )
+            st = stages(csv)
+            print(
+                "  where the time goes (one run, CPU s): "
+                + ", ".join(f"{k} {v:.2f}" for k, v in st.items())
+            )
         if args.many:
             folder = Path(tmp) / "many"
             folder.mkdir()
             write_many(folder, args.many, args.many_waypoints)
             runs = [
                 run(REPO / "src", ["path", "ur5", str(folder), "--json"])
-                for _ in range(args.repeat)
+                for _ in range(args.many_repeat)
             ]
             w = statistics.median(r["wall"] for r in runs)
             c = statistics.median(r["cpu"] for r in runs)
