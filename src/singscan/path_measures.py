@@ -69,16 +69,22 @@ class CheckedPoints:
     ratio: np.ndarray  # ρ = σ_min/σ_max
     singular: np.ndarray  # rank below the generic rank
     gimbal: np.ndarray  # |det T|
-    ratio_lb: np.ndarray  # Weyl lower bound of ρ on each interval (first order)
+    ratio_lb: np.ndarray  # Weyl lower bound of ρ on each interval (first order, ‖ΔJ‖_F)
     sign_change: np.ndarray  # det J changes sign on the interval (square J only)
     gimbal_lb2: np.ndarray  # lower bound of (det T)² on each interval
     length: np.ndarray  # joint distance spanned by each interval
+    sigma_max: np.ndarray  # σ_1 (Gram screen, within 5e-8 relative)
+    sigma_min: np.ndarray  # σ_{r_g} (likewise)
 
 
 def measure_checked(
-    robot: Robot, line: Line, S: np.ndarray, rg: int, settings: Settings
+    robot: Robot, line: Line, S: np.ndarray, rg: int, settings: Settings, spectral: bool = False
 ) -> CheckedPoints:
-    """Evaluate every checked point, in chunks of :data:`CHUNK` configurations."""
+    """Evaluate every checked point, in chunks of :data:`CHUNK` configurations.
+
+    ``spectral``: Weyl's bound with ``‖ΔJ‖₂`` itself (an SVD per interval)
+    rather than ``‖ΔJ‖_F``; the search re-checks with ``‖ΔJ‖₂`` either way.
+    """
     M = S.size
     smin, smax, gim, det = np.empty(M), np.empty(M), np.empty(M), np.empty(M)
     rank = np.empty(M, dtype=int)
@@ -100,7 +106,14 @@ def measure_checked(
             J, R = np.concatenate([prev[0][None], J]), np.concatenate([prev[1][None], R])
         first = start - 1 if prev is not None else start
         if J.shape[0] > 1:
-            dJ[first : stop - 1] = np.linalg.norm(J[1:] - J[:-1], ord=2, axis=(1, 2))
+            # ‖ΔJ‖_F ≥ ‖ΔJ‖₂: a cheaper, weaker bound; the search's Weyl screen
+            # takes ‖ΔJ‖₂ on the intervals it lets through, so the same are searched.
+            D = J[1:] - J[:-1]
+            dJ[first : stop - 1] = (
+                np.linalg.norm(D, ord=2, axis=(1, 2))
+                if spectral
+                else np.sqrt(np.einsum("kij,kij->k", D, D))
+            )
             cos = (np.einsum("kij,kij->k", R[:-1], R[1:]) - 1.0) / 2.0
             theta[first : stop - 1] = np.arccos(np.clip(cos, -1.0, 1.0))
         prev = (J[-1], R[-1])
@@ -117,6 +130,8 @@ def measure_checked(
         # (det T)² = 1 - R_ab² and |ΔR_ab| ≤ θ, so (det T)² moves by at most 2θ.
         gimbal_lb2=(g2[:-1] + g2[1:] - 2.0 * theta) / 2.0,
         length=np.diff(S) * line.seg_len[seg] if M > 1 else np.zeros(0),
+        sigma_max=smax,
+        sigma_min=smin,
     )
 
 

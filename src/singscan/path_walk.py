@@ -20,7 +20,7 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from .analysis import Analysis, Settings, analyze, generic_rank
+from .analysis import Analysis, Settings, analyze, analyze_many, generic_rank
 from .path_clearance import ClearanceScan
 from .path_events import Dips
 from .path_result import EVENT_KINDS, PathPoint, PathResult
@@ -36,9 +36,12 @@ from .path_search import (
 )
 from .robot import Robot
 from .signals import held
-from .trajectory import WAYPOINT_BLOCK, WaypointSource
+from .trajectory import WAYPOINT_BLOCK, TrajectoryFile, WaypointSource
 
-__all__ = ["Place", "Walk", "Window", "windows"]
+__all__ = ["Pending", "Place", "Walk", "Window", "windows"]
+
+#: Events classified together at the end of the walk (one batch of probes).
+CLASSIFY_BATCH = 128
 
 
 @dataclass(frozen=True)
@@ -54,6 +57,15 @@ class Place:
 
     def point(self, a: Analysis, kind: str | None = None) -> PathPoint:
         return PathPoint(self.s, self.segment, self.t, self.waypoint, self.time, a, kind)
+
+
+@dataclass(frozen=True, eq=False)
+class Pending:
+    """An event found (its place and kind); its full analysis, whose
+    classification is the costly part, is done with all the others at the end."""
+
+    where: Place
+    kind: str
 
 
 @dataclass(frozen=True)
@@ -81,11 +93,15 @@ class Window:
         return Place(s, i, t, None, time, q)
 
 
-def windows(traj: WaypointSource, scale: np.ndarray) -> Iterator[tuple[int, Window]]:
+def windows(
+    traj: WaypointSource, scale: np.ndarray, exact: bool = False
+) -> Iterator[tuple[int, Window]]:
     """(waypoints read, window) for each block of waypoints, each window starting
-    at the last waypoint of the one before (the segment between them is its)."""
+    at the last waypoint of the one before (the segment between them is its);
+    ``exact``: a CSV file read cell by cell (the reference reader)."""
     last: tuple[np.ndarray, np.ndarray | None] | None = None
-    for b in traj.blocks(WAYPOINT_BLOCK):
+    blocks = traj.exact_blocks if exact and isinstance(traj, TrajectoryFile) else traj.blocks
+    for b in blocks(WAYPOINT_BLOCK):
         P, T, start = b.points, b.times, b.start
         if last is not None:
             P = np.concatenate([last[0], P])
@@ -104,13 +120,24 @@ class Walk:
     """
 
     def __init__(
-        self, robot: Robot, settings: Settings, near: float, scan: ClearanceScan | None
+        self,
+        robot: Robot,
+        settings: Settings,
+        near: float,
+        scan: ClearanceScan | None,
+        per_point: bool = False,
     ) -> None:
         self.robot, self.settings, self.near, self.scan = robot, settings, near, scan
+        # The reference route (tests): no screen shortcut, events classified one by one.
+        self.per_point = per_point
         self.rg = generic_rank(robot, settings.tol)
         self.threshold = max(near, 1.0 / settings.kappa)
-        self.dips = (Dips(self.threshold), Dips(settings.gimbal_tol))
-        self.events: list[PathPoint] = []
+        self.dips: tuple[Dips[Pending], Dips[Pending]] = (
+            Dips(self.threshold),
+            Dips(settings.gimbal_tol),
+        )
+        self.events: list[Pending] = []
+        self.analysed: dict[Pending, PathPoint] = {}  # events classified so far
         self.counts = dict.fromkeys(EVENT_KINDS, 0)
         self.lowest: tuple[float, float, Place] | None = None  # (ρ, s, where)
         self.checked = 0
@@ -135,26 +162,47 @@ class Walk:
             else None
         )
 
-    def ratio_event(self, win: Window, s: float) -> PathPoint | None:
-        where = win.place(s)
-        p = where.point(self.analyse(where.q))
-        kind = self.ratio_kind(p)
-        return replace(p, kind=kind) if kind else None
+    def points(self, win: Window, S: list[float]) -> list[tuple[Place, PathPoint]]:
+        """The points of the path at ``S``: rank, σ, κ and Euler check, not classified."""
+        places = [win.place(s) for s in S]
+        found = analyze_many(self.robot, [w.q for w in places], self.settings, classified=False)
+        return [(w, w.point(a)) for w, a in zip(places, found)]
 
-    def gimbal_event(self, win: Window, s: float) -> PathPoint | None:
-        where = win.place(s)
-        p = where.point(self.analyse(where.q))
-        return replace(p, kind="gimbal-lock") if p.analysis.euler.gimbal_lock else None
+    def ratio_events(self, win: Window, S: list[float]) -> list[Pending | None]:
+        out: list[Pending | None] = []
+        for where, p in self.points(win, S):
+            kind = self.ratio_kind(p)
+            out.append(Pending(where, kind) if kind else None)
+        return out
+
+    def gimbal_events(self, win: Window, S: list[float]) -> list[Pending | None]:
+        return [
+            Pending(where, "gimbal-lock") if p.analysis.euler.gimbal_lock else None
+            for where, p in self.points(win, S)
+        ]
+
+    def classify_events(self, pending: list[Pending]) -> list[PathPoint]:
+        """The events analysed in full, classified :data:`CLASSIFY_BATCH` at a time;
+        each finished batch is kept, so that a result asked for again goes on."""
+        todo = [e for e in pending if e not in self.analysed]
+        size = 1 if self.per_point else CLASSIFY_BATCH
+        for lo in range(0, len(todo), size):
+            part = todo[lo : lo + size]
+            found = analyze_many(self.robot, [e.where.q for e in part], self.settings)
+            with held():
+                for e, a in zip(part, found):
+                    self.analysed[e] = e.where.point(a, e.kind)
+        return [self.analysed[e] for e in pending]
 
     def run(self, traj: WaypointSource, step: float) -> None:
-        for read, win in windows(traj, self.robot.joint_scale):
+        for read, win in windows(traj, self.robot.joint_scale, self.per_point):
             self.read = read
             for S in checked_blocks(win.line, step):
                 self.block(win, S)
 
     def block(self, win: Window, S: np.ndarray) -> None:
         robot, settings, rg, line, near = self.robot, self.settings, self.rg, win.line, self.near
-        smp = measure_checked(robot, line, S, rg, settings)
+        smp = measure_checked(robot, line, S, rg, settings, spectral=self.per_point)
         fresh = slice(0 if self.blocks == 0 else 1, None)  # the shared first point counted once
         wp = np.zeros(S.size, bool)
         wp[fresh] = S[fresh] == np.round(S[fresh])
@@ -171,14 +219,18 @@ class Walk:
         if lowest is None or low < lowest[:2]:
             lowest = (low[0], low[1], win.place(low[1]))
         ratio_events, ratio_open = self.dips[0].step(
-            S, smp.ratio, refined, lambda s: self.ratio_event(win, s)
+            S, smp.ratio, refined, lambda s: self.ratio_events(win, s)
         )
-        gimbal = search_gimbal(robot, line, smp, settings)
+        gimbal = search_gimbal(robot, line, smp, settings, screen=not self.per_point)
         gimbal_events, gimbal_open = self.dips[1].step(
-            S, smp.gimbal, gimbal, lambda s: self.gimbal_event(win, s)
+            S, smp.gimbal, gimbal, lambda s: self.gimbal_events(win, s)
         )
         first = self.first if self.first is not None else line.q(float(S[0]))
-        scanned = self.scan.advance(line, S) if self.scan is not None else None
+        scanned = (
+            self.scan.advance(line, S, None if self.per_point else (smp.sigma_max, smp.sigma_min))
+            if self.scan is not None
+            else None
+        )
         with held():
             self.checked += S[fresh].size
             self.total_length += float(smp.length.sum())
@@ -202,7 +254,7 @@ class Walk:
             self.alone(traj)
         assert self.lowest is not None and self.first is not None
         events = sorted(
-            self.events + self.dips[0].close() + self.dips[1].close(),
+            self.classify_events(self.events + self.dips[0].close() + self.dips[1].close()),
             key=lambda e: (e.s, EVENT_KINDS.index(str(e.kind))),
         )
         where = self.lowest[2]
@@ -248,7 +300,7 @@ class Walk:
         self.counts["ill-conditioned"] += int(p.ratio < 1.0 / settings.kappa)
         self.counts["gimbal-lock"] += int(a.euler.gimbal_lock)
         kind = self.ratio_kind(p)
-        self.events += [replace(p, kind=kind)] if kind else []
-        self.events += [replace(p, kind="gimbal-lock")] if a.euler.gimbal_lock else []
+        self.events += [Pending(where, kind)] if kind else []
+        self.events += [Pending(where, "gimbal-lock")] if a.euler.gimbal_lock else []
         self.lowest, self.first = (p.ratio, 0.0, where), where.q
         self.checked, self.read = 1, max(self.read, 1)
