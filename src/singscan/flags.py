@@ -41,6 +41,9 @@ FLAGS = {
     "slow_deg": "--slow-deg",
     "quantile": "--quantile",
     "starts": "--starts",
+    "neighbours": "--neighbours",
+    "min_share": "--min-share",
+    "poses": "--poses",
 }
 #: Parameters a command spells its own way (``plot --from`` is ``load_arrays(path)``).
 COMMAND_FLAGS = {"plot": {"path": "--from"}}

@@ -6,6 +6,7 @@ from __future__ import annotations
 import typer
 
 from ..version import __version__
+from .aspects import aspects_command
 from .check import check
 from .info import info, robots, schema_command
 from .path import path_command
@@ -51,3 +52,4 @@ app.command("merge")(merge_command)
 app.command("schema")(schema_command)
 app.command("servo-thresholds")(servo_thresholds_command)
 app.command("report")(report_command)
+app.command("aspects")(aspects_command)

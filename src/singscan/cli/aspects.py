@@ -1,0 +1,93 @@
+"""``singscan aspects``: how many singularity-free regions, and is the arm cuspidal."""
+
+from __future__ import annotations
+
+import typer
+
+from ..options import strict_float, strict_int
+from . import declarations as opt
+from .common import out, robot_from_options
+
+SAMPLES_HELP = (
+    "Random configurations joined by certified walks (default 4000). More samples find "
+    "smaller aspects (one of volume share s is missed with probability about "
+    "(1 - s)^samples), leave fewer fragments near the singular set unjoined, narrow the "
+    "volume shares (± 1/√samples) and cost about linearly more time."
+)
+
+
+def aspects_command(
+    robot: str | None = opt.RobotArg,
+    samples: int = typer.Option(
+        4000, "--samples", help=SAMPLES_HELP, parser=strict_int, metavar=opt.INT
+    ),
+    poses: int = typer.Option(
+        8,
+        "--poses",
+        help="Poses whose IK solutions are mapped to aspects (0: no cuspidality verdict).",
+        parser=strict_int,
+        metavar=opt.INT,
+    ),
+    starts: int = typer.Option(
+        96, "--starts", help="Random IK starts per pose.", parser=strict_int, metavar=opt.INT
+    ),
+    neighbours: int = typer.Option(
+        10,
+        "--neighbours",
+        help="Candidate joins per sample (its nearest samples of the same proven label).",
+        parser=strict_int,
+        metavar=opt.INT,
+    ),
+    min_share: float = typer.Option(
+        0.01,
+        "--min-share",
+        help="A component with less than this share of the samples is a fragment, "
+        "not an aspect (and the count is then not settled).",
+        parser=strict_float,
+        metavar=opt.FLOAT,
+    ),
+    seed: int = opt.SeedOpt,
+    frame: str | None = opt.FrameOpt,
+    limb: str | None = opt.LimbOpt,
+    task: str | None = opt.TaskOpt,
+    joints: str | None = opt.JointsOpt,
+    length_scale: float | None = opt.ScaleOpt,
+    tol: float = opt.TolOpt,
+    deg: bool = opt.DegOpt,
+    json: bool = opt.JsonOpt,
+) -> None:
+    """Count the aspects (singularity-free regions of joint space within the limits),
+    map IK solutions to them and say whether the arm is cuspidal.
+
+    Two samples count as one aspect only when a walk of certified singularity-free balls
+    joins them; a proven lower bound comes from the sign of det J and the joint
+    hyperplanes on which det J vanishes. Full-turn revolute joints are circles. A robot
+    with several limbs has each limb counted in turn (without --frame/--limb/--joints).
+    """
+    from ..aspects import AspectSettings, find_aspects
+    from ..aspects.render import render_aspects
+    from ..loading import load_limbs
+    from ..report import dumps
+
+    settings = AspectSettings(
+        samples=samples,
+        neighbours=neighbours,
+        min_share=min_share,
+        poses=poses,
+        starts=starts,
+        seed=seed,
+        tol=tol,
+    )
+    if joints is None:
+        robots = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
+    else:
+        robots = [robot_from_options(robot, frame, task, joints, length_scale, limb)]
+    results = [find_aspects(r, settings) for r in robots]
+    if json:
+        if len(results) == 1:
+            print(dumps(results[0].to_json()))
+        else:
+            print(dumps({"schema": "singscan.aspects/1", "limbs": [r.to_json() for r in results]}))
+        return
+    for res in results:
+        render_aspects(res, out, deg)
