@@ -192,6 +192,7 @@ class AspectsResult:
         aspects: the aspects.
         evidence: what the count rests on.
         branches: IK branches and the cuspidality verdict.
+        located: the aspect of each configuration passed as ``points`` (-1: not joined).
         settings: the settings used; elapsed: seconds.
     """
 
@@ -205,6 +206,7 @@ class AspectsResult:
     aspects: tuple[Aspect, ...]
     evidence: Evidence
     branches: Branches | None
+    located: tuple[int, ...]
     settings: dict[str, Any]
     elapsed: float
 
@@ -222,6 +224,7 @@ class AspectsResult:
             "aspects": [a.to_json() for a in self.aspects],
             "evidence": self.evidence.to_json(),
             "ik": self.branches.to_json() if self.branches is not None else None,
+            "located": list(self.located),
             "settings": dict(self.settings),
             "elapsed_s": self.elapsed,
         }

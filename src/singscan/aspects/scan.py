@@ -20,7 +20,7 @@ from ..exceptions import SingscanError
 from ..kernels import prepare
 from ..metrics import DEFAULT_TOL
 from ..robot import Robot
-from .branches import map_branches
+from .branches import locate, map_branches
 from .components import UnionFind
 from .domain import Domain, joint_domain
 from .factors import DET, Separators, find_separators
@@ -53,7 +53,7 @@ class AspectSettings:
 
     samples: int = 4000
     neighbours: int = 10
-    min_share: float = 0.01
+    min_share: float = 0.001
     poses: int = 8
     starts: int = 96
     seed: int = 0
@@ -181,12 +181,16 @@ def _note(robot: Robot, rg: int, square: bool) -> str:
     return f"J is {robot.m}x{robot.n} with generic rank {rg}: no det J, no proven lower bound"
 
 
-def find_aspects(robot: Robot, settings: AspectSettings | None = None) -> AspectsResult:
+def find_aspects(
+    robot: Robot, settings: AspectSettings | None = None, points: np.ndarray | None = None
+) -> AspectsResult:
     """Count and describe the aspects of ``robot`` within its joint limits.
 
     Args:
         robot: the robot (its task rows, frame and moving joints).
         settings: the :class:`AspectSettings` (defaults when omitted).
+        points: ``(P, n)`` configurations (rad / m) whose aspect to find
+            (:attr:`AspectsResult.located`).
 
     Returns:
         The :class:`~singscan.aspects.result.AspectsResult`.
@@ -248,6 +252,10 @@ def find_aspects(robot: Robot, settings: AspectSettings | None = None) -> Aspect
         lower_bound=lower,
         separators=tuple(names),
     )
+    located = tuple(
+        locate(robot, domain, graph, comp, labels, seps, rg, s, domain.to_x(q))[0]
+        for q in (np.zeros((0, robot.n)) if points is None else np.atleast_2d(points))
+    )
     branches = (
         map_branches(robot, domain, graph, comp, labels, seps, rg, s, rng)
         if s.poses > 0 and aspects
@@ -264,6 +272,7 @@ def find_aspects(robot: Robot, settings: AspectSettings | None = None) -> Aspect
         aspects=tuple(aspects),
         evidence=evidence,
         branches=branches,
+        located=located,
         settings={k: v for k, v in asdict(s).items()},
         elapsed=time.perf_counter() - t0,
     )
@@ -287,7 +296,7 @@ def _aspects(
     reg = np.nonzero(regular)[0]
     uniq, counts = np.unique(roots[reg], return_counts=True)
     order = np.argsort(-counts, kind="stable")
-    floor = max(1.0, s.min_share * reg.shape[0])
+    floor = max(2.0, s.min_share * reg.shape[0])
     kept = [int(uniq[o]) for o in order if counts[o] >= floor]
     index = {root: a for a, root in enumerate(kept)}
     for i in reg:

@@ -39,7 +39,7 @@ def aspects_command(
         metavar=opt.INT,
     ),
     min_share: float = typer.Option(
-        0.01,
+        0.001,
         "--min-share",
         help="A component with less than this share of the samples is a fragment, "
         "not an aspect (and the count is then not settled).",
