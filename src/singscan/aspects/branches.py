@@ -29,7 +29,9 @@ if TYPE_CHECKING:
     from .scan import AspectSettings
 
 #: Samples of the same label a solution tries to join, nearest first.
-CANDIDATES = 6
+CANDIDATES = 16
+#: Escape steps (:meth:`~.graph.JoinGraph.escape`) a solution may take before giving up.
+ESCAPES = 3
 
 
 def locate(
@@ -56,12 +58,23 @@ def locate(
     if same.shape[0] == 0:
         return -1, -1
     node = graph.add_point(x, float(m.radius[0]))
-    _, nn = query(domain, tree(domain, graph.X[same]), x[None, :], CANDIDATES)
-    cand = same[np.unique(nn[0])]
-    pairs = np.stack([np.full(cand.shape[0], node), cand], axis=1)
-    joined = graph.run(robot, domain, pairs, rg, settings.tol, settings.backend, True, LONG_STEPS)
-    hit = cand[joined]
-    return (int(comp[hit[0]]), node) if hit.shape[0] else (-1, node)
+    start, t = node, tree(domain, graph.X[same])
+    for _ in range(ESCAPES + 1):
+        _, nn = query(domain, t, graph.X[start][None, :], CANDIDATES)
+        cand = same[np.unique(nn[0])]
+        pairs = np.stack([np.full(cand.shape[0], start), cand], axis=1)
+        joined = graph.run(
+            robot, domain, pairs, rg, settings.tol, settings.backend, True, LONG_STEPS
+        )
+        hit = cand[joined]
+        if hit.shape[0]:
+            return int(comp[hit[0]]), node
+        # Near a wall every segment to a neighbour may run along it: step away first.
+        moved = graph.escape(robot, domain, np.array([start]), rg, settings.tol, settings.backend)
+        if moved.shape[0] == 0:
+            break
+        start = int(moved[0])
+    return -1, node
 
 
 def map_branches(
