@@ -26,8 +26,8 @@ from .joins import MAX_STEPS, walk
 BATCH = 1024
 #: Steps a walk from a fragment (or an IK solution) may take: few walks, long ones.
 LONG_STEPS = 12000
-#: Length (rad) of an escape step from a point near the singular set.
-ESCAPE = 0.2
+#: Lengths (rad) an escape step from a point near the singular set may take.
+ESCAPES = (0.02, 0.05, 0.1, 0.2, 0.4)
 
 
 def tree(domain: Domain, X: np.ndarray) -> cKDTree:
@@ -100,52 +100,69 @@ class JoinGraph:
         cost = d / np.maximum(self.radius[pairs[:, 0]] + self.radius[pairs[:, 1]], 1e-300)
         order = np.argsort(cost, kind="stable")
         batch = 64 if first_only else BATCH
-        for s in range(0, order.shape[0], batch):
-            sel = order[s : s + batch]
-            todo, seen = [], set()
-            for e in sel:
-                a, b = int(pairs[e, 0]), int(pairs[e, 1])
-                ra, rb = self.uf.find(a), self.uf.find(b)
-                key = (min(a, b), max(a, b))
-                if ra == rb:
+        queue = [int(e) for e in order]
+        while queue:
+            # A pair whose two components another pair of the batch already tries
+            # waits for the next round: tried again only if that one failed.
+            deferred: list[int] = []
+            for s in range(0, len(queue), batch):
+                todo = self._batch(pairs, queue[s : s + batch], joined, deferred)
+                if not todo:
+                    continue
+                t = np.array(todo)
+                a, b = pairs[t, 0], pairs[t, 1]
+                flip = self.radius[a] > self.radius[b]  # walk out from the end nearer the wall
+                a, b = np.where(flip, b, a), np.where(flip, a, b)
+                ok, steps = walk(
+                    robot,
+                    domain,
+                    self.X[a],
+                    self.radius[a],
+                    self.X[b],
+                    self.radius[b],
+                    rg,
+                    tol,
+                    backend,
+                    max_steps,
+                )
+                self.walks += t.shape[0]
+                self.certified += int(ok.sum())
+                self.evaluations += int(steps.sum())
+                for e, i, j in zip(t[ok], a[ok], b[ok]):
+                    self.uf.union(int(i), int(j))
+                    self.edges.setdefault(int(i), []).append(int(j))
+                    self.edges.setdefault(int(j), []).append(int(i))
                     joined[e] = True
-                elif key not in self.tried and (min(ra, rb), max(ra, rb)) not in seen:
-                    seen.add((min(ra, rb), max(ra, rb)))
-                    self.tried.add(key)
-                    todo.append(e)
-            if not todo:
-                continue
-            t = np.array(todo)
-            a, b = pairs[t, 0], pairs[t, 1]
-            flip = self.radius[a] > self.radius[b]  # walk out from the end nearer the wall
-            a, b = np.where(flip, b, a), np.where(flip, a, b)
-            ok, steps = walk(
-                robot,
-                domain,
-                self.X[a],
-                self.radius[a],
-                self.X[b],
-                self.radius[b],
-                rg,
-                tol,
-                backend,
-                max_steps,
-            )
-            self.walks += t.shape[0]
-            self.certified += int(ok.sum())
-            self.evaluations += int(steps.sum())
-            for e, i, j in zip(t[ok], a[ok], b[ok]):
-                self.uf.union(int(i), int(j))
-                self.edges.setdefault(int(i), []).append(int(j))
-                self.edges.setdefault(int(j), []).append(int(i))
-                joined[e] = True
-            if first_only and ok.any():
-                break
+                if first_only and ok.any():
+                    deferred = []
+                    break
+            queue = deferred
         for e in range(pairs.shape[0]):
             joined[e] = joined[e] or self.uf.find(int(pairs[e, 0])) == self.uf.find(
                 int(pairs[e, 1])
             )
         return joined
+
+    def _batch(
+        self, pairs: np.ndarray, sel: list[int], joined: np.ndarray, deferred: list[int]
+    ) -> list[int]:
+        """The pairs of ``sel`` to walk now: one per pair of components, none tried before."""
+        todo, seen = [], set()
+        for e in sel:
+            a, b = int(pairs[e, 0]), int(pairs[e, 1])
+            ra, rb = self.uf.find(a), self.uf.find(b)
+            key, roots = (min(a, b), max(a, b)), (min(ra, rb), max(ra, rb))
+            if ra == rb:
+                joined[e] = True
+            elif key in self.tried:
+                continue
+            elif roots in seen:
+                deferred.append(e)
+            else:
+                seen.add(roots)
+                self.tried.add(key)
+                todo.append(e)
+        return todo
 
     def escape(
         self,
@@ -156,7 +173,7 @@ class JoinGraph:
         tol: float,
         backend: str | None,
     ) -> np.ndarray:
-        """Certified steps away from the singular set: a new node ``ESCAPE`` rad from
+        """Certified steps away from the singular set: a new node up to ``max(ESCAPES)`` rad from
         each of ``nodes`` along the gradient of σ_{r_g}, joined to it when the walk
         certifies the segment.  A point near a wall has a small radius, and a segment
         from it to a neighbour that runs along the wall takes thousands of steps;
@@ -179,9 +196,16 @@ class JoinGraph:
         g = (sp.reshape(-1, n) - s0[:, None]) / np.diagonal(h, axis1=1, axis2=2)
         norm = np.linalg.norm(g, axis=1)
         good = np.isfinite(norm) & (norm > 0)
-        Y = X0[good] + ESCAPE * g[good] / norm[good, None]
-        Y = np.where(domain.circle, Y, np.clip(Y, domain.lower, domain.upper))
-        rY = measure(robot, domain, Y, rg, tol, backend, with_det=False).radius
+        u = g[good] / norm[good, None]
+        # The radius along the gradient may rise and fall again (another singular
+        # value takes over): the target is the length of the largest radius.
+        tries = [X0[good] + length * u for length in ESCAPES]
+        tries = [np.where(domain.circle, Y, np.clip(Y, domain.lower, domain.upper)) for Y in tries]
+        radii = [measure(robot, domain, Y, rg, tol, backend, with_det=False).radius for Y in tries]
+        best = np.argmax(np.stack(radii), axis=0)
+        rows = np.arange(best.shape[0])
+        Y = np.stack(tries)[best, rows]
+        rY = np.stack(radii)[best, rows]
         src = nodes[good]
         ok, steps = walk(robot, domain, self.X[src], self.radius[src], Y, rY, rg, tol, backend)
         self.walks += int(ok.shape[0])

@@ -31,7 +31,7 @@ from .result import Aspect, AspectsResult, Evidence
 #: Stages of the search, as shares of the samples (the count after each is the history).
 STAGES = (0.25, 0.5, 1.0)
 #: Candidate joins of a sample left in a small component after a stage.
-FRAGMENT_NEIGHBOURS = 4
+FRAGMENT_NEIGHBOURS = 8
 
 
 @dataclass(frozen=True)
