@@ -31,8 +31,9 @@ from .analysis import Settings, analyze, generic_rank
 from .exceptions import OptionError
 from .families import Family
 from .grouping import family_key
+from .local_radius import local_radii
 from .projection import SingularSearch, run_steps
-from .radius import lipschitz_bound, radii, sigmas
+from .radius import lipschitz_bound, sigmas
 from .robot import Robot
 from .singular_set import Refined, normal_magnitudes
 
@@ -264,7 +265,7 @@ def clearance(
     q = robot.check_q(q)
     rg = generic_rank(robot, settings.tol)
     s1, s = sigmas(robot, q[None], rg)
-    radius = float(radii(robot, q[None], settings.tol, rg)[0])
+    radius = float(local_radii(robot, q[None], settings.tol, rg)[0])
     nearest = nearest_singularity(robot, q, settings, starts) if search else None
     return Clearance(q, float(s[0]), lipschitz_bound(robot), radius, nearest, search)
 

@@ -21,9 +21,9 @@ import numpy as np
 from .analysis import Settings, generic_rank
 from .distance import Nearest, angle_text, in_degrees, nearest_singularity
 from .exceptions import OptionError
+from .local_radius import local_radii
 from .path_line import Line
 from .path_measures import CHUNK
-from .radius import radii
 from .robot import Robot
 
 #: Halvings of the intervals between checked points that may hold the lowest clearance.
@@ -116,7 +116,7 @@ class ClearanceScan:
         out = np.empty(params.size)
         for a in range(0, params.size, CHUNK):
             Q = line.q_many(params[a : a + CHUNK])
-            out[a : a + CHUNK] = radii(self.robot, Q, self.settings.tol, self.rg)
+            out[a : a + CHUNK] = local_radii(self.robot, Q, self.settings.tol, self.rg)
         return out
 
     def advance(
