@@ -10,9 +10,9 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from conftest import fd_jacobian
 from scipy.optimize import minimize
 
+from conftest import fd_jacobian
 from singscan.local_radius import column_derivatives, local_radii
 from singscan.radius import radii
 
