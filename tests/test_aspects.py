@@ -276,3 +276,13 @@ def test_cli_json_and_table(cli):
     assert p.returncode == 0 and "2 aspects" in p.stdout
     p = cli("aspects", "planar_2r", "--samples", "3")
     assert p.returncode == 2 and p.stderr.startswith("error: --samples")
+
+
+def test_cli_plot_draws_the_joint_map(cli, tmp_path):
+    pytest.importorskip("matplotlib")
+    out = tmp_path / "aspects.png"
+    p = cli("aspects", "planar_2r", "--samples", "300", "--poses", "0", "--plot", str(out))
+    assert p.returncode == 0, p.stderr
+    assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    p = cli("aspects", "ur5", "--plot", str(tmp_path / "x.png"))
+    assert p.returncode == 2 and "2 or 3 joints" in p.stderr

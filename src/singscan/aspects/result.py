@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -193,6 +193,8 @@ class AspectsResult:
         evidence: what the count rests on.
         branches: IK branches and the cuspidality verdict.
         located: the aspect of each configuration passed as ``points`` (-1: not joined).
+        samples: ``(N, n)`` the samples (rad / m), for pictures; not in the JSON.
+        sample_aspect: ``(N,)`` the aspect of each (-1: singular or in a fragment).
         settings: the settings used; elapsed: seconds.
     """
 
@@ -209,6 +211,10 @@ class AspectsResult:
     located: tuple[int, ...]
     settings: dict[str, Any]
     elapsed: float
+    samples: np.ndarray = field(default_factory=lambda: np.zeros((0, 0)), repr=False)
+    sample_aspect: np.ndarray = field(
+        default_factory=lambda: np.zeros(0, dtype=np.int64), repr=False
+    )
 
     def to_json(self) -> dict[str, Any]:
         """The ``singscan.aspects/1`` object."""

@@ -275,6 +275,8 @@ def find_aspects(
         located=located,
         settings={k: v for k, v in asdict(s).items()},
         elapsed=time.perf_counter() - t0,
+        samples=domain.to_q(X),
+        sample_aspect=comp,
     )
 
 

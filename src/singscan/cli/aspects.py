@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import typer
 
+from ..exceptions import OptionError
 from ..options import strict_float, strict_int
 from . import declarations as opt
 from .common import out, robot_from_options
@@ -55,6 +56,12 @@ def aspects_command(
     tol: float = opt.TolOpt,
     deg: bool = opt.DegOpt,
     json: bool = opt.JsonOpt,
+    plot_file: str | None = typer.Option(
+        None,
+        "--plot",
+        help="Also draw the aspects on the joint map (2- or 3-joint arms; .png or .svg).",
+        metavar="FILE",
+    ),
 ) -> None:
     """Count the aspects (singularity-free regions of joint space within the limits),
     map IK solutions to them and say whether the arm is cuspidal.
@@ -82,7 +89,22 @@ def aspects_command(
         robots = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
     else:
         robots = [robot_from_options(robot, frame, task, joints, length_scale, limb)]
+    if plot_file is not None:
+        from ..aspects.picture import map_joints
+        from ..maps import FORMATS
+        from ..outputs import check_writable
+        from ..plot import require_matplotlib
+
+        require_matplotlib("singscan aspects --plot")
+        if len(robots) != 1:
+            raise OptionError("--plot draws one limb: choose it with --limb or --frame")
+        map_joints(robots[0])
+        check_writable(plot_file, "plot", FORMATS, ignore_case=True)
     results = [find_aspects(r, settings) for r in robots]
+    if plot_file is not None:
+        from ..aspects.picture import write_picture
+
+        write_picture(robots[0], results[0], plot_file)
     if json:
         if len(results) == 1:
             print(dumps(results[0].to_json()))
