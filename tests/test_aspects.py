@@ -286,3 +286,11 @@ def test_cli_plot_draws_the_joint_map(cli, tmp_path):
     assert out.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     p = cli("aspects", "ur5", "--plot", str(tmp_path / "x.png"))
     assert p.returncode == 2 and "2 or 3 joints" in p.stderr
+
+
+def test_report_section_states_the_count(robot_2r):
+    from singscan.aspects.report_section import aspects_html
+
+    text = aspects_html(robot_2r, AspectSettings(samples=300, poses=2))
+    assert text.startswith('<h2 id="aspects">Aspects (2)</h2>')
+    assert "proven lower bound 2" in text and "not cuspidal" in text

@@ -309,6 +309,7 @@ def render_html(
             f'<img src="{_uri(v.plane)}" alt="joint-plane map of family {k}">'
             f'<img src="{_uri(v.workspace)}" alt="workspace picture of family {k}"></div>'
         )
+    out.append(_aspects_section(robot))
     out.append(
         "<h2>Method</h2><p>Rank, σ and κ of the unit-free task Jacobian (linear rows "
         "divided by ℓ). Families are groups of sweep samples refined onto σ_min = 0; "
@@ -318,6 +319,13 @@ def render_html(
         "</body></html>"
     )
     return "\n".join(out) + "\n"
+
+
+def _aspects_section(robot: Robot) -> str:
+    """The aspects section (:mod:`singscan.aspects.report_section`)."""
+    from .aspects.report_section import aspects_html
+
+    return aspects_html(robot)
 
 
 @dataclass(frozen=True)
