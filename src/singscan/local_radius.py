@@ -159,8 +159,8 @@ def local_radii(robot: Robot, Q: np.ndarray, tol: float, rg: int | None = None) 
     L = lipschitz_bound(robot)
     with np.errstate(divide="ignore"):  # as radius.radii: L = 0 never changes a value
         base = a / L
-    D = column_derivatives(robot, Q, J6)[:, keep].reshape(Q.shape[0], int(keep.sum()), -1)
-    if D.shape[1]:
+    if keep.any():  # a one-joint arm whose joint changes no singular value has none
+        D = column_derivatives(robot, Q, J6)[:, keep].reshape(Q.shape[0], int(keep.sum()), -1)
         G = D @ np.transpose(D, (0, 2, 1))
         L1 = np.sqrt(np.maximum(np.linalg.eigvalsh(G)[:, -1], 0.0))
     else:
