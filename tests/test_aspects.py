@@ -294,3 +294,12 @@ def test_report_section_states_the_count(robot_2r):
     text = aspects_html(robot_2r, AspectSettings(samples=300, poses=2))
     assert text.startswith('<h2 id="aspects">Aspects (2)</h2>')
     assert "proven lower bound 2" in text and "not cuspidal" in text
+
+
+def test_redundant_arm_gets_no_cuspidality_verdict(panda):
+    # 7 joints, 6 task rows: the IK solutions of a pose form self-motion manifolds, so
+    # "two solutions in one aspect" says nothing; no det J, so no proven separator.
+    res = find_aspects(panda, AspectSettings(samples=300, poses=2))
+    assert res.branches is None and not res.square
+    assert "redundant" in res.note and res.evidence.separators == ()
+    assert res.to_json()["ik"] is None

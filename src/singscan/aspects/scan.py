@@ -176,7 +176,8 @@ def _note(robot: Robot, rg: int, square: bool) -> str:
             f"redundant ({robot.n} joints, {robot.m} task rows): the rank-deficient set has "
             f"codimension {robot.n - robot.m + 1} for generic geometry and then cuts nothing; "
             "special geometries (a 7-DOF SRS arm's straight elbow) have codimension-1 sets, "
-            "which the certified joins see as walls"
+            "which the certified joins see as walls; no cuspidality verdict (the IK solutions "
+            "of a pose form self-motion manifolds, not finitely many postures)"
         )
     return f"J is {robot.m}x{robot.n} with generic rank {rg}: no det J, no proven lower bound"
 
@@ -258,7 +259,9 @@ def find_aspects(
     )
     branches = (
         map_branches(robot, domain, graph, comp, labels, seps, rg, s, rng)
-        if s.poses > 0 and aspects
+        # Finitely many IK solutions only when rank = joints: a redundant arm's solutions
+        # of one pose form self-motion manifolds, and "two in one aspect" means nothing.
+        if s.poses > 0 and aspects and rg == robot.n
         else None
     )
     return AspectsResult(
