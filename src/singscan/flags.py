@@ -43,6 +43,9 @@ FLAGS = {
     "starts": "--starts",
     "xacro_args": "--xacro-arg",
     "package_paths": "--package-path",
+    "neighbours": "--neighbours",
+    "min_share": "--min-share",
+    "poses": "--poses",
 }
 #: Parameters a command spells its own way (``plot --from`` is ``load_arrays(path)``).
 COMMAND_FLAGS = {"plot": {"path": "--from"}}
