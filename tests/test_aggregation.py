@@ -1,5 +1,6 @@
-"""aggregation: a sweep's classification shared out among processes gives the
-classes of one process, and the known classes of the 2R."""
+"""The classification pool handed to the aggregation: a sweep's classification
+shared out among processes gives the classes of one process, and the known
+classes of the 2R."""
 
 from __future__ import annotations
 
@@ -8,11 +9,11 @@ import signal
 
 import numpy as np
 
-from singscan import aggregation
-from singscan.aggregation import SHARED_CLASSIFY_MIN, shared_classifier
+from singscan import pools
 from singscan.analysis import Settings
 from singscan.classify import classify_many
 from singscan.metrics import numerical_rank
+from singscan.pools import SHARED_CLASSIFY_MIN, ClassifyPool
 
 
 def _points(robot, qs):
@@ -35,8 +36,8 @@ def test_shared_classification_equals_one_process_and_the_2r_classes(robot_2r, m
     probe = Settings().probe
     want = classify_many(robot_2r, points, 2, probe)
     # Two cores even on a one-core runner, so that a helper is forked.
-    monkeypatch.setattr(aggregation, "cores", lambda: 2)
-    got = shared_classifier(2)(robot_2r, points, 2, probe)
+    monkeypatch.setattr(pools, "cores", lambda: 2)
+    got = ClassifyPool(2)(robot_2r, points, 2, probe)
     assert [c.kind for c in got] == ["boundary"] * 5 + ["interior"] * 5 + ["regular"]
     assert [repr(c) for c in got] == [repr(c) for c in want]
 
@@ -47,11 +48,9 @@ def test_shared_classification_equals_one_process_and_the_2r_classes(robot_2r, m
         raise AssertionError("a helper process was started")
 
     monkeypatch.setattr(multiprocessing, "get_context", no_pool)
-    assert [repr(c) for c in shared_classifier(1)(robot_2r, points, 2, probe)] == list(
-        map(repr, want)
-    )
+    assert [repr(c) for c in ClassifyPool(1)(robot_2r, points, 2, probe)] == list(map(repr, want))
     few = points[: SHARED_CLASSIFY_MIN - 1]
-    assert [c.kind for c in shared_classifier(2)(robot_2r, few, 2, probe)] == [
+    assert [c.kind for c in ClassifyPool(2)(robot_2r, few, 2, probe)] == [
         c.kind for c in want[: len(few)]
     ]
 
@@ -67,7 +66,7 @@ def test_a_one_worker_sweep_may_share_its_classification(robot_2r, monkeypatch):
 
     plan = make_plan(robot_2r.limits, "grid", None, [61, 61], 0)
     alone = run_sweep(robot_2r, plan)
-    monkeypatch.setattr(aggregation, "cores", lambda: 2)
+    monkeypatch.setattr(pools, "cores", lambda: 2)
     started = []
     real = multiprocessing.get_context
 
@@ -95,15 +94,15 @@ def test_an_interrupt_while_the_helpers_stop_keeps_the_finished_classes(robot_2r
     from singscan.sampling import make_plan
     from singscan.sweep import run_sweep
 
-    monkeypatch.setattr(aggregation, "cores", lambda: 2)
-    real = aggregation.teardown
+    monkeypatch.setattr(pools, "cores", lambda: 2)
+    real = pools.teardown
 
     def interrupted_teardown(pool):
         real(pool)
         signals._first[:] = [(signal.SIGINT, time.monotonic())]  # what the handler records
         return True
 
-    monkeypatch.setattr(aggregation, "teardown", interrupted_teardown)
+    monkeypatch.setattr(pools, "teardown", interrupted_teardown)
     monkeypatch.setattr(signals, "_first", [])
     plan = make_plan(robot_2r.limits, "grid", None, [61, 61], 0)
     res = run_sweep(robot_2r, plan, classify_workers=2)

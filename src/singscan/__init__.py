@@ -28,6 +28,7 @@ TYPE_CHECKING = False
 if TYPE_CHECKING:
     from .analysis import Analysis, Settings, analyze, generic_rank
     from .builders import build_robot
+    from .driver import run_sweep
     from .exceptions import SingscanError
     from .loading import available_robots, load_limbs, load_robot
     from .maps import plan_maps
@@ -36,7 +37,7 @@ if TYPE_CHECKING:
     from .report import dumps, info_json, write_samples
     from .robot import Robot
     from .sampling import Plan, make_plan
-    from .sweep import SweepResult, SweepSettings, run_sweep
+    from .sweep import SweepResult, SweepSettings
     from .trajectory import Trajectory, read_trajectory
     from .version import __version__
 
@@ -64,7 +65,7 @@ _HOMES = {
     "make_plan": "sampling",
     "SweepResult": "sweep",
     "SweepSettings": "sweep",
-    "run_sweep": "sweep",
+    "run_sweep": "driver",
     "Trajectory": "trajectory",
     "read_trajectory": "trajectory",
     "__version__": "version",

@@ -5,8 +5,8 @@ indices and yields each batch's chunk results as they complete, in any order;
 :func:`run_chunks` merges them into a :class:`~singscan.tally.Tally` (so the
 order does not matter), writes them to a checkpoint, reports progress, and on
 Ctrl-C stops the engine (Dask futures are cancelled) and returns what was
-covered.  :func:`sweep_on` aggregates that into the same
-:class:`~singscan.sweep.SweepResult` a local sweep gives.
+covered.  :func:`singscan.driver.run_sweep`, the one sweep driver, runs every
+sweep that way, on a local pool of its own or on the engine it is given.
 
 Dask (``pip install 'singscan[distributed]'``) is imported only when a
 scheduler is asked for.  Tasks carry the robot's recipe: a worker that dies
@@ -20,22 +20,22 @@ import logging
 import math
 import os
 import signal
-import time
 import uuid
 from collections.abc import Callable, Generator, Sequence
 from typing import Any, Protocol
 
-from .aggregation import aggregate
-from .analysis import Settings, generic_rank
+from .analysis import Settings
 from .checkpoint import Checkpoint
 from .exceptions import MissingExtraError, OptionError, SingscanError
+from .kernels import prepare
+from .pools import LocalPool
 from .robot import Robot
 from .sampling import Plan
-from .signals import held, received, teardown, worker_init
-from .sweep import schedule
+from .signals import held, received, worker_init
 from .sweep_result import ChunkResult, SweepResult, SweepSettings
 from .tally import Tally
-from .tasks import SweepTask, make_task, remember, run_task
+from .tasks import SweepTask, remember, run_task
+from .workers import schedule
 
 #: Samples per Dask task: ≳ 1 s of work at ~1.6 M samples/s per core, so that the
 #: scheduler's few milliseconds per task stay under 1 %.
@@ -87,48 +87,41 @@ def _pool_run(batch: list[int]) -> list[ChunkResult]:
     return run_task(_POOL_TASK[0], batch)
 
 
-class LocalEngine:
-    """This process (``workers=1``) or a pool of local worker processes."""
+class LocalEngine(LocalPool):
+    """This process (``workers=1``) or a pool of local worker processes
+    (:class:`singscan.pools.LocalPool`).
 
-    def __init__(self, workers: int = 1) -> None:
+    Args:
+        workers: processes (≥ 1).
+        ordered: deliver the batches in the order given (a sink that takes
+            per-sample arrays in sample order needs it); by default as they finish.
+    """
+
+    def __init__(self, workers: int = 1, ordered: bool = False) -> None:
         if workers < 1:
             raise OptionError(f"workers must be a positive integer, got {workers!r}")
-        self.workers = workers
-        self._pool: Any = None
+        super().__init__(workers)
+        self.ordered = ordered
 
     def map(
         self, task: SweepTask, batches: list[list[int]]
     ) -> Generator[list[ChunkResult], None, None]:
+        self.interrupted = False
         if self.workers == 1 or len(batches) < 2:
             for b in batches:
                 for i in b:  # chunk by chunk: an interrupt loses at most one
                     yield run_task(task, [i])
             return
-        import multiprocessing as mp
-
         # Forked workers inherit the robot (and its kernel) remembered by the caller.
-        method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-        # An interrupt is held until the pool exists (see singscan.signals).
-        with held():
-            self._pool = mp.get_context(method).Pool(
-                self.workers, initializer=_pool_init, initargs=(task,)
-            )
+        pool = self._start(self.workers, _pool_init, (task,))
         try:
-            yield from self._pool.imap_unordered(_pool_run, batches)
+            run = pool.imap if self.ordered else pool.imap_unordered
+            yield from run(_pool_run, batches)
         finally:
             self.close()
 
-    def close(self) -> None:
-        """Stop the worker processes, if any are running."""
-        if self._pool is not None:
-            teardown(self._pool)
-            self._pool = None
-
     def __enter__(self) -> LocalEngine:
         return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
 
 # -- Dask --------------------------------------------------------------------------
@@ -277,6 +270,7 @@ def run_chunks(
     indices: Sequence[int] | None = None,
     checkpoint: Checkpoint | None = None,
     progress: Progress | None = None,
+    tally: Tally | None = None,
 ) -> tuple[Tally, bool]:
     """Run chunks ``indices`` (default: all) of ``task`` on ``engine``.
 
@@ -287,12 +281,16 @@ def run_chunks(
         indices: chunk indices to cover.
         checkpoint: read done chunks from it and write every finished one to it.
         progress: called with (chunks done, chunks to cover).
+        tally: merge into this tally (one with a sample sink, say); default a
+            new one that keeps per-sample arrays as ``task.sweep`` says.
 
     Returns:
-        The tally of the chunks covered and whether Ctrl-C stopped the run early.
+        The tally of the chunks covered and whether Ctrl-C stopped the run early
+        (also when it arrived while the engine's workers stopped).
     """
     todo = list(range(task.plan.chunks) if indices is None else indices)
-    tally = Tally(task.sweep.keep_samples)
+    if tally is None:
+        tally = Tally(task.sweep.keep_samples)
     if checkpoint is not None:
         tally.merge(checkpoint.load(todo))
         todo = [i for i in todo if i not in tally.chunks]
@@ -309,6 +307,10 @@ def run_chunks(
         work = schedule(todo, engine.workers)
     partial = False
     try:
+        if isinstance(engine, LocalEngine):
+            # Build the kernel (and load compiled code) once, before forking, so
+            # that workers inherit it instead of each compiling their own.
+            prepare(robot, backend=task.settings.backend)
         with contextlib.closing(engine.map(task, work)) as results:
             for batch in results:
                 for r in batch:
@@ -320,7 +322,8 @@ def run_chunks(
                     progress(len(tally.chunks), total)
     except KeyboardInterrupt:
         partial = True
-    return tally, partial
+    # Interrupted while the workers stopped: stop as if in the loop.
+    return tally, partial or getattr(engine, "interrupted", False)
 
 
 def sweep_on(
@@ -332,7 +335,7 @@ def sweep_on(
     checkpoint_dir: str | None = None,
     progress: Progress | None = None,
 ) -> SweepResult:
-    """A whole sweep on ``engine``: the same result as :func:`singscan.sweep.run_sweep`.
+    """:func:`singscan.driver.run_sweep` on ``engine`` (kept for callers of 0.x).
 
     Args:
         engine: :class:`LocalEngine` or :class:`DaskEngine` (see :func:`open_engine`).
@@ -346,13 +349,15 @@ def sweep_on(
     Raises:
         OptionError: the checkpoint belongs to another robot, plan or settings.
     """
-    settings = settings or Settings()
-    sweep = sweep or SweepSettings()
-    t0 = time.perf_counter()
-    rg = generic_rank(robot, settings.tol)
-    task = make_task(robot, plan, settings, sweep, rg)
-    checkpoint = Checkpoint(checkpoint_dir, task) if checkpoint_dir else None
-    tally, partial = run_chunks(robot, task, engine, None, checkpoint, progress)
-    elapsed = time.perf_counter() - t0
-    acc = tally.to_accumulator()
-    return aggregate(robot, plan, task.settings, sweep, rg, acc, elapsed, partial, engine.workers)
+    from .driver import run_sweep
+
+    return run_sweep(
+        robot,
+        plan,
+        settings,
+        sweep,
+        engine.workers,
+        progress,
+        engine=engine,
+        checkpoint_dir=checkpoint_dir,
+    )

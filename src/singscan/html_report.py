@@ -349,8 +349,9 @@ def build_report(
     Returns:
         The :class:`Report`.
     """
+    from .driver import run_sweep
     from .sampling import make_plan
-    from .sweep import SweepSettings, run_sweep
+    from .sweep import SweepSettings
     from .version import __version__
 
     settings = settings or Settings()

@@ -15,9 +15,10 @@ from dataclasses import dataclass
 from typing import Any
 
 from .analysis import Settings
+from .driver import run_sweep
 from .robot import Robot
 from .sampling import make_plan
-from .sweep import SweepResult, SweepSettings, run_sweep
+from .sweep import SweepResult, SweepSettings
 
 
 @dataclass(frozen=True)

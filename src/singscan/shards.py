@@ -23,6 +23,7 @@ from .analysis import Settings, generic_rank
 from .checkpoint import Checkpoint
 from .engines import Engine, Progress, run_chunks
 from .exceptions import OptionError
+from .pools import ClassifyPool
 from .reach import ProbeSettings
 from .recipe import RobotRecipe
 from .robot import Robot
@@ -236,14 +237,7 @@ def merge_parts(paths: Sequence[str | Path]) -> SweepResult:
         tally.merge(part.tally)
     task = first.task
     robot = task.recipe.build()
-    return aggregate(
-        robot,
-        task.plan,
-        task.settings,
-        task.sweep,
-        task.generic_rank,
-        tally.to_accumulator(),
-        sum(p.elapsed for p in parts),
-        False,
-        first.shard.count,
-    )
+    n = first.shard.count
+    # As a sweep of n workers: up to n processes share the classification.
+    pool = ClassifyPool(n) if n > 1 else None
+    return aggregate(robot, task, tally, sum(p.elapsed for p in parts), False, n, pool)

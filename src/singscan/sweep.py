@@ -4,7 +4,9 @@ Pipeline (one way): sample (:mod:`singscan.sampling`) → evaluate in chunks
 (:mod:`singscan.kernels`) → refine band samples onto the singular set
 (:mod:`singscan.singular_set`) → group and classify a bounded number of points per family
 (:mod:`singscan.classify`, the same test as ``check``) → aggregate
-(:mod:`singscan.sweep_result`).
+(:mod:`singscan.aggregation`).  This module computes one chunk
+(:func:`run_chunk`); :func:`singscan.driver.run_sweep` runs a whole sweep
+(processes, engines, interrupts) and is importable from here too.
 
 Per-sample definitions are those of :mod:`singscan.metrics`: rank against the
 generic rank, σ_min = σ_{r_g}, κ = σ_1/σ_{r_g}, manipulability, gimbal lock
@@ -21,21 +23,17 @@ points are kept — unless per-sample output (``--out``) is asked for.
 
 from __future__ import annotations
 
-import time
-from collections.abc import Callable, Iterator
-from dataclasses import replace
 from typing import Any
 
 import numpy as np
 
 from .aggregation import aggregate  # noqa: F401 (sweep API)
-from .analysis import Settings, generic_rank
+from .analysis import Settings
 from .euler import abs_det_T
-from .kernels import backend_for, evaluate, prepare
+from .kernels import evaluate
 from .metrics import condition_numbers, floored_ratio
 from .robot import Robot
 from .sampling import Plan, chunk, grid_minima
-from .signals import held, teardown, worker_init
 from .singular_set import Refined, normals, refine_many
 from .sweep_result import (  # noqa: F401 (sweep API)
     DEFAULT_BAND,
@@ -44,7 +42,6 @@ from .sweep_result import (  # noqa: F401 (sweep API)
     DEFAULT_REFINE_MAX,
     HIST_EDGES,
     WORST,
-    Accumulator,
     ChunkResult,
     SampleSink,
     SweepResult,
@@ -208,119 +205,11 @@ def run_chunk(
     )
 
 
-# -- parallel workers -------------------------------------------------------------
-_WORKER: dict[str, Any] = {}
+def __getattr__(name: str) -> Any:
+    # The driver (processes, engines) sits above this module, which only
+    # computes chunks: ``singscan.sweep.run_sweep`` is imported when asked for.
+    if name == "run_sweep":
+        from .driver import run_sweep
 
-
-def _worker_init(
-    robot: Robot | None,
-    settings: Settings,
-    sweep: SweepSettings,
-    plan: Plan,
-    rg: int,
-) -> None:
-    # Interrupts are the parent's to handle: it stops the pool and reports what was covered.
-    worker_init()
-    if robot is None:
-        return  # forked: the parent's robot and kernel are already in _WORKER
-    # Spawned: the robot arrived pickled, rebuilt from its recipe (model and choices).
-    _WORKER.update(robot=robot, settings=settings, sweep=sweep, plan=plan, rg=rg)
-
-
-def _worker_run(indices: list[int]) -> list[ChunkResult]:
-    w = _WORKER
-    robot, plan, settings, sweep, rg = (w[k] for k in ("robot", "plan", "settings", "sweep", "rg"))
-    return [run_chunk(robot, plan, i, settings, sweep, rg) for i in indices]
-
-
-def run_sweep(
-    robot: Robot,
-    plan: Plan,
-    settings: Settings | None = None,
-    sweep: SweepSettings | None = None,
-    workers: int | str = 1,
-    progress: Callable[[int, int], None] | None = None,
-    sink: SampleSink | None = None,
-    classify_workers: int | None = None,
-) -> SweepResult:
-    """Cover joint space, measure every sample and find the singular families.
-
-    Ctrl-C (KeyboardInterrupt, raised in the calling thread) stops the sweep
-    and returns what was covered, marked ``partial``, promptly: its families
-    are grouped but not classified (``unclassified``, ``classification_cut``),
-    also when it arrives while a finished sweep's families are classified; the
-    result never depends on ``workers``.
-
-    Args:
-        robot: the robot.
-        plan: the coverage (:func:`singscan.sampling.make_plan`).
-        settings: rank tolerance, κ threshold, Euler convention, gimbal tolerance, probe.
-        sweep: band threshold on σ_min/σ_max, refinement and classification
-            budgets, whether per-sample arrays are kept.
-        workers: processes evaluating chunks (≥ 1), or ``"auto"``
-            (:func:`singscan.workers.plan_workers`: as many as pay off for the
-            sweep's size, and the usable cores for its family classification).
-        progress: called with (chunks done, chunks in all) after each chunk.
-        sink: receives each chunk's per-sample arrays as it finishes, in sample
-            order (:class:`singscan.samples_file.SampleWriter` for ``--out``);
-            they are kept in memory as well only with ``sweep.keep_samples``.
-        classify_workers: processes that may share the family classification
-            (it forks helpers only when it has enough points); default: as
-            ``workers`` decides.
-
-    Returns:
-        The :class:`SweepResult` (counts, statistics, families, worst samples).
-    """
-    settings = settings or Settings()
-    # One backend for the whole sweep, from its size (never from the chunk
-    # or the worker), so that the result does not depend on how it ran.
-    settings = replace(settings, backend=backend_for(settings.backend, plan.total))
-    workers, share = plan_workers(workers, plan.total, settings.backend, plan.chunk)
-    if classify_workers is None:
-        classify_workers = share
-    sweep = sweep or SweepSettings()
-    rg = generic_rank(robot, settings.tol)
-    t0 = time.perf_counter()
-    acc = Accumulator(sweep.keep_samples, sink)
-    if sink is not None:
-        sweep = replace(sweep, keep_samples=True)  # chunks produce their arrays
-    partial = False
-    pool = None
-    try:
-        # Build the kernel (and load compiled code) once, before forking, so
-        # that workers inherit it instead of each compiling their own.
-        prepare(robot, backend=settings.backend)
-        iterator: Iterator[ChunkResult]
-        initargs: tuple[Any, ...]
-        if workers > 1 and plan.chunks > 1:
-            import multiprocessing as mp
-
-            fork = "fork" in mp.get_all_start_methods()
-            ctx = mp.get_context("fork" if fork else "spawn")
-            if fork:
-                _WORKER.update(robot=robot, settings=settings, sweep=sweep, plan=plan, rg=rg)
-                initargs = (None, settings, sweep, plan, rg)
-            else:
-                initargs = (robot, settings, sweep, plan, rg)
-            # An interrupt is held until the pool exists (see singscan.signals).
-            with held():
-                pool = ctx.Pool(workers, initializer=_worker_init, initargs=initargs)
-            # Ordered results keep the merge, and so the output, independent of workers.
-            results = pool.imap(_worker_run, schedule(range(plan.chunks), workers))
-            iterator = (r for batch in results for r in batch)
-        else:
-            iterator = (run_chunk(robot, plan, i, settings, sweep, rg) for i in range(plan.chunks))
-        for res in iterator:
-            with held():  # an interrupt cannot count half a chunk
-                acc.add(res)
-            if progress:
-                progress(acc.chunks, plan.chunks)
-    except KeyboardInterrupt:
-        partial = True
-    finally:
-        if pool is not None and teardown(pool):
-            partial = True  # interrupted while stopping the workers: stop as if in the loop
-    elapsed = time.perf_counter() - t0
-    return aggregate(
-        robot, plan, settings, sweep, rg, acc, elapsed, partial, workers, classify_workers
-    )
+        return run_sweep
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -1,11 +1,12 @@
 """What a sweep produces: its settings, each chunk's contribution, their running
 totals and the aggregated result with its ``singscan.sweep/1`` JSON.
 
-Chunk results are merged in chunk order (:class:`Accumulator`), so the result does
-not depend on how many workers computed them; :mod:`singscan.aggregation` turns
-the totals into the :class:`SweepResult`.  Statistics of the σ ratio and σ_min come
-from fixed-size log10 histograms (0.01-decade bins over the regular samples),
-so memory does not grow with the sweep.
+Chunk results are merged by chunk index (:class:`singscan.tally.Tally`), so the
+result does not depend on how many workers computed them nor in which order they
+finished; :mod:`singscan.aggregation` turns the totals into the
+:class:`SweepResult`.  Statistics of the σ ratio and σ_min come from fixed-size
+log10 histograms (0.01-decade bins over the regular samples), so memory does not
+grow with the sweep.
 """
 
 from __future__ import annotations
@@ -257,45 +258,3 @@ class SweepResult:
         if self.gimbal_lock:
             out.add("gimbal-lock")
         return out
-
-
-class Accumulator:
-    """Running totals of chunk results, merged in chunk order.
-
-    Only fixed-size state grows with the sweep (counters, histograms, the
-    worst samples); refined points are capped per chunk.  Per-sample arrays
-    are kept with ``keep_samples`` and handed to ``sink`` when there is one.
-    """
-
-    def __init__(self, keep_samples: bool, sink: SampleSink | None = None) -> None:
-        self.sink = sink
-        self.chunks = 0
-        self.samples = 0
-        self.singular = self.ill = self.gimbal = self.in_band = 0
-        self.hist_ratio = np.zeros(len(HIST_EDGES) - 1, dtype=np.int64)
-        self.hist_smin = np.zeros(len(HIST_EDGES) - 1, dtype=np.int64)
-        self.worst: list[tuple[float, float, float, list[float]]] = []
-        self.refined: list[Refined] = []
-        self.share: dict[int, float] = {}
-        self.per_sample: list[dict[str, np.ndarray]] | None = [] if keep_samples else None
-
-    def add(self, r: ChunkResult) -> None:
-        # The sink first: a chunk it has not taken (an interrupt) is not counted.
-        if self.sink is not None and r.arrays is not None:
-            self.sink.add(r.arrays)
-        self.chunks += 1
-        self.samples += r.count
-        self.singular += r.singular
-        self.ill += r.ill
-        self.gimbal += r.gimbal
-        self.in_band += r.in_band
-        self.hist_ratio += r.hist_ratio
-        self.hist_smin += r.hist_smin
-        self.worst = sorted(self.worst + r.worst, key=lambda w: w[0])[:WORST]
-        self.refined.extend(r.refined)
-        if r.refined:
-            # Refinement is capped per chunk: each refined point stands for an
-            # equal share of its chunk's band samples.
-            self.share[r.index] = r.in_band / len(r.refined)
-        if self.per_sample is not None and r.arrays is not None:
-            self.per_sample.append(r.arrays)

@@ -1,13 +1,18 @@
-"""Tallies: chunk results merged in any order, to the same totals.
+"""Tallies: a sweep's running totals, chunk results merged in any order to the same totals.
 
-A sweep's chunks can finish in any order (a cluster, shards on different
-machines, a resumed checkpoint).  A :class:`Tally` keeps what each chunk
-contributed keyed by its chunk index, so that merging is associative and
-commutative, and :meth:`Tally.to_accumulator` hands the aggregation exactly the
-state that adding the chunks in chunk order gives: counters and histograms are
-sums; the worst samples are the first ``WORST`` by (σ ratio, chunk, position),
-which is what a stable sort in chunk order keeps; refined points are listed in
-chunk order.
+A sweep's chunks can finish in any order (a pool, a cluster, shards on
+different machines, a resumed checkpoint).  A :class:`Tally` keeps what each
+chunk contributed keyed by its chunk index, so that merging is associative and
+commutative, and hands the aggregation (:mod:`singscan.aggregation`) exactly
+the state that adding the chunks in chunk order gives: counters and
+histograms are sums; the worst samples are the first ``WORST`` by (σ ratio,
+chunk, position), which is what a stable sort in chunk order keeps
+(:attr:`Tally.worst_samples`); refined points (:attr:`Tally.refined_points`)
+and per-sample arrays (:attr:`Tally.sample_arrays`) are listed in chunk order.
+Only fixed-size state grows with the sweep; refined points are capped per
+chunk; per-sample arrays are kept only when asked for, or handed to a sink
+(``--out``) as each chunk is added (in the order added: the driver delivers
+them in sample order).
 
 A tally is also the unit of persistence: its JSON form (exact floats, sparse
 histograms, ``null`` for κ = ∞) is a checkpoint chunk file and a shard's
@@ -22,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from .singular_set import Refined
-from .sweep_result import HIST_EDGES, WORST, Accumulator, ChunkResult
+from .sweep_result import HIST_EDGES, WORST, ChunkResult, SampleSink
 
 BINS = len(HIST_EDGES) - 1
 Worst = tuple[float, float, float, list[float]]
@@ -31,11 +36,17 @@ Worst = tuple[float, float, float, list[float]]
 class Tally:
     """Chunk results merged by chunk index (see the module docstring).
 
+    Args:
+        keep_samples: keep each chunk's per-sample arrays (in memory).
+        sink: hand each added chunk's per-sample arrays to it first (a chunk
+            it has not taken, say on an interrupt, is not counted).
+
     Attributes:
         chunks: indices of the chunks merged so far.
     """
 
-    def __init__(self, keep_samples: bool = False) -> None:
+    def __init__(self, keep_samples: bool = False, sink: SampleSink | None = None) -> None:
+        self.sink = sink
         self.chunks: set[int] = set()
         self.samples = self.singular = self.ill = self.gimbal = self.in_band = 0
         self.hist_ratio = np.zeros(BINS, dtype=np.int64)
@@ -52,6 +63,10 @@ class Tally:
         Raises:
             ValueError: the chunk was merged already.
         """
+        if r.index in self.chunks:
+            raise ValueError(f"chunk {r.index} merged twice")
+        if self.sink is not None and r.arrays is not None:
+            self.sink.add(r.arrays)
         one = Tally(self.per_sample is not None)
         one.chunks = {r.index}
         one.samples, one.singular, one.ill = r.count, r.singular, r.ill
@@ -90,20 +105,23 @@ class Tally:
         if self.per_sample is not None and other.per_sample is not None:
             self.per_sample.update(other.per_sample)
 
-    def to_accumulator(self) -> Accumulator:
-        """The accumulator that adding these chunks in chunk order would give."""
-        acc = Accumulator(self.per_sample is not None)
-        acc.chunks = len(self.chunks)
-        acc.samples, acc.singular, acc.ill = self.samples, self.singular, self.ill
-        acc.gimbal, acc.in_band = self.gimbal, self.in_band
-        acc.hist_ratio = self.hist_ratio.copy()
-        acc.hist_smin = self.hist_smin.copy()
-        acc.worst = [w[3] for w in self.worst]
-        acc.refined = [p for i in sorted(self.refined) for p in self.refined[i]]
-        acc.share = dict(self.share)
-        if self.per_sample is not None:
-            acc.per_sample = [self.per_sample[i] for i in sorted(self.per_sample)]
-        return acc
+    @property
+    def worst_samples(self) -> list[Worst]:
+        """The ``WORST`` smallest-ratio samples (ratio, σ_min, κ, q), as a
+        stable sort in chunk order lists them."""
+        return [w[3] for w in self.worst]
+
+    @property
+    def refined_points(self) -> list[Refined]:
+        """The refined points of every chunk, in chunk order."""
+        return [p for i in sorted(self.refined) for p in self.refined[i]]
+
+    @property
+    def sample_arrays(self) -> list[dict[str, np.ndarray]] | None:
+        """Each kept chunk's per-sample arrays, in chunk order (``None``: not kept)."""
+        if self.per_sample is None:
+            return None
+        return [self.per_sample[i] for i in sorted(self.per_sample)]
 
     # -- JSON ------------------------------------------------------------------
     def to_json(self) -> dict[str, Any]:

@@ -58,6 +58,14 @@ WORKER_RATE = {"numba": 1.3e6, "numpy": 3.3e5, "pinocchio": 1.5e5}
 REFINE_COST = {"numba": 0.2, "numpy": 0.3, "pinocchio": 0.3}
 
 
+def start_method() -> str:
+    """How worker processes start: ``"fork"`` where the platform can fork (a
+    worker inherits the loaded robot and its compiled kernels), else ``"spawn"``."""
+    import multiprocessing as mp
+
+    return "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+
+
 def cores() -> int:
     """The processors this process may run on (its CPU affinity), at least 1."""
     if hasattr(os, "sched_getaffinity"):
@@ -131,9 +139,7 @@ def resolve_workers(
         if value.strip().lower() == "auto":
             if samples is None:
                 return cores()
-            import multiprocessing as mp
-
-            method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
+            method = start_method()
             return auto_workers(samples, backend_for(backend, samples), cores(), method, chunk)
         try:
             value = int(value)

@@ -66,7 +66,8 @@ def plot_command(
         data = plot.load_arrays(from_file)
         partial = False
     else:
-        from ..sweep import SweepSettings, run_sweep
+        from ..driver import run_sweep
+        from ..sweep import SweepSettings
 
         settings = settings_from(tol, kappa, euler, gimbal_tol)
         r = robot_from_options(robot, frame, task, None, length_scale, limb)

@@ -58,6 +58,7 @@ def sweep(
     Without --frame or --limb, a robot with several limbs (legs, arms) has each limb
     swept in turn: one report section (one JSON entry) per limb.
     """
+    from ..driver import run_sweep
     from ..loading import load_limbs
     from ..outputs import atomic_path, check_writable, write_failed
     from ..progress import progress_bar
@@ -65,7 +66,7 @@ def sweep(
     from ..samples_file import SampleWriter
     from ..sampling import make_plan
     from ..shards import parse_shard
-    from ..sweep import SweepSettings, resolve_workers, run_sweep
+    from ..sweep import SweepSettings, resolve_workers
 
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     conditions = parse_fail_on(fail_on)
@@ -116,24 +117,29 @@ def sweep(
         )
     show = not quiet and err.is_terminal and plan.chunks > 1
     with progress_bar(show, plan.chunk, err) as progress:
-        if engine_run:
-            from ..engines import open_engine, sweep_on
+        if part_of is not None:  # a partial result, not a sweep result
+            from ..engines import open_engine
             from ..shards import sweep_shard
 
             n_workers = resolve_workers(workers, plan.total, settings.backend, plan.chunk)
             engine = open_engine(scheduler, n_workers)
             try:
-                if part_of is not None:
-                    part = sweep_shard(
-                        engine, r, plan, part_of, settings, sweep_settings, checkpoint, progress
-                    )
-                else:
-                    res = sweep_on(engine, r, plan, settings, sweep_settings, checkpoint, progress)
+                part = sweep_shard(
+                    engine, r, plan, part_of, settings, sweep_settings, checkpoint, progress
+                )
             finally:
                 engine.close()
         else:
             res = run_sweep(
-                r, plan, settings, sweep_settings, workers, progress=progress, sink=sink
+                r,
+                plan,
+                settings,
+                sweep_settings,
+                workers,
+                progress=progress,
+                sink=sink,
+                scheduler=scheduler,
+                checkpoint_dir=checkpoint,
             )
     if part_of is not None:
         text = json_module.dumps(part, allow_nan=False)
