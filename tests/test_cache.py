@@ -7,7 +7,7 @@ import os
 
 import pytest
 
-from singscan import analysis, cache
+from singscan import cache, rank
 from singscan.analysis import generic_rank
 from singscan.loading import load_robot
 
@@ -78,7 +78,7 @@ def test_generic_rank_is_kept_on_disk_and_a_stale_value_is_read(cache_dir):
     assert value == 2
     files[0].write_bytes(pickle.dumps((key, 1)))
     # The in-process cache: a Robot is a value, equal robots share it.
-    analysis._GENERIC_RANKS.clear()
+    rank._GENERIC_RANKS.clear()
     fresh = load_robot()
     assert generic_rank(fresh, 1e-6) == 1
 

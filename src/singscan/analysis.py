@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import weakref
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -14,8 +13,9 @@ from . import metrics
 from .classify import Classification, classify
 from .defaults import DEFAULT_EULER
 from .euler import DEFAULT_GIMBAL_TOL, EulerReport, check_convention, euler_report
-from .exceptions import OptionError, RobotSpecError
+from .exceptions import OptionError
 from .json_safe import finite
+from .rank import generic_rank  # noqa: F401 (analysis API)
 from .reach import ProbeSettings
 from .robot import Robot
 
@@ -59,61 +59,6 @@ class Settings:
                 parameter="tol",
             )
         check_convention(self.euler)
-
-
-# Robots are immutable and hash by identity: a rank estimated once holds for
-# the robot's lifetime, and the entry goes when the robot does.
-_GENERIC_RANKS: weakref.WeakKeyDictionary[Robot, dict[tuple[tuple[int, ...], float], int]] = (
-    weakref.WeakKeyDictionary()
-)
-
-
-def generic_rank(robot: Robot, tol: float = metrics.DEFAULT_TOL) -> int:
-    """The robot's generic rank for its task (estimated once per robot and ``tol``).
-
-    The largest rank of the unit-free task Jacobian over random configurations
-    within the limits (the held joints at ``q_ref``).
-
-    Args:
-        robot: the robot.
-        tol: relative rank tolerance (σ_i > tol·max(σ_1, 1) counts), in (0, 1).
-
-    Returns:
-        The generic rank, 1 ≤ rank ≤ min(m, n).
-
-    Raises:
-        RobotSpecError: the rank is 0 (the joints never move the task rows).
-    """
-    cache = _GENERIC_RANKS.setdefault(robot, {})
-    key = (tuple(int(r) for r in robot.rows), float(tol))
-    if key not in cache:
-        rank = _generic_rank_on_disk(robot, float(tol))
-        if rank == 0:
-            raise RobotSpecError(
-                f"{robot.name}: the joints {', '.join(robot.joints)} never move "
-                f"the task rows {' '.join(robot.task)} of frame {robot.frame} "
-                "(generic rank 0): choose another task, frame or joints"
-            )
-        cache[key] = rank
-    return cache[key]
-
-
-def _generic_rank_on_disk(robot: Robot, tol: float) -> int:
-    """The estimate of :func:`generic_rank`, kept on disk between runs: it is a
-    pure function of the robot (its pickled recipe) and ``tol``."""
-    import pickle
-
-    from .cache import cached
-
-    def compute() -> int:
-        rng = np.random.default_rng(12345)
-        return int(metrics.generic_rank(robot.jacobian, lambda k: robot.sample(rng, k), tol))
-
-    try:
-        key = pickle.dumps((robot, tol))
-    except Exception:  # a robot that refuses to be serialised (mimic joints): no key
-        return compute()
-    return cached("generic-rank", key, compute)
 
 
 @dataclass

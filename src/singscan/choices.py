@@ -20,9 +20,9 @@ import numpy as np
 import pinocchio as pin
 
 from . import limbs as limbs_mod
-from . import metrics
 from .exceptions import LimbChoiceError, RobotSpecError
 from .kinematics import ROW_NAMES, TASKS, is_continuous, is_prismatic
+from .rank import estimate_generic_rank
 from .robot import Robot
 
 
@@ -248,11 +248,6 @@ def frame_index(model: pin.Model, frame: str, where: str) -> int:
         raise RobotSpecError(f"{where}: unknown frame {frame!r}") from None
 
 
-def _generic_rank(robot: Robot) -> int:
-    rng = np.random.default_rng(0)
-    return metrics.generic_rank(robot.jacobian, lambda k: robot.sample(rng, k))
-
-
 def check_scale_keeps_rank(robot: Robot, at_reach: Robot, where: str) -> None:
     """Refuse a length scale so far from the arm's size that the rank depends on it.
 
@@ -262,7 +257,7 @@ def check_scale_keeps_rank(robot: Robot, at_reach: Robot, where: str) -> None:
     generic rank changes with ``L`` (a UR5 at ``L = 1e7`` reads rank 3).
     """
     with np.errstate(all="ignore"):  # 1/L can be huge: an overflow is an answer here
-        given, reach = _generic_rank(robot), _generic_rank(at_reach)
+        given, reach = estimate_generic_rank(robot), estimate_generic_rank(at_reach)
     if given != reach:
         raise RobotSpecError(
             f"{where}: length_scale {robot.length_scale:g} is too far from the arm's size "
