@@ -19,6 +19,7 @@ import numpy as np
 
 from .kernels import jacobian_source, jacobians
 from .robot import Robot
+from .stencil import Stencil, hessians, points, stencil
 
 #: Eigenvalues of the Hessian of s² above this fraction of the largest are normal.
 CODIM_TOL = 1e-3
@@ -93,22 +94,10 @@ def normal_space(
     return normal_spaces(robot, np.asarray(q, dtype=float)[None, :], rg, tol, backend)[0]
 
 
-def _hessian_offsets(robot: Robot) -> tuple[np.ndarray, np.ndarray, list[tuple[int, int]]]:
-    """The steps of the central-difference Hessian of :func:`normal_space`.
-
-    Returns ``(single, (first, second), pairs)``: the ``2n`` points are
-    ``q + single[k]`` (``+E_i, -E_i`` for every i), the ``4`` per pair (i, j)
-    ``(q + first[k]) + second[k]`` (``±E_i`` then ``±E_j``), in the order of
-    ``pairs``; ``E = HESS_STEP`` times the unit step of each joint.
-    """
-    n = robot.n
-    E = HESS_STEP * np.diag(robot.joint_scale)
-    pairs = [(i, j) for i in range(n) for j in range(i + 1, n)]
-    single = np.array([sgn * E[i] for i in range(n) for sgn in (1, -1)]).reshape(2 * n, n)
-    signs = ((1, 1), (1, -1), (-1, 1), (-1, -1))
-    first = np.array([a * E[i] for i, _ in pairs for a, _ in signs]).reshape(-1, n)
-    second = np.array([b * E[j] for _, j in pairs for _, b in signs]).reshape(-1, n)
-    return single, np.stack([first, second]), pairs
+def _stencil(robot: Robot) -> Stencil:
+    """The central-difference stencil of :func:`normal_space`: a step of
+    ``HESS_STEP`` (unit-free) along each joint axis."""
+    return stencil(HESS_STEP * np.diag(robot.joint_scale), HESS_STEP)
 
 
 def normal_spaces(
@@ -142,26 +131,13 @@ def normal_spaces(
 def _normal_spaces_block(
     robot: Robot, Q: np.ndarray, rg: int, backend: str | None
 ) -> list[np.ndarray]:
-    P, n, h = len(Q), robot.n, HESS_STEP
-    single, (first, second), pairs = _hessian_offsets(robot)
-    # The points q, q ± E_i, (q ± E_i) ± E_j, summed in that order.
-    pts = np.concatenate(
-        [Q[:, None, :], Q[:, None, :] + single[None], (Q[:, None, :] + first[None]) + second[None]],
-        axis=1,
-    )
+    P, n = len(Q), robot.n
+    st = _stencil(robot)
+    # The points q, q ± E_i, (q ± E_i) ± E_j (singscan.stencil).
+    pts = points(st, Q)
     K = pts.shape[1]
     f = (sigma_near_set(robot, pts.reshape(-1, n), rg, backend, per_point=K) ** 2).reshape(P, K)
-    H = np.zeros((P, n, n))
-    idx = np.arange(n)
-    H[:, idx, idx] = (f[:, 1 + 2 * idx] + f[:, 2 + 2 * idx] - 2 * f[:, :1]) / h**2
-    if pairs:
-        base = 1 + 2 * n
-        quad = f[:, base:].reshape(P, len(pairs), 4)
-        a, b, c, d = quad[..., 0], quad[..., 1], quad[..., 2], quad[..., 3]
-        off = (a - b - c + d) / (4 * h * h)
-        i, j = np.array(pairs).T
-        H[:, i, j] = off
-        H[:, j, i] = off
+    H = hessians(st, f)
     lam, V = np.linalg.eigh(H)
     top = np.maximum(lam[:, -1], 1e-300)
     return [V[p][:, lam[p] > CODIM_TOL * float(top[p])] for p in range(P)]

@@ -88,5 +88,3 @@ def _generic_rank_on_disk(robot: Robot, tol: float) -> int:
     except Exception:  # a robot that refuses to be serialised (mimic joints): no key
         return compute()
     return cached("generic-rank", key, compute)
-
-

@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from .robot import Robot
+from .stencil import hessians, points, stencil
 
 #: Finite-difference step of the Hessians (rad, or unit-free m).
 HESSIAN_STEP = 1e-3
@@ -107,24 +108,9 @@ def reduced_hessians(
     if k == 0 or d == 0:
         return np.zeros((k, d, d))
     # Null vectors are unit-free: a step h·v moves q by h·joint_scale·v.
-    V = h * null_space * robot.joint_scale[:, None]
-    E = np.zeros((d, d, lost.shape[1]))
-    centre = _errors(robot, [q], x_star)[0]
-    for a in range(d):
-        plus, minus = _errors(robot, [q + V[:, a], q - V[:, a]], x_star)
-        E[a, a] = (plus + minus - 2 * centre) / h**2
-        for b in range(a + 1, d):
-            pp, pm, mp, mm = _errors(
-                robot,
-                [
-                    q + V[:, a] + V[:, b],
-                    q + V[:, a] - V[:, b],
-                    q - V[:, a] + V[:, b],
-                    q - V[:, a] - V[:, b],
-                ],
-                x_star,
-            )
-            E[a, b] = E[b, a] = (pp - pm - mp + mm) / (4 * h**2)
+    st = stencil((h * null_space * robot.joint_scale[:, None]).T, h)
+    pts = points(st, np.asarray(q, dtype=float)[None, :])[0]
+    E = hessians(st, _errors(robot, list(pts), x_star)[None])[0]
     return np.einsum("abm,km->kab", E, lost)
 
 
