@@ -21,7 +21,7 @@ def _points(robot, qs):
     for q in qs:
         q = np.asarray(q, dtype=float)
         U, s, Vt = np.linalg.svd(robot.jacobian(q))
-        out.append((q, U, Vt, int(numerical_rank(s, Settings().tol))))
+        out.append((q, U, Vt, int(numerical_rank(s, Settings().tol)), s))
     return out
 
 

@@ -705,11 +705,34 @@ def test_classifying_many_at_once_changes_nothing(robot_2r):
     points = []
     for q in qs:
         U, s, Vt = np.linalg.svd(robot_2r.jacobian(q))
-        points.append((q, U, Vt, int(np.sum(s > 1e-6 * max(s[0], 1.0)))))
+        points.append((q, U, Vt, int(np.sum(s > 1e-6 * max(s[0], 1.0))), s))
     together = classify_many(robot_2r, points, 2)
     assert [c.kind for c in together] == ["boundary", "interior", "regular"]
-    for p, c in zip(points, together):
-        alone = classify(robot_2r, *p, 2)
+    for (q, U, Vt, rank, s), c in zip(points, together):
+        alone = classify(robot_2r, q, U, Vt, rank, 2, s=s)
         assert (alone.kind, alone.certain, alone.reason) == (c.kind, c.certain, c.reason)
         for ta, tc in zip(alone.evidence, c.evidence):
             assert ta.to_json() == tc.to_json()
+
+
+def test_classify_sizes_its_probe_from_the_singular_values_it_is_given(robot_2r, monkeypatch):
+    """The caller's SVD is used, not recomputed: with s given, no SVD of J(q) is taken
+    in classify (and the class is the known one: stretched 2R, boundary)."""
+    import singscan.classify as cl
+
+    q = np.array([0.3, 0.0])
+    U, s, Vt = np.linalg.svd(robot_2r.jacobian(q))
+    rank = int(np.sum(s > 1e-6 * max(s[0], 1.0)))
+    J = robot_2r.jacobian(q)
+    again = []
+    real = np.linalg.svd
+
+    def counted(a, *args, **kwargs):
+        if np.shape(a) == J.shape and np.array_equal(a, J):
+            again.append(1)
+        return real(a, *args, **kwargs)
+
+    monkeypatch.setattr(cl.np.linalg, "svd", counted)
+    c = cl.classify(robot_2r, q, U, Vt, rank, 2, s=s)
+    assert c.kind == "boundary"
+    assert again == []  # J(q) is not decomposed again

@@ -174,7 +174,7 @@ def analyze(
     U, s, Vt = np.linalg.svd(J)
     rg = generic_rank(robot, settings.tol)
     rank = int(metrics.numerical_rank(s, settings.tol))
-    cls = classify(robot, q, U, Vt, rank, rg, settings.probe)
+    cls = classify(robot, q, U, Vt, rank, rg, settings.probe, s=s)
     smin = metrics.sigma_min(s, rg)
     kappa = metrics.condition_number(s, rg, settings.tol)
     lam = metrics.dls_damping(smin, settings.dls_epsilon, settings.dls_lambda_max)

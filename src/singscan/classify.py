@@ -265,19 +265,19 @@ def _prepare(
     rank: int,
     generic_rank: int,
     probe: ProbeSettings,
+    s: np.ndarray,
 ) -> _Pending:
     lost = lost_directions(robot, q, U, rank, generic_rank, probe.seed)
     null_space = Vt[rank:].T
     x_star = robot.placement(q)
     H = reduced_hessians(robot, q, x_star, lost, null_space)
-    eigs = [np.linalg.eigvalsh(h).tolist() if h.size else [] for h in H]
+    eigs: list[list[float]] = [np.linalg.eigvalsh(h).tolist() if h.size else [] for h in H]
     candidates = _candidates(lost, H, probe.seed)
     if candidates and candidates[0].local == "covered":
         method = "second-order"  # no side is blocked locally: probe only for witnesses
         candidates = candidates[:1]
     else:
         method = "reachability"
-    s = np.linalg.svd(robot.jacobian(q), compute_uv=False)
     eps, doubt = probe_epsilon(s, rank, probe)
     start_list = starts(robot, q, null_space, probe)
     requests = [
@@ -350,7 +350,7 @@ BATCH_POINTS = 128
 
 def classify_many(
     robot: Robot,
-    points: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray, int]],
+    points: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray, int, np.ndarray]],
     generic_rank: int,
     probe: ProbeSettings = ProbeSettings(),
 ) -> list[Classification]:
@@ -362,8 +362,8 @@ def classify_many(
 
     Args:
         robot: the robot.
-        points: ``(q, U, Vt, rank)`` per configuration, as the arguments of
-            :func:`classify`.
+        points: ``(q, U, Vt, rank, s)`` per configuration, as the arguments of
+            :func:`classify` (``s``: the singular values of the same SVD).
         generic_rank: the robot's generic rank.
         probe: reachability probe settings.
 
@@ -374,8 +374,10 @@ def classify_many(
     for lo in range(0, len(points), BATCH_POINTS):
         batch = points[lo : lo + BATCH_POINTS]
         pending = [
-            None if rank >= generic_rank else _prepare(robot, q, U, Vt, rank, generic_rank, probe)
-            for q, U, Vt, rank in batch
+            None
+            if rank >= generic_rank
+            else _prepare(robot, q, U, Vt, rank, generic_rank, probe, s)
+            for q, U, Vt, rank, s in batch
         ]
         requests = [r for p in pending if p is not None for r in p.requests]
         attempts = search_many(robot, requests, probe) if requests else []
@@ -397,6 +399,8 @@ def classify(
     rank: int,
     generic_rank: int,
     probe: ProbeSettings = ProbeSettings(),
+    *,
+    s: np.ndarray | None = None,
 ) -> Classification:
     """Classify ``q`` given the SVD ``J = U Σ Vᵀ`` of its unit-free task Jacobian.
 
@@ -406,8 +410,12 @@ def classify(
         U, Vt: SVD factors of ``robot.jacobian(q)``.
         rank: numerical rank of that Jacobian; generic_rank: the robot's.
         probe: reachability probe settings.
+        s: the singular values of that SVD (the probe's displacement is sized
+            from ``σ_rank``); default: computed again from ``robot.jacobian(q)``.
 
     Returns:
         The :class:`Classification`, with its evidence.
     """
-    return classify_many(robot, [(q, U, Vt, rank)], generic_rank, probe)[0]
+    if s is None:
+        s = np.linalg.svd(robot.jacobian(q), compute_uv=False)
+    return classify_many(robot, [(q, U, Vt, rank, s)], generic_rank, probe)[0]

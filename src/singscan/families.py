@@ -291,7 +291,7 @@ def classify_families(
         for fi, i in todo:
             q = families[fi].members[i].q
             U, s, Vt = np.linalg.svd(robot.jacobian(q))
-            points.append((q, U, Vt, int(numerical_rank(s, settings.tol))))
+            points.append((q, U, Vt, int(numerical_rank(s, settings.tol)), s))
             where.append(fi)
         run = classify_many if classify is None else classify
         for fi, c in zip(where, run(robot, points, rg, settings.probe)):

@@ -32,7 +32,7 @@ from .workers import cores, start_method
 #: in this process alone (a forked helper costs ~20 ms; a point's probe ~10 ms).
 SHARED_CLASSIFY_MIN = 8
 
-Point = tuple[np.ndarray, np.ndarray, np.ndarray, int]
+Point = tuple[np.ndarray, np.ndarray, np.ndarray, int, np.ndarray]
 
 
 class LocalPool:

@@ -343,7 +343,7 @@ def family_structure(
                     continue
                 U, s, Vt = np.linalg.svd(m.jacobian(q))
                 rank = int(numerical_rank(s, settings.tol))
-                kind = classify(m, q, U, Vt, rank, rg, settings.probe).kind
+                kind = classify(m, q, U, Vt, rank, rg, settings.probe, s=s).kind
                 found += 1
                 classes.append(kind)
                 break
