@@ -57,10 +57,10 @@ def _cell(text: object) -> str:
 def sweep_robot(name: str, samples: int, seed: int) -> dict:
     """Load and sweep every limb of one robot; a load failure is a reason, not a crash."""
     from singscan.analysis import Settings
+    from singscan.engines import run_sweep
     from singscan.exceptions import SingscanError
     from singscan.loading import builtin_specs, load_limbs
     from singscan.sampling import make_plan
-    from singscan.sweep import run_sweep
 
     source: str | Path = name
     if name in builtin_specs():

@@ -112,7 +112,7 @@ t3 = time.perf_counter()
 robot = load_robot("ur5")
 t4 = time.perf_counter()
 from singscan.sampling import make_plan
-from singscan.sweep import run_sweep
+from singscan.engines import run_sweep
 t5 = time.perf_counter()
 res = run_sweep(robot, make_plan(robot.limits, None, 1000, None, 0))
 t6 = time.perf_counter()

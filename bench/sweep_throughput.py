@@ -18,7 +18,7 @@ configurations.  Then a ``--big`` (default 10⁷) sample evaluation done chunk
 by chunk -- random configurations generated per chunk, only counters kept --
 in a fresh child process per backend, whose peak RSS
 (``resource.getrusage(RUSAGE_SELF).ru_maxrss``) is reported; and, when
-:mod:`singscan.sweep` provides ``run_sweep``, the end-to-end sweep rate with
+:mod:`singscan` provides ``run_sweep``, the end-to-end sweep rate with
 1 and 2 workers.
 """
 
@@ -173,8 +173,8 @@ def run_big(name: str, total: int, chunk: int, backend: str) -> dict:
 
 def sweep_child(samples: int, workers: int) -> None:
     """Child process: one end-to-end ``run_sweep`` of the UR5; rate and memory."""
+    from singscan import run_sweep
     from singscan.sampling import make_plan
-    from singscan.sweep import run_sweep
 
     robot = load_robot(ROBOTS["ur5"])
     plan = make_plan(robot.limits, "sobol", samples, None, 1)
@@ -196,7 +196,7 @@ def sweep_child(samples: int, workers: int) -> None:
 
 
 def sweep_rates(samples: int) -> list[dict]:
-    """End-to-end ``singscan.sweep.run_sweep`` (sampling, evaluate, refinement,
+    """End-to-end ``singscan.run_sweep`` (sampling, evaluate, refinement,
     families, classification) with 1 and 2 workers, each in a fresh process so
     that its peak RSS (and its workers') is its own."""
     rows = []
@@ -292,7 +292,7 @@ def main() -> None:
     if not args.no_sweep:
         n_sweep = 10**6 if args.quick else 10**7
         print(
-            f"\nsingscan.sweep.run_sweep, UR5, {n_sweep:.0e} Sobol samples (end to end: "
+            f"\nsingscan.run_sweep, UR5, {n_sweep:.0e} Sobol samples (end to end: "
             "sampling, evaluate, refinement, families, classification; default backend; "
             "one fresh process per run):"
         )

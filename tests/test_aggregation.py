@@ -61,8 +61,8 @@ def test_a_one_worker_sweep_may_share_its_classification(robot_2r, monkeypatch):
     those of one process: θ2 = 0 a boundary, θ2 = ±π interior (equal links)."""
     import multiprocessing
 
+    from singscan.engines import run_sweep
     from singscan.sampling import make_plan
-    from singscan.sweep import run_sweep
 
     plan = make_plan(robot_2r.limits, "grid", None, [61, 61], 0)
     alone = run_sweep(robot_2r, plan)
@@ -91,8 +91,8 @@ def test_an_interrupt_while_the_helpers_stop_keeps_the_finished_classes(robot_2r
     import time
 
     from singscan import signals
+    from singscan.engines import run_sweep
     from singscan.sampling import make_plan
-    from singscan.sweep import run_sweep
 
     monkeypatch.setattr(pools, "cores", lambda: 2)
     real = pools.teardown

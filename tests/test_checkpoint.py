@@ -11,11 +11,11 @@ import pytest
 from singscan.analysis import Settings, generic_rank
 from singscan.checkpoint import Checkpoint
 from singscan.cli import main
-from singscan.engines import LocalEngine, sweep_on
+from singscan.engines import LocalEngine, run_sweep, sweep_on
 from singscan.exceptions import OptionError
 from singscan.loading import load_robot
 from singscan.sampling import make_plan
-from singscan.sweep import SweepSettings, run_sweep
+from singscan.sweep import SweepSettings
 from singscan.tasks import make_task
 
 

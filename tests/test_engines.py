@@ -21,12 +21,13 @@ from singscan.engines import (
     batches,
     open_engine,
     run_chunks,
+    run_sweep,
     sweep_on,
 )
 from singscan.exceptions import MissingExtraError, OptionError
 from singscan.loading import load_robot
 from singscan.sampling import make_plan
-from singscan.sweep import SweepSettings, run_sweep
+from singscan.sweep import SweepSettings
 from singscan.tasks import KILL_HOOK_ENV, make_task
 
 pytest.importorskip("distributed")

@@ -8,10 +8,10 @@ import pytest
 
 from conftest import UR5_BASE_Q, with_joint
 from singscan.analysis import Settings, generic_rank
+from singscan.engines import run_sweep
 from singscan.families import Family, FamilyKey, FixedJoint, classify_families
 from singscan.sampling import make_plan
 from singscan.singular_set import Refined
-from singscan.sweep import run_sweep
 
 
 def _member(q):

@@ -10,10 +10,10 @@ import pytest
 
 from conftest import PUMA_A2, PUMA_A3, PUMA_D4, PUMA_DH, dh_fk, puma_rho
 from singscan import analyze
+from singscan.engines import run_sweep
 from singscan.grouping import family_key, fixed_value, fixed_values
 from singscan.sampling import make_plan
 from singscan.singular_set import Refined, normals
-from singscan.sweep import run_sweep
 
 LINKS = (1.0, 0.8, 0.5)
 

@@ -110,12 +110,12 @@ def test_the_versioned_schema_that_ships_is_printed(capsys):
 def test_an_output_that_cannot_be_written_is_refused_before_the_sweep(
     tmp_path, option, name, text, capsys, monkeypatch
 ):
-    import singscan.sweep
+    import singscan.engines
 
     def never(*args, **kwargs):
         raise AssertionError("the sweep ran")
 
-    monkeypatch.setattr(singscan.sweep, "run_sweep", never)
+    monkeypatch.setattr(singscan.engines, "run_sweep", never)
     monkeypatch.chdir(tmp_path)
     (tmp_path / "existing.npz").mkdir()
     code, out, err = _run_main(["sweep", "--grid", "3000", "--json", option, name], capsys)

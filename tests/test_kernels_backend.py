@@ -15,10 +15,10 @@ from conftest import REPO, ROBOTS
 from kernels_support import HAVE_NUMBA, TOL, shipped_robots
 from singscan import kernels
 from singscan.analysis import Settings
+from singscan.engines import run_sweep
 from singscan.exceptions import OptionError
 from singscan.kernels.backend import BACKENDS, resolve_backend
 from singscan.sampling import make_plan
-from singscan.sweep import run_sweep
 
 
 def test_explicit_backend(monkeypatch):

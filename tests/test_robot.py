@@ -18,10 +18,10 @@ import pytest
 
 from conftest import planar_2r_fk
 from singscan.builders import build_robot, planar_model
+from singscan.engines import run_sweep
 from singscan.exceptions import ConfigurationError
 from singscan.loading import load_robot
 from singscan.sampling import make_plan
-from singscan.sweep import run_sweep
 
 LINKS_3R = (1.0, 0.8, 0.5)
 

@@ -15,6 +15,7 @@ import numpy as np
 import pytest
 
 import singscan.samples_file as samples_file
+from singscan.engines import run_sweep
 from singscan.exceptions import OptionError
 from singscan.samples_file import (
     CLASS_LEGEND,
@@ -25,7 +26,7 @@ from singscan.samples_file import (
     write_samples,
 )
 from singscan.sampling import make_plan
-from singscan.sweep import SweepSettings, run_sweep
+from singscan.sweep import SweepSettings
 
 
 def plan_2r(robot, grid=41, chunk=300):

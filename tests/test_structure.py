@@ -9,11 +9,11 @@ import pytest
 
 from conftest import UR5_BASE_Q, with_joint
 from singscan.analysis import Settings, generic_rank
+from singscan.engines import run_sweep
 from singscan.families import Family, FamilyKey, FixedJoint, classify_families
 from singscan.sampling import make_plan
 from singscan.singular_set import Refined
 from singscan.structure import axis_structure, family_structure, perturbed, tilted
-from singscan.sweep import run_sweep
 
 
 def test_perturbation_moves_translations_only(ur5):

@@ -10,8 +10,9 @@ import pytest
 
 import singscan
 from singscan.analysis import Settings
+from singscan.engines import run_sweep
 from singscan.sampling import make_plan
-from singscan.sweep import SweepSettings, run_sweep
+from singscan.sweep import SweepSettings
 
 SINGSCAN = [sys.executable, "-m", "singscan.cli"]
 

@@ -7,9 +7,9 @@ import numpy as np
 import pytest
 
 import singscan
+from singscan.engines import run_sweep
 from singscan.path import check_path
 from singscan.sampling import make_plan
-from singscan.sweep import run_sweep
 
 RPR = """name: rpr-{unit}
 type: dh

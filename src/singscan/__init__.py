@@ -28,7 +28,7 @@ TYPE_CHECKING = False
 if TYPE_CHECKING:
     from .analysis import Analysis, Settings, analyze, generic_rank
     from .builders import build_robot
-    from .driver import run_sweep
+    from .engines import run_sweep
     from .exceptions import SingscanError
     from .loading import available_robots, load_limbs, load_robot
     from .maps import plan_maps
@@ -65,7 +65,7 @@ _HOMES = {
     "make_plan": "sampling",
     "SweepResult": "sweep",
     "SweepSettings": "sweep",
-    "run_sweep": "driver",
+    "run_sweep": "engines",
     "Trajectory": "trajectory",
     "read_trajectory": "trajectory",
     "__version__": "version",

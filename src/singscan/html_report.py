@@ -349,7 +349,7 @@ def build_report(
     Returns:
         The :class:`Report`.
     """
-    from .driver import run_sweep
+    from .engines import run_sweep
     from .sampling import make_plan
     from .sweep import SweepSettings
     from .version import __version__

@@ -157,7 +157,7 @@ def plan_maps(
             here so that a map that cannot be drawn is refused before sweeping.
 
     Returns:
-        The :class:`~singscan.sampling.Plan` to pass to :func:`singscan.sweep.run_sweep`
+        The :class:`~singscan.sampling.Plan` to pass to :func:`singscan.engines.run_sweep`
         (with ``SweepSettings(keep_samples=True)``), seed 0.
 
     Raises:

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 from typing import Any
 
 from .analysis import Settings
-from .driver import run_sweep
+from .engines import run_sweep
 from .robot import Robot
 from .sampling import make_plan
 from .sweep import SweepResult, SweepSettings
@@ -77,7 +77,7 @@ def sweep_limbs(
         robots: one :class:`Robot` per limb (:func:`singscan.loading.load_limbs`).
         method, samples, grid, seed: coverage of each limb's joint space, as
             :func:`singscan.sampling.make_plan` takes them.
-        settings, sweep: as :func:`singscan.sweep.run_sweep` takes them.
+        settings, sweep: as :func:`singscan.engines.run_sweep` takes them.
         workers: processes, or ``"auto"``: decided for each limb from its own
             plan (:func:`singscan.workers.plan_workers`).
         progress: called with (limb, chunks done, chunks) after each chunk.

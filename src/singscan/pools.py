@@ -2,7 +2,7 @@
 
 Two pools share it: the chunk pool of :class:`singscan.engines.LocalEngine`
 and the classification pool :class:`ClassifyPool`, which the sweep driver
-(:mod:`singscan.driver`) builds and hands to the aggregation.  Both
+(:func:`singscan.engines.run_sweep`) builds and hands to the aggregation.  Both
 
 * choose the start method in one place (:func:`singscan.workers.start_method`: ``fork`` where
   the platform has it, so that workers inherit the loaded robot and its

@@ -5,8 +5,8 @@ Pipeline (one way): sample (:mod:`singscan.sampling`) → evaluate in chunks
 (:mod:`singscan.singular_set`) → group and classify a bounded number of points per family
 (:mod:`singscan.classify`, the same test as ``check``) → aggregate
 (:mod:`singscan.aggregation`).  This module computes one chunk
-(:func:`run_chunk`); :func:`singscan.driver.run_sweep` runs a whole sweep
-(processes, engines, interrupts) and is importable from here too.
+(:func:`run_chunk`); :func:`singscan.run_sweep` (:mod:`singscan.engines`) runs a whole
+sweep (processes, engines, interrupts).
 
 Per-sample definitions are those of :mod:`singscan.metrics`: rank against the
 generic rank, σ_min = σ_{r_g}, κ = σ_1/σ_{r_g}, manipulability, gimbal lock
@@ -23,11 +23,8 @@ points are kept — unless per-sample output (``--out``) is asked for.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
-from .aggregation import aggregate  # noqa: F401 (sweep API)
 from .analysis import Settings
 from .euler import abs_det_T
 from .kernels import evaluate
@@ -203,13 +200,3 @@ def run_chunk(
         refined,
         arrays,
     )
-
-
-def __getattr__(name: str) -> Any:
-    # The driver (processes, engines) sits above this module, which only
-    # computes chunks: ``singscan.sweep.run_sweep`` is imported when asked for.
-    if name == "run_sweep":
-        from .driver import run_sweep
-
-        return run_sweep
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

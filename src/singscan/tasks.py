@@ -85,7 +85,7 @@ def make_task(
     robot: Robot, plan: Plan, settings: Settings, sweep: SweepSettings, generic_rank: int
 ) -> SweepTask:
     """The task of a sweep of ``robot`` (see :class:`SweepTask`); its backend is
-    fixed from the plan's size, as :func:`singscan.sweep.run_sweep` fixes it."""
+    fixed from the plan's size, as :func:`singscan.engines.run_sweep` fixes it."""
     settings = replace(settings, backend=backend_for(settings.backend, plan.total))
     return SweepTask(recipe_of(robot), plan, settings, sweep, generic_rank)
 

@@ -66,7 +66,7 @@ def plot_command(
         data = plot.load_arrays(from_file)
         partial = False
     else:
-        from ..driver import run_sweep
+        from ..engines import run_sweep
         from ..sweep import SweepSettings
 
         settings = settings_from(tol, kappa, euler, gimbal_tol)

@@ -58,7 +58,7 @@ def sweep(
     Without --frame or --limb, a robot with several limbs (legs, arms) has each limb
     swept in turn: one report section (one JSON entry) per limb.
     """
-    from ..driver import run_sweep
+    from ..engines import run_sweep
     from ..loading import load_limbs
     from ..outputs import atomic_path, check_writable, write_failed
     from ..progress import progress_bar
