@@ -28,12 +28,12 @@ import numpy as np
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
+from singscan import run_sweep  # noqa: E402
 from singscan.classify import classify, classify_many  # noqa: E402
 from singscan.families import spread  # noqa: E402
 from singscan.loading import load_robot  # noqa: E402
 from singscan.metrics import numerical_rank  # noqa: E402
 from singscan.sampling import make_plan  # noqa: E402
-from singscan.sweep import run_sweep  # noqa: E402
 
 
 def load() -> str:

@@ -23,10 +23,11 @@ from matplotlib.image import imread  # noqa: E402
 
 from singscan import load_robot, plot  # noqa: E402
 from singscan.cli import main  # noqa: E402
+from singscan.engines import run_sweep  # noqa: E402
 from singscan.exceptions import MissingExtraError, SingscanError  # noqa: E402
 from singscan.report import write_samples  # noqa: E402
 from singscan.sampling import make_plan  # noqa: E402
-from singscan.sweep import SweepSettings, run_sweep  # noqa: E402
+from singscan.sweep import SweepSettings  # noqa: E402
 
 REPO = Path(__file__).resolve().parents[1]
 ROBOTS = REPO / "robots"
