@@ -1,12 +1,18 @@
-"""Engines: where a sweep's tasks run — this process, local worker processes, or Dask.
+"""Engines and the sweep driver: where a sweep's tasks run, and the one route from a
+plan to its :class:`~singscan.sweep_result.SweepResult`.
 
-An engine maps a :class:`~singscan.tasks.SweepTask` over batches of chunk
-indices and yields each batch's chunk results as they complete, in any order;
-:func:`run_chunks` merges them into a :class:`~singscan.tally.Tally` (so the
-order does not matter), writes them to a checkpoint, reports progress, and on
-Ctrl-C stops the engine (Dask futures are cancelled) and returns what was
-covered.  :func:`sweep_on` aggregates that into the same
-:class:`~singscan.sweep.SweepResult` a local sweep gives.
+Every sweep — this process, ``--workers N`` local processes, a Dask cluster
+(``--scheduler``), resumed from a ``--checkpoint`` — runs through
+:func:`run_sweep`: the sweep's :class:`~singscan.tasks.SweepTask` is mapped by
+an engine over batches of chunk indices (:class:`LocalEngine`: this process or
+a :class:`~singscan.pools.LocalPool` of workers, in order when a sample sink
+needs it; :class:`DaskEngine`); :func:`run_chunks` merges the results into a
+:class:`~singscan.tally.Tally` (so the order does not matter), writes them to a
+checkpoint, reports progress, and on Ctrl-C stops the engine (Dask futures are
+cancelled) and returns what was covered; :func:`singscan.aggregation.aggregate`
+then groups and classifies the families, sharing the classification out over
+a :class:`~singscan.pools.ClassifyPool` it is handed.  The result never
+depends on the engine or the worker counts.
 
 Dask (``pip install 'singscan[distributed]'``) is imported only when a
 scheduler is asked for.  Tasks carry the robot's recipe: a worker that dies
@@ -24,6 +30,7 @@ import signal
 import time
 import uuid
 from collections.abc import Callable, Generator, Sequence
+from dataclasses import replace
 from typing import Any, Protocol
 
 from .aggregation import aggregate
@@ -31,13 +38,15 @@ from .analysis import Settings, generic_rank
 from .checkpoint import Checkpoint
 from .dask_contact import CONNECT_TIMEOUT, SchedulerError, probe_scheduler, quiet_spawn
 from .exceptions import MissingExtraError, OptionError
+from .kernels import backend_for, prepare
+from .pools import ClassifyPool, LocalPool
 from .robot import Robot
 from .sampling import Plan
-from .signals import held, received, teardown, worker_init
-from .sweep import schedule
-from .sweep_result import ChunkResult, SweepResult, SweepSettings
+from .signals import held, received, run_held, worker_init
+from .sweep_result import ChunkResult, SampleSink, SweepResult, SweepSettings
 from .tally import Tally
 from .tasks import SweepTask, make_task, remember, run_task
+from .workers import plan_workers, schedule
 
 #: Samples per Dask task: ≳ 1 s of work at ~1.6 M samples/s per core, so that the
 #: scheduler's few milliseconds per task stay under 1 %.
@@ -83,48 +92,41 @@ def _pool_run(batch: list[int]) -> list[ChunkResult]:
     return run_task(_POOL_TASK[0], batch)
 
 
-class LocalEngine:
-    """This process (``workers=1``) or a pool of local worker processes."""
+class LocalEngine(LocalPool):
+    """This process (``workers=1``) or a pool of local worker processes
+    (:class:`singscan.pools.LocalPool`).
 
-    def __init__(self, workers: int = 1) -> None:
+    Args:
+        workers: processes (≥ 1).
+        ordered: deliver the batches in the order given (a sink that takes
+            per-sample arrays in sample order needs it); by default as they finish.
+    """
+
+    def __init__(self, workers: int = 1, ordered: bool = False) -> None:
         if workers < 1:
             raise OptionError(f"workers must be a positive integer, got {workers!r}")
-        self.workers = workers
-        self._pool: Any = None
+        super().__init__(workers)
+        self.ordered = ordered
 
     def map(
         self, task: SweepTask, batches: list[list[int]]
     ) -> Generator[list[ChunkResult], None, None]:
+        self.interrupted = False
         if self.workers == 1 or len(batches) < 2:
             for b in batches:
                 for i in b:  # chunk by chunk: an interrupt loses at most one
                     yield run_task(task, [i])
             return
-        import multiprocessing as mp
-
         # Forked workers inherit the robot (and its kernel) remembered by the caller.
-        method = "fork" if "fork" in mp.get_all_start_methods() else "spawn"
-        # An interrupt is held until the pool exists (see singscan.signals).
-        with held():
-            self._pool = mp.get_context(method).Pool(
-                self.workers, initializer=_pool_init, initargs=(task,)
-            )
+        pool = self._start(self.workers, _pool_init, (task,))
         try:
-            yield from self._pool.imap_unordered(_pool_run, batches)
+            run = pool.imap if self.ordered else pool.imap_unordered
+            yield from run(_pool_run, batches)
         finally:
             self.close()
 
-    def close(self) -> None:
-        """Stop the worker processes, if any are running."""
-        if self._pool is not None:
-            teardown(self._pool)
-            self._pool = None
-
     def __enter__(self) -> LocalEngine:
         return self
-
-    def __exit__(self, *exc: object) -> None:
-        self.close()
 
 
 # -- Dask --------------------------------------------------------------------------
@@ -287,6 +289,7 @@ def run_chunks(
     indices: Sequence[int] | None = None,
     checkpoint: Checkpoint | None = None,
     progress: Progress | None = None,
+    tally: Tally | None = None,
 ) -> tuple[Tally, bool]:
     """Run chunks ``indices`` (default: all) of ``task`` on ``engine``.
 
@@ -297,12 +300,16 @@ def run_chunks(
         indices: chunk indices to cover.
         checkpoint: read done chunks from it and write every finished one to it.
         progress: called with (chunks done, chunks to cover).
+        tally: merge into this tally (one with a sample sink, say); default a
+            new one that keeps per-sample arrays as ``task.sweep`` says.
 
     Returns:
-        The tally of the chunks covered and whether Ctrl-C stopped the run early.
+        The tally of the chunks covered and whether Ctrl-C stopped the run early
+        (also when it arrived while the engine's workers stopped).
     """
     todo = list(range(task.plan.chunks) if indices is None else indices)
-    tally = Tally(task.sweep.keep_samples)
+    if tally is None:
+        tally = Tally(task.sweep.keep_samples)
     if checkpoint is not None:
         tally.merge(checkpoint.load(todo))
         todo = [i for i in todo if i not in tally.chunks]
@@ -319,6 +326,10 @@ def run_chunks(
         work = schedule(todo, engine.workers)
     partial = False
     try:
+        if isinstance(engine, LocalEngine):
+            # Build the kernel (and load compiled code) once, before forking, so
+            # that workers inherit it instead of each compiling their own.
+            prepare(robot, backend=task.settings.backend)
         with contextlib.closing(engine.map(task, work)) as results:
             for batch in results:
                 for r in batch:
@@ -330,7 +341,8 @@ def run_chunks(
                     progress(len(tally.chunks), total)
     except KeyboardInterrupt:
         partial = True
-    return tally, partial
+    # Interrupted while the workers stopped: stop as if in the loop.
+    return tally, partial or getattr(engine, "interrupted", False)
 
 
 def sweep_on(
@@ -342,7 +354,7 @@ def sweep_on(
     checkpoint_dir: str | None = None,
     progress: Progress | None = None,
 ) -> SweepResult:
-    """A whole sweep on ``engine``: the same result as :func:`singscan.sweep.run_sweep`.
+    """:func:`run_sweep` on ``engine``.
 
     Args:
         engine: :class:`LocalEngine` or :class:`DaskEngine` (see :func:`open_engine`).
@@ -356,13 +368,116 @@ def sweep_on(
     Raises:
         OptionError: the checkpoint belongs to another robot, plan or settings.
     """
+    return run_sweep(
+        robot,
+        plan,
+        settings,
+        sweep,
+        engine.workers,
+        progress,
+        engine=engine,
+        checkpoint_dir=checkpoint_dir,
+    )
+
+
+def run_sweep(
+    robot: Robot,
+    plan: Plan,
+    settings: Settings | None = None,
+    sweep: SweepSettings | None = None,
+    workers: int | str = 1,
+    progress: Callable[[int, int], None] | None = None,
+    sink: SampleSink | None = None,
+    classify_workers: int | None = None,
+    *,
+    engine: Engine | None = None,
+    scheduler: str | None = None,
+    checkpoint_dir: str | None = None,
+) -> SweepResult:
+    """Cover joint space, measure every sample and find the singular families.
+
+    Ctrl-C (KeyboardInterrupt, raised in the calling thread) stops the sweep
+    and returns what was covered, marked ``partial``, promptly: its families
+    are grouped but not classified (``unclassified``, ``classification_cut``),
+    also when it arrives while a finished sweep's families are classified; the
+    result never depends on ``workers`` nor on the engine.
+
+    Args:
+        robot: the robot.
+        plan: the coverage (:func:`singscan.sampling.make_plan`).
+        settings: rank tolerance, κ threshold, Euler convention, gimbal tolerance, probe.
+        sweep: band threshold on σ_min/σ_max, refinement and classification
+            budgets, whether per-sample arrays are kept.
+        workers: processes evaluating chunks (≥ 1), or ``"auto"``
+            (:func:`singscan.workers.plan_workers`: as many as pay off for the
+            sweep's size, and the usable cores for its family classification).
+            Ignored for the chunks when ``engine`` or ``scheduler`` is given.
+        progress: called with (chunks done, chunks in all) as chunks finish.
+        sink: receives each chunk's per-sample arrays as it finishes, in sample
+            order (:class:`singscan.samples_file.SampleWriter` for ``--out``);
+            they are kept in memory as well only with ``sweep.keep_samples``.
+            Needs every chunk computed here, in order: not with a checkpoint,
+            nor on an engine that delivers out of order (Dask).
+        classify_workers: processes that may share the family classification
+            (forked helpers only when there are enough points); default: as
+            ``workers`` decides, or the engine's workers.
+        engine: run the chunks there (:func:`singscan.engines.open_engine`);
+            the caller keeps it open.  Default: a local pool of ``workers``
+            processes, or ``scheduler``'s, started and stopped here.
+        scheduler: a Dask scheduler address or ``local:N`` (``--scheduler``),
+            when no ``engine`` is given.
+        checkpoint_dir: resume from and write every finished chunk to this
+            directory (:class:`singscan.checkpoint.Checkpoint`).
+
+    Returns:
+        The :class:`SweepResult` (counts, statistics, families, worst samples).
+
+    Raises:
+        OptionError: a bad ``workers``; a checkpoint of another robot, plan or
+            settings; a ``sink`` with a checkpoint or an unordered engine.
+        SchedulerError, MissingExtraError: ``scheduler`` cannot be used.
+    """
     settings = settings or Settings()
     sweep = sweep or SweepSettings()
+    if sink is not None and checkpoint_dir is not None:
+        raise OptionError("a sample sink needs every chunk computed: not with a checkpoint")
+    if sink is not None and engine is not None and not getattr(engine, "ordered", False):
+        raise OptionError("a sample sink needs an engine that delivers chunks in order")
+    # With a sink the chunks produce their arrays; the tally keeps them only if asked.
+    chunks_sweep = replace(sweep, keep_samples=True) if sink is not None else sweep
+
+    def prelude() -> tuple[SweepTask, int, int | None]:
+        # One backend for the whole sweep, from its size (never from the chunk
+        # or the worker), so that the result does not depend on how it ran.
+        s = replace(settings, backend=backend_for(settings.backend, plan.total))
+        n, share = plan_workers(workers, plan.total, s.backend, plan.chunk)
+        return make_task(robot, plan, s, chunks_sweep, generic_rank(robot, s.tol)), n, share
+
     t0 = time.perf_counter()
-    rg = generic_rank(robot, settings.tol)
-    task = make_task(robot, plan, settings, sweep, rg)
+    # Choosing the backend loads compiled code (~1 s): an interrupt meanwhile
+    # waits for it, then the sweep reports, partial, with nothing covered.
+    (task, chunk_workers, share), stopped = run_held(prelude)
     checkpoint = Checkpoint(checkpoint_dir, task) if checkpoint_dir else None
-    tally, partial = run_chunks(robot, task, engine, None, checkpoint, progress)
+    tally = Tally(sweep.keep_samples, sink)
+    own = engine is None
+    dask = scheduler is not None and bool(scheduler.strip())
+    if own and dask and sink is not None:
+        raise OptionError("a sample sink needs chunks in order: not on a Dask scheduler")
+    if engine is None:
+        if dask and not stopped:
+            engine = open_engine(scheduler)
+        else:  # no process starts before the first batch
+            engine = LocalEngine(chunk_workers, ordered=sink is not None)
+    try:
+        if stopped:
+            partial = True
+        else:
+            tally, partial = run_chunks(robot, task, engine, None, checkpoint, progress, tally)
+    finally:
+        if own:
+            engine.close()
     elapsed = time.perf_counter() - t0
-    acc = tally.to_accumulator()
-    return aggregate(robot, plan, task.settings, sweep, rg, acc, elapsed, partial, engine.workers)
+    if classify_workers is None:
+        classify_workers = engine.workers if share is None else share
+    pool = ClassifyPool(classify_workers) if classify_workers > 1 else None
+    return aggregate(robot, task, tally, elapsed, partial, engine.workers, pool)

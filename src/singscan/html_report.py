@@ -375,8 +375,9 @@ def build_report(
         KeyboardInterrupt: Ctrl-C (or SIGTERM under the CLI) stopped the sweep
             or the drawing; no report is made of what was covered.
     """
+    from .engines import run_sweep
     from .sampling import make_plan
-    from .sweep import SweepSettings, run_sweep
+    from .sweep import SweepSettings
     from .version import __version__
 
     settings = settings or Settings()

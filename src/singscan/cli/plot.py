@@ -73,7 +73,8 @@ def plot_command(
         data = plot.load_arrays(from_file)
         partial = False
     else:
-        from ..sweep import SweepSettings, run_sweep
+        from ..engines import run_sweep
+        from ..sweep import SweepSettings
 
         settings = settings_from(tol, kappa, euler, gimbal_tol)
         r = robot_from_options(
