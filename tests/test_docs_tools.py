@@ -28,8 +28,13 @@ def test_every_field_of_every_shipped_schema_has_a_row():
         page = schemas.page(stem)
         doc = json.loads(shipped.schema_text(stem))
         assert page.startswith(f"# `{doc['title']}`"), stem
-        for name in doc["properties"]:
-            assert f"| `{name}` |" in page, (stem, name)
+        forms = [doc] if "properties" in doc else doc["oneOf"]
+        for form in forms:
+            if "$ref" in form:
+                form = doc["$defs"][form["$ref"].rsplit("/", 1)[1]]
+            assert form["properties"], stem
+            for name in form["properties"]:
+                assert f"| `{name}` |" in page, (stem, name)
         # Nested fields appear as dotted paths, through $ref definitions too.
     check = schemas.page("check")
     doc = json.loads(shipped.schema_text("check"))

@@ -116,10 +116,17 @@ def page(stem: str) -> str:
         "",
         "## Fields",
         "",
-        "| field | type | required | description |",
-        "| --- | --- | --- | --- |",
     ]
-    _rows(doc, doc, "", lines, frozenset())
+    header = ["| field | type | required | description |", "| --- | --- | --- | --- |"]
+    forms = doc.get("oneOf") if "properties" not in doc else None
+    if isinstance(forms, list):  # one document of several forms (one limb, or several)
+        for i, form in enumerate(forms, 1):
+            lines += [f"### Form {i} of {len(forms)}", "", *header]
+            _rows(_deref(form, doc), doc, "", lines, frozenset({form.get("$ref")}))
+            lines.append("")
+    else:
+        lines += header
+        _rows(doc, doc, "", lines, frozenset())
     lines += ["", "## The schema document", "", "```json", text.rstrip(), "```", ""]
     return "\n".join(lines)
 
