@@ -21,6 +21,7 @@ import pinocchio as pin
 from . import limbs as limbs_mod
 from .choices import (
     check_limits,
+    check_scale_in_range,
     check_scale_keeps_rank,
     frame_and_joints,
     model_limits,
@@ -201,4 +202,7 @@ def build_robot(
             model, name, source, frame_name, rows, robot.joints, lim, reach, robot.q_ref
         )
         check_scale_keeps_rank(robot, at_reach, where)
+        check_scale_in_range(scale, reach, True, where)
+    else:
+        check_scale_in_range(scale, scale, False, where)
     return robot

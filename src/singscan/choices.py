@@ -183,10 +183,11 @@ def check_limits(limits: Any, count: int, where: str) -> np.ndarray:
 def _reach(model: pin.Model, first_joint: int, frame_id: int, prismatic_stroke: float) -> float:
     """Upper bound of the distance the frame can reach from the first moving joint."""
     frame = model.frames[frame_id]
-    total = float(np.linalg.norm(frame.placement.translation))
+    # hypot, not the norm of squares: links of 1e-200 must not read as an arm of size 0.
+    total = math.hypot(*frame.placement.translation)
     j = frame.parentJoint
     while j > first_joint:
-        total += float(np.linalg.norm(model.jointPlacements[j].translation))
+        total += math.hypot(*model.jointPlacements[j].translation)
         j = model.parents[j]
     return total + prismatic_stroke
 
@@ -246,6 +247,44 @@ def frame_index(model: pin.Model, frame: str, where: str) -> int:
         return limbs_mod.frame_index(model, frame)
     except KeyError:
         raise RobotSpecError(f"{where}: unknown frame {frame!r}") from None
+
+
+#: A given length scale may lie this many decades either side of the arm's reach: further
+#: out the unit-free Jacobian's entries are so large or small against the fixed damping and
+#: tolerances of the searches that their answers change with the scale (a planar 2R at
+#: 1e4 x its reach calls ``θ₂ = ±π`` boundary; at 1e-5 the damped steps are singular).
+SCALE_DECADES = 3.0
+#: Arm sizes (reach, length units) the analysis computes in: outside, products of two
+#: lengths underflow or overflow in double precision.
+SIZE_RANGE = (1e-9, 1e12)
+
+
+def check_scale_in_range(scale: float, reach: float, given: bool, where: str) -> None:
+    """Refuse an arm or a length scale outside the range the analysis is accurate in.
+
+    Args:
+        scale: the length scale ``L`` in use (length units per radian).
+        reach: the arm's reach (the default scale; 1 for an arm of zero size).
+        given: whether the user gave ``scale`` (else it is the reach).
+        where: the robot's name, prefixing error messages.
+
+    Raises:
+        RobotSpecError: the reach is outside :data:`SIZE_RANGE`, or ``scale`` is more than
+            :data:`SCALE_DECADES` decades from the reach.
+    """
+    lo, hi = SIZE_RANGE
+    if not lo <= reach <= hi:
+        raise RobotSpecError(
+            f"{where}: the arm's size (reach {reach:.3g} length units) is out of the range "
+            f"singscan computes in ({lo:g} … {hi:g}): give the model's lengths in other units"
+        )
+    span = 10.0**SCALE_DECADES
+    if given and not reach / span <= scale <= reach * span:
+        raise RobotSpecError(
+            f"{where}: length_scale {scale:g} is too far from the arm's size (reach "
+            f"{reach:.3g}): it is out of the range {reach / span:.3g} … {reach * span:.3g} "
+            f"the analysis is accurate in; use a length scale near the reach, or leave it out"
+        )
 
 
 def _generic_rank(robot: Robot) -> int:

@@ -46,6 +46,7 @@ can change, which is all the certificate needs.
 
 from __future__ import annotations
 
+import math
 import weakref
 
 import numpy as np
@@ -73,10 +74,11 @@ def _chain_offsets(robot: Robot) -> tuple[list[int], dict[int, float], float]:
         if j in moving:
             k = moving[j]
             stroke = float(np.max(np.abs(robot.limits[k]))) if robot.prismatic[k] else 0.0
-            step[j] = float(np.linalg.norm(model.jointPlacements[j].translation)) + stroke
+            step[j] = math.hypot(*model.jointPlacements[j].translation) + stroke
         else:  # held at its reference value: its offset is what it is there
-            step[j] = float(np.linalg.norm(data.liMi[j].translation))
-    return chain, step, float(np.linalg.norm(frame.placement.translation))
+            step[j] = math.hypot(*data.liMi[j].translation)
+    # hypot, not a norm of squares: tiny offsets must not underflow to 0
+    return chain, step, math.hypot(*frame.placement.translation)
 
 
 def lipschitz_bounds(robot: Robot) -> np.ndarray:

@@ -222,9 +222,9 @@ def _joint_axis(model: pin.Model, j: int) -> np.ndarray:
     (the linear part for a prismatic joint)."""
     data = model.createData()
     pin.computeJointJacobians(model, data, pin.neutral(model))
-    column = pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL)[
-        :, model.joints[j].idx_v
-    ]
+    # Pinocchio hands a one-column Jacobian back as a vector (a one-joint model).
+    J = np.asarray(pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL))
+    column = J.reshape(6, model.nv)[:, model.joints[j].idx_v]
     axis = column[3:] if np.linalg.norm(column[3:]) > 0 else column[:3]
     return axis / np.linalg.norm(axis)
 

@@ -1,0 +1,91 @@
+"""Issue 24, numeric defects: every one reproduced as a user types it, each answered by
+one ``error:`` line (exit 2) or a correct result, never an internal error (exit 3)."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+from singscan.cli import main
+
+
+def run(argv, capfd):
+    with pytest.raises(SystemExit) as ex:
+        main([str(a) for a in argv])
+    out, err = capfd.readouterr()
+    return ex.value.code, out, err
+
+
+def one_error_line(code, err, text):
+    lines = err.strip().splitlines()
+    assert code == 2, err
+    assert len(lines) == 1 and lines[0].startswith("error:"), err
+    assert text in lines[0], lines[0]
+
+
+# --- defect 4: length scales far from the arm's reach --------------------------------------
+@pytest.mark.parametrize("scale", ["1e-5", "1e-10", "1e-100", "1e-300", "1e4"])
+@pytest.mark.parametrize("command", ["check", "sweep"])
+def test_planar_length_scale_out_of_range_is_one_error_line(command, scale, capfd):
+    """The 2R (reach 2) refuses a scale beyond three decades as the UR5 does: one line."""
+    argv = [command, "planar_2r", "--length-scale", scale]
+    argv += ["--q", "0.3", "1"] if command == "check" else ["--samples", "64"]
+    code, _, err = run(argv, capfd)
+    one_error_line(code, err, "too far from the arm's size")
+    assert "0.002 … 2e+03" in err
+
+
+@pytest.mark.parametrize("scale", ["2e-3", "0.05", "1", "1e3"])
+def test_planar_length_scale_in_range_keeps_the_geometry(scale, capfd):
+    """Within range the unit-free answers do not depend on the scale: at θ₂ = 1 the 2R's
+    nearest singularity is θ₂ = 0, 1 rad away (a boundary), whatever ℓ."""
+    code, out, err = run(
+        ["check", "planar_2r", "--q", "0.3", "1", "--length-scale", scale, "--json"], capfd
+    )
+    assert code == 0, err
+    near = json.loads(out)["clearance"]["nearest"]
+    assert near["distance"] == pytest.approx(1.0, abs=1e-6)
+    assert near["classification"] == "boundary"
+
+
+def test_links_of_1e_200_say_the_size_is_out_of_range(tmp_path, capfd):
+    """Links of 1e-200 m do move the task rows (by 1e-200 m): the message says the arm's
+    size is out of range, not that the joints never move the task."""
+    (tmp_path / "tiny.yaml").write_text("name: tiny\ntype: planar\nlinks: [1e-200, 1e-200]\n")
+    code, _, err = run(["check", str(tmp_path / "tiny.yaml"), "--q", "0.3", "1"], capfd)
+    one_error_line(code, err, "reach 2e-200")
+    assert "never move" not in err
+
+
+def test_a_small_arm_within_range_gets_its_reach_as_length_scale(tmp_path):
+    """A 2R of 1 µm links: reach 2e-6 (not 0 from squared lengths underflowing)."""
+    from singscan.loading import load_robot
+
+    (tmp_path / "um.yaml").write_text("name: um\ntype: planar\nlinks: [1e-6, 1e-6]\n")
+    assert load_robot(str(tmp_path / "um.yaml")).length_scale == pytest.approx(2e-6)
+
+
+# --- defect 5: --tilt on a one-joint robot -------------------------------------------------
+def test_tilt_on_a_one_joint_robot(tmp_path, capfd):
+    """A one-joint arm about z with a tip 1 m out and task xyz: J = (-sin θ, cos θ, 0)ᵀ of
+    norm 1, rank 1 everywhere: no family, and --tilt runs (it used to raise IndexError)."""
+    (tmp_path / "one.yaml").write_text("name: one\ntype: planar\nlinks: [1.0]\n")
+    code, out, err = run(
+        ["sweep", str(tmp_path / "one.yaml"), "--tilt", "--samples", "64", "--json"], capfd
+    )
+    assert code == 0, err
+    assert json.loads(out)["families"] == []
+
+
+def test_joint_axis_of_a_one_joint_model():
+    """structure._joint_axis on a one-joint model: its own z axis (a 6 x 1 Jacobian that
+    Pinocchio hands back as a vector)."""
+    from singscan.builders import planar_model
+    from singscan.structure import _joint_axis
+
+    model = planar_model([1.0])
+    assert np.allclose(np.abs(_joint_axis(model, 1)), [0, 0, 1])
+    assert math.isclose(np.linalg.norm(_joint_axis(model, 1)), 1.0)
