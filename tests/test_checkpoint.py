@@ -83,7 +83,7 @@ def test_foreign_checkpoint_is_refused(arm, tmp_path):
     other = make_plan(robot.limits, "sobol", 6000, None, 2, chunk=1000)
     with pytest.raises(OptionError, match="another plan"):
         sweep_on(LocalEngine(1), robot, other, checkpoint_dir=str(ck))
-    with pytest.raises(OptionError, match="another settings"):
+    with pytest.raises(OptionError, match="other settings"):
         sweep_on(LocalEngine(1), robot, plan, Settings(kappa=50.0), checkpoint_dir=str(ck))
     two = load_robot("planar_2r")
     with pytest.raises(OptionError, match="another robot"):

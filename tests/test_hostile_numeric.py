@@ -89,3 +89,59 @@ def test_joint_axis_of_a_one_joint_model():
     model = planar_model([1.0])
     assert np.allclose(np.abs(_joint_axis(model, 1)), [0, 0, 1])
     assert math.isclose(np.linalg.norm(_joint_axis(model, 1)), 1.0)
+
+
+# --- defect 14: messages -------------------------------------------------------------------
+def test_q_and_q_file_together_say_not_both(tmp_path, capfd):
+    (tmp_path / "p.csv").write_text("0.3,1\n")
+    code, _, err = run(
+        ["check", "planar_2r", "--q-file", tmp_path / "p.csv", "--q", "0", "0"], capfd
+    )
+    one_error_line(code, err, "not both")
+
+
+def test_explain_with_a_q_file_is_refused_not_ignored(tmp_path, capfd):
+    (tmp_path / "p.csv").write_text("0.3,1\n")
+    code, _, err = run(["check", "planar_2r", "--q-file", tmp_path / "p.csv", "--explain"], capfd)
+    one_error_line(code, err, "--explain")
+
+
+def test_one_moving_joint_is_singular(capfd):
+    code, _, err = run(["check", "ur5", "--joints", "elbow_joint", "--q", "0", "0"], capfd)
+    one_error_line(code, err, "has 1 moving joint (elbow_joint) but 2 q values were given")
+
+
+def test_one_column_csv_for_two_joints_counts_in_the_singular(tmp_path, capfd):
+    (tmp_path / "p.csv").write_text("0.3,1\n")
+    code, _, err = run(
+        ["check", "ur5", "--joints", "elbow_joint", "--q-file", tmp_path / "p.csv"], capfd
+    )
+    one_error_line(code, err, "has 1 moving joint (")
+
+
+@pytest.mark.parametrize("sep", [" ", "  "])
+def test_a_row_read_as_a_header_hints_at_the_separator(sep, tmp_path, capfd):
+    (tmp_path / "p.csv").write_text(f"0.3{sep}1\n0.2{sep}0.5\n")
+    code, _, err = run(["check", "planar_2r", "--q-file", tmp_path / "p.csv"], capfd)
+    one_error_line(code, err, "separate the values of each row with commas")
+
+
+def test_a_real_unknown_header_gets_no_separator_hint(tmp_path, capfd):
+    (tmp_path / "p.csv").write_text("shoulder,elbow\n0.3,1\n")
+    code, _, err = run(["check", "planar_2r", "--q-file", tmp_path / "p.csv"], capfd)
+    one_error_line(code, err, "unknown joints shoulder, elbow")
+    assert "commas" not in err
+
+
+def test_margin_with_a_prismatic_joint_is_not_called_degrees(tmp_path, capfd):
+    """An RP arm (revolute, then a prismatic joint along the rotated x): the certified
+    radius mixes rad and length units, so the verdict may not read "1°"."""
+    spec = "name: rp\ntype: dh\ndh:\n  - {a: 0.5, alpha: 0}\n  - {d: 0.2, joint: prismatic}\n"
+    (tmp_path / "rp.yaml").write_text(spec)
+    code, out, err = run(
+        ["check", tmp_path / "rp.yaml", "--q", "0.3", "0.1", "--margin-deg", "1"], capfd
+    )
+    assert code in (0, 1), err
+    text = " ".join(out.split())  # the console may wrap the line
+    assert "margin 1°" not in text
+    assert "margin 0.0175 (--margin-deg 1 as a unit-free joint distance" in text

@@ -94,7 +94,7 @@ def test_q_file_table(run, pose_csv):
 @pytest.mark.parametrize(
     "args, message",
     [
-        (("--q", "0", "0", "--q-file", "x.csv"), "one of --q (one pose) or --q-file"),
+        (("--q", "0", "0", "--q-file", "x.csv"), "not both"),
         ((), "one of --q (one pose) or --q-file"),
         (("--q-file", "missing.csv"), "trajectory file not found"),
     ],

@@ -31,6 +31,10 @@ SCHEMA = "singscan.checkpoint/1"
 HEADER = "checkpoint.json"
 
 
+#: How a mismatch reads: "a sweep with another plan", "… with other settings".
+_OTHER = {"robot": "another robot", "plan": "another plan", "settings": "other settings"}
+
+
 class Checkpoint:
     """The checkpoint directory of one sweep.
 
@@ -107,8 +111,9 @@ class Checkpoint:
             if found.get(f"{what}_digest") != mine[f"{what}_digest"]
         ]
         raise OptionError(
-            f"{{checkpoint_dir}} {self.dir} belongs to a sweep with another "
-            f"{', '.join(differ) or 'singscan version'} (robot {found.get('robot')!r}): "
+            f"{{checkpoint_dir}} {self.dir} belongs to a sweep with "
+            f"{' and '.join(_OTHER[w] for w in differ) or 'another singscan version'} "
+            f"(robot {found.get('robot')!r}): "
             "use another directory, or delete this one to start over",
             parameter="checkpoint_dir",
         )

@@ -230,7 +230,8 @@ class Robot:
             raise ConfigurationError(f"q must be numbers: {exc}") from None
         if arr.size != self.n:
             raise ConfigurationError(
-                f"{self.name} has {self.n} moving joints ({', '.join(self.joints)}) "
+                f"{self.name} has {self.n} moving joint{'' if self.n == 1 else 's'} "
+                f"({', '.join(self.joints)}) "
                 f"but {arr.size} q value{' was' if arr.size == 1 else 's were'} given"
             )
         if not np.all(np.isfinite(arr)):

@@ -45,6 +45,21 @@ def plural(word: str, count: int) -> str:
     return word if count == 1 else word + "s"
 
 
+_SEPARATOR_HINT = (
+    "; the first row was read as a header because its values are not separated by "
+    "commas: separate the values of each row with commas"
+)
+
+
+def _numbers_run_together(cell: str) -> bool:
+    """Whether a header cell is numbers separated by spaces, tabs or semicolons."""
+    words = cell.replace(";", " ").split()
+    try:
+        return len(words) > 1 and all(math.isfinite(float(w)) for w in words)
+    except ValueError:
+        return False
+
+
 def is_time(name: str, robot: Robot) -> bool:
     """Whether column ``name`` holds time stamps (a joint literally named ``t`` stays one)."""
     return name.strip().lower() in TIME_COLUMNS and name not in robot.joints
@@ -128,7 +143,7 @@ class Columns:
                 )
                 raise TrajectoryError(
                     f"{where}{width} {plural('column', width)} per waypoint, but {robot.name} "
-                    f"has {robot.n} moving joints ({', '.join(joints)}){hint}"
+                    f"has {robot.n} moving {plural('joint', robot.n)} ({', '.join(joints)}){hint}"
                 )
             return cls(list(joints), list(range(robot.n)), None, width, first_label, where)
         names = [str(h).strip() for h in header]
@@ -155,6 +170,7 @@ class Columns:
             raise TrajectoryError(
                 f"{where}joint names do not match {robot.name}: "
                 f"{'; '.join(parts)} (its moving joints: {', '.join(joints)})"
+                + (_SEPARATOR_HINT if unknown and all(map(_numbers_run_together, names)) else "")
             )
         order = [names.index(j) for j in joints]
         return cls(names, order, time_col, len(names), "the header", where)

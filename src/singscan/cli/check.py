@@ -74,8 +74,14 @@ def check(
     conditions = parse_fail_on(fail_on)
     margin = to_radians(margin_deg, "--margin-deg")
     if q is None or q_file is not None:
-        if (q is None) == (q_file is None):
+        if q is None and q_file is None:
             raise OptionError("check needs one of --q (one pose) or --q-file (many poses)")
+        if q is not None:
+            raise OptionError("check takes --q (one pose) or --q-file (many poses), not both")
+        if explain:
+            raise OptionError(
+                "--explain shows the evidence for one pose: use it with --q, not --q-file"
+            )
         r = robot_from_options(robot, frame, task, joints, length_scale, limb)
         _check_poses(r, str(q_file), deg, settings, bool(nearest), json, conditions, margin)
         return
@@ -88,7 +94,7 @@ def check(
         render_check(a, out, deg, explain)
         out.print(c.describe(r), markup=False, highlight=False)
         if margin is not None:
-            print_margin(margin_deg, c.radius >= margin)
+            print_margin(margin_deg, c.radius >= margin, r)
     if conditions & set(a.flags) or (margin is not None and c.radius < margin):
         raise typer.Exit(1)
 
@@ -116,6 +122,6 @@ def _check_poses(
     else:
         render_poses(res, out, deg)
         if margin is not None:
-            print_margin(math.degrees(margin), kept)
+            print_margin(math.degrees(margin), kept, r)
     if conditions & set(res.flags) or not kept:
         raise typer.Exit(1)

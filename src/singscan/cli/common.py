@@ -58,10 +58,20 @@ def to_radians(value: float | None, what: str) -> float | None:
     return math.radians(value)
 
 
-def print_margin(margin_deg: float | None, kept: bool) -> None:
-    """The verdict of ``--margin-deg`` on one pose or path: certified or not."""
+def print_margin(margin_deg: float | None, kept: bool, robot: Robot | None = None) -> None:
+    """The verdict of ``--margin-deg`` on one pose or path: certified or not.
+
+    With a prismatic joint the radius is a distance in unit-free joint coordinates
+    (rad, prismatic joints in units of the length scale), not an angle: say so.
+    """
+    what = f"margin {margin_deg:g}°"
+    if robot is not None and bool(robot.prismatic.any()) and margin_deg is not None:
+        what = (
+            f"margin {math.radians(margin_deg):.3g} (--margin-deg {margin_deg:g} as a unit-free "
+            f"joint distance: rad, prismatic joints in units of {robot.length_scale:.3g})"
+        )
     out.print(
-        f"margin {margin_deg:g}°: " + ("certified" if kept else "NOT CERTIFIED"),
+        f"{what}: " + ("certified" if kept else "NOT CERTIFIED"),
         style="green" if kept else "bold red",
         highlight=False,
     )

@@ -70,7 +70,7 @@ def path_command(
     else:
         render_path(res, out, deg, waypoints)
         if gap is not None and gap.margin is not None:
-            print_margin(margin_deg, not gap.below_margin)
+            print_margin(margin_deg, not gap.below_margin, r)
     if res.interrupted:  # after its report
         raise typer.Exit(signals.exit_code())
     if conditions & set(res.flags) or res.below_margin or (gap is not None and gap.below_margin):
