@@ -145,3 +145,61 @@ def test_margin_with_a_prismatic_joint_is_not_called_degrees(tmp_path, capfd):
     text = " ".join(out.split())  # the console may wrap the line
     assert "margin 1°" not in text
     assert "margin 0.0175 (--margin-deg 1 as a unit-free joint distance" in text
+
+
+# --- defect 10: a mimic last joint carries the end effector --------------------------------
+MIMIC_URDF = """<robot name="mimic3">
+  <link name="base"/><link name="l1"/><link name="l2"/><link name="{ee}"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <origin xyz="0 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="1 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j3" type="revolute"><parent link="l2"/><child link="{ee}"/>
+    <origin xyz="0.5 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/>
+    <mimic joint="j2" multiplier="-0.5" offset="0.3"/></joint>
+</robot>
+"""
+
+
+@pytest.mark.parametrize("tip", ["ee", "link3"])
+def test_mimic_last_joint_keeps_the_tip_as_end_effector(tip, tmp_path):
+    """j3 (child ``tip``) mimics j2: θ3 = 0.3 - 0.5 θ2, no DOF of its own.  The tip sits at
+    j3's origin p = R(θ1)(1, 0) + R(θ1+θ2)(0.5, 0) and turns by φ = θ1 + θ2 + θ3, so by hand
+    J = [[-s1 - 0.5 s12, -0.5 s12], [c1 + 0.5 c12, 0.5 c12], 0, 0, 0, [1, 1 - 0.5]]
+    (the frame before it, l2, would have a last row [1, 1]).  Pinocchio 4.1's
+    ``buildModelFromUrdf(path, mimic=True)`` makes j3 a JointModelMimic (nv = 0) whose
+    child frames hang on it; singscan must still pick ``tip``."""
+    from singscan.loading import load_robot
+
+    path = tmp_path / "m.urdf"
+    path.write_text(MIMIC_URDF.format(ee=tip))
+    robot = load_robot(str(path))
+    assert robot.frame == tip and list(robot.joints) == ["j1", "j2"]
+    assert robot.length_scale == pytest.approx(1.5)  # the reach to the tip, not to l2
+    t1, t2 = 0.4, -1.1
+    s1, c1, s12, c12 = math.sin(t1), math.cos(t1), math.sin(t1 + t2), math.cos(t1 + t2)
+    expected = np.array(
+        [
+            [-s1 - 0.5 * s12, -0.5 * s12],
+            [c1 + 0.5 * c12, 0.5 * c12],
+            [0, 0],
+            [0, 0],
+            [0, 0],
+            [1, 0.5],
+        ]
+    )
+    np.testing.assert_allclose(
+        robot.jacobian(np.array([t1, t2]), scaled=False), expected, atol=1e-12
+    )
+
+
+def test_mimic_last_joint_check_cli(tmp_path, capfd):
+    path = tmp_path / "m.urdf"
+    path.write_text(MIMIC_URDF.format(ee="ee"))
+    code, out, err = run(["check", path, "--q", "0.4", "-1.1", "--json"], capfd)
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["robot"]["frame"] == "ee"

@@ -251,6 +251,13 @@ def _limb_end(model: pin.Model, tip: int, moving: set[int], preferred_at: set[in
     return end
 
 
+def _moved_by(model: pin.Model, frame_id: int, moving: set[int]) -> int:
+    """The last moving joint supporting a frame (0 for none): its parent joint, or the
+    moving joint above it when the parent is a mimic or fixed-in-place joint."""
+    chain = _chain(model, model.frames[frame_id].parentJoint, moving)
+    return chain[-1] if chain else 0
+
+
 def end_effectors(model: pin.Model) -> list[EndEffector]:
     """The end effector of each limb, in model order.
 
@@ -281,7 +288,8 @@ def end_effectors(model: pin.Model) -> list[EndEffector]:
         own = [j for j in model.supports[e] if j in moving and below[j] == 1]
         if not own or is_excluded(model.names[own[0]]):
             continue
-        mine = [c for c in pool if model.frames[c.frame_id].parentJoint in set(own)]
+        # A frame on a mimic joint (no DOF of its own) rides on the moving joint above it.
+        mine = [c for c in pool if _moved_by(model, c.frame_id, moving) in set(own)]
         if not mine:
             continue
         named = [c for c in mine if c.preferred]
