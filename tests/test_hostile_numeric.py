@@ -203,3 +203,92 @@ def test_mimic_last_joint_check_cli(tmp_path, capfd):
     assert code == 0, err
     doc = json.loads(out)
     assert doc["robot"]["frame"] == "ee"
+
+
+# --- defect 8: check --q-file streams --------------------------------------------------------
+def _pose_file(path, K, singular_every=7):
+    rng = np.random.default_rng(3)
+    Q = rng.uniform(-3.0, 3.0, size=(K, 2))
+    Q[::singular_every, 1] = 0.0  # θ₂ = 0: the 2R's stretched singularity, exactly
+    path.write_text(
+        "joint1,joint2\n" + "\n".join(f"{float(a)!r},{float(b)!r}" for a, b in Q) + "\n"
+    )
+    return Q
+
+
+def test_q_file_json_streamed_equals_the_in_memory_document(tmp_path, capfd):
+    from singscan.loading import load_robot
+    from singscan.poses import check_poses
+
+    robot_2r = load_robot("planar_2r")
+    Q = _pose_file(tmp_path / "p.csv", 30)
+    code, out, err = run(["check", "planar_2r", "--q-file", tmp_path / "p.csv", "--json"], capfd)
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc == json.loads(json.dumps(check_poses(robot_2r, tmp_path / "p.csv").to_json()))
+    # independent truth: the singular poses are exactly the rows with θ₂ = 0
+    assert doc["counts"]["singular"] == int(np.sum(Q[:, 1] == 0.0)) == 5
+    assert doc["min_certified_radius"] == 0.0 and doc["min_certified_radius_index"] == 0
+
+
+def test_q_file_bad_last_row_writes_no_partial_document(tmp_path, capfd):
+    _pose_file(tmp_path / "p.csv", 20)
+    with (tmp_path / "p.csv").open("a") as fh:
+        fh.write("0.1,x\n")
+    code, out, err = run(["check", "planar_2r", "--q-file", tmp_path / "p.csv", "--json"], capfd)
+    one_error_line(code, err, "'x' is not a number")
+    assert out == ""
+
+
+def test_iter_poses_is_lazy(tmp_path, robot_2r):
+    """The results come one at a time: taking the first analyses one pose, not the file."""
+    from singscan import poses as poses_mod
+
+    _pose_file(tmp_path / "p.csv", 50)
+    seen = []
+    real = poses_mod.analyze
+
+    def counting(*a, **k):
+        seen.append(1)
+        return real(*a, **k)
+
+    poses_mod.analyze = counting
+    try:
+        _, results = poses_mod.iter_poses(robot_2r, tmp_path / "p.csv")
+        first = next(results)
+    finally:
+        poses_mod.analyze = real
+    assert first.index == 0 and len(seen) == 1
+
+
+def test_q_file_text_of_more_than_one_table(tmp_path, capfd, monkeypatch):
+    from singscan import poses as poses_mod
+
+    monkeypatch.setattr(poses_mod, "TABLE_ROWS", 8)
+    Q = _pose_file(tmp_path / "p.csv", 20)
+    code, out, err = run(["check", "planar_2r", "--q-file", tmp_path / "p.csv"], capfd)
+    assert code == 0, err
+    text = " ".join(out.split())
+    assert "poses 0–7 from" in text and "poses 8–15 from" in text and "poses 16–19 from" in text
+    assert f"20 poses: {int(np.sum(Q[:, 1] == 0.0))} singular" in text
+
+
+def test_activity_counter_draws_only_after_its_delay():
+    import io
+
+    from rich.console import Console
+
+    from singscan.progress import activity
+
+    buf = io.StringIO()
+    con = Console(file=buf, force_terminal=True, width=80)
+    with activity(True, "checking poses", "poses", con, delay=3600) as tick:
+        assert tick is not None
+        tick(5, 0)
+    assert buf.getvalue() == ""  # a quick run prints nothing
+    with activity(True, "checking poses", "poses", con, delay=0) as tick:
+        assert tick is not None
+        tick(5, 10)
+    assert "checking poses" in buf.getvalue()
+    with activity(False, "x", "y", con) as tick:
+        assert tick is None

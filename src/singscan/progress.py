@@ -13,7 +13,14 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 
 from rich.console import Console
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+from rich.progress import (
+    BarColumn,
+    MofNCompleteColumn,
+    Progress,
+    TaskID,
+    TextColumn,
+    TimeRemainingColumn,
+)
 
 Callback = Callable[[int, int], None]
 
@@ -58,3 +65,52 @@ def progress_bar(
 
     with bar:
         yield update
+
+
+@contextmanager
+def activity(
+    show: bool, label: str, unit: str, console: Console | None = None, delay: float = 2.0
+) -> Iterator[Callback | None]:
+    """A transient counter on stderr for work that may run long (poses, searches).
+
+    Nothing is drawn during the first ``delay`` seconds, so quick runs print nothing;
+    after that a bar (a spinner when the total is unknown) shows ``done / total unit``.
+
+    Args:
+        show: draw it at all (False when stderr is not a terminal); the callback is
+            then ``None``.
+        label: what is running (``"checking poses"``).
+        unit: what is counted (``"poses"``).
+        console: where to draw.
+        delay: seconds before anything is drawn.
+
+    Yields:
+        The callback ``(done, total)`` (``total`` 0 when unknown), or ``None``.
+    """
+    if not show:
+        yield None
+        return
+    t0 = time.perf_counter()
+    bar = Progress(
+        TextColumn(label),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TextColumn(unit),
+        console=console or Console(stderr=True),
+        transient=True,
+    )
+    state: dict[str, TaskID] = {}
+
+    def update(done: int, total: int) -> None:
+        if "task" not in state:
+            if time.perf_counter() - t0 < delay:
+                return
+            bar.start()
+            state["task"] = bar.add_task(label, total=None)
+        bar.update(state["task"], completed=done, total=total or None)
+
+    try:
+        yield update
+    finally:
+        if "task" in state:
+            bar.stop()

@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import typer
+from rich.console import Console
 
 from ..exceptions import OptionError
 from ..options import parse_fail_on, parse_q, strict_float
@@ -12,7 +13,10 @@ from . import declarations as opt
 from .common import out, print_margin, robot_from_options, settings_from, to_radians
 
 if TYPE_CHECKING:
+    from collections.abc import Callable, Iterator
+
     from ..analysis import Settings
+    from ..poses import PoseResult
     from ..robot import Robot
 
 
@@ -109,19 +113,33 @@ def _check_poses(
     conditions: set[str],
     margin: float | None = None,
 ) -> None:
-    """``check --q-file``: every pose of the file, one table or one JSON document."""
+    """``check --q-file``: every pose of the file, one table or one JSON document,
+    written pose by pose (memory does not grow with the file)."""
     import math
+    import sys
 
-    from ..poses import check_poses, render_poses
-    from ..report import dumps
+    from ..poses import iter_poses, render_poses_stream, write_poses_json
+    from ..progress import activity
 
-    res = check_poses(r, q_file, settings, nearest=nearest, deg=deg)
-    kept = margin is None or res.closest().clearance.radius >= margin
-    if json:
-        print(dumps(res.to_json()))
-    else:
-        render_poses(res, out, deg)
-        if margin is not None:
-            print_margin(math.degrees(margin), kept, r)
-    if conditions & set(res.flags) or not kept:
+    source, results = iter_poses(r, q_file, settings, nearest=nearest, deg=deg)
+    err = Console(stderr=True)
+    with activity(err.is_terminal, "checking poses", "poses", err) as tick:
+        if tick is not None:
+            results = _ticking(results, tick)
+        if json:
+            tally = write_poses_json(r, source, results, sys.stdout)
+        else:
+            tally = render_poses_stream(r, source, results, out, deg)
+    kept = margin is None or tally.closest_radius >= margin
+    if not json and margin is not None:
+        print_margin(math.degrees(margin), kept, r)
+    if conditions & set(tally.flags) or not kept:
         raise typer.Exit(1)
+
+
+def _ticking(
+    results: Iterator[PoseResult], tick: Callable[[int, int], None]
+) -> Iterator[PoseResult]:
+    for k, p in enumerate(results):
+        tick(k + 1, 0)
+        yield p
