@@ -292,3 +292,73 @@ def test_activity_counter_draws_only_after_its_delay():
     assert "checking poses" in buf.getvalue()
     with activity(False, "x", "y", con) as tick:
         assert tick is None
+
+
+# --- defect 9: the nearest search has a budget that shrinks with the chain -----------------
+def test_search_budget_scales_with_the_chain(ur5):
+    from singscan.distance import DEFAULT_STARTS, MIN_ROUNDS, SEARCH_WORK, search_budget
+
+    assert search_budget(ur5) == SEARCH_WORK // 42
+    floor = MIN_ROUNDS * (DEFAULT_STARTS + 1)
+    sizes = [search_budget(_planar(n)) for n in (3, 12, 60, 200)]
+    assert sizes == sorted(sizes, reverse=True) and sizes[-1] == floor
+
+
+def _planar(n):
+    from singscan.builders import build_robot, planar_model
+
+    return build_robot(planar_model([0.01] * n), name=f"planar-{n}")
+
+
+def test_a_six_joint_search_is_not_cut(capfd):
+    code, out, err = run(
+        ["check", "ur5", "--q", "0.3", "-1", "1.2", "-0.7", "0.9", "0.4", "--json"], capfd
+    )
+    assert code == 0, err
+    c = json.loads(out)["clearance"]
+    assert c["search_cut"] is False and c["search_budget"] == 200_000 // 42
+    assert "cut" not in err
+
+
+def test_long_planar_chain_check_reports_the_cut(tmp_path, capfd):
+    """60 links: the default budget (54 points of 61 Jacobians) cuts the search; the run
+    ends, the JSON says so, stderr says so in one note, and the certified radius is kept."""
+    n = 60
+    (tmp_path / "long.yaml").write_text(
+        "name: long\ntype: planar\nlinks: [" + ", ".join(["0.01"] * n) + "]\n"
+    )
+    q = ["0.1"] * n
+    code, out, err = run(["check", tmp_path / "long.yaml", "--q", *q, "--json"], capfd)
+    assert code == 0, err
+    c = json.loads(out)["clearance"]
+    assert c["search_cut"] is True and c["search_budget"] == 200_000 // (n * (n + 1))
+    assert c["certified_radius"] > 0
+    assert "search was cut after its budget of 54 points" in " ".join(err.split())
+
+
+def test_a_cut_search_returns_a_singular_point_it_reached(robot_2r):
+    """Cut in its slide, a search keeps the singular point it landed on: σ₂ of the 2R's
+    Jacobian there (by hand: |ℓ1ℓ2 sin θ₂| / ℓ² unit-free) is ~0."""
+    from singscan.analysis import Settings
+    from singscan.distance import nearest_singularity, nearest_within
+
+    q = np.array([0.3, 1.0])
+    full = nearest_singularity(robot_2r, q)
+    same, cut = nearest_within(robot_2r, q, budget=None)
+    assert not cut and same is not None and full is not None
+    assert same.distance == full.distance
+    for budget in (7, 30, 80):
+        near, cut = nearest_within(robot_2r, q, Settings(), budget=budget)
+        assert cut
+        if near is not None:
+            assert abs(math.sin(near.q[1])) < 1e-6  # on θ₂ = 0 or ±π
+            assert near.distance >= full.distance - 1e-9
+
+
+@pytest.mark.parametrize("budget", [0, -1, 1.5, True, "many"])
+def test_a_bad_budget_names_its_parameter(robot_2r, budget):
+    from singscan.distance import clearance
+    from singscan.exceptions import SingscanError
+
+    with pytest.raises(SingscanError, match="budget"):
+        clearance(robot_2r, [0.3, 1.0], budget=budget)

@@ -22,6 +22,7 @@ imposed; the result says whether the point is within them.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -31,7 +32,7 @@ from .analysis import Settings, analyze, generic_rank
 from .exceptions import OptionError
 from .families import Family
 from .grouping import family_key
-from .projection import SingularSearch, run_steps
+from .projection import SingularSearch, run_within
 from .radius import lipschitz_bound, radii, sigmas
 from .robot import Robot
 from .singular_set import Refined, normal_magnitudes
@@ -40,6 +41,25 @@ from .singular_set import Refined, normal_magnitudes
 DEFAULT_STARTS = 6
 #: Radius of the perturbed starts (unit-free joint coordinates, rad).
 START_RADIUS = 0.3
+#: Work of the default search, in Jacobian columns: a point of the search costs its
+#: ``n + 1`` Jacobians of ``n`` columns, so the default budget is
+#: ``SEARCH_WORK / (n (n + 1))`` points (:func:`search_budget`).  A 6- or 7-joint arm
+#: uses at most ~1 300 points (of 4 700 / 3 500 allowed) and is never cut; a 200-joint
+#: chain, whose points cost ~300 ms each, gets the floor below.
+SEARCH_WORK = 200_000
+#: Fewest points the default budget allows: two rounds of every start.
+MIN_ROUNDS = 2
+
+
+def search_budget(robot: Robot, starts: int = DEFAULT_STARTS) -> int:
+    """Points the default nearest-singularity search may evaluate on ``robot``.
+
+    ``max(SEARCH_WORK // (n (n + 1)), MIN_ROUNDS · (starts + 1))``: the work of a point
+    grows with the chain (``n + 1`` Jacobians, an SVD and a least-squares step of
+    ``n`` columns), so the number of points shrinks with ``n²``.
+    """
+    n = robot.n
+    return max(SEARCH_WORK // (n * (n + 1)), MIN_ROUNDS * (starts + 1))
 
 
 @dataclass(frozen=True)
@@ -108,6 +128,9 @@ class Clearance:
         radius: certified singularity-free radius ``r(q)`` (unit-free, rad).
         nearest: the nearest singularity found, or ``None`` (none found / not searched).
         searched: whether the nearest-singularity search ran.
+        cut: whether the search ran out of its budget (then ``nearest`` is the
+            closest singular configuration reached before the cut, or ``None``).
+        budget: points the search could evaluate (``None``: no limit, or no search).
     """
 
     q: np.ndarray
@@ -116,6 +139,8 @@ class Clearance:
     radius: float
     nearest: Nearest | None
     searched: bool
+    cut: bool = False
+    budget: int | None = None
 
     def to_json(self, robot: Robot) -> dict[str, Any]:
         """The ``clearance`` object of ``singscan check --json``."""
@@ -127,6 +152,8 @@ class Clearance:
             "certified_radius": self.radius,
             "certified_radius_deg": math.degrees(self.radius) if deg else None,
             "searched": self.searched,
+            "search_cut": self.cut,
+            "search_budget": self.budget,
             "nearest": None if near is None else near.to_json(robot),
         }
 
@@ -137,6 +164,8 @@ class Clearance:
         text = f"no singularity within {angle_text(robot, self.radius)} (certified)"
         near = self.nearest
         if near is None:
+            if self.cut:
+                return text + f"; no singular configuration found ({self.cut_text()})"
             return text + ("; no singular configuration found nearby" if self.searched else "")
         if near.distance == 0.0:
             return f"singular here: {near.family} ({near.classification})"
@@ -144,10 +173,15 @@ class Clearance:
             f"{j['joint']} {_signed(robot, j['index'], j['delta'])}" for j in near.moves(robot)[:3]
         )
         limits = "" if near.within_limits else ", outside the joint limits"
+        cut = f"; {self.cut_text()}" if self.cut else ""
         return (
             f"{text}; nearest found {angle_text(robot, near.distance)} away "
-            f"({near.family}, {near.classification}{limits}; moving {moved})"
+            f"({near.family}, {near.classification}{limits}; moving {moved}{cut})"
         )
+
+    def cut_text(self) -> str:
+        """``search cut after its budget of 14 points``."""
+        return f"search cut after its budget of {self.budget} points"
 
 
 def in_degrees(robot: Robot) -> bool:
@@ -188,7 +222,7 @@ def nearest_singularity(
     starts: int = DEFAULT_STARTS,
     seed: int = 0,
 ) -> Nearest | None:
-    """The nearest singular configuration found from ``q`` (a local search).
+    """The nearest singular configuration found from ``q`` (a local search, no budget).
 
     Args:
         robot: the robot.
@@ -204,7 +238,40 @@ def nearest_singularity(
     Raises:
         OptionError: ``starts`` is negative.
     """
+    return nearest_within(robot, q, settings, starts, seed, None)[0]
+
+
+def nearest_within(
+    robot: Robot,
+    q: Any,
+    settings: Settings | None = None,
+    starts: int = DEFAULT_STARTS,
+    seed: int = 0,
+    budget: int | None = None,
+    tick: Callable[[int, int], None] | None = None,
+) -> tuple[Nearest | None, bool]:
+    """:func:`nearest_singularity` with at most ``budget`` points evaluated.
+
+    Args:
+        robot, q, settings, starts, seed: as :func:`nearest_singularity`.
+        budget: points the search may evaluate (``None``: no limit); see
+            :func:`search_budget` for the default of ``check``.
+        tick: progress callback ``(points evaluated, budget)``.
+
+    Returns:
+        ``(nearest, cut)``: the closest singular configuration reached (or ``None``)
+        and whether the budget cut the search.
+
+    Raises:
+        OptionError: ``starts`` is negative, or ``budget`` is not a positive integer.
+    """
     settings = settings or Settings()
+    if budget is not None and (
+        isinstance(budget, bool) or not isinstance(budget, int) or budget < 1
+    ):
+        raise OptionError(
+            f"{{budget}} must be a positive integer, got {budget!r}", parameter="budget"
+        )
     if isinstance(starts, bool) or not isinstance(starts, int) or starts < 0:
         raise OptionError(
             f"{{starts}} must be a non-negative integer, got {starts!r}", parameter="starts"
@@ -217,8 +284,11 @@ def nearest_singularity(
     dirs = rng.standard_normal((starts, robot.n))
     dirs /= np.maximum(np.linalg.norm(dirs, axis=1, keepdims=True), 1e-12)
     best: tuple[float, np.ndarray] | None = None
-    found = run_steps(
-        search, [search.nearest_steps(x0, x) for x in [x0, *(x0 + START_RADIUS * d for d in dirs)]]
+    found, cut = run_within(
+        search,
+        [search.nearest_steps(x0, x) for x in [x0, *(x0 + START_RADIUS * d for d in dirs)]],
+        budget,
+        tick,
     )
     for xs in found:
         if xs is None:
@@ -227,10 +297,10 @@ def nearest_singularity(
         if best is None or d < best[0]:
             best = (d, xs)
     if best is None:
-        return None
+        return None, cut
     qs = best[1] * robot.joint_scale
     a = analyze(robot, qs, settings)
-    return Nearest(
+    near = Nearest(
         q=qs,
         delta=_wrap(robot, qs - q),
         distance=best[0],
@@ -239,6 +309,7 @@ def nearest_singularity(
         reason=a.classification.reason,
         within_limits=not a.outside_limits,
     )
+    return near, cut
 
 
 def clearance(
@@ -247,6 +318,8 @@ def clearance(
     settings: Settings | None = None,
     search: bool = True,
     starts: int = DEFAULT_STARTS,
+    budget: int | None | str = "auto",
+    tick: Callable[[int, int], None] | None = None,
 ) -> Clearance:
     """Certified radius at ``q`` and, with ``search``, the nearest singularity found.
 
@@ -256,6 +329,10 @@ def clearance(
         settings: tolerances.
         search: run the nearest-singularity search.
         starts: perturbed starts of the search.
+        budget: points the search may evaluate: ``"auto"`` (:func:`search_budget`,
+            which shrinks with the chain's length), a positive integer, or ``None``
+            (no limit).
+        tick: progress callback of the search ``(points evaluated, budget)``.
 
     Returns:
         The :class:`Clearance` of ``q``.
@@ -265,8 +342,26 @@ def clearance(
     rg = generic_rank(robot, settings.tol)
     s1, s = sigmas(robot, q[None], rg)
     radius = float(radii(robot, q[None], settings.tol, rg)[0])
-    nearest = nearest_singularity(robot, q, settings, starts) if search else None
-    return Clearance(q, float(s[0]), lipschitz_bound(robot), radius, nearest, search)
+    if budget == "auto":
+        budget = search_budget(robot, starts) if isinstance(starts, int) else None
+    elif isinstance(budget, str):
+        raise OptionError(
+            f"{{budget}} must be 'auto', a positive integer or None, got {budget!r}",
+            parameter="budget",
+        )
+    nearest, cut = (
+        nearest_within(robot, q, settings, starts, 0, budget, tick) if search else (None, False)
+    )
+    return Clearance(
+        q,
+        float(s[0]),
+        lipschitz_bound(robot),
+        radius,
+        nearest,
+        search,
+        cut,
+        budget if search else None,
+    )
 
 
 def project_to_singular(

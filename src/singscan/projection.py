@@ -9,7 +9,7 @@ Jacobian evaluation per round; each follows exactly the path it follows alone.
 
 from __future__ import annotations
 
-from collections.abc import Generator
+from collections.abc import Callable, Generator
 from typing import Any
 
 import numpy as np
@@ -26,6 +26,10 @@ SLIDE_ITERATIONS = 40
 FD_STEP = 1e-7
 #: Distance off the singular set at which its normal is estimated (unit-free).
 NORMAL_OFFSET = 1e-4
+
+
+class SearchCut(Exception):
+    """Thrown into a search whose budget ran out (:func:`run_within`)."""
 
 
 class SingularSearch:
@@ -130,22 +134,25 @@ class SingularSearch:
         which stays on a flat set exactly; failing that a step back towards ``x0``.
         """
         alpha, best = 0.5, float(np.linalg.norm(xs - x0))
-        for _ in range(SLIDE_ITERATIONS):
-            if alpha < 1e-3 or best == 0.0:
-                break
-            offset = x0 - xs
-            W = yield from self.normal_space_steps(xs, offset)
-            tangent = offset - W.T @ (W @ offset)
-            improved = False
-            for move in (tangent, offset):
-                y = yield from self.project_steps(xs + alpha * move)
-                if y is None:
-                    continue
-                d = float(np.linalg.norm(y - x0))
-                if d < best - 1e-12:
-                    xs, best, improved = y, d, True
+        try:
+            for _ in range(SLIDE_ITERATIONS):
+                if alpha < 1e-3 or best == 0.0:
                     break
-            alpha = min(1.0, alpha * 2) if improved else alpha / 2
+                offset = x0 - xs
+                W = yield from self.normal_space_steps(xs, offset)
+                tangent = offset - W.T @ (W @ offset)
+                improved = False
+                for move in (tangent, offset):
+                    y = yield from self.project_steps(xs + alpha * move)
+                    if y is None:
+                        continue
+                    d = float(np.linalg.norm(y - x0))
+                    if d < best - 1e-12:
+                        xs, best, improved = y, d, True
+                        break
+                alpha = min(1.0, alpha * 2) if improved else alpha / 2
+        except SearchCut:  # out of budget: the closest singular point reached so far
+            pass
         return xs
 
     def nearest_steps(self, x0: np.ndarray, x: np.ndarray) -> Steps:
@@ -164,6 +171,32 @@ def run_steps(search: SingularSearch, steps: list[Steps]) -> list[Any]:
     """Run searches in step: each round evaluates what every unfinished one asks for
     in one :meth:`SingularSearch.systems` call.  Each search follows exactly the path it
     follows alone (its numbers are computed row by row)."""
+    return run_within(search, steps, None)[0]
+
+
+def run_within(
+    search: SingularSearch,
+    steps: list[Steps],
+    budget: int | None,
+    tick: Callable[[int, int], None] | None = None,
+) -> tuple[list[Any], bool]:
+    """:func:`run_steps` with at most ``budget`` points evaluated (each point costs
+    ``n + 1`` Jacobians: the point and its forward differences).
+
+    A round that would pass the budget is not run: :class:`SearchCut` is thrown into
+    every unfinished search instead, and a search that has landed on the set returns
+    the closest point it reached (an unlanded one gives ``None``).  Up to the cut, the
+    paths are those of :func:`run_steps`.
+
+    Args:
+        search: the search system.
+        steps: the searches.
+        budget: points to evaluate at most (``None``: no limit).
+        tick: called with ``(points evaluated, budget or 0)`` after each round.
+
+    Returns:
+        ``(results, cut)``: each search's result, and whether the budget cut any.
+    """
     out: list[Any] = [None] * len(steps)
     want: dict[int, np.ndarray] = {}
     for i, g in enumerate(steps):
@@ -171,13 +204,27 @@ def run_steps(search: SingularSearch, steps: list[Steps]) -> list[Any]:
             want[i] = next(g)
         except StopIteration as stop:
             out[i] = stop.value
+    used, cut = 0, False
     while want:
         keys = list(want)
+        if budget is not None and used + len(keys) > budget:
+            cut = True
+            for i in keys:
+                try:
+                    steps[i].throw(SearchCut())
+                except StopIteration as stop:
+                    out[i] = stop.value
+                except SearchCut:
+                    out[i] = None
+            break
         answers = search.systems([want[i] for i in keys])
+        used += len(keys)
         for i, answer in zip(keys, answers):
             try:
                 want[i] = steps[i].send(answer)
             except StopIteration as stop:
                 out[i] = stop.value
                 del want[i]
-    return out
+        if tick is not None:
+            tick(used, budget or 0)
+    return out, cut

@@ -72,6 +72,7 @@ def check(
     gimbal lock, distance to the nearest singularity (certified radius and nearest found)."""
     from ..analysis import analyze
     from ..distance import clearance
+    from ..progress import activity
     from ..report import dumps, render_check
 
     settings = settings_from(tol, kappa, euler, gimbal_tol)
@@ -91,7 +92,18 @@ def check(
         return
     r = robot_from_options(robot, frame, task, joints, length_scale, limb)
     a = analyze(r, parse_q(q, r, deg), settings)
-    c = clearance(r, a.q, settings, search=nearest is not False)
+    err = Console(stderr=True)
+    with activity(err.is_terminal, "searching the nearest singularity", "points", err) as tick:
+        c = clearance(r, a.q, settings, search=nearest is not False, tick=tick)
+    if c.cut:
+        err.print(
+            f"note: the nearest-singularity search was cut after its budget of {c.budget} "
+            f"points (each {r.n + 1} Jacobians; the budget shrinks with the chain's "
+            f"{r.n} joints): the nearest found is the closest reached, not the end of the "
+            "search",
+            markup=False,
+            highlight=False,
+        )
     if json:
         print(dumps({**a.to_json(), "clearance": c.to_json(r)}))
     else:
