@@ -362,3 +362,101 @@ def test_a_bad_budget_names_its_parameter(robot_2r, budget):
 
     with pytest.raises(SingscanError, match="budget"):
         clearance(robot_2r, [0.3, 1.0], budget=budget)
+
+
+# --- seeded bug (a): the radius from σ at the generic rank, not the smallest σ --------------
+def test_rank_deficient_task_radius_uses_sigma_at_the_generic_rank(capfd):
+    """planar_3r (links 1, 0.8, 0.5) with task x y z: the z row is zero, so the generic rank
+    is 2 < min(m, n) = 3 and σ₃ = 0 everywhere.  At a regular pose the certificate uses σ₂
+    of the unit-free Jacobian (own FK, numpy SVD) and the chain bound by hand: joint 1 is
+    rotation-invariant (x y z about z), ρ = (1.3, 0.5) for joints 2, 3, ℓ = 2.3:
+    M₂² = (1.3² + 1.3² + 0.5²)/ℓ², M₃² = 3·0.5²/ℓ², L = √(M₂² + M₃²)."""
+    from singscan.analysis import Settings
+    from singscan.metrics import RANK_FLOOR
+
+    links, ell = np.array([1.0, 0.8, 0.5]), 2.3
+    q = np.array([0.3, 0.8, -0.5])
+    phi = np.cumsum(q)
+    J = np.zeros((3, 3))
+    for k in range(3):
+        J[0, k] = -np.sum(links[k:] * np.sin(phi[k:]))
+        J[1, k] = np.sum(links[k:] * np.cos(phi[k:]))
+    s = np.linalg.svd(J / ell, compute_uv=False)
+    assert s[2] < 1e-15 < 0.05 < s[1]
+    L = math.sqrt(1.3**2 + 1.3**2 + 0.5**2 + 3 * 0.5**2) / ell
+    tol = Settings().tol
+    radius = (s[1] - tol * max(s[0], RANK_FLOOR)) / ((1 + tol) * L)
+    argv = ["check", "planar_3r", "--task", "position", "--q", *map(str, q), "--json"]
+    code, out, err = run(argv, capfd)
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["generic_rank"] == 2 and doc["rank"] == 2
+    c = doc["clearance"]
+    assert c["sigma_min"] == pytest.approx(s[1], rel=1e-9)
+    assert c["lipschitz"] == pytest.approx(L, rel=1e-12)
+    assert c["certified_radius"] == pytest.approx(radius, rel=1e-9) and radius > 0.1
+
+
+def test_rank_deficient_task_radius_in_a_pose_file(tmp_path, capfd):
+    """The same certificate through check --q-file (one more caller of radii)."""
+    (tmp_path / "p.csv").write_text("0.3,0.8,-0.5\n")
+    argv = ["check", "planar_3r", "--task", "position", "--q-file", tmp_path / "p.csv", "--json"]
+    code, out, err = run(argv, capfd)
+    assert code == 0, err
+    doc = json.loads(out)
+    assert doc["min_certified_radius"] > 0.1
+    assert doc["poses"][0]["clearance"]["sigma_min"] > 0.05
+
+
+# --- seeded bug (b): fixed-joint values wrapped on a UR5 with ±2π limits --------------------
+UR5_2PI = """name: ur5-2pi
+type: example-robot-data
+robot: ur5
+frame: tool0
+limits: [[-6.283185307179586, 6.283185307179586], [-6.283185307179586, 6.283185307179586],
+  [-6.283185307179586, 6.283185307179586], [-6.283185307179586, 6.283185307179586],
+  [-6.283185307179586, 6.283185307179586], [-6.283185307179586, 6.283185307179586]]
+"""
+
+
+def _wrap(x):
+    return (x + math.pi) % (2 * math.pi) - math.pi
+
+
+def test_ur5_two_turn_limits_keep_elbow_zero_and_pi_apart(tmp_path, capfd):
+    """Limits of ±2π, as in the real UR5 URDF: q₃ = 0 (arm stretched) and q₃ = ±π (folded)
+    are two sets, whatever turn they are sampled on (q₃ = ±2π is q₃ = 0).  Every example
+    of each family lies on its set (own wrap).  Its classes, by an independent IK
+    (scipy least squares within the ±2π limits, tests/conftest.py): the interior example
+    of each family reaches both sides of its lost direction (own SVD of a finite-
+    difference Jacobian)."""
+    from conftest import displaced_pose, fd_jacobian, ik_reaches
+    from singscan.loading import load_robot
+
+    path = tmp_path / "ur5_2pi.yaml"
+    path.write_text(UR5_2PI)
+    code, out, err = run(["sweep", path, "--samples", "4096", "--json"], capfd)
+    assert code == 0, err
+    fams = {}
+    for f in json.loads(out)["families"]:
+        fixed = [x for x in f["fixed"] if x["joint"] == "elbow_joint"]
+        if fixed and len(f["fixed"]) == 1:
+            v = _wrap(fixed[0]["value"])
+            fams.setdefault("folded" if abs(abs(v) - math.pi) < 1e-6 else "stretched", []).append(f)
+    assert sorted(fams) == ["folded", "stretched"]
+    assert all(len(v) == 1 for v in fams.values()), "one family per set"
+    robot = load_robot(str(path))
+    for name, (f,) in fams.items():
+        target = math.pi if name == "folded" else 0.0
+        for q in f["examples"].values():
+            assert abs(_wrap(q[2] - target)) < 1e-3, (name, q)
+        assert "interior" in f["examples"], (name, f["classification"])
+        q = np.array(f["examples"]["interior"])
+        J = fd_jacobian(robot, q)
+        J[:3] /= robot.length_scale
+        U, s, _ = np.linalg.svd(J)
+        assert s[-1] < 1e-6 * s[0]
+        x = robot.placement(q)
+        for sign in (1, -1):
+            assert ik_reaches(robot, displaced_pose(robot, x, sign * U[:, -1], 2e-3), seed=2)
+    assert fams["folded"][0]["classification"] == "interior"
