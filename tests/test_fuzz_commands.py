@@ -337,11 +337,21 @@ def test_one_option_hostile(world, capfd, command, option):
     k = pairs().index((command, option))
     robots = sorted(world["robots"].items())
     vals = values(world, command, p)
-    for j in range(PER_OPTION if vals is not None else len(robots)):
+    if vals is None:  # a flag: once on each robot
+        chosen: list[str | None] = [None] * len(robots)
+    else:
+        chosen = [vals[(k * 7 + j * 5) % len(vals)] for j in range(PER_OPTION)]
+        if _numeric(p):  # the extremes always, on top
+            chosen += ["1e-300", "1e300"]
+    for j, value in enumerate(chosen):
         robot, n = robots[(k + j) % len(robots)]
         argv = [real(command), *base_argv(world, command, robot, n)]
-        value = None if vals is None else vals[(k * 7 + j * 5) % len(vals)]
         assert_property(with_option(argv, command, p, value), capfd)
+
+
+def _numeric(p: Any) -> bool:
+    """A number-valued option (Typer's strict float/int parsers), not a string."""
+    return _is_option(p) and str(p.type) not in ("STRING", "BOOL")
 
 
 @pytest.mark.parametrize("command", sorted(commands()) + sorted(VARIANTS))
