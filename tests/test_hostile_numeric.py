@@ -460,3 +460,95 @@ def test_ur5_two_turn_limits_keep_elbow_zero_and_pi_apart(tmp_path, capfd):
         for sign in (1, -1):
             assert ik_reaches(robot, displaced_pose(robot, x, sign * U[:, -1], 2e-3), seed=2)
     assert fams["folded"][0]["classification"] == "interior"
+
+
+# --- mutation survivors of radius.py (mutmut), killed by bounds derived by hand --------------
+# planar_2r: ℓ1 = ℓ2 = 1, reach ℓ = 2; ρ₁ = 2, ρ₂ = 1 (distance from each axis to the tip).
+def _L(**kw):
+    from singscan.loading import load_robot
+    from singscan.radius import lipschitz_bound
+
+    return lipschitz_bound(load_robot("planar_2r", **kw))
+
+
+def test_lipschitz_bound_planar_position_by_hand():
+    """Task x y: joint 1 is invariant; M₂² = (ρ₂² + ρ₂²)/ℓ² (i = 1 upstream, i = 2 itself)."""
+    assert _L() == pytest.approx(math.sqrt(2) * 1 / 2, rel=1e-12)
+
+
+def test_lipschitz_bound_with_an_angular_row_about_the_axis():
+    """Task x y wz: rotations about z keep wz, so joint 1 stays invariant and the angular
+    row adds nothing to M₂ (∂z/∂q = 0 for parallel axes): L is that of x y."""
+    assert _L(task=["x", "y", "wz"]) == pytest.approx(math.sqrt(2) / 2, rel=1e-12)
+
+
+def test_lipschitz_bound_with_an_angular_row_off_the_axis():
+    """Task x y wx: a turn about z mixes wx with wy, so joint 1 is not invariant, and its
+    angular bound counts: M₁² = (ρ₁² + ρ₂²)/ℓ² + 1 (z₁ × z₂ bound 1 for column 2),
+    M₂² = 2ρ₂²/ℓ²."""
+    M1 = (2**2 + 1**2) / 4 + 1
+    M2 = 2 * 1**2 / 4
+    assert _L(task=["x", "y", "wx"]) == pytest.approx(math.sqrt(M1 + M2), rel=1e-12)
+
+
+def test_lipschitz_bound_of_an_orientation_task_is_zero():
+    """Task wx wy wz of a planar arm: every angular column is z, constant, and joint 1 is
+    invariant: L = 0, so the radius is infinite, without a warning."""
+    import warnings
+
+    from singscan.loading import load_robot
+    from singscan.radius import radii
+
+    assert _L(task="orientation") == 0.0
+    robot = load_robot("planar_2r", task="orientation")
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert radii(robot, [[0.3, 1.0]], 1e-9, 1)[0] == math.inf
+
+
+def test_lipschitz_bound_with_a_held_joint_in_the_chain():
+    """planar_3r (1, 0.8, 0.5) moving joint2, joint3 only (joint1 held): ℓ = 0.8 + 0.5,
+    joint 2 invariant, M₃² = 2·0.5²/ℓ²."""
+    from singscan.loading import load_robot
+    from singscan.radius import lipschitz_bound
+
+    robot = load_robot("planar_3r", joints=["joint2", "joint3"])
+    assert robot.length_scale == pytest.approx(1.3)
+    assert lipschitz_bound(robot) == pytest.approx(math.sqrt(2 * 0.25) / 1.3, rel=1e-12)
+
+
+def test_invariant_joint_is_the_first_of_the_chain_not_of_q():
+    """planar_3r with q ordered joint3, joint2, joint1: the invariant joint is joint1
+    (index 2 of q), and L does not depend on the order of q."""
+    from singscan.loading import load_robot
+    from singscan.radius import invariant_joint, lipschitz_bound
+
+    robot = load_robot("planar_3r", joints=["joint3", "joint2", "joint1"])
+    assert invariant_joint(robot) == 2
+    assert lipschitz_bound(robot) == pytest.approx(
+        lipschitz_bound(load_robot("planar_3r")), rel=1e-12
+    )
+
+
+TILTED = """<robot name="tilted">
+  <link name="base"/><link name="l1"/><link name="ee"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0.6 0.8"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="ee"/>
+    <origin xyz="1 0 0"/><axis xyz="0 0.6 0.8"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_a_first_axis_off_the_task_axes_is_not_invariant(tmp_path):
+    """Axes along (0, 0.6, 0.8) and task x y: a turn about that axis does not map the x y
+    plane onto itself, so joint 1 changes singular values and keeps its bound."""
+    from singscan.loading import load_robot
+    from singscan.radius import invariant_joint
+
+    (tmp_path / "t.urdf").write_text(TILTED)
+    robot = load_robot(str(tmp_path / "t.urdf"), task=["x", "y"])
+    assert invariant_joint(robot) is None
+    full = load_robot(str(tmp_path / "t.urdf"), task="position")
+    assert invariant_joint(full) == 0  # x y z: every rotation keeps the whole block
