@@ -552,3 +552,36 @@ def test_a_first_axis_off_the_task_axes_is_not_invariant(tmp_path):
     assert invariant_joint(robot) is None
     full = load_robot(str(tmp_path / "t.urdf"), task="position")
     assert invariant_joint(full) == 0  # x y z: every rotation keeps the whole block
+
+
+BRANCHED = """<robot name="branched">
+  <link name="base"/><link name="l1"/><link name="ee"/><link name="side"/>
+  <joint name="jb" type="revolute"><parent link="base"/><child link="side"/>
+    <origin xyz="0 1 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="j2" type="revolute"><parent link="l1"/><child link="ee"/>
+    <origin xyz="1 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+</robot>
+"""
+
+
+def test_a_moving_joint_off_the_chain_leaves_the_bound_alone(tmp_path):
+    """jb turns a side branch and never the frame ee: its column is zero, it adds nothing to
+    L, and listing it first in q changes nothing.  The ee chain: j1 at the base, j2 1 m out,
+    ee at j2's origin; task x y, ℓ = 1 (the reach), ρ(j1) = 1, ρ(j2) = 0, so by hand
+    M₁² = (ρ₁² + ρ₂²)/ℓ² = 1 and M₂² = 0 (turning j2 moves ee by ρ₂ = 0)."""
+    from singscan.loading import load_robot
+    from singscan.radius import lipschitz_bound, lipschitz_bounds
+
+    (tmp_path / "b.urdf").write_text(BRANCHED)
+    alone = load_robot(str(tmp_path / "b.urdf"), frame="ee", joints=["j1", "j2"], task=["x", "y"])
+    both = load_robot(
+        str(tmp_path / "b.urdf"), frame="ee", joints=["jb", "j1", "j2"], task=["x", "y"]
+    )
+    assert lipschitz_bounds(both)[0] == 0.0
+    np.testing.assert_allclose(lipschitz_bounds(both)[1:], lipschitz_bounds(alone), rtol=1e-12)
+    assert lipschitz_bound(both) == pytest.approx(lipschitz_bound(alone), rel=1e-12)
+    np.testing.assert_allclose(lipschitz_bounds(alone), [1.0, 0.0], atol=1e-12)
