@@ -5,6 +5,7 @@ from __future__ import annotations
 from typing import TYPE_CHECKING
 
 import typer
+from rich.console import Console
 
 from ..exceptions import OptionError
 from ..options import parse_fail_on, parse_q, strict_float
@@ -12,7 +13,10 @@ from . import declarations as opt
 from .common import out, print_margin, robot_from_options, settings_from, to_radians
 
 if TYPE_CHECKING:
+    from collections.abc import Callable, Iterator
+
     from ..analysis import Settings
+    from ..poses import PoseResult
     from ..robot import Robot
 
 
@@ -76,6 +80,7 @@ def check(
     gimbal lock, distance to the nearest singularity (certified radius and nearest found)."""
     from ..analysis import analyze
     from ..distance import clearance
+    from ..progress import activity
     from ..report import dumps, render_check
 
     settings = settings_from(tol, kappa, euler, gimbal_tol)
@@ -84,8 +89,14 @@ def check(
     if plot_file is not None:
         _check_plot_file(plot_file, q_file)
     if q is None or q_file is not None:
-        if (q is None) == (q_file is None):
+        if q is None and q_file is None:
             raise OptionError("check needs one of --q (one pose) or --q-file (many poses)")
+        if q is not None:
+            raise OptionError("check takes --q (one pose) or --q-file (many poses), not both")
+        if explain:
+            raise OptionError(
+                "--explain shows the evidence for one pose: use it with --q, not --q-file"
+            )
         r = robot_from_options(
             robot,
             frame,
@@ -113,14 +124,25 @@ def check(
         from ..posture import write_posture
 
         write_posture(r, a.q, plot_file)
-    c = clearance(r, a.q, settings, search=nearest is not False)
+    err = Console(stderr=True)
+    with activity(err.is_terminal, "searching the nearest singularity", "points", err) as tick:
+        c = clearance(r, a.q, settings, search=nearest is not False, tick=tick)
+    if c.cut:
+        err.print(
+            f"note: the nearest-singularity search was cut after its budget of {c.budget} "
+            f"points (each {r.n + 1} Jacobians; the budget shrinks with the chain's "
+            f"{r.n} joints): the nearest found is the closest reached, not the end of the "
+            "search",
+            markup=False,
+            highlight=False,
+        )
     if json:
         print(dumps({**a.to_json(), "clearance": c.to_json(r)}))
     else:
         render_check(a, out, deg, explain)
         out.print(c.describe(r), markup=False, highlight=False)
         if margin is not None:
-            print_margin(margin_deg, c.radius >= margin)
+            print_margin(margin_deg, c.radius >= margin, r)
         if plot_file is not None:
             out.print(f"wrote {plot_file} (posture)", markup=False, highlight=False)
     if conditions & set(a.flags) or (margin is not None and c.radius < margin):
@@ -148,19 +170,33 @@ def _check_poses(
     conditions: set[str],
     margin: float | None = None,
 ) -> None:
-    """``check --q-file``: every pose of the file, one table or one JSON document."""
+    """``check --q-file``: every pose of the file, one table or one JSON document,
+    written pose by pose (memory does not grow with the file)."""
     import math
+    import sys
 
-    from ..poses import check_poses, render_poses
-    from ..report import dumps
+    from ..poses import iter_poses, render_poses_stream, write_poses_json
+    from ..progress import activity
 
-    res = check_poses(r, q_file, settings, nearest=nearest, deg=deg)
-    kept = margin is None or res.closest().clearance.radius >= margin
-    if json:
-        print(dumps(res.to_json()))
-    else:
-        render_poses(res, out, deg)
-        if margin is not None:
-            print_margin(math.degrees(margin), kept)
-    if conditions & set(res.flags) or not kept:
+    source, results = iter_poses(r, q_file, settings, nearest=nearest, deg=deg)
+    err = Console(stderr=True)
+    with activity(err.is_terminal, "checking poses", "poses", err) as tick:
+        if tick is not None:
+            results = _ticking(results, tick)
+        if json:
+            tally = write_poses_json(r, source, results, sys.stdout)
+        else:
+            tally = render_poses_stream(r, source, results, out, deg)
+    kept = margin is None or tally.closest_radius >= margin
+    if not json and margin is not None:
+        print_margin(math.degrees(margin), kept, r)
+    if conditions & set(tally.flags) or not kept:
         raise typer.Exit(1)
+
+
+def _ticking(
+    results: Iterator[PoseResult], tick: Callable[[int, int], None]
+) -> Iterator[PoseResult]:
+    for k, p in enumerate(results):
+        tick(k + 1, 0)
+        yield p
