@@ -118,16 +118,7 @@ def _run(argv) -> int:
 #: Failures whose fix belongs to another engineer this round (issue 24): the property
 #: is still checked, and a failure matching one of these is reported as an expected
 #: failure naming it.  Remove an entry when its fix has merged.
-KNOWN_ELSEWHERE = [
-    (
-        lambda argv: argv[0] == "servo-thresholds" and str(argv[1]).endswith("six.yaml"),
-        "issue 24 defect 2 (ros): servo-thresholds on an arm never of rank 6",
-    ),
-    (
-        lambda argv: argv[0] == "servo-thresholds" and ("--seed" in argv or "--starts" in argv),
-        "issue 24 defect 7 (ros): servo-thresholds --seed/--starts values",
-    ),
-]
+KNOWN_ELSEWHERE: list = []  # (applies(argv), reason): a defect fixed on another branch
 
 
 def assert_property(argv, capfd) -> int:
