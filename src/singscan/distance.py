@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from .analysis import Settings, analyze, generic_rank
+from .angles import wrap_joints
 from .exceptions import OptionError
 from .families import Family
 from .grouping import family_key
@@ -168,8 +169,7 @@ def _signed(robot: Robot, k: int, delta: float) -> str:
 
 
 def _wrap(robot: Robot, delta: np.ndarray) -> np.ndarray:
-    wrapped = (delta + math.pi) % (2 * math.pi) - math.pi
-    return np.where(robot.prismatic, delta, wrapped)
+    return wrap_joints(robot.prismatic, delta)
 
 
 def family_label(robot: Robot, q: np.ndarray, rg: int, tol: float) -> str:

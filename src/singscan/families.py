@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
 
 from .analysis import Settings
+from .angles import both_pi, in_range, wrap
 from .classify import Classification, classify_many
 from .median import median
 from .metrics import numerical_rank
@@ -37,15 +38,19 @@ SLOPE_PROBE = 1e-4
 class FixedJoint:
     """The joint a fixed-joint family holds fixed, and at what value.
 
-    ``value`` is in rad (revolute, wrapped to (-π, π], ±π stored as π) or the
-    model's length unit (prismatic); ``periodic`` is True for revolute joints.
-    Fields also read by name (``fixed["value"]``), as the mappings they replace.
+    ``value`` is in rad (revolute: the representative in the joint's own range,
+    :func:`singscan.angles.in_range`; ±π stored as π when both ends are in range)
+    or the model's length unit (prismatic); ``periodic`` is True for revolute
+    joints; ``pi_both`` False when only one of ±π is in the joint's range (the value
+    is then printed as a number, never ``±π``).  Fields also read by name
+    (``fixed["value"]``), as the mappings they replace.
     """
 
     index: int
     joint: str
     value: float
     periodic: bool
+    pi_both: bool = True
 
     def __getitem__(self, name: str) -> Any:
         return getattr(self, name)
@@ -53,7 +58,7 @@ class FixedJoint:
     @property
     def text(self) -> str:
         """The value as the reports print it (``±π`` for ±π)."""
-        return value_text(self.value, self.periodic)
+        return value_text(self.value, self.periodic and self.pi_both)
 
     def to_json(self) -> dict[str, Any]:
         return {"index": self.index, "joint": self.joint, "value": self.value, "text": self.text}
@@ -172,10 +177,26 @@ def value_text(value: float, periodic: bool) -> str:
     return f"{value + 0.0:.3f}" if abs(value) >= 5e-4 else "0.000"
 
 
-def wrap(value: float) -> float:
-    """A revolute value (rad) wrapped to (-π, π]."""
-    w = math.atan2(math.sin(value), math.cos(value))
-    return math.pi if abs(w - (-math.pi)) < 1e-12 else w
+def held(robot: Robot, j: int, value: float) -> FixedJoint:
+    """Joint ``j`` held at ``value``, as the reports give it: a revolute value in the
+    joint's own range (:func:`singscan.angles.in_range`), π when it is ±π and both
+    ends are in range (printed ``±π``).
+
+    Args:
+        robot: the robot; j: the joint (index among the moving joints).
+        value: the value (rad or length unit), any representative.
+
+    Returns:
+        The :class:`FixedJoint`.
+    """
+    if robot.prismatic[j]:
+        return FixedJoint(j, robot.joints[j], float(value), False)
+    lo, hi = (float(x) for x in robot.limits[j])
+    pi_both = both_pi(lo, hi, VALUE_TOL)
+    v = snap_pi(wrap(float(value)), True) if pi_both else float(value)
+    if not (pi_both and v == math.pi):
+        v = in_range(v, lo, hi)
+    return FixedJoint(j, robot.joints[j], v, True, pi_both)
 
 
 def snap_pi(value: float, periodic: bool) -> float:
@@ -328,7 +349,7 @@ def classify_families(
                 else np.zeros(0, int)
             )
             f.classes = [kinds[k] for k in nearest]
-        f.fixed = tuple(_averaged(x, Q[:, x.index]) for x in f.fixed)
+        f.fixed = tuple(_averaged(robot, x, Q[:, x.index]) for x in f.fixed)
     return done
 
 
@@ -389,6 +410,6 @@ def _separation(robot: Robot, P: np.ndarray, kinds: list[str]) -> str:
     return best[1]
 
 
-def _averaged(x: FixedJoint, values: np.ndarray) -> FixedJoint:
+def _averaged(robot: Robot, x: FixedJoint, values: np.ndarray) -> FixedJoint:
     mean = _circular_mean(values) if x.periodic else float(np.mean(values))
-    return replace(x, value=snap_pi(mean, x.periodic))
+    return held(robot, x.index, mean)

@@ -28,7 +28,8 @@ from types import EllipsisType
 
 import numpy as np
 
-from .families import VALUE_TOL, Family, FamilyKey, FixedJoint, snap_pi, wrap
+from .angles import wrap
+from .families import VALUE_TOL, Family, FamilyKey, FixedJoint, held, snap_pi
 from .median import median
 from .normal_space import fixed_joints, fixed_joints_many
 from .robot import Robot
@@ -135,7 +136,8 @@ def _slopes(
     proj = project_along(robot, rows.reshape(-1, n), J, rg, tol, backend)
     mine = proj[np.arange(len(proj)), J].reshape(P, -1)  # each row's value of its joint
     d = np.abs(mine[:, 1:] - mine[:, :1]) / (SLOPE_STEP * robot.joint_scale[J0])[:, None]
-    d = np.where(robot.prismatic[J0][:, None], d, np.minimum(d, 2 * math.pi / SLOPE_STEP - d))
+    turn = np.abs(wrap(mine[:, 1:] - mine[:, :1])) / SLOPE_STEP
+    d = np.where(robot.prismatic[J0][:, None], d, turn)
     slope = d.max(axis=1) if d.shape[1] else np.zeros(P)
     # A point counts only when every one of its projections found the set.
     found = np.isfinite(mine).all(axis=1)
@@ -154,11 +156,15 @@ def dominant(robot: Robot, r: Refined) -> int | None:
 
 
 def _held(robot: Robot, r: Refined, j: int, at: float | None = None) -> FixedJoint:
-    """Joint ``j`` held at ``at`` (default: its value at ``r``), wrapped and ±π snapped."""
+    """Joint ``j`` held at ``at`` (default: its value at ``r``), as reported
+    (:func:`singscan.families.held`)."""
+    return held(robot, j, float(r.q[j]) if at is None else at)
+
+
+def _key_value(robot: Robot, j: int, v: float) -> float:
+    """A fixed value as keys compare it: revolute wrapped to (-π, π], ±π as π."""
     periodic = not robot.prismatic[j]
-    v = float(r.q[j]) if at is None else at
-    value = snap_pi(wrap(v) if periodic else v, periodic)
-    return FixedJoint(j, robot.joints[j], value, periodic)
+    return snap_pi(wrap(v) if periodic else v, periodic)
 
 
 #: A family key, its fixed joints and the names of the joints it depends on.
@@ -180,13 +186,13 @@ def _direct_key(
     runner_up = np.sort(r.normal)[-2] if robot.n > 1 else 0.0
     if len(dep) == 1 and runner_up < FIXED_TOL:
         x = _held(robot, r, dep[0])
-        return FamilyKey("fixed", (x.index,), x.value), (x,), [x.joint]
+        return FamilyKey("fixed", (x.index,), _key_value(robot, x.index, x.value)), (x,), [x.joint]
     j = dominant(robot, r) if rg else None
     if j is not None:
         c = fixed_value(robot, r.q, j, rg, tol, backend) if tested is ... else tested
         if c is not None:
             x = _held(robot, r, j, c)
-            return FamilyKey("fixed", (j,), x.value), (x,), [x.joint]
+            return FamilyKey("fixed", (j,), _key_value(robot, j, c)), (x,), [x.joint]
     return None
 
 
@@ -195,7 +201,8 @@ def _axes_key(robot: Robot, r: Refined, several: tuple[int, ...]) -> _Keyed:
     normal space fixes the joints ``several``, else a surface."""
     if several:
         xs = tuple(_held(robot, r, j) for j in several)
-        key = FamilyKey("fixed", several, None, tuple(x.value for x in xs))
+        values = tuple(_key_value(robot, x.index, x.value) for x in xs)
+        key = FamilyKey("fixed", several, None, values)
         return key, xs, [x.joint for x in xs]
     dep = [j for j in range(robot.n) if r.normal[j] > DEPENDS_TOL]
     return FamilyKey("surface", tuple(dep)), (), [robot.joints[j] for j in dep]
@@ -230,9 +237,7 @@ def _same_fixed(robot: Robot, a: FamilyKey, b: FamilyKey) -> bool:
     va = (a.fixed_value,) if a.single else a.values
     vb = (b.fixed_value,) if b.single else b.values
     for j, x, y in zip(a.joints, va, vb):
-        d = abs(x - y) / robot.joint_scale[j]
-        if not robot.prismatic[j]:
-            d = min(d, 2 * math.pi - d)
+        d = abs(x - y) / robot.joint_scale[j] if robot.prismatic[j] else abs(wrap(x - y))
         if d >= VALUE_TOL:
             return False
     return True

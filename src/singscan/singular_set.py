@@ -24,6 +24,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .angles import RANGE_SLACK, into_range
 from .kernels import evaluate
 from .metrics import floored_ratio
 from .normal_space import AXIS_TOL as AXIS_TOL
@@ -212,7 +213,9 @@ def refine_many(
         for i, r in zip(active[hit], ratio[hit, 0]):
             if r < best[i]:
                 best[i] = r
-                out[i] = robot.clip(q[i]) if np.all(q[i] == robot.clip(q[i])) else None
+                # Periodic joints wrap into their range; a set on a limit is kept
+                # when the point lands a few ulps past it.
+                out[i] = into_range(q[i], robot.limits, robot.prismatic, RANGE_SLACK * scale)
         # Singular by the rank test is not yet on the set: where two sets meet,
         # σ ∝ |f1| |f2| is below tol/10 up to ~1e-3 rad from both, and the normal
         # there is blurred.  A few more steps bring the point onto one of them.

@@ -11,7 +11,17 @@ singular set and classify there.
 
 * The **set** is structural when every perturbed model has it, with the same
   equation (a refined point within ``SET_MOVE`` of the original, whose family key
-  holds the same joints); accidental when a perturbation removes it.
+  holds the same joints).  Not found is not absent: when no projection from the
+  family's points lands, the perturbed model's ``σ_{r_g}/σ_1`` is minimised near
+  them (sampled over the box of half-width ``SET_MOVE`` around each point, then a
+  bounded local minimisation from the best), and the set is *absent* from that
+  model only when this floor is at least ``ABSENT_FACTOR`` times the rank
+  tolerance.  The set is accidental when some model lacks it in that sense;
+  ``unsure`` when it was not found but σ comes close to 0 (the floor is in the JSON).
+* The verdict does not hang on last bits: refined points are put into the joint
+  range by :func:`singscan.angles.into_range` (a point of a set on a ±π limit that
+  lands a few ulps past it, on either side, is kept), so machines whose BLAS or
+  CPU differ in the last bit agree.
 * The **class** is structural when it is the same in every perturbed model where
   the set exists; accidental otherwise ("the class changes from interior to
   boundary": the equal-link 2R folded onto its base is interior only because
@@ -26,12 +36,13 @@ import numpy as np
 import pinocchio as pin
 
 from .analysis import Settings
+from .angles import wrap, wrap_joints
 from .classify import classify
 from .families import Family, spread
 from .grouping import family_key
 from .metrics import numerical_rank
 from .robot import Robot
-from .singular_set import Refined, normal_magnitudes, project_along, refine
+from .singular_set import Refined, normal_magnitudes, project_along, ratio_and_sigma, refine
 
 #: Relative size of the placement perturbations (fraction of the length scale).
 DEFAULT_REL = 1e-3
@@ -43,6 +54,11 @@ DEFAULT_TILT = 1e-3
 #: A tilted fixed-joint set keeps its equation ``q_j = c'`` when the projections of
 #: the family's points along ``q_j`` agree within this fraction of the tilt angle.
 KEEP_SPREAD = 0.02
+#: A perturbed model lacks a set when ``σ_{r_g}/σ_1`` stays above this many rank
+#: tolerances within ``SET_MOVE`` of every one of the family's points.
+ABSENT_FACTOR = 100.0
+#: Points sampled per start when looking for that floor.
+FLOOR_SAMPLES = 64
 
 
 @dataclass(frozen=True)
@@ -60,11 +76,16 @@ class Structure:
     set_found: int
     classes: tuple[str, ...]
     original: str
+    absent: int = 0
+    floor: float | None = None
 
     @property
     def set_kind(self) -> str:
-        """structural | accidental."""
-        return "structural" if self.set_found == self.trials else "accidental"
+        """structural (found in every model) | accidental (absent from one: σ bounded
+        away from 0 near the family) | unsure (not found, not shown absent)."""
+        if self.set_found == self.trials:
+            return "structural"
+        return "accidental" if self.absent else "unsure"
 
     @property
     def class_kind(self) -> str:
@@ -75,7 +96,13 @@ class Structure:
 
     def words(self) -> str:
         """What changed, in a sentence."""
-        text = f"set {self.set_kind} (found in {self.set_found}/{self.trials} perturbed models)"
+        text = f"set {self.set_kind} (found in {self.set_found}/{self.trials} perturbed models"
+        if self.floor is not None:
+            text += (
+                f"; where not found, σ_min/σ_max ≥ {self.floor:.2g} within {SET_MOVE:g} "
+                "of the family's points"
+            )
+        text += ")"
         changed = sorted({c for c in self.classes if c != self.original})
         if changed:
             text += (
@@ -93,6 +120,8 @@ class Structure:
             "trials": self.trials,
             "set_found": self.set_found,
             "classes": list(self.classes),
+            "absent": self.absent,
+            **({"sigma_floor": self.floor} if self.floor is not None else {}),
             "words": self.words(),
         }
 
@@ -276,7 +305,7 @@ def axis_structure(
                     continue
                 d = c - f.key.fixed_value
                 if not robot.prismatic[j]:
-                    d = np.arctan2(np.sin(d), np.cos(d))
+                    d = wrap(d)
                 scale = robot.joint_scale[j]
                 if float(np.ptp(d)) / scale <= KEEP_SPREAD * angle:
                     kept += 1
@@ -285,13 +314,16 @@ def axis_structure(
                     moved += 1
                 continue
             near = [refine(m, q0, rg, settings.tol) for q0 in starts]
-            if all(
-                q is not None and np.linalg.norm((q - q0) / m.joint_scale) <= SET_MOVE
-                for q, q0 in zip(near, starts)
-            ):
+            if all(q is not None and _moved(m, q, q0) <= SET_MOVE for q, q0 in zip(near, starts)):
                 kept += 1
         out.append(Tilt(trials, kept, moved, shift, angle))
     return out
+
+
+def _moved(robot: Robot, q: np.ndarray, q0: np.ndarray) -> float:
+    """How far a refined point moved (unit-free; revolute turns wrapped, so a point
+    that crossed ±π into the other end of a full-turn range moved little)."""
+    return float(np.linalg.norm(wrap_joints(robot.prismatic, q - q0) / robot.joint_scale))
 
 
 def _same_set(robot: Robot, family: Family, q: np.ndarray, rg: int, tol: float) -> bool:
@@ -333,11 +365,11 @@ def family_structure(
             # A set on a ±π limit moves outside it on one side: start from both copies.
             flip = ~robot.prismatic & (np.abs(np.abs(q0) - np.pi) < 1e-6)
             starts += [q0, np.where(flip, -q0, q0)] if flip.any() else [q0]
-        found, classes = 0, []
+        found, classes, absent, floors = 0, [], 0, []
         for m in models:
             for q0 in starts:
                 q = refine(m, q0, rg, settings.tol)
-                if q is None or np.linalg.norm((q - q0) / m.joint_scale) > SET_MOVE:
+                if q is None or _moved(m, q, q0) > SET_MOVE:
                     continue
                 if not _same_set(m, f, q, rg, settings.tol):
                     continue
@@ -347,5 +379,53 @@ def family_structure(
                 found += 1
                 classes.append(kind)
                 break
-        out.append(Structure(trials, found, tuple(classes), f.classification))
+            else:
+                floor = sigma_floor(m, np.array(starts), rg, settings.backend, seed)
+                floors.append(floor)
+                absent += floor >= ABSENT_FACTOR * settings.tol
+        floor_all = min(floors) if floors else None
+        out.append(Structure(trials, found, tuple(classes), f.classification, absent, floor_all))
     return out
+
+
+def sigma_floor(
+    robot: Robot, starts: np.ndarray, rg: int, backend: str | None = None, seed: int = 0
+) -> float:
+    """The smallest ``σ_{r_g}/max(σ_1, 1)`` found within ``SET_MOVE`` of some points.
+
+    Around each start, ``FLOOR_SAMPLES`` points drawn uniformly in the box of
+    half-width ``SET_MOVE`` (unit-free joint units, inside the limits) are evaluated
+    in one batch; from the best, a bounded L-BFGS-B minimisation of the ratio in the
+    same box.  A sampled floor, not a proof: a set thinner than the sampling that the
+    local minimisation also misses would go unseen; a set removed by a perturbation
+    of relative size ``rel`` leaves a floor of order ``rel``.
+
+    Args:
+        robot: the (perturbed) robot; starts: ``(k, n)`` points (rad / length unit).
+        rg: generic rank; backend: evaluation backend.
+        seed: seed of the samples.
+
+    Returns:
+        The smallest ratio seen (unit-free).
+    """
+    from scipy.optimize import minimize
+
+    rng = np.random.default_rng(seed)
+    scale = np.asarray(robot.joint_scale)
+    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+    best = np.inf
+    for q0 in np.asarray(starts, dtype=float).reshape(-1, robot.n):
+        a = np.maximum(q0 - SET_MOVE * scale, lo)
+        b = np.minimum(q0 + SET_MOVE * scale, hi)
+        Q = np.concatenate([q0[None], a + (b - a) * rng.random((FLOOR_SAMPLES, robot.n))])
+        r, _ = ratio_and_sigma(robot, Q, rg, 1.0, backend)
+        i = int(np.argmin(r))
+        res = minimize(
+            lambda x: float(ratio_and_sigma(robot, x[None, :], rg, 1.0, backend)[0][0]),
+            Q[i],
+            method="L-BFGS-B",
+            bounds=list(zip(a, b)),
+            options={"maxiter": 40},
+        )
+        best = min(best, float(r[i]), float(res.fun))
+    return best
