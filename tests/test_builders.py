@@ -158,10 +158,13 @@ def test_floating_base_is_never_a_moving_joint(tmp_path):
 # ---------------------------------------------------------------------------
 def test_build_robot_defaults_on_a_planar_model():
     robot = build_robot(planar_model([0.5, 0.25]), name="p")
-    # Last frame (the tip), both joints, [-π, π], full task, reach 0.75.
+    # Last frame (the tip), both joints, [-π, π], reach 0.75; every axis along z:
+    # the in-plane task (issue 23), which the full task is on request.
     assert robot.frame == "ee" and robot.joints == ["joint1", "joint2"]
     np.testing.assert_array_equal(robot.limits, [[-math.pi, math.pi]] * 2)
-    assert robot.task == ("x", "y", "z", "wx", "wy", "wz")
+    assert robot.task == ("x", "y")
+    full = build_robot(planar_model([0.5, 0.25]), name="p", task="full")
+    assert full.task == ("x", "y", "z", "wx", "wy", "wz")
     assert robot.length_scale == pytest.approx(0.75)
     np.testing.assert_allclose(
         robot.jacobian([0.3, 1.2], scaled=False)[:2], planar_2r_jacobian([0.3, 1.2], 0.5, 0.25)

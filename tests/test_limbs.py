@@ -90,7 +90,8 @@ def test_serial_arm_prefers_tool0_over_a_later_sensor_frame():
     (limb,) = L.limbs(m)
     assert limb.frame == "tool0" and limb.joints == ("j1_joint", "j2_joint", "j3_joint")
     robot = build_robot(m, name="arm")
-    assert robot.frame == "tool0" and robot.task == ("x", "y", "z", "wx", "wy", "wz")
+    # Three joints about y: a planar mechanism, analysed in the xz plane (issue 23).
+    assert robot.frame == "tool0" and robot.task == ("x", "z", "wy")
 
 
 def test_fingers_belong_to_the_hand_and_a_head_is_not_a_limb():
@@ -115,8 +116,9 @@ def test_quadruped_legs_held_base_and_point_contact_task():
     ]
     leg = build_robot(m, name="quad", frame="HL_foot")
     assert leg.joints == ["HL_hip_joint", "HL_thigh_joint", "HL_knee_joint"]
-    # A 3-joint leg ending in a point foot is analysed for the foot's position.
-    assert leg.task == ("x", "y", "z")
+    # A 3-joint leg ending in a point foot is analysed for the foot's position; its
+    # three axes are all along y here: the in-plane (xz) position (issue 23).
+    assert leg.task == ("x", "z")
 
 
 def test_model_without_moving_joints_has_no_limb():

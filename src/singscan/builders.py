@@ -25,6 +25,7 @@ from .choices import (
     frame_and_joints,
     model_limits,
     pick_length_scale,
+    planar_task,
     resolve_task,
 )
 from .exceptions import RobotSpecError
@@ -167,9 +168,18 @@ def build_robot(
     frame_name, frame_id, ids = frame_and_joints(model, frame, joints, where)
     prismatic = np.array([is_prismatic(model.joints[j]) for j in ids])
     lim = model_limits(model, ids) if limits is None else check_limits(limits, len(ids), where)
+    # A planar mechanism in a 6-D task shows nothing: analyse it in its plane (unless
+    # a task or the joints are given, or a spec gives its own default).
+    plane = (
+        planar_task(model, ids, _neutral_or(model, q_ref))
+        if task is None and joints is None and default_task == "full"
+        else None
+    )
     if task is None and default_task == "full":
         default_task = limbs_mod.default_task(frame_name, len(ids))
-    rows = resolve_task(task if task is not None else default_task, where)
+        if plane and default_task == "position":  # a point contact: its in-plane position
+            plane = plane[:2]
+    rows = plane or resolve_task(task if task is not None else default_task, where)
     scale = pick_length_scale(model, ids, frame_id, lim, prismatic, length_scale, where)
     if q_ref is None:
         q_ref = pin.neutral(model)
@@ -202,3 +212,10 @@ def build_robot(
         )
         check_scale_keeps_rank(robot, at_reach, where)
     return robot
+
+
+def _neutral_or(model: pin.Model, q_ref: Sequence[float] | np.ndarray | None) -> np.ndarray:
+    """``q_ref`` when it fits the model, else the neutral configuration."""
+    if q_ref is not None and np.shape(q_ref) == (model.nq,):
+        return np.asarray(q_ref, dtype=float)
+    return pin.neutral(model)

@@ -269,3 +269,150 @@ def check_scale_keeps_rank(robot: Robot, at_reach: Robot, where: str) -> None:
             f"(reach {at_reach.length_scale:.3g}): the generic rank would be {given} instead "
             f"of {reach}; use a length scale near the reach, or leave it out"
         )
+
+
+#: Joint axes whose directions differ by less than this (the norm of their cross
+#: product, unit vectors) are parallel; a frame origin closer than this many length
+#: scales to an axis lies on it.
+PARALLEL_TOL = 1e-9
+#: World axes and the rows of the in-plane task about each: (in-plane position rows,
+#: the rotation row).
+_PLANES = {0: (("y", "z"), "wx"), 1: (("x", "z"), "wy"), 2: (("x", "y"), "wz")}
+
+
+def _world_columns(model: pin.Model, ids: Sequence[int], q: np.ndarray) -> list[np.ndarray]:
+    """Each moving joint's world motion column ``(v, ω)`` at ``q`` (LOCAL_WORLD_ALIGNED)."""
+    data = model.createData()
+    pin.computeJointJacobians(model, data, q)
+    return [
+        pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[
+            :, model.joints[j].idx_v
+        ]
+        for j in ids
+    ]
+
+
+def common_axis(model: pin.Model, ids: Sequence[int], q: np.ndarray) -> np.ndarray | None:
+    """The world direction every moving revolute axis is parallel to, when they all
+    are (a planar mechanism), else ``None``.
+
+    Revolute axes are the angular parts of the joints' motion columns; a prismatic
+    joint must slide perpendicular to that direction.  Parallel at one configuration
+    means parallel at all: rotations about parallel axes keep them parallel.  Needs
+    two moving joints or more.
+
+    Args:
+        model: the Pinocchio model; ids: the moving joints; q: a configuration ``(nq,)``.
+
+    Returns:
+        The unit direction ``(3,)``, or ``None``.
+    """
+    if len(ids) < 2:
+        return None
+    cols = _world_columns(model, ids, q)
+    axes = [c[3:] / np.linalg.norm(c[3:]) for c in cols if np.linalg.norm(c[3:]) > 0]
+    if not axes:
+        return None
+    a = axes[0]
+    if any(np.linalg.norm(np.cross(a, b)) > PARALLEL_TOL for b in axes[1:]):
+        return None
+    for c in cols:
+        if np.linalg.norm(c[3:]) == 0 and abs(float(a @ c[:3])) > PARALLEL_TOL * np.linalg.norm(
+            c[:3]
+        ):
+            return None
+    return a
+
+
+def planar_task(model: pin.Model, ids: Sequence[int], q: np.ndarray) -> tuple[str, ...] | None:
+    """The in-plane task of a planar mechanism whose common axis is a world axis:
+    the two in-plane position rows, and the rotation about the axis when three or
+    more joints move (two joints have rank 2: the in-plane position alone, where
+    the textbook 2R singularities are); ``None`` otherwise.
+
+    Args:
+        model: the Pinocchio model; ids: the moving joints; q: a configuration ``(nq,)``.
+
+    Returns:
+        Task rows, or ``None`` (not planar, or an axis no world axis is parallel to).
+    """
+    a = common_axis(model, ids, q)
+    if a is None:
+        return None
+    k = int(np.argmax(np.abs(a)))
+    if np.linalg.norm(np.delete(a, k)) > PARALLEL_TOL:
+        return None
+    position, rotation = _PLANES[k]
+    return position + ((rotation,) if len(ids) >= 3 else ())
+
+
+def robot_notes(robot: Robot) -> list[str]:
+    """One-line notes about how a robot is analysed that a user may not expect.
+
+    * a planar mechanism (every moving axis parallel) analysed in its plane;
+    * an end-effector frame whose origin lies on the last moving joint's axis (its
+      position does not see that joint: the frame to use instead, if the model has
+      one off the axis, or an offset to give).
+
+    Args:
+        robot: the robot.
+
+    Returns:
+        The notes (possibly none), each one sentence.
+    """
+    model, notes = robot.model, []
+    q = robot.to_pinocchio(robot.clip(np.zeros(robot.n)))
+    axis = common_axis(model, robot.joint_ids, q)
+    if axis is not None and planar_task(model, robot.joint_ids, q) == robot.task:
+        notes.append(
+            "every moving joint axis is parallel (to "
+            f"{'xyz'[int(np.argmax(np.abs(axis)))]}): analysed in the plane, task "
+            f"{' '.join(robot.task)} (--task full for the 6-D task)"
+        )
+    last = max(robot.joint_ids)
+    if not is_prismatic(model.joints[last]):
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, q)
+        c = data.oMi[last].translation
+        a = data.oMi[last].rotation @ _local_axis(model, last, q)
+        L = robot.length_scale
+
+        def off_axis(p: np.ndarray) -> float:
+            return float(np.linalg.norm(np.cross(p - c, a)))
+
+        if off_axis(data.oMf[robot.frame_id].translation) <= PARALLEL_TOL * L:
+            below = [
+                f
+                for f in range(model.nframes)
+                if _supported_by(model, model.frames[f].parentJoint, last)
+                and off_axis(data.oMf[f].translation) > 1e-6 * L
+            ]
+            name = model.names[last]
+            far = max(below, key=lambda f: off_axis(data.oMf[f].translation)) if below else None
+            hint = (
+                f"use --frame {model.frames[far].name}"
+                if far is not None
+                else "give a frame offset from that axis: a fixed joint with a non-zero origin"
+            )
+            notes.append(
+                f"end-effector frame {robot.frame!r} lies on the axis of {name!r}, the last "
+                f"moving joint: its position does not see that joint ({hint})"
+            )
+    return notes
+
+
+def _local_axis(model: pin.Model, j: int, q: np.ndarray) -> np.ndarray:
+    """A revolute joint's axis in its own frame (the angular part of its LOCAL column)."""
+    data = model.createData()
+    pin.computeJointJacobians(model, data, q)
+    w = pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL)[3:, model.joints[j].idx_v]
+    return np.asarray(w / np.linalg.norm(w))
+
+
+def _supported_by(model: pin.Model, joint: int, ancestor: int) -> bool:
+    """Whether ``ancestor`` is ``joint`` or on its path to the root."""
+    while joint > 0:
+        if joint == ancestor:
+            return True
+        joint = model.parents[joint]
+    return False

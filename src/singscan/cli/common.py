@@ -31,9 +31,35 @@ def robot_from_options(
     from ..loading import load_robot
 
     names = split_names(joints) if joints is not None else None
-    return load_robot(
+    loaded = load_robot(
         robot, frame=frame, limb=limb, task=task, joints=names, length_scale=length_scale
     )
+    tell(loaded)
+    return loaded
+
+
+def limbs_from_options(
+    robot: str | None,
+    frame: str | None,
+    limb: str | None,
+    task: str | None,
+    length_scale: float | None,
+) -> list[Robot]:
+    """:func:`singscan.loading.load_limbs` of the options, each limb's notes told."""
+    from ..loading import load_limbs
+
+    found = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
+    for r in found:
+        tell(r, prefix=f"{r.frame}: " if len(found) > 1 else "")
+    return found
+
+
+def tell(robot: Robot, prefix: str = "") -> None:
+    """The robot's notes (:func:`singscan.choices.robot_notes`), one ``note:`` line each."""
+    from ..choices import robot_notes
+
+    for note in robot_notes(robot):
+        say(f"note: {prefix}{note}")
 
 
 def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Settings:

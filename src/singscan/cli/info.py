@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import typer
 
 from . import declarations as opt
-from .common import out, robot_from_options
+from .common import limbs_from_options, out, robot_from_options
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -30,13 +30,12 @@ def info(
     entry) per limb.
     """
     from ..analysis import Settings, generic_rank
-    from ..loading import load_limbs
     from ..report import dumps, info_json, render_info
 
     Settings(tol=tol)
     limbs: list[Robot] = []
     if joints is None:
-        limbs = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
+        limbs = limbs_from_options(robot, frame, limb, task, length_scale)
         if len(limbs) > 1:
             from ..limb_report import info_limbs_json, render_info_limbs
 

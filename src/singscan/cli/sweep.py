@@ -13,7 +13,7 @@ from .. import signals
 from ..exceptions import OptionError
 from ..options import parse_count, parse_fail_on, parse_grid, parse_q
 from . import declarations as opt
-from .common import err, out, robot_from_options, say, settings_from
+from .common import err, limbs_from_options, out, robot_from_options, say, settings_from
 
 if TYPE_CHECKING:
     from ..analysis import Settings
@@ -58,7 +58,6 @@ def sweep(
     Without --frame or --limb, a robot with several limbs (legs, arms) has each limb
     swept in turn: one report section (one JSON entry) per limb.
     """
-    from ..loading import load_limbs
     from ..outputs import atomic_path, check_writable, write_failed
     from ..progress import progress_bar
     from ..report import dumps, render_sweep, write_samples
@@ -98,7 +97,7 @@ def sweep(
     one_chain = (joints, q, out_file, plot_file, scheduler, shard, checkpoint)
     if all(v is None for v in one_chain):
         # Options about one chain's joints, samples or engine need one limb; the rest fit all.
-        limbs = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
+        limbs = limbs_from_options(robot, frame, limb, task, length_scale)
         if len(limbs) > 1:
             coverage = dict(method=method, samples=n_samples, grid=counts, seed=seed)
             res_limbs = _sweep_each_limb(limbs, coverage, settings, sweep_settings, workers, quiet)
