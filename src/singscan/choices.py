@@ -350,9 +350,9 @@ def robot_notes(robot: Robot) -> list[str]:
     """One-line notes about how a robot is analysed that a user may not expect.
 
     * a planar mechanism (every moving axis parallel) analysed in its plane;
-    * an end-effector frame whose origin lies on the last moving joint's axis (its
-      position does not see that joint: the frame to use instead, if the model has
-      one off the axis, or an offset to give).
+    * an end-effector frame whose origin lies on the last moving joint's axis, in a
+      task that does not see that joint (no rotation row about it): the frame to
+      use instead, if the model has one off the axis, or an offset to give.
 
     Args:
         robot: the robot.
@@ -363,7 +363,11 @@ def robot_notes(robot: Robot) -> list[str]:
     model, notes = robot.model, []
     q = robot.to_pinocchio(robot.clip(np.zeros(robot.n)))
     axis = common_axis(model, robot.joint_ids, q)
-    if axis is not None and planar_task(model, robot.joint_ids, q) == robot.task:
+    if (
+        axis is not None
+        and planar_task(model, robot.joint_ids, q) == robot.task
+        and not _declared_planar(robot.source)
+    ):
         notes.append(
             "every moving joint axis is parallel (to "
             f"{'xyz'[int(np.argmax(np.abs(axis)))]}): analysed in the plane, task "
@@ -380,7 +384,10 @@ def robot_notes(robot: Robot) -> list[str]:
         def off_axis(p: np.ndarray) -> float:
             return float(np.linalg.norm(np.cross(p - c, a)))
 
-        if off_axis(data.oMf[robot.frame_id].translation) <= PARALLEL_TOL * L:
+        # Only a task that does not see the joint at all (no rotation row about it).
+        column = robot.jacobian(robot.clip(np.zeros(robot.n)))[:, robot.joint_ids.index(last)]
+        unseen = float(np.linalg.norm(column)) <= PARALLEL_TOL
+        if unseen and off_axis(data.oMf[robot.frame_id].translation) <= PARALLEL_TOL * L:
             below = [
                 f
                 for f in range(model.nframes)
@@ -416,3 +423,23 @@ def _supported_by(model: pin.Model, joint: int, ancestor: int) -> bool:
             return True
         joint = model.parents[joint]
     return False
+
+
+def _declared_planar(source: str) -> bool:
+    """Whether the robot comes from a ``type: planar`` spec (planar by declaration:
+    nothing to point out)."""
+    from pathlib import Path
+
+    import yaml
+
+    path = Path(source)
+    if not source.endswith((".yaml", ".yml")):
+        path = Path(__file__).parent / "robots" / f"{source}.yaml"  # a shipped spec
+        if not path.is_file():
+            return False
+    try:
+        with open(path, encoding="utf-8") as fh:
+            spec = yaml.safe_load(fh)
+    except (OSError, yaml.YAMLError):
+        return False
+    return isinstance(spec, dict) and spec.get("type") == "planar"

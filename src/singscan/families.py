@@ -123,6 +123,9 @@ class Family:
     separation: str = ""  # mixed: a one-joint threshold that splits the classes, if any
     structure: dict[str, Any] | None = None  # structural / accidental (sweep --structure)
     tilt: dict[str, Any] | None = None  # survives tilted joint axes? (sweep --tilt)
+    #: What was checked (singscan.certify.Certificate): fixed values on random draws,
+    #: codimension, defining joints.  None when not certified.
+    certificate: Any = None
 
     @property
     def classification(self) -> str:
@@ -144,8 +147,12 @@ class Family:
 
     def label(self, robot: Robot) -> str:
         if self.fixed:
-            return ", ".join(f"{f.joint} = {f.text}" for f in self.fixed)
-        return "surface depending on " + ", ".join(self.depends_on)
+            return " and ".join(f"{f.joint} = {f.text}" for f in self.fixed) + _surface_words(
+                robot, self
+            )
+        codim = self.certificate.codimension if self.certificate is not None else 1
+        what = "surface" if codim <= 1 else f"codimension-{codim} set"
+        return f"{what} depending on " + ", ".join(self.depends_on)
 
     def to_json(self, robot: Robot, total: int) -> dict[str, Any]:
         """The family's entry in ``singscan.sweep/1`` (``total``: samples in the sweep)."""
@@ -167,7 +174,34 @@ class Family:
             "separation": self.separation,
             **({"structure": self.structure} if self.structure is not None else {}),
             **({"tilt": self.tilt} if self.tilt is not None else {}),
+            **(
+                {
+                    "certificate": self.certificate.to_json(),
+                    "codimension": self.certificate.codimension,
+                    "dimension": self.certificate.dimension,
+                    "defining_joints": list(self.certificate.defining),
+                }
+                if self.certificate is not None
+                else {}
+            ),
         }
+
+
+def _surface_words(robot: Robot, f: Family) -> str:
+    """The part of a family's label its fixed values leave out: ``" and a surface in
+    panda_joint3…panda_joint6"`` when its codimension exceeds them, else ``""``."""
+    c = f.certificate
+    if c is None or not f.fixed or c.codimension <= len(f.fixed):
+        return ""
+    fixed = {x.index for x in f.fixed}
+    rest = sorted(j for j in (robot.joints.index(n) for n in c.defining) if j not in fixed)
+    more = c.codimension - len(f.fixed)
+    if not rest:
+        return f" and {more} more condition{'s' if more > 1 else ''}"
+    names = [robot.joints[j] for j in rest]
+    contiguous = len(rest) > 2 and rest == list(range(rest[0], rest[-1] + 1))
+    inner = f"{names[0]}…{names[-1]}" if contiguous else ", ".join(names)
+    return f" and a {'surface' if more == 1 else f'codimension-{more} set'} in {inner}"
 
 
 def value_text(value: float, periodic: bool) -> str:

@@ -29,6 +29,7 @@ from types import EllipsisType
 import numpy as np
 
 from .angles import wrap
+from .certify import certify
 from .families import VALUE_TOL, Family, FamilyKey, FixedJoint, held, snap_pi
 from .median import median
 from .normal_space import fixed_joints, fixed_joints_many
@@ -334,4 +335,5 @@ def group(
             f.depends_on = [robot.joints[j] for j in dep]
     # Most populated first; ties by key so the order is deterministic.
     families.sort(key=lambda f: (-len(f.members), f.key.sort_text()))
-    return families
+    # Every claim checked on random draws, fragments of one set merged.
+    return certify(robot, families, rg, tol, backend) if rg else families
