@@ -185,6 +185,13 @@ EXPECTED = {
 }
 
 
+#: robot → {arm frame: torso joints it shares with another limb, held by default}.
+HELD_TORSO = {
+    "talos": {"gripper_left_base_link": 2, "gripper_right_base_link": 2},
+    "pr2": {"l_gripper_tool_frame": 1, "r_gripper_tool_frame": 1},
+}
+
+
 @pytest.mark.parametrize("name", list(EXPECTED))
 def test_info_and_sweep_analyse_the_expected_limbs(capsys, name):
     expected = EXPECTED[name]
@@ -199,9 +206,12 @@ def test_info_and_sweep_analyse_the_expected_limbs(capsys, name):
         assert swept["schema"] == "singscan.sweep-limbs/1" and not swept["partial"]
         infos, sweeps = info["limbs"], swept["limbs"]
         assert [e["limb"] for e in sweeps] == list(expected)
+    # Arms that share a torso with another arm are swept from the branch point, the
+    # torso held (issue 23): TALOS's 2 torso joints, PR2's torso lift.
+    moved = {f: n - HELD_TORSO.get(name, {}).get(f, 0) for f, n in expected.items()}
     got = {e["robot"]["frame"]: e["robot"]["nq"] for e in infos}
-    assert got == expected
-    assert {e["robot"]["frame"]: e["robot"]["nq"] for e in sweeps} == expected
+    assert got == moved
+    assert {e["robot"]["frame"]: e["robot"]["nq"] for e in sweeps} == moved
     assert {e["frame"]: e["chain"] for e in infos[0]["end_effectors"]} == expected
     for e in sweeps:
         rows = len(e["robot"]["task"])

@@ -129,6 +129,7 @@ def build_robot(
     length_scale: float | None = None,
     default_task: str = "full",
     q_ref: Sequence[float] | np.ndarray | None = None,
+    with_torso: bool = False,
 ) -> Robot:
     """Wrap a Pinocchio model: choose frame, moving joints, limits, task and scale.
 
@@ -154,6 +155,9 @@ def build_robot(
         default_task: the task when ``task`` is None.
         q_ref: Pinocchio configuration ``(nq,)`` of the joints that do not
             move; default ``pinocchio.neutral(model)``.
+        with_torso: by default an arm that shares a chain (a torso) with another
+            limb moves only its joints below the branch point, the torso held;
+            True moves the whole chain (:func:`singscan.limbs.own_joints`).
 
     Returns:
         The :class:`Robot`.
@@ -165,7 +169,7 @@ def build_robot(
             be evaluated (a model can parse and yet give non-finite Jacobians).
     """
     where = name
-    frame_name, frame_id, ids = frame_and_joints(model, frame, joints, where)
+    frame_name, frame_id, ids = frame_and_joints(model, frame, joints, where, with_torso)
     prismatic = np.array([is_prismatic(model.joints[j]) for j in ids])
     lim = model_limits(model, ids) if limits is None else check_limits(limits, len(ids), where)
     # A planar mechanism in a 6-D task shows nothing: analyse it in its plane (unless

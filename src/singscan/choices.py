@@ -74,14 +74,21 @@ def _one_dof(jmodel: Any) -> bool:
 
 
 def select_joints(
-    model: pin.Model, joints: Sequence[str] | None, frame_id: int, where: str
+    model: pin.Model,
+    joints: Sequence[str] | None,
+    frame_id: int,
+    where: str,
+    with_torso: bool = False,
 ) -> list[int]:
     """Pinocchio ids of the moving joints.
 
     Args:
         model: the Pinocchio model.
         joints: joint names, or None for the 1-DOF joints that move the frame
-            (a floating base and multi-DOF joints never move).
+            (a floating base and multi-DOF joints never move) below the limb's
+            branch point (:func:`singscan.limbs.own_joints`: the torso an arm
+            shares with another limb is held).
+        with_torso: with ``joints`` None, the whole chain from the root, torso too.
         frame_id: Pinocchio index of the end-effector frame.
         where: prefix of error messages (the robot's name).
 
@@ -91,7 +98,9 @@ def select_joints(
     Raises:
         RobotSpecError: an unknown, multi-DOF or repeated joint, or none at all.
     """
-    if joints is None:
+    if joints is None and not with_torso:
+        ids = list(limbs_mod.own_joints(model, frame_id)[0])
+    elif joints is None:
         parent = model.frames[frame_id].parentJoint
         ids = [j for j in model.supports[parent] if j > 0 and _one_dof(model.joints[j])]
     else:
@@ -114,7 +123,7 @@ def select_joints(
 
 
 def frame_and_joints(
-    model: pin.Model, frame: Any, joints: Any, where: str
+    model: pin.Model, frame: Any, joints: Any, where: str, with_torso: bool = False
 ) -> tuple[str, int, list[int]]:
     """The end-effector frame and the moving joints, as given or by default.
 
@@ -123,6 +132,8 @@ def frame_and_joints(
         frame: a frame name, or None for the end effector of the model's only limb.
         joints: a list of joint names, or None for the 1-DOF joints that move the frame.
         where: prefix of error messages (the robot's name).
+        with_torso: include the chain above the limb's branch point (see
+            :func:`select_joints`).
 
     Returns:
         The frame's name and Pinocchio index, and the moving joints' ids in the order of ``q``.
@@ -138,7 +149,7 @@ def frame_and_joints(
         raise RobotSpecError(f"{where}: joints must be a list of joint names, got {joints!r}")
     frame_name = frame if frame is not None else default_frame(model, where)
     frame_id = frame_index(model, frame_name, where)
-    return frame_name, frame_id, select_joints(model, joints, frame_id, where)
+    return frame_name, frame_id, select_joints(model, joints, frame_id, where, with_torso)
 
 
 def model_limits(model: pin.Model, ids: Sequence[int]) -> np.ndarray:
@@ -372,6 +383,13 @@ def robot_notes(robot: Robot) -> list[str]:
             "every moving joint axis is parallel (to "
             f"{'xyz'[int(np.argmax(np.abs(axis)))]}): analysed in the plane, task "
             f"{' '.join(robot.task)} (--task full for the 6-D task)"
+        )
+    own, shared = limbs_mod.own_joints(model, robot.frame_id)
+    if shared and list(own) == list(robot.joint_ids):
+        notes.append(
+            f"swept from the branch point: {', '.join(model.names[j] for j in shared)} "
+            f"(shared with another limb) held; whole chain: "
+            f"{', '.join(model.names[j] for j in shared + own)} (--with-torso)"
         )
     last = max(robot.joint_ids)
     if not is_prismatic(model.joints[last]):

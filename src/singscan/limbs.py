@@ -336,3 +336,34 @@ def limbs(model: pin.Model) -> list[Limb]:
         humanoid four (two arms, two legs); empty when nothing moves.
     """
     return [limb_for_frame(model, e.frame) for e in end_effectors(model)]
+
+
+def own_joints(model: pin.Model, frame_id: int) -> tuple[tuple[int, ...], tuple[int, ...]]:
+    """A limb's own joints, below its branch point, and the shared chain above it.
+
+    The *branch point* is the last moving joint of the frame's chain that another
+    limb's chain (:func:`limbs`) also holds: the torso of a humanoid, the common
+    trunk of a dual-arm robot.  Chains nested in one another (one limb ending
+    on another's branch) are the same branch, not a fork.  A limb whose own
+    segment would be a single joint keeps its whole chain.
+
+    Args:
+        model: any Pinocchio model; frame_id: the end-effector frame.
+
+    Returns:
+        ``(own, shared)``: Pinocchio joint ids, root first; ``shared`` is empty
+        when the chain forks nowhere.
+    """
+    moving = set(moving_joints(model))
+    mine = _chain(model, model.frames[frame_id].parentJoint, moving)
+    others: set[int] = set()
+    for e in end_effectors(model):
+        chain = set(_chain(model, model.frames[e.frame_id].parentJoint, moving))
+        if chain <= set(mine) or set(mine) <= chain:
+            continue  # this limb, or one nested in it
+        others |= chain
+    shared = [k for k, j in enumerate(mine) if j in others]
+    if not shared or len(mine) - (shared[-1] + 1) < 2:
+        return mine, ()
+    cut = shared[-1] + 1
+    return mine[cut:], mine[:cut]

@@ -267,6 +267,7 @@ def load_robot(
     joints: Sequence[str] | None = None,
     limits: Sequence[Sequence[float]] | None = None,
     length_scale: float | None = None,
+    with_torso: bool = False,
 ) -> Robot:
     """Load a robot by path or name.
 
@@ -287,6 +288,8 @@ def load_robot(
         joints: names of the moving joints, in the order of ``q``.
         limits: ``[[lower, upper], ...]`` per moving joint (rad or m).
         length_scale: length units per radian (> 0); default the arm's reach.
+        with_torso: move the chain an arm shares with another limb (a torso)
+            too; by default it is held (:func:`singscan.limbs.own_joints`).
 
     Returns:
         The :class:`~singscan.robot.Robot`.
@@ -317,6 +320,7 @@ def load_robot(
         limits=limits if limits is not None else spec.get("limits"),
         length_scale=length_scale if length_scale is not None else spec.get("length_scale"),
         default_task=default_task,
+        with_torso=with_torso,
     )
     if any(j in inherited for j in robot.joints):
         lim = np.array(
@@ -349,11 +353,13 @@ def load_limbs(
     limb: str | None = None,
     task: Any = None,
     length_scale: float | None = None,
+    with_torso: bool = False,
 ) -> list[Robot]:
     """Every limb of a robot, one :class:`~singscan.robot.Robot` each.
 
     Args:
-        source, frame, limb, task, length_scale: as :func:`load_robot` takes them.
+        source, frame, limb, task, length_scale, with_torso: as :func:`load_robot`
+            takes them.
 
     Returns:
         One robot per limb, in model order; a single robot when ``frame``,
@@ -363,9 +369,20 @@ def load_limbs(
         RobotSpecError: as :func:`load_robot` (but never ``LimbChoiceError``).
     """
     try:
-        return [load_robot(source, frame=frame, limb=limb, task=task, length_scale=length_scale)]
+        return [
+            load_robot(
+                source,
+                frame=frame,
+                limb=limb,
+                task=task,
+                length_scale=length_scale,
+                with_torso=with_torso,
+            )
+        ]
     except LimbChoiceError as exc:
         return [
-            load_robot(source, frame=lb.frame, task=task, length_scale=length_scale)
+            load_robot(
+                source, frame=lb.frame, task=task, length_scale=length_scale, with_torso=with_torso
+            )
             for lb in exc.limbs
         ]

@@ -47,6 +47,7 @@ def check(
     deg: bool = opt.DegOpt,
     frame: str | None = opt.FrameOpt,
     limb: str | None = opt.LimbOpt,
+    with_torso: bool = opt.WithTorsoOpt,
     task: str | None = opt.TaskOpt,
     joints: str | None = opt.JointsOpt,
     length_scale: float | None = opt.ScaleOpt,
@@ -76,10 +77,10 @@ def check(
     if q is None or q_file is not None:
         if (q is None) == (q_file is None):
             raise OptionError("check needs one of --q (one pose) or --q-file (many poses)")
-        r = robot_from_options(robot, frame, task, joints, length_scale, limb)
+        r = robot_from_options(robot, frame, task, joints, length_scale, limb, with_torso)
         _check_poses(r, str(q_file), deg, settings, bool(nearest), json, conditions, margin)
         return
-    r = robot_from_options(robot, frame, task, joints, length_scale, limb)
+    r = robot_from_options(robot, frame, task, joints, length_scale, limb, with_torso)
     a = analyze(r, parse_q(q, r, deg), settings)
     c = clearance(r, a.q, settings, search=nearest is not False)
     if json:

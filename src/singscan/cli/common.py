@@ -26,13 +26,20 @@ def robot_from_options(
     joints: str | None,
     length_scale: float | None,
     limb: str | None = None,
+    with_torso: bool = False,
 ) -> Robot:
     """The robot the options describe (:func:`singscan.load_robot`; ``--joints`` split)."""
     from ..loading import load_robot
 
     names = split_names(joints) if joints is not None else None
     loaded = load_robot(
-        robot, frame=frame, limb=limb, task=task, joints=names, length_scale=length_scale
+        robot,
+        frame=frame,
+        limb=limb,
+        task=task,
+        joints=names,
+        length_scale=length_scale,
+        with_torso=with_torso,
     )
     tell(loaded)
     return loaded
@@ -44,11 +51,19 @@ def limbs_from_options(
     limb: str | None,
     task: str | None,
     length_scale: float | None,
+    with_torso: bool = False,
 ) -> list[Robot]:
     """:func:`singscan.loading.load_limbs` of the options, each limb's notes told."""
     from ..loading import load_limbs
 
-    found = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
+    found = load_limbs(
+        robot,
+        frame=frame,
+        limb=limb,
+        task=task,
+        length_scale=length_scale,
+        with_torso=with_torso,
+    )
     for r in found:
         tell(r, prefix=f"{r.frame}: " if len(found) > 1 else "")
     return found

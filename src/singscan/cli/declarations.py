@@ -91,6 +91,11 @@ GimbalOpt = typer.Option(
     metavar=FLOAT,
 )
 JsonOpt = typer.Option(False, "--json", help="Print one JSON object instead of tables.")
+WithTorsoOpt = typer.Option(
+    False,
+    "--with-torso",
+    help="Move the chain an arm shares with another limb (a torso) too; held by default.",
+)
 FailOpt = typer.Option(
     None,
     "--fail-on",

@@ -18,6 +18,7 @@ def info(
     robot: str | None = opt.RobotArg,
     frame: str | None = opt.FrameOpt,
     limb: str | None = opt.LimbOpt,
+    with_torso: bool = opt.WithTorsoOpt,
     task: str | None = opt.TaskOpt,
     joints: str | None = opt.JointsOpt,
     length_scale: float | None = opt.ScaleOpt,
@@ -35,7 +36,7 @@ def info(
     Settings(tol=tol)
     limbs: list[Robot] = []
     if joints is None:
-        limbs = limbs_from_options(robot, frame, limb, task, length_scale)
+        limbs = limbs_from_options(robot, frame, limb, task, length_scale, with_torso)
         if len(limbs) > 1:
             from ..limb_report import info_limbs_json, render_info_limbs
 
@@ -45,7 +46,11 @@ def info(
             else:
                 render_info_limbs(limbs, ranks, out)
             return
-    r = limbs[0] if limbs else robot_from_options(robot, frame, task, joints, length_scale, limb)
+    r = (
+        limbs[0]
+        if limbs
+        else robot_from_options(robot, frame, task, joints, length_scale, limb, with_torso)
+    )
     rg = generic_rank(r, tol)
     if json:
         print(dumps(info_json(r, rg)))

@@ -37,6 +37,7 @@ def sweep(
     deg: bool = opt.DegOpt,
     frame: str | None = opt.FrameOpt,
     limb: str | None = opt.LimbOpt,
+    with_torso: bool = opt.WithTorsoOpt,
     task: str | None = opt.TaskOpt,
     joints: str | None = opt.JointsOpt,
     length_scale: float | None = opt.ScaleOpt,
@@ -97,14 +98,18 @@ def sweep(
     one_chain = (joints, q, out_file, plot_file, scheduler, shard, checkpoint)
     if all(v is None for v in one_chain):
         # Options about one chain's joints, samples or engine need one limb; the rest fit all.
-        limbs = limbs_from_options(robot, frame, limb, task, length_scale)
+        limbs = limbs_from_options(robot, frame, limb, task, length_scale, with_torso)
         if len(limbs) > 1:
             coverage = dict(method=method, samples=n_samples, grid=counts, seed=seed)
             res_limbs = _sweep_each_limb(limbs, coverage, settings, sweep_settings, workers, quiet)
             return _finish_limbs(res_limbs, json, deg, conditions)
-    r = limbs[0] if limbs else robot_from_options(robot, frame, task, joints, length_scale, limb)
+    r = (
+        limbs[0]
+        if limbs
+        else robot_from_options(robot, frame, task, joints, length_scale, limb, with_torso)
+    )
     if q is not None:
-        held = robot_from_options(robot, frame, task, None, length_scale, limb)
+        held = robot_from_options(robot, frame, task, None, length_scale, limb, with_torso)
         r = r.holding(dict(zip(held.joints, parse_q(q, held, deg))))
     plan = make_plan(r.limits, method, n_samples, counts, seed)
     if n_samples is not None and plan.total != n_samples:
