@@ -200,6 +200,13 @@ def build_robot(
         scale,
         q_ref,
     )
+    if plane and not _moves(robot):
+        # The joints do not move the frame in its plane at all (zero links): the
+        # planar task would say nothing; the default task instead.
+        rows = resolve_task(default_task, where)
+        robot = Robot.from_recipe(
+            model, name, source, frame_name, rows, robot.joints, lim, scale, q_ref
+        )
     # A model can parse yet not evaluate (a zero joint axis, absurd sizes): say so now.
     try:
         J = robot.jacobian(robot.clip(np.zeros(robot.n)))
@@ -223,3 +230,16 @@ def _neutral_or(model: pin.Model, q_ref: Sequence[float] | np.ndarray | None) ->
     if q_ref is not None and np.shape(q_ref) == (model.nq,):
         return np.asarray(q_ref, dtype=float)
     return pin.neutral(model)
+
+
+def _moves(robot: Robot) -> bool:
+    """Whether the task rows see any joint motion, at two fixed configurations."""
+    rng = np.random.default_rng(0)
+    try:
+        for q in (robot.clip(np.zeros(robot.n)), robot.sample(rng, 1)[0]):
+            J = robot.jacobian(q)
+            if np.all(np.isfinite(J)) and float(np.abs(J).max(initial=0.0)) > 1e-12:
+                return True
+    except Exception:  # noqa: BLE001 (build_robot reports kinematics that cannot be evaluated)
+        return True
+    return False

@@ -295,10 +295,11 @@ def _world_columns(model: pin.Model, ids: Sequence[int], q: np.ndarray) -> list[
     """Each moving joint's world motion column ``(v, ω)`` at ``q`` (LOCAL_WORLD_ALIGNED)."""
     data = model.createData()
     pin.computeJointJacobians(model, data, q)
+    # (A one-DOF model's Jacobian comes back as a vector: reshaped to 6 × nv.)
     return [
-        pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)[
-            :, model.joints[j].idx_v
-        ]
+        np.asarray(
+            pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        ).reshape(6, -1)[:, model.joints[j].idx_v]
         for j in ids
     ]
 
@@ -430,7 +431,8 @@ def _local_axis(model: pin.Model, j: int, q: np.ndarray) -> np.ndarray:
     """A revolute joint's axis in its own frame (the angular part of its LOCAL column)."""
     data = model.createData()
     pin.computeJointJacobians(model, data, q)
-    w = pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL)[3:, model.joints[j].idx_v]
+    J = np.asarray(pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL)).reshape(6, -1)
+    w = J[3:, model.joints[j].idx_v]
     return np.asarray(w / np.linalg.norm(w))
 
 

@@ -69,12 +69,24 @@ def limbs_from_options(
     return found
 
 
+#: Notes of the robots a command loaded, printed once it succeeded (an error is
+#: then the only line on stderr).
+_notes: list[str] = []
+
+
 def tell(robot: Robot, prefix: str = "") -> None:
-    """The robot's notes (:func:`singscan.choices.robot_notes`), one ``note:`` line each."""
+    """Keep the robot's notes (:func:`singscan.choices.robot_notes`) for
+    :func:`flush_notes`, one ``note:`` line each."""
     from ..choices import robot_notes
 
-    for note in robot_notes(robot):
-        say(f"note: {prefix}{note}")
+    _notes.extend(f"note: {prefix}{note}" for note in robot_notes(robot))
+
+
+def flush_notes(show: bool = True) -> None:
+    """Print the kept notes on stderr (``show``), and forget them."""
+    for line in _notes if show else []:
+        say(line)
+    _notes.clear()
 
 
 def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Settings:

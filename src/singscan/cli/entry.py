@@ -17,7 +17,7 @@ from ..flags import error_message
 from ..options import USAGE_ERROR, gather_multi_values, refuse_repeated_options
 from ..outputs import GuardedStream
 from . import INTERNAL_ERROR
-from .common import say
+from .common import flush_notes, say
 
 
 def _exit_code(exc: BaseException) -> int | None:
@@ -77,9 +77,11 @@ def run(argv: list[str] | None = None) -> int:
         result = command.main(args or ["--help"], prog_name="singscan", standalone_mode=False)
         code = result if isinstance(result, int) else 0
         stdout.flush()
+        flush_notes()
         # The output is written and the code decided: a later interrupt changes nothing.
         signals.settle()
     except BaseException as exc:  # noqa: BLE001 (the one place every exit is decided)
+        flush_notes(show=False)  # an error is the one line about it
         code = _exit_code(exc)
         if code is None:
             if os.environ.get("SINGSCAN_DEBUG", "") not in ("", "0"):
