@@ -46,7 +46,7 @@ def test_catalogue_rows_reproduce(robot, limb):
     rerun, rows = _section(robot, limb)
     args = shlex.split(rerun)
     assert args[:2] == ["singscan", "sweep"]
-    res = run_cli(*args[2:], "--json", "--quiet", timeout=300)
+    res = run_cli(*args[1:], "--json", "--quiet", timeout=300)
     assert res.returncode == 0, res.stderr
     fams = json.loads(res.stdout)["families"]
     got = sorted((f["label"], f["classification"]) for f in fams)
