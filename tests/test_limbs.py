@@ -90,7 +90,8 @@ def test_serial_arm_prefers_tool0_over_a_later_sensor_frame():
     (limb,) = L.limbs(m)
     assert limb.frame == "tool0" and limb.joints == ("j1_joint", "j2_joint", "j3_joint")
     robot = build_robot(m, name="arm")
-    assert robot.frame == "tool0" and robot.task == ("x", "y", "z", "wx", "wy", "wz")
+    # Three joints about y: a planar mechanism, analysed in the xz plane (issue 23).
+    assert robot.frame == "tool0" and robot.task == ("x", "z", "wy")
 
 
 def test_fingers_belong_to_the_hand_and_a_head_is_not_a_limb():
@@ -115,8 +116,9 @@ def test_quadruped_legs_held_base_and_point_contact_task():
     ]
     leg = build_robot(m, name="quad", frame="HL_foot")
     assert leg.joints == ["HL_hip_joint", "HL_thigh_joint", "HL_knee_joint"]
-    # A 3-joint leg ending in a point foot is analysed for the foot's position.
-    assert leg.task == ("x", "y", "z")
+    # A 3-joint leg ending in a point foot is analysed for the foot's position; its
+    # three axes are all along y here: the in-plane (xz) position (issue 23).
+    assert leg.task == ("x", "z")
 
 
 def test_model_without_moving_joints_has_no_limb():
@@ -183,6 +185,13 @@ EXPECTED = {
 }
 
 
+#: robot → {arm frame: torso joints it shares with another limb, held by default}.
+HELD_TORSO = {
+    "talos": {"gripper_left_base_link": 2, "gripper_right_base_link": 2},
+    "pr2": {"l_gripper_tool_frame": 1, "r_gripper_tool_frame": 1},
+}
+
+
 @pytest.mark.parametrize("name", list(EXPECTED))
 def test_info_and_sweep_analyse_the_expected_limbs(capsys, name):
     expected = EXPECTED[name]
@@ -197,9 +206,12 @@ def test_info_and_sweep_analyse_the_expected_limbs(capsys, name):
         assert swept["schema"] == "singscan.sweep-limbs/1" and not swept["partial"]
         infos, sweeps = info["limbs"], swept["limbs"]
         assert [e["limb"] for e in sweeps] == list(expected)
+    # Arms that share a torso with another arm are swept from the branch point, the
+    # torso held (issue 23): TALOS's 2 torso joints, PR2's torso lift.
+    moved = {f: n - HELD_TORSO.get(name, {}).get(f, 0) for f, n in expected.items()}
     got = {e["robot"]["frame"]: e["robot"]["nq"] for e in infos}
-    assert got == expected
-    assert {e["robot"]["frame"]: e["robot"]["nq"] for e in sweeps} == expected
+    assert got == moved
+    assert {e["robot"]["frame"]: e["robot"]["nq"] for e in sweeps} == moved
     assert {e["frame"]: e["chain"] for e in infos[0]["end_effectors"]} == expected
     for e in sweeps:
         rows = len(e["robot"]["task"])

@@ -26,6 +26,7 @@ from .choices import (
     frame_and_joints,
     model_limits,
     pick_length_scale,
+    planar_task,
     resolve_task,
 )
 from .exceptions import RobotSpecError
@@ -129,6 +130,7 @@ def build_robot(
     length_scale: float | None = None,
     default_task: str = "full",
     q_ref: Sequence[float] | np.ndarray | None = None,
+    with_torso: bool = False,
 ) -> Robot:
     """Wrap a Pinocchio model: choose frame, moving joints, limits, task and scale.
 
@@ -154,6 +156,9 @@ def build_robot(
         default_task: the task when ``task`` is None.
         q_ref: Pinocchio configuration ``(nq,)`` of the joints that do not
             move; default ``pinocchio.neutral(model)``.
+        with_torso: by default an arm that shares a chain (a torso) with another
+            limb moves only its joints below the branch point, the torso held;
+            True moves the whole chain (:func:`singscan.limbs.own_joints`).
 
     Returns:
         The :class:`Robot`.
@@ -165,12 +170,21 @@ def build_robot(
             be evaluated (a model can parse and yet give non-finite Jacobians).
     """
     where = name
-    frame_name, frame_id, ids = frame_and_joints(model, frame, joints, where)
+    frame_name, frame_id, ids = frame_and_joints(model, frame, joints, where, with_torso)
     prismatic = np.array([is_prismatic(model.joints[j]) for j in ids])
     lim = model_limits(model, ids) if limits is None else check_limits(limits, len(ids), where)
+    # A planar mechanism in a 6-D task shows nothing: analyse it in its plane (unless
+    # a task or the joints are given, or a spec gives its own default).
+    plane = (
+        planar_task(model, ids, _neutral_or(model, q_ref))
+        if task is None and joints is None and default_task == "full"
+        else None
+    )
     if task is None and default_task == "full":
         default_task = limbs_mod.default_task(frame_name, len(ids))
-    rows = resolve_task(task if task is not None else default_task, where)
+        if plane and default_task == "position":  # a point contact: its in-plane position
+            plane = plane[:2]
+    rows = plane or resolve_task(task if task is not None else default_task, where)
     scale = pick_length_scale(model, ids, frame_id, lim, prismatic, length_scale, where)
     if q_ref is None:
         q_ref = pin.neutral(model)
@@ -187,6 +201,13 @@ def build_robot(
         scale,
         q_ref,
     )
+    if plane and not _moves(robot):
+        # The joints do not move the frame in its plane at all (zero links): the
+        # planar task would say nothing; the default task instead.
+        rows = resolve_task(default_task, where)
+        robot = Robot.from_recipe(
+            model, name, source, frame_name, rows, robot.joints, lim, scale, q_ref
+        )
     # A model can parse yet not evaluate (a zero joint axis, absurd sizes): say so now.
     try:
         J = robot.jacobian(robot.clip(np.zeros(robot.n)))
@@ -206,3 +227,23 @@ def build_robot(
     else:
         check_scale_in_range(scale, scale, False, where)
     return robot
+
+
+def _neutral_or(model: pin.Model, q_ref: Sequence[float] | np.ndarray | None) -> np.ndarray:
+    """``q_ref`` when it fits the model, else the neutral configuration."""
+    if q_ref is not None and np.shape(q_ref) == (model.nq,):
+        return np.asarray(q_ref, dtype=float)
+    return pin.neutral(model)
+
+
+def _moves(robot: Robot) -> bool:
+    """Whether the task rows see any joint motion, at two fixed configurations."""
+    rng = np.random.default_rng(0)
+    try:
+        for q in (robot.clip(np.zeros(robot.n)), robot.sample(rng, 1)[0]):
+            J = robot.jacobian(q)
+            if np.all(np.isfinite(J)) and float(np.abs(J).max(initial=0.0)) > 1e-12:
+                return True
+    except Exception:  # noqa: BLE001 (build_robot reports kinematics that cannot be evaluated)
+        return True
+    return False

@@ -74,14 +74,21 @@ def _one_dof(jmodel: Any) -> bool:
 
 
 def select_joints(
-    model: pin.Model, joints: Sequence[str] | None, frame_id: int, where: str
+    model: pin.Model,
+    joints: Sequence[str] | None,
+    frame_id: int,
+    where: str,
+    with_torso: bool = False,
 ) -> list[int]:
     """Pinocchio ids of the moving joints.
 
     Args:
         model: the Pinocchio model.
         joints: joint names, or None for the 1-DOF joints that move the frame
-            (a floating base and multi-DOF joints never move).
+            (a floating base and multi-DOF joints never move) below the limb's
+            branch point (:func:`singscan.limbs.own_joints`: the torso an arm
+            shares with another limb is held).
+        with_torso: with ``joints`` None, the whole chain from the root, torso too.
         frame_id: Pinocchio index of the end-effector frame.
         where: prefix of error messages (the robot's name).
 
@@ -91,7 +98,9 @@ def select_joints(
     Raises:
         RobotSpecError: an unknown, multi-DOF or repeated joint, or none at all.
     """
-    if joints is None:
+    if joints is None and not with_torso:
+        ids = list(limbs_mod.own_joints(model, frame_id)[0])
+    elif joints is None:
         parent = model.frames[frame_id].parentJoint
         ids = [j for j in model.supports[parent] if j > 0 and _one_dof(model.joints[j])]
     else:
@@ -114,7 +123,7 @@ def select_joints(
 
 
 def frame_and_joints(
-    model: pin.Model, frame: Any, joints: Any, where: str
+    model: pin.Model, frame: Any, joints: Any, where: str, with_torso: bool = False
 ) -> tuple[str, int, list[int]]:
     """The end-effector frame and the moving joints, as given or by default.
 
@@ -123,6 +132,8 @@ def frame_and_joints(
         frame: a frame name, or None for the end effector of the model's only limb.
         joints: a list of joint names, or None for the 1-DOF joints that move the frame.
         where: prefix of error messages (the robot's name).
+        with_torso: include the chain above the limb's branch point (see
+            :func:`select_joints`).
 
     Returns:
         The frame's name and Pinocchio index, and the moving joints' ids in the order of ``q``.
@@ -138,7 +149,7 @@ def frame_and_joints(
         raise RobotSpecError(f"{where}: joints must be a list of joint names, got {joints!r}")
     frame_name = frame if frame is not None else default_frame(model, where)
     frame_id = frame_index(model, frame_name, where)
-    return frame_name, frame_id, select_joints(model, joints, frame_id, where)
+    return frame_name, frame_id, select_joints(model, joints, frame_id, where, with_torso)
 
 
 def model_limits(model: pin.Model, ids: Sequence[int]) -> np.ndarray:
@@ -303,3 +314,186 @@ def check_scale_keeps_rank(robot: Robot, at_reach: Robot, where: str) -> None:
             f"(reach {at_reach.length_scale:.3g}): the generic rank would be {given} instead "
             f"of {reach}; use a length scale near the reach, or leave it out"
         )
+
+
+#: Joint axes whose directions differ by less than this (the norm of their cross
+#: product, unit vectors) are parallel; a frame origin closer than this many length
+#: scales to an axis lies on it.
+PARALLEL_TOL = 1e-9
+#: World axes and the rows of the in-plane task about each: (in-plane position rows,
+#: the rotation row).
+_PLANES = {0: (("y", "z"), "wx"), 1: (("x", "z"), "wy"), 2: (("x", "y"), "wz")}
+
+
+def _world_columns(model: pin.Model, ids: Sequence[int], q: np.ndarray) -> list[np.ndarray]:
+    """Each moving joint's world motion column ``(v, ω)`` at ``q`` (LOCAL_WORLD_ALIGNED)."""
+    data = model.createData()
+    pin.computeJointJacobians(model, data, q)
+    # (A one-DOF model's Jacobian comes back as a vector: reshaped to 6 × nv.)
+    return [
+        np.asarray(
+            pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        ).reshape(6, -1)[:, model.joints[j].idx_v]
+        for j in ids
+    ]
+
+
+def common_axis(model: pin.Model, ids: Sequence[int], q: np.ndarray) -> np.ndarray | None:
+    """The world direction every moving revolute axis is parallel to, when they all
+    are (a planar mechanism), else ``None``.
+
+    Revolute axes are the angular parts of the joints' motion columns; a prismatic
+    joint must slide perpendicular to that direction.  Parallel at one configuration
+    means parallel at all: rotations about parallel axes keep them parallel.  Needs
+    two moving joints or more.
+
+    Args:
+        model: the Pinocchio model; ids: the moving joints; q: a configuration ``(nq,)``.
+
+    Returns:
+        The unit direction ``(3,)``, or ``None``.
+    """
+    if len(ids) < 2:
+        return None
+    cols = _world_columns(model, ids, q)
+    axes = [c[3:] / np.linalg.norm(c[3:]) for c in cols if np.linalg.norm(c[3:]) > 0]
+    if not axes:
+        return None
+    a = axes[0]
+    if any(np.linalg.norm(np.cross(a, b)) > PARALLEL_TOL for b in axes[1:]):
+        return None
+    for c in cols:
+        if np.linalg.norm(c[3:]) == 0 and abs(float(a @ c[:3])) > PARALLEL_TOL * np.linalg.norm(
+            c[:3]
+        ):
+            return None
+    return a
+
+
+def planar_task(model: pin.Model, ids: Sequence[int], q: np.ndarray) -> tuple[str, ...] | None:
+    """The in-plane task of a planar mechanism whose common axis is a world axis:
+    the two in-plane position rows, and the rotation about the axis when three or
+    more joints move (two joints have rank 2: the in-plane position alone, where
+    the textbook 2R singularities are); ``None`` otherwise.
+
+    Args:
+        model: the Pinocchio model; ids: the moving joints; q: a configuration ``(nq,)``.
+
+    Returns:
+        Task rows, or ``None`` (not planar, or an axis no world axis is parallel to).
+    """
+    a = common_axis(model, ids, q)
+    if a is None:
+        return None
+    k = int(np.argmax(np.abs(a)))
+    if np.linalg.norm(np.delete(a, k)) > PARALLEL_TOL:
+        return None
+    position, rotation = _PLANES[k]
+    return position + ((rotation,) if len(ids) >= 3 else ())
+
+
+def robot_notes(robot: Robot) -> list[str]:
+    """One-line notes about how a robot is analysed that a user may not expect.
+
+    * a planar mechanism (every moving axis parallel) analysed in its plane;
+    * an end-effector frame whose origin lies on the last moving joint's axis, in a
+      task that does not see that joint (no rotation row about it): the frame to
+      use instead, if the model has one off the axis, or an offset to give.
+
+    Args:
+        robot: the robot.
+
+    Returns:
+        The notes (possibly none), each one sentence.
+    """
+    model, notes = robot.model, []
+    q = robot.to_pinocchio(robot.clip(np.zeros(robot.n)))
+    axis = common_axis(model, robot.joint_ids, q)
+    if (
+        axis is not None
+        and planar_task(model, robot.joint_ids, q) == robot.task
+        and not _declared_planar(robot.source)
+    ):
+        notes.append(
+            "every moving joint axis is parallel (to "
+            f"{'xyz'[int(np.argmax(np.abs(axis)))]}): analysed in the plane, task "
+            f"{' '.join(robot.task)} (--task full for the 6-D task)"
+        )
+    own, shared = limbs_mod.own_joints(model, robot.frame_id)
+    if shared and list(own) == list(robot.joint_ids):
+        notes.append(
+            f"swept from the branch point: {', '.join(model.names[j] for j in shared)} "
+            f"(shared with another limb) held; whole chain: "
+            f"{', '.join(model.names[j] for j in shared + own)} (--with-torso)"
+        )
+    last = max(robot.joint_ids)
+    if not is_prismatic(model.joints[last]):
+        data = model.createData()
+        pin.framesForwardKinematics(model, data, q)
+        c = data.oMi[last].translation
+        a = data.oMi[last].rotation @ _local_axis(model, last, q)
+        L = robot.length_scale
+
+        def off_axis(p: np.ndarray) -> float:
+            return float(np.linalg.norm(np.cross(p - c, a)))
+
+        # Only a task that does not see the joint at all (no rotation row about it).
+        column = robot.jacobian(robot.clip(np.zeros(robot.n)))[:, robot.joint_ids.index(last)]
+        unseen = float(np.linalg.norm(column)) <= PARALLEL_TOL
+        if unseen and off_axis(data.oMf[robot.frame_id].translation) <= PARALLEL_TOL * L:
+            below = [
+                f
+                for f in range(model.nframes)
+                if _supported_by(model, model.frames[f].parentJoint, last)
+                and off_axis(data.oMf[f].translation) > 1e-6 * L
+            ]
+            name = model.names[last]
+            far = max(below, key=lambda f: off_axis(data.oMf[f].translation)) if below else None
+            hint = (
+                f"use --frame {model.frames[far].name}"
+                if far is not None
+                else "give a frame offset from that axis: a fixed joint with a non-zero origin"
+            )
+            notes.append(
+                f"end-effector frame {robot.frame!r} lies on the axis of {name!r}, the last "
+                f"moving joint: its position does not see that joint ({hint})"
+            )
+    return notes
+
+
+def _local_axis(model: pin.Model, j: int, q: np.ndarray) -> np.ndarray:
+    """A revolute joint's axis in its own frame (the angular part of its LOCAL column)."""
+    data = model.createData()
+    pin.computeJointJacobians(model, data, q)
+    J = np.asarray(pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL)).reshape(6, -1)
+    w = J[3:, model.joints[j].idx_v]
+    return np.asarray(w / np.linalg.norm(w))
+
+
+def _supported_by(model: pin.Model, joint: int, ancestor: int) -> bool:
+    """Whether ``ancestor`` is ``joint`` or on its path to the root."""
+    while joint > 0:
+        if joint == ancestor:
+            return True
+        joint = model.parents[joint]
+    return False
+
+
+def _declared_planar(source: str) -> bool:
+    """Whether the robot comes from a ``type: planar`` spec (planar by declaration:
+    nothing to point out)."""
+    from pathlib import Path
+
+    import yaml
+
+    path = Path(source)
+    if not source.endswith((".yaml", ".yml")):
+        path = Path(__file__).parent / "robots" / f"{source}.yaml"  # a shipped spec
+        if not path.is_file():
+            return False
+    try:
+        with open(path, encoding="utf-8") as fh:
+            spec = yaml.safe_load(fh)
+    except (OSError, yaml.YAMLError):
+        return False
+    return isinstance(spec, dict) and spec.get("type") == "planar"

@@ -11,12 +11,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import Any, Literal
 
 import numpy as np
 
 from .analysis import Settings
+from .angles import both_pi, in_range, wrap
 from .classify import Classification, classify_many
 from .median import median
 from .metrics import numerical_rank
@@ -37,15 +38,19 @@ SLOPE_PROBE = 1e-4
 class FixedJoint:
     """The joint a fixed-joint family holds fixed, and at what value.
 
-    ``value`` is in rad (revolute, wrapped to (-π, π], ±π stored as π) or the
-    model's length unit (prismatic); ``periodic`` is True for revolute joints.
-    Fields also read by name (``fixed["value"]``), as the mappings they replace.
+    ``value`` is in rad (revolute: the representative in the joint's own range,
+    :func:`singscan.angles.in_range`; ±π stored as π when both ends are in range)
+    or the model's length unit (prismatic); ``periodic`` is True for revolute
+    joints; ``pi_both`` False when only one of ±π is in the joint's range (the value
+    is then printed as a number, never ``±π``).  Fields also read by name
+    (``fixed["value"]``), as the mappings they replace.
     """
 
     index: int
     joint: str
     value: float
     periodic: bool
+    pi_both: bool = True
 
     def __getitem__(self, name: str) -> Any:
         return getattr(self, name)
@@ -53,7 +58,7 @@ class FixedJoint:
     @property
     def text(self) -> str:
         """The value as the reports print it (``±π`` for ±π)."""
-        return value_text(self.value, self.periodic)
+        return value_text(self.value, self.periodic and self.pi_both)
 
     def to_json(self) -> dict[str, Any]:
         return {"index": self.index, "joint": self.joint, "value": self.value, "text": self.text}
@@ -118,6 +123,9 @@ class Family:
     separation: str = ""  # mixed: a one-joint threshold that splits the classes, if any
     structure: dict[str, Any] | None = None  # structural / accidental (sweep --structure)
     tilt: dict[str, Any] | None = None  # survives tilted joint axes? (sweep --tilt)
+    #: What was checked (singscan.certify.Certificate): fixed values on random draws,
+    #: codimension, defining joints.  None when not certified.
+    certificate: Any = None
 
     @property
     def classification(self) -> str:
@@ -139,8 +147,12 @@ class Family:
 
     def label(self, robot: Robot) -> str:
         if self.fixed:
-            return ", ".join(f"{f.joint} = {f.text}" for f in self.fixed)
-        return "surface depending on " + ", ".join(self.depends_on)
+            return " and ".join(f"{f.joint} = {f.text}" for f in self.fixed) + _surface_words(
+                robot, self
+            )
+        codim = self.certificate.codimension if self.certificate is not None else 1
+        what = "surface" if codim <= 1 else f"codimension-{codim} set"
+        return f"{what} depending on " + ", ".join(self.depends_on)
 
     def to_json(self, robot: Robot, total: int) -> dict[str, Any]:
         """The family's entry in ``singscan.sweep/1`` (``total``: samples in the sweep)."""
@@ -162,7 +174,34 @@ class Family:
             "separation": self.separation,
             **({"structure": self.structure} if self.structure is not None else {}),
             **({"tilt": self.tilt} if self.tilt is not None else {}),
+            **(
+                {
+                    "certificate": self.certificate.to_json(),
+                    "codimension": self.certificate.codimension,
+                    "dimension": self.certificate.dimension,
+                    "defining_joints": list(self.certificate.defining),
+                }
+                if self.certificate is not None
+                else {}
+            ),
         }
+
+
+def _surface_words(robot: Robot, f: Family) -> str:
+    """The part of a family's label its fixed values leave out: ``" and a surface in
+    panda_joint3…panda_joint6"`` when its codimension exceeds them, else ``""``."""
+    c = f.certificate
+    if c is None or not f.fixed or c.codimension <= len(f.fixed):
+        return ""
+    fixed = {x.index for x in f.fixed}
+    rest = sorted(j for j in (robot.joints.index(n) for n in c.defining) if j not in fixed)
+    more = c.codimension - len(f.fixed)
+    if not rest:
+        return f" and {more} more condition{'s' if more > 1 else ''}"
+    names = [robot.joints[j] for j in rest]
+    contiguous = len(rest) > 2 and rest == list(range(rest[0], rest[-1] + 1))
+    inner = f"{names[0]}…{names[-1]}" if contiguous else ", ".join(names)
+    return f" and a {'surface' if more == 1 else f'codimension-{more} set'} in {inner}"
 
 
 def value_text(value: float, periodic: bool) -> str:
@@ -172,10 +211,26 @@ def value_text(value: float, periodic: bool) -> str:
     return f"{value + 0.0:.3f}" if abs(value) >= 5e-4 else "0.000"
 
 
-def wrap(value: float) -> float:
-    """A revolute value (rad) wrapped to (-π, π]."""
-    w = math.atan2(math.sin(value), math.cos(value))
-    return math.pi if abs(w - (-math.pi)) < 1e-12 else w
+def held(robot: Robot, j: int, value: float) -> FixedJoint:
+    """Joint ``j`` held at ``value``, as the reports give it: a revolute value in the
+    joint's own range (:func:`singscan.angles.in_range`), π when it is ±π and both
+    ends are in range (printed ``±π``).
+
+    Args:
+        robot: the robot; j: the joint (index among the moving joints).
+        value: the value (rad or length unit), any representative.
+
+    Returns:
+        The :class:`FixedJoint`.
+    """
+    if robot.prismatic[j]:
+        return FixedJoint(j, robot.joints[j], float(value), False)
+    lo, hi = (float(x) for x in robot.limits[j])
+    pi_both = both_pi(lo, hi, VALUE_TOL)
+    v = snap_pi(wrap(float(value)), True) if pi_both else float(value)
+    if not (pi_both and v == math.pi):
+        v = in_range(v, lo, hi)
+    return FixedJoint(j, robot.joints[j], v, True, pi_both)
 
 
 def snap_pi(value: float, periodic: bool) -> float:
@@ -328,7 +383,7 @@ def classify_families(
                 else np.zeros(0, int)
             )
             f.classes = [kinds[k] for k in nearest]
-        f.fixed = tuple(_averaged(x, Q[:, x.index]) for x in f.fixed)
+        f.fixed = tuple(_averaged(robot, x, Q[:, x.index]) for x in f.fixed)
     return done
 
 
@@ -389,6 +444,6 @@ def _separation(robot: Robot, P: np.ndarray, kinds: list[str]) -> str:
     return best[1]
 
 
-def _averaged(x: FixedJoint, values: np.ndarray) -> FixedJoint:
+def _averaged(robot: Robot, x: FixedJoint, values: np.ndarray) -> FixedJoint:
     mean = _circular_mean(values) if x.periodic else float(np.mean(values))
-    return replace(x, value=snap_pi(mean, x.periodic))
+    return held(robot, x.index, mean)

@@ -358,6 +358,7 @@ def load_robot(
     length_scale: float | None = None,
     xacro_args: Sequence[str] | Mapping[str, str] | None = None,
     package_paths: Sequence[str] | Mapping[str, str | Path] | None = None,
+    with_torso: bool = False,
 ) -> Robot:
     """Load a robot by path or name.
 
@@ -384,6 +385,8 @@ def load_robot(
         package_paths: ROS package directories for ``$(find NAME)``,
             ``{"NAME": DIR}`` or ``["NAME=DIR"]``; before a spec's
             ``package_paths``, ``$ROS_PACKAGE_PATH`` and ``$AMENT_PREFIX_PATH``.
+        with_torso: move the chain an arm shares with another limb (a torso)
+            too; by default it is held (:func:`singscan.limbs.own_joints`).
 
     Returns:
         The :class:`~singscan.robot.Robot`.
@@ -426,6 +429,7 @@ def load_robot(
         limits=limits if limits is not None else spec.get("limits"),
         length_scale=length_scale if length_scale is not None else spec.get("length_scale"),
         default_task=default_task,
+        with_torso=with_torso,
     )
     if any(j in inherited for j in robot.joints):
         lim = np.array(
@@ -460,12 +464,13 @@ def load_limbs(
     length_scale: float | None = None,
     xacro_args: Sequence[str] | Mapping[str, str] | None = None,
     package_paths: Sequence[str] | Mapping[str, str | Path] | None = None,
+    with_torso: bool = False,
 ) -> list[Robot]:
     """Every limb of a robot, one :class:`~singscan.robot.Robot` each.
 
     Args:
-        source, frame, limb, task, length_scale, xacro_args, package_paths: as
-            :func:`load_robot` takes them.
+        source, frame, limb, task, length_scale, xacro_args, package_paths,
+            with_torso: as :func:`load_robot` takes them.
 
     Returns:
         One robot per limb, in model order; a single robot when ``frame``,
@@ -475,7 +480,11 @@ def load_limbs(
         RobotSpecError: as :func:`load_robot` (but never ``LimbChoiceError``).
     """
     common: dict[str, Any] = dict(
-        task=task, length_scale=length_scale, xacro_args=xacro_args, package_paths=package_paths
+        task=task,
+        length_scale=length_scale,
+        xacro_args=xacro_args,
+        package_paths=package_paths,
+        with_torso=with_torso,
     )
     try:
         return [load_robot(source, frame=frame, limb=limb, **common)]

@@ -53,6 +53,7 @@ def check(
     deg: bool = opt.DegOpt,
     frame: str | None = opt.FrameOpt,
     limb: str | None = opt.LimbOpt,
+    with_torso: bool = opt.WithTorsoOpt,
     task: str | None = opt.TaskOpt,
     joints: str | None = opt.JointsOpt,
     length_scale: float | None = opt.ScaleOpt,
@@ -104,6 +105,7 @@ def check(
             joints,
             length_scale,
             limb,
+            with_torso,
             xacro_args=xacro_arg,
             package_paths=package_path,
         )
@@ -116,6 +118,7 @@ def check(
         joints,
         length_scale,
         limb,
+        with_torso,
         xacro_args=xacro_arg,
         package_paths=package_path,
     )

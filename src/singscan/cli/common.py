@@ -26,6 +26,7 @@ def robot_from_options(
     joints: str | None,
     length_scale: float | None,
     limb: str | None = None,
+    with_torso: bool = False,
     xacro_args: list[str] | None = None,
     package_paths: list[str] | None = None,
 ) -> Robot:
@@ -33,16 +34,67 @@ def robot_from_options(
     from ..loading import load_robot
 
     names = split_names(joints) if joints is not None else None
-    return load_robot(
+    loaded = load_robot(
         robot,
         frame=frame,
         limb=limb,
         task=task,
         joints=names,
         length_scale=length_scale,
+        with_torso=with_torso,
         xacro_args=xacro_args,
         package_paths=package_paths,
     )
+    tell(loaded)
+    return loaded
+
+
+def limbs_from_options(
+    robot: str | None,
+    frame: str | None,
+    limb: str | None,
+    task: str | None,
+    length_scale: float | None,
+    with_torso: bool = False,
+    xacro_args: list[str] | None = None,
+    package_paths: list[str] | None = None,
+) -> list[Robot]:
+    """:func:`singscan.loading.load_limbs` of the options, each limb's notes told."""
+    from ..loading import load_limbs
+
+    found = load_limbs(
+        robot,
+        frame=frame,
+        limb=limb,
+        task=task,
+        length_scale=length_scale,
+        with_torso=with_torso,
+        xacro_args=xacro_args,
+        package_paths=package_paths,
+    )
+    for r in found:
+        tell(r, prefix=f"{r.frame}: " if len(found) > 1 else "")
+    return found
+
+
+#: Notes of the robots a command loaded, printed once it succeeded (an error is
+#: then the only line on stderr).
+_notes: list[str] = []
+
+
+def tell(robot: Robot, prefix: str = "") -> None:
+    """Keep the robot's notes (:func:`singscan.choices.robot_notes`) for
+    :func:`flush_notes`, one ``note:`` line each."""
+    from ..choices import robot_notes
+
+    _notes.extend(f"note: {prefix}{note}" for note in robot_notes(robot))
+
+
+def flush_notes(show: bool = True) -> None:
+    """Print the kept notes on stderr (``show``), and forget them."""
+    for line in _notes if show else []:
+        say(line)
+    _notes.clear()
 
 
 def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Settings:

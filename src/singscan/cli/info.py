@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 import typer
 
 from . import declarations as opt
-from .common import out, robot_from_options
+from .common import limbs_from_options, out, robot_from_options
 
 if TYPE_CHECKING:
     from ..robot import Robot
@@ -20,6 +20,7 @@ def info(
     package_path: list[str] | None = opt.PackagePathOpt,
     frame: str | None = opt.FrameOpt,
     limb: str | None = opt.LimbOpt,
+    with_torso: bool = opt.WithTorsoOpt,
     task: str | None = opt.TaskOpt,
     joints: str | None = opt.JointsOpt,
     length_scale: float | None = opt.ScaleOpt,
@@ -32,18 +33,18 @@ def info(
     entry) per limb.
     """
     from ..analysis import Settings, generic_rank
-    from ..loading import load_limbs
     from ..report import dumps, info_json, render_info
 
     Settings(tol=tol)
     limbs: list[Robot] = []
     if joints is None:
-        limbs = load_limbs(
+        limbs = limbs_from_options(
             robot,
-            frame=frame,
-            limb=limb,
-            task=task,
-            length_scale=length_scale,
+            frame,
+            limb,
+            task,
+            length_scale,
+            with_torso,
             xacro_args=xacro_arg,
             package_paths=package_path,
         )
@@ -66,6 +67,7 @@ def info(
             joints,
             length_scale,
             limb,
+            with_torso,
             xacro_args=xacro_arg,
             package_paths=package_path,
         )

@@ -13,7 +13,7 @@ from .. import signals
 from ..exceptions import OptionError
 from ..options import parse_count, parse_fail_on, parse_grid, parse_q
 from . import declarations as opt
-from .common import err, out, robot_from_options, say, settings_from
+from .common import err, limbs_from_options, out, robot_from_options, say, settings_from
 
 if TYPE_CHECKING:
     from ..analysis import Settings
@@ -40,6 +40,7 @@ def sweep(
     deg: bool = opt.DegOpt,
     frame: str | None = opt.FrameOpt,
     limb: str | None = opt.LimbOpt,
+    with_torso: bool = opt.WithTorsoOpt,
     task: str | None = opt.TaskOpt,
     joints: str | None = opt.JointsOpt,
     length_scale: float | None = opt.ScaleOpt,
@@ -62,7 +63,6 @@ def sweep(
     swept in turn: one report section (one JSON entry) per limb.
     """
     from ..engines import run_sweep
-    from ..loading import load_limbs
     from ..outputs import atomic_path, check_writable, partial_path, write_failed
     from ..progress import progress_bar
     from ..report import dumps, render_sweep, write_samples
@@ -102,12 +102,13 @@ def sweep(
     one_chain = (joints, q, out_file, plot_file, scheduler, shard, checkpoint)
     if all(v is None for v in one_chain):
         # Options about one chain's joints, samples or engine need one limb; the rest fit all.
-        limbs = load_limbs(
+        limbs = limbs_from_options(
             robot,
-            frame=frame,
-            limb=limb,
-            task=task,
-            length_scale=length_scale,
+            frame,
+            limb,
+            task,
+            length_scale,
+            with_torso,
             xacro_args=xacro_arg,
             package_paths=package_path,
         )
@@ -125,6 +126,7 @@ def sweep(
             joints,
             length_scale,
             limb,
+            with_torso,
             xacro_args=xacro_arg,
             package_paths=package_path,
         )
@@ -137,6 +139,7 @@ def sweep(
             None,
             length_scale,
             limb,
+            with_torso,
             xacro_args=xacro_arg,
             package_paths=package_path,
         )
