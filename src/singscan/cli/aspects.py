@@ -7,7 +7,7 @@ import typer
 from ..exceptions import OptionError
 from ..options import strict_float, strict_int
 from . import declarations as opt
-from .common import out, robot_from_options
+from .common import limbs_from_options, out, robot_from_options
 
 SAMPLES_HELP = (
     "Random configurations joined by certified walks (default 4000). More samples find "
@@ -19,6 +19,8 @@ SAMPLES_HELP = (
 
 def aspects_command(
     robot: str | None = opt.RobotArg,
+    xacro_arg: list[str] | None = opt.XacroArgOpt,
+    package_path: list[str] | None = opt.PackagePathOpt,
     samples: int = typer.Option(
         4000, "--samples", help=SAMPLES_HELP, parser=strict_int, metavar=opt.INT
     ),
@@ -50,6 +52,7 @@ def aspects_command(
     seed: int = opt.SeedOpt,
     frame: str | None = opt.FrameOpt,
     limb: str | None = opt.LimbOpt,
+    with_torso: bool = opt.WithTorsoOpt,
     task: str | None = opt.TaskOpt,
     joints: str | None = opt.JointsOpt,
     length_scale: float | None = opt.ScaleOpt,
@@ -73,7 +76,6 @@ def aspects_command(
     """
     from ..aspects import AspectSettings, find_aspects
     from ..aspects.render import render_aspects
-    from ..loading import load_limbs
     from ..report import dumps
 
     settings = AspectSettings(
@@ -85,10 +87,13 @@ def aspects_command(
         seed=seed,
         tol=tol,
     )
+    xacro = dict(xacro_args=xacro_arg, package_paths=package_path)
     if joints is None:
-        robots = load_limbs(robot, frame=frame, limb=limb, task=task, length_scale=length_scale)
+        robots = limbs_from_options(robot, frame, limb, task, length_scale, with_torso, **xacro)
     else:
-        robots = [robot_from_options(robot, frame, task, joints, length_scale, limb)]
+        robots = [
+            robot_from_options(robot, frame, task, joints, length_scale, limb, with_torso, **xacro)
+        ]
     if plot_file is not None:
         from ..aspects.picture import map_joints
         from ..maps import FORMATS

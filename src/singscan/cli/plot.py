@@ -137,7 +137,16 @@ def _plot_posture(
         check_writable(out_file, "out", plot.FORMATS, ignore_case=True)
     if q is None:
         raise OptionError("--kind posture draws the arm at one configuration: give --q")
-    r = robot_from_options(robot, frame, task, None, length_scale, limb, xacro_arg, package_path)
+    r = robot_from_options(
+        robot,
+        frame,
+        task,
+        None,
+        length_scale,
+        limb,
+        xacro_args=xacro_arg,
+        package_paths=package_path,
+    )
     target = out_file or f"{r.name}_posture.png"
     write_posture(r, parse_q(q, r, deg), target)
     print(f"wrote {target} (posture of {r.name})")
