@@ -176,7 +176,9 @@ def test_mimic_last_joint_keeps_the_tip_as_end_effector(tip, tmp_path):
 
     path = tmp_path / "m.urdf"
     path.write_text(MIMIC_URDF.format(ee=tip))
-    robot = load_robot(str(path))
+    # The full task: the rotation row shows the mimic's share (a planar arm's default
+    # task is the in-plane one, x y, since every axis is parallel).
+    robot = load_robot(str(path), task="full")
     assert robot.frame == tip and list(robot.joints) == ["j1", "j2"]
     assert robot.length_scale == pytest.approx(1.5)  # the reach to the tip, not to l2
     t1, t2 = 0.4, -1.1
