@@ -76,7 +76,7 @@ nitpicky = True
 nitpick_ignore_regex = [
     (r"py:.*", r"(?!singscan\b).*"),
     # Type aliases and TypeVars written in annotations are not documented objects.
-    (r"py:.*", r"singscan\..*\.(T|_[A-Za-z].*)"),
+    (r"py:.*", r"singscan\..*\.([A-Z]|_[A-Za-z].*)"),
 ]
 
 html_theme = "furo"

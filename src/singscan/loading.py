@@ -469,8 +469,8 @@ def load_limbs(
     """Every limb of a robot, one :class:`~singscan.robot.Robot` each.
 
     Args:
-        source, frame, limb, task, length_scale, xacro_args, package_paths,
-            with_torso: as :func:`load_robot` takes them.
+        source, frame, limb, task, length_scale, xacro_args, package_paths, with_torso: as
+            :func:`load_robot` takes them.
 
     Returns:
         One robot per limb, in model order; a single robot when ``frame``,

@@ -17,15 +17,12 @@ An arm is **cuspidal** when one aspect holds two IK solutions of one pose
 (:mod:`.branches`).
 """
 
-from .result import Aspect, AspectsResult, Branches, Evidence, Witness
-from .scan import AspectSettings, find_aspects
-
-__all__ = [
-    "Aspect",
-    "AspectSettings",
-    "AspectsResult",
-    "Branches",
-    "Evidence",
-    "Witness",
-    "find_aspects",
-]
+# Re-exported with ``as`` (no ``__all__``), so that the API reference documents each
+# name once, in its home module.
+from .result import Aspect as Aspect
+from .result import AspectsResult as AspectsResult
+from .result import Branches as Branches
+from .result import Evidence as Evidence
+from .result import Witness as Witness
+from .scan import AspectSettings as AspectSettings
+from .scan import find_aspects as find_aspects
