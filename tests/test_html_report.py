@@ -137,3 +137,16 @@ def test_in_headless_chromium(report, tmp_path):
     assert proc.returncode == 0, proc.stderr[-2000:]
     assert "CONSOLE" not in proc.stderr and "Uncaught" not in proc.stderr
     assert shot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" and shot.stat().st_size > 20_000
+
+
+def test_aspects_section_only_when_asked(report, tmp_path):
+    """``report --aspects`` adds the section; the 2R's det J = l1 l2 sin θ2 cuts its
+    full-turn θ2 circle at 0 and π into 2 aspects (by hand)."""
+    from conftest import run_cli
+
+    assert 'id="aspects"' not in report.read_text(encoding="utf-8")
+    path = tmp_path / "with_aspects.html"
+    proc = run_cli("report", "--out", path, "--aspects", "--samples", "400")
+    assert proc.returncode == 0, proc.stderr
+    text = path.read_text(encoding="utf-8")
+    assert re.search(r'<h2 id="aspects">Aspects \(2[,)]', text), text[-3000:]

@@ -218,6 +218,7 @@ def render_html(
     command: str,
     version: str,
     settings: Settings | None = None,
+    aspects_section: str = "",
 ) -> str:
     """The report page (one string, no external resources).
 
@@ -228,6 +229,8 @@ def render_html(
         command: the command line that made the report (shown verbatim).
         version: singscan's version.
         settings: the thresholds used (for the text).
+        aspects_section: the aspects section's HTML (:func:`_aspects_section`), or
+            ``""`` for none.
 
     Returns:
         A complete HTML5 document.
@@ -323,7 +326,7 @@ def render_html(
             f'<img src="{_uri(posture_png(robot, f["example_q"], "posture: " + f["label"]))}" '
             f'alt="posture of family {k}"></div>'
         )
-    out.append(_aspects_section(robot))
+    out.append(aspects_section)
     out.append(
         "<h2>Method</h2><p>Rank, σ and κ of the unit-free task Jacobian (linear rows "
         "divided by ℓ). Families are groups of sweep samples refined onto σ_min = 0; "
@@ -358,6 +361,7 @@ def build_report(
     samples: int | None = None,
     seed: int = 0,
     command: str = "",
+    aspects: bool = False,
 ) -> Report:
     """Sweep ``robot`` and render its report (what ``singscan report`` writes).
 
@@ -367,6 +371,8 @@ def build_report(
         samples: sweep samples (default as ``singscan sweep``: a grid up to 3 joints).
         seed: seed of the sweep and of the pictures.
         command: the command line to show (default: a Python call).
+        aspects: add the aspects section (a quick :func:`singscan.aspects.find_aspects`
+            of 1000 samples: several seconds on a 6R arm, so off by default).
 
     Returns:
         The :class:`Report` (never of an interrupted sweep: ``partial`` is false).
@@ -391,6 +397,12 @@ def build_report(
     data = res.to_json()
     views = family_views(robot, data, settings, seed)
     text = render_html(
-        robot, data, views, command or "singscan.html_report.build_report", __version__, settings
+        robot,
+        data,
+        views,
+        command or "singscan.html_report.build_report",
+        __version__,
+        settings,
+        _aspects_section(robot) if aspects else "",
     )
     return Report(text, len(views), int(data["summary"]["samples"]), res.partial)

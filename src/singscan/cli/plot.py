@@ -167,6 +167,12 @@ def report_command(
         parser=strict_int,
         metavar=opt.INT,
     ),
+    aspects: bool = typer.Option(
+        False,
+        "--aspects",
+        help="Add an aspects section (a quick `singscan aspects`: 1000 samples, several "
+        "seconds on a 6-joint arm).",
+    ),
     frame: str | None = opt.FrameOpt,
     limb: str | None = opt.LimbOpt,
     task: str | None = opt.TaskOpt,
@@ -200,7 +206,9 @@ def report_command(
         # An interrupted sweep makes no report (build_report raises), and an
         # interrupt while the page is drawn or written leaves no file either:
         # a page of part of a sweep would look complete.
-        rep = build_report(r, settings, n_samples, seed, "singscan " + " ".join(sys.argv[1:]))
+        rep = build_report(
+            r, settings, n_samples, seed, "singscan " + " ".join(sys.argv[1:]), aspects
+        )
         with atomic_path(target) as tmp:
             tmp.write_text(rep.html, encoding="utf-8")
             if signals.received() is not None:  # one that arrived but was not raised
