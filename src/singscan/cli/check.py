@@ -89,28 +89,14 @@ def check(
     margin = to_radians(margin_deg, "--margin-deg")
     if plot_file is not None:
         _check_plot_file(plot_file, q_file)
-    if q is None or q_file is not None:
-        if q is None and q_file is None:
-            raise OptionError("check needs one of --q (one pose) or --q-file (many poses)")
-        if q is not None:
-            raise OptionError("check takes --q (one pose) or --q-file (many poses), not both")
-        if explain:
-            raise OptionError(
-                "--explain shows the evidence for one pose: use it with --q, not --q-file"
-            )
-        r = robot_from_options(
-            robot,
-            frame,
-            task,
-            joints,
-            length_scale,
-            limb,
-            with_torso,
-            xacro_args=xacro_arg,
-            package_paths=package_path,
+    if q is None and q_file is None:
+        raise OptionError("check needs one of --q (one pose) or --q-file (many poses)")
+    if q is not None and q_file is not None:
+        raise OptionError("check takes --q (one pose) or --q-file (many poses), not both")
+    if q_file is not None and explain:
+        raise OptionError(
+            "--explain shows the evidence for one pose: use it with --q, not --q-file"
         )
-        _check_poses(r, str(q_file), deg, settings, bool(nearest), json, conditions, margin)
-        return
     r = robot_from_options(
         robot,
         frame,
@@ -122,6 +108,10 @@ def check(
         xacro_args=xacro_arg,
         package_paths=package_path,
     )
+    if q_file is not None:
+        _check_poses(r, str(q_file), deg, settings, bool(nearest), json, conditions, margin)
+        return
+    assert q is not None
     a = analyze(r, parse_q(q, r, deg), settings)
     if plot_file is not None:
         from ..posture import write_posture
