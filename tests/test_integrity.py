@@ -18,11 +18,10 @@ import pytest
 
 from singscan.checkpoint import Checkpoint
 from singscan.cli import main
-from singscan.engines import LocalEngine, sweep_on
+from singscan.engines import LocalEngine, run_sweep, sweep_on
 from singscan.exceptions import OptionError
 from singscan.loading import load_robot
 from singscan.sampling import make_plan
-from singscan.sweep import run_sweep
 
 
 def comparable(res) -> dict:

@@ -200,13 +200,3 @@ def run_chunk(
         refined,
         arrays,
     )
-
-
-def __getattr__(name: str) -> object:
-    # A shim for one release: run_sweep moved to singscan.engines (one driver for
-    # every engine); ``from singscan.sweep import run_sweep`` keeps working.
-    if name == "run_sweep":
-        from .engines import run_sweep
-
-        return run_sweep
-    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

@@ -24,5 +24,5 @@ from .result import AspectsResult as AspectsResult
 from .result import Branches as Branches
 from .result import Evidence as Evidence
 from .result import Witness as Witness
-from .scan import AspectSettings as AspectSettings
 from .scan import find_aspects as find_aspects
+from .settings import AspectSettings as AspectSettings

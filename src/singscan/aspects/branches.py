@@ -26,7 +26,7 @@ from .regular import measure
 from .result import Branches, Witness
 
 if TYPE_CHECKING:
-    from .scan import AspectSettings
+    from .settings import AspectSettings
 
 #: Samples of the same label a solution tries to join, nearest first.
 CANDIDATES = 16

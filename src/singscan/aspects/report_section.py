@@ -6,7 +6,8 @@ import html
 
 from ..exceptions import SingscanError
 from ..robot import Robot
-from .scan import AspectSettings, find_aspects
+from .scan import find_aspects
+from .settings import AspectSettings
 
 #: Samples and poses of the report's (quick) aspect count.
 REPORT_SETTINGS = AspectSettings(samples=1000, poses=4, starts=64)
