@@ -26,6 +26,7 @@ read wrongly:
 
 from __future__ import annotations
 
+import copy as copy_module
 import errno
 import math
 import os
@@ -41,6 +42,7 @@ from typing import NamedTuple
 import pinocchio as pin
 
 from .exceptions import RobotSpecError, SingscanError
+from .urdf_order import mimic_order
 
 #: URDF joint types that move (the others have no axis or limits to check).
 _MOVING_URDF = ("revolute", "continuous", "prismatic")
@@ -240,8 +242,34 @@ def load_urdf(path: Path) -> pin.Model:
     check_file(path)
     root = _parse_xml(path)
     mimics = _urdf_checks(path, root)
-    model = _build(path, lambda: pin.buildModelFromUrdf(str(path), mimic=bool(mimics)))
+    renamed = mimic_order(root, {m.joint: m.leader for m in mimics})
+    if renamed is None:
+        model = _build(path, lambda: pin.buildModelFromUrdf(str(path), mimic=bool(mimics)))
+    else:
+        model = _build_renamed(path, root, renamed)
     _narrow_leader_limits(model, path, mimics, _urdf_own_limits(root))
+    return model
+
+
+def _build_renamed(path: Path, root: ET.Element, renamed: dict[str, str]) -> pin.Model:
+    """Build from a copy whose joint names put each mimic leader first; the names put back."""
+    copy = copy_module.deepcopy(root)
+    for j in copy.findall("joint"):
+        j.set("name", renamed.get(j.get("name", ""), j.get("name", "")))
+        mimic = j.find("mimic")
+        if mimic is not None:
+            mimic.set("joint", renamed.get(mimic.get("joint", ""), mimic.get("joint", "")))
+    with tempfile.TemporaryDirectory(prefix="singscan-urdf-") as tmp:
+        file = Path(tmp) / path.name
+        ET.ElementTree(copy).write(file, encoding="utf-8", xml_declaration=True)
+        model = _build(path, lambda: pin.buildModelFromUrdf(str(file), mimic=True))
+    back = {new: old for old, new in renamed.items()}
+    for i, name in enumerate(model.names):
+        model.names[i] = back.get(name, name)
+    for i, frame in enumerate(model.frames):
+        if frame.type in (pin.FrameType.JOINT, pin.FrameType.FIXED_JOINT) and frame.name in back:
+            frame.name = back[frame.name]
+            model.frames[i] = frame
     return model
 
 
