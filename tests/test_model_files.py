@@ -8,6 +8,7 @@ import math
 import numpy as np
 import pytest
 
+from conftest import run_cli, strict_loads
 from singscan import kernels
 from singscan.exceptions import RobotSpecError
 from singscan.kernels.chain import chain_kernel, unsupported_reason
@@ -199,5 +200,31 @@ def test_mimic_robot_refuses_to_travel_instead_of_crashing(mimic_robot):
 
     with pytest.raises(ConfigurationError, match="mimic joints cannot be sent"):
         pickle.dumps(mimic_robot)
+    # The recipe exists (it fingerprints a sweep in this process) but does not travel.
     with pytest.raises(ConfigurationError, match="mimic joints cannot be sent"):
-        recipe_of(mimic_robot)
+        pickle.dumps(recipe_of(mimic_robot))
+
+
+def test_mimic_robot_sweeps_in_one_process(tmp_path):
+    """A sweep of a robot with mimic joints (any arm with a Franka hand or a Robotiq
+    gripper) used to stop at the recipe; it finds the hand determinant's singularity."""
+    p = tmp_path / "m.urdf"
+    p.write_text(MIMIC_URDF)
+    out = run_cli("sweep", p, "--task", "planar", "--frame", "tip", "--samples", "256", "--json")
+    assert out.returncode == 0, out.stderr
+    res = strict_loads(out.stdout)
+    q2 = [f["example_q"][1] for f in res["families"]]
+    # The hand Jacobian's determinant (central differences of tip_by_hand) vanishes there.
+    h = 1e-6
+
+    def det(q):
+        q = np.asarray(q)
+        cols = [tip_by_hand(*(q + h * e)) - tip_by_hand(*(q - h * e)) for e in np.eye(2)]
+        cols = [c / (2 * h) for c in cols]
+        return np.linalg.det(np.column_stack(cols))
+
+    assert q2 and all(abs(det([0.0, v])) < 1e-5 for v in q2)
+    shard = run_cli("sweep", p, "--task", "planar", "--frame", "tip", "--samples", "256",
+                    "--shard", "1/2", "--out", tmp_path / "part.json")  # fmt: skip
+    assert shard.returncode == 2 and "mimic joints cannot be sent" in shard.stderr
+    assert not (tmp_path / "part.json").exists()

@@ -40,7 +40,7 @@ from .dask_contact import CONNECT_TIMEOUT, SchedulerError, probe_scheduler, quie
 from .exceptions import MissingExtraError, OptionError
 from .kernels import backend_for, prepare
 from .pools import ClassifyPool, LocalPool
-from .robot import Robot
+from .robot import Robot, check_serialisable
 from .sampling import Plan
 from .signals import held, received, run_held, worker_init
 from .sweep_result import ChunkResult, SampleSink, SweepResult, SweepSettings
@@ -205,6 +205,7 @@ class DaskEngine:
     ) -> Generator[list[ChunkResult], None, None]:
         from distributed import KilledWorker, as_completed
 
+        check_serialisable(task.recipe.model)  # before Dask's pickling wraps the refusal
         # Keys name the chunks; the run token keeps a re-run apart from a cancelled one.
         run = f"singscan-{task.fingerprint[:12]}-{uuid.uuid4().hex[:8]}"
         self._futures = [

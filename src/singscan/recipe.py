@@ -38,6 +38,11 @@ class RobotRecipe:
     length_scale: float
     q_ref: tuple[float, ...]
 
+    def __getstate__(self) -> dict[str, Any]:
+        # A recipe always serves as the sweep's fingerprint; it only refuses to travel.
+        check_serialisable(self.model)
+        return dict(self.__dict__)
+
     def build(self) -> Robot:
         """The robot this recipe describes (same Jacobians, limits and posture).
 
@@ -103,9 +108,10 @@ def recipe_of(robot: Robot) -> RobotRecipe:
 
     Returns:
         A frozen :class:`RobotRecipe` (the model's inertias are not kept:
-        nothing in singscan depends on them).
+        nothing in singscan depends on them). A robot with mimic joints has
+        one too (it fingerprints a sweep in this process), but it cannot be
+        pickled (:func:`~singscan.robot.check_serialisable`).
     """
-    check_serialisable(robot.model)
     # Kinematics only: inertias (which no analysis reads) are set to one fixed
     # value, so that the same robot always has the same recipe and fingerprint.
     model = pin.Model(robot.model)

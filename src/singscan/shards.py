@@ -31,7 +31,7 @@ from .exceptions import OptionError
 from .pools import ClassifyPool
 from .reach import ProbeSettings
 from .recipe import RobotRecipe, digest
-from .robot import Robot
+from .robot import Robot, check_serialisable
 from .sampling import Plan
 from .sweep_result import SweepResult, SweepSettings
 from .tally import Tally
@@ -129,6 +129,7 @@ def sweep_shard(
     Raises:
         OptionError: per-sample output asked for, or a foreign checkpoint.
     """
+    check_serialisable(robot.model)  # the part file carries the recipe to `merge`
     settings = settings or Settings()
     sweep = sweep or SweepSettings()
     if sweep.keep_samples:
