@@ -13,6 +13,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from conftest import SINGSCAN, strict_loads
@@ -322,3 +323,123 @@ def test_stdin_over_the_limit(ws):
     with pytest.raises(RobotSpecError, match="more than"):
         read_stdin(io.BytesIO(b"x" * 2048), limit=1024)
     assert read_stdin(io.BytesIO(b"\xef\xbb\xbf<robot/>"), limit=1024) == "<robot/>"
+
+
+# -- the xacro features of the real description packages -------------------
+# ur_description, franka_description and kortex_description (see docs/guide/ros-and-moveit.md,
+# "Validated against") read their kinematics with xacro.load_yaml from a file an argument's
+# default finds with $(find), name the robot with $(arg name), pass the mount pose as a
+# block, and switch parts with xacro:if / xacro:unless.  A hand-written package with those
+# features; the truth is the tip position added up by hand from the YAML numbers.
+KIN_YAML = {"small": "kinematics: {d1: 0.2, a2: 0.5}\n", "big": "kinematics: {d1: 0.3, a2: 0.8}\n"}
+UR_LIKE_MACRO = """<?xml version="1.0"?>
+<robot xmlns:xacro="http://www.ros.org/wiki/xacro">
+  <xacro:macro name="arm" params="prefix kin_file with_tool *origin">
+    <xacro:property name="k" value="${xacro.load_yaml(kin_file)['kinematics']}"/>
+    <link name="world"/><link name="${prefix}base"/><link name="${prefix}l1"/>
+    <link name="${prefix}l2"/><link name="${prefix}flange"/>
+    <joint name="${prefix}mount" type="fixed">
+      <parent link="world"/><child link="${prefix}base"/><xacro:insert_block name="origin"/>
+    </joint>
+    <joint name="${prefix}j1" type="revolute"><parent link="${prefix}base"/>
+      <child link="${prefix}l1"/><origin xyz="0 0 ${k['d1']}"/><axis xyz="0 0 1"/>
+      <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    <joint name="${prefix}j2" type="revolute"><parent link="${prefix}l1"/>
+      <child link="${prefix}l2"/><origin xyz="0 0 0"/><axis xyz="0 1 0"/>
+      <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    <joint name="${prefix}j3" type="revolute"><parent link="${prefix}l2"/>
+      <child link="${prefix}flange"/><origin xyz="${k['a2']} 0 0"/><axis xyz="0 1 0"/>
+      <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+    <xacro:if value="${with_tool}">
+      <link name="${prefix}tool0"/>
+      <joint name="${prefix}flange-tool0" type="fixed"><parent link="${prefix}flange"/>
+        <child link="${prefix}tool0"/><origin xyz="0.1 0 0"/></joint>
+    </xacro:if>
+    <xacro:unless value="${with_tool}">
+      <link name="${prefix}camera_mount"/>
+      <joint name="${prefix}camera" type="fixed"><parent link="${prefix}flange"/>
+        <child link="${prefix}camera_mount"/><origin xyz="0 0 0"/></joint>
+    </xacro:unless>
+  </xacro:macro>
+</robot>
+"""
+UR_LIKE = """<?xml version="1.0"?>
+<robot xmlns:xacro="http://www.ros.org/wiki/xacro" name="$(arg name)">
+  <xacro:arg name="name" default="ur_like"/>
+  <xacro:arg name="type" default="small"/>
+  <xacro:arg name="prefix" default=""/>
+  <xacro:arg name="with_tool" default="true"/>
+  <xacro:arg name="kin" default="$(find ur_like)/config/$(arg type)/kinematics.yaml"/>
+  <xacro:include filename="$(find ur_like)/urdf/macro.xacro"/>
+  <xacro:arm prefix="$(arg prefix)" kin_file="$(arg kin)" with_tool="$(arg with_tool)">
+    <origin xyz="0 0 0.05" rpy="0 0 0"/>
+  </xacro:arm>
+</robot>
+"""
+
+
+@pytest.fixture(scope="module")
+def ur_like(tmp_path_factory) -> Path:
+    root = tmp_path_factory.mktemp("ur_like")
+    pkg = root / "src" / "ur_like"
+    (pkg / "urdf").mkdir(parents=True)
+    for kind, text in KIN_YAML.items():
+        (pkg / "config" / kind).mkdir(parents=True)
+        (pkg / "config" / kind / "kinematics.yaml").write_text(text)
+    (pkg / "urdf" / "macro.xacro").write_text(UR_LIKE_MACRO)
+    (pkg / "urdf" / "ur_like.urdf.xacro").write_text(UR_LIKE)
+    return pkg
+
+
+@pytest.mark.parametrize(
+    ("args", "frame", "tip"),
+    [
+        ({"name": "ur"}, "tool0", (0.5 + 0.1, 0.0, 0.05 + 0.2)),
+        ({"type": "big", "name": "left"}, "tool0", (0.8 + 0.1, 0.0, 0.05 + 0.3)),
+        ({"type": "big", "with_tool": "false", "name": "ur"}, "flange", (0.8, 0.0, 0.05 + 0.3)),
+        ({"prefix": "left_", "name": "ur"}, "left_tool0", (0.6, 0.0, 0.25)),
+    ],
+)
+def test_ur_style_load_yaml_find_insert_block_if_unless(ur_like, args, frame, tip):
+    robot = load_robot(
+        ur_like / "urdf" / "ur_like.urdf.xacro",
+        xacro_args=args,
+        package_paths={"ur_like": ur_like},
+    )
+    prefix = args.get("prefix", "")
+    assert list(robot.joints) == [f"{prefix}j1", f"{prefix}j2", f"{prefix}j3"]
+    assert robot.frame == frame
+    np.testing.assert_allclose(robot.placement(np.zeros(3)).translation, tip, atol=1e-12)
+    # j2 = -π/2 points the arm up: the tip rises by the YAML's a2 plus the tool.
+    reach = tip[0]
+    np.testing.assert_allclose(
+        robot.placement(np.array([0.0, -np.pi / 2, 0.0])).translation,
+        (0.0, 0.0, tip[2] + reach),
+        atol=1e-12,
+    )
+
+
+def test_ur_style_from_the_command_line_and_stdin(ur_like):
+    """As a user runs it: --xacro-arg and --package-path, then the expanded text piped in
+    the form `ros2 param get` prints; the same result both ways."""
+    from singscan.ros_input import expand_xacro
+
+    xacro_file = ur_like / "urdf" / "ur_like.urdf.xacro"
+    q = ["--q", "0.3", "-0.4", "0.9"]
+    pp = ["--package-path", f"ur_like={ur_like}"]
+    # As in ur.urdf.xacro, the root's name="$(arg name)" is read before the <xacro:arg> that
+    # declares it, so `ros2 run xacro xacro` (and singscan) need name:=... given.
+    line = one_error_line(run("check", xacro_file, *pp, *q, cwd=ur_like))
+    assert "ur_like.urdf.xacro" in line and "Undefined substitution argument name" in line
+    a = run("check", xacro_file, "--xacro-arg", "type:=big", "--xacro-arg", "name:=ur", *pp, *q,
+            "--json", cwd=ur_like)  # fmt: skip
+    text = expand_xacro(xacro_file, {"type": "big", "name": "ur"}, {"ur_like": ur_like})
+    b = run("check", "-", *q, "--json", cwd=ur_like, stdin=f"String value is: {text}\n".encode())
+    assert a.returncode == b.returncode == 0, a.stderr + b.stderr
+    da, db = strict_loads(a.stdout), strict_loads(b.stdout)
+    assert without_source({**da, "robot": {}}) == without_source({**db, "robot": {}})
+    # By hand: the tip in the arm's vertical plane, turned by q1 about z.
+    q1, q2, q3 = 0.3, -0.4, 0.9
+    r = 0.8 * np.cos(q2) + 0.1 * np.cos(q2 + q3)
+    z = 0.05 + 0.3 - 0.8 * np.sin(q2) - 0.1 * np.sin(q2 + q3)
+    np.testing.assert_allclose(da["position"], (r * np.cos(q1), r * np.sin(q1), z), atol=1e-12)
