@@ -139,9 +139,9 @@ def test_loads_with_names_and_kinematics(grip):
 
 
 def test_cli_check_at_a_follower_tip(grip):
-    # fa_tip is moved by b_lead only through its follower a_follow, so b_lead is named.
-    out = run_cli("check", grip, "--frame", "fa_tip", "--task", "position", "--joints", "arm",
-                  "b_lead", "--q", "0.3", "0.2", "--json")  # fmt: skip
+    # fa_tip is moved by b_lead only through its follower a_follow: b_lead is one of its joints.
+    out = run_cli("check", grip, "--frame", "fa_tip", "--task", "position", "--q", "0.3", "0.2",
+                  "--json")  # fmt: skip
     assert out.returncode == 0, out.stderr
     result = strict_loads(out.stdout)
     assert result["robot"]["joints"] == ["arm", "b_lead"]

@@ -73,6 +73,20 @@ def _one_dof(jmodel: Any) -> bool:
     return bool(jmodel.nv == 1)
 
 
+def _with_mimic_leaders(model: pin.Model, frame_id: int, ids: Sequence[int]) -> list[int]:
+    """``ids`` and the leaders, off the frame's chain, of the mimic joints on it.
+
+    A gripper's jaw tip can hang on a joint that follows the other jaw's joint: that
+    leader moves the frame without supporting it. (A mimic joint has no velocity of its
+    own: its ``idx_v`` is its leader's.)
+    """
+    chain = set(model.supports[model.frames[frame_id].parentJoint])
+    by_v = {model.joints[j].idx_v: j for j in range(1, model.njoints) if _one_dof(model.joints[j])}
+    mimics = [j for j in chain if j > 0 and "Mimic" in model.joints[j].shortname()]
+    leaders = {by_v[model.joints[j].idx_v] for j in mimics if model.joints[j].idx_v in by_v}
+    return sorted(set(ids) | (leaders - chain))
+
+
 def select_joints(
     model: pin.Model,
     joints: Sequence[str] | None,
@@ -99,10 +113,11 @@ def select_joints(
         RobotSpecError: an unknown, multi-DOF or repeated joint, or none at all.
     """
     if joints is None and not with_torso:
-        ids = list(limbs_mod.own_joints(model, frame_id)[0])
+        ids = _with_mimic_leaders(model, frame_id, limbs_mod.own_joints(model, frame_id)[0])
     elif joints is None:
         parent = model.frames[frame_id].parentJoint
         ids = [j for j in model.supports[parent] if j > 0 and _one_dof(model.joints[j])]
+        ids = _with_mimic_leaders(model, frame_id, ids)
     else:
         ids = []
         for jname in joints:
