@@ -13,13 +13,14 @@ path actually is from one there.
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .analysis import Settings, generic_rank
-from .distance import Nearest, angle_text, in_degrees, nearest_singularity
+from .distance import Nearest, angle_text, in_degrees, nearest_within, search_budget
 from .exceptions import OptionError
 from .kernels import fast_measures, jacobians
 from .path_line import Line
@@ -44,6 +45,9 @@ class PathClearance:
         s: path parameter where the bound is lowest; q: the configuration there.
         nearest: the nearest singularity found from ``q`` (or ``None``).
         margin: the required clearance (unit-free, rad) or ``None``.
+        cut: whether the search ran out of its budget (then ``nearest`` is the
+            closest singular configuration reached before the cut, or ``None``).
+        budget: points the search could evaluate (``None``: no limit, or no search).
     """
 
     radius: float
@@ -54,6 +58,8 @@ class PathClearance:
     nearest: Nearest | None
     searched: bool
     margin: float | None
+    cut: bool = False
+    budget: int | None = None
 
     @property
     def below_margin(self) -> bool:
@@ -71,6 +77,8 @@ class PathClearance:
             "t": self.t,
             "q": self.q.tolist(),
             "searched": self.searched,
+            "search_cut": self.cut,
+            "search_budget": self.budget,
             "nearest": None if self.nearest is None else self.nearest.to_json(robot),
             "margin": self.margin,
             "margin_deg": math.degrees(self.margin) if self.margin is not None else None,
@@ -93,6 +101,8 @@ class PathClearance:
                 f"; nearest found {angle_text(robot, near.distance)} from there "
                 f"({near.family}, {near.classification})"
             )
+        if self.cut:
+            text += f"; search cut after its budget of {self.budget} points"
         return text
 
 
@@ -247,21 +257,54 @@ class ClearanceScan:
         """Take the checked points ``S`` (increasing path parameters on ``line``)."""
         self.commit(self.advance(line, S))
 
-    def result(self, waypoints: int, search: bool = True) -> PathClearance:
+    def result(
+        self,
+        waypoints: int,
+        search: bool = True,
+        budget: int | None | str = "auto",
+        tick: Callable[[int, int], None] | None = None,
+    ) -> PathClearance:
         """The clearance of the path taken so far, of ``waypoints`` waypoints.
 
         Args:
             waypoints: the number of waypoints of the path (for segment and t).
             search: search for the nearest singularity from the lowest point.
+            budget: points the search may evaluate: ``"auto"``
+                (:func:`singscan.distance.search_budget`, the budget of ``check``,
+                which shrinks with the chain's length), a positive integer, or
+                ``None`` (no limit).
+            tick: progress callback of the search ``(points evaluated, budget)``.
         """
         low = self.best
         if self.bound is not None and self.bound[0] < low[0]:
             low = self.bound
         radius, best_s, q = low
-        nearest = nearest_singularity(self.robot, q, self.settings) if search else None
+        if budget == "auto":
+            budget = search_budget(self.robot)
+        elif isinstance(budget, str):
+            raise OptionError(
+                f"{{budget}} must be 'auto', a positive integer or None, got {budget!r}",
+                parameter="budget",
+            )
+        nearest, cut = (
+            nearest_within(self.robot, q, self.settings, budget=budget, tick=tick)
+            if search
+            else (None, False)
+        )
         seg = min(int(math.floor(best_s)), waypoints - 2) if waypoints > 1 else None
         t = best_s - seg if seg is not None else None
-        return PathClearance(radius, best_s, seg, t, q, nearest, search, self.margin)
+        return PathClearance(
+            radius,
+            best_s,
+            seg,
+            t,
+            q,
+            nearest,
+            search,
+            self.margin,
+            cut,
+            budget if search else None,
+        )
 
 
 def path_clearance(

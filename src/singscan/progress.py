@@ -8,6 +8,8 @@ computed in this run.
 
 from __future__ import annotations
 
+import sys
+import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
@@ -17,12 +19,22 @@ from rich.progress import (
     BarColumn,
     MofNCompleteColumn,
     Progress,
-    TaskID,
+    SpinnerColumn,
     TextColumn,
+    TimeElapsedColumn,
     TimeRemainingColumn,
 )
 
 Callback = Callable[[int, int], None]
+
+
+def _redirect() -> bool:
+    """Route ``print`` through the live display only when stdout is a terminal too:
+    a redirected stdout (``> out.json``, a pipe) must get every byte, never stderr."""
+    try:
+        return sys.stdout.isatty()
+    except (AttributeError, ValueError):
+        return False
 
 
 @contextmanager
@@ -51,6 +63,8 @@ def progress_bar(
         TimeRemainingColumn(),
         console=console or Console(stderr=True),
         transient=True,
+        redirect_stdout=_redirect(),
+        redirect_stderr=False,
     )
     task_id = bar.add_task("sweep", total=None, rate="")
     start: list[float] = []  # time and chunks done at the first report
@@ -74,13 +88,15 @@ def activity(
     """A transient counter on stderr for work that may run long (poses, searches).
 
     Nothing is drawn during the first ``delay`` seconds, so quick runs print nothing;
-    after that a bar (a spinner when the total is unknown) shows ``done / total unit``.
+    after that (a timer starts it, so a step that reports nothing yet shows too) a bar
+    (pulsing while the total is unknown) shows ``done / total unit`` and the time
+    elapsed.  With ``unit`` empty it is a spinner with the time elapsed (:func:`busy`).
 
     Args:
         show: draw it at all (False when stderr is not a terminal); the callback is
             then ``None``.
         label: what is running (``"checking poses"``).
-        unit: what is counted (``"poses"``).
+        unit: what is counted (``"poses"``), or ``""`` for nothing counted.
         console: where to draw.
         delay: seconds before anything is drawn.
 
@@ -90,27 +106,63 @@ def activity(
     if not show:
         yield None
         return
-    t0 = time.perf_counter()
+    counted = [BarColumn(), MofNCompleteColumn(), TextColumn(unit)] if unit else []
     bar = Progress(
+        SpinnerColumn(),
         TextColumn(label),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TextColumn(unit),
+        *counted,
+        TimeElapsedColumn(),
         console=console or Console(stderr=True),
         transient=True,
+        redirect_stdout=_redirect(),
+        redirect_stderr=False,
     )
-    state: dict[str, TaskID] = {}
+    task = bar.add_task(label, total=None)
+    lock = threading.Lock()
+    state = {"started": False, "done": False}
+
+    t0 = time.perf_counter()
+
+    def begin() -> None:  # under the lock
+        if not state["done"] and not state["started"]:
+            bar.start()
+            state["started"] = True
+
+    def start() -> None:
+        with lock:
+            begin()
 
     def update(done: int, total: int) -> None:
-        if "task" not in state:
-            if time.perf_counter() - t0 < delay:
-                return
-            bar.start()
-            state["task"] = bar.add_task(label, total=None)
-        bar.update(state["task"], completed=done, total=total or None)
+        with lock:
+            bar.update(task, completed=done, total=total or None)
+            if time.perf_counter() - t0 >= delay:  # do not wait for the timer's thread
+                begin()
 
+    timer = threading.Timer(delay, start)
+    timer.daemon = True
+    timer.start()
     try:
         yield update
     finally:
-        if "task" in state:
-            bar.stop()
+        timer.cancel()
+        with lock:
+            state["done"] = True
+            if state["started"]:
+                bar.stop()
+
+
+@contextmanager
+def busy(
+    show: bool, label: str, console: Console | None = None, delay: float = 2.0
+) -> Iterator[None]:
+    """A transient spinner with the time elapsed, for one long step that reports no
+    count (a whole path check, servo thresholds): :func:`activity` without a counter.
+
+    Args:
+        show: draw it at all (False when stderr is not a terminal).
+        label: what is running (``"checking the path"``).
+        console: where to draw (stderr by default).
+        delay: seconds before anything is drawn.
+    """
+    with activity(show, label, "", console, delay):
+        yield

@@ -10,7 +10,14 @@ from rich.console import Console
 from ..exceptions import OptionError
 from ..options import parse_fail_on, parse_q, strict_float
 from . import declarations as opt
-from .common import out, print_margin, robot_from_options, settings_from, to_radians
+from .common import (
+    out,
+    print_margin,
+    robot_from_options,
+    say_search_cut,
+    settings_from,
+    to_radians,
+)
 
 if TYPE_CHECKING:
     from collections.abc import Callable, Iterator
@@ -122,23 +129,19 @@ def check(
         xacro_args=xacro_arg,
         package_paths=package_path,
     )
-    a = analyze(r, parse_q(q, r, deg), settings)
-    if plot_file is not None:
-        from ..posture import write_posture
-
-        write_posture(r, a.q, plot_file)
     err = Console(stderr=True)
-    with activity(err.is_terminal, "searching the nearest singularity", "points", err) as tick:
+    pose = parse_q(q, r, deg)
+    # One counter from the start: on a long chain the analysis and the certified radius
+    # take seconds before the search's first points are counted.
+    with activity(err.is_terminal, "checking the pose", "search points", err) as tick:
+        a = analyze(r, pose, settings)
+        if plot_file is not None:
+            from ..posture import write_posture
+
+            write_posture(r, a.q, plot_file)
         c = clearance(r, a.q, settings, search=nearest is not False, tick=tick)
     if c.cut:
-        err.print(
-            f"note: the nearest-singularity search was cut after its budget of {c.budget} "
-            f"points (each {r.n + 1} Jacobians; the budget shrinks with the chain's "
-            f"{r.n} joints): the nearest found is the closest reached, not the end of the "
-            "search",
-            markup=False,
-            highlight=False,
-        )
+        say_search_cut(c.budget, r.n)
     if json:
         print(dumps({**a.to_json(), "clearance": c.to_json(r)}))
     else:

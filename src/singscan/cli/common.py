@@ -110,6 +110,17 @@ def say(line: str) -> None:
     err.print(line, markup=False, highlight=False, soft_wrap=True)
 
 
+def say_search_cut(budget: int | None, n: int, where: str = "") -> None:
+    """The note that the nearest-singularity search ran out of its budget (``check``,
+    ``path``): its result is the closest singular point reached, not the search's end."""
+    say(
+        f"note: the nearest-singularity search{where} was cut after its budget of {budget} "
+        f"points (each {n + 1} Jacobians; the budget shrinks with the chain's "
+        f"{n} joints): the nearest found is the closest reached, not the end of the "
+        "search"
+    )
+
+
 def to_radians(value: float | None, what: str) -> float | None:
     """A positive number of degrees as radians, or ``None``."""
     if value is None:

@@ -11,7 +11,15 @@ from .. import signals
 from ..exceptions import OptionError
 from ..options import parse_fail_on, strict_float
 from . import declarations as opt
-from .common import out, print_margin, robot_from_options, settings_from, to_radians
+from .common import (
+    err,
+    out,
+    print_margin,
+    robot_from_options,
+    say_search_cut,
+    settings_from,
+    to_radians,
+)
 
 if TYPE_CHECKING:
     from ..analysis import Settings
@@ -67,6 +75,7 @@ def path_command(
     trajectories, exit 2 when one could not be read (the others are checked).
     """
     from ..path import check_path, validate_margin, validate_step
+    from ..progress import busy
     from ..report import render_path, write_path_json
     from ..trajectory import open_trajectory
 
@@ -99,10 +108,13 @@ def path_command(
     # A CSV file is read block by block as it is checked; Ctrl-C / SIGTERM gives
     # the result of the path checked so far, marked interrupted.
     traj = open_trajectory(trajectory, r, deg)
-    res = check_path(
-        r, traj, settings, step, margin, clearance=True, clearance_margin=clearance_margin
-    )
+    with busy(err.is_terminal, "checking the path", err):
+        res = check_path(
+            r, traj, settings, step, margin, clearance=True, clearance_margin=clearance_margin
+        )
     gap = res.clearance
+    if gap is not None and gap.cut:
+        say_search_cut(gap.budget, r.n, " from the path's lowest point")
     if json:
         write_path_json(res, sys.stdout, waypoints)
     else:
@@ -136,10 +148,12 @@ def _many(
 ) -> None:
     """Several trajectories in one process: a row each and the totals."""
     from ..path_many import check_paths, expand_sources
+    from ..progress import busy
     from ..report.paths import render_paths, write_paths_json
 
     files = expand_sources(sources)
-    many = check_paths(r, files, settings, step, margin, clearance_margin, deg, conditions)
+    with busy(err.is_terminal, f"checking {len(files)} paths", err):
+        many = check_paths(r, files, settings, step, margin, clearance_margin, deg, conditions)
     if json:
         write_paths_json(many, sys.stdout)
     else:

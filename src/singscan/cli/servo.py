@@ -8,7 +8,7 @@ import typer
 
 from ..options import parse_count, strict_float, strict_int
 from . import declarations as opt
-from .common import robot_from_options, say
+from .common import err, robot_from_options, say
 
 
 def servo_thresholds_command(
@@ -70,6 +70,7 @@ def servo_thresholds_command(
     """
     from ..exceptions import OptionError
     from ..outputs import atomic_path, check_writable, write_failed
+    from ..progress import busy
     from ..report import dumps
     from ..servo import plot_servo, servo_thresholds
 
@@ -83,15 +84,9 @@ def servo_thresholds_command(
     r = robot_from_options(
         robot, frame, "full", joints, None, limb, xacro_args=xacro_arg, package_paths=package_path
     )
-    res = servo_thresholds(
-        r,
-        stop_deg,
-        slow_deg,
-        quantile,
-        parse_count(starts, "--starts"),
-        parse_count(samples, "--samples"),
-        seed,
-    )
+    n_starts, n_samples = parse_count(starts, "--starts"), parse_count(samples, "--samples")
+    with busy(err.is_terminal, "computing the thresholds", err):
+        res = servo_thresholds(r, stop_deg, slow_deg, quantile, n_starts, n_samples, seed)
     if plot_file is not None:
         try:
             with atomic_path(plot_file) as tmp:
