@@ -102,8 +102,14 @@ def _alarm(signum, frame):
     raise Hang(f"no answer within {HANG_S} s")
 
 
-def _run(argv) -> int:
+def _run(argv, stdin: bytes = b"") -> int:
+    """``main(argv)`` with ``stdin`` as standard input (for ROBOT ``-``)."""
+    import io
+    import sys
+
     old = signal.signal(signal.SIGALRM, _alarm)
+    old_stdin = sys.stdin
+    sys.stdin = io.TextIOWrapper(io.BytesIO(stdin), encoding="utf-8")
     signal.alarm(HANG_S)
     try:
         main([str(a) for a in argv])
@@ -113,6 +119,7 @@ def _run(argv) -> int:
     finally:
         signal.alarm(0)
         signal.signal(signal.SIGALRM, old)
+        sys.stdin = old_stdin
 
 
 #: Failures whose fix belongs to another engineer this round (issue 24): the property
@@ -121,10 +128,10 @@ def _run(argv) -> int:
 KNOWN_ELSEWHERE: list = []  # (applies(argv), reason): a defect fixed on another branch
 
 
-def assert_property(argv, capfd) -> int:
+def assert_property(argv, capfd, stdin: bytes = b"") -> int:
     argv = [str(a) for a in argv]
     try:
-        return _check(argv, capfd)
+        return _check(argv, capfd, stdin)
     except AssertionError:
         for applies, reason in KNOWN_ELSEWHERE:
             if applies(argv):
@@ -132,9 +139,9 @@ def assert_property(argv, capfd) -> int:
         raise
 
 
-def _check(argv, capfd) -> int:
+def _check(argv, capfd, stdin: bytes = b"") -> int:
     capfd.readouterr()
-    code = _run(argv)
+    code = _run(argv, stdin)
     out, err = capfd.readouterr()
     assert code in CODES, (argv, code, err[-2000:])
     assert "Traceback" not in err and "internal error" not in err, (argv, err[-2000:])
@@ -193,9 +200,48 @@ SPECIFIC: dict[str, list[str]] = {
     "--frame": ["ee", "universe", "joint1", "nope"],
     "--joints": ["joint1", "joint2,joint1", "joint1,joint1", "nope", "joint1 joint2"],
     "--q": ["0 0", "0", "1e300 0", "nan 0", "0,0,0", "٣ ٣", "-1.57 0.3", "0 0 0 0 0 0"],
+    "--xacro-arg": ["a:=b", ":=", "a", "a:=", ":=b", "a:=b:=c", "=", "a=b", "é:=\u0000"],
+    "--format": ["yaml", "moveit", "YAML", "json", "moveit,yaml"],
+    "--min-share": ["0", "1", "0.001", "0.5", "2", "1e-300"],
 }
-SIZE_OPTIONS = {"--samples", "--grid", "--classify-max", "--starts", "--dpi", "--seed"}
-PATH_OPTIONS = {"--q-file", "--out", "--plot", "--checkpoint", "--from-file", "FIRST", "SECOND"}
+#: ``--package-path NAME=DIR`` values that need the world's files (see :func:`values`).
+PACKAGE_PATHS = ["p", "=", "p=", "=/", "p=/nonexistent/dir", "p=p=q"]
+#: What ``ROBOT -`` reads from standard input in :func:`test_robot_from_hostile_stdin`.
+STDIN_LIMIT_MIB = 16
+URDF_2R = """<robot name="two">
+  <link name="base"/><link name="l1"/><link name="l2"/><link name="tip"/>
+  <joint name="joint1" type="revolute"><parent link="base"/><child link="l1"/>
+    <axis xyz="0 0 1"/><limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="joint2" type="revolute"><parent link="l1"/><child link="l2"/>
+    <origin xyz="1 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="-3" upper="3" effort="1" velocity="1"/></joint>
+  <joint name="ee" type="fixed"><parent link="l2"/><child link="tip"/>
+    <origin xyz="0.8 0 0"/></joint>
+</robot>
+"""
+STDIN: dict[str, bytes] = {
+    "empty": b"",
+    "blank": b"  \n\t\n",
+    "binary": b"\x00\x01\xff\xfe" * 64,
+    "latin-1": "<robot name='é'/>".encode("latin-1"),
+    "huge": b"<robot>" + b" " * (STDIN_LIMIT_MIB * 1024 * 1024) + b"</robot>",
+    "not xml": b"name: two\ntype: planar\nlinks: [1, 1]\n",
+    "truncated": URDF_2R[:200].encode(),
+    "no joints": b'<robot name="r"><link name="a"/></robot>',
+    "mjcf garbage": b"<mujoco><worldbody><body><joint/></body></worldbody></mujoco>",
+    "ros2 param": b"String value is: " + URDF_2R.encode(),
+    "urdf": URDF_2R.encode(),
+}
+SIZE_OPTIONS = {
+    "--samples", "--grid", "--classify-max", "--starts", "--dpi", "--seed", "--poses",
+    "--neighbours",
+}  # fmt: skip
+#: String options for which the generic NUMBERS + STRINGS are the hostile values (a new
+#: string option must be added to SPECIFIC or here: the guard test says which is missing).
+GENERIC_ENOUGH = {"--from", "REST", "--band"}
+PATH_OPTIONS = {
+    "--q-file", "--out", "--plot", "--checkpoint", "--from-file", "--from", "FIRST", "SECOND",
+}  # fmt: skip
 COMMAND_ARGS = {"ROBOT", "PARTS", "NAME", "FIRST", "SECOND"}
 
 
@@ -215,7 +261,9 @@ def values(world, command: str, p: Any) -> list[str] | None:
             out += world["parts"] + [world["parts"][0]]
         return out
     if name == "ROBOT":
-        return [*world["robots"], "", "nope", "ur5", str(tmp), files["good.csv"]]
+        return [*world["robots"], "", "nope", "ur5", str(tmp), files["good.csv"], "-"]
+    if name == "--package-path":
+        return [*PACKAGE_PATHS, f"p={tmp}", f"p={files['good.csv']}", f"p={tmp / 'dir.csv'}"]
     if name == "NAME":
         return ["check", "poses", "sweep", "path", "servo", "x", "", "check/9", "singscan.info/1"]
     if name in SIZE_OPTIONS:
@@ -250,6 +298,7 @@ def base_argv(world, command: str, robot: str, n: int) -> list[str]:
         "schema": ["check"],
         "servo-thresholds": [robot, "--samples", "64", "--starts", "2"],
         "report": [robot, "--out", str(tmp / "r.html"), "--samples", "64"],
+        "aspects": [robot, "--samples", "200", "--poses", "1", "--starts", "8"],
     }[command]
 
 
@@ -306,12 +355,34 @@ def test_every_option_is_fuzzed(world):
         "check", "sweep", "merge", "path", "info", "robots", "schema", "plot", "report",
         "servo-thresholds",
     }  # fmt: skip
+    missing = []
     for command, cmd in cmds.items():
         assert base_argv(world, command, "planar_2r", 2) is not None
         for p in options(cmd):
             vals = values(world, command, p)
             assert vals is None or len(vals) >= 5, (command, option_name(p))
+            name = option_name(p)
+            special = (
+                name in SPECIFIC
+                or name in SIZE_OPTIONS | PATH_OPTIONS | COMMAND_ARGS | GENERIC_ENOUGH
+                or name == "--package-path"
+                or _numeric(p)
+            )
+            if vals is not None and not special:
+                missing.append(f"{command} {name}")
+    assert not missing, f"string options with only generic values (add to SPECIFIC): {missing}"
     assert len(pairs()) >= 100
+    # The options of this round (issue 24) are among them, with their own values.
+    for command in ("aspects", "check", "info", "sweep"):
+        names = {option_name(p) for p in options(cmds[command])}
+        assert {"--xacro-arg", "--package-path", "--with-torso"} <= names, command
+    assert {"--samples", "--poses", "--starts", "--neighbours", "--min-share", "--seed"} <= {
+        option_name(p) for p in options(cmds["aspects"])
+    }
+    assert "posture" in SPECIFIC["--kind"] and "moveit" in SPECIFIC["--format"]
+    assert "-" in values(
+        world, "check", next(p for p in options(cmds["check"]) if option_name(p) == "ROBOT")
+    )
 
 
 #: Values of each option per run of :func:`test_one_option_hostile`.
@@ -362,6 +433,37 @@ def test_option_combinations(world, capfd, command, data):
     if command in ("sweep", "report") and "--samples" not in argv and "--grid" not in argv:
         argv += ["--samples", "64"]
     assert_property(argv, capfd)
+
+
+def _robot_commands() -> list[str]:
+    """The commands whose first positional argument is a robot (path's FIRST is one when
+    a trajectory follows)."""
+    return sorted(c for c, cmd in commands().items() if _positionals(cmd)[:1] in (["ROBOT"],))
+
+
+@pytest.mark.parametrize("kind", sorted(STDIN))
+@pytest.mark.parametrize("command", [*_robot_commands(), "path"])
+def test_robot_from_hostile_stdin(world, capfd, command, kind):
+    """ROBOT ``-``: standard input empty, blank, binary, not UTF-8, over the 16 MiB limit,
+    not XML, truncated XML, a model without joints, or a real two-joint URDF (bare and
+    as ``ros2 param get`` prints it).  The property holds, and the real URDF works."""
+    argv = [real(command), *base_argv(world, command, "-", 2)]
+    if command == "path":
+        argv = ["path", "-", world["files"]["good.csv"]]
+    code = assert_property(argv, capfd, STDIN[kind])
+    if kind in ("urdf", "ros2 param"):
+        # servo-thresholds: a 6 x 2 Jacobian never loses rank, which is its exit 2.
+        assert code in ((0, 1, 2) if command == "servo-thresholds" else (0, 1)), (argv, code)
+    elif kind != "no joints":
+        assert code == 2, (argv, kind, code)
+
+
+def test_each_standard_input_is_read_anew(capfd):
+    """One process, two runs with ROBOT ``-``: the second reads its own standard input
+    (empty: exit 2), not the first run's robot kept from before."""
+    assert assert_property(["info", "-"], capfd, STDIN["urdf"]) == 0
+    assert assert_property(["info", "-"], capfd, STDIN["empty"]) == 2
+    assert assert_property(["info", "-"], capfd, STDIN["ros2 param"]) == 0
 
 
 def test_the_property_can_fail(capfd, monkeypatch):

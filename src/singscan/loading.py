@@ -21,6 +21,7 @@ from __future__ import annotations
 import dataclasses
 import functools
 import os
+import sys
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, NamedTuple
@@ -164,10 +165,20 @@ def _model_from_text(text: str, where: str) -> pin.Model:
         return _load_file_model(path, kind)
 
 
-@functools.lru_cache(maxsize=1)
+#: The one read of standard input: ``(stream, text)``.
+_STDIN_READ: list[tuple[Any, str]] = []
+
+
 def _stdin_text() -> str:
-    # Standard input can be read once: every limb of the robot comes from that read.
-    return read_stdin()
+    # Standard input can be read once: every limb of the robot comes from that read.  The
+    # read is kept for that stream only, so a process that is handed another standard
+    # input (``main`` called again with a new ``sys.stdin``) reads the new one.
+    stream = getattr(sys.stdin, "buffer", None)
+    if stream is None:
+        raise RobotSpecError("there is no standard input to read the robot `-` from")
+    if not (_STDIN_READ and _STDIN_READ[0][0] is stream):
+        _STDIN_READ[:] = [(stream, read_stdin(stream))]
+    return _STDIN_READ[0][1]
 
 
 @functools.lru_cache(maxsize=4)

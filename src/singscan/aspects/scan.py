@@ -67,6 +67,7 @@ class AspectSettings:
             ("min_share", 0.0 <= self.min_share < 1.0),
             ("poses", self.poses >= 0),
             ("starts", self.starts >= 1),
+            ("seed", self.seed >= 0),  # numpy's generators take no negative seed
             ("tol", 0.0 < self.tol < 1.0),
         )
         for name, good in checks:
