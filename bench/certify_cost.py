@@ -16,9 +16,9 @@ from pathlib import Path
 
 import singscan
 from singscan import grouping
+from singscan.engines import run_sweep
 from singscan.loading import load_robot
 from singscan.sampling import make_plan
-from singscan.sweep import run_sweep
 
 
 def _time(robot, samples: int) -> tuple[float, int]:

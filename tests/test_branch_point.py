@@ -11,10 +11,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
+from singscan.engines import run_sweep
 from singscan.limbs import own_joints
 from singscan.loading import load_limbs, load_robot
 from singscan.sampling import make_plan
-from singscan.sweep import run_sweep
 
 
 def _arm_chain(model, frame):

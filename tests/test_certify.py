@@ -15,9 +15,9 @@ import pytest
 from scipy.optimize import minimize
 
 from conftest import write_dh_spec
+from singscan.engines import run_sweep
 from singscan.loading import load_robot
 from singscan.sampling import make_plan
-from singscan.sweep import run_sweep
 
 TOL = 1e-6
 

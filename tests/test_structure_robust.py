@@ -20,10 +20,10 @@ import pytest
 
 from conftest import write_dh_spec
 from singscan.analysis import Settings, generic_rank
+from singscan.engines import run_sweep
 from singscan.loading import load_robot
 from singscan.sampling import make_plan
 from singscan.structure import ABSENT_FACTOR, family_structure, perturbed
-from singscan.sweep import run_sweep
 
 
 def _planar(tmp_path, l1, l2, name):
@@ -74,7 +74,7 @@ def test_2r_verdicts_on_both_backends(backend):
         "from singscan.loading import load_robot\n"
         "from singscan.analysis import Settings, generic_rank\n"
         "from singscan.sampling import make_plan\n"
-        "from singscan.sweep import run_sweep\n"
+        "from singscan.engines import run_sweep\n"
         "from singscan.structure import family_structure\n"
         "r = load_robot(pathlib.Path(singscan.__file__).parent / 'robots/planar_2r.yaml')\n"
         "res = run_sweep(r, make_plan(r.limits, None, None, None, 0))\n"
