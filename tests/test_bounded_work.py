@@ -176,9 +176,10 @@ def test_long_chain_commands_show_progress_on_a_terminal_only(tmp_path):
     """150 links: check (several seconds analysing one pose) and path, stderr on a pty: the
     spinner appears there; stdout, a pipe, gets exactly the JSON of a run without a
     terminal, whose stderr has no spinner."""
-    env = {**os.environ, "COLUMNS": "100", "TERM": "xterm"}
+    # No delay before the display: on a fast machine the path's work may end within 2 s.
+    env = {**os.environ, "COLUMNS": "100", "TERM": "xterm", "SINGSCAN_PROGRESS_DELAY": "0"}
     env.pop("NO_COLOR", None)
-    spec, traj = _long(tmp_path, 150, q1=0.6)  # ~5 s of path work
+    spec, traj = _long(tmp_path, 150, q1=0.6)  # ~5 s of path work on a loaded machine
     for argv, label in (
         (["check", spec, "--q", *["0.1"] * 150, "--json"], "checking the pose"),
         (["path", spec, traj, "--json"], "checking the path"),

@@ -8,6 +8,7 @@ computed in this run.
 
 from __future__ import annotations
 
+import os
 import sys
 import threading
 import time
@@ -26,6 +27,20 @@ from rich.progress import (
 )
 
 Callback = Callable[[int, int], None]
+
+#: Overrides the seconds before a counter or spinner is drawn (default 2); the tests
+#: set 0 so that a quick run on a fast machine still shows it.
+DELAY_ENV = "SINGSCAN_PROGRESS_DELAY"
+
+
+def _delay(given: float | None) -> float:
+    if given is not None:
+        return given
+    try:
+        value = float(os.environ.get(DELAY_ENV, "2"))
+    except ValueError:
+        return 2.0
+    return value if 0.0 <= value < float("inf") else 2.0
 
 
 def _redirect() -> bool:
@@ -83,7 +98,11 @@ def progress_bar(
 
 @contextmanager
 def activity(
-    show: bool, label: str, unit: str, console: Console | None = None, delay: float = 2.0
+    show: bool,
+    label: str,
+    unit: str,
+    console: Console | None = None,
+    delay: float | None = None,
 ) -> Iterator[Callback | None]:
     """A transient counter on stderr for work that may run long (poses, searches).
 
@@ -98,7 +117,8 @@ def activity(
         label: what is running (``"checking poses"``).
         unit: what is counted (``"poses"``), or ``""`` for nothing counted.
         console: where to draw.
-        delay: seconds before anything is drawn.
+        delay: seconds before anything is drawn (default ``$SINGSCAN_PROGRESS_DELAY``,
+            else 2).
 
     Yields:
         The callback ``(done, total)`` (``total`` 0 when unknown), or ``None``.
@@ -106,6 +126,7 @@ def activity(
     if not show:
         yield None
         return
+    wait = _delay(delay)
     counted = [BarColumn(), MofNCompleteColumn(), TextColumn(unit)] if unit else []
     bar = Progress(
         SpinnerColumn(),
@@ -135,10 +156,10 @@ def activity(
     def update(done: int, total: int) -> None:
         with lock:
             bar.update(task, completed=done, total=total or None)
-            if time.perf_counter() - t0 >= delay:  # do not wait for the timer's thread
+            if time.perf_counter() - t0 >= wait:  # do not wait for the timer's thread
                 begin()
 
-    timer = threading.Timer(delay, start)
+    timer = threading.Timer(wait, start)
     timer.daemon = True
     timer.start()
     try:
@@ -153,7 +174,7 @@ def activity(
 
 @contextmanager
 def busy(
-    show: bool, label: str, console: Console | None = None, delay: float = 2.0
+    show: bool, label: str, console: Console | None = None, delay: float | None = None
 ) -> Iterator[None]:
     """A transient spinner with the time elapsed, for one long step that reports no
     count (a whole path check, servo thresholds): :func:`activity` without a counter.
