@@ -1,7 +1,7 @@
 """The path clearance's nearest search on a long planar chain: default budget vs none.
 
 Prints the seconds of ``ClearanceScan.result`` with the default chain-scaled budget
-(``singscan.distance.search_budget``) and, as the same-run baseline, with no budget
+(``singscan.clearance.distance.search_budget``) and, as the same-run baseline, with no budget
 (the search before issue 24), and the points each evaluated.
 
     python bench/bench_path_search_budget.py [LINKS]
@@ -14,10 +14,10 @@ import time
 
 import numpy as np
 
-from singscan.analysis import Settings
-from singscan.builders import build_robot, planar_model
-from singscan.path_clearance import ClearanceScan
-from singscan.path_line import Line, checked_parameters
+from singscan.classify.analysis import Settings
+from singscan.model.builders import build_robot, planar_model
+from singscan.path.clearance import ClearanceScan
+from singscan.path.line import Line, checked_parameters
 
 
 def main(n: int) -> None:

@@ -4,7 +4,7 @@
                                    [--robots NAME ...]
 
 Sweeps each limb of each robot that ``singscan robots`` lists under
-example-robot-data (the limbs :mod:`singscan.limbs` finds, each with its
+example-robot-data (the limbs :mod:`singscan.model.limbs` finds, each with its
 default task) with the same seed and sample count, and writes a Markdown page:
 per robot and limb, the joints, the generic rank, the singular families (the
 equation of each, or the joints a surface depends on, and its class) and the
@@ -56,11 +56,11 @@ def _cell(text: object) -> str:
 
 def sweep_robot(name: str, samples: int, seed: int) -> dict:
     """Load and sweep every limb of one robot; a load failure is a reason, not a crash."""
-    from singscan.analysis import Settings
-    from singscan.engines import run_sweep
+    from singscan.classify.analysis import Settings
+    from singscan.engines.driver import run_sweep
     from singscan.exceptions import SingscanError
-    from singscan.loading import builtin_specs, load_limbs
-    from singscan.sampling import make_plan
+    from singscan.model.loading import builtin_specs, load_limbs
+    from singscan.sampling.plan import make_plan
 
     source: str | Path = name
     if name in builtin_specs():
@@ -246,7 +246,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
     ap.add_argument("--robots", nargs="*", help="only these example-robot-data names")
     args = ap.parse_args()
-    from singscan.loading import _example_robot_data_names
+    from singscan.model.loading import _example_robot_data_names
 
     names = args.robots or _example_robot_data_names()
     t0 = time.perf_counter()

@@ -1,4 +1,4 @@
-"""Cost of the family certificates (singscan.certify) in an end-to-end sweep.
+"""Cost of the family certificates (singscan.singular_set.certify) in an end-to-end sweep.
 
     python bench/certify_cost.py [--samples N ...] [--repeat K]
 
@@ -15,10 +15,10 @@ import time
 from pathlib import Path
 
 import singscan
-from singscan import grouping
-from singscan.engines import run_sweep
-from singscan.loading import load_robot
-from singscan.sampling import make_plan
+import singscan.singular_set.grouping as grouping
+from singscan.engines.driver import run_sweep
+from singscan.model.loading import load_robot
+from singscan.sampling.plan import make_plan
 
 
 def _time(robot, samples: int) -> tuple[float, int]:

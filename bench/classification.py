@@ -9,8 +9,8 @@ the evaluation, of the classification (``SweepResult.classification_s``) and of
 the whole call, the classification's share of it, the points classified and
 whether the budget (``SweepSettings.classify_max``) cut it short.  Then, on the
 same family points, the batched classification
-(:func:`singscan.classify.classify_many`) against classifying them one at a
-time (:func:`singscan.classify.classify`), CPU seconds, with the verdicts
+(:func:`singscan.classify.classification.classify_many`) against classifying them one at a
+time (:func:`singscan.classify.classification.classify`), CPU seconds, with the verdicts
 compared (they must be identical).  Load average before and after: on a shared
 machine compare the ratios and CPU times, not the wall times.
 """
@@ -29,11 +29,11 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
 from singscan import run_sweep  # noqa: E402
-from singscan.classify import classify, classify_many  # noqa: E402
-from singscan.families import spread  # noqa: E402
-from singscan.loading import load_robot  # noqa: E402
-from singscan.metrics import numerical_rank  # noqa: E402
-from singscan.sampling import make_plan  # noqa: E402
+from singscan.classify.classification import classify, classify_many  # noqa: E402
+from singscan.measures.metrics import numerical_rank  # noqa: E402
+from singscan.model.loading import load_robot  # noqa: E402
+from singscan.sampling.plan import make_plan  # noqa: E402
+from singscan.singular_set.families import spread  # noqa: E402
 
 
 def load() -> str:

@@ -39,17 +39,18 @@ REPO = Path(__file__).resolve().parents[1]
 sys.path[:] = [p for p in sys.path if Path(p or ".").resolve() != Path(__file__).parent]
 sys.path.insert(0, str(REPO / "src"))
 
-from singscan.analysis import Settings, generic_rank  # noqa: E402
-from singscan.engines import (  # noqa: E402
+from singscan.classify.analysis import Settings, generic_rank  # noqa: E402
+from singscan.engines.driver import (  # noqa: E402
     TASK_SAMPLES,
     DaskEngine,
     run_sweep,  # noqa: E402
     sweep_on,
 )
-from singscan.loading import load_robot  # noqa: E402
-from singscan.sampling import make_plan  # noqa: E402
-from singscan.sweep import SweepSettings, run_chunk  # noqa: E402
-from singscan.tasks import make_task, run_task  # noqa: E402
+from singscan.model.loading import load_robot  # noqa: E402
+from singscan.sampling.plan import make_plan  # noqa: E402
+from singscan.sweep.chunk import run_chunk  # noqa: E402
+from singscan.sweep.result import SweepSettings  # noqa: E402
+from singscan.sweep.tasks import make_task, run_task  # noqa: E402
 
 
 def comparable(res) -> str:

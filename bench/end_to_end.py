@@ -40,10 +40,10 @@ import pinocchio as pin
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
-from singscan import kernels  # noqa: E402
+import singscan.kernels as kernels  # noqa: E402
 from singscan.kernels.backend import numba_module  # noqa: E402
 from singscan.kernels.reference import pinocchio_configurations  # noqa: E402
-from singscan.loading import load_robot  # noqa: E402
+from singscan.model.loading import load_robot  # noqa: E402
 
 SINGSCAN = str(Path(sys.executable).with_name("singscan"))
 TOL = 1e-6

@@ -113,8 +113,8 @@ STAGES_CHILD = r"""
 import sys, time, json
 time.perf_counter = time.process_time  # CPU seconds: the machine may be shared
 t_start = time.perf_counter()
-import singscan.cli, singscan.path, singscan.report, singscan.trajectory
-import singscan.path_walk as pw, singscan.path_clearance as pc, singscan.trajectory_csv as tc
+import singscan.cli, singscan.path.check, singscan.report, singscan.trajectory.waypoints
+import singscan.path.walk as pw, singscan.path.clearance as pc, singscan.trajectory.csv_rows as tc
 from singscan import load_robot
 t_import = time.perf_counter()
 spent = {}
@@ -150,8 +150,8 @@ tc.TrajectoryFile.blocks = timed_iter("CSV read", tc.TrajectoryFile.blocks)
 t0 = time.perf_counter()
 robot = load_robot("ur5")
 t_model = time.perf_counter()
-traj = singscan.trajectory.open_trajectory(sys.argv[1], robot, False)
-res = singscan.path.check_path(robot, traj, clearance=True, clearance_margin=0.0174533)
+traj = singscan.trajectory.waypoints.open_trajectory(sys.argv[1], robot, False)
+res = singscan.path.check.check_path(robot, traj, clearance=True, clearance_margin=0.0174533)
 t_check = time.perf_counter()
 import io
 singscan.report.write_path_json(res, io.StringIO(), False)

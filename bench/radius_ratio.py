@@ -1,10 +1,11 @@
 """How far below the distance to the nearest singularity the certified radius is.
 
 For random configurations of the test arms, the ratio ``d / r`` of the distance ``d``
-to the nearest singular configuration found (``singscan.distance.nearest_singularity``,
+to the nearest singular configuration found (``singscan.clearance.distance.nearest_singularity``,
 an upper bound of the true distance) to the certified radius ``r``: before (the global
-Lipschitz radius of ``singscan.radius``) and after (``singscan.local_radius``), in the
-same run.  A ratio below 1 would be a violation (a singular point inside the ball).
+Lipschitz radius of ``singscan.clearance.radius``) and after
+(``singscan.clearance.local_radius``), in the same run.  A ratio below 1 would be a
+violation (a singular point inside the ball).
 
 Run: ``python bench/radius_ratio.py [--points N]``.
 """
@@ -16,11 +17,11 @@ import time
 
 import numpy as np
 
-from singscan.analysis import Settings, generic_rank
-from singscan.distance import nearest_singularity
-from singscan.loading import load_robot
-from singscan.local_radius import local_radii
-from singscan.radius import radii
+from singscan.classify.analysis import Settings, generic_rank
+from singscan.clearance.distance import nearest_singularity
+from singscan.clearance.local_radius import local_radii
+from singscan.clearance.radius import radii
+from singscan.model.loading import load_robot
 
 ARMS = ("planar_2r", "planar_3r", "ur5", "panda", "puma560_dh")
 

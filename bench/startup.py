@@ -76,7 +76,7 @@ t0 = time.perf_counter()
 from singscan.kernels.backend import require_numba
 nb = require_numba()
 t1 = time.perf_counter()
-from singscan.loading import load_robot
+from singscan.model.loading import load_robot
 from singscan import kernels
 r = load_robot("ur5")
 kernels.evaluate(r, r.sample(np.random.default_rng(0), 64), 6, 1e-6, backend="numba")
@@ -107,12 +107,12 @@ import numpy
 t1 = time.perf_counter()
 import pinocchio
 t2 = time.perf_counter()
-from singscan.loading import load_robot
+from singscan.model.loading import load_robot
 t3 = time.perf_counter()
 robot = load_robot("ur5")
 t4 = time.perf_counter()
-from singscan.sampling import make_plan
-from singscan.engines import run_sweep
+from singscan.sampling.plan import make_plan
+from singscan.engines.driver import run_sweep
 t5 = time.perf_counter()
 res = run_sweep(robot, make_plan(robot.limits, None, 1000, None, 0))
 t6 = time.perf_counter()

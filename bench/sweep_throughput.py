@@ -40,10 +40,10 @@ import pinocchio as pin
 REPO = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(REPO / "src"))
 
-from singscan import kernels  # noqa: E402
+import singscan.kernels as kernels  # noqa: E402
 from singscan.kernels.backend import numba_module  # noqa: E402
 from singscan.kernels.reference import pinocchio_configurations  # noqa: E402
-from singscan.loading import load_robot  # noqa: E402
+from singscan.model.loading import load_robot  # noqa: E402
 
 ROBOTS = {"ur5": REPO / "robots" / "ur5.yaml", "panda": REPO / "robots" / "panda.yaml"}
 TOL = 1e-6
@@ -174,7 +174,7 @@ def run_big(name: str, total: int, chunk: int, backend: str) -> dict:
 def sweep_child(samples: int, workers: int) -> None:
     """Child process: one end-to-end ``run_sweep`` of the UR5; rate and memory."""
     from singscan import run_sweep
-    from singscan.sampling import make_plan
+    from singscan.sampling.plan import make_plan
 
     robot = load_robot(ROBOTS["ur5"])
     plan = make_plan(robot.limits, "sobol", samples, None, 1)
@@ -214,7 +214,7 @@ def main() -> None:
     ap.add_argument("--big", type=int, help="samples of the chunked memory run (default 1e7)")
     ap.add_argument("--chunk", type=int, default=65_536, help="chunk of the memory run")
     ap.add_argument("--repeat", type=int, help="interleaved timing rounds (best kept)")
-    ap.add_argument("--no-sweep", action="store_true", help="skip the singscan.sweep figures")
+    ap.add_argument("--no-sweep", action="store_true", help="skip the singscan.sweep.chunk figures")
     ap.add_argument("--child", nargs=4, help=argparse.SUPPRESS)
     ap.add_argument("--sweep-child", nargs=2, help=argparse.SUPPRESS)
     args = ap.parse_args()

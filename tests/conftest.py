@@ -21,8 +21,8 @@ import pinocchio as pin
 import pytest
 
 import singscan.cli
-from singscan.loading import load_robot
-from singscan.schema import validate
+from singscan.model.loading import load_robot
+from singscan.report.schema import validate
 
 # The suite never reads or fills the user's cache: one fresh directory per run,
 # inherited by the `singscan` subprocesses the tests start.
@@ -229,7 +229,7 @@ def ur5_urdf_path() -> Path:
 # ---------------------------------------------------------------------------
 # Every JSON document the CLI prints in a test is checked against its schema
 # ---------------------------------------------------------------------------
-#: How many JSON outputs the check has validated this session (tests/test_json_check.py).
+#: How many JSON outputs the check has validated this session (tests/_util/test_json_check.py).
 JSON_CHECKED = {"documents": 0}
 
 

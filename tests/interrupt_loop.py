@@ -30,8 +30,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
-from singscan.schema import validate  # noqa: E402
 from test_hostile_cli import _handlers_installed, _has_children  # noqa: E402
+
+from singscan.report.schema import validate  # noqa: E402
 
 COMMAND = ["sweep", "ur5", "--samples", "100000000", "--json", "--workers", "2"]
 

@@ -14,7 +14,7 @@ import numpy as np
 
 from conftest import ROBOTS
 from singscan.kernels.backend import numba_module
-from singscan.loading import load_robot
+from singscan.model.loading import load_robot
 
 SHIPPED = ["planar_2r", "planar_2r_unequal", "planar_3r", "puma560_dh", "ur5", "panda"]
 HAVE_NUMBA = numba_module() is not None

@@ -6,7 +6,7 @@ the checkout).  The block is shown as Python code followed by what it printed.  
 exception fails the build (a warning, and CI builds with ``-W``), so an example that
 no longer matches the library cannot stay published.
 
-tests/test_readme_api.py runs the Python API page's blocks under pytest.
+tests/system/test_readme_api.py runs the Python API page's blocks under pytest.
 
 ``runcommand`` runs one ``singscan`` command line (the checkout's package, from the
 checkout's root, so ``robots/ur5.yaml`` resolves) and shows it as a console session;

@@ -1,7 +1,7 @@
 """Cross-references to re-exported names resolve to where the name is defined.
 
 Docstrings may name an object by the module that re-exports it
-(``singscan.trajectory.WAYPOINT_BLOCK``, defined in ``singscan.trajectory_table``); the
+(``singscan.trajectory.waypoints.WAYPOINT_BLOCK``, defined in ``singscan.trajectory.table``); the
 API reference documents each object once, in its defining module.  When such a
 reference finds no target, this handler imports the object through the path written
 and retargets the reference to the documented object that *is* that object.

@@ -16,7 +16,7 @@ from typing import Any
 
 from sphinx.application import Sphinx
 
-from singscan import schema as shipped
+import singscan.report.schema as shipped
 
 OUT = Path(__file__).resolve().parents[1] / "reference" / "schemas"
 

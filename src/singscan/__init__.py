@@ -8,15 +8,16 @@
 Every command of the CLI has its Python counterpart here: ``check`` is
 :func:`analyze`, ``sweep`` is :func:`make_plan` + :func:`run_sweep`, ``path``
 is :func:`check_path` (:func:`read_trajectory` for files), ``plot`` is
-:func:`plan_maps` + :func:`run_sweep` + :func:`singscan.plot.plot_maps`,
+:func:`plan_maps` + :func:`run_sweep` + :func:`singscan.plot.draw.plot_maps`,
 ``info`` is :func:`info_json`, and :func:`dumps` prints what ``--json`` prints.
 A robot with several limbs is :func:`load_limbs` + :func:`sweep_limbs` (``sweep``)
-or :func:`singscan.limb_report.info_limbs_json` (``info``).
+or :func:`singscan.report.limbs.info_limbs_json` (``info``).
 The distance to the nearest singularity of ``check`` is
-:func:`singscan.distance.clearance` (``path``'s: :func:`singscan.path_clearance.path_clearance`),
-``check --q-file`` is :func:`singscan.poses.check_poses`, ``servo-thresholds`` is
-:func:`singscan.servo.servo_thresholds` and ``report`` is
-:func:`singscan.html_report.build_report`.
+:func:`singscan.clearance.distance.clearance` (``path``'s:
+:func:`singscan.path.clearance.path_clearance`),
+``check --q-file`` is :func:`singscan.clearance.poses.check_poses`, ``servo-thresholds`` is
+:func:`singscan.clearance.servo.servo_thresholds` and ``report`` is
+:func:`singscan.report.html.build_report`.
 """
 
 # The names below are imported on first use (PEP 562): `import singscan` (and
@@ -26,49 +27,54 @@ The distance to the nearest singularity of ``check`` is
 # interrupt handlers.
 TYPE_CHECKING = False
 if TYPE_CHECKING:
-    from .analysis import Analysis, Settings, analyze, generic_rank
-    from .builders import build_robot
-    from .engines import run_sweep
-    from .exceptions import SingscanError
-    from .loading import available_robots, load_limbs, load_robot
-    from .maps import plan_maps
-    from .multilimb import LimbSweeps, sweep_limbs
-    from .path import PathResult, check_path
-    from .report import dumps, info_json, write_samples
-    from .robot import Robot
-    from .sampling import Plan, make_plan
-    from .sweep import SweepResult, SweepSettings
-    from .trajectory import Trajectory, read_trajectory
-    from .version import __version__
+    from singscan.classify.analysis import Analysis, Settings, analyze, generic_rank
+    from singscan.engines.driver import run_sweep
+    from singscan.engines.multilimb import LimbSweeps, sweep_limbs
+    from singscan.exceptions import SingscanError
+    from singscan.model.builders import build_robot
+    from singscan.model.loading import available_robots, load_limbs, load_robot
+    from singscan.model.robot import Robot
+    from singscan.path.check import PathResult, check_path
+    from singscan.plot.plan import plan_maps
+    from singscan.report import dumps, info_json, write_samples
+    from singscan.sampling.plan import Plan, make_plan
+    from singscan.sweep.result import SweepResult, SweepSettings
+    from singscan.trajectory.waypoints import Trajectory, read_trajectory
+    from singscan.version import __version__
+
+from singscan._util.moved import install as _install_moved  # noqa: E402 (after the lazy names' list)
+from singscan._util.moved import served as _served  # noqa: E402
+
+_install_moved()  # the 0.1.0 module paths, for one release
 
 #: The module that defines each name of :data:`__all__`.
 _HOMES = {
-    "Analysis": "analysis",
-    "Settings": "analysis",
-    "analyze": "analysis",
-    "generic_rank": "analysis",
-    "build_robot": "builders",
-    "SingscanError": "exceptions",
-    "available_robots": "loading",
-    "load_limbs": "loading",
-    "load_robot": "loading",
-    "plan_maps": "maps",
-    "LimbSweeps": "multilimb",
-    "sweep_limbs": "multilimb",
-    "PathResult": "path",
-    "check_path": "path",
-    "dumps": "report",
-    "info_json": "report",
-    "write_samples": "report",
-    "Robot": "robot",
-    "Plan": "sampling",
-    "make_plan": "sampling",
-    "SweepResult": "sweep",
-    "SweepSettings": "sweep",
-    "run_sweep": "engines",
-    "Trajectory": "trajectory",
-    "read_trajectory": "trajectory",
-    "__version__": "version",
+    "Analysis": "singscan.classify.analysis",
+    "Settings": "singscan.classify.analysis",
+    "analyze": "singscan.classify.analysis",
+    "generic_rank": "singscan.classify.analysis",
+    "build_robot": "singscan.model.builders",
+    "SingscanError": "singscan.exceptions",
+    "available_robots": "singscan.model.loading",
+    "load_limbs": "singscan.model.loading",
+    "load_robot": "singscan.model.loading",
+    "plan_maps": "singscan.plot.plan",
+    "LimbSweeps": "singscan.engines.multilimb",
+    "sweep_limbs": "singscan.engines.multilimb",
+    "PathResult": "singscan.path.check",
+    "check_path": "singscan.path.check",
+    "dumps": "singscan.report",
+    "info_json": "singscan.report",
+    "write_samples": "singscan.report",
+    "Robot": "singscan.model.robot",
+    "Plan": "singscan.sampling.plan",
+    "make_plan": "singscan.sampling.plan",
+    "SweepResult": "singscan.sweep.chunk",
+    "SweepSettings": "singscan.sweep.chunk",
+    "run_sweep": "singscan.engines.driver",
+    "Trajectory": "singscan.trajectory.waypoints",
+    "read_trajectory": "singscan.trajectory.waypoints",
+    "__version__": "singscan.version",
 }
 
 __all__ = [
@@ -101,16 +107,7 @@ __all__ = [
 ]
 
 
-def __getattr__(name: str) -> object:
-    """Import the module that defines ``name`` on first use (PEP 562)."""
-    home = _HOMES.get(name)
-    if home is None:
-        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
-    import importlib
-
-    value = getattr(importlib.import_module(f".{home}", __name__), name)
-    globals()[name] = value  # later lookups do not come back here
-    return value
+__getattr__ = _served(__name__, _HOMES)  # each name imported on first use (PEP 562)
 
 
 def __dir__() -> list[str]:

@@ -9,10 +9,22 @@ from __future__ import annotations
 
 import re
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any, Protocol
 
-if TYPE_CHECKING:
-    from .limbs import Limb
+
+class _Chain(Protocol):
+    """What an error needs of a limb (a :class:`singscan.model.limbs.Limb`): the bottom
+    layer names no module above it."""
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def n(self) -> int: ...
+
+    @property
+    def frame(self) -> str: ...
+
 
 _PLACEHOLDER = re.compile(r"\{([A-Za-z_]\w*)\}")
 
@@ -84,10 +96,10 @@ class LimbChoiceError(RobotSpecError):
 
     Args:
         robot: the robot's name.
-        limbs: the :class:`singscan.limbs.Limb` values to choose from.
+        limbs: the :class:`singscan.model.limbs.Limb` values to choose from.
     """
 
-    def __init__(self, robot: str, limbs: Sequence[Limb]) -> None:
+    def __init__(self, robot: str, limbs: Sequence[_Chain]) -> None:
         self.robot = robot
         self.limbs = tuple(limbs)
         listed = ", ".join(f"{lb.name} ({lb.n} joints)" for lb in self.limbs)

@@ -19,10 +19,10 @@ An arm is **cuspidal** when one aspect holds two IK solutions of one pose
 
 # Re-exported with ``as`` (no ``__all__``), so that the API reference documents each
 # name once, in its home module.
-from .result import Aspect as Aspect
-from .result import AspectsResult as AspectsResult
-from .result import Branches as Branches
-from .result import Evidence as Evidence
-from .result import Witness as Witness
-from .scan import find_aspects as find_aspects
-from .settings import AspectSettings as AspectSettings
+from singscan.aspects.result import Aspect as Aspect
+from singscan.aspects.result import AspectsResult as AspectsResult
+from singscan.aspects.result import Branches as Branches
+from singscan.aspects.result import Evidence as Evidence
+from singscan.aspects.result import Witness as Witness
+from singscan.aspects.scan import find_aspects as find_aspects
+from singscan.aspects.settings import AspectSettings as AspectSettings

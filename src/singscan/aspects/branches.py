@@ -17,16 +17,16 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..robot import Robot
-from .domain import Domain
-from .factors import Separators
-from .graph import LONG_STEPS, JoinGraph, query, tree
-from .ik import pose_of, solve
-from .regular import measure
-from .result import Branches, Witness
+from singscan.aspects.domain import Domain
+from singscan.aspects.factors import Separators
+from singscan.aspects.graph import LONG_STEPS, JoinGraph, query, tree
+from singscan.aspects.ik import pose_of, solve
+from singscan.aspects.regular import measure
+from singscan.aspects.result import Branches, Witness
+from singscan.model.robot import Robot
 
 if TYPE_CHECKING:
-    from .settings import AspectSettings
+    from singscan.aspects.settings import AspectSettings
 
 #: Samples of the same label a solution tries to join, nearest first.
 CANDIDATES = 16

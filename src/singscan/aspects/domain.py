@@ -4,8 +4,8 @@ A revolute joint whose range covers a full turn (``hi - lo ≥ 2π``) is a circl
 its ends meet, and the distance between two values is the shorter way round.
 Any other joint is an interval, and a straight segment between two points of
 the box stays in it (the box is convex).  Coordinates are the unit-free
-``x = q / joint_scale`` of :mod:`singscan.robot`, in which the certified radii
-of :mod:`singscan.radius` are measured.
+``x = q / joint_scale`` of :mod:`singscan.model.robot`, in which the certified radii
+of :mod:`singscan.clearance.radius` are measured.
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..robot import Robot
+from singscan.model.robot import Robot
 
 #: A range this close below a full turn still counts as one (limits written to 16 digits).
 FULL_TURN_SLACK = 1e-9

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..robot import Robot
-from .domain import Domain
+from singscan.aspects.domain import Domain
+from singscan.model.robot import Robot
 
 #: The name of the det-sign label column.
 DET = "sign of det J"

@@ -17,10 +17,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from scipy.spatial import cKDTree
 
-from ..robot import Robot
-from .components import UnionFind
-from .domain import Domain
-from .joins import MAX_STEPS, walk
+from singscan.aspects.components import UnionFind
+from singscan.aspects.domain import Domain
+from singscan.aspects.joins import MAX_STEPS, walk
+from singscan.model.robot import Robot
 
 #: Edges walked per batch.
 BATCH = 1024
@@ -182,7 +182,7 @@ class JoinGraph:
         Returns:
             The new nodes, one per node of ``nodes`` whose escape walk succeeded.
         """
-        from .regular import measure
+        from singscan.aspects.regular import measure
 
         nodes = np.asarray(nodes, dtype=np.int64)
         if nodes.shape[0] == 0:

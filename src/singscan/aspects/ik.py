@@ -19,9 +19,9 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial.transform import Rotation
 
-from ..kernels import row_jacobians
-from ..robot import Robot
-from .domain import Domain
+from singscan.aspects.domain import Domain
+from singscan.kernels import row_jacobians
+from singscan.model.robot import Robot
 
 TOL = 1e-10
 MAX_STEP = 0.5

@@ -17,9 +17,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..robot import Robot
-from .domain import Domain
-from .regular import measure
+from singscan.aspects.domain import Domain
+from singscan.aspects.regular import measure
+from singscan.model.robot import Robot
 
 #: Step as a share of the certified radius (strictly inside the ball).
 STEP = 0.95

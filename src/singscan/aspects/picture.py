@@ -16,14 +16,14 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from ..analysis import generic_rank
-from ..exceptions import OptionError
-from ..kernels import jacobians
-from ..radius import invariant_joint
-from ..robot import Robot
-from .domain import joint_domain
-from .graph import query, tree
-from .result import AspectsResult
+from singscan.aspects.domain import joint_domain
+from singscan.aspects.graph import query, tree
+from singscan.aspects.result import AspectsResult
+from singscan.classify.analysis import generic_rank
+from singscan.clearance.radius import invariant_joint
+from singscan.exceptions import OptionError
+from singscan.kernels import jacobians
+from singscan.model.robot import Robot
 
 if TYPE_CHECKING:
     from matplotlib.figure import Figure
@@ -113,7 +113,7 @@ def aspect_figure(robot: Robot, res: AspectsResult) -> Figure:
 
 def write_picture(robot: Robot, res: AspectsResult, path: str | Path) -> None:
     """Draw the aspects of ``res`` to ``path`` (``.png`` or ``.svg``)."""
-    from ..plot import require_matplotlib, save
+    from singscan.plot.draw import require_matplotlib, save
 
     require_matplotlib("singscan aspects --plot")
     save(aspect_figure(robot, res), path)

@@ -1,6 +1,6 @@
 """The measures an aspect count needs at many points: certified radius and det J.
 
-The certified radius is that of :mod:`singscan.radius`,
+The certified radius is that of :mod:`singscan.clearance.radius`,
 ``r(x) = (σ_{r_g} - tol·max(σ_1, 1)) / ((1 + tol) L)``: no configuration within
 ``r(x)`` of ``x`` (Euclidean, unit-free coordinates) has rank below ``r_g``.
 Here it is computed for a batch from the batched Jacobians of
@@ -13,11 +13,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..kernels import evaluate, jacobians
-from ..metrics import RANK_FLOOR
-from ..radius import lipschitz_bound
-from ..robot import Robot
-from .domain import Domain
+from singscan.aspects.domain import Domain
+from singscan.clearance.radius import lipschitz_bound
+from singscan.kernels import evaluate, jacobians
+from singscan.measures.metrics import RANK_FLOOR
+from singscan.model.robot import Robot
 
 
 @dataclass(frozen=True)

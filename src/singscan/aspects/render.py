@@ -7,7 +7,7 @@ import math
 from rich.console import Console
 from rich.table import Table
 
-from .result import AspectsResult
+from singscan.aspects.result import AspectsResult
 
 
 def _q(values, deg: bool) -> str:

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import html
 
-from ..exceptions import SingscanError
-from ..robot import Robot
-from .scan import find_aspects
-from .settings import AspectSettings
+from singscan.aspects.scan import find_aspects
+from singscan.aspects.settings import AspectSettings
+from singscan.exceptions import SingscanError
+from singscan.model.robot import Robot
 
 #: Samples and poses of the report's (quick) aspect count.
 REPORT_SETTINGS = AspectSettings(samples=1000, poses=4, starts=64)

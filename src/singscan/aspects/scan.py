@@ -15,17 +15,17 @@ from dataclasses import asdict
 
 import numpy as np
 
-from ..analysis import generic_rank
-from ..kernels import prepare
-from ..robot import Robot
-from .branches import locate, map_branches
-from .components import UnionFind
-from .domain import Domain, joint_domain
-from .factors import DET, Separators, find_separators
-from .graph import LONG_STEPS, JoinGraph, query, tree
-from .regular import measure
-from .result import Aspect, AspectsResult, Evidence
-from .settings import AspectSettings
+from singscan.aspects.branches import locate, map_branches
+from singscan.aspects.components import UnionFind
+from singscan.aspects.domain import Domain, joint_domain
+from singscan.aspects.factors import DET, Separators, find_separators
+from singscan.aspects.graph import LONG_STEPS, JoinGraph, query, tree
+from singscan.aspects.regular import measure
+from singscan.aspects.result import Aspect, AspectsResult, Evidence
+from singscan.aspects.settings import AspectSettings
+from singscan.classify.analysis import generic_rank
+from singscan.kernels import prepare
+from singscan.model.robot import Robot
 
 #: Stages of the search, as shares of the samples (the count after each is the history).
 STAGES = (0.25, 0.5, 1.0)

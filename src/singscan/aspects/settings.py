@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ..exceptions import SingscanError
-from ..metrics import DEFAULT_TOL
+from singscan.exceptions import SingscanError
+from singscan.measures.metrics import DEFAULT_TOL
 
 
 @dataclass(frozen=True)

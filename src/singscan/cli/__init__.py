@@ -4,7 +4,7 @@ Each command parses its options, calls the library (the documentation's
 "Python API example", docs/examples/python-api.md, does the same work from
 Python) and prints the result.  Library errors name the Python parameter at
 fault (``band must be in (0, 1)``); the CLI alone spells parameters as flags (``--band``), through
-:data:`singscan.flags.FLAGS`.
+:data:`singscan.cli.flags.FLAGS`.
 
 One module per group of commands (:mod:`singscan.cli.check`,
 :mod:`singscan.cli.sweep`, …), the options they share in
@@ -20,7 +20,7 @@ import sys
 # __getattr__: the entry point installs its interrupt handlers before Typer.
 TYPE_CHECKING = False
 if TYPE_CHECKING:
-    from .application import app  # noqa: F401
+    from singscan.cli.application import app  # noqa: F401
 
 __all__ = ["INTERNAL_ERROR", "main"]
 
@@ -41,10 +41,10 @@ def main(argv: list[str] | None = None) -> None:
     imported, so a Ctrl-C during start-up is an interrupt like any other.
     """
     try:
-        from .. import signals
+        import singscan._util.signals as signals
 
         with signals.handling_interrupts():
-            from .entry import run
+            from singscan.cli.entry import run
 
             code = run(argv)  # settles: later interrupts are ignored
     except KeyboardInterrupt as exc:
@@ -54,7 +54,7 @@ def main(argv: list[str] | None = None) -> None:
     if argv is None:
         # The process's own entry point: an interrupt during the interpreter's
         # shutdown must not replace the decided code (nor kill it silently).
-        from .. import signals
+        import singscan._util.signals as signals
 
         signals.ignore_until_exit()
     sys.exit(code)
@@ -63,7 +63,7 @@ def main(argv: list[str] | None = None) -> None:
 def __getattr__(name: str) -> object:
     """``app``, the Typer application, imported on first use."""
     if name == "app":
-        from .application import app
+        from singscan.cli.application import app
 
         return app
     raise AttributeError(f"module {__name__!r} has no attribute {name!r}")

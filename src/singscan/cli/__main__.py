@@ -1,6 +1,6 @@
 """``python -m singscan.cli``: the ``singscan`` command."""
 
-from . import main
+from singscan.cli import main
 
 if __name__ == "__main__":
     main()

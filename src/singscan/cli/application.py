@@ -5,14 +5,14 @@ from __future__ import annotations
 
 import typer
 
-from ..version import __version__
-from .aspects import aspects_command
-from .check import check
-from .info import info, robots, schema_command
-from .path import path_command
-from .plot import plot_command, report_command
-from .servo import servo_thresholds_command
-from .sweep import merge_command, sweep
+from singscan.cli.aspects import aspects_command
+from singscan.cli.check import check
+from singscan.cli.info import info, robots, schema_command
+from singscan.cli.path import path_command
+from singscan.cli.plot import plot_command, report_command
+from singscan.cli.servo import servo_thresholds_command
+from singscan.cli.sweep import merge_command, sweep
+from singscan.version import __version__
 
 app = typer.Typer(
     add_completion=True,  # --install-completion, --show-completion: no start-up cost (docs)

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import typer
 
-from ..exceptions import OptionError
-from ..options import strict_float, strict_int
-from . import declarations as opt
-from .common import limbs_from_options, out, robot_from_options
+import singscan.cli.declarations as opt
+from singscan.cli.common import limbs_from_options, out, robot_from_options
+from singscan.cli.options import strict_float, strict_int
+from singscan.exceptions import OptionError
 
 SAMPLES_HELP = (
     "Random configurations joined by certified walks (default 4000). More samples find "
@@ -74,9 +74,9 @@ def aspects_command(
     hyperplanes on which det J vanishes. Full-turn revolute joints are circles. A robot
     with several limbs has each limb counted in turn (without --frame/--limb/--joints).
     """
-    from ..aspects import AspectSettings, find_aspects
-    from ..aspects.render import render_aspects
-    from ..report import dumps
+    from singscan.aspects import AspectSettings, find_aspects
+    from singscan.aspects.render import render_aspects
+    from singscan.report import dumps
 
     settings = AspectSettings(
         samples=samples,
@@ -95,10 +95,10 @@ def aspects_command(
             robot_from_options(robot, frame, task, joints, length_scale, limb, with_torso, **xacro)
         ]
     if plot_file is not None:
-        from ..aspects.picture import map_joints
-        from ..maps import FORMATS
-        from ..outputs import check_writable
-        from ..plot import require_matplotlib
+        from singscan._util.outputs import check_writable
+        from singscan.aspects.picture import map_joints
+        from singscan.plot.draw import require_matplotlib
+        from singscan.plot.plan import FORMATS
 
         require_matplotlib("singscan aspects --plot")
         if len(robots) != 1:
@@ -107,7 +107,7 @@ def aspects_command(
         check_writable(plot_file, "plot", FORMATS, ignore_case=True)
     results = [find_aspects(r, settings) for r in robots]
     if plot_file is not None:
-        from ..aspects.picture import write_picture
+        from singscan.aspects.picture import write_picture
 
         write_picture(robots[0], results[0], plot_file)
     if json:

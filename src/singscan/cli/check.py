@@ -7,10 +7,8 @@ from typing import TYPE_CHECKING
 import typer
 from rich.console import Console
 
-from ..exceptions import OptionError
-from ..options import parse_fail_on, parse_q, strict_float
-from . import declarations as opt
-from .common import (
+import singscan.cli.declarations as opt
+from singscan.cli.common import (
     out,
     print_margin,
     robot_from_options,
@@ -18,13 +16,15 @@ from .common import (
     settings_from,
     to_radians,
 )
+from singscan.cli.options import parse_fail_on, parse_q, strict_float
+from singscan.exceptions import OptionError
 
 if TYPE_CHECKING:
     from collections.abc import Callable, Iterator
 
-    from ..analysis import Settings
-    from ..poses import PoseResult
-    from ..robot import Robot
+    from singscan.classify.analysis import Settings
+    from singscan.clearance.poses import PoseResult
+    from singscan.model.robot import Robot
 
 
 def check(
@@ -86,10 +86,10 @@ def check(
 ) -> None:
     """Analyse one configuration: rank, classification (with its evidence), conditioning,
     gimbal lock, distance to the nearest singularity (certified radius and nearest found)."""
-    from ..analysis import analyze
-    from ..distance import clearance
-    from ..progress import activity
-    from ..report import dumps, render_check
+    from singscan._util.progress import activity
+    from singscan.classify.analysis import analyze
+    from singscan.clearance.distance import clearance
+    from singscan.report import dumps, render_check
 
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     conditions = parse_fail_on(fail_on)
@@ -126,7 +126,7 @@ def check(
     with activity(err.is_terminal, "checking the pose", "search points", err) as tick:
         a = analyze(r, pose, settings)
         if plot_file is not None:
-            from ..posture import write_posture
+            from singscan.plot.posture import write_posture
 
             write_posture(r, a.q, plot_file)
         c = clearance(r, a.q, settings, search=nearest is not False, tick=tick)
@@ -147,8 +147,8 @@ def check(
 
 def _check_plot_file(plot_file: str, q_file: str | None) -> None:
     """``--plot``: one posture (needs --q), a writable .png/.svg, matplotlib installed."""
-    from .. import plot
-    from ..outputs import check_writable
+    import singscan.plot.draw as plot
+    from singscan._util.outputs import check_writable
 
     if q_file is not None:
         raise OptionError("--plot draws one posture: give --q, not --q-file")
@@ -171,8 +171,8 @@ def _check_poses(
     import math
     import sys
 
-    from ..poses import iter_poses, render_poses_stream, write_poses_json
-    from ..progress import activity
+    from singscan._util.progress import activity
+    from singscan.clearance.poses import iter_poses, render_poses_stream, write_poses_json
 
     source, results = iter_poses(r, q_file, settings, nearest=nearest, deg=deg)
     err = Console(stderr=True)

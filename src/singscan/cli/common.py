@@ -8,12 +8,12 @@ from typing import TYPE_CHECKING
 
 from rich.console import Console
 
-from ..exceptions import OptionError
-from ..options import split_names
+from singscan.cli.options import split_names
+from singscan.exceptions import OptionError
 
 if TYPE_CHECKING:
-    from ..analysis import Settings
-    from ..robot import Robot
+    from singscan.classify.analysis import Settings
+    from singscan.model.robot import Robot
 
 out = Console()
 err = Console(stderr=True)
@@ -31,7 +31,7 @@ def robot_from_options(
     package_paths: list[str] | None = None,
 ) -> Robot:
     """The robot the options describe (:func:`singscan.load_robot`; ``--joints`` split)."""
-    from ..loading import load_robot
+    from singscan.model.loading import load_robot
 
     names = split_names(joints) if joints is not None else None
     loaded = load_robot(
@@ -59,8 +59,8 @@ def limbs_from_options(
     xacro_args: list[str] | None = None,
     package_paths: list[str] | None = None,
 ) -> list[Robot]:
-    """:func:`singscan.loading.load_limbs` of the options, each limb's notes told."""
-    from ..loading import load_limbs
+    """:func:`singscan.model.loading.load_limbs` of the options, each limb's notes told."""
+    from singscan.model.loading import load_limbs
 
     found = load_limbs(
         robot,
@@ -83,9 +83,9 @@ _notes: list[str] = []
 
 
 def tell(robot: Robot, prefix: str = "") -> None:
-    """Keep the robot's notes (:func:`singscan.choices.robot_notes`) for
+    """Keep the robot's notes (:func:`singscan.model.choices.robot_notes`) for
     :func:`flush_notes`, one ``note:`` line each."""
-    from ..choices import robot_notes
+    from singscan.model.choices import robot_notes
 
     _notes.extend(f"note: {prefix}{note}" for note in robot_notes(robot))
 
@@ -100,7 +100,7 @@ def flush_notes(show: bool = True) -> None:
 def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Settings:
     """The per-configuration :class:`~singscan.Settings` of ``--tol``, ``--kappa``, ``--euler``
     and ``--gimbal-tol`` (validated there)."""
-    from ..analysis import Settings
+    from singscan.classify.analysis import Settings
 
     return Settings(tol=tol, kappa=kappa, euler=euler, gimbal_tol=gimbal_tol)
 

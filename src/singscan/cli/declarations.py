@@ -5,7 +5,8 @@ from __future__ import annotations
 
 import typer
 
-from ..defaults import (
+from singscan.cli.options import strict_float, strict_int
+from singscan.defaults import (
     DEFAULT_BAND,
     DEFAULT_CLASSIFY_MAX,
     DEFAULT_DPI,
@@ -19,7 +20,6 @@ from ..defaults import (
     NEAR_SINGULAR,
     PANEL_SIZE,
 )
-from ..options import strict_float, strict_int
 
 # Typer before 0.29 names the metavar of an option with a parser after the function
 # (``--tol <strict_float>``): these name the value instead.

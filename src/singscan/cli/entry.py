@@ -11,18 +11,18 @@ import traceback
 
 import typer
 
-from .. import signals
-from ..exceptions import SingscanError
-from ..flags import error_message
-from ..options import (
+import singscan._util.signals as signals
+from singscan._util.outputs import GuardedStream
+from singscan.cli import INTERNAL_ERROR
+from singscan.cli.common import flush_notes, say
+from singscan.cli.flags import error_message
+from singscan.cli.options import (
     USAGE_ERROR,
     gather_multi_values,
     refuse_empty_values,
     refuse_repeated_options,
 )
-from ..outputs import GuardedStream
-from . import INTERNAL_ERROR
-from .common import flush_notes, say
+from singscan.exceptions import SingscanError
 
 
 def _exit_code(exc: BaseException) -> int | None:
@@ -62,7 +62,7 @@ def run(argv: list[str] | None = None) -> int:
     Call it with the interrupt handlers installed (:func:`singscan.cli.main`
     does): an interrupt then ends the command with its exit code and the line
     ``interrupted``.  Once the output is written and the exit code decided,
-    later interrupts are ignored (:func:`singscan.signals.settle`): a finished
+    later interrupts are ignored (:func:`singscan._util.signals.settle`): a finished
     report keeps its real exit code.
 
     Returns:
@@ -72,7 +72,7 @@ def run(argv: list[str] | None = None) -> int:
     sys.stdout = stdout
     code: int | None
     try:
-        from .application import app
+        from singscan.cli.application import app
 
         given = list(sys.argv[1:] if argv is None else argv)
         refuse_empty_values(given)

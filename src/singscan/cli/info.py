@@ -7,11 +7,11 @@ from typing import TYPE_CHECKING
 
 import typer
 
-from . import declarations as opt
-from .common import limbs_from_options, out, robot_from_options
+import singscan.cli.declarations as opt
+from singscan.cli.common import limbs_from_options, out, robot_from_options
 
 if TYPE_CHECKING:
-    from ..robot import Robot
+    from singscan.model.robot import Robot
 
 
 def info(
@@ -32,8 +32,8 @@ def info(
     Without --frame or --limb, a robot with several limbs gets one section (one JSON
     entry) per limb.
     """
-    from ..analysis import Settings, generic_rank
-    from ..report import dumps, info_json, render_info
+    from singscan.classify.analysis import Settings, generic_rank
+    from singscan.report import dumps, info_json, render_info
 
     Settings(tol=tol)
     limbs: list[Robot] = []
@@ -49,7 +49,7 @@ def info(
             package_paths=package_path,
         )
         if len(limbs) > 1:
-            from ..limb_report import info_limbs_json, render_info_limbs
+            from singscan.report.limbs import info_limbs_json, render_info_limbs
 
             ranks = [generic_rank(r, tol) for r in limbs]
             if json:
@@ -81,8 +81,8 @@ def info(
 
 def robots(json: bool = opt.JsonOpt) -> None:
     """The built-in robot specs and the example-robot-data names."""
-    from ..loading import available_robots
-    from ..report import dumps, render_robots
+    from singscan.model.loading import available_robots
+    from singscan.report import dumps, render_robots
 
     builtin, erd = available_robots()
     if json:
@@ -100,7 +100,7 @@ def schema_command(
     ),
 ) -> None:
     """Print the JSON Schema (draft 2020-12) of a --json output, or list the schemas."""
-    from ..schema import available, schema_id, schema_text
+    from singscan.report.schema import available, schema_id, schema_text
 
     if name is None:
         for n in available():

@@ -7,11 +7,9 @@ from typing import TYPE_CHECKING
 
 import typer
 
-from .. import signals
-from ..exceptions import OptionError
-from ..options import parse_fail_on, strict_float
-from . import declarations as opt
-from .common import (
+import singscan._util.signals as signals
+import singscan.cli.declarations as opt
+from singscan.cli.common import (
     err,
     out,
     print_margin,
@@ -20,10 +18,12 @@ from .common import (
     settings_from,
     to_radians,
 )
+from singscan.cli.options import parse_fail_on, strict_float
+from singscan.exceptions import OptionError
 
 if TYPE_CHECKING:
-    from ..analysis import Settings
-    from ..robot import Robot
+    from singscan.classify.analysis import Settings
+    from singscan.model.robot import Robot
 
 
 #: TRAJECTORY, or several (files, directories, glob patterns) after ROBOT.
@@ -74,10 +74,10 @@ def path_command(
     anywhere on a path, or σ_min/σ_max drops below --margin; with several
     trajectories, exit 2 when one could not be read (the others are checked).
     """
-    from ..path import check_path, validate_margin, validate_step
-    from ..progress import busy
-    from ..report import render_path, write_path_json
-    from ..trajectory import open_trajectory
+    from singscan._util.progress import busy
+    from singscan.path.check import check_path, validate_margin, validate_step
+    from singscan.report import render_path, write_path_json
+    from singscan.trajectory.waypoints import open_trajectory
 
     if first is None:
         raise OptionError("path needs a TRAJECTORY file: singscan path [ROBOT] TRAJECTORY")
@@ -147,9 +147,9 @@ def _many(
     json: bool,
 ) -> None:
     """Several trajectories in one process: a row each and the totals."""
-    from ..path_many import check_paths, expand_sources
-    from ..progress import busy
-    from ..report.paths import render_paths, write_paths_json
+    from singscan._util.progress import busy
+    from singscan.path.many import check_paths, expand_sources
+    from singscan.report.paths import render_paths, write_paths_json
 
     files = expand_sources(sources)
     with busy(err.is_terminal, f"checking {len(files)} paths", err):

@@ -6,11 +6,11 @@ import sys
 
 import typer
 
-from .. import signals
-from ..exceptions import OptionError
-from ..options import parse_count, parse_grid, parse_q, split_names, strict_int
-from . import declarations as opt
-from .common import robot_from_options, say, settings_from
+import singscan._util.signals as signals
+import singscan.cli.declarations as opt
+from singscan.cli.common import robot_from_options, say, settings_from
+from singscan.cli.options import parse_count, parse_grid, parse_q, split_names, strict_int
+from singscan.exceptions import OptionError
 
 
 def plot_command(
@@ -39,8 +39,8 @@ def plot_command(
     gimbal_tol: float = opt.GimbalOpt,
 ) -> None:
     """Draw singularity maps (PNG or SVG): joint plane and workspace, from a sweep."""
-    from .. import plot
-    from ..outputs import partial_path
+    import singscan.plot.draw as plot
+    from singscan._util.outputs import partial_path
 
     plot.require_matplotlib("singscan plot")
     if kind == "posture":
@@ -73,8 +73,8 @@ def plot_command(
         data = plot.load_arrays(from_file)
         partial = False
     else:
-        from ..engines import run_sweep
-        from ..sweep import SweepSettings
+        from singscan.engines.driver import run_sweep
+        from singscan.sweep.result import SweepSettings
 
         settings = settings_from(tol, kappa, euler, gimbal_tol)
         r = robot_from_options(
@@ -128,10 +128,10 @@ def _plot_posture(
     xacro_arg: list[str] | None,
     package_path: list[str] | None,
 ) -> None:
-    """``plot --kind posture``: the stick figure at --q (singscan.posture)."""
-    from .. import plot
-    from ..outputs import check_writable
-    from ..posture import write_posture
+    """``plot --kind posture``: the stick figure at --q (singscan.plot.posture)."""
+    import singscan.plot.draw as plot
+    from singscan._util.outputs import check_writable
+    from singscan.plot.posture import write_posture
 
     if out_file is not None:
         check_writable(out_file, "out", plot.FORMATS, ignore_case=True)
@@ -184,9 +184,9 @@ def report_command(
     gimbal_tol: float = opt.GimbalOpt,
 ) -> None:
     """Write a self-contained HTML singularity report (families, pictures, statistics)."""
-    from .. import plot
-    from ..html_report import build_report
-    from ..outputs import atomic_path, check_writable, write_failed
+    import singscan.plot.draw as plot
+    from singscan._util.outputs import atomic_path, check_writable, write_failed
+    from singscan.report.html import build_report
 
     target = check_writable(out_file, "out", (".html", ".htm"), ignore_case=True)
     plot.require_matplotlib("singscan report (its pictures)")

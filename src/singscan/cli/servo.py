@@ -6,9 +6,9 @@ import sys
 
 import typer
 
-from ..options import parse_count, strict_float, strict_int
-from . import declarations as opt
-from .common import err, robot_from_options, say
+import singscan.cli.declarations as opt
+from singscan.cli.common import err, robot_from_options, say
+from singscan.cli.options import parse_count, strict_float, strict_int
 
 
 def servo_thresholds_command(
@@ -68,16 +68,16 @@ def servo_thresholds_command(
     2.15.0 computes it (src/utils/common.cpp, velocityScalingFactorForSingularity),
     sampled at --stop-deg and --slow-deg on both sides of each singular family.
     """
-    from ..exceptions import OptionError
-    from ..outputs import atomic_path, check_writable, write_failed
-    from ..progress import busy
-    from ..report import dumps
-    from ..servo import plot_servo, servo_thresholds
+    from singscan._util.outputs import atomic_path, check_writable, write_failed
+    from singscan._util.progress import busy
+    from singscan.clearance.servo import plot_servo, servo_thresholds
+    from singscan.exceptions import OptionError
+    from singscan.report import dumps
 
     if output_format not in ("yaml", "moveit"):
         raise OptionError(f"--format must be yaml or moveit, got {output_format!r}")
     if plot_file is not None:
-        from .. import plot
+        import singscan.plot.draw as plot
 
         plot.require_matplotlib("servo-thresholds --plot")
         check_writable(plot_file, "plot", plot.FORMATS, ignore_case=True)

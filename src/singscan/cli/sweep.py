@@ -9,18 +9,17 @@ from typing import TYPE_CHECKING
 
 import typer
 
-from .. import signals
-from ..exceptions import OptionError
-from ..options import parse_count, parse_fail_on, parse_grid, parse_q
-from . import declarations as opt
-from .common import err, limbs_from_options, out, robot_from_options, say, settings_from
+import singscan._util.signals as signals
+import singscan.cli.declarations as opt
+from singscan.cli.common import err, limbs_from_options, out, robot_from_options, say, settings_from
+from singscan.cli.options import parse_count, parse_fail_on, parse_grid, parse_q
+from singscan.exceptions import OptionError
 
 if TYPE_CHECKING:
-    from ..analysis import Settings
-    from ..multilimb import LimbSweeps
-    from ..robot import Robot
-    from ..sweep import SweepSettings
-    from ..sweep_result import SweepResult
+    from singscan.classify.analysis import Settings
+    from singscan.engines.multilimb import LimbSweeps
+    from singscan.model.robot import Robot
+    from singscan.sweep.result import SweepResult, SweepSettings
 
 
 def sweep(
@@ -62,14 +61,15 @@ def sweep(
     Without --frame or --limb, a robot with several limbs (legs, arms) has each limb
     swept in turn: one report section (one JSON entry) per limb.
     """
-    from ..engines import run_sweep
-    from ..outputs import atomic_path, check_writable, partial_path, write_failed
-    from ..progress import progress_bar
-    from ..report import dumps, render_sweep, write_samples
-    from ..samples_file import SampleWriter
-    from ..sampling import make_plan
-    from ..shards import parse_shard
-    from ..sweep import SweepSettings, resolve_workers
+    from singscan._util.outputs import atomic_path, check_writable, partial_path, write_failed
+    from singscan._util.progress import progress_bar
+    from singscan.engines.driver import run_sweep
+    from singscan.engines.shards import parse_shard
+    from singscan.engines.workers import resolve_workers
+    from singscan.report import dumps, render_sweep, write_samples
+    from singscan.sampling.plan import make_plan
+    from singscan.sweep.result import SweepSettings
+    from singscan.sweep.samples_file import SampleWriter
 
     settings = settings_from(tol, kappa, euler, gimbal_tol)
     conditions = parse_fail_on(fail_on)
@@ -82,7 +82,7 @@ def sweep(
     if out_file is not None:
         check_writable(out_file, "out", (".json",) if part_of else (".npz", ".csv"))
     if plot_file is not None:
-        from .. import plot
+        import singscan.plot.draw as plot
 
         plot.require_matplotlib("sweep --plot")
         check_writable(plot_file, "plot", plot.FORMATS, ignore_case=True)
@@ -154,8 +154,8 @@ def sweep(
     show = not quiet and err.is_terminal and plan.chunks > 1
     with progress_bar(show, plan.chunk, err) as progress:
         if part_of is not None:  # a partial result, not a sweep result
-            from ..engines import open_engine
-            from ..shards import sweep_shard
+            from singscan.engines.driver import open_engine
+            from singscan.engines.shards import sweep_shard
 
             n_workers = resolve_workers(workers, plan.total, settings.backend, plan.chunk)
             engine = open_engine(scheduler, n_workers)
@@ -237,9 +237,9 @@ def _sweep_each_limb(
     workers: str,
     quiet: bool,
 ) -> LimbSweeps:
-    """:func:`singscan.multilimb.sweep_limbs`, with the progress bar of each limb."""
-    from ..multilimb import sweep_limbs
-    from ..progress import progress_bar
+    """:func:`singscan.engines.multilimb.sweep_limbs`, with the progress bar of each limb."""
+    from singscan._util.progress import progress_bar
+    from singscan.engines.multilimb import sweep_limbs
 
     # 16384: the samples per chunk of make_plan, for the rate the bar shows.
     with progress_bar(not quiet and err.is_terminal, 16_384, err) as progress:
@@ -256,8 +256,8 @@ def _sweep_each_limb(
 
 
 def _finish_limbs(res: LimbSweeps, json: bool, deg: bool, conditions: set[str]) -> None:
-    from ..limb_report import render_limb_sweeps
-    from ..report import dumps
+    from singscan.report import dumps
+    from singscan.report.limbs import render_limb_sweeps
 
     interrupted = False
     try:
@@ -282,8 +282,8 @@ def merge_command(
     fail_on: str | None = opt.FailOpt,
 ) -> None:
     """Merge the shards of one sweep into the result a single run gives."""
-    from ..report import dumps, render_sweep
-    from ..shards import merge_parts
+    from singscan.engines.shards import merge_parts
+    from singscan.report import dumps, render_sweep
 
     conditions = parse_fail_on(fail_on)
     res = merge_parts(parts)

@@ -3,7 +3,7 @@ singular-value measures, for sweeps and dense path checks.
 
 ``evaluate(robot, Q, generic_rank, tol, backend=None)`` is the one batched
 entry point.  Its result agrees with the per-configuration definitions of
-:mod:`singscan.metrics` (σ within 1e-6 relative of a full SVD, identical ranks).
+:mod:`singscan.measures.metrics` (σ within 1e-6 relative of a full SVD, identical ranks).
 
 How it is fast: the kinematics of a serial chain are rewritten once per robot
 (:mod:`~singscan.kernels.chain`), the singular values come from the Gram
@@ -26,13 +26,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..robot import Robot
-from .backend import BACKENDS, NUMBA_MIN_SAMPLES, backend_for, requested_backend, resolve_backend
-from .batch import Batch
-from .chain import ChainKernel, UnsupportedChain, chain_kernel, unsupported_reason
-from .evaluation import evaluate_numba, evaluate_numpy
-from .reference import evaluate_reference, jacobians_pinocchio, measures
-from .screen import fast_measures
+from singscan.kernels.backend import (
+    BACKENDS,
+    NUMBA_MIN_SAMPLES,
+    backend_for,
+    requested_backend,
+    resolve_backend,
+)
+from singscan.kernels.batch import Batch
+from singscan.kernels.chain import ChainKernel, UnsupportedChain, chain_kernel, unsupported_reason
+from singscan.kernels.evaluation import evaluate_numba, evaluate_numpy
+from singscan.kernels.reference import evaluate_reference, jacobians_pinocchio, measures
+from singscan.kernels.screen import fast_measures
+from singscan.model.robot import Robot
 
 __all__ = [
     "BACKENDS",

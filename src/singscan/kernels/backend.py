@@ -15,7 +15,7 @@ from __future__ import annotations
 import os
 from types import ModuleType
 
-from ..exceptions import MissingExtraError, OptionError
+from singscan.exceptions import MissingExtraError, OptionError
 
 #: The values ``backend=`` accepts (besides ``None``).
 BACKENDS = ("auto", "numba", "numpy", "pinocchio")
@@ -61,7 +61,7 @@ def numba_module() -> ModuleType | None:
     if not _numba:
         try:
             _numba_without_blas()
-            from . import compiled
+            import singscan.kernels.compiled as compiled
 
             _numba["module"] = compiled
         except Exception as exc:  # ImportError, or a broken numba/llvmlite install

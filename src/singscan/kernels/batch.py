@@ -6,7 +6,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..metrics import sigma_ratio
+from singscan.measures.metrics import sigma_ratio
 
 
 @dataclass

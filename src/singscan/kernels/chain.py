@@ -28,12 +28,12 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..robot import Robot
-from .backend import require_numba
-from .folding import add, lin, mul, sub
-from .program import compile_entries
-from .reference import jacobians_pinocchio
-from .trig import sincos
+from singscan.kernels.backend import require_numba
+from singscan.kernels.folding import add, lin, mul, sub
+from singscan.kernels.program import compile_entries
+from singscan.kernels.reference import jacobians_pinocchio
+from singscan.kernels.trig import sincos
+from singscan.model.robot import Robot
 
 #: Configurations per block inside the numpy kernel: large enough that numpy's
 #: per-call overhead (~1 µs × ~4000 calls a block) is small, small enough that

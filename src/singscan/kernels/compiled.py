@@ -30,11 +30,11 @@ import math
 import numpy as np
 from numba import njit
 
-from ..metrics import RANK_FLOOR
+from singscan.measures.metrics import RANK_FLOOR
 
 EPS = float(np.finfo(np.float64).eps)
 #: :data:`singscan.kernels.screen.SCREEN_ACCURACY` (a copy: see the trig constants
-#: below; tests/test_kernels_constants.py ties them).
+#: below; tests/kernels/test_kernels_constants.py ties them).
 SCREEN_ACCURACY = 1e-7
 #: :data:`singscan.kernels.screen.GRAM_ERROR` (a copy, tied by the same test).
 GRAM_ERROR = 2.0
@@ -49,7 +49,7 @@ SKIP = 1e-19
 
 # fdlibm (k_sin.c, k_cos.c, e_rem_pio2.c): |error| ≤ ~1 ulp on |r| ≤ π/4.  Copies
 # of singscan.kernels.trig's (numba freezes globals into the machine code it caches,
-# keyed on this file alone), tied to them by tests/test_kernels_constants.py.
+# keyed on this file alone), tied to them by tests/kernels/test_kernels_constants.py.
 INVPIO2 = 6.36619772367581382433e-01
 PIO2_1 = 1.57079632673412561417e00
 PIO2_2 = 6.07710050630396597660e-11

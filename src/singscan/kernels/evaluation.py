@@ -5,11 +5,16 @@ from __future__ import annotations
 
 import numpy as np
 
-from .backend import require_numba
-from .batch import Batch, empty_batch
-from .chain import NUMPY_BLOCK, ChainKernel
-from .reference import svd_into
-from .screen import NUMPY_JACOBI_SWEEPS, certified_measures, gram_upper, jacobi_eigenvalues
+from singscan.kernels.backend import require_numba
+from singscan.kernels.batch import Batch, empty_batch
+from singscan.kernels.chain import NUMPY_BLOCK, ChainKernel
+from singscan.kernels.reference import svd_into
+from singscan.kernels.screen import (
+    NUMPY_JACOBI_SWEEPS,
+    certified_measures,
+    gram_upper,
+    jacobi_eigenvalues,
+)
 
 
 def evaluate_numpy(kernel: ChainKernel, Q: np.ndarray, generic_rank: int, tol: float) -> Batch:

@@ -12,9 +12,9 @@ import weakref
 import numpy as np
 import pinocchio as pin
 
-from ..metrics import RANK_FLOOR
-from ..robot import Robot, frame_jacobian
-from .batch import Batch
+from singscan.kernels.batch import Batch
+from singscan.measures.metrics import RANK_FLOOR
+from singscan.model.robot import Robot, frame_jacobian
 
 
 def pinocchio_configurations(robot: Robot, Q: np.ndarray) -> np.ndarray:

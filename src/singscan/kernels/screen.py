@@ -21,11 +21,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..metrics import RANK_FLOOR
-from .backend import backend_for, numba_module
-from .batch import empty_batch
-from .folding import Number, add, mul
-from .reference import svd_into
+from singscan.kernels.backend import backend_for, numba_module
+from singscan.kernels.batch import empty_batch
+from singscan.kernels.folding import Number, add, mul
+from singscan.kernels.reference import svd_into
+from singscan.measures.metrics import RANK_FLOOR
 
 #: Relative accuracy demanded of the Gram-matrix eigenvalue λ_{r_g} before the
 #: screen trusts it (σ then carries half of it: 5e-8, 20× inside the 1e-6 promise).

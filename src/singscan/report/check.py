@@ -7,8 +7,8 @@ from rich.panel import Panel
 from rich.table import Table
 from rich.text import Text
 
-from ..analysis import Analysis
-from .format import CLASS_STYLE, fmt, q_text, q_vec, vec
+from singscan.classify.analysis import Analysis
+from singscan.report.format import CLASS_STYLE, fmt, q_text, q_vec, vec
 
 __all__ = ["explain_lines", "render_check"]
 

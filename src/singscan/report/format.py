@@ -7,8 +7,8 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from ..robot import Robot
-from ..units import degree_factor
+from singscan._util.units import degree_factor
+from singscan.model.robot import Robot
 
 __all__ = ["CLASS_STYLE", "fmt", "q_text", "q_vec", "vec"]
 

@@ -7,8 +7,8 @@ from typing import Any
 from rich.console import Console
 from rich.table import Table
 
-from ..limbs import end_effectors
-from ..robot import Robot
+from singscan.model.limbs import end_effectors
+from singscan.model.robot import Robot
 
 __all__ = [
     "end_effectors_json",

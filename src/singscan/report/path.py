@@ -10,13 +10,13 @@ from rich.panel import Panel
 from rich.table import Table
 from rich.text import Text
 
-from ..analysis import Analysis
-from ..json_safe import dumps
-from ..robot import Robot
-from .format import CLASS_STYLE, fmt, q_vec
+from singscan._util.json_safe import dumps
+from singscan.classify.analysis import Analysis
+from singscan.model.robot import Robot
+from singscan.report.format import CLASS_STYLE, fmt, q_vec
 
 if TYPE_CHECKING:
-    from ..path import PathPoint, PathResult
+    from singscan.path.check import PathPoint, PathResult
 
 __all__ = ["KIND_STYLE", "WAYPOINT_BLOCK", "render_path", "write_path_json"]
 
@@ -210,7 +210,7 @@ def write_path_json(
     array, adds ``"waypoints_complete": false`` (the document stays valid) and
     is raised again.
     """
-    from ..path import waypoint_json
+    from singscan.path.check import waypoint_json
 
     doc = {**res.to_json(), **(extra or {})}
     if not waypoints or res.interrupted:

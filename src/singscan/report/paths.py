@@ -9,10 +9,10 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from ..distance import in_degrees
-from ..json_safe import dumps
-from ..path_many import ManyPaths
-from ..path_result import EVENT_KINDS
+from singscan._util.json_safe import dumps
+from singscan.clearance.distance import in_degrees
+from singscan.path.many import ManyPaths
+from singscan.path.result import EVENT_KINDS
 
 __all__ = ["render_paths", "write_paths_json"]
 

@@ -10,10 +10,10 @@ from rich.console import Console
 from rich.table import Table
 from rich.text import Text
 
-from .format import CLASS_STYLE, fmt, q_vec
+from singscan.report.format import CLASS_STYLE, fmt, q_vec
 
 if TYPE_CHECKING:
-    from ..sweep import SweepResult
+    from singscan.sweep.result import SweepResult
 
 __all__ = ["render_sweep"]
 

@@ -1,0 +1,130 @@
+"""Local process pools: the one way singscan starts, feeds and stops worker processes.
+
+Two pools share it: the chunk pool of :class:`singscan.engines.driver.LocalEngine`
+and the classification pool :class:`ClassifyPool`, which the sweep driver
+(:func:`singscan.engines.driver.run_sweep`) builds and hands to the aggregation.  Both
+
+* choose the start method in one place (:func:`singscan.engines.workers.start_method`:
+  ``fork`` where the platform has it, so that workers inherit the loaded robot and its
+  compiled kernels, else ``spawn``);
+* are built inside :func:`singscan._util.signals.held` and start each worker with
+  :func:`singscan._util.signals.worker_init` (its own process group, SIGINT
+  ignored): a signal to the command's group reaches only singscan;
+* are stopped by :func:`singscan._util.signals.teardown`; an interrupt that arrives
+  while the workers stop is recorded (:attr:`LocalPool.interrupted`) and
+  reported by the caller, never lost.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+from collections.abc import Callable, Sequence
+from typing import Any
+
+import numpy as np
+
+from singscan._util.signals import held, teardown, worker_init
+from singscan.classify.classification import Classification, ProbeSettings, classify_many
+from singscan.engines.workers import cores, start_method
+from singscan.model.robot import Robot
+
+#: Points to classify below which a sweep with several workers still classifies
+#: in this process alone (a forked helper costs ~20 ms; a point's probe ~10 ms).
+SHARED_CLASSIFY_MIN = 8
+
+Point = tuple[np.ndarray, np.ndarray, np.ndarray, int, np.ndarray]
+
+
+class LocalPool:
+    """A pool of local worker processes, started on demand and stopped by :meth:`close`.
+
+    Attributes:
+        workers: worker processes asked for (≥ 1).
+        interrupted: whether an interrupt arrived while the workers were last
+            stopped (recorded, not raised: see :func:`singscan._util.signals.teardown`).
+    """
+
+    def __init__(self, workers: int) -> None:
+        self.workers = workers
+        self.interrupted = False
+        self._pool: Any = None
+
+    def _start(
+        self,
+        processes: int,
+        initializer: Callable[..., None],
+        initargs: tuple[Any, ...],
+        method: str | None = None,
+    ) -> Any:
+        """Start ``processes`` workers, each running ``initializer(*initargs)`` first."""
+        self.interrupted = False
+        # An interrupt is held until the pool exists (see singscan._util.signals).
+        with held():
+            self._pool = mp.get_context(method or start_method()).Pool(
+                processes, initializer=initializer, initargs=initargs
+            )
+        return self._pool
+
+    def close(self) -> None:
+        """Stop the worker processes, if any are running."""
+        if self._pool is not None:
+            pool, self._pool = self._pool, None
+            self.interrupted = teardown(pool) or self.interrupted
+
+    def __enter__(self) -> LocalPool:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+# -- the classification pool --------------------------------------------------------
+#: The robot of a classification helper process (set once, in the helper only).
+_HELPER_ROBOT: list[Robot] = []
+
+
+def _helper_init(robot: Robot) -> None:
+    # Forked: the robot (and its kernels) arrive with the process, not pickled.
+    worker_init()
+    _HELPER_ROBOT[:] = [robot]
+
+
+def _classify_part(points: list[Point], rg: int, probe: ProbeSettings) -> list[Classification]:
+    return classify_many(_HELPER_ROBOT[0], points, rg, probe)
+
+
+class ClassifyPool(LocalPool):
+    """:func:`singscan.classify.classification.classify_many`, with the points shared out among
+    up to ``workers`` processes (this one and forked helpers) when there are
+    enough of them (:data:`SHARED_CLASSIFY_MIN`).
+
+    A point's classification does not depend on the points classified with it
+    (``classify_many``'s rows never interact), so the results are those of one
+    process.  The points are dealt out in turn (point i to process i mod w):
+    neighbours in the list (a family's picks) cost alike, so the shares do too.
+    Helpers are forked for one call and stopped at its end (a spawned helper
+    would cost more than it saves: only ``fork`` shares the work).
+
+    Args:
+        workers: processes that may share a call (≥ 1); 1 classifies here only.
+    """
+
+    def __call__(
+        self, robot: Robot, points: Sequence[Point], rg: int, probe: ProbeSettings
+    ) -> list[Classification]:
+        w = min(self.workers, cores(), len(points) // (SHARED_CLASSIFY_MIN // 2))
+        if w < 2 or len(points) < SHARED_CLASSIFY_MIN or start_method() != "fork":
+            return classify_many(robot, points, rg, probe)
+        parts = [list(points[k::w]) for k in range(w)]
+        try:
+            pool = self._start(w - 1, _helper_init, (robot,), "fork")
+            theirs = pool.starmap_async(_classify_part, [(p, rg, probe) for p in parts[1:]])
+            results = [classify_many(robot, parts[0], rg, probe), *theirs.get()]
+        finally:
+            # An interrupt while the helpers stop, every point classified, is
+            # recorded (signals.received) and the classes are kept.
+            self.close()
+        out: list[Classification] = [None] * len(points)  # type: ignore[list-item]
+        for k, part in enumerate(results):
+            out[k::w] = part
+        return out

@@ -1,0 +1,374 @@
+"""A family is a claim, and every claim carries its certificate.
+
+Grouping (:mod:`singscan.singular_set.grouping`) names a family by the joints its points
+*seem* to fix.  On a redundant arm that is often false: where the set has
+codimension 2 (the Panda's ``q2 = 0``, where axes 1 and 3 line up, *and* one
+condition on ``q3 … q6``), the second condition's locally dominant joint reads
+like a second fixed value.  This module checks each claim before it is published.
+
+Fixed values.  For a family holding the joints ``F`` at values ``c_F``, first
+the slice: ``DRAWS`` configurations with ``q_F = c_F`` and every other joint
+uniform in its range.  When every one is singular (``σ_{r_g}/σ_1`` below the rank
+tolerance), the family is that whole slice and its claims hold.  Otherwise the
+set needs a further condition; ``DRAWS`` configurations are drawn with ``q_F`` a
+random ``OFFSET`` away from ``c_F`` (so that landing on ``c_F`` says something:
+a joint the projection need not move would stay where it started) and every other
+joint uniform; each is projected onto the singular set moving the joints of the
+family only (:func:`singscan.singular_set.refinement.refine_many`, ``axes``: F and the
+defining joints below).  The
+claim ``q_j = c_j`` (j ∈ F) *holds on a draw* when the projection lands with
+``σ_{r_g}/σ_1 < tol/10`` (the rank tolerance of ``refine``) and ``q_j`` within
+``VALUE_TOL`` of ``c_j``; the share is taken over the draws whose projection
+reached the set at all (at least ``MIN_LANDED`` of them must).  A true set
+``q_j = c_j`` (of any codimension) holds on every draw that lands: the draws are
+singular already, or become so moving the family's other joints.  A joint fixed
+only locally (the second condition's dominant joint) lands elsewhere on most
+draws.  A claim is published when it holds on at least ``HOLD_SHARE`` of the
+draws; the others are dropped from the family's fixed values (and kept in its
+certificate).
+
+Dimension.  The codimension of the set is the rank of its normal space at the
+family's members (:func:`singscan.singular_set.normal_space.normal_spaces`: eigenvectors of
+the Hessian of σ²), the most frequent over up to ``CODIM_POINTS`` spread
+members; its *defining joints* are those whose axis has a component in the
+normal space (projector diagonal above ``AXIS_TOL``).  A family with fewer
+published fixed values than its codimension reads "q_j = c and a surface in …".
+
+Merging.  Families whose published claims are the same equations (same fixed
+joints and values within ``VALUE_TOL``, same codimension; or surfaces with the
+same defining joints) are one set seen in fragments, and are merged; so is a
+family inside a whole slice published as another (``q4 = 0 and q2 = 0`` inside
+``q4 = 0``).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from singscan._util.angles import wrap
+from singscan.model.robot import Robot
+from singscan.singular_set.families import VALUE_TOL, Family, FamilyKey, held, spread
+from singscan.singular_set.normal_space import AXIS_TOL, normal_spaces
+from singscan.singular_set.refinement import ratio_and_sigma, refine_many
+
+#: Draws of the other joints per family (the issue asks for at least 16).
+DRAWS = 16
+#: A fixed value is published when it holds on at least this share of the draws.
+HOLD_SHARE = 0.9
+#: A claim needs at least this share of the draws to reach the singular set (a
+#: projection that finds no set says nothing about the claim).
+MIN_LANDED = 0.5
+#: The claimed joints start this far (unit-free, either side) from their values.
+OFFSET = (0.03, 0.15)
+#: Members at which the normal space is measured, per family.
+CODIM_POINTS = 3
+
+
+@dataclass(frozen=True)
+class Claim:
+    """One fixed value a family was grouped by, and how it held on the draws.
+
+    Attributes:
+        index: the joint (among the moving joints); joint: its name.
+        value: the claimed value (rad or length unit, in the joint's range).
+        landed: draws whose projection reached the singular set (of ``DRAWS``).
+        held: of those, the draws that landed on ``q_j = c``.
+        published: at least ``MIN_LANDED`` of the draws landed and the claim held
+            on at least ``HOLD_SHARE`` of them.
+    """
+
+    index: int
+    joint: str
+    value: float
+    landed: int
+    held: int
+    published: bool
+
+    @property
+    def share(self) -> float:
+        """Of the draws that landed on the singular set, the share on ``q_j = c``."""
+        return self.held / self.landed if self.landed else 0.0
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "index": self.index,
+            "joint": self.joint,
+            "value": self.value,
+            "landed": self.landed,
+            "held": self.held,
+            "share": self.share,
+            "published": self.published,
+        }
+
+
+@dataclass(frozen=True)
+class Certificate:
+    """What was checked about a family, and how it came out.
+
+    Attributes:
+        draws: configurations drawn (0 when the family claims no fixed value).
+        claims: the fixed values it was grouped by, each with its share.
+        codimension: of the singular set in joint space (rank of its normal space).
+        dimension: ``n − codimension``.
+        defining: names of the joints its equations involve.
+        merged: families merged into this one (1 when none).
+    """
+
+    draws: int
+    claims: tuple[Claim, ...]
+    codimension: int
+    dimension: int
+    defining: tuple[str, ...]
+    merged: int = 1
+
+    def to_json(self) -> dict[str, object]:
+        return {
+            "draws": self.draws,
+            "hold_share": HOLD_SHARE,
+            "claims": [c.to_json() for c in self.claims],
+            "codimension": self.codimension,
+            "dimension": self.dimension,
+            "defining_joints": list(self.defining),
+            "merged": self.merged,
+        }
+
+
+def _shares(
+    robot: Robot,
+    families: list[Family],
+    moving: list[tuple[int, ...]],
+    rg: int,
+    tol: float,
+    backend: str | None,
+    rng: np.random.Generator,
+) -> list[np.ndarray]:
+    """Per family: how many draws landed on the singular set, then per fixed value
+    how many of those landed on it (one refine per set of moving joints)."""
+    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+    out = [np.zeros(1 + len(f.fixed)) for f in families]
+    # First the slice itself: with q_F = c_F and the others drawn, singular on every
+    # draw means the family is the whole slice (q_j = c, or several such at once).
+    claiming = [fi for fi, f in enumerate(families) if f.fixed]
+    if not claiming:
+        return out
+    on = lo + (hi - lo) * rng.random((len(claiming), DRAWS, robot.n))
+    for k, fi in enumerate(claiming):
+        for x in families[fi].fixed:
+            on[k, :, x.index] = x.value
+    ratio, _ = ratio_and_sigma(robot, on.reshape(-1, robot.n), rg, tol, backend)
+    singular = (ratio < tol).reshape(len(claiming), DRAWS)
+    starts, owner = [], []
+    for k, fi in enumerate(claiming):
+        f = families[fi]
+        if singular[k].all():
+            out[fi] = np.full(1 + len(f.fixed), float(DRAWS))
+            continue
+        Q = lo + (hi - lo) * rng.random((DRAWS, robot.n))
+        for x in f.fixed:
+            off = rng.uniform(*OFFSET, DRAWS) * rng.choice([-1.0, 1.0], DRAWS)
+            Q[:, x.index] = np.clip(
+                x.value + off * robot.joint_scale[x.index], lo[x.index], hi[x.index]
+            )
+        starts.append(Q)
+        owner.append(fi)
+    # One refine per family's axes: batch the families with the same fixed joints.
+    by_axes: dict[tuple[int, ...], list[int]] = {}
+    for k, fi in enumerate(owner):
+        by_axes.setdefault(moving[fi], []).append(k)
+    retry: list[int] = []
+    for axes, ks in list(by_axes.items()) + [((), retry)]:
+        if not ks:
+            continue
+        Q = np.concatenate([starts[k] for k in ks])
+        landed = refine_many(robot, Q, rg, tol, axes=axes, backend=backend)
+        for b, k in enumerate(ks):
+            f = families[owner[k]]
+            if axes and sum(q is not None for q in landed[b * DRAWS : (b + 1) * DRAWS]) < (
+                MIN_LANDED * DRAWS
+            ):
+                retry.append(k)  # too few reached the set: once more, every joint moving
+                continue
+            hits = np.zeros(len(f.fixed))
+            found = 0
+            for q in landed[b * DRAWS : (b + 1) * DRAWS]:
+                if q is None:
+                    continue
+                found += 1
+                for i, x in enumerate(f.fixed):
+                    d = q[x.index] - x.value
+                    d = (
+                        abs(d) / robot.joint_scale[x.index]
+                        if robot.prismatic[x.index]
+                        else abs(wrap(d))
+                    )
+                    hits[i] += d < VALUE_TOL
+            out[owner[k]] = np.concatenate([[found], hits])
+    return out
+
+
+def _codimensions(
+    robot: Robot, families: list[Family], rg: int, tol: float, backend: str | None
+) -> list[tuple[int, tuple[int, ...]]]:
+    """Per family: the codimension (most frequent over its spread members) and the
+    defining joints (median projector diagonal above ``AXIS_TOL``)."""
+    picks = []
+    for f in families:
+        Q = np.array([m.q for m in f.members])
+        picks.append(Q[spread(Q, CODIM_POINTS)])
+    if not picks:
+        return []
+    bases = normal_spaces(robot, np.concatenate(picks), rg, tol, backend)
+    out, a = [], 0
+    for P in picks:
+        Ns = bases[a : a + len(P)]
+        a += len(P)
+        dims = [N.shape[1] for N in Ns]
+        codim = max(set(dims), key=lambda c: (dims.count(c), -c))
+        diag = np.median(np.array([np.einsum("jc,jc->j", N, N) for N in Ns]), axis=0)
+        out.append((int(codim), tuple(int(j) for j in np.flatnonzero(diag > AXIS_TOL))))
+    return out
+
+
+def certify(
+    robot: Robot,
+    families: list[Family],
+    rg: int,
+    tol: float,
+    backend: str | None = None,
+    seed: int = 0,
+) -> list[Family]:
+    """Check every family's fixed values on random draws, give its dimension, merge
+    fragments of one set; the families as published.
+
+    Args:
+        robot: the robot; families: from grouping (members refined onto the set).
+        rg: generic rank; tol: rank tolerance.
+        backend: evaluation backend (:func:`singscan.kernels.evaluate`).
+        seed: seed of the draws (the verdicts do not depend on it but for claims
+            near ``HOLD_SHARE``).
+
+    Returns:
+        The families, each with its :class:`Certificate` (``family.certificate``),
+        fixed values only where they hold, fragments merged; most populated first.
+    """
+    if not families or rg == 0:
+        return families
+    rng = np.random.default_rng(seed)
+    dims = _codimensions(robot, families, rg, tol, backend)
+    # The family's own joints: its fixed ones and those its equations involve.
+    moving = [
+        tuple(sorted({x.index for x in f.fixed} | set(defining)))
+        for f, (_, defining) in zip(families, dims)
+    ]
+    shares = _shares(robot, families, moving, rg, tol, backend, rng)
+    for f, counts, (codim, defining) in zip(families, shares, dims):
+        landed = int(counts[0])
+        claims = tuple(
+            Claim(
+                x.index,
+                x.joint,
+                x.value,
+                landed,
+                int(h),
+                bool(landed >= MIN_LANDED * DRAWS and h >= HOLD_SHARE * landed),
+            )
+            for x, h in zip(f.fixed, counts[1:])
+        )
+        kept = tuple(x for x, c in zip(f.fixed, claims) if c.published)
+        names = tuple(robot.joints[j] for j in sorted(set(defining) | {x.index for x in kept}))
+        f.certificate = Certificate(DRAWS if f.fixed else 0, claims, codim, robot.n - codim, names)
+        if len(kept) != len(f.fixed) or (not kept and codim >= 2 and defining):
+            # A set of codimension ≥ 2 depends on the joints of its normal space
+            # (the gradient of σ, which grouping read, is no normal there).
+            f.fixed = kept
+            f.key = _key(robot, kept, defining, f.key)
+            f.depends_on = list(names)
+    return _merge(robot, families)
+
+
+def _key(robot: Robot, kept: tuple, defining: tuple[int, ...], old: FamilyKey) -> FamilyKey:
+    """The key of a family left with the fixed values ``kept``."""
+    if not kept:
+        joints = defining or old.joints
+        return FamilyKey("surface", tuple(sorted(joints)))
+    if len(kept) == 1:
+        x = kept[0]
+        return FamilyKey("fixed", (x.index,), _key_value(robot, x.index, x.value))
+    return FamilyKey(
+        "fixed",
+        tuple(x.index for x in kept),
+        None,
+        tuple(_key_value(robot, x.index, x.value) for x in kept),
+    )
+
+
+def _key_value(robot: Robot, j: int, v: float) -> float:
+    if robot.prismatic[j]:
+        return float(v)
+    w = wrap(float(v))
+    return float(np.pi) if abs(abs(w) - np.pi) < VALUE_TOL else w
+
+
+def _same(robot: Robot, a: Family, b: Family) -> bool:
+    ca, cb = a.certificate, b.certificate
+    if ca is None or cb is None or ca.codimension != cb.codimension:
+        return False
+    if a.key.kind != b.key.kind or a.key.joints != b.key.joints:
+        return False
+    if a.key.kind == "surface":
+        return ca.defining == cb.defining
+    for x, y in zip(a.fixed, b.fixed):
+        d = x.value - y.value
+        d = abs(d) / robot.joint_scale[x.index] if robot.prismatic[x.index] else abs(wrap(d))
+        if d >= VALUE_TOL:
+            return False
+    return True
+
+
+def _inside(robot: Robot, a: Family, b: Family) -> bool:
+    """Whether family ``a`` lies in family ``b`` that is a whole slice: b's fixed values
+    (as many as its codimension) are among a's (``q4 = 0 and q2 = 0`` lies in ``q4 = 0``:
+    q2 = 0 held there only because all of q4 = 0 is singular)."""
+    cb = b.certificate
+    if cb is None or not b.fixed or len(b.fixed) != cb.codimension:
+        return False
+    if len(a.fixed) <= len(b.fixed):
+        return False
+    mine = {x.index: x.value for x in a.fixed}
+    for y in b.fixed:
+        if y.index not in mine:
+            return False
+        d = mine[y.index] - y.value
+        d = abs(d) / robot.joint_scale[y.index] if robot.prismatic[y.index] else abs(wrap(d))
+        if d >= VALUE_TOL:
+            return False
+    return True
+
+
+def _merge(robot: Robot, families: list[Family]) -> list[Family]:
+    out: list[Family] = []
+    slices = [f for f in families if f.certificate is not None]
+    for f in families:
+        host = next((g for g in slices if g is not f and _inside(robot, f, g)), None)
+        if host is not None and host in out:
+            host.members.extend(f.members)
+            continue
+        target = next((g for g in out if _same(robot, g, f)), None)
+        if target is None:
+            out.append(f)
+            continue
+        target.members.extend(f.members)
+        c, d = target.certificate, f.certificate
+        assert c is not None and d is not None
+        # Fragments show different joints dominating the same second condition.
+        defining = tuple(n for n in robot.joints if n in set(c.defining) | set(d.defining))
+        target.certificate = Certificate(
+            c.draws, c.claims, c.codimension, c.dimension, defining, c.merged + d.merged
+        )
+        target.depends_on = list(defining)
+    for f in out:
+        f.fixed = tuple(held(robot, x.index, x.value) for x in f.fixed)
+    out.sort(key=lambda f: (-len(f.members), f.key.sort_text()))
+    return out

@@ -1,0 +1,95 @@
+"""The second-order certified radius: never larger than the distance to a singularity.
+
+Independent truth: an adversarial search for the least σ_min inside the certified
+ball (scipy SLSQP from several starts, and dense radial probes) on Jacobians from
+central differences of plain Pinocchio forward kinematics (conftest.fd_jacobian),
+plus finite-difference checks of the analytic column derivatives.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.optimize import minimize
+
+from conftest import fd_jacobian
+from singscan.clearance.local_radius import column_derivatives, local_radii
+from singscan.clearance.radius import radii
+
+TOL = 1e-6
+
+
+def _margin(robot, q):
+    """σ_rg - tol·max(σ_1, 1) of the unit-free task Jacobian, by finite differences."""
+    J = fd_jacobian(robot, q)[[("x", "y", "z", "wx", "wy", "wz").index(t) for t in robot.task]]
+    J = J * robot.row_scale[:, None]
+    s = np.linalg.svd(J, compute_uv=False)
+    rg = min(robot.m, robot.n)
+    return s[rg - 1] - TOL * max(s[0], 1.0)
+
+
+def _configs(robot, near):
+    rng = np.random.default_rng(11)
+    Q = list(robot.sample(rng, 4))
+    for q in robot.sample(rng, len(near)):
+        for k, v in near.pop(0).items():
+            q[k] = v
+        Q.append(q)
+    return np.array(Q)
+
+
+CASES = [
+    ("robot_2r", [{1: 0.02}, {1: 3.1}]),
+    ("robot_3r", [{1: 0.01, 2: 0.02}]),
+    ("ur5", [{4: 0.02}, {2: 0.03}, {4: 0.01, 2: 3.12}]),
+    ("panda", [{3: -0.05}, {5: 0.03}]),
+    ("puma", [{4: 0.02}, {2: -1.5}]),
+]
+
+
+@pytest.mark.parametrize(("fixture", "near"), CASES)
+def test_no_singularity_inside_the_ball(request, fixture, near):
+    robot = request.getfixturevalue(fixture)
+    Q = _configs(robot, list(near))
+    r_new = local_radii(robot, Q, TOL)
+    r_old = radii(robot, Q, TOL)
+    assert np.all(r_new >= r_old * (1 - 1e-12))
+    rng = np.random.default_rng(5)
+    for q, r in zip(Q, r_new):
+        if r <= 0:
+            continue
+        # Dense radial probes at 0.999 r.
+        U = rng.normal(size=(60, robot.n))
+        U /= np.linalg.norm(U, axis=1, keepdims=True)
+        assert min(_margin(robot, q + 0.999 * r * u) for u in U) > 0
+        # Adversarial local minimisation of the margin over the closed ball.
+        cons = {"type": "ineq", "fun": lambda h, r=r: (0.999 * r) ** 2 - h @ h}
+        for u in U[:3]:
+            res = minimize(
+                lambda h, q=q: _margin(robot, q + h),
+                0.5 * r * u,
+                constraints=[cons],
+                method="SLSQP",
+                options={"maxiter": 60},
+            )
+            h = res.x * min(1.0, 0.999 * r / max(np.linalg.norm(res.x), 1e-300))
+            assert _margin(robot, q + h) > 0
+
+
+@pytest.mark.parametrize("fixture", ["robot_2r", "ur5", "panda", "puma"])
+def test_column_derivatives_match_finite_differences(request, fixture):
+    robot = request.getfixturevalue(fixture)
+    Q = robot.sample(np.random.default_rng(3), 3)
+    D = column_derivatives(robot, Q)
+    h = 1e-6
+    for q, Dq in zip(Q, D):
+        for k in range(robot.n):
+            e = np.zeros(robot.n)
+            e[k] = h
+            fd = (robot.jacobian(q + e) - robot.jacobian(q - e)) / (2 * h)
+            assert np.allclose(Dq[k], fd, atol=1e-7)
+
+
+def test_tighter_near_the_singular_set(ur5):
+    q = np.array([0.3, -1.0, 1.2, -0.7, 0.02, 0.4])
+    assert local_radii(ur5, q[None], TOL)[0] > 1.3 * radii(ur5, q[None], TOL)[0]

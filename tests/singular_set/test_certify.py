@@ -1,0 +1,202 @@
+"""Every family is a claim with its certificate (singscan.singular_set.certify, issue 23 item 1).
+
+Independent truth: plain Pinocchio Jacobians and numpy SVD (and scipy's
+minimiser for the projection), nothing from singscan's analysis; the SRS arm's
+sets derived by hand from its axes.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pinocchio as pin
+import pytest
+from scipy.optimize import minimize
+
+from conftest import write_dh_spec
+from singscan.engines.driver import run_sweep
+from singscan.model.loading import load_robot
+from singscan.sampling.plan import make_plan
+
+TOL = 1e-6
+
+
+def _ratio(robot, q):
+    data = robot.model.createData()
+    J = pin.computeFrameJacobian(
+        robot.model, data, robot.to_pinocchio(q), robot.frame_id, pin.LOCAL_WORLD_ALIGNED
+    )[:, robot.idx_v]
+    rows = [("x", "y", "z", "wx", "wy", "wz").index(t) for t in robot.task]
+    J = J[rows] / np.where(np.array(rows) < 3, robot.length_scale, 1.0)[:, None]
+    s = np.linalg.svd(J, compute_uv=False)
+    return s[min(len(s), robot.n) - 1] / max(s[0], 1.0)
+
+
+def _draws(robot, fixed, k, seed):
+    rng = np.random.default_rng(seed)
+    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+    Q = lo + (hi - lo) * rng.random((k, robot.n))
+    for j, v in fixed.items():
+        Q[:, j] = v
+    return Q
+
+
+def _project(robot, q0, moving):
+    """Minimise σ_min/σ_1 over the joints ``moving`` from q0 (scipy, bounded)."""
+    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+
+    def f(x):
+        q = q0.copy()
+        q[moving] = x
+        return _ratio(robot, q)
+
+    bounds = [(max(lo[j], q0[j] - 0.6), min(hi[j], q0[j] + 0.6)) for j in moving]
+    res = minimize(
+        f,
+        q0[moving],
+        method="Powell",
+        bounds=bounds,
+        options={"xtol": 1e-10, "ftol": 1e-14, "maxfev": 4000},
+    )
+    q = q0.copy()
+    q[moving] = res.x
+    return q, float(res.fun)
+
+
+def _check_published(robot, families, seed=7):
+    """Every published fixed value holds on random draws of the other joints."""
+    checked = 0
+    for f in families:
+        c = f.certificate
+        fixed = {x.index: x.value for x in f.fixed}
+        if not fixed:
+            continue
+        checked += 1
+        Q = _draws(robot, fixed, 12, seed)
+        if len(fixed) >= c.codimension:
+            # A fixed-joints family: singular wherever its joints hold their values.
+            assert all(_ratio(robot, q) < 10 * TOL for q in Q), f.label(robot)
+            continue
+        # Fewer fixed values than the codimension: a further condition on the
+        # defining joints.  An independent projection moving the family's joints
+        # (fixed ones too) must land singular with the fixed values unmoved.
+        moving = sorted(set(fixed) | {robot.joints.index(n) for n in c.defining})
+        landed = held = 0
+        for q0 in Q:
+            q, r = _project(robot, q0, moving)
+            if r > 10 * TOL:
+                continue
+            landed += 1
+            held += all(abs(math.remainder(q[j] - v, 2 * math.pi)) < 0.02 for j, v in fixed.items())
+        assert landed >= 4, f.label(robot)
+        assert held >= 0.75 * landed, (f.label(robot), landed, held)
+    return checked
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_panda_fixed_values_hold_and_count_is_stable(panda, seed):
+    res = run_sweep(panda, make_plan(panda.limits, "sobol", 4096, None, seed))
+    fams = res.families
+    assert _check_published(panda, fams) >= 2
+    labels = [f.label(panda) for f in fams]
+    # The shoulder alignment (axes 1 and 3 collinear at q2 = 0) reads as one family.
+    q2 = [f for f in fams if [x.joint for x in f.fixed] == ["panda_joint2"]]
+    assert len(q2) == 1 and "and a surface in" in labels[fams.index(q2[0])]
+    assert q2[0].certificate.codimension == 2
+    # No family claims two fixed values where only one holds (the old fragments).
+    for f in fams:
+        for claim in f.certificate.claims:
+            assert claim.published == any(x.index == claim.index for x in f.fixed)
+    # Every fixed value is in its joint's range.
+    for f in fams:
+        for x in f.fixed:
+            lo, hi = panda.limits[x.index]
+            assert lo - 1e-9 <= x.value <= hi + 1e-9
+    test_panda_fixed_values_hold_and_count_is_stable.counts = getattr(
+        test_panda_fixed_values_hold_and_count_is_stable, "counts", []
+    ) + [len(fams)]
+
+
+def test_panda_family_count_does_not_depend_on_the_seed(panda):
+    counts = [
+        len(run_sweep(panda, make_plan(panda.limits, "sobol", 4096, None, seed)).families)
+        for seed in (0, 1, 2)
+    ]
+    assert max(counts) - min(counts) <= 2, counts
+
+
+def _srs(spec_dir):
+    """A 7-DOF SRS arm (iiwa-like DH, no offsets): a spherical shoulder (axes 1-3
+    meeting at the shoulder), an elbow, a spherical wrist (axes 5-7)."""
+    d1, d3, d5, d7 = 0.34, 0.4, 0.4, 0.126
+    rows = [
+        (0.0, -math.pi / 2, d1, 0.0),
+        (0.0, math.pi / 2, 0.0, 0.0),
+        (0.0, math.pi / 2, d3, 0.0),
+        (0.0, -math.pi / 2, 0.0, 0.0),
+        (0.0, -math.pi / 2, d5, 0.0),
+        (0.0, math.pi / 2, 0.0, 0.0),
+        (0.0, 0.0, d7, 0.0),
+    ]
+    lim = [
+        (-2.9, 2.9),
+        (-2.0, 2.0),
+        (-2.9, 2.9),
+        (-2.0, 2.0),
+        (-2.9, 2.9),
+        (-2.0, 2.0),
+        (-3.0, 3.0),
+    ]
+    return load_robot(write_dh_spec(spec_dir, rows, name="srs", limits=lim))
+
+
+def test_srs_arm_families(tmp_path):
+    """q4 = 0: the elbow stretched, the shoulder-to-wrist distance (which depends on
+    q4 alone) at its maximum: rank 5 on the whole hyperplane, codimension 1, a
+    boundary.  q2 = 0 and q6 = 0: axes 1/3 and 5/7 collinear, five distinct axes:
+    rank ≤ 5 for every other joint value, codimension 2.  q2 = 0 (or q6 = 0) alone
+    leaves six distinct twists, singular only on a further condition, such as
+    (derived here) q3 = ±π/2: with the upper arm along axis 1, axis 4 is then
+    perpendicular to axis 2, the wrist centre W lies in the plane of axes 1 and 2
+    (both through the shoulder S), and both give W the same velocity direction
+    (normal to that plane): joints 1, 2, 4 move W in two directions only.  The
+    same on the wrist side: q6 = 0 and q5 = ±π/2.  With these limits (|q2|, |q4|,
+    |q6| ≤ 2) nothing else holds joints fixed: every fixed value claimed is one of
+    these."""
+    robot = _srs(tmp_path)
+    # Independent checks of the hand derivation.
+    for q in _draws(robot, {3: 0.0}, 5, 1):
+        assert _ratio(robot, q) < TOL
+    for fixed in ({1: 0.0, 5: 0.0}, {1: 0.0, 2: math.pi / 2}, {4: -math.pi / 2, 5: 0.0}):
+        for q in _draws(robot, fixed, 5, 2):
+            assert _ratio(robot, q) < TOL
+    for q in _draws(robot, {1: 0.0}, 5, 3):  # q2 = 0 alone is not singular
+        assert _ratio(robot, q) > 1e-4
+    res = run_sweep(robot, make_plan(robot.limits, "sobol", 8192, None, 0))
+    fams = res.families
+    by = {tuple((x.index, round(x.value, 2)) for x in f.fixed): f for f in fams}
+    elbow = by[((3, 0.0),)]
+    assert elbow.certificate.codimension == 1 and elbow.classification == "boundary"
+    both = by[((1, 0.0), (5, 0.0))]
+    assert both.certificate.codimension == 2
+    allowed = [
+        {3: 0.0},
+        {1: 0.0, 5: 0.0},
+        {1: 0.0, 2: math.pi / 2},
+        {1: 0.0, 2: -math.pi / 2},
+        {4: math.pi / 2, 5: 0.0},
+        {4: -math.pi / 2, 5: 0.0},
+        {1: 0.0},  # with a further condition ("and a surface in ...")
+        {5: 0.0},
+    ]
+    for f in fams:
+        got = {x.index: x.value for x in f.fixed}
+        if got:
+            assert any(
+                got.keys() == a.keys() and all(abs(got[j] - v) < 1e-2 for j, v in a.items())
+                for a in allowed
+            ), f.label(robot)
+    # The q4 = 0 slice absorbs its intersections with other sets.
+    assert not any(3 in {x.index for x in f.fixed} and len(f.fixed) > 1 for f in fams)
+    _check_published(robot, fams)
