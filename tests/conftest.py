@@ -30,6 +30,12 @@ if "SINGSCAN_CACHE_DIR" not in os.environ:
     import tempfile
 
     os.environ["SINGSCAN_CACHE_DIR"] = tempfile.mkdtemp(prefix="singscan-test-cache-")
+# Under pytest-xdist (`pytest -n 2`) each worker process inherits the controller's
+# directory; a subdirectory per worker keeps every worker's cache as a serial run's.
+if os.environ.get("PYTEST_XDIST_WORKER"):
+    os.environ["SINGSCAN_CACHE_DIR"] = os.path.join(
+        os.environ["SINGSCAN_CACHE_DIR"], os.environ["PYTEST_XDIST_WORKER"]
+    )
 
 REPO = Path(__file__).resolve().parents[1]
 ROBOTS = REPO / "robots"

@@ -173,15 +173,18 @@ def _pty_run(argv, env, out_file):
 
 
 def test_long_chain_commands_show_progress_on_a_terminal_only(tmp_path):
-    """150 links: check (several seconds analysing one pose) and path, stderr on a pty: the
-    spinner appears there; stdout, a pipe, gets exactly the JSON of a run without a
-    terminal, whose stderr has no spinner."""
+    """120 links: check and path, stderr on a pty: the spinner appears there; stdout, a
+    pipe, gets exactly the JSON of a run without a terminal, whose stderr has no spinner."""
     # No delay before the display: on a fast machine the path's work may end within 2 s.
     env = {**os.environ, "COLUMNS": "100", "TERM": "xterm", "SINGSCAN_PROGRESS_DELAY": "0"}
     env.pop("NO_COLOR", None)
-    spec, traj = _long(tmp_path, 150, q1=0.6)  # ~5 s of path work on a loaded machine
+    # 120 links: long enough that the search is cut at the floor budget of 14 points (as in
+    # test_long_planar_path_text_says_cut), for half the CPU of check at 150 links.
+    n = 120
+    assert _budget(n) == 14 and 200_000 // (n * (n + 1)) < 14
+    spec, traj = _long(tmp_path, n, q1=0.6)
     for argv, label in (
-        (["check", spec, "--q", *["0.1"] * 150, "--json"], "checking the pose"),
+        (["check", spec, "--q", *["0.1"] * n, "--json"], "checking the pose"),
         (["path", spec, traj, "--json"], "checking the path"),
     ):
         code, out, err = _pty_run(argv, env, tmp_path / "out.json")

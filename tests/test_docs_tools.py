@@ -95,3 +95,14 @@ def test_every_relative_link_of_the_readme_exists():
     assert len(local) >= 15, local
     for link in local:
         assert (repo / link).exists(), link
+
+
+def test_the_readme_commands_are_what_ci_runs():
+    """CI runs the README's install and test commands (.ci/run): the two stay in step."""
+    repo = Path(__file__).resolve().parents[1]
+    block = re.search(r"```bash\n(.*?)```", (repo / "README.md").read_text(), re.S)
+    assert block, "the README has no bash block"
+    install, test = block.group(1).strip().splitlines()
+    assert test.startswith("pytest -n ")  # on two processes (pytest-xdist, the test extra)
+    ci = (repo / ".ci" / "run").read_text().splitlines()
+    assert install in ci and test in ci

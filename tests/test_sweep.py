@@ -259,6 +259,23 @@ def _cpu_seconds(pid):
         return 0.0
 
 
+def _tree_cpu_seconds(pid):
+    """CPU time of a process and its live children: with ``--workers 2`` the sweep's work
+    is the workers', and the parent's own CPU stops at its start-up (~1 s)."""
+    import os
+
+    children = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as fh:
+                    if int(fh.read().rsplit(")", 1)[1].split()[1]) == pid:
+                        children.append(int(entry))
+            except (OSError, ValueError, IndexError):
+                continue
+    return _cpu_seconds(pid) + sum(_cpu_seconds(c) for c in children)
+
+
 @pytest.mark.parametrize("workers", ["1", "2"])
 def test_ctrl_c_reports_what_was_covered(workers):
     import signal
@@ -274,7 +291,7 @@ def test_ctrl_c_reports_what_was_covered(workers):
     # Interrupt once the sweep runs: startup (imports, JIT) takes seconds of CPU and,
     # on a loaded machine, many more of wall time.
     deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and _cpu_seconds(proc.pid) < 3:
+    while time.monotonic() < deadline and _tree_cpu_seconds(proc.pid) < 3:
         time.sleep(0.2)
     time.sleep(1)
     proc.send_signal(signal.SIGINT)
