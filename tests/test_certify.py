@@ -94,9 +94,23 @@ def _check_published(robot, families, seed=7):
     return checked
 
 
+@pytest.fixture(scope="module")
+def panda_sweep(panda):
+    """The Panda's 4096-point Sobol sweep of a seed, run once in this module: the tests
+    below read seeds 0 and 1 each (a sweep is a function of its plan, and read only)."""
+    done: dict = {}
+
+    def sweep(seed):
+        if seed not in done:
+            done[seed] = run_sweep(panda, make_plan(panda.limits, "sobol", 4096, None, seed))
+        return done[seed]
+
+    return sweep
+
+
 @pytest.mark.parametrize("seed", [0, 1])
-def test_panda_fixed_values_hold_and_count_is_stable(panda, seed):
-    res = run_sweep(panda, make_plan(panda.limits, "sobol", 4096, None, seed))
+def test_panda_fixed_values_hold_and_count_is_stable(panda, panda_sweep, seed):
+    res = panda_sweep(seed)
     fams = res.families
     assert _check_published(panda, fams) >= 2
     labels = [f.label(panda) for f in fams]
@@ -118,11 +132,8 @@ def test_panda_fixed_values_hold_and_count_is_stable(panda, seed):
     ) + [len(fams)]
 
 
-def test_panda_family_count_does_not_depend_on_the_seed(panda):
-    counts = [
-        len(run_sweep(panda, make_plan(panda.limits, "sobol", 4096, None, seed)).families)
-        for seed in (0, 1, 2)
-    ]
+def test_panda_family_count_does_not_depend_on_the_seed(panda_sweep):
+    counts = [len(panda_sweep(seed).families) for seed in (0, 1, 2)]
     assert max(counts) - min(counts) <= 2, counts
 
 

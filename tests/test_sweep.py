@@ -239,12 +239,18 @@ def test_fail_on_and_exit_codes():
         (["--band", "2"], "--band must be in (0, 1)"),
     ],
 )
-def test_bad_sweep_input(args, message):
-    proc = run_cli("sweep", *args)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error:") and message in lines[0], proc.stderr
-    assert "Traceback" not in proc.stderr
+def test_bad_sweep_input(args, message, capfd):
+    # In this process (the entry point's main, as the installed `singscan` calls it): an
+    # input error is decided before any work, and a process per case costs its start-up.
+    from singscan.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["sweep", *args])
+    stderr = capfd.readouterr().err
+    assert exc.value.code == 2
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and message in lines[0], stderr
+    assert "Traceback" not in stderr
 
 
 def _cpu_seconds(pid):
