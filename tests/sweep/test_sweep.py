@@ -239,12 +239,18 @@ def test_fail_on_and_exit_codes():
         (["--band", "2"], "--band must be in (0, 1)"),
     ],
 )
-def test_bad_sweep_input(args, message):
-    proc = run_cli("sweep", *args)
-    assert proc.returncode == 2
-    lines = proc.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error:") and message in lines[0], proc.stderr
-    assert "Traceback" not in proc.stderr
+def test_bad_sweep_input(args, message, capfd):
+    # In this process (the entry point's main, as the installed `singscan` calls it): an
+    # input error is decided before any work, and a process per case costs its start-up.
+    from singscan.cli import main
+
+    with pytest.raises(SystemExit) as exc:
+        main(["sweep", *args])
+    stderr = capfd.readouterr().err
+    assert exc.value.code == 2
+    lines = stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error:") and message in lines[0], stderr
+    assert "Traceback" not in stderr
 
 
 def _cpu_seconds(pid):
@@ -257,6 +263,23 @@ def _cpu_seconds(pid):
         return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
     except (OSError, ValueError, IndexError):
         return 0.0
+
+
+def _tree_cpu_seconds(pid):
+    """CPU time of a process and its live children: with ``--workers 2`` the sweep's work
+    is the workers', and the parent's own CPU stops at its start-up (~1 s)."""
+    import os
+
+    children = []
+    for entry in os.listdir("/proc"):
+        if entry.isdigit():
+            try:
+                with open(f"/proc/{entry}/stat") as fh:
+                    if int(fh.read().rsplit(")", 1)[1].split()[1]) == pid:
+                        children.append(int(entry))
+            except (OSError, ValueError, IndexError):
+                continue
+    return _cpu_seconds(pid) + sum(_cpu_seconds(c) for c in children)
 
 
 @pytest.mark.parametrize("workers", ["1", "2"])
@@ -274,7 +297,7 @@ def test_ctrl_c_reports_what_was_covered(workers):
     # Interrupt once the sweep runs: startup (imports, JIT) takes seconds of CPU and,
     # on a loaded machine, many more of wall time.
     deadline = time.monotonic() + 30
-    while time.monotonic() < deadline and _cpu_seconds(proc.pid) < 3:
+    while time.monotonic() < deadline and _tree_cpu_seconds(proc.pid) < 3:
         time.sleep(0.2)
     time.sleep(1)
     proc.send_signal(signal.SIGINT)
