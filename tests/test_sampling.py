@@ -17,8 +17,18 @@ def all_samples(plan):
     return np.vstack([Q for _, Q in chunks(plan)])
 
 
+def test_default_method_is_sobol_for_every_joint_count():
+    # The default does not change with the joint count (issue 23, item 4).
+    for n in (1, 2, 3, 6):
+        limits = np.tile([-1.0, 2.0], (n, 1))
+        assert make_plan(limits, None, 2048, None, 0).method == "sobol"
+        assert make_plan(limits, None, None, None, 0).total == 100_000
+    # Only a grid size given: a grid.
+    assert make_plan(LIMITS2, None, None, [5], 0).method == "grid"
+
+
 def test_grid_default_includes_endpoints_and_zero():
-    plan = make_plan(LIMITS2, None, None, None, 0)
+    plan = make_plan(LIMITS2, "grid", None, None, 0)
     assert plan.method == "grid" and plan.grid == (101, 101)
     Q = all_samples(plan)
     assert Q.shape == (101 * 101, 2)

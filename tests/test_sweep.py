@@ -72,7 +72,7 @@ def assert_2r_families(res, folded_kind):
 
 
 def test_2r_grid_families(r2):
-    res = run_sweep(r2, make_plan(r2.limits, None, None, None, 0))
+    res = run_sweep(r2, make_plan(r2.limits, "grid", None, None, 0))
     assert_2r_families(res, "interior")
     # The 101-point grid hits θ2 = -π, 0, π exactly: 3 rows of 101 singular samples.
     assert res.counts["boundary"] == 101 and res.counts["interior"] == 202
@@ -347,7 +347,7 @@ def test_classification_budget_is_shared_fairly_and_reported(r2):
     robin) rather than two to the first; the default budget is not reached."""
     from singscan.schema import validate
 
-    plan = make_plan(r2.limits, None, None, None, 0)  # the grid: 303 singular samples
+    plan = make_plan(r2.limits, "grid", None, None, 0)  # the grid: 303 singular samples
     full = run_sweep(r2, plan)
     assert not full.classification_cut and not full.to_json()["summary"]["classification_cut"]
     assert full.classified_points == sum(f.classified for f in full.families)

@@ -32,6 +32,37 @@ VALUE_TOL = 0.02
 SLOPE_FRACTION = 0.1
 #: Step (unit-free) at which that slope is measured.
 SLOPE_PROBE = 1e-4
+#: A family found from fewer distinct samples than this gets a ``coverage`` note.
+FEW_HITS = 5
+
+
+def coverage(hits: int) -> dict[str, Any]:
+    """How firmly a sweep of this size finds a family, from its independent hits.
+
+    The samples whose refinement lands on a set are, for uniform (random or
+    scrambled Sobol') coverage, close to a Poisson count with the mean the sweep
+    measured; another sweep of the same size (another seed) then finds none of
+    them with probability about ``exp(-hits)``.  An estimate: Sobol' points
+    spread more evenly than random ones (fewer misses), and the refinement
+    budget (``refine_max``) can cap the hits of a wide band (more of them would
+    have landed).
+
+    Args:
+        hits: distinct samples whose refinement landed on the family (≥ 0).
+
+    Returns:
+        ``{"hits", "miss_chance", "few", "words"}``: ``few`` when ``hits`` is
+        below :data:`FEW_HITS`; ``words`` the note then, else ``""``.
+    """
+    miss = math.exp(-hits)
+    words = (
+        f"coverage: found from {hits} sample{'s' if hits != 1 else ''}; a sweep of this "
+        f"size misses such a set about {miss:.0%} of the time (raise --samples to be sure "
+        "it is the whole set, and to find sets as thin)"
+        if hits < FEW_HITS
+        else ""
+    )
+    return {"hits": hits, "miss_chance": miss, "few": hits < FEW_HITS, "words": words}
 
 
 @dataclass(frozen=True)
@@ -166,6 +197,7 @@ class Family:
             "fixed": [x.to_json() for x in self.fixed],
             "depends_on": list(self.depends_on),
             "count": len(self.members),
+            "coverage": coverage(len({m.sample for m in self.members})),
             "band_fraction": self.band_samples / total if total else 0.0,
             "example_q": self.members[0].q.tolist(),
             "examples": {k: list(v) for k, v in self.examples.items()},

@@ -56,7 +56,11 @@ def make_plan(
 ) -> Plan:
     """Validate the coverage options and fix the plan.
 
-    Default method: grid for ≤ 3 joints, sobol otherwise.  Grid size: ``grid``
+    Default method: scrambled Sobol for every joint count (grid when only ``grid``
+    is given).  A grid of few joints (13³ points for ``samples=2048``) leaves gaps
+    of a twelfth of each range that a thin band (a foot's hip-axis surface) passes
+    through, where Sobol's points at the same budget land; so the families found
+    do not depend on the method chosen by default.  Grid size: ``grid``
     points per joint (one value for all or one per joint), or the per-joint
     count that gives about ``samples`` points; default 101 per joint for grids
     of up to 3 joints, 10 per joint beyond (10⁶ points for 6 joints); default
@@ -93,7 +97,7 @@ def make_plan(
     else:
         axes, base = (), ()
     n = limits.shape[0]
-    method = method or ("grid" if n <= 3 or (grid and not samples) else "sobol")
+    method = method or ("grid" if grid and not samples else "sobol")
     if method not in METHODS:
         raise OptionError(
             f"unknown {{method}} {method!r} (use {', '.join(METHODS)})", parameter="method"

@@ -49,6 +49,9 @@ PROJECT_STEP = 1e-6
 PROJECT_ITERATIONS = 12
 #: A projection is done when its last step was below this (unit-free).
 PROJECT_DONE = 1e-10
+#: A set lying at most this far (unit-free) past a joint limit is found on the
+#: limit when the limit itself passes the rank test (``σ_{r_g}/σ_1 < tol``).
+LIMIT_REACH = 1e-3
 
 
 @dataclass
@@ -202,6 +205,7 @@ def refine_many(
     active = np.arange(P)
     best = np.full(P, np.inf)
     polished = np.zeros(P, dtype=int)
+    past: dict[int, np.ndarray] = {}  # landed, but beyond a limit
     for _ in range(NEWTON_ITERATIONS + POLISH_ITERATIONS):
         if active.size == 0:
             break
@@ -216,6 +220,10 @@ def refine_many(
                 # Periodic joints wrap into their range; a set on a limit is kept
                 # when the point lands a few ulps past it.
                 out[i] = into_range(q[i], robot.limits, robot.prismatic, RANGE_SLACK * scale)
+                if out[i] is None:
+                    past[i] = q[i].copy()
+                else:
+                    past.pop(i, None)
         # Singular by the rank test is not yet on the set: where two sets meet,
         # σ ∝ |f1| |f2| is below tol/10 up to ~1e-3 rad from both, and the normal
         # there is blurred.  A few more steps bring the point onto one of them.
@@ -230,7 +238,34 @@ def refine_many(
         moving = ~done & (gg != 0.0) & short
         q[active[moving]] -= step[moving]
         active = active[moving]
+    _onto_limits(robot, past, out, rg, tol, backend)
     return out
+
+
+def _onto_limits(
+    robot: Robot,
+    past: dict[int, np.ndarray],
+    out: list[np.ndarray | None],
+    rg: int,
+    tol: float,
+    backend: str | None,
+) -> None:
+    """Points that landed on a set just beyond a limit, put on the limit when it is
+    singular by the rank test there (a URDF rounding π/2 down to 1.570795 leaves
+    human's hip set π/2 − 1.570795 = 1.3e-6 rad outside, and σ_{r_g}/σ_1 ≈ 2e-7 at
+    the limit: the samples there are singular, so the set is found)."""
+    if not past:
+        return
+    idx = sorted(past)
+    reach = LIMIT_REACH * np.asarray(robot.joint_scale)
+    put = [into_range(past[i], robot.limits, robot.prismatic, reach) for i in idx]
+    keep = [(i, p) for i, p in zip(idx, put) if p is not None]
+    if not keep:
+        return
+    ratio, _ = ratio_and_sigma(robot, np.array([p for _, p in keep]), rg, tol, backend)
+    for (i, p), r in zip(keep, ratio):
+        if r < tol:
+            out[i] = p
 
 
 def project_along(

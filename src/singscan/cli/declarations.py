@@ -122,7 +122,7 @@ DegOpt = typer.Option(False, "--deg", help="Joint values in degrees (revolute jo
 MethodOpt = typer.Option(
     None,
     "--method",
-    help="grid, random or sobol (default: grid for ≤ 3 moving joints, else sobol).",
+    help="grid, random or sobol (default: sobol; grid when only --grid is given).",
 )
 SweepSamplesOpt = typer.Option(
     None, "--samples", help="Total samples (default: 101 per joint on grids, 100000 otherwise)."

@@ -96,7 +96,7 @@ def render_sweep(res: SweepResult, console: Console, deg: bool = False) -> None:
     )
     ft.add_column("family")
     ft.add_column("class")
-    ft.add_column("refined", justify="right")
+    ft.add_column("hits", justify="right")
     ft.add_column("band fraction", justify="right")
     ft.add_column("example q")
     for f in j["families"]:
@@ -111,7 +111,7 @@ def render_sweep(res: SweepResult, console: Console, deg: bool = False) -> None:
         ft.add_row(
             f["label"],
             Text(kind + detail, style=CLASS_STYLE.get(kind, "")),
-            f"{f['count']:,}",
+            f"{f['coverage']['hits']:,}",
             f"{f['band_fraction']:.2%}",
             q_vec(np.array(f["example_q"]), r, deg),
         )
@@ -125,6 +125,8 @@ def render_sweep(res: SweepResult, console: Console, deg: bool = False) -> None:
             console.print(f"  {f['label']}: {f['structure']['words']}")
         if "tilt" in f:
             console.print(f"  {f['label']}: {f['tilt']['words']}")
+        if f["coverage"]["few"]:
+            console.print(f"  {f['label']}: {f['coverage']['words']}")
 
     wt = Table(title="worst-conditioned samples")
     wt.add_column("q" + (" (deg)" if deg else ""))
