@@ -114,9 +114,9 @@ def _limb_section(robot: dict, e: dict, samples: int) -> list[str]:
     n = len(e["joints"])
     lines.append(f"- joints ({n}): {', '.join(f'`{j}`' for j in e['joints'])}")
     lines.append(f"- task: {' '.join(e['task'])}")
-    note = MODEL_NOTES.get(robot["name"])
-    if note:
-        lines.append(f"- note: {note}")
+    for note in (MODEL_NOTES.get(robot["name"]), LIMB_NOTES.get((robot["name"], e["limb"]))):
+        if note:
+            lines.append(f"- note: {note}")
     # The command that reproduces this section (the default method, the catalogue's seed).
     # A built-in spec of the same name shadows the raw model: a one-line spec then.
     target = f"{robot['name']}.yaml" if robot.get("shadowed") else robot["name"]
@@ -180,6 +180,28 @@ MODEL_NOTES = {
     name: f"example-robot-data 5.0.0 maps `{name}` to the UR5 model (the UR5's link "
     "lengths and limits): this row is the UR5's"
     for name in ("ur3", "ur3_gripper", "ur3_limited")
+}
+
+
+def _talos_elbow(side: str) -> str:
+    return (
+        f"the arm has an elbow singular set this sweep does not meet: arm_{side}_4_joint = "
+        "-0.1487 (the elbow angle where the shoulder-to-wrist distance is largest, the "
+        "elbow axis being 0.02 m off the shoulder and wrist axes) and one more condition "
+        f"(arm_{side}_1_joint's axis misses the shoulder point by 0.137 m, so joint 1 moves "
+        "the wrist centre along the shoulder-wrist line unless its velocity there is "
+        "perpendicular to it): codimension 2. Checked with plain Pinocchio + SVD "
+        "(tests/test_coverage.py): bounded minimisation of the sigma ratio from random "
+        "starts reaches below 1e-8, always at that elbow angle; at that angle with the "
+        "other joints random the median sigma ratio is 6e-4. A sweep of 20,480 samples "
+        f"finds it from 3-4 samples ('surface depending on arm_{side}_4_joint', few hits)"
+    )
+
+
+#: What a row must say about one limb beyond its families.
+LIMB_NOTES = {
+    ("talos", "gripper_left_base_link"): _talos_elbow("left"),
+    ("talos", "gripper_right_base_link"): _talos_elbow("right"),
 }
 
 

@@ -200,3 +200,40 @@ def test_srs_arm_families(tmp_path):
     # The q4 = 0 slice absorbs its intersections with other sets.
     assert not any(3 in {x.index for x in f.fixed} and len(f.fixed) > 1 for f in fams)
     _check_published(robot, fams)
+
+
+def test_untested_fragments_merge_into_the_family_stating_their_equations(panda):
+    """A fragment whose claims were dropped only for lack of landings (every draw that
+    reached the set held them) joins the family publishing those equations, with the
+    same codimension; a fragment with a claim some draw refuted does not join on it."""
+    from singscan.certify import Certificate, Claim, _merge
+    from singscan.families import Family, FamilyKey, held
+    from singscan.singular_set import Refined
+
+    def member(k):
+        return Refined(np.zeros(panda.n), np.ones(panda.n) / math.sqrt(panda.n), k, False)
+
+    def fam(fixed, claims, codim, defining, k):
+        key = (
+            FamilyKey("fixed", tuple(j for j, _ in fixed), fixed[0][1])
+            if fixed
+            else FamilyKey("surface", tuple(defining))
+        )
+        names = tuple(panda.joints[j] for j in defining)
+        cert = Certificate(16, tuple(claims), codim, panda.n - codim, names)
+        return Family(
+            key, tuple(held(panda, j, v) for j, v in fixed), list(names), [member(k)],
+            certificate=cert,
+        )  # fmt: skip
+
+    def claim(j, v, landed, h, published=False):
+        return Claim(j, panda.joints[j], v, landed, h, published)
+
+    host = fam([(1, 0.0)], [claim(1, 0.0, 13, 13, True), claim(2, -1.5, 13, 6)], 2, (1, 2), 0)
+    untested = fam([], [claim(1, 0.001, 6, 6), claim(3, -0.4, 6, 1)], 2, (1, 3), 1)
+    refuted = fam([], [claim(1, 0.0, 7, 6)], 2, (1, 3), 2)
+    other_codim = fam([], [claim(1, 0.0, 3, 3)], 1, (1,), 3)
+    out = _merge(panda, [untested, refuted, other_codim, host])
+    assert len(out) == 3
+    assert {m.sample for m in out[0].members} == {0, 1} and out[0].certificate.merged == 2
+    assert [x.joint for x in out[0].fixed] == ["panda_joint2"]

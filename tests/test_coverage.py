@@ -160,3 +160,61 @@ def test_human_hip_set_just_past_its_limit(tmp_path):
     assert len(hip) == 1 and hip[0]["fixed"][0]["value"] == pytest.approx(hi, abs=1e-9)
     claim = hip[0]["certificate"]["claims"][0]
     assert claim["published"] and claim["held"] == claim["landed"] >= 8
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_talos_arm_has_a_codimension_2_elbow_set(side):
+    """TALOS's arm, from its placements: axes 2 and 3 meet at the shoulder point S,
+    axes 5-7 at the wrist centre W, so |SW| depends on the elbow q4 alone; it is
+    largest at q4* (inside the elbow's range).  Joint 1's axis misses S, so the set
+    needs a second condition: bounded minimisation of the σ ratio (scipy L-BFGS-B
+    on a plain Pinocchio SVD), away from the shoulder (q2 = 0) and wrist (q6 = 0)
+    sets, reaches below 1e-8 at q4 = q4*, while at q4* with the others random σ
+    stays well away from 0: an elbow set of codimension 2."""
+    from scipy.optimize import minimize, minimize_scalar
+
+    from singscan.loading import load_robot
+
+    r = load_robot("talos", limb=f"gripper_{side}_base_link")
+    m, data = r.model, r.model.createData()
+    ids = [m.getJointId(j) for j in r.joints]
+
+    def sw(q):
+        pin.forwardKinematics(m, data, r.to_pinocchio(q))
+        return float(np.linalg.norm(data.oMi[ids[4]].translation - data.oMi[ids[1]].translation))
+
+    def ratio(q):
+        s = _sv(r, q)
+        return s[-1] / max(s[0], 1.0)
+
+    best = minimize_scalar(
+        lambda t: -sw(np.r_[0, 0, 0, t, 0, 0, 0]), bounds=(-1, 1), method="bounded"
+    )
+    q4 = best.x
+    assert r.limits[3, 0] < q4 < r.limits[3, 1]
+    rng = np.random.default_rng(0)
+    # |SW| is q4's alone: the same at random other joints.
+    for _ in range(3):
+        q = r.limits[:, 0] + (r.limits[:, 1] - r.limits[:, 0]) * rng.random(r.n)
+        q[3] = q4
+        assert sw(q) == pytest.approx(-best.fun, rel=1e-9)
+    lo, hi = r.limits[:, 0].copy(), r.limits[:, 1].copy()
+    lo[3], hi[3] = -0.6, min(hi[3], 0.6)
+    if side == "left":
+        lo[1], lo[5] = 0.3, 0.4
+    else:
+        hi[1], lo[5] = -0.3, 0.4
+    found = []
+    for _ in range(12):
+        x0 = lo + (hi - lo) * rng.random(r.n)
+        o = minimize(ratio, x0, method="L-BFGS-B", bounds=list(zip(lo, hi)))
+        if o.fun < 1e-8:
+            found.append(o.x)
+    assert found
+    assert any(abs(x[3] - q4) < 1e-3 for x in found)
+    held = []
+    for _ in range(32):
+        q = r.limits[:, 0] + (r.limits[:, 1] - r.limits[:, 0]) * rng.random(r.n)
+        q[3] = q4
+        held.append(ratio(q))
+    assert np.median(held) > 1e-4  # q4 = q4* alone is not singular: a second condition

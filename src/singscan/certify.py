@@ -38,7 +38,10 @@ Merging.  Families whose published claims are the same equations (same fixed
 joints and values within ``VALUE_TOL``, same codimension; or surfaces with the
 same defining joints) are one set seen in fragments, and are merged; so is a
 family inside a whole slice published as another (``q4 = 0 and q2 = 0`` inside
-``q4 = 0``).
+``q4 = 0``); and so is a fragment whose claims were all dropped for lack of
+landings (every draw that reached the set held them: never refuted; claims a
+draw refuted are left out) into the family of the same codimension publishing
+those equations, or into another such fragment with the same claims.
 """
 
 from __future__ import annotations
@@ -347,15 +350,62 @@ def _inside(robot: Robot, a: Family, b: Family) -> bool:
     return True
 
 
+def _untested(f: Family) -> dict[int, float] | None:
+    """The claims of a family that published none, that were dropped for lack of
+    landings only (fewer than ``MIN_LANDED`` of the draws reached the set, and every
+    one that did held the value): never refuted, ``{joint: value}``; None when
+    there is none.  Claims some landing refuted are left out (dropped for good)."""
+    c = f.certificate
+    if c is None or not c.claims or f.fixed:
+        return None
+    out = {
+        k.index: k.value
+        for k in c.claims
+        if not k.published and k.held == k.landed and k.landed < MIN_LANDED * c.draws
+    }
+    return out or None
+
+
+def _same_claims(robot: Robot, claims: dict[int, float], g: Family) -> bool:
+    """Whether ``g`` states the equations ``claims`` (published, or untested as well)."""
+    theirs = {x.index: x.value for x in g.fixed} or (_untested(g) or {})
+    if set(theirs) != set(claims):
+        return False
+    for j, v in claims.items():
+        d = v - theirs[j]
+        d = abs(d) / robot.joint_scale[j] if robot.prismatic[j] else abs(wrap(d))
+        if d >= VALUE_TOL:
+            return False
+    return True
+
+
 def _merge(robot: Robot, families: list[Family]) -> list[Family]:
     out: list[Family] = []
     slices = [f for f in families if f.certificate is not None]
-    for f in families:
+    # Untested fragments last, so that the family stating their equations is there.
+    for f in sorted(families, key=lambda f: _untested(f) is not None):
         host = next((g for g in slices if g is not f and _inside(robot, f, g)), None)
         if host is not None and host in out:
             host.members.extend(f.members)
             continue
-        target = next((g for g in out if _same(robot, g, f)), None)
+        target = None
+        claims = _untested(f)
+        if claims is not None:
+            # A fragment whose claims were never refuted, only not reached: a piece of
+            # the family stating those equations (same codimension), if there is one.
+            codim = f.certificate.codimension if f.certificate is not None else -1
+            target = next(
+                (
+                    g
+                    for g in out
+                    if g.certificate is not None
+                    and g.certificate.codimension == codim
+                    and _same_claims(robot, claims, g)
+                ),
+                None,
+            )
+        if target is None:
+            target = next((g for g in out if _same(robot, g, f)), None)
         if target is None:
             out.append(f)
             continue
