@@ -55,12 +55,19 @@ def _cell(text: object) -> str:
 
 
 def sweep_robot(
-    name: str, samples: int, seed: int, method: str | None = None, max_joints: int | None = None
+    name: str,
+    samples: int,
+    seed: int,
+    method: str | None = None,
+    max_joints: int | None = None,
+    points: bool = False,
 ) -> dict:
     """Load and sweep every limb of one robot; a load failure is a reason, not a crash.
 
     ``method`` None is singscan's default (scrambled Sobol'), which the rerun line uses;
-    ``max_joints``: only the limbs of at most that many joints.
+    ``max_joints``: only the limbs of at most that many joints; ``points``: keep each
+    family's refined points (``entry["points"]``, one list per family, for
+    ``bench/coverage.py``).
     """
     from singscan.analysis import Settings
     from singscan.engines import run_sweep
@@ -93,6 +100,8 @@ def sweep_robot(
             plan = make_plan(r.limits, method, samples, None, seed)
             res = run_sweep(r, plan, Settings())
             entry["result"] = res.to_json()
+            if points:
+                entry["points"] = [[m.q.tolist() for m in f.members] for f in res.families]
         except SingscanError as exc:
             entry["error"] = str(exc)
         except Exception as exc:  # a bug: keep the other limbs, say so on the page
@@ -194,7 +203,9 @@ def _talos_elbow(side: str) -> str:
         "(tests/test_coverage.py): bounded minimisation of the sigma ratio from random "
         "starts reaches below 1e-8, always at that elbow angle; at that angle with the "
         "other joints random the median sigma ratio is 6e-4. A sweep of 20,480 samples "
-        f"finds it from 3-4 samples ('surface depending on arm_{side}_4_joint', few hits)"
+        f"finds it from 3-4 samples ('surface depending on arm_{side}_4_joint', few hits, "
+        "at arm_4 = -0.1487, where its certificate reads codimension 1: singscan's "
+        "normal-space rank sees one direction there, the independent check two)"
     )
 
 

@@ -16,7 +16,10 @@ same run, to show what the grid missed.
 
 Families match when they state the same thing: the same fixed joints at values
 within ``VALUE_TOL`` and the same joints depended on, or the reference family's
-example point satisfies the other family's fixed values (a fragment of it).
+example point satisfies the other family's fixed values (a fragment of it).  A
+reference family with a refined point within ``NEAR`` of a default family's point
+is reported as *described differently* (the default found that set and named it
+otherwise: a different codimension or defining joints), not as a miss.
 Exit status 1 when a failure is found.  CPU heavy: run it with ``nice``.
 """
 
@@ -30,9 +33,15 @@ import sys
 import time
 from pathlib import Path
 
+import numpy as np
+
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 from catalogue import sweep_robot  # noqa: E402
+
+#: A reference family with a point this close (max-norm, rad) to a point of a default
+#: family was found by the default and described differently (not a miss).
+NEAR = 0.05
 
 
 def _fixed(f: dict) -> dict[str, float]:
@@ -61,11 +70,24 @@ def _families(entry: dict) -> list[dict]:
     if res is None:
         return []
     out = []
-    for f in res["families"]:
+    for f, pts in zip(res["families"], entry.get("points", [[]] * len(res["families"]))):
         f = dict(f)
         f["joints_q"] = dict(zip(entry["joints"], f["example_q"]))
+        f["points"] = np.array(pts or [f["example_q"]])
         out.append(f)
     return out
+
+
+def nearest(f: dict, families: list[dict]) -> tuple[float, str]:
+    """The smallest max-norm distance (joint units, angles wrapped) from a point of
+    ``f`` to a point of any of ``families``, and that family's label."""
+    best, label = math.inf, ""
+    for g in families:
+        d = f["points"][:, None, :] - g["points"][None, :, :]
+        d = np.abs((d + math.pi) % (2 * math.pi) - math.pi).max(axis=2).min()
+        if d < best:
+            best, label = float(d), g["label"]
+    return best, label
 
 
 def _cpu() -> float:
@@ -92,13 +114,13 @@ def main() -> int:
     if args.grid:
         runs["grid"] = ("grid", n)
     spent = {k: [0.0, 0.0] for k in runs}
-    failures = thin = limbs = 0
+    failures = thin = limbs = described = 0
     grid_missed = 0
     for name in names:
         swept = {}
         for key, (method, count) in runs.items():
             w0, c0 = time.perf_counter(), _cpu()
-            swept[key] = sweep_robot(name, count, args.seed, method, args.max_joints)
+            swept[key] = sweep_robot(name, count, args.seed, method, args.max_joints, points=True)
             spent[key][0] += time.perf_counter() - w0
             spent[key][1] += _cpu() - c0
         if "error" in swept["default"]:
@@ -132,15 +154,27 @@ def main() -> int:
                     if any(matches(f, g, VALUE_TOL) for g in mine):
                         continue
                     expect = f["coverage"]["hits"] * scale
+                    gap, label = nearest(f, mine)
+                    if gap <= NEAR:
+                        described += 1
+                        line.append(
+                            f"\n    described differently: {key}'s {f['label']!r} is the "
+                            f"default's {label!r} (points {gap:.2g} apart)"
+                        )
+                        continue
                     why = "thin" if expect < FEW_HITS else "FAILURE"
                     thin += why == "thin"
                     failures += why == "FAILURE"
                     line.append(
                         f"\n    {why}: default misses {key}'s {f['label']!r} "
-                        f"({f['coverage']['hits']} hits there, {expect:.1f} expected at {n})"
+                        f"({f['coverage']['hits']} hits there, {expect:.1f} expected at {n}; "
+                        f"nearest default point {gap:.2g} away)"
                     )
             print(" ".join(line), flush=True)
-    print(f"{limbs} limbs; misses: {failures} failures, {thin} thin (below {FEW_HITS} hits)")
+    print(
+        f"{limbs} limbs; misses: {failures} failures, {thin} thin (below {FEW_HITS} hits); "
+        f"{described} found but described differently"
+    )
     if args.grid:
         print(f"the grid at about {n} points misses {grid_missed} of the default's families")
     for key, (wall, cpu) in spent.items():
