@@ -54,8 +54,21 @@ def _cell(text: object) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ")
 
 
-def sweep_robot(name: str, samples: int, seed: int) -> dict:
-    """Load and sweep every limb of one robot; a load failure is a reason, not a crash."""
+def sweep_robot(
+    name: str,
+    samples: int,
+    seed: int,
+    method: str | None = None,
+    max_joints: int | None = None,
+    points: bool = False,
+) -> dict:
+    """Load and sweep every limb of one robot; a load failure is a reason, not a crash.
+
+    ``method`` None is singscan's default (scrambled Sobol'), which the rerun line uses;
+    ``max_joints``: only the limbs of at most that many joints; ``points``: keep each
+    family's refined points (``entry["points"]``, one list per family, for
+    ``bench/coverage.py``).
+    """
     from singscan.classify.analysis import Settings
     from singscan.engines.driver import run_sweep
     from singscan.exceptions import SingscanError
@@ -79,12 +92,16 @@ def sweep_robot(name: str, samples: int, seed: int) -> dict:
     load_s = time.perf_counter() - t0
     limbs = []
     for r in robots:
+        if max_joints is not None and r.n > max_joints:
+            continue
         t1 = time.perf_counter()
         entry: dict = {"limb": r.frame, "joints": list(r.joints), "task": list(r.task)}
         try:
-            plan = make_plan(r.limits, "sobol", samples, None, seed)
+            plan = make_plan(r.limits, method, samples, None, seed)
             res = run_sweep(r, plan, Settings())
             entry["result"] = res.to_json()
+            if points:
+                entry["points"] = [[m.q.tolist() for m in f.members] for f in res.families]
         except SingscanError as exc:
             entry["error"] = str(exc)
         except Exception as exc:  # a bug: keep the other limbs, say so on the page
@@ -106,14 +123,14 @@ def _limb_section(robot: dict, e: dict, samples: int) -> list[str]:
     n = len(e["joints"])
     lines.append(f"- joints ({n}): {', '.join(f'`{j}`' for j in e['joints'])}")
     lines.append(f"- task: {' '.join(e['task'])}")
-    note = MODEL_NOTES.get(robot["name"])
-    if note:
-        lines.append(f"- note: {note}")
-    # The command that reproduces this section (the catalogue's own method and seed).
+    for note in (MODEL_NOTES.get(robot["name"]), LIMB_NOTES.get((robot["name"], e["limb"]))):
+        if note:
+            lines.append(f"- note: {note}")
+    # The command that reproduces this section (the default method, the catalogue's seed).
     # A built-in spec of the same name shadows the raw model: a one-line spec then.
     target = f"{robot['name']}.yaml" if robot.get("shadowed") else robot["name"]
     lines.append(
-        f"- rerun: `singscan sweep {target} --limb {e['limb']} --method sobol "
+        f"- rerun: `singscan sweep {target} --limb {e['limb']} "
         f"--samples {samples} --seed {robot.get('seed', 0)}`"
         + (
             f" with `{robot['name']}.yaml` holding `type: example-robot-data` and "
@@ -144,7 +161,7 @@ def _limb_section(robot: dict, e: dict, samples: int) -> list[str]:
         return lines
     lines += [
         "",
-        "| family | class | dimension (codim) | certificate | refined points | band fraction |",
+        "| family | class | dimension (codim) | certificate | hits | band fraction |",
         "|---|---|---|---|---:|---:|",
     ]
     for f in fams:
@@ -155,10 +172,16 @@ def _limb_section(robot: dict, e: dict, samples: int) -> list[str]:
         dim = f"{c['dimension']} ({c['codimension']})" if c else "–"
         lines.append(
             f"| {_cell(f['label'])} | {_cell(kind)} | {dim} | {_cell(_certificate(c))} | "
-            f"{f['count']:,} | {f['band_fraction']:.2%} |"
+            f"{_hits(f)} | {f['band_fraction']:.2%} |"
         )
     lines.append("")
     return lines
+
+
+def _hits(f: dict) -> str:
+    """Independent hits (distinct samples refined onto the family), marked when few."""
+    cov = f["coverage"]
+    return f"{cov['hits']:,}" + (" (few: a sweep this size may miss it)" if cov["few"] else "")
 
 
 #: What a row must say about the model example-robot-data gives under that name.
@@ -166,6 +189,30 @@ MODEL_NOTES = {
     name: f"example-robot-data 5.0.0 maps `{name}` to the UR5 model (the UR5's link "
     "lengths and limits): this row is the UR5's"
     for name in ("ur3", "ur3_gripper", "ur3_limited")
+}
+
+
+def _talos_elbow(side: str) -> str:
+    return (
+        f"the arm has an elbow singular set this sweep does not meet: arm_{side}_4_joint = "
+        "-0.1487 (the elbow angle where the shoulder-to-wrist distance is largest, the "
+        "elbow axis being 0.02 m off the shoulder and wrist axes) and one more condition "
+        f"(arm_{side}_1_joint's axis misses the shoulder point by 0.137 m, so joint 1 moves "
+        "the wrist centre along the shoulder-wrist line unless its velocity there is "
+        "perpendicular to it): codimension 2. Checked with plain Pinocchio + SVD "
+        "(tests/singular_set/test_coverage.py): bounded minimisation of the sigma ratio from random "
+        "starts reaches below 1e-8, always at that elbow angle; at that angle with the "
+        "other joints random the median sigma ratio is 6e-4. A sweep of 20,480 samples "
+        f"finds it from 3-4 samples ('surface depending on arm_{side}_4_joint', few hits, "
+        "at arm_4 = -0.1487, where its certificate reads codimension 1: singscan's "
+        "normal-space rank sees one direction there, the independent check two)"
+    )
+
+
+#: What a row must say about one limb beyond its families.
+LIMB_NOTES = {
+    ("talos", "gripper_left_base_link"): _talos_elbow("left"),
+    ("talos", "gripper_right_base_link"): _talos_elbow("right"),
 }
 
 
@@ -206,7 +253,10 @@ def write_page(results: list[dict], samples: int, seed: int, total_s: float, out
         "holding is dropped, and the family then reads 'q = c and a surface in ...'), "
         "and the set's dimension (codimension: the rank of its normal space). Arms "
         "sharing a torso with another limb are swept from the branch point, the torso "
-        "held. Each limb's rerun line reproduces its section.",
+        "held. Hits: the distinct samples whose refinement landed on the family; below 5, "
+        "marked few (a sweep of this size misses such a set about e^-hits of the time: "
+        "`bench/coverage.py` compares with a 10x larger sweep). Each limb's rerun line "
+        "reproduces its section (the default method, scrambled Sobol', for every joint count).",
         "",
         f"Generated by `bench/catalogue.py` on {datetime.now(timezone.utc):%Y-%m-%d} with "
         f"singscan {singscan.__version__} (commit {_commit()}), Pinocchio {_version('pin')}, "
