@@ -3,7 +3,8 @@
 Every expected count is derived here, not read from singscan: the planar 2R by
 hand (det J = l1 l2 sin θ2), limits that cut an aspect by hand, the UR5 from
 Capco, Safey El Din and Schicho (ISSAC 2020: 8 aspects) with the 8 IK solutions
-of a pose found by this file's own solver on plain Pinocchio forward kinematics,
+of a pose from closed-form inverse kinematics on the published DH table (checked
+on plain Pinocchio forward kinematics),
 the PUMA 560 from its det J factorisation (checked here against Pinocchio) and
 a grid labelling of the (q2, q3) rectangle, and a cuspidal orthogonal 3R arm
 whose witness this file checks with its own forward kinematics.
@@ -15,7 +16,6 @@ import json
 import math
 
 import numpy as np
-import pinocchio as pin
 import pytest
 from scipy import ndimage
 from scipy.optimize import least_squares
@@ -42,7 +42,9 @@ def test_planar_2r_has_two_aspects_split_by_the_sign_of_theta2(robot_2r):
     for a in res.aspects:
         assert np.sign(math.sin(a.representative[1])) == a.det_sign
         assert a.volume_fraction == pytest.approx(0.5, abs=5 * a.volume_stderr + 1e-9)
-        assert [b[0] for b in a.bounded_by] == [1 - a.index]
+        # Both walls θ2 = 0 and θ2 = ±π separate the two aspects, named as sweep names them.
+        assert {b[0] for b in a.bounded_by} == {1 - a.index}
+        assert {b[1] for b in a.bounded_by} == {"joint2 = 0.000", "joint2 = ±π"}
     b = res.branches
     assert b is not None and b.verdict == "not cuspidal" and not b.certain
     assert set(b.solutions) == {2} and b.max_in_one_aspect == 1
@@ -85,37 +87,103 @@ def test_joint_limits_that_cut_an_aspect_raise_the_count(tmp_path):
 
 
 # -- UR5 ------------------------------------------------------------------------------
-def _own_ik(robot, target: pin.SE3, rng, starts=120):
-    """Every IK solution many starts reach: least squares on plain Pinocchio FK."""
+# The UR5's published DH table (Universal Robots; Hawkins, "Analytic inverse kinematics
+# for the Universal Robots UR-5/UR-10 arms", 2013): d1, a2, a3, d4, d5, d6 in metres.
+UR5_D1, UR5_A2, UR5_A3, UR5_D4, UR5_D5, UR5_D6 = (
+    0.089159,
+    -0.425,
+    -0.39225,
+    0.10915,
+    0.09465,
+    0.0823,
+)
+UR_ALPHA = (math.pi / 2, 0.0, 0.0, math.pi / 2, -math.pi / 2, 0.0)
+UR_LINKS = (
+    (UR5_D1, 0.0),
+    (0.0, UR5_A2),
+    (0.0, UR5_A3),
+    (UR5_D4, 0.0),
+    (UR5_D5, 0.0),
+    (UR5_D6, 0.0),
+)
 
-    def resid(q):
-        M = robot.placement(q)
-        return np.concatenate(
-            [M.translation - target.translation, pin.log3(M.rotation.T @ target.rotation)]
-        )
 
+def _dh(theta, d, a, alpha):
+    """The standard DH transform Rot_z(θ) Trans_z(d) Trans_x(a) Rot_x(α)."""
+    ct, st, ca, sa = math.cos(theta), math.sin(theta), math.cos(alpha), math.sin(alpha)
+    return np.array(
+        [
+            [ct, -st * ca, st * sa, a * ct],
+            [st, ct * ca, -ct * sa, a * st],
+            [0, sa, ca, d],
+            [0, 0, 0, 1],
+        ]
+    )
+
+
+def _ur_fk(th):
+    T = np.eye(4)
+    for t, (d, a), al in zip(th, UR_LINKS, UR_ALPHA):
+        T = T @ _dh(t, d, a, al)
+    return T
+
+
+def _ur_ik(T):
+    """The 8 closed-form solutions of the UR5 for the DH-frame pose ``T`` (generic pose).
+
+    Wrist centre p05 = T·(0, 0, -d6): θ1 = atan2(p05) ± acos(d4 / |p05_xy|) + π/2;
+    θ5 = ± acos((p06_x s1 - p06_y c1 - d4) / d6); θ6 from the first two columns of
+    T⁻¹; then frame 4's origin in frame 1 is a planar 2R point,
+    a2 (c2, s2) + a3 (c23, s23), which gives θ3 = ± acos(...) and θ2; θ4 closes
+    the chain (T34's rotation about z).
+    """
     sols = []
-    for _ in range(starts):
-        q0 = rng.uniform(-np.pi, np.pi, robot.n)
-        r = least_squares(resid, q0, xtol=1e-14, ftol=1e-14, gtol=1e-14)
-        if np.linalg.norm(resid(r.x)) > 1e-9:
-            continue
-        q = _wrap(r.x)
-        if all(np.linalg.norm(_wrap(q - s)) > 1e-5 for s in sols):
-            sols.append(q)
+    p05 = T @ np.array([0.0, 0.0, -UR5_D6, 1.0])
+    rxy = math.hypot(p05[0], p05[1])
+    psi, phi = math.atan2(p05[1], p05[0]), math.acos(UR5_D4 / rxy)
+    T60 = np.linalg.inv(T)
+    for t1 in (psi + phi + math.pi / 2, psi - phi + math.pi / 2):
+        s1, c1 = math.sin(t1), math.cos(t1)
+        c5 = (T[0, 3] * s1 - T[1, 3] * c1 - UR5_D4) / UR5_D6
+        for t5 in (math.acos(c5), -math.acos(c5)):
+            s5 = math.sin(t5)
+            X, Y = T60[:3, 0], T60[:3, 1]
+            t6 = math.atan2((-X[1] * s1 + Y[1] * c1) / s5, (X[0] * s1 - Y[0] * c1) / s5)
+            T01 = _dh(t1, UR5_D1, 0.0, UR_ALPHA[0])
+            T46 = _dh(t5, UR5_D5, 0.0, UR_ALPHA[4]) @ _dh(t6, UR5_D6, 0.0, UR_ALPHA[5])
+            T14 = np.linalg.inv(T01) @ T @ np.linalg.inv(T46)
+            px, py = T14[0, 3], T14[1, 3]
+            c3 = (px * px + py * py - UR5_A2**2 - UR5_A3**2) / (2 * UR5_A2 * UR5_A3)
+            for t3 in (math.acos(c3), -math.acos(c3)):
+                t2 = math.atan2(py, px) - math.atan2(
+                    UR5_A3 * math.sin(t3), UR5_A2 + UR5_A3 * math.cos(t3)
+                )
+                T34 = np.linalg.inv(_dh(t2, 0.0, UR5_A2, 0.0) @ _dh(t3, 0.0, UR5_A3, 0.0)) @ T14
+                sols.append([t1, t2, t3, math.atan2(T34[1, 0], T34[0, 0]), t5, t6])
     return np.array(sols)
 
 
 def test_ur5_has_eight_aspects_one_per_ik_solution(ur5):
     # Capco, Safey El Din, Schicho (ISSAC 2020): generic UR arms have exactly 8 aspects.
+    # 1. The shipped UR5 (example-robot-data URDF, tool0) is the DH chain up to constant
+    #    base and tool transforms: F(q) = Rz(π) T_dh(q) E, checked on Pinocchio FK.
+    B = np.diag([-1.0, -1.0, 1.0, 1.0])
+    E = np.linalg.inv(B @ _ur_fk(np.zeros(6))) @ ur5.placement(np.zeros(6)).homogeneous
     rng = np.random.default_rng(5)
-    target = ur5.placement(np.array([0.3, -1.1, 1.4, -0.6, 1.2, 0.5]))
-    sols = _own_ik(ur5, target, rng)
-    assert len(sols) == 8  # the pose is generic and reachable in all 8 postures
+    for q in rng.uniform(-math.pi, math.pi, (5, 6)):
+        assert np.allclose(B @ _ur_fk(q) @ E, ur5.placement(q).homogeneous, atol=1e-12)
+    # 2. The 8 closed-form solutions of a generic pose, each checked on Pinocchio FK.
+    target = ur5.placement(np.array([0.3, -1.1, 1.4, -0.6, 1.2, 0.5])).homogeneous
+    sols = _wrap(_ur_ik(np.linalg.inv(B) @ target @ np.linalg.inv(E)))
+    assert len(sols) == 8
+    for q in sols:
+        assert np.allclose(ur5.placement(q).homogeneous, target, atol=1e-10)
+    assert min(np.linalg.norm(_wrap(a - b)) for i, a in enumerate(sols) for b in sols[:i]) > 0.1
+    # 3. Each lies in its own aspect, whose det sign is the solution's.
     res = find_aspects(ur5, AspectSettings(samples=3000, poses=0), points=sols)
-    assert res.count == 8 and res.evidence.lower_bound == 8
-    assert sorted(res.located) == list(range(8))  # each solution in its own aspect
-    for q, a in zip(sols, res.located):  # and the aspect's det sign is the solution's
+    assert res.count == 8 and res.evidence.lower_bound == 8 and res.certain
+    assert sorted(res.located) == list(range(8))
+    for q, a in zip(sols, res.located):
         det = np.linalg.det(fd_jacobian(ur5, q))
         assert np.sign(det) == res.aspects[a].det_sign
 
@@ -303,3 +371,46 @@ def test_redundant_arm_gets_no_cuspidality_verdict(panda):
     assert res.branches is None and not res.square
     assert "redundant" in res.note and res.evidence.separators == ()
     assert res.to_json()["ik"] is None
+
+
+def _two_planar_arms_urdf(limit_right: tuple[float, float]) -> str:
+    """Two planar 2R arms about z on one base: left l = (1, 1), right l = (1, 0.5)."""
+
+    def arm(side, l2, lo2, hi2):
+        return f"""
+  <link name="{side}_l1"/><link name="{side}_l2"/><link name="{side}_tip"/>
+  <joint name="{side}_j1" type="revolute"><parent link="base"/><child link="{side}_l1"/>
+    <origin xyz="0 {1 if side == "left" else -1} 0"/><axis xyz="0 0 1"/>
+    <limit lower="{-math.pi!r}" upper="{math.pi!r}" effort="1" velocity="1"/></joint>
+  <joint name="{side}_j2" type="revolute"><parent link="{side}_l1"/><child link="{side}_l2"/>
+    <origin xyz="1 0 0"/><axis xyz="0 0 1"/>
+    <limit lower="{lo2!r}" upper="{hi2!r}" effort="1" velocity="1"/></joint>
+  <joint name="{side}_tool" type="fixed"><parent link="{side}_l2"/><child link="{side}_tip"/>
+    <origin xyz="{l2} 0 0"/></joint>"""
+
+    return (
+        '<robot name="two_arms"><link name="base"/>'
+        + arm("left", 1.0, -math.pi, math.pi)
+        + arm("right", 0.5, *limit_right)
+        + "</robot>"
+    )
+
+
+def test_multi_limb_robot_counts_each_limb(cli, tmp_path):
+    # Per limb, as sweep does.  Each arm's planar Jacobian has det = l1 l2 sin θ2 (by
+    # hand): the left arm (full turns) has the 2 aspects of sin θ2 > 0 and < 0; the
+    # right arm's θ2 ∈ [π/2, 2.4π] is an interval holding π and 2π, cut into three
+    # pieces as in test_joint_limits_that_cut_an_aspect_raise_the_count.
+    path = tmp_path / "two_arms.urdf"
+    path.write_text(_two_planar_arms_urdf((math.pi / 2, 2.4 * math.pi)))
+    p = cli("aspects", str(path), "--task", "planar", "--samples", "1200", "--poses", "2", "--json")
+    assert p.returncode == 0, p.stderr
+    doc = json.loads(p.stdout)
+    limbs = {limb["robot"]["frame"]: limb for limb in doc["limbs"]}
+    assert set(limbs) == {"left_tip", "right_tip"}
+    left, right = limbs["left_tip"], limbs["right_tip"]
+    assert left["count"] == 2 and left["certain"] and left["evidence"]["lower_bound"] == 2
+    assert right["count"] == 3 and right["certain"] and right["evidence"]["lower_bound"] == 3
+    assert right["domain"] == ["circle", "interval"]
+    # The left arm's aspects hold one IK solution each of a pose: not cuspidal.
+    assert left["ik"]["verdict"] == "not cuspidal"

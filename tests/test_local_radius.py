@@ -47,6 +47,23 @@ CASES = [
 ]
 
 
+def _least_margin(robot, q, radius, starts):
+    """The least margin SLSQP finds over the closed ball of ``radius`` around ``q``."""
+    cons = {"type": "ineq", "fun": lambda h: radius**2 - h @ h}
+    best = _margin(robot, q)
+    for u in starts:
+        res = minimize(
+            lambda h: _margin(robot, q + h),
+            0.5 * radius * u,
+            constraints=[cons],
+            method="SLSQP",
+            options={"maxiter": 80},
+        )
+        h = res.x * min(1.0, radius / max(np.linalg.norm(res.x), 1e-300))
+        best = min(best, _margin(robot, q + h))
+    return best
+
+
 @pytest.mark.parametrize(("fixture", "near"), CASES)
 def test_no_singularity_inside_the_ball(request, fixture, near):
     robot = request.getfixturevalue(fixture)
@@ -55,6 +72,11 @@ def test_no_singularity_inside_the_ball(request, fixture, near):
     r_old = radii(robot, Q, TOL)
     assert np.all(r_new >= r_old * (1 - 1e-12))
     rng = np.random.default_rng(5)
+    # The search has teeth: inside balls inflated 10x it finds singular points.
+    U0 = rng.normal(size=(6, robot.n))
+    U0 /= np.linalg.norm(U0, axis=1, keepdims=True)
+    caught = sum(_least_margin(robot, q, 10 * r, U0) <= 0 for q, r in zip(Q, r_new) if r > 0)
+    assert caught >= 1
     for q, r in zip(Q, r_new):
         if r <= 0:
             continue
@@ -93,3 +115,22 @@ def test_column_derivatives_match_finite_differences(request, fixture):
 def test_tighter_near_the_singular_set(ur5):
     q = np.array([0.3, -1.0, 1.2, -0.7, 0.02, 0.4])
     assert local_radii(ur5, q[None], TOL)[0] > 1.3 * radii(ur5, q[None], TOL)[0]
+
+
+def test_planar_2r_radius_against_the_distance_by_hand(robot_2r):
+    # det J = l1 l2 sin θ2 (by hand): the singular set is θ2 ∈ {0, π}, whatever θ1, so
+    # the distance (unit-free = rad for this arm) is the distance of θ2 to 0 or π.
+    # The radius never exceeds it, and the ball inflated 10x always holds a singular
+    # point, which the adversarial search finds.
+    assert np.allclose(robot_2r.joint_scale, 1.0)
+    rng = np.random.default_rng(8)
+    t2 = np.array([0.01, 0.2, 0.7, 1.3, 1.9, 2.6, 3.1, -0.4, -2.2])
+    Q = np.stack([rng.uniform(-np.pi, np.pi, t2.size), t2], axis=1)
+    d = np.minimum(np.abs(t2) % np.pi, np.pi - np.abs(t2) % np.pi)
+    r = local_radii(robot_2r, Q, TOL)
+    assert np.all(r > 0) and np.all(r <= d)
+    assert np.all(d < 10 * r)
+    U = np.array([[0.0, 1.0], [0.0, -1.0], [0.6, 0.8]])
+    for q, ri in zip(Q, r):
+        assert _least_margin(robot_2r, q, 10 * ri, U) <= 0
+        assert _least_margin(robot_2r, q, 0.999 * ri, U) > 0

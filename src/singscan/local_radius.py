@@ -5,7 +5,8 @@ point, and a global bound on its second derivative.
 / (1 + tol)`` and ``L`` a global Lipschitz bound of ``J̃``.  Near a singularity the
 Jacobian changes much more slowly than ``L`` allows in most directions, so this
 module bounds the change along a segment ``x + s u`` (``‖u‖ = 1``) by Taylor's
-formula with the derivative *at the point* and a global second-order term::
+formula with the derivative *at the point* and a global second-order term, and then a
+gap radius that lets only the smallest singular values' own rates count::
 
     ‖J̃(x + ρu) - J̃(x)‖₂ ≤ ρ ‖D_u J̃(x)‖_F + ρ²/2 · sup ‖d²J̃/ds²‖_F ≤ L₁ ρ + M₂ ρ²/2,
 
@@ -28,8 +29,27 @@ of ``J`` itself.  Differentiating once more, with ``‖z‖ = 1`` and ``‖v_j�
 
 (linear rows divided by ``ℓ``; rows outside the task drop out).  With ``B_i`` the
 symmetrised matrix of these bounds, ``‖d²c̃_i/ds²‖ ≤ |u|ᵀ B_i |u| ≤ λ_max(B_i)``, and
-``M₂ = (Σ_i λ_max(B_i)²)^½``.  The first moving joint drops out of both when it
+``M₂ = (Σ_i λ_max(B_i)²)^½``.  The first moving joint drops out of all three when it
 changes no singular value (:func:`singscan.radius.invariant_joint`).
+
+The gap radius.  Weyl's bound lets every part of ``ΔJ̃`` lower ``σ_{r_g}``; most
+of it only turns the singular vectors.  With the SVD ``J̃(x) = U Σ Vᵀ``, split
+the first ``r = r_g`` singular directions into the ``k = r - p`` leading and the
+``p`` trailing ones (``p = 1 … GAP_BLOCKS``), and compress
+``A(h) = U_rᵀ J̃(x + h) V_r = Σ_r + Ẽ(h)``.  By interlacing ``σ_r(J̃(x + h)) ≥
+σ_min(A(h))``, and ``σ_min(A) > τ`` exactly when ``A + F`` is nonsingular for
+every ``‖F‖₂ ≤ τ``.  By the Schur complement of the leading block, ``A + F`` is
+nonsingular when::
+
+    g = σ_k - ‖Ẽ₁₁‖ - τ > 0   and   σ_r - ‖Ẽ₂₂‖ - τ - (‖Ẽ₁₂‖ + τ)(‖Ẽ₂₁‖ + τ) / g > 0.
+
+On the ball ``‖h‖ ≤ ρ`` each block obeys ``‖Ẽ_ab(h)‖ ≤ ρ t_ab + M₂ρ²/2`` with
+``t_ab = λ_max(G_ab)^½`` the Gram bound of the compressed derivatives
+``U_aᵀ ∂_k J̃ V_b`` (for ``p = 1``, ``t₂₂`` is the gradient of ``σ_r`` itself), and
+``τ = tol·max(σ_1 + ρ L₁ + M₂ρ²/2, 1)`` covers the rank test's threshold.  Every
+term grows with ``ρ``, so the largest ``ρ`` for which both inequalities hold is
+found by bisection (``GAP_STEPS`` halvings, keeping the end at which they hold).
+No configuration in that ball has rank below ``r_g``.
 
 Scope: serial chains of revolute joints whose moving joints all carry the frame,
 in chain order; elsewhere :func:`local_radii` returns the radius of
@@ -39,6 +59,7 @@ in chain order; elsewhere :func:`local_radii` returns the radius of
 from __future__ import annotations
 
 import weakref
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -48,14 +69,31 @@ from .metrics import RANK_FLOOR
 from .radius import _chain_offsets, invariant_joint, lipschitz_bound, radii
 from .robot import Robot
 
-#: Per robot: the second-order bound M₂ and the mask of joints kept, or None (out of scope).
-_PLANS: weakref.WeakKeyDictionary[Robot, tuple[float, np.ndarray] | None] = (
-    weakref.WeakKeyDictionary()
-)
+
+@dataclass(frozen=True)
+class _Plan:
+    """What the bounds of one robot in scope need.
+
+    Attributes:
+        M2: the global second-order bound.
+        keep: ``(n,)`` the joints kept (all but :func:`singscan.radius.invariant_joint`).
+        rho: ``(n,)`` the chain bounds ``ρ_j`` of ``‖v_j‖``, divided by ``ℓ``.
+        lin: whether the task has linear rows; ang: whether it has angular rows.
+    """
+
+    M2: float
+    keep: np.ndarray
+    rho: np.ndarray
+    lin: bool
+    ang: bool
 
 
-def _plan(robot: Robot) -> tuple[float, np.ndarray] | None:
-    """``(M₂, keep)`` for a robot in scope, else ``None``."""
+#: Per robot: its :class:`_Plan`, or None (out of scope).
+_PLANS: weakref.WeakKeyDictionary[Robot, _Plan | None] = weakref.WeakKeyDictionary()
+
+
+def _plan(robot: Robot) -> _Plan | None:
+    """The :class:`_Plan` of a robot in scope, else ``None``."""
     if robot in _PLANS:
         return _PLANS[robot]
     plan = None
@@ -71,29 +109,37 @@ def _plan(robot: Robot) -> tuple[float, np.ndarray] | None:
         rho = np.array([rho_by_id[j] for j in ids]) / robot.length_scale
         lin = any(r < 3 for r in robot.rows)
         ang = any(r >= 3 for r in robot.rows)
-        n = robot.n
-        keep = np.ones(n, dtype=bool)
+        keep = np.ones(robot.n, dtype=bool)
         k0 = invariant_joint(robot)
         if k0 is not None:
             keep[k0] = False
-        lam = []
-        for i in range(n):
-            B = np.zeros((n, n))
-            for k in range(n):
-                for m in range(n):
-                    if not (keep[k] and keep[m]):
-                        continue
-                    if k <= i:
-                        bv = (m < k) * rho[i] + (rho[i] if m <= i else rho[m])
-                    else:
-                        bv = (m < i) * rho[k] + (rho[k] if m <= k else rho[m])
-                    bz = float((m < k) + (m < i)) if k < i else 0.0
-                    B[k, m] = np.sqrt((bv**2 if lin else 0.0) + (bz**2 if ang else 0.0))
-                    # (l, k) order: B[k, m] bounds ∂_m ∂_k; symmetrised below
-            lam.append(float(np.max(np.linalg.eigvalsh(0.5 * (B + B.T)))))
-        plan = (float(np.linalg.norm(lam)), keep)
+        M2 = float(_second_order(rho[None, :], keep, lin, ang)[0])
+        plan = _Plan(M2, keep, rho, lin, ang)
     _PLANS[robot] = plan
     return plan
+
+
+def _second_order(rho: np.ndarray, keep: np.ndarray, lin: bool, ang: bool) -> np.ndarray:
+    """``(N,)`` the bound ``M₂`` of the module docstring for ``(N, n)`` bounds ``ρ`` of
+    ``‖v_j‖`` (the chain's)."""
+    N, n = rho.shape
+    k, m = np.meshgrid(np.arange(n), np.arange(n), indexing="ij")
+    mask = (keep[k] & keep[m]).astype(float)
+    rk, rm = rho[:, k], rho[:, m]  # (N, n, n)
+    total = np.zeros(N)
+    for i in range(n):
+        ri = rho[:, i, None, None]
+        # B[k, m] bounds ‖∂_m ∂_k c_i‖; symmetrised below.
+        bv = np.where(
+            k <= i,
+            (m < k) * ri + np.where(m <= i, ri, rm),
+            (m < i) * rk + np.where(m <= k, rk, rm),
+        )
+        bz = np.where(k < i, (m < k).astype(float) + (m < i), 0.0)
+        B = np.sqrt((bv**2 if lin else 0.0) + (bz**2 if ang else 0.0)) * mask
+        lam = np.linalg.eigvalsh(0.5 * (B + np.transpose(B, (0, 2, 1))))[:, -1]
+        total += lam * lam
+    return np.sqrt(total)
 
 
 def _world_jacobians(robot: Robot, Q: np.ndarray) -> np.ndarray:
@@ -134,8 +180,8 @@ def column_derivatives(robot: Robot, Q: np.ndarray, J6: np.ndarray | None = None
 
 
 def local_radii(robot: Robot, Q: np.ndarray, tol: float, rg: int | None = None) -> np.ndarray:
-    """Certified singularity-free radii, ``max`` of :func:`singscan.radius.radii` and the
-    second-order radius of this module (see the module docstring).
+    """Certified singularity-free radii: the largest of :func:`singscan.radius.radii`, the
+    second-order radius and the gap radius of this module (see the module docstring).
 
     Args:
         robot: the robot.
@@ -148,24 +194,169 @@ def local_radii(robot: Robot, Q: np.ndarray, tol: float, rg: int | None = None) 
     """
     rg = generic_rank(robot, tol) if rg is None else rg
     Q = np.atleast_2d(np.asarray(Q, dtype=float))
-    plan = _plan(robot)
-    if plan is None or Q.shape[0] == 0:
+    if _plan(robot) is None or Q.shape[0] == 0:
         return radii(robot, Q, tol, rg)
-    M2, keep = plan
-    J6 = _world_jacobians(robot, Q)
+    return radii_from_world(robot, _world_jacobians(robot, Q), tol, rg)
+
+
+def in_scope(robot: Robot) -> bool:
+    """Whether :func:`radii_from_world` applies (a revolute serial chain in chain order)."""
+    return _plan(robot) is not None
+
+
+def radii_from_world(robot: Robot, J6: np.ndarray, tol: float, rg: int) -> np.ndarray:
+    """The radii of :func:`local_radii` from world-aligned Jacobians computed elsewhere.
+
+    Args:
+        robot: a robot for which :func:`in_scope` holds.
+        J6: ``(N, 6, n)`` world-aligned frame Jacobians (physical units).
+        tol: the relative rank tolerance.
+        rg: the generic rank.
+
+    Returns:
+        ``(N,)`` radii (rad), 0 at singular configurations.
+    """
+    return radii_and_sigmas(robot, J6, tol, rg)[0]
+
+
+def radii_and_sigmas(
+    robot: Robot, J6: np.ndarray, tol: float, rg: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`radii_from_world` and the singular values of the unit-free task Jacobians.
+
+    Args:
+        robot, J6, tol, rg: as in :func:`radii_from_world`.
+
+    Returns:
+        ``(radius, s)``: ``(N,)`` radii (rad) and ``(N, min(m, n))`` singular values.
+    """
+    plan = _plan(robot)
+    assert plan is not None
+    keep = plan.keep
+    N = J6.shape[0]
     J = J6[:, robot.rows, :] * robot.row_scale[None, :, None]  # revolute: no column scale
-    s = np.linalg.svd(J, compute_uv=False)
+    U, s, Vt = np.linalg.svd(J)
     a = np.maximum(0.0, s[:, rg - 1] - tol * np.maximum(s[:, 0], RANK_FLOOR)) / (1.0 + tol)
     L = lipschitz_bound(robot)
     with np.errstate(divide="ignore"):  # as radius.radii: L = 0 never changes a value
         base = a / L
-    if keep.any():  # a one-joint arm whose joint changes no singular value has none
-        D = column_derivatives(robot, Q, J6)[:, keep].reshape(Q.shape[0], int(keep.sum()), -1)
-        G = D @ np.transpose(D, (0, 2, 1))
-        L1 = np.sqrt(np.maximum(np.linalg.eigvalsh(G)[:, -1], 0.0))
-    else:
-        L1 = np.zeros(Q.shape[0])
+    if not keep.any() or N == 0:  # a one-joint arm whose joint changes no singular value
+        return (np.where(a > 0, np.inf, 0.0) if not keep.any() else base), s
+    D = column_derivatives(robot, np.zeros((N, robot.n)), J6)[:, keep]  # (N, K, m, n)
+    K = D.shape[1]
+    G = D.reshape(N, K, -1) @ np.transpose(D.reshape(N, K, -1), (0, 2, 1))
+    L1 = np.sqrt(np.maximum(np.linalg.eigvalsh(G)[:, -1], 0.0))
+    terms = _gap_terms(U, s, np.transpose(Vt, (0, 2, 1)), D, rg)
+    M2 = np.full(N, plan.M2)
+    best = np.maximum(base, _second_radii(a, s, terms, L1, M2, tol, rg))
+    return best, s
+
+
+def _second_radii(
+    a: np.ndarray,
+    s: np.ndarray,
+    terms: list[tuple[np.ndarray, ...]],
+    L1: np.ndarray,
+    M2: np.ndarray,
+    tol: float,
+    rg: int,
+) -> np.ndarray:
+    """The larger of the second-order and the gap radius, for per-point bounds ``M₂``."""
     root = L1 + np.sqrt(L1 * L1 + 2.0 * M2 * a)
     with np.errstate(divide="ignore", invalid="ignore"):
         r2 = np.where(root > 0, 2.0 * a / root, np.where(a > 0, np.inf, 0.0))
-    return np.maximum(base, np.where(a > 0, r2, 0.0))
+    r3 = np.zeros(a.shape[0])
+    for s_prev, t11, t22, b12, c21 in terms:
+        r3 = np.maximum(r3, _bisect(s, s_prev, s[:, rg - 1], t11, t22, b12, c21, L1, M2, tol))
+    return np.maximum(np.where(a > 0, r2, 0.0), np.where(a > 0, r3, 0.0))
+
+
+#: Bisection steps of the gap radius (the bracket shrinks by 2^-GAP_STEPS).
+GAP_STEPS = 32
+
+
+def _rate(T: np.ndarray) -> np.ndarray:
+    """``(N,)`` a bound of ``max_{‖u‖=1} ‖Σ_k u_k T_k‖₂`` for the ``(N, K, p, q)`` blocks
+    ``T_k``: the root of the largest eigenvalue of their Gram matrix (Frobenius, over ``k``)."""
+    if T.shape[2] == 0 or T.shape[3] == 0:
+        return np.zeros(T.shape[0])
+    T = T.reshape(T.shape[0], T.shape[1], -1)
+    G = T @ np.transpose(T, (0, 2, 1))
+    return np.sqrt(np.maximum(np.linalg.eigvalsh(G)[:, -1], 0.0))
+
+
+#: Largest trailing block (the ``p`` smallest singular values) tried by the gap radius.
+GAP_BLOCKS = 3
+
+
+def _gap_terms(
+    U: np.ndarray, s: np.ndarray, V: np.ndarray, D: np.ndarray, rg: int
+) -> list[tuple[np.ndarray, ...]]:
+    """Per trailing block size ``p = 1 … GAP_BLOCKS``: ``(σ_k, t₁₁, t₂₂, t₁₂, t₂₁)`` of the
+    module docstring's gap radius (``σ_k = ∞`` when the block is all of ``Σ_r``).
+
+    Args:
+        U, s, V: the SVD ``J̃ = U diag(s) Vᵀ`` of the ``N`` unit-free Jacobians.
+        D: ``(N, K, m, n)`` their derivatives along the kept joints.
+        rg: the generic rank.
+
+    Returns:
+        One tuple of ``(N,)`` arrays per block size.
+    """
+    # The derivatives in the singular bases: T_k = U_rᵀ D_k V_r, sliced into blocks.
+    T = np.einsum("nip,nkij,njq->nkpq", U[:, :, :rg], D, V[:, :, :rg], optimize=True)
+    out: list[tuple[np.ndarray, ...]] = []
+    for p in range(1, min(rg, GAP_BLOCKS) + 1):
+        k = rg - p
+        s_prev = s[:, k - 1] if k else np.full(s.shape[0], np.inf)
+        out.append(
+            (
+                s_prev,
+                _rate(T[:, :, :k, :k]),
+                _rate(T[:, :, k:, k:]),
+                _rate(T[:, :, :k, k:]),
+                _rate(T[:, :, k:, :k]),
+            )
+        )
+    return out
+
+
+def _bisect(
+    s: np.ndarray,
+    s_prev: np.ndarray,
+    sr: np.ndarray,
+    t11: np.ndarray,
+    t22: np.ndarray,
+    b12: np.ndarray,
+    c21: np.ndarray,
+    L1: np.ndarray,
+    M2: np.ndarray,
+    tol: float,
+) -> np.ndarray:
+    """The largest ``ρ`` (to ``2^-GAP_STEPS`` of the bracket) at which the block
+    certificate of the module docstring holds, 0 where it holds nowhere."""
+
+    def holds(rho: np.ndarray) -> np.ndarray:
+        w = 0.5 * M2 * rho * rho  # the second-order remainder, in spectral norm
+        eps = rho * L1 + w  # ‖J̃(x + h) - J̃(x)‖₂ on the ball
+        tau = tol * np.maximum(s[:, 0] + eps, RANK_FLOOR)
+        gap = s_prev - (rho * t11 + w) - tau
+        with np.errstate(divide="ignore", invalid="ignore"):
+            cross = np.where(
+                np.isfinite(s_prev), (rho * b12 + w + tau) * (rho * c21 + w + tau) / gap, 0.0
+            )
+        return (gap > 0) & (sr - rho * t22 - w - tau - cross > 0)
+
+    # Every bound grows with ρ, so the certificate holds on an interval [0, ρ*).
+    lo = np.zeros(s.shape[0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        hi = np.where(t22 > 0, sr / t22, np.inf)
+        hi = np.minimum(hi, np.where(t11 > 0, s_prev / t11, np.inf))
+        hi = np.minimum(hi, np.sqrt(2.0 * sr / np.maximum(M2, 1e-300)))
+    hi = np.where(np.isfinite(hi), hi, 1e6)
+    for _ in range(GAP_STEPS):
+        mid = 0.5 * (lo + hi)
+        ok = holds(mid)
+        lo = np.where(ok, mid, lo)
+        hi = np.where(ok, hi, mid)
+    return np.where(holds(lo), lo, 0.0)

@@ -1,10 +1,13 @@
 """The measures an aspect count needs at many points: certified radius and det J.
 
-The certified radius is that of :mod:`singscan.radius`,
-``r(x) = (σ_{r_g} - tol·max(σ_1, 1)) / ((1 + tol) L)``: no configuration within
-``r(x)`` of ``x`` (Euclidean, unit-free coordinates) has rank below ``r_g``.
-Here it is computed for a batch from the batched Jacobians of
-:mod:`singscan.kernels` (the same ``J̃`` ``radius.radii`` takes from Pinocchio).
+The certified radius is that of :mod:`singscan.local_radius` where it applies
+(revolute serial chains with the full 6-row task, whose world-aligned Jacobian
+the task Jacobian is): the largest of the Lipschitz, second-order and gap radii.
+Elsewhere it is that of :mod:`singscan.radius`,
+``r(x) = (σ_{r_g} - tol·max(σ_1, 1)) / ((1 + tol) L)``.  Either way no
+configuration within ``r(x)`` of ``x`` (Euclidean, unit-free coordinates) has
+rank below ``r_g``.  Both are computed for a batch from the batched Jacobians
+of :mod:`singscan.kernels` (the same ``J̃`` ``radius.radii`` takes from Pinocchio).
 """
 
 from __future__ import annotations
@@ -14,6 +17,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..kernels import evaluate, jacobians
+from ..local_radius import in_scope, radii_and_sigmas
 from ..metrics import RANK_FLOOR
 from ..radius import lipschitz_bound
 from ..robot import Robot
@@ -64,6 +68,12 @@ def measure(
         empty = np.zeros(0)
         return Measures(empty, empty if robot.m == robot.n else None, empty)
     det = None
+    if local_applies(robot):
+        J, _, _ = jacobians(robot, X * domain.scale, backend)
+        # The full task in world axes: J̃ is J6 with its linear rows divided by ℓ.
+        radius, s = radii_and_sigmas(robot, J / robot.row_scale[None, :, None], tol, rg)
+        det = np.linalg.det(J) if with_det and robot.m == robot.n else None
+        return Measures(radius, det, s[:, rg - 1])
     if with_det:
         J, _, _ = jacobians(robot, X * domain.scale, backend)
         s = np.linalg.svd(J, compute_uv=False)
@@ -81,3 +91,8 @@ def measure(
             else np.where(smin > floor, np.inf, 0.0)
         )
     return Measures(radius, det, smin)
+
+
+def local_applies(robot: Robot) -> bool:
+    """Whether :func:`measure` uses the radius of :mod:`singscan.local_radius`."""
+    return robot.m == 6 and list(robot.rows) == list(range(6)) and in_scope(robot)

@@ -18,10 +18,11 @@ import numpy as np
 from ..analysis import generic_rank
 from ..kernels import prepare
 from ..robot import Robot
+from .adjacency import bounds
 from .branches import locate, map_branches
 from .components import UnionFind
 from .domain import Domain, joint_domain
-from .factors import DET, Separators, find_separators
+from .factors import Separators, find_separators
 from .graph import LONG_STEPS, JoinGraph, query, tree
 from .regular import measure
 from .result import Aspect, AspectsResult, Evidence
@@ -91,40 +92,6 @@ def _origin(graph: JoinGraph, k: int) -> int:
     return graph.edges[k][0]
 
 
-def _bounds(
-    domain: Domain,
-    X: np.ndarray,
-    labels: np.ndarray,
-    comp: np.ndarray,
-    names: list[str],
-    k: int,
-) -> dict[int, dict[tuple[int, str], int]]:
-    """Per aspect: the neighbouring aspects across nearest-neighbour pairs, and
-    the separator whose label differs (``det J = 0 elsewhere`` when only the
-    det sign does, ``not proven`` when the labels agree)."""
-    out: dict[int, dict[tuple[int, str], int]] = {}
-    sel = np.nonzero(comp >= 0)[0]
-    if sel.shape[0] < 2:
-        return out
-    _, nn = query(domain, tree(domain, X[sel]), X[sel], k + 1)
-    for row, i in enumerate(sel):
-        for j in sel[nn[row]]:
-            a, b = int(comp[i]), int(comp[j])
-            if a == b:
-                continue
-            diff = [names[c] for c in range(labels.shape[1]) if labels[i, c] != labels[j, c]]
-            cuts = [d for d in diff if d != DET]
-            if cuts:  # crossing a cut flips det J's sign too: name the cut
-                sep = " and ".join(cuts)
-            elif diff:
-                sep = "det J = 0 (not a joint hyperplane)" if len(names) > 1 else "det J = 0"
-            else:
-                sep = "not proven (same label)"
-            key = (b, sep)
-            out.setdefault(a, {})[key] = out.setdefault(a, {}).get(key, 0) + 1
-    return out
-
-
 def _note(robot: Robot, rg: int, square: bool) -> str:
     if square:
         return "square Jacobian: det J changes sign across every crossing of the singular set"
@@ -188,7 +155,9 @@ def find_aspects(
         lb = len({tuple(r) for r in labels[idx]})
         history.append((upto, len(roots), lb))
         done = upto
-    aspects, comp = _aspects(robot, domain, graph, regular, labels, names, det, s, seps)
+    aspects, comp = _aspects(
+        robot, domain, graph, regular, labels, names, det, s, seps, det_of if square else None, rg
+    )
     n_reg = int(regular.sum())
     lower = len({tuple(r) for r in labels[regular]})
     minor = history[-1][1] - len(aspects)
@@ -250,6 +219,8 @@ def _aspects(
     det: np.ndarray | None,
     s: AspectSettings,
     seps: Separators,
+    det_of,
+    rg: int,
 ) -> tuple[list[Aspect], np.ndarray]:
     """The counted aspects and each sample's aspect (-1: singular or in a fragment)."""
     N = s.samples
@@ -263,13 +234,26 @@ def _aspects(
     index = {root: a for a, root in enumerate(kept)}
     for i in reg:
         comp[i] = index.get(int(roots[i]), -1)
-    bounds = _bounds(domain, graph.X[:N], labels, comp, names, s.neighbours)
+    adjacent = bounds(
+        robot,
+        domain,
+        graph.X[:N],
+        labels,
+        comp,
+        names,
+        seps,
+        det_of,
+        rg,
+        s.tol,
+        s.backend,
+        s.neighbours,
+    )
     out = []
     for a, _root in enumerate(kept):
         members = np.nonzero(comp == a)[0]
         best = members[int(np.argmax(graph.radius[members]))]
         frac = members.shape[0] / N
-        b = bounds.get(a, {})
+        b = adjacent.get(a, {})
         out.append(
             Aspect(
                 index=a,
