@@ -96,8 +96,8 @@ def _cpu() -> float:
 
 
 def main() -> int:
-    from singscan.singular_set.families import FEW_HITS, VALUE_TOL
     from singscan.model.loading import _example_robot_data_names
+    from singscan.singular_set.families import FEW_HITS, VALUE_TOL
 
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--samples", type=int, default=2048)
