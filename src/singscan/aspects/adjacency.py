@@ -9,7 +9,8 @@ A pair whose labels differ only in the sign of det J crosses the rest of the
 singular set: the crossing is located by bisection of det J̃ along the segment,
 and the surface is named by the joints its normal depends on, from the same
 normals and threshold the sweep's grouping uses
-(:func:`singscan.singular_set.refinement.normals`, :data:`singscan.singular_set.grouping.DEPENDS_TOL`):
+(:func:`singscan.singular_set.refinement.normals`,
+:data:`singscan.singular_set.grouping.DEPENDS_TOL`):
 ``surface depending on shoulder_lift_joint, elbow_joint, wrist_1_joint``.
 """
 
