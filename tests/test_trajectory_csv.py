@@ -97,3 +97,98 @@ def test_reading_memory_does_not_grow_with_the_file(tmp_path, robot_2r):
         assert total == K
     # 27,000 more rows: as Python lists they would be several MB.
     assert peaks[1] - peaks[0] < 16 * 1024, peaks
+
+
+# The compiled parser (numba loaded): the values bit for bit those of Python's
+# float() on each cell, and every text outside its strict form read by the
+# usual readers (so the same blocks and the same error messages).
+CELLS = [
+    "0.1",
+    "-0.000",
+    "+.5",
+    "5.",
+    "1e-3",
+    "-2.5E+2",
+    "123456789012345",
+    "0.30000000000000004",  # 17 digits: m ≥ 2⁵³, left to the usual reader
+    "1.7976931348623157e308",  # |e| > 22, likewise
+    "  3.25 ",
+    "9007199254740991",
+    "7.0e-21",
+]
+
+
+OUTSIDE = ("0.30000000000000004", "1.7976931348623157e308")
+
+
+def _float_rows(rows: list[list[str]]) -> np.ndarray:
+    return np.array([[float(c) for c in r] for r in rows])
+
+
+@pytest.mark.parametrize("newline", ["\n", "\r\n"])
+@pytest.mark.parametrize("header", [False, True])
+def test_the_compiled_parser_gives_float_of_every_cell(
+    tmp_path, robot_2r, monkeypatch, newline, header
+):
+    pytest.importorskip("numba")
+    import singscan.trajectory_csv as tc
+    from singscan.kernels.backend import numba_module
+    from singscan.trajectory_parse import parse_rows
+
+    assert numba_module() is not None
+    monkeypatch.setattr(tc, "PARSE_BYTES", 4096)  # many chunks, lines cut across them
+    rng = np.random.default_rng(3)
+    rows = [[f"{x:.15g}" for x in rng.normal(size=2)] for _ in range(700)]
+    rows += [[f"{x:.9f}", f"{-x:.3e}"] for x in rng.uniform(-4, 4, 300)]
+    inside = [c for c in CELLS if c not in OUTSIDE]
+    plain = rows + [[a, b] for a, b in zip(inside, inside[::-1])]
+    text = ("joint1,joint2" + newline if header else "") + newline.join(",".join(r) for r in plain)
+    path = tmp_path / "p.csv"
+    path.write_bytes(("\ufeff" + text + newline).encode())
+    f = open_trajectory(path, robot_2r)
+    # Plain text: the compiled reader takes all of it.
+    monkeypatch.setattr(tc.TrajectoryFile, "_loadtxt_blocks", None)
+    got = np.concatenate([b.points for b in f.blocks(256)])
+    assert got.tobytes() == _float_rows(plain).tobytes()  # bit for bit, -0.0 included
+    monkeypatch.undo()
+    monkeypatch.setattr(tc, "PARSE_BYTES", 4096)
+    # Numbers outside its exact range from the middle on: the usual reader
+    # goes on from the block where the compiled one stopped.
+    rows += [[a, b] for a, b in zip(CELLS, CELLS[::-1])] + rows[:100]
+    path.write_text("\n".join(",".join(r) for r in rows) + "\n")
+    f = open_trajectory(path, robot_2r)
+    got = np.concatenate([b.points for b in f.blocks(256)])
+    assert got.tobytes() == _float_rows(rows).tobytes()
+    body = "\n".join(",".join(r) for r in rows[:1000]).encode()
+    table = parse_rows(body, ",", 2, 1000)
+    assert table is not None and table.tobytes() == _float_rows(rows[:1000]).tobytes()
+    assert parse_rows(b"0.30000000000000004,1\n", ",", 2, 1) is None
+    assert parse_rows(b"1,2,3\n", ",", 2, 1) is None and parse_rows(b"1\n", ",", 2, 1) is None
+    assert parse_rows(b"1,\n", ",", 2, 1) is None and parse_rows(b'"1",2\n', ",", 2, 1) is None
+
+
+def test_the_compiled_route_falls_back_with_the_same_errors(tmp_path, robot_2r):
+    pytest.importorskip("numba")
+    from singscan.kernels.backend import numba_module
+
+    assert numba_module() is not None
+    good = [f"{k / 10!r},{-k / 7!r}" for k in range(40)]
+    # A comment and a blank line late in the file: the same blocks as the exact reader.
+    rows = good[:25] + ["# note", ""] + good[25:]
+    f = open_trajectory(write(tmp_path, "c.csv", "\n".join(rows) + "\n"), robot_2r)
+    exact = np.concatenate([b.points for b in f.exact_blocks(8)])
+    blocks = list(f.blocks(8))
+    assert [b.start for b in blocks] == [0, 8, 16, 24, 32]
+    assert np.concatenate([b.points for b in blocks]).tobytes() == exact.tobytes()
+    # A bad cell far down is named by its line, as without numba.
+    rows = list(good)
+    rows[30] = "0.1,1_000"  # float() takes it: the exact reader's value
+    rows[36] = "0.1,oops"  # line 37
+    f = open_trajectory(write(tmp_path, "late.csv", "\n".join(rows) + "\n"), robot_2r)
+    it = f.blocks(8)
+    got = [next(it) for _ in range(4)]
+    assert got[-1].points[6, 1] == 1000.0
+    with pytest.raises(
+        TrajectoryError, match=r"late\.csv: line 37, joint2: 'oops' is not a number"
+    ):
+        next(it)

@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .analysis import Analysis, Settings, analyze, analyze_many, generic_rank
+from .kernels.backend import backend_for
 from .path_clearance import ClearanceScan
 from .path_events import Dips
 from .path_result import EVENT_KINDS, PathPoint, PathResult
@@ -36,9 +37,9 @@ from .path_search import (
 )
 from .robot import Robot
 from .signals import held
-from .trajectory import WAYPOINT_BLOCK, TrajectoryFile, WaypointSource
+from .trajectory import WAYPOINT_BLOCK, Trajectory, TrajectoryFile, WaypointSource
 
-__all__ = ["Pending", "Place", "Walk", "Window", "windows"]
+__all__ = ["Pending", "Place", "Walk", "Window", "waypoint_hint", "windows"]
 
 #: Events classified together at the end of the walk (one batch of probes).
 CLASSIFY_BATCH = 128
@@ -109,6 +110,16 @@ def windows(
             start -= 1
         last = (b.points[-1:], None if b.times is None else b.times[-1:])
         yield b.start + len(b.points), Window(Line(P, scale, start), T)
+
+
+def waypoint_hint(traj: WaypointSource) -> int:
+    """About how many waypoints ``traj`` has (a CSV file: its size over its
+    first row's), to choose the kernel backend by; it decides nothing else."""
+    if isinstance(traj, Trajectory):
+        return len(traj)
+    if isinstance(traj, TrajectoryFile):
+        return traj.size_hint()
+    return 0
 
 
 class Walk:
@@ -195,6 +206,10 @@ class Walk:
         return [self.analysed[e] for e in pending]
 
     def run(self, traj: WaypointSource, step: float) -> None:
+        # A long path is worth numba's start-up (~0.6 s): with backend ``auto``
+        # it is loaded now, and every chunk after runs compiled
+        # (:func:`~singscan.kernels.backend.backend_for`, ``reuse_loaded``).
+        backend_for(self.settings.backend, waypoint_hint(traj))
         for read, win in windows(traj, self.robot.joint_scale, self.per_point):
             self.read = read
             for S in checked_blocks(win.line, step):

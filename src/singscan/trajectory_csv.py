@@ -13,6 +13,7 @@ from __future__ import annotations
 import csv
 import itertools
 import re
+import sys
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -20,12 +21,15 @@ from pathlib import Path
 import numpy as np
 
 from .exceptions import TrajectoryError
+from .kernels.backend import numba_module
 from .robot import Robot
 from .trajectory_table import WAYPOINT_BLOCK, Columns, WaypointBlock
 from .units import from_degrees
 
 __all__ = ["TrajectoryFile", "data_lines", "open_csv"]
 
+#: Bytes read at a time by the compiled parser (bounds its memory).
+PARSE_BYTES = 1 << 20
 #: A line that is blank or a comment, as :func:`data_lines` skips them.
 _SKIPPED = re.compile(r"(?:^|\n)[^\S\n]*(?:#|\n|$)")
 
@@ -69,6 +73,18 @@ class TrajectoryFile:
         """Whether the waypoints have time stamps (a time column)."""
         return self.columns.time_col is not None
 
+    def size_hint(self) -> int:
+        """About how many waypoints the file holds: its size in bytes over the
+        length of its first data row (a cheap estimate, for choosing a backend)."""
+        row = 0
+        try:
+            size = self.path.stat().st_size
+            for _, line in itertools.islice(data_lines(self.path), 2 if self.header else 1):
+                row = len(line.encode())
+        except (OSError, TrajectoryError):
+            return 0
+        return size // max(row, 1)
+
     def _rows(self) -> Iterator[tuple[str, list[str]]]:
         numbers: list[int] = []
 
@@ -89,28 +105,101 @@ class TrajectoryFile:
     def blocks(self, size: int = WAYPOINT_BLOCK) -> Iterator[WaypointBlock]:
         """The waypoints, ``size`` at a time, in rad / length unit and robot order.
 
-        Blocks of plain numeric rows are parsed by ``numpy.loadtxt``; from the
-        first block that is not (a quoted cell, a bad or ragged row, a
-        non-finite value, time going backwards), the rows are read by the exact
-        reader, which gives the same blocks and names the first bad cell.
+        Three readers give the same blocks, tried in turn: when numba is loaded
+        already (a long path loads it for its kernels), plain numeric text is
+        parsed by :mod:`singscan.trajectory_parse`; otherwise, or from the
+        first part it does not take, blocks of plain numeric rows are parsed
+        by ``numpy.loadtxt``; from the first block that is not (a quoted cell,
+        a bad or ragged row, a non-finite value, time going backwards), the
+        rows are read by the exact reader, which gives the same blocks and
+        names the first bad cell.
 
         Raises:
             TrajectoryError: a ragged row, a cell that is not a finite number,
                 a time stamp before the previous one, an unreadable file.
         """
+        done = 0  # waypoints yielded: a later reader starts there
+        readers = [self._loadtxt_blocks, self.exact_blocks]
+        if "numba" in sys.modules and numba_module() is not None:
+            readers.insert(0, self._compiled_blocks)
+        for reader in readers:
+            try:
+                for out in reader(size):
+                    if out.start >= done:
+                        yield out
+                        done = out.start + len(out.points)
+                return
+            except _Slow:
+                continue
+
+    def _table_block(self, start: int, table: np.ndarray, previous: float | None) -> WaypointBlock:
+        """A block from its rows' values (``_Slow`` when time goes backwards)."""
+        cols = self.columns
+        if table.shape[1] != cols.width or not np.isfinite(table).all():
+            raise _Slow
+        points = table[:, cols.order]
+        times = None
+        if cols.time_col is not None:
+            times = table[:, cols.time_col]
+            t = times if previous is None else np.concatenate([[previous], times])
+            if np.any(np.diff(t) < 0):
+                raise _Slow
+        if self.deg:
+            points = from_degrees(points, self.robot.prismatic)
+        return WaypointBlock(start, points, times)
+
+    def _compiled_blocks(self, size: int) -> Iterator[WaypointBlock]:
+        """:meth:`blocks` by the compiled parser (``_Slow`` from the first part it
+        does not take: a comment, a blank line, anything but plain numbers)."""
+        from .trajectory_parse import parse_rows
+
+        width, delim = self.columns.width, self.delimiter
         start, previous = 0, None
+        pending = np.empty((0, width))
         try:
-            for lines in self._data_chunks(size):
-                out = self._fast_block(start, lines, previous)
-                yield out
-                start += len(lines)
-                previous = None if out.times is None else float(out.times[-1])
-            return
-        except _Slow:
-            pass
-        for out in self.exact_blocks(size):
-            if out.start >= start:
-                yield out
+            with self.path.open("rb") as fh:
+                if fh.read(3) != b"\xef\xbb\xbf":
+                    fh.seek(0)
+                if self.header:
+                    line = fh.readline()
+                    if not line.strip() or line.lstrip().startswith(b"#"):
+                        raise _Slow
+                rest = b""
+                while True:
+                    chunk = fh.read(PARSE_BYTES)
+                    data = rest + chunk
+                    cut = data.rfind(b"\n") + 1 if chunk else len(data)
+                    body, rest = data[:cut], data[cut:]
+                    if len(rest) > PARSE_BYTES:  # a line longer than a chunk: not a waypoint
+                        raise _Slow
+                    if body:
+                        rows = body.count(b"\n") + (not body.endswith(b"\n"))
+                        table = parse_rows(body, delim, width, rows)
+                        if table is None:
+                            raise _Slow
+                        pending = np.concatenate([pending, table])
+                        while len(pending) >= size:
+                            out = self._table_block(start, pending[:size], previous)
+                            yield out
+                            pending = pending[size:]
+                            start += size
+                            previous = None if out.times is None else float(out.times[-1])
+                    if not chunk:
+                        break
+        except OSError as exc:
+            raise TrajectoryError(f"cannot read {self.path}: {exc.strerror}") from None
+        if len(pending):
+            yield self._table_block(start, pending, previous)
+
+    def _loadtxt_blocks(self, size: int) -> Iterator[WaypointBlock]:
+        """:meth:`blocks` by ``numpy.loadtxt`` (``_Slow`` from the first block it
+        does not take)."""
+        start, previous = 0, None
+        for lines in self._data_chunks(size):
+            out = self._fast_block(start, lines, previous)
+            yield out
+            start += len(lines)
+            previous = None if out.times is None else float(out.times[-1])
 
     def _data_chunks(self, size: int) -> Iterator[list[str]]:
         """The data lines (not blank nor comments, after the header), ``size`` at a time."""
@@ -138,25 +227,15 @@ class TrajectoryFile:
             raise TrajectoryError(f"cannot read {self.path}: {exc.strerror}") from None
 
     def _fast_block(self, start: int, lines: list[str], previous: float | None) -> WaypointBlock:
-        cols = self.columns
         try:
             table = np.loadtxt(
                 lines, delimiter=self.delimiter, comments=None, ndmin=2, dtype=float, quotechar=None
             )
         except ValueError:
             raise _Slow from None
-        if table.shape != (len(lines), cols.width) or not np.isfinite(table).all():
+        if table.shape != (len(lines), self.columns.width):
             raise _Slow
-        points = table[:, cols.order]
-        times = None
-        if cols.time_col is not None:
-            times = table[:, cols.time_col]
-            t = times if previous is None else np.concatenate([[previous], times])
-            if np.any(np.diff(t) < 0):
-                raise _Slow
-        if self.deg:
-            points = from_degrees(points, self.robot.prismatic)
-        return WaypointBlock(start, points, times)
+        return self._table_block(start, table, previous)
 
     def exact_blocks(self, size: int = WAYPOINT_BLOCK) -> Iterator[WaypointBlock]:
         """:meth:`blocks` cell by cell, with ``csv`` and ``float``: the reference."""
