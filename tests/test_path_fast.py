@@ -196,3 +196,28 @@ def test_csv_bad_rows_found_as_by_the_exact_reader(ur5, tmp_path, row, message):
         list(traj.exact_blocks())
     assert str(fast.value) == str(exact.value)
     assert message in str(fast.value) and "line 7" in str(fast.value)
+
+
+def test_the_bounded_minimiser_is_scipys_bit_for_bit():
+    # singscan's port of scipy's bounded Brent (no scipy.optimize import on a
+    # path that crosses nothing) must take the same steps: the same x, to the bit.
+    from scipy.optimize import minimize_scalar
+
+    from singscan.path_search import minimize_bounded
+
+    rng = np.random.default_rng(5)
+    funcs = [
+        lambda x: (x - 0.3) ** 2,
+        lambda x: abs(x + 1e-7),
+        lambda x: np.cos(3 * x) + 0.1 * x,
+        lambda x: 1.0,  # flat: golden steps only
+        lambda x: -x,  # minimum at the bound
+        lambda x: float(np.sin(x) ** 2 * np.exp(x)),
+    ]
+    for f in funcs:
+        for _ in range(20):
+            lo = float(rng.uniform(-2, 0))
+            hi = lo + float(rng.uniform(1e-9, 3))
+            xatol = float(10.0 ** rng.uniform(-12, -3))
+            want = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": xatol})
+            assert minimize_bounded(f, lo, hi, xatol) == float(want.x)
