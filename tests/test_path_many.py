@@ -89,3 +89,40 @@ def test_bad_sources_are_one_error_line(capsys, tmp_path, folder):
         code, _, err = run(capsys, "path", "planar_2r", *args)
         assert code == 2
         assert err.startswith("error:") and err.count("\n") == 1
+
+
+def test_ur5_entries_analysed_together_are_the_single_results(tmp_path):
+    # The events, worst points and nearest searches of every trajectory are
+    # analysed together (one batch of probes, one round of searches for all):
+    # each entry must still be the JSON of the trajectory checked alone.  The
+    # wrist crosses wrist_2 = 0 (sin θ5 = 0: the UR5 Jacobian loses rank) in
+    # some files and stays clear of it in others.
+    import numpy as np
+
+    from singscan import load_robot
+    from singscan.path import check_path
+    from singscan.path_many import check_paths
+    from singscan.trajectory import open_trajectory
+
+    robot = load_robot("ur5")
+    t = np.linspace(0.0, 1.0, 60)[:, None]
+    base = np.array([0.3, -1.2, 1.4, -1.0, 0.0, 0.2])
+    files = []
+    for k, (w0, w1) in enumerate([(0.4, -0.3), (0.9, 1.3), (-0.5, 0.2), (1.1, 0.7)]):
+        Q = base + 0.2 * np.sin(3 * t + k)
+        Q[:, 4] = w0 + (w1 - w0) * t[:, 0]
+        path = tmp_path / f"m{k}.csv"
+        np.savetxt(path, Q, fmt="%.9f", delimiter=",")
+        files.append(path)
+    bad = tmp_path / "m2_bad.csv"
+    bad.write_text("0.1,0.2,0.3,0.4,0.5,0.6\n0.1,oops,0.3,0.4,0.5,0.6\n")
+    files.insert(2, bad)
+    many = check_paths(robot, files, clearance_margin=0.02)
+    assert [o.status for o in many.outcomes] == ["failed", "ok", "error", "failed", "ok"]
+    for o, f in zip(many.outcomes, files):
+        if o.result is None:
+            assert o.error is not None and "line 2" in o.error
+            continue
+        alone = check_path(robot, open_trajectory(f, robot), clearance=True, clearance_margin=0.02)
+        assert o.result.to_json() == alone.to_json()
+    assert sum(many.events.values()) >= 2

@@ -28,13 +28,13 @@ from typing import Any
 
 import numpy as np
 
-from .analysis import Settings, analyze, generic_rank
+from .analysis import Analysis, Settings, analyze, generic_rank
 from .angles import wrap_joints
 from .exceptions import OptionError
 from .families import Family
 from .grouping import family_key
 from .local_radius import local_radii
-from .projection import SingularSearch, run_within
+from .projection import SingularSearch, run_groups, run_within
 from .radius import lipschitz_bound, sigmas
 from .robot import Robot
 from .singular_set import Refined, normal_magnitudes
@@ -278,39 +278,92 @@ def nearest_within(
             f"{{starts}} must be a non-negative integer, got {starts!r}", parameter="starts"
         )
     q = robot.check_q(q)
+    found, cut = nearest_search(robot, q, settings, starts, seed, budget, tick)
+    if found is None:
+        return None, cut
+    return nearest_of(robot, q, found, settings, analyze(robot, found[1], settings)), cut
+
+
+def nearest_search(
+    robot: Robot,
+    q: np.ndarray,
+    settings: Settings,
+    starts: int = DEFAULT_STARTS,
+    seed: int = 0,
+    budget: int | None = None,
+    tick: Callable[[int, int], None] | None = None,
+) -> tuple[tuple[float, np.ndarray] | None, bool]:
+    """The search of :func:`nearest_within` without the analysis of what it found.
+
+    Returns:
+        ``((distance, q_s), cut)``: the closest singular configuration reached
+        (unit-free distance, rad / m), or ``None``; and whether the budget cut
+        the search.  :func:`nearest_of` turns it into a :class:`Nearest`.
+    """
+    return nearest_searches(robot, [q], settings, [budget], starts, seed, tick)[0]
+
+
+def nearest_searches(
+    robot: Robot,
+    qs: list[np.ndarray],
+    settings: Settings,
+    budgets: list[int | None],
+    starts: int = DEFAULT_STARTS,
+    seed: int = 0,
+    tick: Callable[[int, int], None] | None = None,
+) -> list[tuple[tuple[float, np.ndarray] | None, bool]]:
+    """:func:`nearest_search` from each of ``qs``, each with its budget, run in
+    step (:func:`singscan.projection.run_groups`): the results of one search at
+    a time, in fewer rounds.  ``tick`` only for a single search."""
     rg = generic_rank(robot, settings.tol)
     search = SingularSearch(robot, rg, settings.tol)
-    x0 = q / robot.joint_scale
-    rng = np.random.default_rng(seed)
-    dirs = rng.standard_normal((starts, robot.n))
+    dirs = np.random.default_rng(seed).standard_normal((starts, robot.n))
     dirs /= np.maximum(np.linalg.norm(dirs, axis=1, keepdims=True), 1e-12)
-    best: tuple[float, np.ndarray] | None = None
-    found, cut = run_within(
-        search,
-        [search.nearest_steps(x0, x) for x in [x0, *(x0 + START_RADIUS * d for d in dirs)]],
-        budget,
-        tick,
-    )
-    for xs in found:
-        if xs is None:
-            continue
-        d = float(np.linalg.norm(_wrap(robot, (xs - x0) * robot.joint_scale) / robot.joint_scale))
-        if best is None or d < best[0]:
-            best = (d, xs)
-    if best is None:
-        return None, cut
-    qs = best[1] * robot.joint_scale
-    a = analyze(robot, qs, settings)
-    near = Nearest(
+    x0s = [q / robot.joint_scale for q in qs]
+    groups = [
+        [search.nearest_steps(x0, x) for x in [x0, *(x0 + START_RADIUS * d for d in dirs)]]
+        for x0 in x0s
+    ]
+    if len(groups) == 1:
+        ran = [run_within(search, groups[0], budgets[0], tick)]
+    else:
+        ran = run_groups(search, list(zip(groups, budgets)))
+    out: list[tuple[tuple[float, np.ndarray] | None, bool]] = []
+    for x0, (found, cut) in zip(x0s, ran):
+        best: tuple[float, np.ndarray] | None = None
+        for xs in found:
+            if xs is None:
+                continue
+            d = float(
+                np.linalg.norm(_wrap(robot, (xs - x0) * robot.joint_scale) / robot.joint_scale)
+            )
+            if best is None or d < best[0]:
+                best = (d, xs)
+        out.append(((None if best is None else (best[0], best[1] * robot.joint_scale)), cut))
+    return out
+
+
+def nearest_of(
+    robot: Robot,
+    q: np.ndarray,
+    found: tuple[float, np.ndarray],
+    settings: Settings,
+    a: Analysis,
+) -> Nearest:
+    """The :class:`Nearest` of a search from ``q`` that found ``found`` (see
+    :func:`nearest_search`), ``a`` the analysis of its configuration (so that
+    a caller can analyse many together, :func:`singscan.analysis.analyze_many`)."""
+    distance, qs = found
+    rg = generic_rank(robot, settings.tol)
+    return Nearest(
         q=qs,
         delta=_wrap(robot, qs - q),
-        distance=best[0],
+        distance=distance,
         family=family_label(robot, qs, rg, settings.tol),
         classification=a.classification.kind,
         reason=a.classification.reason,
         within_limits=not a.outside_limits,
     )
-    return near, cut
 
 
 def clearance(

@@ -39,12 +39,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
 from .analysis import Settings
 from .defaults import DEFAULT_STEP, NEAR_SINGULAR
+from .distance import Nearest
 from .exceptions import OptionError, TrajectoryError
 from .path_clearance import ClearanceScan
 from .path_result import (
@@ -68,11 +70,13 @@ __all__ = [
     "PathPoint",
     "PathResult",
     "SUMMARY_KINDS",
+    "Walked",
     "check_path",
     "joint_distance",
     "ratio_of",
     "validate_margin",
     "validate_step",
+    "walk_path",
     "waypoint_json",
 ]
 
@@ -200,6 +204,51 @@ def check_path(
         TrajectoryError: ``points`` or ``times`` of the wrong shape or not
             finite, or a bad row of a trajectory file (named by its line).
     """
+    walked = walk_path(
+        robot, points, settings, step, margin, times, clearance, clearance_margin, per_point
+    )
+    return walked.result()
+
+
+@dataclass
+class Walked:
+    """A path walked by :func:`walk_path`, its result not taken yet: the events
+    found are not analysed in full, the nearest singularity not searched for.
+
+    :func:`singscan.path_many.check_paths` walks many paths first, then analyses
+    their events (and searches their nearest singularities) together.
+    """
+
+    walk: Walk
+    trajectory: WaypointSource
+    step: float
+    margin: float | None
+    interrupted: bool
+
+    def result(self, found: tuple[Nearest | None, bool] | None = None) -> PathResult:
+        """The :class:`PathResult` (see :func:`check_path`); ``found``: the
+        clearance's nearest search, when done already."""
+        walk, traj = self.walk, self.trajectory
+        try:
+            return walk.result(traj, self.step, self.margin, self.interrupted, found)
+        except KeyboardInterrupt:  # while analysing the worst point or searching the nearest
+            self.interrupted = True
+            return walk.result(traj, self.step, self.margin, interrupted=True)
+
+
+def walk_path(
+    robot: Robot,
+    points: Any,
+    settings: Settings | None = None,
+    step: float = DEFAULT_STEP,
+    margin: float | None = None,
+    times: Sequence[float] | None = None,
+    clearance: bool = False,
+    clearance_margin: float | None = None,
+    per_point: bool = False,
+) -> Walked:
+    """The walk of :func:`check_path` (same arguments and errors), its result not
+    taken yet: :meth:`Walked.result` takes it."""
     settings = settings or Settings()
     step = validate_step(step)
     margin = validate_margin(margin)
@@ -212,7 +261,4 @@ def check_path(
         walk.run(traj, step)
     except KeyboardInterrupt:
         interrupted = True
-    try:
-        return walk.result(traj, step, margin, interrupted)
-    except KeyboardInterrupt:  # while analysing the worst point or searching the nearest
-        return walk.result(traj, step, margin, interrupted=True)
+    return Walked(walk, traj, step, margin, interrupted)

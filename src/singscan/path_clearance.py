@@ -257,12 +257,35 @@ class ClearanceScan:
         """Take the checked points ``S`` (increasing path parameters on ``line``)."""
         self.commit(self.advance(line, S))
 
+    def lowest(self) -> tuple[float, float, np.ndarray]:
+        """``(radius, s, q)``: the lowest bound of the path taken so far, and where."""
+        low = self.best
+        if self.bound is not None and self.bound[0] < low[0]:
+            low = self.bound
+        return low
+
+    def budget(self, budget: int | None | str = "auto") -> int | None:
+        """The nearest search's budget: ``"auto"`` resolved, else as given.
+
+        Raises:
+            OptionError: a string other than ``"auto"``.
+        """
+        if budget == "auto":
+            return search_budget(self.robot)
+        if isinstance(budget, str):
+            raise OptionError(
+                f"{{budget}} must be 'auto', a positive integer or None, got {budget!r}",
+                parameter="budget",
+            )
+        return budget
+
     def result(
         self,
         waypoints: int,
         search: bool = True,
         budget: int | None | str = "auto",
         tick: Callable[[int, int], None] | None = None,
+        found: tuple[Nearest | None, bool] | None = None,
     ) -> PathClearance:
         """The clearance of the path taken so far, of ``waypoints`` waypoints.
 
@@ -274,23 +297,18 @@ class ClearanceScan:
                 which shrinks with the chain's length), a positive integer, or
                 ``None`` (no limit).
             tick: progress callback of the search ``(points evaluated, budget)``.
+            found: the search's outcome ``(nearest, cut)`` when done already
+                (:meth:`lowest` is where it starts; many paths are searched
+                and their findings analysed together, :mod:`singscan.path_many`).
         """
-        low = self.best
-        if self.bound is not None and self.bound[0] < low[0]:
-            low = self.bound
-        radius, best_s, q = low
-        if budget == "auto":
-            budget = search_budget(self.robot)
-        elif isinstance(budget, str):
-            raise OptionError(
-                f"{{budget}} must be 'auto', a positive integer or None, got {budget!r}",
-                parameter="budget",
-            )
-        nearest, cut = (
-            nearest_within(self.robot, q, self.settings, budget=budget, tick=tick)
-            if search
-            else (None, False)
-        )
+        radius, best_s, q = self.lowest()
+        budget = self.budget(budget)
+        if not search:
+            nearest, cut = None, False
+        elif found is not None:
+            nearest, cut = found
+        else:
+            nearest, cut = nearest_within(self.robot, q, self.settings, budget=budget, tick=tick)
         seg = min(int(math.floor(best_s)), waypoints - 2) if waypoints > 1 else None
         t = best_s - seg if seg is not None else None
         return PathClearance(

@@ -24,12 +24,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from .analysis import Settings
+import numpy as np
+
+from .analysis import Settings, analyze_many
 from .defaults import DEFAULT_STEP
+from .distance import Nearest, nearest_of, nearest_searches
 from .exceptions import SingscanError, TrajectoryError
-from .path import check_path
+from .path import Walked, walk_path
 from .path_result import EVENT_KINDS, PathResult
+from .path_walk import CLASSIFY_BATCH, Pending, Walk
 from .robot import Robot
+from .signals import held
 from .trajectory import FORMATS, open_trajectory
 
 __all__ = ["ManyPaths", "Outcome", "check_paths", "expand_sources"]
@@ -174,12 +179,13 @@ def check_paths(
         one being checked (that one's result marked interrupted).
     """
     conditions = list(fail_on)
-    out: list[Outcome] = []
+    settings = settings or Settings()
+    walked: list[tuple[Path, Walked | str]] = []
     interrupted = False
     for f in files:
         try:
             traj = open_trajectory(f, robot, deg)
-            res = check_path(
+            w = walk_path(
                 robot,
                 traj,
                 settings,
@@ -189,13 +195,72 @@ def check_paths(
                 clearance_margin=clearance_margin,
             )
         except SingscanError as exc:
-            out.append(Outcome(str(f), None, str(exc), False))
+            walked.append((f, str(exc)))
             continue
         except KeyboardInterrupt:  # while opening a file: nothing of it checked
             interrupted = True
             break
-        out.append(Outcome(str(f), res, None, failed(res, conditions)))
-        if res.interrupted:
+        walked.append((f, w))
+        if w.interrupted:
             interrupted = True
             break
+    walks = [w for _, w in walked if isinstance(w, Walked)]
+    found: dict[int, tuple[Nearest | None, bool]] = {}
+    try:
+        _analyse_events(robot, settings, walks)
+        found = _search_nearest(robot, settings, walks)
+    except KeyboardInterrupt:  # each result is then taken as an interrupted one's
+        interrupted = True
+        for w in walks:
+            w.interrupted = True
+    out: list[Outcome] = []
+    for f, done in walked:
+        if isinstance(done, str):
+            out.append(Outcome(str(f), None, done, False))
+            continue
+        res = done.result(found.get(id(done)))
+        out.append(Outcome(str(f), res, None, failed(res, conditions)))
     return ManyPaths(robot, tuple(out), len(files), interrupted)
+
+
+def _analyse_events(robot: Robot, settings: Settings, walks: list[Walked]) -> None:
+    """The events and worst points of every path analysed in full together,
+    :data:`~singscan.path_walk.CLASSIFY_BATCH` at a time (each analysis is that
+    of the point alone, :func:`~singscan.analysis.analyze_many`), and handed
+    to the walks."""
+    items: list[tuple[Walk, Pending | None, np.ndarray]] = []
+    for w in walks:
+        todo, worst = w.walk.to_analyse()
+        items += [(w.walk, e, e.where.q) for e in todo] + [(w.walk, None, q) for q in worst]
+    for lo in range(0, len(items), CLASSIFY_BATCH):
+        part = items[lo : lo + CLASSIFY_BATCH]
+        analyses = analyze_many(robot, [q for _, _, q in part], settings)
+        with held():
+            for (walk, e, q), a in zip(part, analyses):
+                if e is None:
+                    walk.known[q.tobytes()] = a
+                else:
+                    walk.analysed[e] = e.where.point(a, e.kind)
+
+
+def _search_nearest(
+    robot: Robot, settings: Settings, walks: list[Walked]
+) -> dict[int, tuple[Nearest | None, bool]]:
+    """Each path's nearest singularity from its clearance's lowest point (the
+    search of a single ``singscan path``), what they find analysed together."""
+    todo = [w for w in walks if w.walk.scan is not None and not w.interrupted]
+    scans = [w.walk.scan for w in todo if w.walk.scan is not None]
+    qs = [robot.check_q(scan.lowest()[2]) for scan in scans]
+    ran = nearest_searches(robot, qs, settings, [scan.budget() for scan in scans])
+    searched = [(w, q, hit, cut) for w, q, (hit, cut) in zip(todo, qs, ran)]
+    out: dict[int, tuple[Nearest | None, bool]] = {
+        id(w): (None, cut) for w, _, hit, cut in searched if hit is None
+    }
+    hits = [x for x in searched if x[2] is not None]
+    for lo in range(0, len(hits), CLASSIFY_BATCH):
+        part = hits[lo : lo + CLASSIFY_BATCH]
+        analyses = analyze_many(robot, [x[2][1] for x in part if x[2] is not None], settings)
+        for (w, q, hit, cut), a in zip(part, analyses):
+            assert hit is not None
+            out[id(w)] = (nearest_of(robot, q, hit, settings, a), cut)
+    return out

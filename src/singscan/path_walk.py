@@ -21,6 +21,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from .analysis import Analysis, Settings, analyze, analyze_many, generic_rank
+from .distance import Nearest
 from .kernels.backend import backend_for
 from .path_clearance import ClearanceScan
 from .path_events import Dips
@@ -149,6 +150,9 @@ class Walk:
         )
         self.events: list[Pending] = []
         self.analysed: dict[Pending, PathPoint] = {}  # events classified so far
+        # Analyses of other points done already (by configuration), e.g. the
+        # worst point analysed with many paths' events (singscan.path_many).
+        self.known: dict[bytes, Analysis] = {}
         self.counts = dict.fromkeys(EVENT_KINDS, 0)
         self.lowest: tuple[float, float, Place] | None = None  # (ρ, s, where)
         self.checked = 0
@@ -159,7 +163,16 @@ class Walk:
         self.first: np.ndarray | None = None  # waypoint 0
 
     def analyse(self, q: np.ndarray) -> Analysis:
-        return analyze(self.robot, q, self.settings)
+        known = self.known.get(q.tobytes())
+        return known if known is not None else analyze(self.robot, q, self.settings)
+
+    def to_analyse(self) -> tuple[list[Pending], list[np.ndarray]]:
+        """What :meth:`result` will analyse in full (the events, the worst point),
+        so that a caller may analyse many paths' together and hand them in
+        (:attr:`analysed`, :attr:`known`); each analysis is that of the point alone."""
+        pending = self.events + self.dips[0].close() + self.dips[1].close()
+        todo = [e for e in pending if e not in self.analysed]
+        return todo, [] if self.lowest is None else [self.lowest[2].q]
 
     def ratio_kind(self, p: PathPoint) -> str | None:
         a = p.analysis
@@ -262,9 +275,16 @@ class Walk:
             self.reached = float(S[-1])
 
     def result(
-        self, traj: WaypointSource, step: float, margin: float | None, interrupted: bool
+        self,
+        traj: WaypointSource,
+        step: float,
+        margin: float | None,
+        interrupted: bool,
+        found: tuple[Nearest | None, bool] | None = None,
     ) -> PathResult:
-        """The result of the blocks finished (the whole path unless ``interrupted``)."""
+        """The result of the blocks finished (the whole path unless ``interrupted``);
+        ``found``: the clearance's nearest search done already (see
+        :meth:`ClearanceScan.result <singscan.path_clearance.ClearanceScan.result>`)."""
         if self.lowest is None:  # stopped before the first block: waypoint 0 alone
             self.alone(traj)
         assert self.lowest is not None and self.first is not None
@@ -281,7 +301,7 @@ class Walk:
             fraction = 1.0 if self.analyse(self.first).ill_conditioned else 0.0
         gap = None
         if self.scan is not None and (self.blocks or not interrupted):
-            gap = self.scan.result(self.read, search=not interrupted)
+            gap = self.scan.result(self.read, search=not interrupted, found=found)
         return PathResult(
             robot=self.robot,
             trajectory=traj,

@@ -228,3 +228,62 @@ def run_within(
         if tick is not None:
             tick(used, budget or 0)
     return out, cut
+
+
+def run_groups(
+    search: SingularSearch, groups: list[tuple[list[Steps], int | None]]
+) -> list[tuple[list[Any], bool]]:
+    """:func:`run_within` for several groups of searches at once, each with its own
+    budget: every round evaluates what every unfinished search of every group
+    asks for in one :meth:`SingularSearch.systems` call, and a group whose
+    round would pass its budget is cut as :func:`run_within` cuts it.  Each
+    group's results are those of :func:`run_within` on it alone (the numbers
+    are computed row by row), in fewer, larger rounds.
+
+    Args:
+        search: the search system.
+        groups: ``(searches, budget)`` pairs (budget ``None``: no limit).
+
+    Returns:
+        ``(results, cut)`` per group, in order.
+    """
+    out: list[list[Any]] = [[None] * len(steps) for steps, _ in groups]
+    cut = [False] * len(groups)
+    used = [0] * len(groups)
+    want: list[dict[int, np.ndarray]] = []
+    for g, (steps, _) in enumerate(groups):
+        want.append({})
+        for i, it in enumerate(steps):
+            try:
+                want[g][i] = next(it)
+            except StopIteration as stop:
+                out[g][i] = stop.value
+    while any(want):
+        asked: list[tuple[int, int]] = []
+        for g, (steps, budget) in enumerate(groups):
+            keys = list(want[g])
+            if not keys:
+                continue
+            if budget is not None and used[g] + len(keys) > budget:
+                cut[g] = True
+                for i in keys:
+                    try:
+                        steps[i].throw(SearchCut())
+                    except StopIteration as stop:
+                        out[g][i] = stop.value
+                    except SearchCut:
+                        out[g][i] = None
+                want[g] = {}
+                continue
+            used[g] += len(keys)
+            asked += [(g, i) for i in keys]
+        if not asked:
+            break
+        answers = search.systems([want[g][i] for g, i in asked])
+        for (g, i), answer in zip(asked, answers):
+            try:
+                want[g][i] = groups[g][0][i].send(answer)
+            except StopIteration as stop:
+                out[g][i] = stop.value
+                del want[g][i]
+    return list(zip(out, cut))
