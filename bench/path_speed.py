@@ -1,7 +1,7 @@
 """Speed of ``singscan path`` on a long UR5 trajectory, with the baseline of the same run.
 
     python bench/path_speed.py [--waypoints 1000000] [--repeat 3] [--before REV]
-                               [--many 500 --many-waypoints 1000]
+                               [--many 500 --many-waypoints 1000 --many-repeat 3]
 
 Writes the smooth UR5 trajectory of ``bench/path_memory.py`` (every joint a
 sum of slow sines, ≤ 0.01 rad per waypoint, so the default ``--step`` checks
@@ -15,14 +15,19 @@ measures, each a median of ``--repeat`` runs:
   process: wall time, CPU time (``os.wait4``), peak RSS, waypoints/s, and the
   ratio of its rate to the baseline's;
 * with ``--before REV``, the same command on that git revision (exported
-  with ``git archive``), once, for the before/after ratio;
+  with ``git archive``), once, for the before/after ratio, and its stage
+  breakdown;
 * where the time goes, in one more process that times each stage inside:
   start-up (interpreter and imports), model, CSV read, kernel (the checked
   points' Jacobians and measures), search (crossings, the Weyl and gimbal
   screens, dips), clearance (certified radii and the nearest singularity),
   classification (of the events) and report (the JSON);
-* with ``--many N``, ``singscan path ur5`` on N files of ``--many-waypoints``
-  waypoints each, in one process (the many-trajectory form).
+* with ``--many N``, ``singscan path ur5 DIR`` on N files of
+  ``--many-waypoints`` waypoints each, in one process (the many-trajectory
+  form), a median of ``--many-repeat`` runs, beside the baseline on the same
+  waypoints, and where each file's time goes (the walk: reading, kernel,
+  search and clearance; the classification of events and worst points; the
+  nearest-singularity search), before (``--before``) and after.
 
 The machine is shared and noisy: compare the ratios, and the CPU time with the
 wall time (a wall far above the CPU means the process waited for a core).
@@ -146,6 +151,8 @@ pw.Dips.step = timed("search", pw.Dips.step)
 pw.Walk.classify_events = timed("classification", pw.Walk.classify_events)
 pc.ClearanceScan.advance = timed("clearance", pc.ClearanceScan.advance)
 pc.nearest_within = timed("nearest", pc.nearest_within)
+if hasattr(pc, "nearest_searches"):
+    pc.nearest_searches = timed("nearest", pc.nearest_searches)
 tc.TrajectoryFile.blocks = timed_iter("CSV read", tc.TrajectoryFile.blocks)
 t0 = time.perf_counter()
 robot = load_robot("ur5")
@@ -162,8 +169,8 @@ print(json.dumps(out))
 """
 
 
-def stages(csv: Path) -> dict:
-    env = dict(os.environ, PYTHONPATH=str(REPO / "src"))
+def stages(csv: Path, src: Path = REPO / "src") -> dict:
+    env = dict(os.environ, PYTHONPATH=str(src))
     p = subprocess.run(
         [sys.executable, "-c", STAGES_CHILD, str(csv)],
         env=env,
@@ -174,6 +181,78 @@ def stages(csv: Path) -> dict:
     out = json.loads(p.stdout.strip().splitlines()[-1])
     out["interpreter"] = out.pop("start")
     return out
+
+
+MANY_CHILD = r"""
+import sys, time, json
+from pathlib import Path
+time.perf_counter = time.process_time
+t_start = time.perf_counter()
+import singscan.cli, singscan.path, singscan.path_many as pm, singscan.path_walk as pw
+import singscan.path_clearance as pc
+from singscan import load_robot
+t_import = time.perf_counter()
+spent = {}
+def timed(name, fn):
+    def inner(*a, **k):
+        t = time.perf_counter()
+        try:
+            return fn(*a, **k)
+        finally:
+            spent[name] = spent.get(name, 0.0) + time.perf_counter() - t
+    return inner
+pw.Walk.run = timed("walk (read, kernel, search, clearance)", pw.Walk.run)
+pw.Walk.classify_events = timed("classification", pw.Walk.classify_events)
+pw.Walk.analyse = timed("classification", pw.Walk.analyse)
+if hasattr(pm, "_analyse_events"):
+    pm._analyse_events = timed("classification", pm._analyse_events)
+    pm._search_nearest = timed("nearest", pm._search_nearest)
+pc.nearest_within = timed("nearest", pc.nearest_within)
+robot = load_robot("ur5")
+files = pm.expand_sources([sys.argv[1]])
+t0 = time.perf_counter()
+many = pm.check_paths(robot, files)
+t1 = time.perf_counter()
+n = len(files)
+out = {"imports": t_import - t_start, "per file: all": (t1 - t0) / n}
+out.update({f"per file: {k}": v / n for k, v in spent.items()})
+print(json.dumps(out))
+"""
+
+
+def many_stages(folder: Path, src: Path = REPO / "src") -> dict:
+    env = dict(os.environ, PYTHONPATH=str(src))
+    p = subprocess.run(
+        [sys.executable, "-c", MANY_CHILD, str(folder)],
+        env=env,
+        capture_output=True,
+        text=True,
+        check=True,
+    )
+    return json.loads(p.stdout.strip().splitlines()[-1])
+
+
+def export_tree(rev: str, into: Path) -> Path:
+    """The ``src`` of git revision ``rev``, exported under ``into``."""
+    into.mkdir(exist_ok=True)
+    arch = subprocess.run(
+        ["git", "-C", str(REPO), "archive", rev, "src"], capture_output=True, check=True
+    )
+    subprocess.run(["tar", "-x", "-C", str(into)], input=arch.stdout, check=True)
+    return into / "src"
+
+
+def baseline_many(files: list[Path]) -> tuple[float, float]:
+    """:func:`baseline_seconds` over every waypoint of ``files`` (one block each)."""
+    wall = cpu = 0.0
+    for f in files:
+        w, c = baseline_seconds(f)
+        wall, cpu = wall + w, cpu + c
+    return wall, cpu
+
+
+def show(label: str, st: dict) -> None:
+    print(f"  {label} (one run, CPU s): " + ", ".join(f"{k} {v:.3f}" for k, v in st.items()))
 
 
 def write_many(folder: Path, count: int, waypoints: int) -> list[Path]:
@@ -208,7 +287,7 @@ def main() -> None:
     ap.add_argument("--before", help="a git revision to time once beside this tree")
     ap.add_argument("--many", type=int, default=0, help="files for the many-trajectory run")
     ap.add_argument("--many-waypoints", type=int, default=1000)
-    ap.add_argument("--many-repeat", type=int, default=1)
+    ap.add_argument("--many-repeat", type=int, default=3)
     ap.add_argument("--skip-single", action="store_true", help="only the many-file run")
     args = ap.parse_args()
     K = args.waypoints
@@ -241,39 +320,52 @@ def main() -> None:
                 f"peak RSS {rss:.0f} MB"
             )
             if args.before:
-                old = Path(tmp) / "before"
-                old.mkdir()
-                arch = subprocess.run(
-                    ["git", "-C", str(REPO), "archive", args.before, "src"],
-                    capture_output=True,
-                    check=True,
-                )
-                subprocess.run(["tar", "-x", "-C", str(old)], input=arch.stdout, check=True)
-                r = run(old / "src", ["path", "ur5", str(csv), "--json", "--margin-deg", "1"])
+                old = export_tree(args.before, Path(tmp) / "before")
+                r = run(old, ["path", "ur5", str(csv), "--json", "--margin-deg", "1"])
                 print(
                     f"  {args.before}: {r['wall']:.2f} s wall ({r['cpu']:.2f} s CPU) = "
                     f"{K / r['wall'] / 1e3:.0f} k/s; this tree is {r['wall'] / wall:.1f}x faster "
                     f"({r['cpu'] / cpu:.1f}x in CPU)"
                 )
-            st = stages(csv)
-            print(
-                "  where the time goes (one run, CPU s): "
-                + ", ".join(f"{k} {v:.2f}" for k, v in st.items())
-            )
+                show(f"where the time goes at {args.before}", stages(csv, old))
+            show("where the time goes", stages(csv))
         if args.many:
             folder = Path(tmp) / "many"
             folder.mkdir()
-            write_many(folder, args.many, args.many_waypoints)
-            runs = [
-                run(REPO / "src", ["path", "ur5", str(folder), "--json"])
-                for _ in range(args.many_repeat)
-            ]
+            files = write_many(folder, args.many, args.many_waypoints)
+            total = args.many * args.many_waypoints
+            run(REPO / "src", ["path", "ur5", str(files[0]), "--json"])  # warm caches
+            base, runs = [], []
+            for _ in range(args.many_repeat):
+                base.append(baseline_many(files))
+                runs.append(run(REPO / "src", ["path", "ur5", str(folder), "--json"]))
+            b = statistics.median(x[0] for x in base)
+            bc = statistics.median(x[1] for x in base)
             w = statistics.median(r["wall"] for r in runs)
             c = statistics.median(r["cpu"] for r in runs)
             print(
-                f"  {args.many} files of {args.many_waypoints} waypoints in one process: "
-                f"{w:.2f} s wall ({c:.2f} s CPU), exit {runs[0]['rc']}"
+                f"{args.many} files of {args.many_waypoints} waypoints, "
+                f"median of {args.many_repeat}:"
             )
+            print(
+                f"  baseline (Pinocchio loop + batched SVD, {total} waypoints): "
+                f"{b:.2f} s wall ({bc:.2f} s CPU)"
+            )
+            print(
+                f"  singscan path ur5 DIR in one process: {w:.2f} s wall ({c:.2f} s CPU) = "
+                f"{c / args.many * 1e3:.1f} ms CPU per file, exit {runs[0]['rc']}; "
+                f"{c / bc:.1f}x the baseline's CPU"
+            )
+            if args.before:
+                old = export_tree(args.before, Path(tmp) / "before")
+                r = run(old, ["path", "ur5", str(folder), "--json"])
+                print(
+                    f"  {args.before}: {r['wall']:.2f} s wall ({r['cpu']:.2f} s CPU) = "
+                    f"{r['cpu'] / args.many * 1e3:.1f} ms CPU per file; this tree "
+                    f"{r['cpu'] / c:.1f}x less CPU"
+                )
+                show(f"where the time goes at {args.before}", many_stages(folder, old))
+            show("where the time goes", many_stages(folder))
     print(f"load after: {os.getloadavg()[0]:.2f}")
 
 
