@@ -22,6 +22,8 @@ import numpy as np
 
 from singscan._util.signals import held
 from singscan.classify.analysis import Analysis, Settings, analyze, analyze_many, generic_rank
+from singscan.clearance.distance import Nearest
+from singscan.kernels.backend import backend_for
 from singscan.model.robot import Robot
 from singscan.path.clearance import ClearanceScan
 from singscan.path.events import Dips
@@ -36,9 +38,9 @@ from singscan.path.search import (
     search_gimbal,
     search_ratio,
 )
-from singscan.trajectory.waypoints import WAYPOINT_BLOCK, TrajectoryFile, WaypointSource
+from singscan.trajectory.waypoints import WAYPOINT_BLOCK, Trajectory, TrajectoryFile, WaypointSource
 
-__all__ = ["Pending", "Place", "Walk", "Window", "windows"]
+__all__ = ["Pending", "Place", "Walk", "Window", "waypoint_hint", "windows"]
 
 #: Events classified together at the end of the walk (one batch of probes).
 CLASSIFY_BATCH = 128
@@ -111,6 +113,16 @@ def windows(
         yield b.start + len(b.points), Window(Line(P, scale, start), T)
 
 
+def waypoint_hint(traj: WaypointSource) -> int:
+    """About how many waypoints ``traj`` has (a CSV file: its size over its
+    first row's), to choose the kernel backend by; it decides nothing else."""
+    if isinstance(traj, Trajectory):
+        return len(traj)
+    if isinstance(traj, TrajectoryFile):
+        return traj.size_hint()
+    return 0
+
+
 class Walk:
     """The state of a path check, advanced one block of checked points at a time.
 
@@ -138,6 +150,9 @@ class Walk:
         )
         self.events: list[Pending] = []
         self.analysed: dict[Pending, PathPoint] = {}  # events classified so far
+        # Analyses of other points done already (by configuration), e.g. the
+        # worst point analysed with many paths' events (singscan.path.many).
+        self.known: dict[bytes, Analysis] = {}
         self.counts = dict.fromkeys(EVENT_KINDS, 0)
         self.lowest: tuple[float, float, Place] | None = None  # (ρ, s, where)
         self.checked = 0
@@ -148,7 +163,16 @@ class Walk:
         self.first: np.ndarray | None = None  # waypoint 0
 
     def analyse(self, q: np.ndarray) -> Analysis:
-        return analyze(self.robot, q, self.settings)
+        known = self.known.get(q.tobytes())
+        return known if known is not None else analyze(self.robot, q, self.settings)
+
+    def to_analyse(self) -> tuple[list[Pending], list[np.ndarray]]:
+        """What :meth:`result` will analyse in full (the events, the worst point),
+        so that a caller may analyse many paths' together and hand them in
+        (:attr:`analysed`, :attr:`known`); each analysis is that of the point alone."""
+        pending = self.events + self.dips[0].close() + self.dips[1].close()
+        todo = [e for e in pending if e not in self.analysed]
+        return todo, [] if self.lowest is None else [self.lowest[2].q]
 
     def ratio_kind(self, p: PathPoint) -> str | None:
         a = p.analysis
@@ -195,6 +219,10 @@ class Walk:
         return [self.analysed[e] for e in pending]
 
     def run(self, traj: WaypointSource, step: float) -> None:
+        # A long path is worth numba's start-up (~0.6 s): with backend ``auto``
+        # it is loaded now, and every chunk after runs compiled
+        # (:func:`~singscan.kernels.backend.backend_for`, ``reuse_loaded``).
+        backend_for(self.settings.backend, waypoint_hint(traj))
         for read, win in windows(traj, self.robot.joint_scale, self.per_point):
             self.read = read
             for S in checked_blocks(win.line, step):
@@ -247,9 +275,16 @@ class Walk:
             self.reached = float(S[-1])
 
     def result(
-        self, traj: WaypointSource, step: float, margin: float | None, interrupted: bool
+        self,
+        traj: WaypointSource,
+        step: float,
+        margin: float | None,
+        interrupted: bool,
+        found: tuple[Nearest | None, bool] | None = None,
     ) -> PathResult:
-        """The result of the blocks finished (the whole path unless ``interrupted``)."""
+        """The result of the blocks finished (the whole path unless ``interrupted``);
+        ``found``: the clearance's nearest search done already (see
+        :meth:`ClearanceScan.result <singscan.path.clearance.ClearanceScan.result>`)."""
         if self.lowest is None:  # stopped before the first block: waypoint 0 alone
             self.alone(traj)
         assert self.lowest is not None and self.first is not None
@@ -266,7 +301,7 @@ class Walk:
             fraction = 1.0 if self.analyse(self.first).ill_conditioned else 0.0
         gap = None
         if self.scan is not None and (self.blocks or not interrupted):
-            gap = self.scan.result(self.read, search=not interrupted)
+            gap = self.scan.result(self.read, search=not interrupted, found=found)
         return PathResult(
             robot=self.robot,
             trajectory=traj,
