@@ -66,6 +66,8 @@ def test_a_one_worker_sweep_may_share_its_classification(robot_2r, monkeypatch):
 
     plan = make_plan(robot_2r.limits, "grid", None, [61, 61], 0)
     alone = run_sweep(robot_2r, plan)
+    # Verdicts read from the cache would need no helper: this is about the pool.
+    monkeypatch.setenv("SINGSCAN_CACHE", "0")
     monkeypatch.setattr(pools, "cores", lambda: 2)
     started = []
     real = multiprocessing.get_context
@@ -94,6 +96,7 @@ def test_an_interrupt_while_the_helpers_stop_keeps_the_finished_classes(robot_2r
     from singscan.engines import run_sweep
     from singscan.sampling import make_plan
 
+    monkeypatch.setenv("SINGSCAN_CACHE", "0")  # probed, not read from the cache
     monkeypatch.setattr(pools, "cores", lambda: 2)
     real = pools.teardown
 

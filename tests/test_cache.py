@@ -135,3 +135,60 @@ def test_distribution_versions_take_the_first_path_entry_and_doubt_an_ambiguous_
     assert cache.distribution_versions("twice") in (b"['1.0']", b"['2.0']")
     assert cache.distribution_versions("Foo-Bar") == b"['1.2']"
     assert cache.distribution_versions("no-such-distribution") == b"['?']"
+
+
+def _svd_points(robot, qs):
+    import numpy as np
+
+    from singscan.analysis import Settings
+    from singscan.metrics import numerical_rank
+
+    out = []
+    for q in qs:
+        q = np.asarray(q, dtype=float)
+        U, s, Vt = np.linalg.svd(robot.jacobian(q))
+        out.append((q, U, Vt, int(numerical_rank(s, Settings().tol)), s))
+    return out
+
+
+def test_verdicts_are_kept_on_disk_and_read_only_for_the_same_robot_point_and_code(
+    cache_dir, monkeypatch
+):
+    """Equal-link 2R: θ2 = 0 puts the hand on the outer circle |p| = 2ℓ (a boundary),
+    θ2 = π at the origin, inside the reachable disk (interior).  A second call reads
+    both verdicts, exactly as probed, without probing; other settings, another point,
+    edited sources or the cache switched off probe again."""
+    from singscan import classify as cl
+    from singscan.analysis import Settings
+
+    robot = load_robot("planar_2r")
+    probe = Settings().probe
+    points = _svd_points(robot, [(0.3, 0.0), (-1.1, 3.141592653589793), (0.4, 1.0)])
+    probed = []
+    real = cl.search_many
+
+    def counted(robot, requests, settings):
+        probed.append(len(requests))
+        return real(robot, requests, settings)
+
+    monkeypatch.setattr(cl, "search_many", counted)
+    first = cl.classify_many(robot, points, 2, probe)
+    assert [c.kind for c in first] == ["boundary", "interior", "regular"]
+    assert len(probed) == 1
+    again = cl.classify_many(robot, points, 2, probe)
+    assert len(probed) == 1  # nothing probed: both singular verdicts read
+    assert [repr(c) for c in again] == [repr(c) for c in first]
+    assert len(list(cache_dir.glob("verdict-*"))) == 2  # the regular point is not kept
+
+    other = type(probe)(**{**probe.__dict__, "seed": 1})
+    cl.classify_many(robot, points, 2, other)
+    assert len(probed) == 2
+    moved = _svd_points(robot, [(0.31, 0.0)])
+    assert cl.classify_many(robot, moved, 2, probe)[0].kind == "boundary"
+    assert len(probed) == 3
+    monkeypatch.setattr(cache, "source_digest", lambda: "edited")
+    assert [repr(c) for c in cl.classify_many(robot, points, 2, probe)] == [repr(c) for c in first]
+    assert len(probed) == 4
+    monkeypatch.setenv(cache.ENV_SWITCH, "0")
+    cl.classify_many(robot, points, 2, probe)
+    assert len(probed) == 5

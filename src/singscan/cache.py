@@ -63,6 +63,26 @@ def _versions() -> tuple[str, ...]:
     return (str(FORMAT), __version__, str(getattr(pinocchio, "__version__", "?")))
 
 
+@cache
+def source_digest() -> str:
+    """A digest of singscan's own source files (path, size, modification time).
+
+    For entries that depend on singscan's code beyond its version (verdicts of
+    the reachability probe): an edited source file, in a checkout or an
+    install, changes the digest, so such entries are never read by other code.
+    One ``stat`` per module, ~1 ms.
+    """
+    root = Path(__file__).resolve().parent
+    h = hashlib.sha256()
+    for path in sorted(root.rglob("*.py")):
+        try:
+            st = path.stat()
+        except OSError:
+            continue
+        h.update(f"{path.relative_to(root)}\0{st.st_size}\0{st.st_mtime_ns}\0".encode())
+    return h.hexdigest()
+
+
 def distribution_versions(*names: str) -> bytes:
     """The installed versions of the distributions ``names``, as key bytes
     (``?`` for one that is not installed).

@@ -49,6 +49,7 @@ import numpy as np
 
 from .angles import wrap
 from .families import VALUE_TOL, Family, FamilyKey, held, spread
+from .median import median
 from .normal_space import AXIS_TOL, normal_spaces
 from .robot import Robot
 from .singular_set import ratio_and_sigma, refine_many
@@ -226,7 +227,7 @@ def _codimensions(
         a += len(P)
         dims = [N.shape[1] for N in Ns]
         codim = max(set(dims), key=lambda c: (dims.count(c), -c))
-        diag = np.median(np.array([np.einsum("jc,jc->j", N, N) for N in Ns]), axis=0)
+        diag = median(np.array([np.einsum("jc,jc->j", N, N) for N in Ns]))
         out.append((int(codim), tuple(int(j) for j in np.flatnonzero(diag > AXIS_TOL))))
     return out
 

@@ -358,7 +358,9 @@ def classify_many(
 
     Each result is exactly what :func:`classify` gives for that configuration
     alone (the probe's rows never interact); batching only saves the per-call
-    cost of many small searches.
+    cost of many small searches.  A verdict is a pure function of the robot,
+    the point and the settings, so verdicts found by an earlier run are read
+    from the on-disk cache (:func:`recall`) instead of probed again.
 
     Args:
         robot: the robot.
@@ -370,6 +372,22 @@ def classify_many(
     Returns:
         One :class:`Classification` per point, in order.
     """
+    known, keys = recall(robot, points, generic_rank, probe)
+    todo = [i for i, c in enumerate(known) if c is None]
+    fresh = probe_many(robot, [points[i] for i in todo], generic_rank, probe)
+    remember([keys[i] for i in todo], fresh)
+    for i, c in zip(todo, fresh):
+        known[i] = c
+    return known  # type: ignore[return-value]
+
+
+def probe_many(
+    robot: Robot,
+    points: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray, int, np.ndarray]],
+    generic_rank: int,
+    probe: ProbeSettings = ProbeSettings(),
+) -> list[Classification]:
+    """:func:`classify_many` without the cache: every singular point is probed."""
     out: list[Classification] = []
     for lo in range(0, len(points), BATCH_POINTS):
         batch = points[lo : lo + BATCH_POINTS]
@@ -389,6 +407,81 @@ def classify_many(
             out.append(_conclude(robot, p, attempts[at : at + len(p.requests)], probe))
             at += len(p.requests)
     return out
+
+
+#: The on-disk cache's name for verdicts (:mod:`singscan.cache`).
+VERDICTS = "verdict"
+
+
+def _verdict_keys(
+    robot: Robot,
+    points: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray, int, np.ndarray]],
+    generic_rank: int,
+    probe: ProbeSettings,
+) -> list[bytes | None]:
+    """The cache key of each singular point's verdict (``None``: not cached).
+
+    A key holds everything the verdict depends on: the pickled robot (its whole
+    model, frame, task, scales and limits), the generic rank, the probe
+    settings, the point's ``q``, SVD factors, rank and σ (their exact bits), and
+    the digest of singscan's sources (:func:`singscan.cache.source_digest`), so
+    an edited probe never reads a verdict of the old code.  Regular points are
+    not cached (their verdict costs nothing).
+    """
+    import pickle
+
+    from .cache import directory, source_digest
+
+    if directory() is None or not any(p[3] < generic_rank for p in points):
+        return [None] * len(points)
+    try:
+        head = pickle.dumps((source_digest(), robot, int(generic_rank), probe))
+    except Exception:  # a robot that refuses to be serialised: no cache
+        return [None] * len(points)
+    keys: list[bytes | None] = []
+    for q, U, Vt, rank, s in points:
+        if rank >= generic_rank:
+            keys.append(None)
+            continue
+        arrays = [np.ascontiguousarray(a, dtype=float) for a in (q, U, Vt, s)]
+        body = b"".join(repr(a.shape).encode() + a.tobytes() for a in arrays)
+        keys.append(head + b"\0" + repr(int(rank)).encode() + b"\0" + body)
+    return keys
+
+
+def recall(
+    robot: Robot,
+    points: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray, int, np.ndarray]],
+    generic_rank: int,
+    probe: ProbeSettings,
+) -> tuple[list[Classification | None], list[bytes | None]]:
+    """The verdicts of ``points`` known already: regular points, and singular
+    ones an earlier run classified (the on-disk cache).
+
+    Returns:
+        ``(verdicts, keys)``: per point its :class:`Classification` or ``None``
+        (to be probed), and its cache key for :func:`remember` (``None``: not kept).
+    """
+    from .cache import load
+
+    keys = _verdict_keys(robot, points, generic_rank, probe)
+    known: list[Classification | None] = []
+    for (_, _, _, rank, _), key in zip(points, keys):
+        if rank >= generic_rank:
+            known.append(_regular(robot))
+            continue
+        value = load(VERDICTS, key) if key is not None else None
+        known.append(value if isinstance(value, Classification) else None)
+    return known, keys
+
+
+def remember(keys: Sequence[bytes | None], verdicts: Sequence[Classification]) -> None:
+    """Keep each verdict under its key (from :func:`recall`) for later runs."""
+    from .cache import store
+
+    for key, verdict in zip(keys, verdicts):
+        if key is not None and verdict.kind != "regular":
+            store(VERDICTS, key, verdict)
 
 
 def classify(

@@ -23,7 +23,7 @@ from typing import Any
 
 import numpy as np
 
-from .classify import Classification, ProbeSettings, classify_many
+from .classify import Classification, ProbeSettings, probe_many, recall, remember
 from .robot import Robot
 from .signals import held, teardown, worker_init
 from .workers import cores, start_method
@@ -90,7 +90,7 @@ def _helper_init(robot: Robot) -> None:
 
 
 def _classify_part(points: list[Point], rg: int, probe: ProbeSettings) -> list[Classification]:
-    return classify_many(_HELPER_ROBOT[0], points, rg, probe)
+    return probe_many(_HELPER_ROBOT[0], points, rg, probe)
 
 
 class ClassifyPool(LocalPool):
@@ -112,14 +112,27 @@ class ClassifyPool(LocalPool):
     def __call__(
         self, robot: Robot, points: Sequence[Point], rg: int, probe: ProbeSettings
     ) -> list[Classification]:
+        # The verdicts known already (regular points, the on-disk cache) are
+        # read here; only the others are probed, and shared out.
+        known, keys = recall(robot, points, rg, probe)
+        todo = [i for i, c in enumerate(known) if c is None]
+        fresh = self._probe(robot, [points[i] for i in todo], rg, probe)
+        remember([keys[i] for i in todo], fresh)
+        for i, c in zip(todo, fresh):
+            known[i] = c
+        return known  # type: ignore[return-value]
+
+    def _probe(
+        self, robot: Robot, points: Sequence[Point], rg: int, probe: ProbeSettings
+    ) -> list[Classification]:
         w = min(self.workers, cores(), len(points) // (SHARED_CLASSIFY_MIN // 2))
         if w < 2 or len(points) < SHARED_CLASSIFY_MIN or start_method() != "fork":
-            return classify_many(robot, points, rg, probe)
+            return probe_many(robot, points, rg, probe)
         parts = [list(points[k::w]) for k in range(w)]
         try:
             pool = self._start(w - 1, _helper_init, (robot,), "fork")
             theirs = pool.starmap_async(_classify_part, [(p, rg, probe) for p in parts[1:]])
-            results = [classify_many(robot, parts[0], rg, probe), *theirs.get()]
+            results = [probe_many(robot, parts[0], rg, probe), *theirs.get()]
         finally:
             # An interrupt while the helpers stop, every point classified, is
             # recorded (signals.received) and the classes are kept.

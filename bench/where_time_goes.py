@@ -1,0 +1,237 @@
+"""Where each command's time goes, stage by stage, for one or two source trees,
+against the naive baseline measured in the same run.
+
+    python bench/where_time_goes.py [--before /work/main/src] [--repeat 3]
+        [--commands sweep-1k,sweep-1m,structure,report,servo]
+
+Each command runs in a fresh process (the tree's ``src`` on ``PYTHONPATH``,
+bytecode kept as a user's Python keeps it), under a small harness that wraps
+the functions of each stage and charges the CPU time
+(:func:`time.process_time`) to the innermost stage running:
+
+* start-up: the interpreter and the imports of the CLI before the command runs;
+* model: loading the robot (``cli.common.robot_from_options``);
+* kernel: evaluating the sweep's chunks (``sweep.run_chunk``, less what it refines);
+* refinement: ``singular_set.refine_many`` (onto σ = 0, and the normal spaces);
+* grouping: ``grouping.group``;
+* classification: ``classify.classify_many`` (the probes);
+* structure: ``structure.family_structure`` / ``axis_structure`` (less their
+  classifications and refinements);
+* report: the pictures and the page (``html_report.family_views``,
+  ``render_html``, ``plot.require_matplotlib``: importing matplotlib);
+* other: the rest (imports made on the way, JSON, the command's own work).
+
+The commands run with ``--workers 1`` (the harness sees one process).  Printed
+per command and tree: the median over ``--repeat`` runs of each stage's CPU
+seconds, of the whole process's CPU and of its wall time (after one warm-up run
+that fills the on-disk caches), and the baseline: a Python loop of
+``pinocchio.computeFrameJacobian`` plus one batched ``numpy.linalg.svd``, timed
+here on the same number of configurations as the sweep (CPU s).  The load
+average is printed before and after: on a shared machine read the CPU columns
+and the ratios.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parents[1]
+
+#: Stage name → "module:function" wrapped in the child.
+STAGES = {
+    "model": ["singscan.cli.common:robot_from_options"],
+    "kernel": ["singscan.sweep:run_chunk"],
+    "refinement": ["singscan.singular_set:refine_many"],
+    "grouping": ["singscan.grouping:group"],
+    "classification": ["singscan.classify:classify_many"],
+    "structure": ["singscan.structure:family_structure", "singscan.structure:axis_structure"],
+    "report": [
+        "singscan.html_report:family_views",
+        "singscan.html_report:render_html",
+        "singscan.plot:require_matplotlib",
+    ],
+}
+ORDER = ["start-up", "model", "kernel", "refinement", "grouping", "classification"]
+ORDER += ["structure", "report", "other"]
+
+#: The harness run in the child: wraps the stage functions, runs the CLI,
+#: writes the stage times to the file named by $WHERE_TIME_OUT.
+CHILD = r"""
+import importlib, json, os, sys, time, types
+stages = json.loads(os.environ["WHERE_TIME_STAGES"])
+t_start = time.process_time()
+import singscan.cli as cli
+acc = {k: 0.0 for k in stages}
+stack = []
+def wrap(name, fn):
+    def inner(*a, **k):
+        now = time.process_time()
+        if stack:
+            acc[stack[-1][0]] += now - stack[-1][1]
+        stack.append([name, now])
+        try:
+            return fn(*a, **k)
+        finally:
+            end = time.process_time()
+            top = stack.pop()
+            acc[top[0]] += end - top[1]
+            if stack:
+                stack[-1][1] = end
+    inner.__wrapped__ = fn
+    return inner
+originals = {}
+for name, targets in stages.items():
+    for t in targets:
+        mod, fn = t.split(":")
+        m = importlib.import_module(mod)
+        originals[getattr(m, fn)] = wrap(name, getattr(m, fn))
+for m in list(sys.modules.values()):
+    if isinstance(m, types.ModuleType) and m.__name__.startswith("singscan"):
+        for k, v in list(vars(m).items()):
+            try:
+                hit = v in originals
+            except TypeError:
+                continue
+            if hit:
+                setattr(m, k, originals[v])
+startup = time.process_time()
+sys.argv = ["singscan"] + sys.argv[1:]
+code = 0
+try:
+    cli.main()
+except SystemExit as e:
+    code = e.code or 0
+acc["start-up"] = startup
+acc["total"] = time.process_time()
+acc["other"] = acc["total"] - sum(v for k, v in acc.items() if k not in ("total", "other"))
+with open(os.environ["WHERE_TIME_OUT"], "w") as fh:
+    json.dump({"stages": acc, "code": code}, fh)
+"""
+
+COMMANDS = {
+    "sweep-1k": (["sweep", "ur5", "--samples", "1000", "--workers", "1", "--json"], 1000),
+    "sweep-1m": (["sweep", "ur5", "--samples", "1000000", "--workers", "1", "--json"], 10**6),
+    "panda-1m": (["sweep", "panda", "--samples", "1000000", "--workers", "1", "--json"], 10**6),
+    "plain-200k": (["sweep", "ur5", "--samples", "200000", "--workers", "1", "--json"], 200_000),
+    "structure": (
+        ["sweep", "ur5", "--samples", "200000", "--workers", "1", "--structure", "--json"],
+        200_000,
+    ),
+    "report": (["report", "ur5", "--out", "where_time_report.html"], 100_000),
+    "servo": (["servo-thresholds", "ur5"], 0),
+}
+
+
+def load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def baseline_cpu(name: str, n: int) -> float:
+    """CPU s of a Pinocchio frame-Jacobian loop + one batched SVD over ``n`` configurations."""
+    import numpy as np
+    import pinocchio as pin
+
+    sys.path.insert(0, str(REPO / "src"))
+    from singscan.kernels.reference import pinocchio_configurations
+    from singscan.loading import load_robot
+
+    robot = load_robot(name)
+    model, fid = robot.model, robot.frame_id
+    data = model.createData()
+    total = 0.0
+    for lo in range(0, n, 100_000):
+        k = min(100_000, n - lo)
+        Q = robot.sample(np.random.default_rng(lo), k)
+        t0 = time.process_time()
+        Qp = pinocchio_configurations(robot, Q)
+        J6 = np.empty((k, 6, model.nv))
+        for i in range(k):
+            J6[i] = pin.computeFrameJacobian(model, data, Qp[i], fid, pin.LOCAL_WORLD_ALIGNED)
+        J = J6[:, robot.rows][:, :, robot.idx_v] * robot.row_scale[:, None]
+        np.linalg.svd(J, compute_uv=False)
+        total += time.process_time() - t0
+    return total
+
+
+def run_once(src: str, args: list[str], where: Path, cache: Path) -> dict:
+    out = where / "stages.json"
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+    env.update(
+        PYTHONPATH=src,
+        WHERE_TIME_OUT=str(out),
+        WHERE_TIME_STAGES=json.dumps(STAGES),
+        SINGSCAN_CACHE_DIR=str(cache),
+    )
+    t0 = time.perf_counter()
+    p = subprocess.run(
+        [sys.executable, "-c", CHILD, *args],
+        cwd=where,
+        env=env,
+        capture_output=True,
+        text=True,
+        timeout=900,
+    )
+    wall = time.perf_counter() - t0
+    if p.returncode not in (0, 1):
+        raise SystemExit(f"{' '.join(args)} failed ({p.returncode}): {p.stderr.strip()[-400:]}")
+    data = json.loads(out.read_text())
+    data["stages"]["wall"] = wall
+    return data["stages"]
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--before", default="/work/main/src", help="reference tree's src ('' for none)")
+    ap.add_argument("--after", default=str(REPO / "src"))
+    ap.add_argument("--commands", default="sweep-1k,structure,plain-200k,report,servo")
+    ap.add_argument("--repeat", type=int, default=3)
+    ap.add_argument("--cold", action="store_true", help="no warm-up run (empty caches)")
+    args = ap.parse_args()
+    import tempfile
+
+    print(f"load average before: {load()}   cpus {os.cpu_count()}")
+    trees = [("before", args.before)] if args.before else []
+    trees.append(("after", args.after))
+    base_cache: dict[tuple[str, int], float] = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        for cname in args.commands.split(","):
+            cmd, n = COMMANDS[cname]
+            robot = cmd[1]
+            if n and (robot, n) not in base_cache:
+                base_cache[(robot, n)] = baseline_cpu(robot, n)
+            print(f"\n== {cname}: singscan {' '.join(cmd)}")
+            if n:
+                print(f"   baseline (Pinocchio loop + SVD, {n:,} configs, same run): "
+                      f"{base_cache[(robot, n)]:.3f} s CPU")  # fmt: skip
+            rows = {}
+            for tree, src in trees:
+                where = Path(tmp) / f"{cname}-{tree}"
+                where.mkdir()
+                if args.cold:  # every run with a cache of its own, empty
+                    caches = [where / f"cache{i}" for i in range(args.repeat)]
+                else:  # one warm-up run fills the cache the others read
+                    caches = [where / "cache"] * args.repeat
+                    run_once(src, cmd, where, caches[0])
+                runs = [run_once(src, cmd, where, c) for c in caches]
+                rows[tree] = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+            keys = ORDER + ["total", "wall"]
+            print("   " + f"{'stage (CPU s, median)':24}" + "".join(f"{t:>10}" for t in rows))
+            for k in keys:
+                label = "whole process (CPU)" if k == "total" else ("wall" if k == "wall" else k)
+                print("   " + f"{label:24}" + "".join(f"{rows[t][k]:10.3f}" for t in rows))
+            if n:
+                b = base_cache[(robot, n)]
+                print("   " + f"{'baseline / total':24}"
+                      + "".join(f"{b / rows[t]['total']:10.2f}" for t in rows))  # fmt: skip
+    print(f"\nload average after: {load()}")
+
+
+if __name__ == "__main__":
+    main()
