@@ -68,6 +68,20 @@ COMMANDS += [
         [],
     ),
     (
+        "sweep-ur5-structure",
+        [["sweep", "ur5", "--samples", "20000", "--structure", "--json", "--quiet"]],
+        [],
+    ),
+    (
+        # The second run reads the first one's verdicts from the on-disk cache.
+        "sweep-ur5-twice",
+        [
+            ["sweep", "ur5", "--samples", "30000", "--workers", "2", "--json", "--quiet"],
+            ["sweep", "ur5", "--samples", "30000", "--workers", "2", "--json", "--quiet"],
+        ],
+        [],
+    ),
+    (
         "sweep-2r-text",
         [["sweep", "planar_2r", "--grid", "61,61", "--quiet"]],
         [],

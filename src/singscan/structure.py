@@ -37,7 +37,7 @@ import pinocchio as pin
 
 from .analysis import Settings
 from .angles import wrap, wrap_joints
-from .classify import classify
+from .classify import classify_many
 from .families import Family, spread
 from .grouping import family_key
 from .metrics import numerical_rank
@@ -356,7 +356,11 @@ def family_structure(
     """
     rng = np.random.default_rng(seed)
     models = [perturbed(robot, rng, rel) for _ in range(trials)]
-    out = []
+    # The points found on each model, classified together at the end (a
+    # verdict depends on its point alone: classify_many's rows never interact).
+    found_on: list[list[tuple[np.ndarray, np.ndarray, np.ndarray, int, np.ndarray]]]
+    found_on = [[] for _ in models]
+    tally = []
     for f in families:
         Q = np.array([member.q for member in f.members])
         starts = []
@@ -365,8 +369,8 @@ def family_structure(
             # A set on a ±π limit moves outside it on one side: start from both copies.
             flip = ~robot.prismatic & (np.abs(np.abs(q0) - np.pi) < 1e-6)
             starts += [q0, np.where(flip, -q0, q0)] if flip.any() else [q0]
-        found, classes, absent, floors = 0, [], 0, []
-        for m in models:
+        where, absent, floors = [], 0, []
+        for k, m in enumerate(models):
             for q0 in starts:
                 q = refine(m, q0, rg, settings.tol)
                 if q is None or _moved(m, q, q0) > SET_MOVE:
@@ -375,17 +379,29 @@ def family_structure(
                     continue
                 U, s, Vt = np.linalg.svd(m.jacobian(q))
                 rank = int(numerical_rank(s, settings.tol))
-                kind = classify(m, q, U, Vt, rank, rg, settings.probe, s=s).kind
-                found += 1
-                classes.append(kind)
+                where.append((k, len(found_on[k])))
+                found_on[k].append((q, U, Vt, rank, s))
                 break
             else:
                 floor = sigma_floor(m, np.array(starts), rg, settings.backend, seed)
                 floors.append(floor)
                 absent += floor >= ABSENT_FACTOR * settings.tol
-        floor_all = min(floors) if floors else None
-        out.append(Structure(trials, found, tuple(classes), f.classification, absent, floor_all))
-    return out
+        tally.append((f, where, absent, min(floors) if floors else None))
+    kinds = [
+        [c.kind for c in classify_many(m, points, rg, settings.probe)] if points else []
+        for m, points in zip(models, found_on)
+    ]
+    return [
+        Structure(
+            trials,
+            len(where),
+            tuple(kinds[k][i] for k, i in where),
+            f.classification,
+            absent,
+            floor,
+        )  # fmt: skip
+        for f, where, absent, floor in tally
+    ]
 
 
 def sigma_floor(
