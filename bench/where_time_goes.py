@@ -12,7 +12,8 @@ the functions of each stage and charges the CPU time
 * start-up: the interpreter and the imports of the CLI before the command runs;
 * model: loading the robot (``cli.common.robot_from_options``);
 * kernel: evaluating the sweep's chunks (``sweep.run_chunk``, less what it refines);
-* refinement: ``singular_set.refine_many`` (onto σ = 0, and the normal spaces);
+* refinement: ``singular_set.refine_many`` (onto σ = 0) and ``normals`` (the
+  refined points' normals; the normal spaces of the grouping count there too);
 * grouping: ``grouping.group``;
 * classification: ``classify.classify_many`` (the probes);
 * structure: ``structure.family_structure`` / ``axis_structure`` (less their
@@ -48,7 +49,7 @@ REPO = Path(__file__).resolve().parents[1]
 STAGES = {
     "model": ["singscan.cli.common:robot_from_options"],
     "kernel": ["singscan.sweep:run_chunk"],
-    "refinement": ["singscan.singular_set:refine_many"],
+    "refinement": ["singscan.singular_set:refine_many", "singscan.singular_set:normals"],
     "grouping": ["singscan.grouping:group"],
     "classification": ["singscan.classify:classify_many"],
     "structure": ["singscan.structure:family_structure", "singscan.structure:axis_structure"],
