@@ -22,7 +22,8 @@ the functions of each stage and charges the CPU time
   ``render_html``, ``plot.require_matplotlib``: importing matplotlib);
 * other: the rest (imports made on the way, JSON, the command's own work).
 
-The commands run with ``--workers 1`` (the harness sees one process).  Printed
+The harness sees the command's own process: with ``--workers 2`` its stages
+are the serial part, and the worker processes' CPU is one more row.  Printed
 per command and tree: the median over ``--repeat`` runs of each stage's CPU
 seconds, of the whole process's CPU and of its wall time (after one warm-up run
 that fills the on-disk caches), and the baseline: a Python loop of
@@ -111,7 +112,12 @@ except SystemExit as e:
     code = e.code or 0
 acc["start-up"] = startup
 acc["total"] = time.process_time()
-acc["other"] = acc["total"] - sum(v for k, v in acc.items() if k not in ("total", "other"))
+import resource
+ru = resource.getrusage(resource.RUSAGE_CHILDREN)
+acc["workers"] = ru.ru_utime + ru.ru_stime
+acc["other"] = acc["total"] - sum(
+    v for k, v in acc.items() if k not in ("total", "other", "workers")
+)
 with open(os.environ["WHERE_TIME_OUT"], "w") as fh:
     json.dump({"stages": acc, "code": code}, fh)
 """
@@ -119,6 +125,12 @@ with open(os.environ["WHERE_TIME_OUT"], "w") as fh:
 COMMANDS = {
     "sweep-1k": (["sweep", "ur5", "--samples", "1000", "--workers", "1", "--json"], 1000),
     "sweep-1m": (["sweep", "ur5", "--samples", "1000000", "--workers", "1", "--json"], 10**6),
+    "sweep-1m-w2": (["sweep", "ur5", "--samples", "1000000", "--workers", "2", "--json"], 10**6),
+    "sweep-10m": (["sweep", "ur5", "--samples", "10000000", "--workers", "1", "--json"], 10**7),
+    "sweep-10m-w2": (
+        ["sweep", "ur5", "--samples", "10000000", "--workers", "2", "--json"],
+        10**7,
+    ),
     "panda-1m": (["sweep", "panda", "--samples", "1000000", "--workers", "1", "--json"], 10**6),
     "plain-200k": (["sweep", "ur5", "--samples", "200000", "--workers", "1", "--json"], 200_000),
     "structure": (
@@ -222,15 +234,17 @@ def main() -> None:
                     run_once(src, cmd, where, caches[0])
                 runs = [run_once(src, cmd, where, c) for c in caches]
                 rows[tree] = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
-            keys = ORDER + ["total", "wall"]
+            keys = ORDER + ["total", "workers", "wall"]
             print("   " + f"{'stage (CPU s, median)':24}" + "".join(f"{t:>10}" for t in rows))
             for k in keys:
-                label = "whole process (CPU)" if k == "total" else ("wall" if k == "wall" else k)
+                names = {"total": "this process (CPU)", "workers": "its worker processes"}
+                label = names.get(k, k)
                 print("   " + f"{label:24}" + "".join(f"{rows[t][k]:10.3f}" for t in rows))
             if n:
                 b = base_cache[(robot, n)]
-                print("   " + f"{'baseline / total':24}"
-                      + "".join(f"{b / rows[t]['total']:10.2f}" for t in rows))  # fmt: skip
+                print("   " + f"{'baseline / all CPU':24}"
+                      + "".join(f"{b / (rows[t]['total'] + rows[t]['workers']):10.2f}"
+                                for t in rows))  # fmt: skip
     print(f"\nload average after: {load()}")
 
 

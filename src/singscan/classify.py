@@ -421,13 +421,15 @@ def _verdict_keys(
 ) -> list[bytes | None]:
     """The cache key of each singular point's verdict (``None``: not cached).
 
-    A key holds everything the verdict depends on: the pickled robot (its whole
-    model, frame, task, scales and limits), the generic rank, the probe
-    settings, the point's ``q``, SVD factors, rank and σ (their exact bits), and
-    the digest of singscan's sources (:func:`singscan.cache.source_digest`), so
-    an edited probe never reads a verdict of the old code.  Regular points are
+    A key holds everything the verdict depends on: the SHA-256 of the pickled
+    robot (its whole model, frame, task, scales and limits), the generic rank,
+    the probe settings and the digest of singscan's sources
+    (:func:`singscan.cache.source_digest`, so an edited probe never reads a
+    verdict of the old code), then the point's ``q``, SVD factors, rank and σ
+    (their exact bits).  Regular points are
     not cached (their verdict costs nothing).
     """
+    import hashlib
     import pickle
 
     from .cache import directory, source_digest
@@ -435,9 +437,11 @@ def _verdict_keys(
     if directory() is None or not any(p[3] < generic_rank for p in points):
         return [None] * len(points)
     try:
-        head = pickle.dumps((source_digest(), robot, int(generic_rank), probe))
+        whole = pickle.dumps((source_digest(), robot, int(generic_rank), probe))
     except Exception:  # a robot that refuses to be serialised: no cache
         return [None] * len(points)
+    # The digest of the robot and settings, not their ~20 kB: each entry keeps its key.
+    head = hashlib.sha256(whole).digest()
     keys: list[bytes | None] = []
     for q, U, Vt, rank, s in points:
         if rank >= generic_rank:
