@@ -51,6 +51,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from singscan._util.angles import wrap
+from singscan._util.median import median
 from singscan.model.robot import Robot
 from singscan.singular_set.families import VALUE_TOL, Family, FamilyKey, held, spread
 from singscan.singular_set.normal_space import AXIS_TOL, normal_spaces
@@ -229,7 +230,7 @@ def _codimensions(
         a += len(P)
         dims = [N.shape[1] for N in Ns]
         codim = max(set(dims), key=lambda c: (dims.count(c), -c))
-        diag = np.median(np.array([np.einsum("jc,jc->j", N, N) for N in Ns]), axis=0)
+        diag = median(np.array([np.einsum("jc,jc->j", N, N) for N in Ns]))
         out.append((int(codim), tuple(int(j) for j in np.flatnonzero(diag > AXIS_TOL))))
     return out
 
