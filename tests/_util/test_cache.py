@@ -159,7 +159,7 @@ def test_verdicts_are_kept_on_disk_and_read_only_for_the_same_robot_point_and_co
     θ2 = π at the origin, inside the reachable disk (interior).  A second call reads
     both verdicts, exactly as probed, without probing; other settings, another point,
     edited sources or the cache switched off probe again."""
-    from singscan import classify as cl
+    import singscan.classify.classification as cl
     from singscan.classify.analysis import Settings
 
     robot = load_robot("planar_2r")

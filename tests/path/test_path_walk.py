@@ -34,8 +34,12 @@ CROSSINGS = [0.5, 1.5, 2.5, 4.0, 5.5]
 
 
 def small(monkeypatch, waypoints: int, intervals: int | None = None) -> None:
-    """Windows of ``waypoints`` waypoints (and blocks of ``intervals`` intervals)."""
+    """Windows of ``waypoints`` waypoints (and blocks of ``intervals`` intervals); the
+    compiled CSV reader (numba loaded) reads 4 KiB at a time, not 1 MiB."""
+    import singscan.trajectory.csv_rows as csv_rows
+
     monkeypatch.setattr(walk_module, "WAYPOINT_BLOCK", waypoints)
+    monkeypatch.setattr(csv_rows, "PARSE_BYTES", 4096)
     if intervals is not None:
         monkeypatch.setattr(
             walk_module, "checked_blocks", lambda line, step: checked_blocks(line, step, intervals)
