@@ -20,7 +20,11 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-import singscan.cli
+# In-process CLI runs print tables as wide as the subprocess ones (run_cli): rich reads
+# COLUMNS once, when its console is made, which is whenever the first test imports the CLI.
+os.environ.setdefault("COLUMNS", "200")
+
+import singscan.cli  # noqa: E402
 from singscan.model.loading import load_robot
 from singscan.report.schema import validate
 

@@ -178,7 +178,9 @@ def test_a_plain_validator_needs_nothing_but_the_schema(run):
 
 
 def test_check_margin_deg(run, tmp_path):
-    # θ2 = 0.5: certified radius σ_2/L = 9.05° by hand (L = √0.5 for the 2R).
+    # θ2 = 0.5: the Lipschitz radius σ_2/L = 9.05° by hand (L = √0.5 for the 2R) is a floor of
+    # the certified radius; det J = ℓ1ℓ2 sin θ2, so the nearest singular configuration is
+    # θ2 = 0, 0.5 rad = 28.65° away, a ceiling no certified radius may pass.
     from conftest import planar_2r_jacobian
 
     s = np.linalg.svd(planar_2r_jacobian([0.3, 0.5], 1.0, 1.0) / 2.0, compute_uv=False)
@@ -186,9 +188,10 @@ def test_check_margin_deg(run, tmp_path):
     assert 8 < radius_deg < 10
     ok = run("check", "--q", "0.3", "0.5", "--no-nearest", "--margin-deg", radius_deg - 0.01)
     assert ok.returncode == 0 and "certified" in ok.stdout and "NOT" not in ok.stdout
-    bad = run("check", "--q", "0.3", "0.5", "--no-nearest", "--margin-deg", radius_deg + 0.01)
+    true_deg = math.degrees(0.5)
+    bad = run("check", "--q", "0.3", "0.5", "--no-nearest", "--margin-deg", true_deg + 0.01)
     assert bad.returncode == 1 and "NOT CERTIFIED" in bad.stdout
     poses = tmp_path / "p.yaml"
     poses.write_text("- [0.3, 0.5]\n- [1.0, 1.5]\n")
     assert run("check", "--q-file", poses, "--margin-deg", "8").returncode == 0
-    assert run("check", "--q-file", poses, "--margin-deg", "10").returncode == 1
+    assert run("check", "--q-file", poses, "--margin-deg", true_deg + 0.01).returncode == 1

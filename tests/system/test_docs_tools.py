@@ -99,7 +99,7 @@ def test_every_relative_link_of_the_readme_exists():
 
 def test_the_readme_commands_are_what_ci_runs():
     """CI runs the README's install and test commands (.ci/run): the two stay in step."""
-    repo = Path(__file__).resolve().parents[1]
+    repo = Path(__file__).resolve().parents[2]
     block = re.search(r"```bash\n(.*?)```", (repo / "README.md").read_text(), re.S)
     assert block, "the README has no bash block"
     install, test = block.group(1).strip().splitlines()

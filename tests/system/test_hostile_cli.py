@@ -65,7 +65,11 @@ def _run_main(argv, capsys):
         (["sweep", "--grid", "1_0"], "--grid must be a positive integer"),
         (["check", "--q", "0", "0", "--joints", ""], "--joints needs at least one value"),
         (["sweep", "--joints", ""], "--joints needs at least one value"),
-        (["sweep", "--samples", "100", "--grid", "5"], "--samples and --grid both set"),
+        (
+            ["sweep", "--method", "grid", "--samples", "100", "--grid", "5"],
+            "--samples and --grid both set",
+        ),
+        (["sweep", "--samples", "100", "--grid", "5"], "--grid goes with --method grid"),
         (["check", "--q", "0", "0", "--gimbal-tol", "5"], "--gimbal-tol must be below 1"),
         (["check", "--q", "0", "0", "--gimbal-tol", "1"], "--gimbal-tol must be below 1"),
         (["schema", "singscan.check/2"], "this singscan ships singscan.check/1"),
@@ -80,7 +84,7 @@ def test_lenient_input_is_an_error(args, text, capsys):
 
 
 def test_a_grid_that_cannot_have_the_samples_asked_for_says_what_it_ran(capsys):
-    code, out, err = _run_main(["sweep", "--samples", "1", "--json"], capsys)
+    code, out, err = _run_main(["sweep", "--method", "grid", "--samples", "1", "--json"], capsys)
     assert code == 0, err
     # 2 joints: the nearest grid keeps both endpoints of each range, 2 x 2.
     one_line(err, "note:", "2×2 = 4 points")

@@ -88,7 +88,12 @@ def test_a_document_over_the_limit_is_refused(tmp_path, robot_2r, monkeypatch):
         open_trajectory(path, robot_2r)
 
 
-def test_reading_memory_does_not_grow_with_the_file(tmp_path, robot_2r):
+def test_reading_memory_does_not_grow_with_the_file(tmp_path, robot_2r, monkeypatch):
+    # The compiled reader (numba loaded) holds one chunk of PARSE_BYTES: bounded by that,
+    # not by the file; a 4 KiB chunk makes the bound visible on files this small.
+    import singscan.trajectory.csv_rows as csv_rows
+
+    monkeypatch.setattr(csv_rows, "PARSE_BYTES", 4096)
     peaks = []
     for K in (3_000, 30_000):
         path = tmp_path / f"{K}.csv"

@@ -136,7 +136,9 @@ def _second_order(rho: np.ndarray, keep: np.ndarray, lin: bool, ang: bool) -> np
             (m < i) * rk + np.where(m <= k, rk, rm),
         )
         bz = np.where(k < i, (m < k).astype(float) + (m < i), 0.0)
-        B = np.sqrt((bv**2 if lin else 0.0) + (bz**2 if ang else 0.0)) * mask
+        # (N, n, n) whichever rows the task has: bz alone is (n, n).
+        B = np.sqrt((bv**2 if lin else 0.0) + np.broadcast_to(bz**2 if ang else 0.0, bv.shape))
+        B = B * mask
         lam = np.linalg.eigvalsh(0.5 * (B + np.transpose(B, (0, 2, 1))))[:, -1]
         total += lam * lam
     return np.sqrt(total)
