@@ -6,7 +6,8 @@ Each command runs in a fresh directory per tree, with ``PYTHONPATH`` set to the
 tree's ``src`` (the ``singscan`` entry point), and its exit code, stdout and the
 files it writes are compared.  Timing fields are left out of the comparison:
 JSON keys ``elapsed_s``, ``configs_per_s``, ``classification_s`` and any key
-ending in ``_s``/``_ms`` whose value is a number; in text and HTML, the
+ending in ``_s``/``_ms`` whose value is a number, and the ``digest`` of a shard's
+partial result (``singscan.partial/1``), which signs those timings; in text and HTML, the
 generation date and numbers followed by ``s``/``ms``/``configs/s``.  ``.npz``
 files are compared array by array.  Everything else must be byte-identical.
 
@@ -202,6 +203,9 @@ def _scrub(obj):
         return {
             k: ("<time>" if TIMING_KEYS.search(k) and isinstance(v, (int, float)) else _scrub(v))
             for k, v in obj.items()
+            # A shard's partial result (singscan.partial/1) signs its timing fields too, so
+            # its digest differs between two runs of one tree; the fields it signs are compared.
+            if not (k == "digest" and obj.get("schema") == "singscan.partial/1")
         }
     if isinstance(obj, list):
         return [_scrub(v) for v in obj]
