@@ -152,3 +152,30 @@ def test_a_row_follows_the_same_path_in_any_batch(ur5):
     for i in (0, 7, 299):
         e1, J1 = task_errors(ur5, Q[i : i + 1], target)
         assert np.array_equal(e1[0], e_all[i]) and np.array_equal(J1[0], J_all[i])
+
+
+def test_task_error_is_plain_pinocchio_up_to_half_turns(ur5):
+    """The one task error of singscan (the probe's and the second-order test's) is
+    ``(p_t − p(q)) / length_scale`` and ``log3(R_t R(q)ᵀ)``, computed here with plain
+    Pinocchio per configuration, for targets turned up to just short of π away
+    (where a rotation vector's branch choice matters)."""
+    rng = np.random.default_rng(3)
+    Q = ur5.sample(rng, 40)
+    model = ur5.model
+    data = model.createData()
+    base = ur5.placement(Q[0])
+    for angle in (0.3, 2.0, math.pi - 1e-6):
+        axis = rng.standard_normal(3)
+        turn = pin.exp3(angle * axis / np.linalg.norm(axis))
+        target = pin.SE3(turn @ base.rotation, base.translation + 0.1)
+        e, _ = task_errors(ur5, Q, target)
+        for q, row in zip(Q, e):
+            pin.framesForwardKinematics(model, data, ur5.to_pinocchio(q))
+            M = data.oMf[model.getFrameId(ur5.frame)]
+            expected = np.concatenate(
+                [
+                    (target.translation - M.translation) / ur5.length_scale,
+                    pin.log3(target.rotation @ M.rotation.T),
+                ]
+            )
+            assert np.allclose(row, expected, rtol=0, atol=1e-9 * max(1.0, np.abs(expected).max()))

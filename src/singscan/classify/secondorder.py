@@ -29,6 +29,7 @@ import numpy as np
 import pinocchio as pin
 
 from singscan._util.stencil import hessians, points, stencil
+from singscan.classify.reach import task_errors
 from singscan.model.robot import Robot
 
 #: Finite-difference step of the Hessians (rad, or unit-free m).
@@ -78,9 +79,11 @@ class Direction:
         return "covered"
 
 
-def _errors(robot: Robot, Q: list[np.ndarray], x_star: pin.SE3) -> np.ndarray:
-    """``f(q) ⊖ x*`` (unit-free task rows) for each q of ``Q``, ``(len(Q), m)``."""
-    return np.array([-robot.task_error(q, x_star)[0] for q in Q])
+def _errors(robot: Robot, Q: np.ndarray, x_star: pin.SE3) -> np.ndarray:
+    """``f(q) ⊖ x*`` (unit-free task rows) for each row of ``Q``, ``(len(Q), m)``:
+    the reachability probe's own task error (:func:`singscan.classify.reach.task_errors`),
+    so the second-order test and the probe measure one quantity the same way."""
+    return -task_errors(robot, Q, x_star)[0]
 
 
 def reduced_hessians(
@@ -110,7 +113,7 @@ def reduced_hessians(
     # Null vectors are unit-free: a step h·v moves q by h·joint_scale·v.
     st = stencil((h * null_space * robot.joint_scale[:, None]).T, h)
     pts = points(st, np.asarray(q, dtype=float)[None, :])[0]
-    E = hessians(st, _errors(robot, list(pts), x_star)[None])[0]
+    E = hessians(st, _errors(robot, pts, x_star)[None])[0]
     return np.einsum("abm,km->kab", E, lost)
 
 

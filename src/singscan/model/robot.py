@@ -360,25 +360,6 @@ class Robot:
         J = J6[self._task_ix]
         return J * self._row_w * self._col_w if scaled else J
 
-    def task_error(self, q: np.ndarray, target: pin.SE3) -> tuple[np.ndarray, np.ndarray]:
-        """Unit-free task-space error ``target ⊖ f(q)`` and the scaled Jacobian.
-
-        Linear part: ``(p_target - p(q)) / length_scale``; angular part:
-        ``log3(R_target R(q)ᵀ)`` (world axes, rad).  Only task rows are returned.
-        Computed together because the probes need both at every iteration.
-        """
-        fq = self.to_pinocchio(q)
-        J6 = frame_jacobian(self.model, self._data, fq, self.frame_id)
-        pin.updateFramePlacement(self.model, self._data, self.frame_id)
-        M = self._data.oMf[self.frame_id]
-        e6 = np.concatenate(
-            [target.translation - M.translation, pin.log3(target.rotation @ M.rotation.T)]
-        )
-        return (
-            e6[self.rows] * self.row_scale,
-            J6[np.ix_(self.rows, self.idx_v)] * self.row_scale[:, None] * self.joint_scale[None, :],
-        )
-
     def displaced(self, pose: pin.SE3, u: np.ndarray) -> pin.SE3:
         """The pose ``pose ⊕ u`` for a unit-free task displacement ``u`` (task rows)."""
         d6 = np.zeros(6)
