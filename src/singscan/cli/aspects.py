@@ -5,7 +5,8 @@ from __future__ import annotations
 import typer
 
 import singscan.cli.declarations as opt
-from singscan.cli.common import limbs_from_options, out, robot_from_options
+from singscan.cli.bundles import bundled
+from singscan.cli.common import ChainOptions, RobotSource, out
 from singscan.cli.options import strict_float, strict_int
 from singscan.exceptions import OptionError
 
@@ -17,10 +18,9 @@ SAMPLES_HELP = (
 )
 
 
+@bundled
 def aspects_command(
-    robot: str | None = opt.RobotArg,
-    xacro_arg: list[str] | None = opt.XacroArgOpt,
-    package_path: list[str] | None = opt.PackagePathOpt,
+    source: RobotSource = opt.SOURCE,
     samples: int = typer.Option(
         4000, "--samples", help=SAMPLES_HELP, parser=strict_int, metavar=opt.INT
     ),
@@ -50,12 +50,7 @@ def aspects_command(
         metavar=opt.FLOAT,
     ),
     seed: int = opt.SeedOpt,
-    frame: str | None = opt.FrameOpt,
-    limb: str | None = opt.LimbOpt,
-    with_torso: bool = opt.WithTorsoOpt,
-    task: str | None = opt.TaskOpt,
-    joints: str | None = opt.JointsOpt,
-    length_scale: float | None = opt.ScaleOpt,
+    chain: ChainOptions = opt.CHAIN,
     tol: float = opt.TolOpt,
     deg: bool = opt.DegOpt,
     json: bool = opt.JsonOpt,
@@ -87,13 +82,7 @@ def aspects_command(
         seed=seed,
         tol=tol,
     )
-    xacro = dict(xacro_args=xacro_arg, package_paths=package_path)
-    if joints is None:
-        robots = limbs_from_options(robot, frame, limb, task, length_scale, with_torso, **xacro)
-    else:
-        robots = [
-            robot_from_options(robot, frame, task, joints, length_scale, limb, with_torso, **xacro)
-        ]
+    robots = source.limbs(chain) if chain.joints is None else [source.load(chain)]
     if plot_file is not None:
         from singscan._util.outputs import check_writable
         from singscan.aspects.picture import map_joints

@@ -8,12 +8,14 @@ import typer
 from rich.console import Console
 
 import singscan.cli.declarations as opt
+from singscan.cli.bundles import bundled
 from singscan.cli.common import (
+    ChainOptions,
+    RobotSource,
+    SettingsOptions,
     out,
     print_margin,
-    robot_from_options,
     say_search_cut,
-    settings_from,
     to_radians,
 )
 from singscan.cli.options import parse_fail_on, parse_q, strict_float
@@ -27,10 +29,9 @@ if TYPE_CHECKING:
     from singscan.model.robot import Robot
 
 
+@bundled
 def check(
-    robot: str | None = opt.RobotArg,
-    xacro_arg: list[str] | None = opt.XacroArgOpt,
-    package_path: list[str] | None = opt.PackagePathOpt,
+    source: RobotSource = opt.SOURCE,
     q: str | None = typer.Option(
         None,
         "--q",
@@ -58,16 +59,8 @@ def check(
         metavar=opt.FLOAT,
     ),
     deg: bool = opt.DegOpt,
-    frame: str | None = opt.FrameOpt,
-    limb: str | None = opt.LimbOpt,
-    with_torso: bool = opt.WithTorsoOpt,
-    task: str | None = opt.TaskOpt,
-    joints: str | None = opt.JointsOpt,
-    length_scale: float | None = opt.ScaleOpt,
-    tol: float = opt.TolOpt,
-    kappa: float = opt.KappaOpt,
-    euler: str = opt.EulerOpt,
-    gimbal_tol: float = opt.GimbalOpt,
+    chain: ChainOptions = opt.CHAIN,
+    tolerances: SettingsOptions = opt.SETTINGS,
     json: bool = opt.JsonOpt,
     explain: bool = typer.Option(
         False,
@@ -91,7 +84,7 @@ def check(
     from singscan.clearance.distance import clearance
     from singscan.report import dumps, render_check
 
-    settings = settings_from(tol, kappa, euler, gimbal_tol)
+    settings = tolerances.settings()
     conditions = parse_fail_on(fail_on)
     margin = to_radians(margin_deg, "--margin-deg")
     if plot_file is not None:
@@ -104,17 +97,7 @@ def check(
         raise OptionError(
             "--explain shows the evidence for one pose: use it with --q, not --q-file"
         )
-    r = robot_from_options(
-        robot,
-        frame,
-        task,
-        joints,
-        length_scale,
-        limb,
-        with_torso,
-        xacro_args=xacro_arg,
-        package_paths=package_path,
-    )
+    r = source.load(chain)
     if q_file is not None:
         _check_poses(r, str(q_file), deg, settings, bool(nearest), json, conditions, margin)
         return

@@ -4,6 +4,7 @@ settings its options describe, and the one-line messages it prints."""
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 from rich.console import Console
@@ -19,62 +20,101 @@ out = Console()
 err = Console(stderr=True)
 
 
-def robot_from_options(
-    robot: str | None,
-    frame: str | None,
-    task: str | None,
-    joints: str | None,
-    length_scale: float | None,
-    limb: str | None = None,
-    with_torso: bool = False,
-    xacro_args: list[str] | None = None,
-    package_paths: list[str] | None = None,
-) -> Robot:
-    """The robot the options describe (:func:`singscan.load_robot`; ``--joints`` split)."""
-    from singscan.model.loading import load_robot
+@dataclass(frozen=True)
+class RobotSource:
+    """Where the robot comes from: ``ROBOT``, ``--xacro-arg``, ``--package-path``.
 
-    names = split_names(joints) if joints is not None else None
-    loaded = load_robot(
-        robot,
-        frame=frame,
-        limb=limb,
-        task=task,
-        joints=names,
-        length_scale=length_scale,
-        with_torso=with_torso,
-        xacro_args=xacro_args,
-        package_paths=package_paths,
-    )
-    tell(loaded)
-    return loaded
+    Attributes:
+        robot: the ROBOT argument (a file, ``-``, a spec or example-robot-data
+            name), or None for the built-in planar 2R.
+        xacro_args: ``NAME:=VALUE`` arguments of a .xacro ROBOT.
+        package_paths: ``NAME=DIR`` locations of ROS packages.
+    """
+
+    robot: str | None = None
+    xacro_args: list[str] | None = None
+    package_paths: list[str] | None = None
+
+    def load(self, chain: ChainOptions) -> Robot:
+        """The robot of the options (:func:`singscan.load_robot`; ``--joints`` split),
+        its notes kept for :func:`flush_notes`."""
+        from singscan.model.loading import load_robot
+
+        loaded = load_robot(
+            self.robot,
+            frame=chain.frame,
+            limb=chain.limb,
+            task=chain.task,
+            joints=split_names(chain.joints) if chain.joints is not None else None,
+            length_scale=chain.length_scale,
+            with_torso=chain.with_torso,
+            xacro_args=self.xacro_args,
+            package_paths=self.package_paths,
+        )
+        tell(loaded)
+        return loaded
+
+    def limbs(self, chain: ChainOptions) -> list[Robot]:
+        """:func:`singscan.model.loading.load_limbs` of the options (``--joints`` is
+        one chain's: not given here), each limb's notes kept."""
+        from singscan.model.loading import load_limbs
+
+        found = load_limbs(
+            self.robot,
+            frame=chain.frame,
+            limb=chain.limb,
+            task=chain.task,
+            length_scale=chain.length_scale,
+            with_torso=chain.with_torso,
+            xacro_args=self.xacro_args,
+            package_paths=self.package_paths,
+        )
+        for r in found:
+            tell(r, prefix=f"{r.frame}: " if len(found) > 1 else "")
+        return found
 
 
-def limbs_from_options(
-    robot: str | None,
-    frame: str | None,
-    limb: str | None,
-    task: str | None,
-    length_scale: float | None,
-    with_torso: bool = False,
-    xacro_args: list[str] | None = None,
-    package_paths: list[str] | None = None,
-) -> list[Robot]:
-    """:func:`singscan.model.loading.load_limbs` of the options, each limb's notes told."""
-    from singscan.model.loading import load_limbs
+@dataclass(frozen=True)
+class ChainOptions:
+    """Which chain of the robot, and its task: ``--frame``, ``--limb``,
+    ``--with-torso``, ``--task``, ``--joints``, ``--length-scale`` (a command
+    without one of them has its default here).
 
-    found = load_limbs(
-        robot,
-        frame=frame,
-        limb=limb,
-        task=task,
-        length_scale=length_scale,
-        with_torso=with_torso,
-        xacro_args=xacro_args,
-        package_paths=package_paths,
-    )
-    for r in found:
-        tell(r, prefix=f"{r.frame}: " if len(found) > 1 else "")
-    return found
+    Attributes:
+        frame: end-effector frame; limb: a limb named after its end effector.
+        task: the Jacobian rows; joints: the moving joints, as given (space- or
+            comma-separated); length_scale: length per radian (robot's unit).
+        with_torso: move the chain an arm shares with another limb too.
+    """
+
+    frame: str | None = None
+    limb: str | None = None
+    task: str | None = None
+    joints: str | None = None
+    length_scale: float | None = None
+    with_torso: bool = False
+
+    def without_joints(self) -> ChainOptions:
+        """The same chain with its default moving joints (``--joints`` dropped)."""
+        return replace(self, joints=None)
+
+    def with_task(self, task: str) -> ChainOptions:
+        """The same chain with the task rows ``task``."""
+        return replace(self, task=task)
+
+
+@dataclass(frozen=True)
+class SettingsOptions:
+    """``--tol``, ``--kappa``, ``--euler`` and ``--gimbal-tol`` as given."""
+
+    tol: float
+    kappa: float
+    euler: str
+    gimbal_tol: float
+
+    def settings(self) -> Settings:
+        """The per-configuration :class:`~singscan.Settings` (validated there)."""
+        return settings_from(self.tol, self.kappa, self.euler, self.gimbal_tol)
 
 
 #: Notes of the robots a command loaded, printed once it succeeded (an error is

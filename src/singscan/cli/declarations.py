@@ -3,8 +3,12 @@ of a command's signature as its declaration)."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import typer
 
+from singscan.cli.bundles import Bundle, Field
+from singscan.cli.common import ChainOptions, RobotSource, SettingsOptions
 from singscan.cli.options import strict_float, strict_int
 from singscan.defaults import (
     DEFAULT_BAND,
@@ -117,6 +121,58 @@ FailOpt = typer.Option(
 )
 DegOpt = typer.Option(False, "--deg", help="Joint values in degrees (revolute joints).")
 
+
+def source(robot: object = RobotArg) -> Any:
+    """``ROBOT`` (``robot``; None: the command reads ROBOT itself), ``--xacro-arg``
+    and ``--package-path``, as a :class:`~singscan.cli.common.RobotSource`."""
+    head = () if robot is None else (Field("robot", str | None, robot),)
+    return Bundle(
+        RobotSource,
+        (
+            *head,
+            Field("xacro_arg", list[str] | None, XacroArgOpt, "xacro_args"),
+            Field("package_path", list[str] | None, PackagePathOpt, "package_paths"),
+        ),
+    )
+
+
+def chain(
+    frame: object = FrameOpt,
+    torso: bool = True,
+    task: bool = True,
+    joints: bool = True,
+    scale: bool = True,
+) -> Any:
+    """``--frame`` (or the command's own ``frame``), ``--limb`` and those of
+    ``--with-torso``, ``--task``, ``--joints``, ``--length-scale`` asked for, in
+    that order, as a :class:`~singscan.cli.common.ChainOptions`."""
+    fields = [
+        (True, Field("frame", str | None, frame)),
+        (True, Field("limb", str | None, LimbOpt)),
+        (torso, Field("with_torso", bool, WithTorsoOpt)),
+        (task, Field("task", str | None, TaskOpt)),
+        (joints, Field("joints", str | None, JointsOpt)),
+        (scale, Field("length_scale", float | None, ScaleOpt)),
+    ]
+    return Bundle(ChainOptions, tuple(f for wanted, f in fields if wanted))
+
+
+# Typed Any, as typer.Option is: a stand-in default of the type of what it builds.
+
+#: ``ROBOT``, ``--xacro-arg``, ``--package-path``.
+SOURCE: Any = source()
+#: Every option of the chain.
+CHAIN: Any = chain()
+#: ``--tol``, ``--kappa``, ``--euler``, ``--gimbal-tol``.
+SETTINGS: Any = Bundle(
+    SettingsOptions,
+    (
+        Field("tol", float, TolOpt),
+        Field("kappa", float, KappaOpt),
+        Field("euler", str, EulerOpt),
+        Field("gimbal_tol", float, GimbalOpt),
+    ),
+)
 
 # Options of `sweep` (--q also of `plot`).
 MethodOpt = typer.Option(

@@ -8,22 +8,17 @@ from typing import TYPE_CHECKING
 import typer
 
 import singscan.cli.declarations as opt
-from singscan.cli.common import limbs_from_options, out, robot_from_options
+from singscan.cli.bundles import bundled
+from singscan.cli.common import ChainOptions, RobotSource, out
 
 if TYPE_CHECKING:
     from singscan.model.robot import Robot
 
 
+@bundled
 def info(
-    robot: str | None = opt.RobotArg,
-    xacro_arg: list[str] | None = opt.XacroArgOpt,
-    package_path: list[str] | None = opt.PackagePathOpt,
-    frame: str | None = opt.FrameOpt,
-    limb: str | None = opt.LimbOpt,
-    with_torso: bool = opt.WithTorsoOpt,
-    task: str | None = opt.TaskOpt,
-    joints: str | None = opt.JointsOpt,
-    length_scale: float | None = opt.ScaleOpt,
+    source: RobotSource = opt.SOURCE,
+    chain: ChainOptions = opt.CHAIN,
     tol: float = opt.TolOpt,
     json: bool = opt.JsonOpt,
 ) -> None:
@@ -37,17 +32,8 @@ def info(
 
     Settings(tol=tol)
     limbs: list[Robot] = []
-    if joints is None:
-        limbs = limbs_from_options(
-            robot,
-            frame,
-            limb,
-            task,
-            length_scale,
-            with_torso,
-            xacro_args=xacro_arg,
-            package_paths=package_path,
-        )
+    if chain.joints is None:
+        limbs = source.limbs(chain)
         if len(limbs) > 1:
             from singscan.report.limbs import info_limbs_json, render_info_limbs
 
@@ -57,21 +43,7 @@ def info(
             else:
                 render_info_limbs(limbs, ranks, out)
             return
-    r = (
-        limbs[0]
-        if limbs
-        else robot_from_options(
-            robot,
-            frame,
-            task,
-            joints,
-            length_scale,
-            limb,
-            with_torso,
-            xacro_args=xacro_arg,
-            package_paths=package_path,
-        )
-    )
+    r = limbs[0] if limbs else source.load(chain)
     rg = generic_rank(r, tol)
     if json:
         print(dumps(info_json(r, rg)))

@@ -3,19 +3,22 @@
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 from typing import TYPE_CHECKING
 
 import typer
 
 import singscan._util.signals as signals
 import singscan.cli.declarations as opt
+from singscan.cli.bundles import bundled
 from singscan.cli.common import (
+    ChainOptions,
+    RobotSource,
+    SettingsOptions,
     err,
     out,
     print_margin,
-    robot_from_options,
     say_search_cut,
-    settings_from,
     to_radians,
 )
 from singscan.cli.options import parse_fail_on, strict_float
@@ -38,11 +41,11 @@ TrajectoriesArg = typer.Argument(
 )
 
 
+@bundled
 def path_command(
     first: str | None = opt.PathRobotArg,
     rest: list[str] | None = TrajectoriesArg,
-    xacro_arg: list[str] | None = opt.XacroArgOpt,
-    package_path: list[str] | None = opt.PackagePathOpt,
+    files: RobotSource = opt.source(robot=None),
     step: float = opt.StepOpt,
     margin: float | None = opt.MarginOpt,
     margin_deg: float | None = typer.Option(
@@ -55,15 +58,8 @@ def path_command(
     ),
     deg: bool = opt.PathDegOpt,
     waypoints: bool = opt.WaypointsOpt,
-    frame: str | None = opt.FrameOpt,
-    limb: str | None = opt.LimbOpt,
-    task: str | None = opt.TaskOpt,
-    joints: str | None = opt.JointsOpt,
-    length_scale: float | None = opt.ScaleOpt,
-    tol: float = opt.TolOpt,
-    kappa: float = opt.KappaOpt,
-    euler: str = opt.EulerOpt,
-    gimbal_tol: float = opt.GimbalOpt,
+    chain: ChainOptions = opt.chain(torso=False),
+    tolerances: SettingsOptions = opt.SETTINGS,
     json: bool = opt.JsonOpt,
     fail_on: str | None = opt.FailOpt,
 ) -> None:
@@ -82,20 +78,11 @@ def path_command(
     if first is None:
         raise OptionError("path needs a TRAJECTORY file: singscan path [ROBOT] TRAJECTORY")
     robot, sources = (None, [first]) if not rest else (first, list(rest))
-    settings = settings_from(tol, kappa, euler, gimbal_tol)
+    settings = tolerances.settings()
     conditions = parse_fail_on(fail_on)
     validate_step(step)
     validate_margin(margin)
-    r = robot_from_options(
-        robot,
-        frame,
-        task,
-        joints,
-        length_scale,
-        limb,
-        xacro_args=xacro_arg,
-        package_paths=package_path,
-    )
+    r = replace(files, robot=robot).load(chain)
     clearance_margin = to_radians(margin_deg, "--margin-deg")
     if len(sources) > 1 or _is_many(sources[0]):
         if waypoints:

@@ -8,15 +8,15 @@ import typer
 
 import singscan._util.signals as signals
 import singscan.cli.declarations as opt
-from singscan.cli.common import robot_from_options, say, settings_from
+from singscan.cli.bundles import bundled
+from singscan.cli.common import ChainOptions, RobotSource, SettingsOptions, say
 from singscan.cli.options import parse_count, parse_grid, parse_q, split_names, strict_int
 from singscan.exceptions import OptionError
 
 
+@bundled
 def plot_command(
-    robot: str | None = opt.RobotArg,
-    xacro_arg: list[str] | None = opt.XacroArgOpt,
-    package_path: list[str] | None = opt.PackagePathOpt,
+    source: RobotSource = opt.SOURCE,
     joints: str | None = opt.PlotJointsOpt,
     q: str | None = opt.HeldQOpt,
     grid: str | None = opt.PlotGridOpt,
@@ -29,14 +29,8 @@ def plot_command(
     size: str | None = opt.SizeOpt,
     dpi: float = opt.DpiOpt,
     from_file: str | None = opt.FromOpt,
-    frame: str | None = opt.FrameOpt,
-    limb: str | None = opt.LimbOpt,
-    task: str | None = opt.TaskOpt,
-    length_scale: float | None = opt.ScaleOpt,
-    tol: float = opt.TolOpt,
-    kappa: float = opt.KappaOpt,
-    euler: str = opt.EulerOpt,
-    gimbal_tol: float = opt.GimbalOpt,
+    chain: ChainOptions = opt.chain(torso=False, joints=False),
+    tolerances: SettingsOptions = opt.SETTINGS,
 ) -> None:
     """Draw singularity maps (PNG or SVG): joint plane and workspace, from a sweep."""
     import singscan.plot.draw as plot
@@ -44,24 +38,22 @@ def plot_command(
 
     plot.require_matplotlib("singscan plot")
     if kind == "posture":
-        return _plot_posture(
-            robot, q, deg, out_file, frame, limb, task, length_scale, xacro_arg, package_path
-        )
+        return _plot_posture(source, chain, q, deg, out_file)
     plot.validate_options(out_file, metric, kind, projection, dpi)
     pixels = plot.parse_size(size) if size is not None else None
     if from_file is not None:
         given = [
             name
             for name, value in (
-                ("ROBOT", robot),
+                ("ROBOT", source.robot),
                 ("--joints", joints),
                 ("--q", q),
                 ("--grid", grid),
                 ("--samples", samples),
-                ("--frame", frame),
-                ("--limb", limb),
-                ("--task", task),
-                ("--length-scale", length_scale),
+                ("--frame", chain.frame),
+                ("--limb", chain.limb),
+                ("--task", chain.task),
+                ("--length-scale", chain.length_scale),
             )
             if value is not None
         ]
@@ -76,17 +68,8 @@ def plot_command(
         from singscan.engines.driver import run_sweep
         from singscan.sweep.result import SweepSettings
 
-        settings = settings_from(tol, kappa, euler, gimbal_tol)
-        r = robot_from_options(
-            robot,
-            frame,
-            task,
-            None,
-            length_scale,
-            limb,
-            xacro_args=xacro_arg,
-            package_paths=package_path,
-        )
+        settings = tolerances.settings()
+        r = source.load(chain)
         plan = plot.plan_maps(
             r,
             split_names(joints) if joints is not None else None,
@@ -117,16 +100,7 @@ def plot_command(
 
 
 def _plot_posture(
-    robot: str | None,
-    q: str | None,
-    deg: bool,
-    out_file: str | None,
-    frame: str | None,
-    limb: str | None,
-    task: str | None,
-    length_scale: float | None,
-    xacro_arg: list[str] | None,
-    package_path: list[str] | None,
+    source: RobotSource, chain: ChainOptions, q: str | None, deg: bool, out_file: str | None
 ) -> None:
     """``plot --kind posture``: the stick figure at --q (singscan.plot.posture)."""
     import singscan.plot.draw as plot
@@ -137,25 +111,15 @@ def _plot_posture(
         check_writable(out_file, "out", plot.FORMATS, ignore_case=True)
     if q is None:
         raise OptionError("--kind posture draws the arm at one configuration: give --q")
-    r = robot_from_options(
-        robot,
-        frame,
-        task,
-        None,
-        length_scale,
-        limb,
-        xacro_args=xacro_arg,
-        package_paths=package_path,
-    )
+    r = source.load(chain)
     target = out_file or f"{r.name}_posture.png"
     write_posture(r, parse_q(q, r, deg), target)
     print(f"wrote {target} (posture of {r.name})")
 
 
+@bundled
 def report_command(
-    robot: str | None = opt.RobotArg,
-    xacro_arg: list[str] | None = opt.XacroArgOpt,
-    package_path: list[str] | None = opt.PackagePathOpt,
+    source: RobotSource = opt.SOURCE,
     out_file: str = typer.Option(..., "--out", help="The report: FILE.html (self-contained)."),
     samples: str | None = typer.Option(
         None, "--samples", help="Sweep samples (default as `singscan sweep`)."
@@ -173,15 +137,8 @@ def report_command(
         help="Add an aspects section (a quick `singscan aspects`: 1000 samples, several "
         "seconds on a 6-joint arm).",
     ),
-    frame: str | None = opt.FrameOpt,
-    limb: str | None = opt.LimbOpt,
-    task: str | None = opt.TaskOpt,
-    joints: str | None = opt.JointsOpt,
-    length_scale: float | None = opt.ScaleOpt,
-    tol: float = opt.TolOpt,
-    kappa: float = opt.KappaOpt,
-    euler: str = opt.EulerOpt,
-    gimbal_tol: float = opt.GimbalOpt,
+    chain: ChainOptions = opt.chain(torso=False),
+    tolerances: SettingsOptions = opt.SETTINGS,
 ) -> None:
     """Write a self-contained HTML singularity report (families, pictures, statistics)."""
     import singscan.plot.draw as plot
@@ -190,18 +147,9 @@ def report_command(
 
     target = check_writable(out_file, "out", (".html", ".htm"), ignore_case=True)
     plot.require_matplotlib("singscan report (its pictures)")
-    settings = settings_from(tol, kappa, euler, gimbal_tol)
+    settings = tolerances.settings()
     n_samples = parse_count(samples, "--samples") if samples is not None else None
-    r = robot_from_options(
-        robot,
-        frame,
-        task,
-        joints,
-        length_scale,
-        limb,
-        xacro_args=xacro_arg,
-        package_paths=package_path,
-    )
+    r = source.load(chain)
     try:
         # An interrupted sweep makes no report (build_report raises), and an
         # interrupt while the page is drawn or written leaves no file either:

@@ -7,19 +7,24 @@ import sys
 import typer
 
 import singscan.cli.declarations as opt
-from singscan.cli.common import err, robot_from_options, say
+from singscan.cli.bundles import bundled
+from singscan.cli.common import ChainOptions, RobotSource, err, say
 from singscan.cli.options import parse_count, strict_float, strict_int
 
 
+@bundled
 def servo_thresholds_command(
-    robot: str | None = opt.RobotArg,
-    xacro_arg: list[str] | None = opt.XacroArgOpt,
-    package_path: list[str] | None = opt.PackagePathOpt,
-    frame: str | None = typer.Option(
-        None, "--frame", help="The move group's tip link (default: the spec's, or the last frame)."
+    source: RobotSource = opt.SOURCE,
+    chain: ChainOptions = opt.chain(
+        typer.Option(
+            None,
+            "--frame",
+            help="The move group's tip link (default: the spec's, or the last frame).",
+        ),
+        torso=False,
+        task=False,
+        scale=False,
     ),
-    limb: str | None = opt.LimbOpt,
-    joints: str | None = opt.JointsOpt,
     stop_deg: float = typer.Option(
         2.0,
         "--stop-deg",
@@ -81,9 +86,7 @@ def servo_thresholds_command(
 
         plot.require_matplotlib("servo-thresholds --plot")
         check_writable(plot_file, "plot", plot.FORMATS, ignore_case=True)
-    r = robot_from_options(
-        robot, frame, "full", joints, None, limb, xacro_args=xacro_arg, package_paths=package_path
-    )
+    r = source.load(chain.with_task("full"))
     n_starts, n_samples = parse_count(starts, "--starts"), parse_count(samples, "--samples")
     with busy(err.is_terminal, "computing the thresholds", err):
         res = servo_thresholds(r, stop_deg, slow_deg, quantile, n_starts, n_samples, seed)

@@ -11,21 +11,30 @@ import typer
 
 import singscan._util.signals as signals
 import singscan.cli.declarations as opt
-from singscan.cli.common import err, limbs_from_options, out, robot_from_options, say, settings_from
+from singscan.cli.bundles import bundled
+from singscan.cli.common import (
+    ChainOptions,
+    RobotSource,
+    SettingsOptions,
+    err,
+    out,
+    say,
+)
 from singscan.cli.options import parse_count, parse_fail_on, parse_grid, parse_q
 from singscan.exceptions import OptionError
 
 if TYPE_CHECKING:
+    from collections.abc import Callable
+
     from singscan.classify.analysis import Settings
     from singscan.engines.multilimb import LimbSweeps
     from singscan.model.robot import Robot
     from singscan.sweep.result import SweepResult, SweepSettings
 
 
+@bundled
 def sweep(
-    robot: str | None = opt.RobotArg,
-    xacro_arg: list[str] | None = opt.XacroArgOpt,
-    package_path: list[str] | None = opt.PackagePathOpt,
+    source: RobotSource = opt.SOURCE,
     method: str | None = opt.MethodOpt,
     samples: str | None = opt.SweepSamplesOpt,
     grid: str | None = opt.SweepGridOpt,
@@ -37,16 +46,8 @@ def sweep(
     workers: str = opt.WorkersOpt,
     q: str | None = opt.HeldQOpt,
     deg: bool = opt.DegOpt,
-    frame: str | None = opt.FrameOpt,
-    limb: str | None = opt.LimbOpt,
-    with_torso: bool = opt.WithTorsoOpt,
-    task: str | None = opt.TaskOpt,
-    joints: str | None = opt.JointsOpt,
-    length_scale: float | None = opt.ScaleOpt,
-    tol: float = opt.TolOpt,
-    kappa: float = opt.KappaOpt,
-    euler: str = opt.EulerOpt,
-    gimbal_tol: float = opt.GimbalOpt,
+    chain: ChainOptions = opt.CHAIN,
+    tolerances: SettingsOptions = opt.SETTINGS,
     json: bool = opt.JsonOpt,
     out_file: str | None = opt.SweepOutOpt,
     plot_file: str | None = opt.PlotFileOpt,
@@ -66,12 +67,12 @@ def sweep(
     from singscan.engines.driver import run_sweep
     from singscan.engines.shards import parse_shard
     from singscan.engines.workers import resolve_workers
-    from singscan.report import dumps, render_sweep, write_samples
+    from singscan.report import render_sweep, write_samples
     from singscan.sampling.plan import make_plan
     from singscan.sweep.result import SweepSettings
     from singscan.sweep.samples_file import SampleWriter
 
-    settings = settings_from(tol, kappa, euler, gimbal_tol)
+    settings = tolerances.settings()
     conditions = parse_fail_on(fail_on)
     n_samples = parse_count(samples, "--samples") if samples is not None else None
     counts = parse_grid(grid)
@@ -99,50 +100,17 @@ def sweep(
         classify_max=classify_max,
     )
     limbs: list[Robot] = []
-    one_chain = (joints, q, out_file, plot_file, scheduler, shard, checkpoint)
+    one_chain = (chain.joints, q, out_file, plot_file, scheduler, shard, checkpoint)
     if all(v is None for v in one_chain):
         # Options about one chain's joints, samples or engine need one limb; the rest fit all.
-        limbs = limbs_from_options(
-            robot,
-            frame,
-            limb,
-            task,
-            length_scale,
-            with_torso,
-            xacro_args=xacro_arg,
-            package_paths=package_path,
-        )
+        limbs = source.limbs(chain)
         if len(limbs) > 1:
             coverage = dict(method=method, samples=n_samples, grid=counts, seed=seed)
             res_limbs = _sweep_each_limb(limbs, coverage, settings, sweep_settings, workers, quiet)
             return _finish_limbs(res_limbs, json, deg, conditions)
-    r = (
-        limbs[0]
-        if limbs
-        else robot_from_options(
-            robot,
-            frame,
-            task,
-            joints,
-            length_scale,
-            limb,
-            with_torso,
-            xacro_args=xacro_arg,
-            package_paths=package_path,
-        )
-    )
+    r = limbs[0] if limbs else source.load(chain)
     if q is not None:
-        held = robot_from_options(
-            robot,
-            frame,
-            task,
-            None,
-            length_scale,
-            limb,
-            with_torso,
-            xacro_args=xacro_arg,
-            package_paths=package_path,
-        )
+        held = source.load(chain.without_joints())
         r = r.holding(dict(zip(held.joints, parse_q(q, held, deg))))
     plan = make_plan(r.limits, method, n_samples, counts, seed)
     if n_samples is not None and plan.total != n_samples:
@@ -191,16 +159,7 @@ def sweep(
     # disk) must not take the finished sweep with it.  An interrupt while it is
     # printed waits for its end (a report is never cut off); the files are then
     # still written and the exit code is the interrupt's.
-    interrupted = False
-    try:
-        with signals.held():
-            if json:
-                print(dumps(res.to_json()))
-            else:
-                render_sweep(res, out, deg)
-            sys.stdout.flush()
-    except KeyboardInterrupt:
-        interrupted = True
+    interrupted = not _print_whole(res, json, lambda: render_sweep(res, out, deg))
     if out_file is not None:
         # The streamed file is assembled under a temporary name and renamed;
         # an interrupted sweep's goes to NAME.partial.EXT (see write_samples).
@@ -255,20 +214,28 @@ def _sweep_each_limb(
         )
 
 
-def _finish_limbs(res: LimbSweeps, json: bool, deg: bool, conditions: set[str]) -> None:
+def _print_whole(res: SweepResult | LimbSweeps, json: bool, render: Callable[[], None]) -> bool:
+    """Print the report (``res.to_json()``, or ``render()``) whole: an interrupt while
+    it is printed waits for its end.  False when one came (the caller then exits
+    with its code, after writing what it still has to)."""
     from singscan.report import dumps
-    from singscan.report.limbs import render_limb_sweeps
 
-    interrupted = False
     try:
-        with signals.held():  # as for one chain: the report is never cut off
+        with signals.held():
             if json:
                 print(dumps(res.to_json()))
             else:
-                render_limb_sweeps(res, out, deg)
+                render()
             sys.stdout.flush()
     except KeyboardInterrupt:
-        interrupted = True
+        return False
+    return True
+
+
+def _finish_limbs(res: LimbSweeps, json: bool, deg: bool, conditions: set[str]) -> None:
+    from singscan.report.limbs import render_limb_sweeps
+
+    interrupted = not _print_whole(res, json, lambda: render_limb_sweeps(res, out, deg))
     if conditions & res.flags():
         raise typer.Exit(1)
     if res.partial or interrupted:
