@@ -8,7 +8,8 @@ fault (``band must be in (0, 1)``); the CLI alone spells parameters as flags (``
 
 One module per group of commands (:mod:`singscan.cli.check`,
 :mod:`singscan.cli.sweep`, …), the options they share in
-:mod:`singscan.cli.declarations`, the application in :mod:`singscan.cli.application`;
+:mod:`singscan.cli.declarations` (groups of them as the bundles of
+:mod:`singscan.cli.bundles`), the application in :mod:`singscan.cli.application`;
 here the entry point.
 
 Exit codes: see :func:`main` (and the table in docs/reference/cli.md).

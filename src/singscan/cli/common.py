@@ -114,7 +114,11 @@ class SettingsOptions:
 
     def settings(self) -> Settings:
         """The per-configuration :class:`~singscan.Settings` (validated there)."""
-        return settings_from(self.tol, self.kappa, self.euler, self.gimbal_tol)
+        from singscan.classify.analysis import Settings
+
+        return Settings(
+            tol=self.tol, kappa=self.kappa, euler=self.euler, gimbal_tol=self.gimbal_tol
+        )
 
 
 #: Notes of the robots a command loaded, printed once it succeeded (an error is
@@ -135,14 +139,6 @@ def flush_notes(show: bool = True) -> None:
     for line in _notes if show else []:
         say(line)
     _notes.clear()
-
-
-def settings_from(tol: float, kappa: float, euler: str, gimbal_tol: float) -> Settings:
-    """The per-configuration :class:`~singscan.Settings` of ``--tol``, ``--kappa``, ``--euler``
-    and ``--gimbal-tol`` (validated there)."""
-    from singscan.classify.analysis import Settings
-
-    return Settings(tol=tol, kappa=kappa, euler=euler, gimbal_tol=gimbal_tol)
 
 
 def say(line: str) -> None:
