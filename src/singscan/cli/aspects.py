@@ -7,7 +7,6 @@ import typer
 import singscan.cli.declarations as opt
 from singscan.cli.bundles import bundled
 from singscan.cli.common import ChainOptions, RobotSource, out
-from singscan.cli.options import strict_float, strict_int
 from singscan.exceptions import OptionError
 
 SAMPLES_HELP = (
@@ -21,33 +20,23 @@ SAMPLES_HELP = (
 @bundled
 def aspects_command(
     source: RobotSource = opt.SOURCE,
-    samples: int = typer.Option(
-        4000, "--samples", help=SAMPLES_HELP, parser=strict_int, metavar=opt.INT
-    ),
-    poses: int = typer.Option(
+    samples: int = opt.integer(4000, "--samples", help=SAMPLES_HELP),
+    poses: int = opt.integer(
         8,
         "--poses",
         help="Poses whose IK solutions are mapped to aspects (0: no cuspidality verdict).",
-        parser=strict_int,
-        metavar=opt.INT,
     ),
-    starts: int = typer.Option(
-        96, "--starts", help="Random IK starts per pose.", parser=strict_int, metavar=opt.INT
-    ),
-    neighbours: int = typer.Option(
+    starts: int = opt.integer(96, "--starts", help="Random IK starts per pose."),
+    neighbours: int = opt.integer(
         10,
         "--neighbours",
         help="Candidate joins per sample (its nearest samples of the same proven label).",
-        parser=strict_int,
-        metavar=opt.INT,
     ),
-    min_share: float = typer.Option(
+    min_share: float = opt.number(
         0.001,
         "--min-share",
         help="A component with less than this share of the samples is a fragment, "
         "not an aspect (and the count is then not settled).",
-        parser=strict_float,
-        metavar=opt.FLOAT,
     ),
     seed: int = opt.SeedOpt,
     chain: ChainOptions = opt.CHAIN,

@@ -18,7 +18,7 @@ from singscan.cli.common import (
     say_search_cut,
     to_radians,
 )
-from singscan.cli.options import parse_fail_on, parse_q, strict_float
+from singscan.cli.options import parse_fail_on, parse_q
 from singscan.exceptions import OptionError
 
 if TYPE_CHECKING:
@@ -50,13 +50,11 @@ def check(
         help="Search for the nearest singular configuration (default: on for --q, "
         "off for --q-file; the certified radius is always given).",
     ),
-    margin_deg: float | None = typer.Option(
+    margin_deg: float | None = opt.number(
         None,
         "--margin-deg",
         help="Exit 1 unless every pose is certified to be this many degrees (Euclidean "
         "joint distance) away from every singular configuration.",
-        parser=strict_float,
-        metavar=opt.FLOAT,
     ),
     deg: bool = opt.DegOpt,
     chain: ChainOptions = opt.CHAIN,

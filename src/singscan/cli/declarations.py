@@ -29,6 +29,19 @@ from singscan.defaults import (
 # (``--tol <strict_float>``): these name the value instead.
 FLOAT, INT = "<float>", "<int>"
 
+
+def number(default: float | None, flag: str, help: str) -> Any:
+    """An option taking one number (:func:`~singscan.cli.options.strict_float`), shown
+    as ``<float>``."""
+    return typer.Option(default, flag, help=help, parser=strict_float, metavar=FLOAT)
+
+
+def integer(default: int, flag: str, help: str) -> Any:
+    """An option taking one integer (:func:`~singscan.cli.options.strict_int`), shown
+    as ``<int>``."""
+    return typer.Option(default, flag, help=help, parser=strict_int, metavar=INT)
+
+
 ROBOT_HELP = (
     "Robot: a .yaml spec, a .urdf, .xml (MJCF) or .xacro file, - (a URDF or MJCF on "
     "standard input), a built-in spec name, or an example-robot-data name (default: "
@@ -72,41 +85,27 @@ JointsOpt = typer.Option(
     help="Moving joints by name (space- or "
     "comma-separated); the others stay at the reference posture.",
 )
-ScaleOpt = typer.Option(
+ScaleOpt = number(
     None,
     "--length-scale",
-    help=(
-        "Length per radian, in the robot's own length unit (m, or mm for a mm spec), "
-        "used to make linear rows unit-free (default: the arm's reach)."
-    ),
-    parser=strict_float,
-    metavar=FLOAT,
+    help="Length per radian, in the robot's own length unit (m, or mm for a mm spec), "
+    "used to make linear rows unit-free (default: the arm's reach).",
 )
-TolOpt = typer.Option(
-    DEFAULT_TOL,
-    "--tol",
-    help="Relative rank tolerance: σ_i counts when σ_i > tol·max(σ_max, 1).",
-    parser=strict_float,
-    metavar=FLOAT,
+TolOpt = number(
+    DEFAULT_TOL, "--tol", help="Relative rank tolerance: σ_i counts when σ_i > tol·max(σ_max, 1)."
 )
-KappaOpt = typer.Option(
+KappaOpt = number(
     DEFAULT_KAPPA,
     "--kappa",
     help="Condition number above which pseudoinverse IK is flagged ill-conditioned.",
-    parser=strict_float,
-    metavar=FLOAT,
 )
 EulerOpt = typer.Option(
     DEFAULT_EULER,
     "--euler",
     help="Euler convention for the gimbal-lock check (XYZ…ZYX, XYX…ZYZ; lower case = extrinsic).",
 )
-GimbalOpt = typer.Option(
-    DEFAULT_GIMBAL_TOL,
-    "--gimbal-tol",
-    help="Gimbal lock when |det T| is below this.",
-    parser=strict_float,
-    metavar=FLOAT,
+GimbalOpt = number(
+    DEFAULT_GIMBAL_TOL, "--gimbal-tol", help="Gimbal lock when |det T| is below this."
 )
 JsonOpt = typer.Option(False, "--json", help="Print one JSON object instead of tables.")
 WithTorsoOpt = typer.Option(
@@ -186,9 +185,7 @@ SweepSamplesOpt = typer.Option(
 SweepGridOpt = typer.Option(
     None, "--grid", help="Grid points per joint: one value, or one per moving joint."
 )
-SeedOpt = typer.Option(
-    0, "--seed", help="Same seed, same samples, same results.", parser=strict_int, metavar=INT
-)
+SeedOpt = integer(0, "--seed", help="Same seed, same samples, same results.")
 StructureOpt = typer.Option(
     False,
     "--structure",
@@ -202,21 +199,17 @@ TiltOpt = typer.Option(
     "axis by 1e-3 rad (families that exist only because axes are exactly parallel or "
     "intersecting do not).",
 )
-BandOpt = typer.Option(
+BandOpt = number(
     DEFAULT_BAND,
     "--band",
     help="Samples with σ_min/σ_max below this are refined onto the singular set.",
-    parser=strict_float,
-    metavar=FLOAT,
 )
-ClassifyMaxOpt = typer.Option(
+ClassifyMaxOpt = integer(
     DEFAULT_CLASSIFY_MAX,
     "--classify-max",
     help="Classify at most this many family points in all (each costs a reachability "
     "probe); past it every family gets its first points first, and JSON says "
     "summary.classification_cut.",
-    parser=strict_int,
-    metavar=INT,
 )
 WorkersOpt = typer.Option(
     "1",
@@ -300,12 +293,10 @@ SizeOpt = typer.Option(
     help=f"WIDTHxHEIGHT in pixels (default {PANEL_SIZE[0]}x{PANEL_SIZE[1]}, "
     "wider for more panels).",
 )
-DpiOpt = typer.Option(
+DpiOpt = number(
     float(DEFAULT_DPI),
     "--dpi",
     help="Pixels per inch: scales the default size; with --size, it scales the text.",
-    parser=strict_float,
-    metavar=FLOAT,
 )
 FromOpt = typer.Option(
     None,
@@ -328,20 +319,16 @@ TrajectoryArg = typer.Argument(
     "one column per moving joint), .json or .yaml (a list of lists, or "
     "{joint_names, points[, times]}).",
 )
-StepOpt = typer.Option(
+StepOpt = number(
     DEFAULT_STEP,
     "--step",
     help="Largest joint move (rad, or m) between checked points along each straight segment.",
-    parser=strict_float,
-    metavar=FLOAT,
 )
-MarginOpt = typer.Option(
+MarginOpt = number(
     None,
     "--margin",
     help="Exit 1 when σ_min/σ_max drops below this anywhere on the "
     f"path; also the near-singular threshold (default {NEAR_SINGULAR:g}).",
-    parser=strict_float,
-    metavar=FLOAT,
 )
 PathDegOpt = typer.Option(False, "--deg", help="Trajectory values in degrees (revolute joints).")
 WaypointsOpt = typer.Option(

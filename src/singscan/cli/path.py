@@ -21,7 +21,7 @@ from singscan.cli.common import (
     say_search_cut,
     to_radians,
 )
-from singscan.cli.options import parse_fail_on, strict_float
+from singscan.cli.options import parse_fail_on
 from singscan.exceptions import OptionError
 
 if TYPE_CHECKING:
@@ -48,13 +48,11 @@ def path_command(
     files: RobotSource = opt.source(robot=None),
     step: float = opt.StepOpt,
     margin: float | None = opt.MarginOpt,
-    margin_deg: float | None = typer.Option(
+    margin_deg: float | None = opt.number(
         None,
         "--margin-deg",
         help="Exit 1 unless the whole path is certified to stay this many degrees "
         "(Euclidean joint distance) away from every singular configuration.",
-        parser=strict_float,
-        metavar=opt.FLOAT,
     ),
     deg: bool = opt.PathDegOpt,
     waypoints: bool = opt.WaypointsOpt,

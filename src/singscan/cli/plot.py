@@ -10,7 +10,7 @@ import singscan._util.signals as signals
 import singscan.cli.declarations as opt
 from singscan.cli.bundles import bundled
 from singscan.cli.common import ChainOptions, RobotSource, SettingsOptions, say
-from singscan.cli.options import parse_count, parse_grid, parse_q, split_names, strict_int
+from singscan.cli.options import parse_count, parse_grid, parse_q, split_names
 from singscan.exceptions import OptionError
 
 
@@ -124,13 +124,7 @@ def report_command(
     samples: str | None = typer.Option(
         None, "--samples", help="Sweep samples (default as `singscan sweep`)."
     ),
-    seed: int = typer.Option(
-        0,
-        "--seed",
-        help="Same seed, same report (but its date).",
-        parser=strict_int,
-        metavar=opt.INT,
-    ),
+    seed: int = opt.integer(0, "--seed", help="Same seed, same report (but its date)."),
     aspects: bool = typer.Option(
         False,
         "--aspects",

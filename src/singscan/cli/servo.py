@@ -9,7 +9,7 @@ import typer
 import singscan.cli.declarations as opt
 from singscan.cli.bundles import bundled
 from singscan.cli.common import ChainOptions, RobotSource, err, say
-from singscan.cli.options import parse_count, strict_float, strict_int
+from singscan.cli.options import parse_count
 
 
 @bundled
@@ -25,26 +25,16 @@ def servo_thresholds_command(
         task=False,
         scale=False,
     ),
-    stop_deg: float = typer.Option(
-        2.0,
-        "--stop-deg",
-        help="Halt within this joint-space distance (°) of a singularity.",
-        parser=strict_float,
-        metavar=opt.FLOAT,
+    stop_deg: float = opt.number(
+        2.0, "--stop-deg", help="Halt within this joint-space distance (°) of a singularity."
     ),
-    slow_deg: float = typer.Option(
-        10.0,
-        "--slow-deg",
-        help="Start slowing within this distance (°); above --stop-deg.",
-        parser=strict_float,
-        metavar=opt.FLOAT,
+    slow_deg: float = opt.number(
+        10.0, "--slow-deg", help="Start slowing within this distance (°); above --stop-deg."
     ),
-    quantile: float = typer.Option(
+    quantile: float = opt.number(
         0.05,
         "--quantile",
         help="Share of the sampled approaches allowed to react later than asked.",
-        parser=strict_float,
-        metavar=opt.FLOAT,
     ),
     starts: str = typer.Option(
         "48", "--starts", help="Random configurations projected onto the singular set."
@@ -52,9 +42,7 @@ def servo_thresholds_command(
     samples: str = typer.Option(
         "20000", "--samples", help="Uniform samples for the share of joint space slowed/stopped."
     ),
-    seed: int = typer.Option(
-        0, "--seed", help="Same seed, same thresholds.", parser=strict_int, metavar=opt.INT
-    ),
+    seed: int = opt.integer(0, "--seed", help="Same seed, same thresholds."),
     plot_file: str | None = typer.Option(
         None, "--plot", help="Draw the κ distributions and thresholds to FILE.png or FILE.svg."
     ),
