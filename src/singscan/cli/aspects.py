@@ -5,8 +5,8 @@ from __future__ import annotations
 import typer
 
 import singscan.cli.declarations as opt
-from singscan.cli.common import limbs_from_options, out, robot_from_options
-from singscan.cli.options import strict_float, strict_int
+from singscan.cli.bundles import bundled
+from singscan.cli.common import ChainOptions, RobotSource, out
 from singscan.exceptions import OptionError
 
 SAMPLES_HELP = (
@@ -17,45 +17,29 @@ SAMPLES_HELP = (
 )
 
 
+@bundled
 def aspects_command(
-    robot: str | None = opt.RobotArg,
-    xacro_arg: list[str] | None = opt.XacroArgOpt,
-    package_path: list[str] | None = opt.PackagePathOpt,
-    samples: int = typer.Option(
-        4000, "--samples", help=SAMPLES_HELP, parser=strict_int, metavar=opt.INT
-    ),
-    poses: int = typer.Option(
+    source: RobotSource = opt.SOURCE,
+    samples: int = opt.integer(4000, "--samples", help=SAMPLES_HELP),
+    poses: int = opt.integer(
         8,
         "--poses",
         help="Poses whose IK solutions are mapped to aspects (0: no cuspidality verdict).",
-        parser=strict_int,
-        metavar=opt.INT,
     ),
-    starts: int = typer.Option(
-        96, "--starts", help="Random IK starts per pose.", parser=strict_int, metavar=opt.INT
-    ),
-    neighbours: int = typer.Option(
+    starts: int = opt.integer(96, "--starts", help="Random IK starts per pose."),
+    neighbours: int = opt.integer(
         10,
         "--neighbours",
         help="Candidate joins per sample (its nearest samples of the same proven label).",
-        parser=strict_int,
-        metavar=opt.INT,
     ),
-    min_share: float = typer.Option(
+    min_share: float = opt.number(
         0.001,
         "--min-share",
         help="A component with less than this share of the samples is a fragment, "
         "not an aspect (and the count is then not settled).",
-        parser=strict_float,
-        metavar=opt.FLOAT,
     ),
     seed: int = opt.SeedOpt,
-    frame: str | None = opt.FrameOpt,
-    limb: str | None = opt.LimbOpt,
-    with_torso: bool = opt.WithTorsoOpt,
-    task: str | None = opt.TaskOpt,
-    joints: str | None = opt.JointsOpt,
-    length_scale: float | None = opt.ScaleOpt,
+    chain: ChainOptions = opt.CHAIN,
     tol: float = opt.TolOpt,
     deg: bool = opt.DegOpt,
     json: bool = opt.JsonOpt,
@@ -87,13 +71,7 @@ def aspects_command(
         seed=seed,
         tol=tol,
     )
-    xacro = dict(xacro_args=xacro_arg, package_paths=package_path)
-    if joints is None:
-        robots = limbs_from_options(robot, frame, limb, task, length_scale, with_torso, **xacro)
-    else:
-        robots = [
-            robot_from_options(robot, frame, task, joints, length_scale, limb, with_torso, **xacro)
-        ]
+    robots = source.limbs(chain) if chain.joints is None else [source.load(chain)]
     if plot_file is not None:
         from singscan._util.outputs import check_writable
         from singscan.aspects.picture import map_joints

@@ -8,15 +8,17 @@ import typer
 from rich.console import Console
 
 import singscan.cli.declarations as opt
+from singscan.cli.bundles import bundled
 from singscan.cli.common import (
+    ChainOptions,
+    RobotSource,
+    SettingsOptions,
     out,
     print_margin,
-    robot_from_options,
     say_search_cut,
-    settings_from,
     to_radians,
 )
-from singscan.cli.options import parse_fail_on, parse_q, strict_float
+from singscan.cli.options import parse_fail_on, parse_q
 from singscan.exceptions import OptionError
 
 if TYPE_CHECKING:
@@ -27,10 +29,9 @@ if TYPE_CHECKING:
     from singscan.model.robot import Robot
 
 
+@bundled
 def check(
-    robot: str | None = opt.RobotArg,
-    xacro_arg: list[str] | None = opt.XacroArgOpt,
-    package_path: list[str] | None = opt.PackagePathOpt,
+    source: RobotSource = opt.SOURCE,
     q: str | None = typer.Option(
         None,
         "--q",
@@ -49,25 +50,15 @@ def check(
         help="Search for the nearest singular configuration (default: on for --q, "
         "off for --q-file; the certified radius is always given).",
     ),
-    margin_deg: float | None = typer.Option(
+    margin_deg: float | None = opt.number(
         None,
         "--margin-deg",
         help="Exit 1 unless every pose is certified to be this many degrees (Euclidean "
         "joint distance) away from every singular configuration.",
-        parser=strict_float,
-        metavar=opt.FLOAT,
     ),
     deg: bool = opt.DegOpt,
-    frame: str | None = opt.FrameOpt,
-    limb: str | None = opt.LimbOpt,
-    with_torso: bool = opt.WithTorsoOpt,
-    task: str | None = opt.TaskOpt,
-    joints: str | None = opt.JointsOpt,
-    length_scale: float | None = opt.ScaleOpt,
-    tol: float = opt.TolOpt,
-    kappa: float = opt.KappaOpt,
-    euler: str = opt.EulerOpt,
-    gimbal_tol: float = opt.GimbalOpt,
+    chain: ChainOptions = opt.CHAIN,
+    tolerances: SettingsOptions = opt.SETTINGS,
     json: bool = opt.JsonOpt,
     explain: bool = typer.Option(
         False,
@@ -91,7 +82,7 @@ def check(
     from singscan.clearance.distance import clearance
     from singscan.report import dumps, render_check
 
-    settings = settings_from(tol, kappa, euler, gimbal_tol)
+    settings = tolerances.settings()
     conditions = parse_fail_on(fail_on)
     margin = to_radians(margin_deg, "--margin-deg")
     if plot_file is not None:
@@ -104,17 +95,7 @@ def check(
         raise OptionError(
             "--explain shows the evidence for one pose: use it with --q, not --q-file"
         )
-    r = robot_from_options(
-        robot,
-        frame,
-        task,
-        joints,
-        length_scale,
-        limb,
-        with_torso,
-        xacro_args=xacro_arg,
-        package_paths=package_path,
-    )
+    r = source.load(chain)
     if q_file is not None:
         _check_poses(r, str(q_file), deg, settings, bool(nearest), json, conditions, margin)
         return

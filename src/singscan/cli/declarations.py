@@ -3,8 +3,12 @@ of a command's signature as its declaration)."""
 
 from __future__ import annotations
 
+from typing import Any
+
 import typer
 
+from singscan.cli.bundles import Bundle, Field
+from singscan.cli.common import ChainOptions, RobotSource, SettingsOptions
 from singscan.cli.options import strict_float, strict_int
 from singscan.defaults import (
     DEFAULT_BAND,
@@ -24,6 +28,19 @@ from singscan.defaults import (
 # Typer before 0.29 names the metavar of an option with a parser after the function
 # (``--tol <strict_float>``): these name the value instead.
 FLOAT, INT = "<float>", "<int>"
+
+
+def number(default: float | None, flag: str, help: str) -> Any:
+    """An option taking one number (:func:`~singscan.cli.options.strict_float`), shown
+    as ``<float>``."""
+    return typer.Option(default, flag, help=help, parser=strict_float, metavar=FLOAT)
+
+
+def integer(default: int, flag: str, help: str) -> Any:
+    """An option taking one integer (:func:`~singscan.cli.options.strict_int`), shown
+    as ``<int>``."""
+    return typer.Option(default, flag, help=help, parser=strict_int, metavar=INT)
+
 
 ROBOT_HELP = (
     "Robot: a .yaml spec, a .urdf, .xml (MJCF) or .xacro file, - (a URDF or MJCF on "
@@ -68,41 +85,27 @@ JointsOpt = typer.Option(
     help="Moving joints by name (space- or "
     "comma-separated); the others stay at the reference posture.",
 )
-ScaleOpt = typer.Option(
+ScaleOpt = number(
     None,
     "--length-scale",
-    help=(
-        "Length per radian, in the robot's own length unit (m, or mm for a mm spec), "
-        "used to make linear rows unit-free (default: the arm's reach)."
-    ),
-    parser=strict_float,
-    metavar=FLOAT,
+    help="Length per radian, in the robot's own length unit (m, or mm for a mm spec), "
+    "used to make linear rows unit-free (default: the arm's reach).",
 )
-TolOpt = typer.Option(
-    DEFAULT_TOL,
-    "--tol",
-    help="Relative rank tolerance: σ_i counts when σ_i > tol·max(σ_max, 1).",
-    parser=strict_float,
-    metavar=FLOAT,
+TolOpt = number(
+    DEFAULT_TOL, "--tol", help="Relative rank tolerance: σ_i counts when σ_i > tol·max(σ_max, 1)."
 )
-KappaOpt = typer.Option(
+KappaOpt = number(
     DEFAULT_KAPPA,
     "--kappa",
     help="Condition number above which pseudoinverse IK is flagged ill-conditioned.",
-    parser=strict_float,
-    metavar=FLOAT,
 )
 EulerOpt = typer.Option(
     DEFAULT_EULER,
     "--euler",
     help="Euler convention for the gimbal-lock check (XYZ…ZYX, XYX…ZYZ; lower case = extrinsic).",
 )
-GimbalOpt = typer.Option(
-    DEFAULT_GIMBAL_TOL,
-    "--gimbal-tol",
-    help="Gimbal lock when |det T| is below this.",
-    parser=strict_float,
-    metavar=FLOAT,
+GimbalOpt = number(
+    DEFAULT_GIMBAL_TOL, "--gimbal-tol", help="Gimbal lock when |det T| is below this."
 )
 JsonOpt = typer.Option(False, "--json", help="Print one JSON object instead of tables.")
 WithTorsoOpt = typer.Option(
@@ -118,6 +121,58 @@ FailOpt = typer.Option(
 DegOpt = typer.Option(False, "--deg", help="Joint values in degrees (revolute joints).")
 
 
+def source(robot: object = RobotArg) -> Any:
+    """``ROBOT`` (``robot``; None: the command reads ROBOT itself), ``--xacro-arg``
+    and ``--package-path``, as a :class:`~singscan.cli.common.RobotSource`."""
+    head = () if robot is None else (Field("robot", str | None, robot),)
+    return Bundle(
+        RobotSource,
+        (
+            *head,
+            Field("xacro_arg", list[str] | None, XacroArgOpt, "xacro_args"),
+            Field("package_path", list[str] | None, PackagePathOpt, "package_paths"),
+        ),
+    )
+
+
+def chain(
+    frame: object = FrameOpt,
+    torso: bool = True,
+    task: bool = True,
+    joints: bool = True,
+    scale: bool = True,
+) -> Any:
+    """``--frame`` (or the command's own ``frame``), ``--limb`` and those of
+    ``--with-torso``, ``--task``, ``--joints``, ``--length-scale`` asked for, in
+    that order, as a :class:`~singscan.cli.common.ChainOptions`."""
+    fields = [
+        (True, Field("frame", str | None, frame)),
+        (True, Field("limb", str | None, LimbOpt)),
+        (torso, Field("with_torso", bool, WithTorsoOpt)),
+        (task, Field("task", str | None, TaskOpt)),
+        (joints, Field("joints", str | None, JointsOpt)),
+        (scale, Field("length_scale", float | None, ScaleOpt)),
+    ]
+    return Bundle(ChainOptions, tuple(f for wanted, f in fields if wanted))
+
+
+# Typed Any, as typer.Option is: a stand-in default of the type of what it builds.
+
+#: ``ROBOT``, ``--xacro-arg``, ``--package-path``.
+SOURCE: Any = source()
+#: Every option of the chain.
+CHAIN: Any = chain()
+#: ``--tol``, ``--kappa``, ``--euler``, ``--gimbal-tol``.
+SETTINGS: Any = Bundle(
+    SettingsOptions,
+    (
+        Field("tol", float, TolOpt),
+        Field("kappa", float, KappaOpt),
+        Field("euler", str, EulerOpt),
+        Field("gimbal_tol", float, GimbalOpt),
+    ),
+)
+
 # Options of `sweep` (--q also of `plot`).
 MethodOpt = typer.Option(
     None,
@@ -130,9 +185,7 @@ SweepSamplesOpt = typer.Option(
 SweepGridOpt = typer.Option(
     None, "--grid", help="Grid points per joint: one value, or one per moving joint."
 )
-SeedOpt = typer.Option(
-    0, "--seed", help="Same seed, same samples, same results.", parser=strict_int, metavar=INT
-)
+SeedOpt = integer(0, "--seed", help="Same seed, same samples, same results.")
 StructureOpt = typer.Option(
     False,
     "--structure",
@@ -146,21 +199,17 @@ TiltOpt = typer.Option(
     "axis by 1e-3 rad (families that exist only because axes are exactly parallel or "
     "intersecting do not).",
 )
-BandOpt = typer.Option(
+BandOpt = number(
     DEFAULT_BAND,
     "--band",
     help="Samples with σ_min/σ_max below this are refined onto the singular set.",
-    parser=strict_float,
-    metavar=FLOAT,
 )
-ClassifyMaxOpt = typer.Option(
+ClassifyMaxOpt = integer(
     DEFAULT_CLASSIFY_MAX,
     "--classify-max",
     help="Classify at most this many family points in all (each costs a reachability "
     "probe); past it every family gets its first points first, and JSON says "
     "summary.classification_cut.",
-    parser=strict_int,
-    metavar=INT,
 )
 WorkersOpt = typer.Option(
     "1",
@@ -244,12 +293,10 @@ SizeOpt = typer.Option(
     help=f"WIDTHxHEIGHT in pixels (default {PANEL_SIZE[0]}x{PANEL_SIZE[1]}, "
     "wider for more panels).",
 )
-DpiOpt = typer.Option(
+DpiOpt = number(
     float(DEFAULT_DPI),
     "--dpi",
     help="Pixels per inch: scales the default size; with --size, it scales the text.",
-    parser=strict_float,
-    metavar=FLOAT,
 )
 FromOpt = typer.Option(
     None,
@@ -272,20 +319,16 @@ TrajectoryArg = typer.Argument(
     "one column per moving joint), .json or .yaml (a list of lists, or "
     "{joint_names, points[, times]}).",
 )
-StepOpt = typer.Option(
+StepOpt = number(
     DEFAULT_STEP,
     "--step",
     help="Largest joint move (rad, or m) between checked points along each straight segment.",
-    parser=strict_float,
-    metavar=FLOAT,
 )
-MarginOpt = typer.Option(
+MarginOpt = number(
     None,
     "--margin",
     help="Exit 1 when σ_min/σ_max drops below this anywhere on the "
     f"path; also the near-singular threshold (default {NEAR_SINGULAR:g}).",
-    parser=strict_float,
-    metavar=FLOAT,
 )
 PathDegOpt = typer.Option(False, "--deg", help="Trajectory values in degrees (revolute joints).")
 WaypointsOpt = typer.Option(

@@ -7,39 +7,34 @@ import sys
 import typer
 
 import singscan.cli.declarations as opt
-from singscan.cli.common import err, robot_from_options, say
-from singscan.cli.options import parse_count, strict_float, strict_int
+from singscan.cli.bundles import bundled
+from singscan.cli.common import ChainOptions, RobotSource, err, say
+from singscan.cli.options import parse_count
 
 
+@bundled
 def servo_thresholds_command(
-    robot: str | None = opt.RobotArg,
-    xacro_arg: list[str] | None = opt.XacroArgOpt,
-    package_path: list[str] | None = opt.PackagePathOpt,
-    frame: str | None = typer.Option(
-        None, "--frame", help="The move group's tip link (default: the spec's, or the last frame)."
+    source: RobotSource = opt.SOURCE,
+    chain: ChainOptions = opt.chain(
+        typer.Option(
+            None,
+            "--frame",
+            help="The move group's tip link (default: the spec's, or the last frame).",
+        ),
+        torso=False,
+        task=False,
+        scale=False,
     ),
-    limb: str | None = opt.LimbOpt,
-    joints: str | None = opt.JointsOpt,
-    stop_deg: float = typer.Option(
-        2.0,
-        "--stop-deg",
-        help="Halt within this joint-space distance (°) of a singularity.",
-        parser=strict_float,
-        metavar=opt.FLOAT,
+    stop_deg: float = opt.number(
+        2.0, "--stop-deg", help="Halt within this joint-space distance (°) of a singularity."
     ),
-    slow_deg: float = typer.Option(
-        10.0,
-        "--slow-deg",
-        help="Start slowing within this distance (°); above --stop-deg.",
-        parser=strict_float,
-        metavar=opt.FLOAT,
+    slow_deg: float = opt.number(
+        10.0, "--slow-deg", help="Start slowing within this distance (°); above --stop-deg."
     ),
-    quantile: float = typer.Option(
+    quantile: float = opt.number(
         0.05,
         "--quantile",
         help="Share of the sampled approaches allowed to react later than asked.",
-        parser=strict_float,
-        metavar=opt.FLOAT,
     ),
     starts: str = typer.Option(
         "48", "--starts", help="Random configurations projected onto the singular set."
@@ -47,9 +42,7 @@ def servo_thresholds_command(
     samples: str = typer.Option(
         "20000", "--samples", help="Uniform samples for the share of joint space slowed/stopped."
     ),
-    seed: int = typer.Option(
-        0, "--seed", help="Same seed, same thresholds.", parser=strict_int, metavar=opt.INT
-    ),
+    seed: int = opt.integer(0, "--seed", help="Same seed, same thresholds."),
     plot_file: str | None = typer.Option(
         None, "--plot", help="Draw the κ distributions and thresholds to FILE.png or FILE.svg."
     ),
@@ -81,9 +74,7 @@ def servo_thresholds_command(
 
         plot.require_matplotlib("servo-thresholds --plot")
         check_writable(plot_file, "plot", plot.FORMATS, ignore_case=True)
-    r = robot_from_options(
-        robot, frame, "full", joints, None, limb, xacro_args=xacro_arg, package_paths=package_path
-    )
+    r = source.load(chain.with_task("full"))
     n_starts, n_samples = parse_count(starts, "--starts"), parse_count(samples, "--samples")
     with busy(err.is_terminal, "computing the thresholds", err):
         res = servo_thresholds(r, stop_deg, slow_deg, quantile, n_starts, n_samples, seed)
