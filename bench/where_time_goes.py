@@ -10,7 +10,7 @@ the functions of each stage and charges the CPU time
 (:func:`time.process_time`) to the innermost stage running:
 
 * start-up: the interpreter and the imports of the CLI before the command runs;
-* model: loading the robot (``cli.common.robot_from_options``);
+* model: loading the robot (``cli.common.robot_from_options`` / ``limbs_from_options``);
 * kernel: evaluating the sweep's chunks (``sweep.run_chunk``, less what it refines);
 * refinement: ``singular_set.refine_many`` (onto σ = 0) and ``normals`` (the
   refined points' normals; the normal spaces of the grouping count there too);
@@ -48,7 +48,12 @@ REPO = Path(__file__).resolve().parents[1]
 
 #: Stage name → "module:function" wrapped in the child.
 STAGES = {
-    "model": ["singscan.cli.common:robot_from_options"],
+    "model": [
+        "singscan.cli.common:robot_from_options",
+        "singscan.cli.common:limbs_from_options",
+        "singscan.model.loading:load_robot",
+        "singscan.model.loading:load_limbs",
+    ],
     "kernel": ["singscan.sweep.chunk:run_chunk"],
     "refinement": [
         "singscan.singular_set.refinement:refine_many",
@@ -138,6 +143,7 @@ COMMANDS = {
         10**7,
     ),
     "panda-1m": (["sweep", "panda", "--samples", "1000000", "--workers", "1", "--json"], 10**6),
+    "panda-10m": (["sweep", "panda", "--samples", "10000000", "--workers", "1", "--json"], 10**7),
     "plain-200k": (["sweep", "ur5", "--samples", "200000", "--workers", "1", "--json"], 200_000),
     "structure": (
         ["sweep", "ur5", "--samples", "200000", "--workers", "1", "--structure", "--json"],

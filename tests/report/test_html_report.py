@@ -150,3 +150,37 @@ def test_aspects_section_only_when_asked(report, tmp_path):
     assert proc.returncode == 0, proc.stderr
     text = path.read_text(encoding="utf-8")
     assert re.search(r'<h2 id="aspects">Aspects \(2[,)]', text), text[-3000:]
+
+
+def test_views_drawn_in_helpers_are_those_of_one_process(monkeypatch):
+    """The pictures shared out among forked helpers, and the projections run in
+    step, give the views one process drawing family by family gives: the same
+    PNG bytes, examples and points (the 3R arm: four families)."""
+    import numpy as np
+
+    import singscan.report.html as html_report
+    from singscan.classify.analysis import Settings, generic_rank
+    from singscan.clearance.distance import project_to_singular
+    from singscan.engines.driver import run_sweep
+    from singscan.model.loading import load_robot
+    from singscan.sampling.plan import make_plan
+
+    robot = load_robot("planar_3r")
+    data = run_sweep(robot, make_plan(robot.limits, None, 4000, None, 0)).to_json()
+    assert len(data["families"]) >= 2
+    shared = html_report.family_views(robot, data)
+    monkeypatch.setattr(html_report, "cores", lambda: 1)
+    alone = html_report.family_views(robot, data)
+    for a, b in zip(shared, alone, strict=True):
+        assert (a.plane, a.workspace, a.posture) == (b.plane, b.workspace, b.posture)
+        assert a.posture.startswith(b"\x89PNG")
+        assert all(np.array_equal(x, y) for x, y in zip(a.examples, b.examples, strict=True))
+    # The projections in step are those of one call per start.
+    s = Settings()
+    rng = np.random.default_rng(3)
+    starts = [robot.clip(rng.uniform(-3, 3, robot.n)) for _ in range(12)]
+    together = html_report._projections(robot, starts, generic_rank(robot, s.tol), s.tol)
+    assert sum(x is not None for x in together) >= 6
+    for q, got in zip(starts, together, strict=True):
+        one = project_to_singular(robot, q, s)
+        assert (one is None and got is None) or np.array_equal(one, got)

@@ -33,13 +33,16 @@ from typing import Any
 
 import numpy as np
 
-from singscan._util.signals import Interrupted, received
+from singscan._util.signals import Interrupted, received, worker_init
 from singscan.classify.analysis import Settings, generic_rank
-from singscan.clearance.distance import family_label, project_to_singular
+from singscan.clearance.distance import family_label
 from singscan.clearance.radius import lipschitz_bound
+from singscan.engines.pools import LocalPool
+from singscan.engines.workers import cores, start_method
 from singscan.kernels import evaluate, jacobians
 from singscan.model.robot import Robot
 from singscan.plot.posture import posture_png
+from singscan.singular_set.projection import SingularSearch, run_steps
 
 #: Grid points per axis of the joint-plane pictures.
 PLANE_GRID = 61
@@ -52,12 +55,14 @@ CLASS_COLOUR = {"boundary": "#c0392b", "interior": "#8e44ad", "unclassified": "#
 
 @dataclass(frozen=True)
 class FamilyView:
-    """One family of the catalogue: its sweep entry, examples and pictures (PNG bytes)."""
+    """One family of the catalogue: its sweep entry, examples and pictures (PNG bytes;
+    ``posture`` empty: drawn by :func:`render_html`)."""
 
     entry: dict[str, Any]
     examples: tuple[np.ndarray, ...]
     plane: bytes
     workspace: bytes
+    posture: bytes = b""
 
 
 def _png(fig: Any) -> bytes:
@@ -139,6 +144,70 @@ def _workspace_picture(
     return _png(fig)
 
 
+def _projections(robot: Robot, starts: list[np.ndarray], rg: int, tol: float) -> list[Any]:
+    """:func:`singscan.clearance.distance.project_to_singular` of every start, the
+    searches run in step (:func:`singscan.singular_set.projection.run_steps`: one
+    batched round of Jacobians and SVDs per Newton iteration).  Each search follows
+    the path it follows alone, so the points are those of one call per start."""
+    search = SingularSearch(robot, rg, tol)
+    steps = [search.project_steps(robot.check_q(q) / robot.joint_scale) for q in starts]
+    xs = run_steps(search, steps)
+    return [None if x is None else x * robot.joint_scale for x in xs]
+
+
+#: A family's drawing job: its entry, the grey cloud, its points on the set, the plane.
+_Job = tuple[dict[str, Any], np.ndarray, np.ndarray, tuple[int, int], int, float]
+
+
+def _pictures(robot: Robot, job: _Job) -> tuple[bytes, bytes, bytes]:
+    """The joint-plane, workspace and posture PNGs of one family."""
+    entry, cloud, points, plane, rg, tol = job
+    return (
+        _plane_picture(robot, entry, rg, tol),
+        _workspace_picture(robot, cloud, points, entry["classification"], plane),
+        _posture(robot, entry),
+    )
+
+
+#: The robot of a drawing helper process (set once, in the helper only).
+_DRAW_ROBOT: list[Robot] = []
+
+
+def _draw_init(robot: Robot) -> None:
+    # Forked: the robot, its kernels and matplotlib arrive with the process.
+    worker_init()
+    _DRAW_ROBOT[:] = [robot]
+
+
+def _draw_part(jobs: list[_Job]) -> list[tuple[bytes, bytes, bytes]]:
+    return [_pictures(_DRAW_ROBOT[0], job) for job in jobs]
+
+
+def _draw(robot: Robot, jobs: list[_Job]) -> list[tuple[bytes, bytes, bytes]]:
+    """:func:`_pictures` of every job, shared out (job i to process i mod w) among
+    this process and forked helpers, one per further core (the pictures are most
+    of a report's time, and each is a function of its job alone: the same bytes
+    from any process).  One process where the platform cannot fork or for one job."""
+    w = min(cores(), len(jobs))
+    if w < 2 or start_method() != "fork":
+        return [_pictures(robot, job) for job in jobs]
+    parts = [jobs[k::w] for k in range(w)]
+    pool = LocalPool(w - 1)
+    try:
+        helpers = pool._start(w - 1, _draw_init, (robot,), "fork")
+        theirs = helpers.map_async(_draw_part, parts[1:])
+        results = [[_pictures(robot, job) for job in parts[0]], *theirs.get()]
+    finally:
+        pool.close()
+    if pool.interrupted or received() is not None:
+        # An interrupt while the helpers stopped: no page of a stopped drawing.
+        raise Interrupted(received() or signal.SIGINT)
+    out: list[tuple[bytes, bytes, bytes]] = [(b"", b"", b"")] * len(jobs)
+    for k, part in enumerate(results):
+        out[k::w] = part
+    return out
+
+
 def family_views(
     robot: Robot, sweep: dict[str, Any], settings: Settings | None = None, seed: int = 0
 ) -> list[FamilyView]:
@@ -151,7 +220,8 @@ def family_views(
         seed: seed of the perturbations and of the grey sample cloud.
 
     Returns:
-        One :class:`FamilyView` per family, in the sweep's order.
+        One :class:`FamilyView` per family, in the sweep's order, its posture
+        picture drawn.
     """
     settings = settings or Settings()
     rg = generic_rank(robot, settings.tol)
@@ -159,14 +229,24 @@ def family_views(
     cloud = jacobians(robot, robot.sample(rng, CLOUD))[2]  # positions, batched
     spread = np.ptp(cloud, axis=0)
     plane = (0, 1) if "z" not in robot.task or spread[2] < 1e-9 else (0, 2)
-    views = []
-    for entry in sweep["families"]:
+    families = sweep["families"]
+    # Every family's perturbed starts, drawn in the order of a loop over the
+    # families (nothing else draws from rng meanwhile), projected together.
+    starts = [
+        robot.clip(
+            np.asarray(entry["example_q"], dtype=float)
+            + rng.uniform(-0.6, 0.6, robot.n) * robot.joint_scale
+        )
+        for entry in families
+        for _ in range(FAMILY_POINTS)
+    ]
+    landed = _projections(robot, starts, rg, settings.tol)
+    found, jobs = [], []
+    for k, entry in enumerate(families):
         base = np.asarray(entry["example_q"], dtype=float)
         examples = [base]
         on_family = [robot.placement(base).translation]
-        for _ in range(FAMILY_POINTS):
-            start = robot.clip(base + rng.uniform(-0.6, 0.6, robot.n) * robot.joint_scale)
-            qs = project_to_singular(robot, start, settings)
+        for qs in landed[k * FAMILY_POINTS : (k + 1) * FAMILY_POINTS]:
             if qs is None or np.any(qs != robot.clip(qs)):
                 continue
             if family_label(robot, qs, rg, settings.tol) != entry["label"]:
@@ -174,17 +254,13 @@ def family_views(
             on_family.append(robot.placement(qs).translation)
             if len(examples) < 3 and np.min([np.abs(qs - e).max() for e in examples]) > 0.2:
                 examples.append(qs)
-        views.append(
-            FamilyView(
-                entry,
-                tuple(examples),
-                _plane_picture(robot, entry, rg, settings.tol),
-                _workspace_picture(
-                    robot, cloud, np.array(on_family), entry["classification"], plane
-                ),
-            )
-        )
-    return views
+        found.append(tuple(examples))
+        jobs.append((entry, cloud, np.array(on_family), plane, rg, settings.tol))
+    pictures = _draw(robot, jobs)
+    return [
+        FamilyView(entry, examples, plane_png, workspace_png, posture)
+        for entry, examples, (plane_png, workspace_png, posture) in zip(families, found, pictures)
+    ]
 
 
 STYLE = """
@@ -322,8 +398,7 @@ def render_html(
             '<div class="fam">'
             f'<img src="{_uri(v.plane)}" alt="joint-plane map of family {k}">'
             f'<img src="{_uri(v.workspace)}" alt="workspace picture of family {k}">'
-            # The arm at the family's example: singscan.plot.posture.
-            f'<img src="{_uri(posture_png(robot, f["example_q"], "posture: " + f["label"]))}" '
+            f'<img src="{_uri(v.posture or _posture(robot, f))}" '
             f'alt="posture of family {k}"></div>'
         )
     out.append(aspects_section)
@@ -336,6 +411,11 @@ def render_html(
         "</body></html>"
     )
     return "\n".join(out) + "\n"
+
+
+def _posture(robot: Robot, entry: dict[str, Any]) -> bytes:
+    # The arm at the family's example: singscan.plot.posture.
+    return posture_png(robot, entry["example_q"], "posture: " + entry["label"])
 
 
 def _aspects_section(robot: Robot) -> str:
@@ -387,9 +467,10 @@ def build_report(
     from singscan.version import __version__
 
     settings = settings or Settings()
-    res = run_sweep(
-        robot, make_plan(robot.limits, None, samples, None, seed), settings, SweepSettings()
-    )
+    plan = make_plan(robot.limits, None, samples, None, seed)
+    # The family classification shared among the cores (the result does not
+    # depend on it: singscan.engines.pools.ClassifyPool).
+    res = run_sweep(robot, plan, settings, SweepSettings(), classify_workers=cores())
     if res.partial or received() is not None:
         # A report is one artefact: a catalogue and pictures of part of a sweep
         # would look complete (and drawing them would delay the exit).
