@@ -109,3 +109,17 @@ def test_fewer_joints_divide_by_sigma_n(robot_2r):
     J = np.vstack([planar_2r_jacobian(q, 1.0, 1.0), [1.0, 1.0]])
     s = np.linalg.svd(J, compute_uv=False)
     assert servo_condition_numbers(robot_2r, q[None])[0] == pytest.approx(s[0] / s[1])
+
+
+def test_configurations_of_a_block_are_those_of_one_at_a_time():
+    """The block's Pinocchio vectors are to_pinocchio's, bit for bit, on a chain with
+    continuous, prismatic and held joints (so κ is Servo's whatever the block)."""
+    from kernels_support import mixed_robots
+    from singscan.clearance.servo import _pinocchio_block
+
+    rng = np.random.default_rng(5)
+    for robot in mixed_robots().values():
+        Q = rng.uniform(-4, 4, (40, robot.n))
+        block = _pinocchio_block(robot, Q)
+        assert any(robot.continuous)
+        assert np.array_equal(block, np.array([robot.to_pinocchio(q) for q in Q]))

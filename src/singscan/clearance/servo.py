@@ -61,9 +61,10 @@ import numpy as np
 
 from singscan._util.median import median
 from singscan.classify.analysis import Settings, generic_rank
-from singscan.clearance.distance import family_label, normal_direction, project_to_singular
+from singscan.clearance.distance import family_label, normal_direction
 from singscan.exceptions import OptionError
 from singscan.model.robot import ROW_NAMES, Robot
+from singscan.singular_set.projection import SingularSearch, run_steps
 
 #: moveit_servo's defaults (lower_singularity_threshold, hard_stop_singularity_threshold).
 SERVO_DEFAULTS = (17.0, 30.0)
@@ -114,9 +115,9 @@ def servo_condition_numbers(robot: Robot, Q: np.ndarray) -> np.ndarray:
     for start in range(0, Q.shape[0], _BLOCK):
         block = Q[start : start + _BLOCK]
         J = np.empty((block.shape[0], 6, robot.n))
-        for i, q in enumerate(block):
+        for i, qp in enumerate(_pinocchio_block(robot, block)):
             J6 = pin.computeFrameJacobian(
-                robot.model, data, robot.to_pinocchio(q), robot.frame_id, pin.LOCAL_WORLD_ALIGNED
+                robot.model, data, qp, robot.frame_id, pin.LOCAL_WORLD_ALIGNED
             )
             J[i] = J6[:, robot.idx_v]
         s = np.linalg.svd(J, compute_uv=False)
@@ -124,6 +125,20 @@ def servo_condition_numbers(robot: Robot, Q: np.ndarray) -> np.ndarray:
         safe = np.where(low > 0, low, 1.0)
         out[start : start + block.shape[0]] = np.where(low > 0, s[:, 0] / safe, np.inf)
     return out
+
+
+def _pinocchio_block(robot: Robot, Q: np.ndarray) -> np.ndarray:
+    """:meth:`Robot.to_pinocchio` of every row of ``Q``, the same numbers, a column at a
+    time (a continuous joint's cos and sin from :mod:`math`, as there)."""
+    full = np.repeat(robot.q_ref[None, :], Q.shape[0], axis=0)
+    for k in range(robot.n):
+        i = int(robot.idx_q[k])
+        if robot.continuous[k]:
+            full[:, i] = [math.cos(x) for x in Q[:, k].tolist()]
+            full[:, i + 1] = [math.sin(x) for x in Q[:, k].tolist()]
+        else:
+            full[:, i] = Q[:, k]
+    return full
 
 
 def servo_velocity_scale(
@@ -424,9 +439,13 @@ def servo_thresholds(
     rng = np.random.default_rng(seed)
     stop, slow = math.radians(stop_deg), math.radians(slow_deg)
     found: dict[str, list[np.ndarray]] = {}
-    for q in robot.sample(rng, starts):
-        qs = project_to_singular(robot, q, settings)
-        if qs is not None:
+    # project_to_singular of every start, the searches run in step: each follows
+    # the path it follows alone (singscan.singular_set.projection.run_steps).
+    search = SingularSearch(robot, rg, settings.tol)
+    steps = [search.project_steps(q / robot.joint_scale) for q in robot.sample(rng, starts)]
+    for x in run_steps(search, steps):
+        if x is not None:
+            qs = x * robot.joint_scale
             found.setdefault(family_label(robot, qs, rg, settings.tol), []).append(qs)
     if not found:
         hint = (
