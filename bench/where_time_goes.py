@@ -60,7 +60,10 @@ STAGES = {
         "singscan.singular_set.refinement:normals",
     ],
     "grouping": ["singscan.singular_set.grouping:group"],
-    "classification": ["singscan.classify.classification:classify_many"],
+    "classification": [
+        "singscan.classify.classification:classify_many",
+        "singscan.classify.classification:probe_many",
+    ],
     "structure": [
         "singscan.singular_set.structure:family_structure",
         "singscan.singular_set.structure:axis_structure",
@@ -225,6 +228,9 @@ def main() -> None:
     trees = [("before", args.before)] if args.before else []
     trees.append(("after", args.after))
     base_cache: dict[tuple[str, int], float] = {}
+    done: dict[str, dict[str, dict[str, float]]] = {}
+    print("caches: " + ("cold (each run its own empty cache: model, ranks, verdicts)" if args.cold
+                        else "warm (after one warm-up run of the same command)"))  # fmt: skip
     with tempfile.TemporaryDirectory() as tmp:
         for cname in args.commands.split(","):
             cmd, n = COMMANDS[cname]
@@ -236,16 +242,24 @@ def main() -> None:
                 print(f"   baseline (Pinocchio loop + SVD, {n:,} configs, same run): "
                       f"{base_cache[(robot, n)]:.3f} s CPU")  # fmt: skip
             rows = {}
+            caches: dict[str, list[Path]] = {}
             for tree, src in trees:
                 where = Path(tmp) / f"{cname}-{tree}"
                 where.mkdir()
                 if args.cold:  # every run with a cache of its own, empty
-                    caches = [where / f"cache{i}" for i in range(args.repeat)]
+                    caches[tree] = [where / f"cache{i}" for i in range(args.repeat)]
                 else:  # one warm-up run fills the cache the others read
-                    caches = [where / "cache"] * args.repeat
-                    run_once(src, cmd, where, caches[0])
-                runs = [run_once(src, cmd, where, c) for c in caches]
-                rows[tree] = {k: statistics.median(r[k] for r in runs) for k in runs[0]}
+                    caches[tree] = [where / "cache"] * args.repeat
+                    run_once(src, cmd, where, caches[tree][0])
+            runs: dict[str, list[dict]] = {tree: [] for tree, _ in trees}
+            for i in range(args.repeat):  # the trees in turn: a change of load hits both
+                for tree, src in trees:
+                    where = Path(tmp) / f"{cname}-{tree}"
+                    runs[tree].append(run_once(src, cmd, where, caches[tree][i]))
+            for tree, _ in trees:
+                rows[tree] = {k: statistics.median(r[k] for r in runs[tree]) for k in runs[tree][0]}
+                rows[tree]["all"] = statistics.median(r["total"] + r["workers"] for r in runs[tree])
+            done[cname] = rows
             keys = ORDER + ["total", "workers", "wall"]
             print("   " + f"{'stage (CPU s, median)':24}" + "".join(f"{t:>10}" for t in rows))
             for k in keys:
@@ -255,9 +269,28 @@ def main() -> None:
             if n:
                 b = base_cache[(robot, n)]
                 print("   " + f"{'baseline / all CPU':24}"
-                      + "".join(f"{b / (rows[t]['total'] + rows[t]['workers']):10.2f}"
-                                for t in rows))  # fmt: skip
+                      + "".join(f"{b / rows[t]['all']:10.2f}" for t in rows))  # fmt: skip
+    ratios(done)
     print(f"\nload average after: {load()}")
+
+
+#: Issue 21's ratios: (label, numerator command, denominator command, key).
+RATIOS = [
+    ("structure / plain sweep (all CPU)", "structure", "plain-200k", "all"),
+    ("Panda / UR5 at 10^6 (all CPU)", "panda-1m", "sweep-1m", "all"),
+    ("Panda / UR5 at 10^7 (all CPU)", "panda-10m", "sweep-10m", "all"),
+    ("1 / 2 workers at 10^7 (wall)", "sweep-10m", "sweep-10m-w2", "wall"),
+]
+
+
+def ratios(done: dict[str, dict[str, dict[str, float]]]) -> None:
+    """The ratios the targets name, where both commands ran (medians' ratio)."""
+    lines = [r for r in RATIOS if r[1] in done and r[2] in done]
+    if lines:
+        print("\n== ratios")
+    for label, a, b, key in lines:
+        cells = [f"{t:>8} {done[a][t][key] / done[b][t][key]:5.2f}" for t in done[a]]
+        print("   " + f"{label:36}" + "".join(cells))
 
 
 if __name__ == "__main__":
