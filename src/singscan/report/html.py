@@ -155,56 +155,85 @@ def _projections(robot: Robot, starts: list[np.ndarray], rg: int, tol: float) ->
     return [None if x is None else x * robot.joint_scale for x in xs]
 
 
-#: A family's drawing job: its entry, the grey cloud, its points on the set, the plane.
-_Job = tuple[dict[str, Any], np.ndarray, np.ndarray, tuple[int, int], int, float]
+@dataclass(frozen=True)
+class _Drawing:
+    """What the pictures of a report are drawn from (a helper inherits it when forked)."""
+
+    robot: Robot
+    families: list[dict[str, Any]]
+    landed: list[Any]  # FAMILY_POINTS projections per family, in family order
+    cloud: np.ndarray
+    plane: tuple[int, int]
+    rg: int
+    tol: float
 
 
-def _pictures(robot: Robot, job: _Job) -> tuple[bytes, bytes, bytes]:
-    """The joint-plane, workspace and posture PNGs of one family."""
-    entry, cloud, points, plane, rg, tol = job
-    return (
-        _plane_picture(robot, entry, rg, tol),
-        _workspace_picture(robot, cloud, points, entry["classification"], plane),
-        _posture(robot, entry),
+#: A piece of a report's drawing: (what, family index).
+_Job = tuple[str, int]
+#: The pieces of each family: its points (examples, workspace picture), joint plane, posture.
+_KINDS = ("points", "plane", "posture")
+
+
+def _run_job(d: _Drawing, job: _Job) -> Any:
+    """One piece: ``points`` gives ``(examples, workspace PNG)``, the others a PNG."""
+    kind, k = job
+    robot, entry = d.robot, d.families[k]
+    if kind == "plane":
+        return _plane_picture(robot, entry, d.rg, d.tol)
+    if kind == "posture":
+        return _posture(robot, entry)
+    base = np.asarray(entry["example_q"], dtype=float)
+    examples = [base]
+    on_family = [robot.placement(base).translation]
+    for qs in d.landed[k * FAMILY_POINTS : (k + 1) * FAMILY_POINTS]:
+        if qs is None or np.any(qs != robot.clip(qs)):
+            continue
+        if family_label(robot, qs, d.rg, d.tol) != entry["label"]:
+            continue
+        on_family.append(robot.placement(qs).translation)
+        if len(examples) < 3 and np.min([np.abs(qs - e).max() for e in examples]) > 0.2:
+            examples.append(qs)
+    picture = _workspace_picture(
+        robot, d.cloud, np.array(on_family), entry["classification"], d.plane
     )
+    return tuple(examples), picture
 
 
-#: The robot of a drawing helper process (set once, in the helper only).
-_DRAW_ROBOT: list[Robot] = []
+#: The drawing of a helper process (set once, in the helper only).
+_HELPER_DRAWING: list[_Drawing] = []
 
 
-def _draw_init(robot: Robot) -> None:
-    # Forked: the robot, its kernels and matplotlib arrive with the process.
+def _draw_init(drawing: _Drawing) -> None:
+    # Forked: the drawing, the robot, its kernels and matplotlib arrive with the process.
     worker_init()
-    _DRAW_ROBOT[:] = [robot]
+    _HELPER_DRAWING[:] = [drawing]
 
 
-def _draw_part(jobs: list[_Job]) -> list[tuple[bytes, bytes, bytes]]:
-    return [_pictures(_DRAW_ROBOT[0], job) for job in jobs]
+def _helper_job(job: _Job) -> Any:
+    return _run_job(_HELPER_DRAWING[0], job)
 
 
-def _draw(robot: Robot, jobs: list[_Job]) -> list[tuple[bytes, bytes, bytes]]:
-    """:func:`_pictures` of every job, shared out (job i to process i mod w) among
-    this process and forked helpers, one per further core (the pictures are most
-    of a report's time, and each is a function of its job alone: the same bytes
-    from any process).  One process where the platform cannot fork or for one job."""
+def _draw(d: _Drawing, jobs: list[_Job]) -> list[Any]:
+    """:func:`_run_job` of every job, in order.
+
+    With several cores (and ``fork``), forked helpers, one per core, take the
+    jobs one at a time as they finish the last (the pieces cost alike, the
+    families do not): the pictures and the label tests are most of a report's
+    time, and each piece is a function of its job alone, so any process gives
+    the same bytes and points.
+    """
     w = min(cores(), len(jobs))
     if w < 2 or start_method() != "fork":
-        return [_pictures(robot, job) for job in jobs]
-    parts = [jobs[k::w] for k in range(w)]
-    pool = LocalPool(w - 1)
+        return [_run_job(d, job) for job in jobs]
+    pool = LocalPool(w)
     try:
-        helpers = pool._start(w - 1, _draw_init, (robot,), "fork")
-        theirs = helpers.map_async(_draw_part, parts[1:])
-        results = [[_pictures(robot, job) for job in parts[0]], *theirs.get()]
+        helpers = pool._start(w, _draw_init, (d,), "fork")
+        out = helpers.map(_helper_job, jobs, chunksize=1)
     finally:
         pool.close()
     if pool.interrupted or received() is not None:
         # An interrupt while the helpers stopped: no page of a stopped drawing.
         raise Interrupted(received() or signal.SIGINT)
-    out: list[tuple[bytes, bytes, bytes]] = [(b"", b"", b"")] * len(jobs)
-    for k, part in enumerate(results):
-        out[k::w] = part
     return out
 
 
@@ -241,26 +270,14 @@ def family_views(
         for _ in range(FAMILY_POINTS)
     ]
     landed = _projections(robot, starts, rg, settings.tol)
-    found, jobs = [], []
-    for k, entry in enumerate(families):
-        base = np.asarray(entry["example_q"], dtype=float)
-        examples = [base]
-        on_family = [robot.placement(base).translation]
-        for qs in landed[k * FAMILY_POINTS : (k + 1) * FAMILY_POINTS]:
-            if qs is None or np.any(qs != robot.clip(qs)):
-                continue
-            if family_label(robot, qs, rg, settings.tol) != entry["label"]:
-                continue
-            on_family.append(robot.placement(qs).translation)
-            if len(examples) < 3 and np.min([np.abs(qs - e).max() for e in examples]) > 0.2:
-                examples.append(qs)
-        found.append(tuple(examples))
-        jobs.append((entry, cloud, np.array(on_family), plane, rg, settings.tol))
-    pictures = _draw(robot, jobs)
-    return [
-        FamilyView(entry, examples, plane_png, workspace_png, posture)
-        for entry, examples, (plane_png, workspace_png, posture) in zip(families, found, pictures)
-    ]
+    drawing = _Drawing(robot, families, landed, cloud, plane, rg, settings.tol)
+    jobs = [(kind, k) for k in range(len(families)) for kind in _KINDS]
+    done = iter(_draw(drawing, jobs))
+    views = []
+    for entry in families:
+        (examples, workspace), plane_png, posture = next(done), next(done), next(done)
+        views.append(FamilyView(entry, examples, plane_png, workspace, posture))
+    return views
 
 
 STYLE = """
