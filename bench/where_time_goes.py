@@ -107,7 +107,8 @@ for name, targets in stages.items():
     for t in targets:
         mod, fn = t.split(":")
         m = importlib.import_module(mod)
-        originals[getattr(m, fn)] = wrap(name, getattr(m, fn))
+        if hasattr(m, fn):  # an older tree may lack it
+            originals[getattr(m, fn)] = wrap(name, getattr(m, fn))
 for m in list(sys.modules.values()):
     if isinstance(m, types.ModuleType) and m.__name__.startswith("singscan"):
         for k, v in list(vars(m).items()):
