@@ -190,6 +190,8 @@ COMMANDS += [
     ("servo-ur5-json", [["servo-thresholds", "ur5", "--json"]], []),
     ("report-2r", [["report", "planar_2r", "--samples", "4000", "--out", "r.html"]], ["r.html"]),
     ("report-ur5", [["report", "ur5", "--samples", "20000", "--out", "r.html"]], ["r.html"]),
+    ("report-panda", [["report", "panda", "--samples", "20000", "--out", "r.html"]], ["r.html"]),
+    ("servo-panda-json", [["servo-thresholds", "panda", "--json"]], []),
 ]
 
 TIMING_KEYS = re.compile(r"(^elapsed|_s$|_ms$|^configs_per_s$|per_s$)")
