@@ -409,7 +409,7 @@ def probe_many(
     return out
 
 
-#: The on-disk cache's name for verdicts (:mod:`singscan._util.cache`).
+#: The on-disk cache's name for verdicts (``singscan._util.cache``).
 VERDICTS = "verdict"
 
 
@@ -424,7 +424,7 @@ def _verdict_keys(
     A key holds everything the verdict depends on: the SHA-256 of the pickled
     robot (its whole model, frame, task, scales and limits), the generic rank,
     the probe settings and the digest of singscan's sources
-    (:func:`singscan._util.cache.source_digest`, so an edited probe never reads a
+    (``singscan._util.cache.source_digest``, so an edited probe never reads a
     verdict of the old code), then the point's ``q``, SVD factors, rank and σ
     (their exact bits).  Regular points are
     not cached (their verdict costs nothing).

@@ -136,7 +136,7 @@ class LocalEngine(LocalPool):
 
 # -- Dask --------------------------------------------------------------------------
 #: A Dask preload (the text of a module: see ``distributed.preloading``) run in
-#: each worker process of a ``local:N`` cluster: :func:`singscan._util.signals.worker_init`.
+#: each worker process of a ``local:N`` cluster: ``singscan._util.signals.worker_init``.
 WORKER_PRELOAD = (
     "import threading\n"
     "from singscan._util.signals import worker_init\n"

@@ -7,10 +7,10 @@ and the classification pool :class:`ClassifyPool`, which the sweep driver
 * choose the start method in one place (:func:`singscan.engines.workers.start_method`:
   ``fork`` where the platform has it, so that workers inherit the loaded robot and its
   compiled kernels, else ``spawn``);
-* are built inside :func:`singscan._util.signals.held` and start each worker with
-  :func:`singscan._util.signals.worker_init` (its own process group, SIGINT
+* are built inside ``singscan._util.signals.held`` and start each worker with
+  ``singscan._util.signals.worker_init`` (its own process group, SIGINT
   ignored): a signal to the command's group reaches only singscan;
-* are stopped by :func:`singscan._util.signals.teardown`; an interrupt that arrives
+* are stopped by ``singscan._util.signals.teardown``; an interrupt that arrives
   while the workers stop is recorded (:attr:`LocalPool.interrupted`) and
   reported by the caller, never lost.
 """
@@ -47,7 +47,7 @@ class LocalPool:
     Attributes:
         workers: worker processes asked for (≥ 1).
         interrupted: whether an interrupt arrived while the workers were last
-            stopped (recorded, not raised: see :func:`singscan._util.signals.teardown`).
+            stopped (recorded, not raised: see ``singscan._util.signals.teardown``).
     """
 
     def __init__(self, workers: int) -> None:

@@ -5,7 +5,7 @@ One module per renderer: :mod:`~singscan.report.check`,
 :mod:`~singscan.report.info` (also ``robots``), sharing
 :mod:`~singscan.report.format`.  The JSON helpers (:func:`dumps`,
 :func:`json_safe`) and the ``.npz`` sample file (:func:`write_samples`) live in
-:mod:`singscan._util.json_safe` and :mod:`singscan.sweep.samples_file`; they are
+``singscan._util.json_safe`` and :mod:`singscan.sweep.samples_file`; they are
 re-exported here, where the commands take them from.
 """
 

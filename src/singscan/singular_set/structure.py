@@ -19,7 +19,7 @@ singular set and classify there.
   tolerance.  The set is accidental when some model lacks it in that sense;
   ``unsure`` when it was not found but σ comes close to 0 (the floor is in the JSON).
 * The verdict does not hang on last bits: refined points are put into the joint
-  range by :func:`singscan._util.angles.into_range` (a point of a set on a ±π limit that
+  range by ``singscan._util.angles.into_range`` (a point of a set on a ±π limit that
   lands a few ulps past it, on either side, is kept), so machines whose BLAS or
   CPU differ in the last bit agree.
 * The **class** is structural when it is the same in every perturbed model where

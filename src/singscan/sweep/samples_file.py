@@ -336,7 +336,7 @@ def write_samples(res: SweepResult, path: str) -> Path | None:
     """Write the per-sample results for users' own plots.
 
     An interrupted sweep (``res.partial``) is written to ``NAME.partial.EXT``
-    (:func:`singscan._util.outputs.partial_path`), never under ``path``: a ``.csv``
+    (``singscan._util.outputs.partial_path``), never under ``path``: a ``.csv``
     has no room to say it is partial; a ``.npz`` also says so inside
     (``partial``, and ``samples_planned`` beside the samples it holds).
 
