@@ -13,7 +13,13 @@ import pytest
 from scipy.optimize import minimize
 
 from conftest import fd_jacobian
-from singscan.clearance.local_radius import column_derivatives, local_radii
+from singscan.clearance.local_radius import (
+    _plan,
+    _rate,
+    column_derivatives,
+    local_radii,
+    second_derivatives,
+)
 from singscan.clearance.radius import radii
 
 TOL = 1e-6
@@ -134,3 +140,76 @@ def test_planar_2r_radius_against_the_distance_by_hand(robot_2r):
     for q, ri in zip(Q, r):
         assert _least_margin(robot_2r, q, 10 * ri, U) <= 0
         assert _least_margin(robot_2r, q, 0.999 * ri, U) > 0
+
+
+@pytest.mark.parametrize("fixture", ["robot_2r", "ur5", "panda", "puma"])
+def test_second_derivatives_match_finite_differences(request, fixture):
+    robot = request.getfixturevalue(fixture)
+    Q = robot.sample(np.random.default_rng(4), 2)
+    J6 = np.stack([fd_jacobian(robot, q) for q in Q])
+    H = second_derivatives(robot, J6)
+    h = 1e-4
+    for q, Hq in zip(Q, H):
+        for k in range(robot.n):
+            for m in range(robot.n):
+                ek, em = np.eye(robot.n)[k] * h, np.eye(robot.n)[m] * h
+                fd = (
+                    robot.jacobian(q + ek + em)
+                    - robot.jacobian(q + ek - em)
+                    - robot.jacobian(q - ek + em)
+                    + robot.jacobian(q - ek - em)
+                ) / (4 * h * h)
+                assert np.allclose(Hq[k, m], fd, atol=1e-6)
+
+
+def _along(robot, q, u, order, h=2e-2):
+    """``d^order J̃(q + s u) / ds^order`` at s = 0 by central differences (O(h²))."""
+    J = [robot.jacobian(q + t * h * u) for t in (-2, -1, 0, 1, 2)]
+    if order == 2:
+        return (J[1] - 2 * J[2] + J[3]) / h**2
+    return (J[4] - 2 * J[3] + 2 * J[1] - J[0]) / (2 * h**3)
+
+
+@pytest.mark.parametrize("fixture", ["robot_2r", "ur5", "panda", "puma"])
+def test_global_second_and_third_order_bounds_hold(request, fixture):
+    # M2, M3 bound ‖d²J̃/ds²‖₂, ‖d³J̃/ds³‖₂ along any unit direction that leaves the
+    # invariant first joint alone; checked at random points and by maximising over
+    # (q, u) with scipy from the best of them.
+    robot = request.getfixturevalue(fixture)
+    plan = _plan(robot)
+    keep = plan.keep.astype(float)
+    rng = np.random.default_rng(6)
+
+    def norm_of(z, order):
+        q, u = z[: robot.n], z[robot.n :] * keep
+        u = u / max(np.linalg.norm(u), 1e-300)
+        return np.linalg.norm(_along(robot, q, u, order), 2)
+
+    for order, bound in ((2, plan.M2), (3, plan.M3)):
+        Z = np.concatenate([robot.sample(rng, 60), rng.normal(size=(60, robot.n))], axis=1)
+        vals = [norm_of(z, order) for z in Z]
+        assert max(vals) <= bound * (1 + 1e-2)
+        z0 = Z[int(np.argmax(vals))]
+        res = minimize(
+            lambda z, o=order: -norm_of(z, o), z0, method="Nelder-Mead", options={"maxiter": 400}
+        )
+        assert -res.fun <= bound * (1 + 1e-2)
+
+
+def test_rate_bounds_every_combination():
+    # max_{|u|=1} ‖Σ u_k T_k‖₂ ≤ _rate(T), and _rate(T) is no larger than the Frobenius
+    # (Gram) bound; the maximum is approached by scipy from random starts.
+    rng = np.random.default_rng(9)
+    for K, p, q in ((5, 1, 1), (5, 3, 3), (6, 2, 4), (25, 3, 2)):
+        T = rng.normal(size=(1, K, p, q))
+        bound = _rate(T)[0]
+        F = T.reshape(K, -1)
+        assert bound <= np.sqrt(np.linalg.eigvalsh(F @ F.T)[-1]) * (1 + 1e-12)
+
+        def neg(u, T=T):
+            u = u / np.linalg.norm(u)
+            return -np.linalg.norm(np.tensordot(u, T[0], axes=1), 2)
+
+        best = min(minimize(neg, rng.normal(size=K), method="Nelder-Mead").fun for _ in range(5))
+        assert -best <= bound * (1 + 1e-9)
+        assert -best >= 0.5 * bound  # the bound is not vacuous here

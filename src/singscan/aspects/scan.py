@@ -25,7 +25,7 @@ from singscan.aspects.regular import measure
 from singscan.aspects.result import Aspect, AspectsResult, Evidence
 from singscan.aspects.settings import AspectSettings
 from singscan.classify.analysis import generic_rank
-from singscan.kernels import prepare
+from singscan.kernels import jacobians, prepare
 from singscan.model.robot import Robot
 
 #: Stages of the search, as shares of the samples (the count after each is the history).
@@ -129,9 +129,8 @@ def find_aspects(
     square = robot.m == robot.n and rg == robot.n
 
     def det_of(X: np.ndarray) -> np.ndarray:
-        d = measure(robot, domain, X, rg, s.tol, s.backend).det
-        assert d is not None
-        return d
+        # det J̃ alone (measure's det, without the radii the separators do not need).
+        return np.linalg.det(jacobians(robot, np.atleast_2d(X) * domain.scale, s.backend)[0])
 
     seps = find_separators(robot, domain, det_of if square else None, rng)
     names = seps.names(robot, domain)

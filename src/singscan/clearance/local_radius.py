@@ -58,6 +58,8 @@ in chain order; elsewhere :func:`local_radii` returns the radius of
 
 from __future__ import annotations
 
+import itertools
+import math
 import weakref
 from dataclasses import dataclass
 
@@ -76,12 +78,14 @@ class _Plan:
 
     Attributes:
         M2: the global second-order bound.
+        M3: the global third-order bound.
         keep: ``(n,)`` the joints kept (all but :func:`singscan.clearance.radius.invariant_joint`).
         rho: ``(n,)`` the chain bounds ``ρ_j`` of ``‖v_j‖``, divided by ``ℓ``.
         lin: whether the task has linear rows; ang: whether it has angular rows.
     """
 
     M2: float
+    M3: float
     keep: np.ndarray
     rho: np.ndarray
     lin: bool
@@ -114,7 +118,8 @@ def _plan(robot: Robot) -> _Plan | None:
         if k0 is not None:
             keep[k0] = False
         M2 = float(_second_order(rho[None, :], keep, lin, ang)[0])
-        plan = _Plan(M2, keep, rho, lin, ang)
+        M3 = _third_order(rho, keep, lin, ang)
+        plan = _Plan(M2, M3, keep, rho, lin, ang)
     _PLANS[robot] = plan
     return plan
 
@@ -140,6 +145,49 @@ def _second_order(rho: np.ndarray, keep: np.ndarray, lin: bool, ang: bool) -> np
         lam = np.linalg.eigvalsh(0.5 * (B + np.transpose(B, (0, 2, 1))))[:, -1]
         total += lam * lam
     return np.sqrt(total)
+
+
+def _derive(terms: list[tuple[tuple[int, ...], int | None]], l: int) -> list:
+    """``∂_l`` of a sum of nested cross products (the module docstring's rules).
+
+    A term ``(zs, v)`` is a nested cross product of the unit axes ``z_a`` (``a`` in
+    ``zs``) and, for linear rows, one ``v_v`` (``v = None``: angular rows, axes only);
+    its norm is at most ``ρ_v`` (or 1).  By the product rule ``∂_l`` of the term is the
+    sum of the terms with one factor differentiated: ``∂_l z_a = z_l × z_a`` for
+    ``l < a`` (else 0) adds ``z_l``; ``∂_l v_j = z_l × v_j`` for ``l ≤ j`` adds ``z_l``,
+    and ``∂_l v_j = z_j × v_l`` for ``l > j`` adds ``z_j`` and turns ``v_j`` into ``v_l``.
+    """
+    out = []
+    for zs, v in terms:
+        out += [(zs + (l,), v) for a in zs if l < a]
+        if v is not None:
+            out.append((zs + (l,), v) if l <= v else (zs + (v,), l))
+    return out
+
+
+def _third_order(rho: np.ndarray, keep: np.ndarray, lin: bool, ang: bool) -> float:
+    """``M₃ ≥ sup ‖d³J̃(x + su)/ds³‖₂`` over ``x`` and unit ``u``: the module docstring's
+    third-order bound from the chain bounds ``ρ`` (divided by ``ℓ``)."""
+    n = rho.shape[0]
+    kept = [k for k in range(n) if keep[k]]
+    total = 0.0
+    for i in range(n):
+        B = np.zeros((n, n, n))
+        for k in kept:
+            for l in kept:
+                for m in kept:
+                    # ∂_m ∂_l ∂_k of the column, starting from v_i and z_i.
+                    tv: list = [((), i)]
+                    tz: list = [((i,), None)]
+                    for d in (k, l, m):
+                        tv, tz = _derive(tv, d), _derive(tz, d)
+                    bv = sum(rho[v] for _, v in tv)
+                    B[k, l, m] = math.sqrt((bv**2 if lin else 0.0) + (len(tz) ** 2 if ang else 0.0))
+        # Mixed partials commute: each ordering bounds the same derivative.
+        B = np.minimum.reduce([np.transpose(B, p) for p in itertools.permutations(range(3))])
+        # |Σ u_k u_l u_m b_klm| ≤ ‖B as an n × n² matrix‖₂ for unit u (‖u ⊗ u‖ = 1).
+        total += float(np.linalg.norm(B.reshape(n, n * n), 2)) ** 2
+    return math.sqrt(total)
 
 
 def _world_jacobians(robot: Robot, Q: np.ndarray) -> np.ndarray:
@@ -177,6 +225,48 @@ def column_derivatives(robot: Robot, Q: np.ndarray, J6: np.ndarray | None = None
     D = np.concatenate([lin, ang], axis=1)  # (N, 6, k, i)
     D = np.transpose(D, (0, 2, 1, 3))[:, :, robot.rows, :]
     return D * robot.row_scale[None, None, :, None]
+
+
+def second_derivatives(robot: Robot, J6: np.ndarray) -> np.ndarray:
+    """``(N, n, n, m, n)``: ``∂²J̃/∂x_k∂x_l`` (unit-free task Jacobian), index ``k, l``
+    before the task rows and the columns, from world-aligned Jacobians.
+
+    The module docstring's column rules applied twice: with ``∂_l z_k = [l < k] z_l × z_k``
+    and ``∂_l v_i = z_l × v_i`` (``l ≤ i``) or ``z_i × v_l`` (``l > i``),
+    ``∂_l ∂_k v_i = ∂_l z_k × v_i + z_k × ∂_l v_i`` for ``k ≤ i``,
+    ``∂_l z_i × v_k + z_i × ∂_l v_k`` for ``k > i``, and
+    ``∂_l ∂_k z_i = ∂_l z_k × z_i + z_k × ∂_l z_i`` for ``k < i`` (0 otherwise).
+
+    Args:
+        robot: a robot for which :func:`in_scope` holds.
+        J6: ``(N, 6, n)`` world-aligned frame Jacobians (physical units).
+
+    Returns:
+        The second derivatives.
+    """
+    v, z = J6[:, :3], J6[:, 3:]
+    n = robot.n
+    up = np.triu(np.ones((n, n), dtype=bool))  # [k, i]: k ≤ i
+    zv = np.cross(z[:, :, :, None], v[:, :, None, :], axis=1)  # [a, b]: z_a × v_b
+    zz = np.cross(z[:, :, :, None], z[:, :, None, :], axis=1)
+    dv = np.where(up[None, None], zv, np.transpose(zv, (0, 1, 3, 2)))  # [l, i]: ∂_l v_i
+    dz = np.where(np.triu(up, 1)[None, None], zz, 0.0)  # [l, i]: ∂_l z_i
+    X = np.cross
+    # Axes [N, 3, l, k, i].
+    lin_up = X(dz[:, :, :, :, None], v[:, :, None, None, :], axis=1) + X(
+        z[:, :, None, :, None], dv[:, :, :, None, :], axis=1
+    )
+    lin_down = X(dz[:, :, :, None, :], v[:, :, None, :, None], axis=1) + X(
+        z[:, :, None, None, :], dv[:, :, :, :, None], axis=1
+    )
+    lin = np.where(up[None, None, None], lin_up, lin_down)
+    ang = X(dz[:, :, :, :, None], z[:, :, None, None, :], axis=1) + X(
+        z[:, :, None, :, None], dz[:, :, :, None, :], axis=1
+    )
+    ang = np.where(np.triu(up, 1)[None, None, None], ang, 0.0)
+    H = np.concatenate([lin, ang], axis=1)  # (N, 6, l, k, i)
+    H = np.transpose(H, (0, 3, 2, 1, 4))[:, :, :, robot.rows, :]
+    return H * robot.row_scale[None, None, None, :, None]
 
 
 def local_radii(robot: Robot, Q: np.ndarray, tol: float, rg: int | None = None) -> np.ndarray:
@@ -243,31 +333,55 @@ def radii_and_sigmas(
     if not keep.any() or N == 0:  # a one-joint arm whose joint changes no singular value
         return (np.where(a > 0, np.inf, 0.0) if not keep.any() else base), s
     D = column_derivatives(robot, np.zeros((N, robot.n)), J6)[:, keep]  # (N, K, m, n)
+    H = second_derivatives(robot, J6)[:, keep][:, :, keep]  # (N, K, K, m, n)
     K = D.shape[1]
-    G = D.reshape(N, K, -1) @ np.transpose(D.reshape(N, K, -1), (0, 2, 1))
-    L1 = np.sqrt(np.maximum(np.linalg.eigvalsh(G)[:, -1], 0.0))
-    terms = _gap_terms(U, s, np.transpose(Vt, (0, 2, 1)), D, rg)
-    M2 = np.full(N, plan.M2)
-    best = np.maximum(base, _second_radii(a, s, terms, L1, M2, tol, rg))
+    H = H.reshape(N, K * K, *H.shape[3:])
+    L1, S = _rates([D, H])
+    bounds = _Bounds(L1, S, np.full(N, plan.M2), np.full(N, plan.M3))
+    terms = _gap_terms(U, s, np.transpose(Vt, (0, 2, 1)), D, H, rg)
+    best = np.maximum(base, _second_radii(a, s, terms, bounds, tol, rg))
     return best, s
+
+
+@dataclass(frozen=True)
+class _Bounds:
+    """The whole-matrix bounds of the module docstring at ``N`` points.
+
+    Attributes:
+        L1: ``(N,)`` ``‖D_u J̃(x)‖₂ ≤ L₁``; S: ``(N,)`` ``‖D²_u J̃(x)‖₂ ≤ S``.
+        M2: ``(N,)`` the global second-order bound; M3: ``(N,)`` the third-order one.
+    """
+
+    L1: np.ndarray
+    S: np.ndarray
+    M2: np.ndarray
+    M3: np.ndarray
+
+    def remainder(self, rho: np.ndarray, s2: np.ndarray) -> np.ndarray:
+        """The bound of ``‖X(x + ρu) - X(x) - ρ D_u X(x)‖₂`` for a compression ``X`` of
+        ``J̃`` whose second derivative at ``x`` is at most ``s2``: the least of the
+        second-order and the third-order Taylor remainders."""
+        return np.minimum(0.5 * self.M2 * rho * rho, rho * rho * (0.5 * s2 + self.M3 * rho / 6.0))
 
 
 def _second_radii(
     a: np.ndarray,
     s: np.ndarray,
     terms: list[tuple[np.ndarray, ...]],
-    L1: np.ndarray,
-    M2: np.ndarray,
+    b: _Bounds,
     tol: float,
     rg: int,
 ) -> np.ndarray:
-    """The larger of the second-order and the gap radius, for per-point bounds ``M₂``."""
+    """The larger of the second-order and the gap radius."""
+    L1, M2 = b.L1, b.M2
     root = L1 + np.sqrt(L1 * L1 + 2.0 * M2 * a)
     with np.errstate(divide="ignore", invalid="ignore"):
         r2 = np.where(root > 0, 2.0 * a / root, np.where(a > 0, np.inf, 0.0))
-    r3 = np.zeros(a.shape[0])
-    for s_prev, t11, t22, b12, c21 in terms:
-        r3 = np.maximum(r3, _bisect(s, s_prev, s[:, rg - 1], t11, t22, b12, c21, L1, M2, tol))
+    # All block sizes bisected at once: (P·N,) arrays, point-wise bounds repeated.
+    P = len(terms)
+    block = tuple(np.concatenate(col) for col in zip(*terms))
+    rep = _Bounds(*(np.tile(x, P) for x in (b.L1, b.S, b.M2, b.M3)))
+    r3 = _bisect(np.tile(s, (P, 1)), block, rep, tol, rg).reshape(P, -1).max(axis=0)
     return np.maximum(np.where(a > 0, r2, 0.0), np.where(a > 0, r3, 0.0))
 
 
@@ -276,13 +390,43 @@ GAP_STEPS = 32
 
 
 def _rate(T: np.ndarray) -> np.ndarray:
-    """``(N,)`` a bound of ``max_{‖u‖=1} ‖Σ_k u_k T_k‖₂`` for the ``(N, K, p, q)`` blocks
-    ``T_k``: the root of the largest eigenvalue of their Gram matrix (Frobenius, over ``k``)."""
-    if T.shape[2] == 0 or T.shape[3] == 0:
-        return np.zeros(T.shape[0])
-    T = T.reshape(T.shape[0], T.shape[1], -1)
-    G = T @ np.transpose(T, (0, 2, 1))
-    return np.sqrt(np.maximum(np.linalg.eigvalsh(G)[:, -1], 0.0))
+    """``(N,)`` a bound of ``max_{‖w‖=1} ‖Σ_k w_k T_k‖₂`` for the ``(N, K, p, q)`` blocks
+    ``T_k``: the least of three spectral norms, each an upper bound.
+
+    With ``T(w) = Σ_k w_k T_k``: (i) ``‖T(w)‖₂ ≤ ‖T(w)‖_F = ‖[vec T_1 … vec T_K] w‖
+    ≤ λ_max(G)^½``, ``G_kl = ⟨T_k, T_l⟩_F``; (ii) ``T(w) = [T_1 … T_K](w ⊗ I_q)`` and
+    ``w ⊗ I_q`` has orthonormal columns, so ``‖T(w)‖₂ ≤ ‖[T_1 … T_K]‖₂ =
+    λ_max(Σ_k T_k T_kᵀ)^½``; (iii) likewise ``T(w) = (wᵀ ⊗ I_p)[T_1; …; T_K]``,
+    ``‖T(w)‖₂ ≤ λ_max(Σ_k T_kᵀ T_k)^½``.  For second derivatives ``k`` runs over
+    ordered pairs and ``w = u ⊗ u``, also of norm 1.
+    """
+    return _rates([T])[0]
+
+
+def _rates(blocks: list[np.ndarray]) -> list[np.ndarray]:
+    """:func:`_rate` of each ``(N, K, p, q)`` array of ``blocks``, the eigenvalue
+    problems of one size solved in one call (the walks' batches are small)."""
+    mats: list[tuple[int, np.ndarray]] = []
+    for b, T in enumerate(blocks):
+        N, K, p, q = T.shape
+        if p == 0 or q == 0 or K == 0:
+            continue
+        F = T.reshape(N, K, p * q)
+        gram = F @ np.transpose(F, (0, 2, 1)) if K <= p * q else np.transpose(F, (0, 2, 1)) @ F
+        wide = np.transpose(T, (0, 2, 1, 3)).reshape(N, p, K * q)  # [T_1 … T_K]
+        tall = T.reshape(N, K * p, q)  # [T_1; …; T_K]
+        mats += [(b, gram), (b, wide @ np.transpose(wide, (0, 2, 1)))]
+        mats.append((b, np.transpose(tall, (0, 2, 1)) @ tall))
+    best = [np.full(T.shape[0], np.inf) for T in blocks]
+    for d in sorted({A.shape[1] for _, A in mats}):
+        group = [(b, A) for b, A in mats if A.shape[1] == d]
+        stack = np.concatenate([A for _, A in group])
+        top = stack[:, 0, 0] if d == 1 else np.linalg.eigvalsh(stack)[:, -1]
+        at = 0
+        for b, A in group:
+            best[b] = np.minimum(best[b], top[at : at + A.shape[0]])
+            at += A.shape[0]
+    return [np.sqrt(np.maximum(np.where(np.isfinite(v), v, 0.0), 0.0)) for v in best]
 
 
 #: Largest trailing block (the ``p`` smallest singular values) tried by the gap radius.
@@ -290,69 +434,72 @@ GAP_BLOCKS = 3
 
 
 def _gap_terms(
-    U: np.ndarray, s: np.ndarray, V: np.ndarray, D: np.ndarray, rg: int
+    U: np.ndarray, s: np.ndarray, V: np.ndarray, D: np.ndarray, H: np.ndarray, rg: int
 ) -> list[tuple[np.ndarray, ...]]:
-    """Per trailing block size ``p = 1 … GAP_BLOCKS``: ``(σ_k, t₁₁, t₂₂, t₁₂, t₂₁)`` of the
-    module docstring's gap radius (``σ_k = ∞`` when the block is all of ``Σ_r``).
+    """Per trailing block size ``p = 1 … GAP_BLOCKS``: ``(σ_k, t₁₁, t₂₂, t₁₂, t₂₁)`` and
+    the second-order rates ``(h₁₁, h₂₂, h₁₂, h₂₁)`` of the module docstring's gap radius
+    (``σ_k = ∞`` when the block is all of ``Σ_r``).
 
     Args:
         U, s, V: the SVD ``J̃ = U diag(s) Vᵀ`` of the ``N`` unit-free Jacobians.
         D: ``(N, K, m, n)`` their derivatives along the kept joints.
+        H: ``(N, K², m, n)`` their second derivatives along pairs of kept joints.
         rg: the generic rank.
 
     Returns:
         One tuple of ``(N,)`` arrays per block size.
     """
     # The derivatives in the singular bases: T_k = U_rᵀ D_k V_r, sliced into blocks.
-    T = np.einsum("nip,nkij,njq->nkpq", U[:, :, :rg], D, V[:, :, :rg], optimize=True)
+    Ur, Vr = U[:, :, :rg], V[:, :, :rg]
+    UrT, Vr4 = np.transpose(Ur, (0, 2, 1))[:, None], Vr[:, None]
+    T = UrT @ D @ Vr4
+    T2 = UrT @ H @ Vr4
+    sizes = range(1, min(rg, GAP_BLOCKS) + 1)
+    cuts = [(slice(0, k), slice(0, k), slice(k, rg), slice(k, rg)) for k in (rg - p for p in sizes)]
+    blocks = [
+        X[:, :, a, b]
+        for lead, _, trail, _ in cuts
+        for X in (T, T2)
+        for a, b in ((lead, lead), (trail, trail), (lead, trail), (trail, lead))
+    ]
+    rates = _rates(blocks)
     out: list[tuple[np.ndarray, ...]] = []
-    for p in range(1, min(rg, GAP_BLOCKS) + 1):
+    for c, p in enumerate(sizes):
         k = rg - p
         s_prev = s[:, k - 1] if k else np.full(s.shape[0], np.inf)
-        out.append(
-            (
-                s_prev,
-                _rate(T[:, :, :k, :k]),
-                _rate(T[:, :, k:, k:]),
-                _rate(T[:, :, :k, k:]),
-                _rate(T[:, :, k:, :k]),
-            )
-        )
+        out.append((s_prev, *rates[8 * c : 8 * c + 8]))
     return out
 
 
-def _bisect(
-    s: np.ndarray,
-    s_prev: np.ndarray,
-    sr: np.ndarray,
-    t11: np.ndarray,
-    t22: np.ndarray,
-    b12: np.ndarray,
-    c21: np.ndarray,
-    L1: np.ndarray,
-    M2: np.ndarray,
-    tol: float,
-) -> np.ndarray:
+def _bisect(s: np.ndarray, block: tuple[np.ndarray, ...], b: _Bounds, tol: float, rg: int):
     """The largest ``ρ`` (to ``2^-GAP_STEPS`` of the bracket) at which the block
     certificate of the module docstring holds, 0 where it holds nowhere."""
+    s_prev, t11, t22, t12, t21, h11, h22, h12, h21 = block
+    sr = s[:, rg - 1]
 
     def holds(rho: np.ndarray) -> np.ndarray:
-        w = 0.5 * M2 * rho * rho  # the second-order remainder, in spectral norm
-        eps = rho * L1 + w  # ‖J̃(x + h) - J̃(x)‖₂ on the ball
+        eps = rho * b.L1 + b.remainder(rho, b.S)  # ‖J̃(x + h) - J̃(x)‖₂ on the ball
         tau = tol * np.maximum(s[:, 0] + eps, RANK_FLOOR)
-        gap = s_prev - (rho * t11 + w) - tau
+        gap = s_prev - (rho * t11 + b.remainder(rho, h11)) - tau
         with np.errstate(divide="ignore", invalid="ignore"):
             cross = np.where(
-                np.isfinite(s_prev), (rho * b12 + w + tau) * (rho * c21 + w + tau) / gap, 0.0
+                np.isfinite(s_prev),
+                (rho * t12 + b.remainder(rho, h12) + tau)
+                * (rho * t21 + b.remainder(rho, h21) + tau)
+                / gap,
+                0.0,
             )
-        return (gap > 0) & (sr - rho * t22 - w - tau - cross > 0)
+        return (gap > 0) & (sr - rho * t22 - b.remainder(rho, h22) - tau - cross > 0)
 
-    # Every bound grows with ρ, so the certificate holds on an interval [0, ρ*).
+    # Every bound grows with ρ, so the certificate holds on an interval [0, ρ*); it
+    # needs ρ t₂₂ < σ_r, ρ t₁₁ < σ_k and a remainder below σ_r, which bounds ρ*.
     lo = np.zeros(s.shape[0])
     with np.errstate(divide="ignore", invalid="ignore"):
         hi = np.where(t22 > 0, sr / t22, np.inf)
         hi = np.minimum(hi, np.where(t11 > 0, s_prev / t11, np.inf))
-        hi = np.minimum(hi, np.sqrt(2.0 * sr / np.maximum(M2, 1e-300)))
+        second = np.sqrt(2.0 * sr / np.maximum(b.M2, 1e-300))
+        third = np.cbrt(6.0 * sr / np.maximum(b.M3, 1e-300))
+        hi = np.minimum(hi, np.maximum(second, third))
     hi = np.where(np.isfinite(hi), hi, 1e6)
     for _ in range(GAP_STEPS):
         mid = 0.5 * (lo + hi)
