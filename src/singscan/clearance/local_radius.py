@@ -1,5 +1,5 @@
-"""A tighter certified singularity-free radius: the Jacobian's own derivative at the
-point, and a global bound on its second derivative.
+"""A tighter certified singularity-free radius: the Jacobian's own first and second
+derivatives at the point, and global bounds on its second and third derivatives.
 
 :mod:`singscan.clearance.radius` certifies ``r = a / L`` with ``a = (σ_{r_g} - tol·max(σ_1, 1))
 / (1 + tol)`` and ``L`` a global Lipschitz bound of ``J̃``.  Near a singularity the
@@ -8,9 +8,10 @@ module bounds the change along a segment ``x + s u`` (``‖u‖ = 1``) by Taylor
 formula with the derivative *at the point* and a global second-order term, and then a
 gap radius that lets only the smallest singular values' own rates count::
 
-    ‖J̃(x + ρu) - J̃(x)‖₂ ≤ ρ ‖D_u J̃(x)‖_F + ρ²/2 · sup ‖d²J̃/ds²‖_F ≤ L₁ ρ + M₂ ρ²/2,
+    ‖J̃(x + ρu) - J̃(x)‖₂ ≤ ρ ‖D_u J̃(x)‖₂ + ρ²/2 · sup ‖d²J̃/ds²‖₂ ≤ L₁ ρ + M₂ ρ²/2,
 
-with ``L₁ = λ_max(G)^½``, ``G_kl = ⟨∂_k J̃(x), ∂_l J̃(x)⟩_F`` (so ``‖D_u J̃‖_F² = uᵀGu``)
+with ``L₁`` the rate (below) of the derivatives ``∂_k J̃(x)`` (at most
+``λ_max(G)^½``, ``G_kl = ⟨∂_k J̃(x), ∂_l J̃(x)⟩_F``, since ``‖D_u J̃‖_F² = uᵀGu``)
 and ``M₂`` below.  Weyl's inequality as in :mod:`singscan.clearance.radius` then keeps the rank
 for every ``ρ < r₂ = 2a / (L₁ + (L₁² + 2 M₂ a)^½)``, the positive root of
 ``M₂ρ²/2 + L₁ρ = a``.  The radius returned is ``max(r, r₂)``: both are certified.
@@ -32,24 +33,55 @@ symmetrised matrix of these bounds, ``‖d²c̃_i/ds²‖ ≤ |u|ᵀ B_i |u| ≤
 ``M₂ = (Σ_i λ_max(B_i)²)^½``.  The first moving joint drops out of all three when it
 changes no singular value (:func:`singscan.clearance.radius.invariant_joint`).
 
+Third order and the second derivative at the point.  The same rules give
+``∂_l ∂_k c_i`` exactly from the columns at ``x`` (:func:`second_derivatives`),
+and applied three times they bound ``‖∂_m ∂_l ∂_k c_i‖`` by sums of ``ρ_j`` (each
+term of the product rule is a nested cross product of unit axes and one ``v_j``,
+so of norm at most ``ρ_j``; :func:`_derive` enumerates the terms).  With
+``B_i[k, l, m]`` those bounds (the least over the orderings of ``k, l, m``: mixed
+partials commute), ``‖d³c̃_i/ds³‖ ≤ Σ |u_k u_l u_m| B_i[k, l, m] ≤ ‖B_i‖₂`` with
+``B_i`` read as an ``n × n²`` matrix (``‖u ⊗ u‖ = 1``), and
+``M₃ = (Σ_i ‖B_i‖₂²)^½ ≥ sup ‖d³J̃/ds³‖₂``.  Taylor's formula with integral
+remainder then bounds, for any fixed compression ``X = PᵀJ̃Q`` (``P``, ``Q`` with
+orthonormal columns, so ``‖PᵀMQ‖₂ ≤ ‖M‖₂``)::
+
+    ‖X(x + ρu) - X(x) - ρ D_u X(x)‖₂ ≤ min(M₂ρ²/2,  ρ² s_X/2 + M₃ρ³/6),
+
+with ``s_X ≥ ‖D²_u X(x)‖₂`` for every unit ``u``.
+
+Rates (:func:`_rate`).  For blocks ``T_k`` (``k`` over the kept joints, or over
+ordered pairs with weights ``w = u ⊗ u`` for second derivatives; ``‖w‖ = 1``
+either way) ``max_{‖w‖=1} ‖Σ_k w_k T_k‖₂`` is at most each of
+``λ_max(G)^½`` (``G_kl = ⟨T_k, T_l⟩_F``: ``‖·‖₂ ≤ ‖·‖_F``),
+``λ_max(Σ_k T_k T_kᵀ)^½`` (``Σ w_k T_k = [T_1 … T_K](w ⊗ I)`` and ``w ⊗ I`` has
+orthonormal columns) and ``λ_max(Σ_k T_kᵀ T_k)^½`` (the transpose); the least is
+taken.  ``L₁`` and ``S`` are the rates of ``∂_k J̃(x)`` and ``∂_k ∂_l J̃(x)``.
+
 The gap radius.  Weyl's bound lets every part of ``ΔJ̃`` lower ``σ_{r_g}``; most
-of it only turns the singular vectors.  With the SVD ``J̃(x) = U Σ Vᵀ``, split
-the first ``r = r_g`` singular directions into the ``k = r - p`` leading and the
-``p`` trailing ones (``p = 1 … GAP_BLOCKS``), and compress
-``A(h) = U_rᵀ J̃(x + h) V_r = Σ_r + Ẽ(h)``.  By interlacing ``σ_r(J̃(x + h)) ≥
-σ_min(A(h))``, and ``σ_min(A) > τ`` exactly when ``A + F`` is nonsingular for
-every ``‖F‖₂ ≤ τ``.  By the Schur complement of the leading block, ``A + F`` is
-nonsingular when::
+of it only turns the singular vectors.  With the SVD ``J̃(x) = U Σ Vᵀ`` and
+``r = r_g``, compress ``A(h) = U_rᵀ J̃(x + h) V_r = Σ_r + Ẽ(h)``.  By
+interlacing ``σ_r(J̃(x + h)) ≥ σ_min(A(h))``, and ``σ_min(A) > τ`` exactly when
+``A + F`` is nonsingular for every ``‖F‖₂ ≤ τ``.  Split the singular directions
+into ``L`` (the ``k = r - p`` leading ones), ``A`` (the next ``p - 1``) and ``B``
+(the last), ``p = 1 … GAP_BLOCKS``, and write ``R_XY ≥ ‖(Ẽ + F)_XY‖`` for the
+blocks: on the ball ``‖h‖ ≤ ρ``, ``R_XY = ρ t_XY + min(M₂ρ²/2, ρ² s_XY/2 +
+M₃ρ³/6) + τ`` with ``t_XY``, ``s_XY`` the rates of the compressed first and second
+derivatives ``U_Xᵀ ∂J̃ V_Y`` (``t_BB`` is the gradient of ``σ_r`` itself).  Twice
+the Schur complement: ``(A + F)_LL`` is invertible with inverse of norm at most
+``1/g`` when ``g = σ_k - R_LL > 0``; then ``A + F`` is nonsingular exactly when
+``S = (A + F)_{A∪B} - (A + F)_{A∪B, L} (A + F)_LL⁻¹ (A + F)_{L, A∪B}`` is, and
+``S = Σ_{A∪B} + Ẽ'`` with ``‖Ẽ'_XY‖ ≤ β_XY = R_XY + R_XL R_LY / g``
+(``X, Y ∈ {A, B}``).  Again, ``S_AA`` is invertible when ``g₂ = σ_{r-1} - β_AA > 0``
+and then ``S`` is nonsingular when its scalar complement is nonzero, which holds when::
 
-    g = σ_k - ‖Ẽ₁₁‖ - τ > 0   and   σ_r - ‖Ẽ₂₂‖ - τ - (‖Ẽ₁₂‖ + τ)(‖Ẽ₂₁‖ + τ) / g > 0.
+    σ_r - β_BB - β_AB β_BA / g₂ > 0.
 
-On the ball ``‖h‖ ≤ ρ`` each block obeys ``‖Ẽ_ab(h)‖ ≤ ρ t_ab + M₂ρ²/2`` with
-``t_ab = λ_max(G_ab)^½`` the Gram bound of the compressed derivatives
-``U_aᵀ ∂_k J̃ V_b`` (for ``p = 1``, ``t₂₂`` is the gradient of ``σ_r`` itself), and
-``τ = tol·max(σ_1 + ρ L₁ + M₂ρ²/2, 1)`` covers the rank test's threshold.  Every
-term grows with ``ρ``, so the largest ``ρ`` for which both inequalities hold is
-found by bisection (``GAP_STEPS`` halvings, keeping the end at which they hold).
-No configuration in that ball has rank below ``r_g``.
+(``p = 1``: ``A`` is empty and the test is ``σ_r - β_BB > 0``; ``k = 0``: ``L``
+is empty and ``β = R``.)  ``τ = tol·max(σ_1 + ρ L₁ + min(M₂ρ²/2, ρ²S/2 + M₃ρ³/6),
+1)`` bounds the rank test's threshold at ``x + h`` (Weyl).  Every term grows with
+``ρ``, so the three inequalities hold on an interval ``[0, ρ*)``, whose end is found
+by bisection (``GAP_STEPS`` halvings, keeping the end at which they hold); the
+largest over ``p`` is taken.  No configuration in that ball has rank below ``r_g``.
 
 Scope: serial chains of revolute joints whose moving joints all carry the frame,
 in chain order; elsewhere :func:`local_radii` returns the radius of
@@ -436,9 +468,10 @@ GAP_BLOCKS = 3
 def _gap_terms(
     U: np.ndarray, s: np.ndarray, V: np.ndarray, D: np.ndarray, H: np.ndarray, rg: int
 ) -> list[tuple[np.ndarray, ...]]:
-    """Per trailing block size ``p = 1 … GAP_BLOCKS``: ``(σ_k, t₁₁, t₂₂, t₁₂, t₂₁)`` and
-    the second-order rates ``(h₁₁, h₂₂, h₁₂, h₂₁)`` of the module docstring's gap radius
-    (``σ_k = ∞`` when the block is all of ``Σ_r``).
+    """Per trailing block size ``p = 1 … GAP_BLOCKS``: ``(σ_k, σ_{r-1})`` and the first-
+    and second-order rates of the blocks ``LL AA BB LA AL LB BL AB BA`` of the module
+    docstring's gap radius (``L`` the ``k = r - p`` leading directions, ``A`` the next
+    ``p - 1``, ``B`` the last; a singular value is ``∞`` when its block is empty).
 
     Args:
         U, s, V: the SVD ``J̃ = U diag(s) Vᵀ`` of the ``N`` unit-free Jacobians.
@@ -447,7 +480,8 @@ def _gap_terms(
         rg: the generic rank.
 
     Returns:
-        One tuple of ``(N,)`` arrays per block size.
+        One tuple of ``(N,)`` arrays per block size: the two singular values, the nine
+        first-order rates, the nine second-order rates.
     """
     # The derivatives in the singular bases: T_k = U_rᵀ D_k V_r, sliced into blocks.
     Ur, Vr = U[:, :, :rg], V[:, :, :rg]
@@ -455,48 +489,56 @@ def _gap_terms(
     T = UrT @ D @ Vr4
     T2 = UrT @ H @ Vr4
     sizes = range(1, min(rg, GAP_BLOCKS) + 1)
-    cuts = [(slice(0, k), slice(0, k), slice(k, rg), slice(k, rg)) for k in (rg - p for p in sizes)]
-    blocks = [
-        X[:, :, a, b]
-        for lead, _, trail, _ in cuts
-        for X in (T, T2)
-        for a, b in ((lead, lead), (trail, trail), (lead, trail), (trail, lead))
-    ]
+    blocks = []
+    for p in sizes:
+        L, A, B = slice(0, rg - p), slice(rg - p, rg - 1), slice(rg - 1, rg)
+        pairs = ((L, L), (A, A), (B, B), (L, A), (A, L), (L, B), (B, L), (A, B), (B, A))
+        blocks += [X[:, :, a, b] for X in (T, T2) for a, b in pairs]
     rates = _rates(blocks)
+    inf = np.full(s.shape[0], np.inf)
     out: list[tuple[np.ndarray, ...]] = []
     for c, p in enumerate(sizes):
         k = rg - p
-        s_prev = s[:, k - 1] if k else np.full(s.shape[0], np.inf)
-        out.append((s_prev, *rates[8 * c : 8 * c + 8]))
+        out.append(
+            (
+                s[:, k - 1] if k else inf,
+                s[:, rg - 2] if p > 1 else inf,
+                *rates[18 * c : 18 * c + 18],
+            )
+        )
     return out
 
 
 def _bisect(s: np.ndarray, block: tuple[np.ndarray, ...], b: _Bounds, tol: float, rg: int):
-    """The largest ``ρ`` (to ``2^-GAP_STEPS`` of the bracket) at which the block
+    """The largest ``ρ`` (to ``2^-GAP_STEPS`` of the bracket) at which the nested block
     certificate of the module docstring holds, 0 where it holds nowhere."""
-    s_prev, t11, t22, t12, t21, h11, h22, h12, h21 = block
+    s_lead, s_mid = block[0], block[1]
+    t, h = block[2:11], block[11:20]
+    LL, AA, BB, LA, AL, LB, BL, AB, BA = range(9)
     sr = s[:, rg - 1]
 
     def holds(rho: np.ndarray) -> np.ndarray:
         eps = rho * b.L1 + b.remainder(rho, b.S)  # ‖J̃(x + h) - J̃(x)‖₂ on the ball
         tau = tol * np.maximum(s[:, 0] + eps, RANK_FLOOR)
-        gap = s_prev - (rho * t11 + b.remainder(rho, h11)) - tau
+        R = [rho * t[i] + b.remainder(rho, h[i]) + tau for i in range(9)]
         with np.errstate(divide="ignore", invalid="ignore"):
-            cross = np.where(
-                np.isfinite(s_prev),
-                (rho * t12 + b.remainder(rho, h12) + tau)
-                * (rho * t21 + b.remainder(rho, h21) + tau)
-                / gap,
-                0.0,
-            )
-        return (gap > 0) & (sr - rho * t22 - b.remainder(rho, h22) - tau - cross > 0)
+            g = s_lead - R[LL]
+            c = np.where(np.isfinite(s_lead), 1.0 / g, 0.0)
+            aa = R[AA] + R[AL] * R[LA] * c
+            ab = R[AB] + R[AL] * R[LB] * c
+            ba = R[BA] + R[BL] * R[LA] * c
+            bb = R[BB] + R[BL] * R[LB] * c
+            g2 = s_mid - aa
+            c2 = np.where(np.isfinite(s_mid), 1.0 / g2, 0.0)
+            last = sr - bb - ab * ba * c2
+        return (g > 0) & (g2 > 0) & (last > 0)
 
     # Every bound grows with ρ, so the certificate holds on an interval [0, ρ*); it
-    # needs ρ t₂₂ < σ_r, ρ t₁₁ < σ_k and a remainder below σ_r, which bounds ρ*.
+    # needs ρ t_BB < σ_r, ρ t_LL < σ_k and a remainder below σ_r, which bounds ρ*.
     lo = np.zeros(s.shape[0])
     with np.errstate(divide="ignore", invalid="ignore"):
-        hi = np.where(t22 > 0, sr / t22, np.inf)
-        hi = np.minimum(hi, np.where(t11 > 0, s_prev / t11, np.inf))
+        hi = np.where(t[BB] > 0, sr / t[BB], np.inf)
+        hi = np.minimum(hi, np.where(t[LL] > 0, s_lead / t[LL], np.inf))
         second = np.sqrt(2.0 * sr / np.maximum(b.M2, 1e-300))
         third = np.cbrt(6.0 * sr / np.maximum(b.M3, 1e-300))
         hi = np.minimum(hi, np.maximum(second, third))
