@@ -98,6 +98,7 @@ def main() -> None:
         robot = load_robot(name)
         rg = generic_rank(robot, settings.tol)
         Q = robot.sample(np.random.default_rng(7), args.points)
+        local_radii(robot, Q[:1], settings.tol, rg)  # the per-robot bounds, once
         t0 = baseline_us(robot, Q)
         t = time.process_time()
         before = radii(robot, Q, settings.tol, rg)

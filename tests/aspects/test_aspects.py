@@ -414,3 +414,73 @@ def test_multi_limb_robot_counts_each_limb(cli, tmp_path):
     assert right["domain"] == ["circle", "interval"]
     # The left arm's aspects hold one IK solution each of a pose: not cuspidal.
     assert left["ik"]["verdict"] == "not cuspidal"
+
+
+# -- a 7-DOF SRS arm: its straight elbow is a codimension-1 wall -------------------------
+def _srs_urdf(elbow: float) -> str:
+    """Shoulder z-y-z about one point, upper arm 0.4 along z, elbow about y, forearm 0.4,
+    wrist z-y-z about one point, tool 0.1: the SRS geometry (the KUKA LBR iiwa's)."""
+    axes = ("0 0 1", "0 1 0", "0 0 1", "0 1 0", "0 0 1", "0 1 0", "0 0 1")
+    offsets = (0.0, 0.0, 0.2, 0.2, 0.2, 0.2, 0.0)
+    links = "".join(f'<link name="l{i}"/>' for i in range(8)) + '<link name="tool"/>'
+    joints = ""
+    for i, (ax, z) in enumerate(zip(axes, offsets)):
+        lo, hi = (-elbow, elbow) if i == 3 else (-math.pi, math.pi)
+        joints += (
+            f'<joint name="q{i + 1}" type="revolute"><parent link="l{i}"/>'
+            f'<child link="l{i + 1}"/><origin xyz="0 0 {z}"/><axis xyz="{ax}"/>'
+            f'<limit lower="{lo!r}" upper="{hi!r}" effort="1" velocity="1"/></joint>'
+        )
+    joints += (
+        '<joint name="t" type="fixed"><parent link="l7"/><child link="tool"/>'
+        '<origin xyz="0 0 0.1"/></joint>'
+    )
+    return f'<robot name="srs7">{links}{joints}</robot>'
+
+
+def test_srs_arm_straight_elbow_cuts_joint_space_in_two(tmp_path):
+    # By hand: with the wrist centre W fixed by the pose, |SW| = 2·0.4·cos(q4/2) is
+    # largest at q4 = 0, where W cannot move along SW whatever the other joints do: the
+    # 6x7 Jacobian has rank 5 on the whole hyperplane q4 = 0 (codimension 1).  The
+    # elbow's range [-2, 2] holds no other root of |SW|' (q4 = ±π), and the other
+    # rank drops (shoulder q2 = 0, wrist q6 = 0) need a second condition (the seventh
+    # joint makes up the lost direction), so they cut nothing: 2 aspects, q4 < 0, q4 > 0.
+    path = tmp_path / "srs7.urdf"
+    path.write_text(_srs_urdf(2.0))
+    robot = load_robot(path, frame="tool")
+    rng = np.random.default_rng(4)
+
+    def smin(q):
+        return np.linalg.svd(fd_jacobian(robot, q), compute_uv=False)[-1]
+
+    Q = rng.uniform(0.3, 1.8, (6, 7)) * rng.choice([-1.0, 1.0], (6, 7))
+    for q in Q:  # q4 = 0 is singular everywhere (own finite-difference Jacobian)
+        q0 = q.copy()
+        q0[3] = 0.0
+        assert smin(q0) < 1e-7
+        for k in (1, 5):  # q2 = 0 or q6 = 0 alone is not
+            qk = q.copy()
+            qk[k] = 0.0
+            assert smin(qk) > 1e-4
+    res = find_aspects(robot, AspectSettings(samples=160, poses=0))
+    assert not res.square and res.branches is None and "redundant" in res.note
+    # No det J, so no proven lower bound: the count is the settled number of components
+    # (every stage of the search found 2), not certain.
+    assert res.count == 2 and all(h[1] == 2 for h in res.evidence.history)
+    assert res.evidence.lower_bound == 1 and not res.certain
+    assert sorted(np.sign(a.representative[3]) for a in res.aspects) == [-1, 1]
+    for a in range(2):  # each aspect on one side of the wall q4 = 0
+        assert len(set(np.sign(res.samples[res.sample_aspect == a, 3]))) == 1
+
+
+def test_redundant_planar_3r_codimension_2_set_cuts_nothing(tmp_path):
+    # Planar 3R, task x y (n = 3 > m = 2).  By hand: the columns of J are z × (p - o_i),
+    # so rank J < 2 exactly when the joints and the tip are collinear, q2, q3 ∈ {0, π}:
+    # isolated lines of the 3-torus (codimension 2), which cut nothing: one aspect.
+    path = write_planar_spec(tmp_path, [1.0, 0.8, 0.5], name="red3r")
+    robot = load_robot(path, task="planar")
+    assert (robot.n, robot.m) == (3, 2)
+    J = fd_jacobian(robot, np.array([0.4, 0.0, np.pi]))[:2]
+    assert np.linalg.svd(J, compute_uv=False)[-1] < 1e-7  # collinear: singular
+    res = find_aspects(robot, AspectSettings(samples=400, poses=0))
+    assert res.count == 1 and "redundant" in res.note and res.branches is None
