@@ -16,7 +16,9 @@ Timing: the radius per point, CPU time (``time.process_time``), before and after
 to the baseline of the brief measured in the same run (a Pinocchio
 ``computeFrameJacobian`` loop and one batched ``np.linalg.svd``).
 
-Run: ``python bench/radius_ratio.py [--points N]``.
+With ``--near``, the same for points within 0.15 rad of a singular set (``NEAR``).
+
+Run: ``python bench/radius_ratio.py [--points N] [--near]``.
 """
 
 from __future__ import annotations
@@ -36,6 +38,15 @@ from singscan.clearance.radius import radii
 from singscan.model.loading import load_robot
 
 ARMS = ("planar_2r", "planar_3r", "ur5", "panda", "puma560_dh")
+#: Joint values on (or next to) each arm's singular set: the ``--near`` points put one of
+#: them, plus up to ±0.15 rad, into a random configuration.
+NEAR = {
+    "planar_2r": ((1, 0.0), (1, np.pi)),
+    "planar_3r": ((1, 0.0), (2, 0.0)),
+    "ur5": ((4, 0.0), (2, 0.0), (2, np.pi)),
+    "panda": ((3, -0.07), (5, 0.0)),
+    "puma560_dh": ((4, 0.0), (2, -1.5237)),
+}
 
 
 def _margin(robot, q: np.ndarray, tol: float, rg: int) -> float:
@@ -86,6 +97,9 @@ def baseline_us(robot, Q: np.ndarray) -> float:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--points", type=int, default=30)
+    parser.add_argument(
+        "--near", action="store_true", help="also points within 0.15 rad of a singular set"
+    )
     args = parser.parse_args()
     settings = Settings()
     print(f"load: {os.getloadavg()[0]:.2f} (1-min average), CPU µs per point")
@@ -127,6 +141,38 @@ def main() -> None:
             f"{rb.max():13.2f} {ra.max():12.2f} {int(np.sum(ra < 1)) + bad:10d} "
             f"{caught:4d}/{len(want):<5d} {t0:5.0f}/{tb:.0f}/{ta:<5.0f}"
         )
+
+    if args.near:
+        print("near the singular set (d / r after; SLSQP inside every ball from 4 starts):")
+        for name in ARMS:
+            near_points(name, args.points, settings)
+
+
+def near_points(name: str, points: int, settings: Settings) -> None:
+    """The ratio and the violations for points next to ``name``'s singular set."""
+    robot = load_robot(name)
+    rg = generic_rank(robot, settings.tol)
+    rng = np.random.default_rng(21)
+    Q = robot.sample(rng, points)
+    spots = NEAR[name]
+    for i, q in enumerate(Q):
+        k, v = spots[i % len(spots)]
+        q[k] = v + rng.uniform(-0.15, 0.15)
+    r = local_radii(robot, Q, settings.tol, rg)
+    ratios, bad = [], 0
+    for q, ri in zip(Q, r):
+        if ri <= 0:
+            continue
+        found = nearest_singularity(robot, q, settings)
+        toward = None if found is None else (found.q - q) / robot.joint_scale
+        if found is not None:
+            ratios.append(found.distance / ri)
+        bad += least_margin(robot, q, ri, settings.tol, rg, rng, toward) <= 0
+    print(
+        f"{name:12s} {len(ratios):6d} median {np.median(ratios):6.2f} worst "
+        f"{np.max(ratios):6.2f} least {np.min(ratios):6.3f} violations "
+        f"{bad + int(np.sum(np.array(ratios) < 1))}"
+    )
 
 
 if __name__ == "__main__":

@@ -50,12 +50,16 @@ orthonormal columns, so ``‖PᵀMQ‖₂ ≤ ‖M‖₂``)::
 with ``s_X ≥ ‖D²_u X(x)‖₂`` for every unit ``u``.
 
 Rates (:func:`_rate`).  For blocks ``T_k`` (``k`` over the kept joints, or over
-ordered pairs with weights ``w = u ⊗ u`` for second derivatives; ``‖w‖ = 1``
+unordered pairs with the weights ``w`` below for second derivatives; ``‖w‖ = 1``
 either way) ``max_{‖w‖=1} ‖Σ_k w_k T_k‖₂`` is at most each of
 ``λ_max(G)^½`` (``G_kl = ⟨T_k, T_l⟩_F``: ``‖·‖₂ ≤ ‖·‖_F``),
 ``λ_max(Σ_k T_k T_kᵀ)^½`` (``Σ w_k T_k = [T_1 … T_K](w ⊗ I)`` and ``w ⊗ I`` has
 orthonormal columns) and ``λ_max(Σ_k T_kᵀ T_k)^½`` (the transpose); the least is
-taken.  ``L₁`` and ``S`` are the rates of ``∂_k J̃(x)`` and ``∂_k ∂_l J̃(x)``.
+taken.  Second derivatives are symmetric (``∂_k∂_l = ∂_l∂_k``), so the ordered pairs
+fold into unordered ones: ``Σ_kl u_k u_l H_kl = Σ_{k≤l} w_kl H'_kl`` with
+``w = (u_k², √2 u_k u_l)`` of norm ``Σ_k u_k⁴ + 2Σ_{k<l} u_k² u_l² = 1`` and
+``H'_kk = H_kk``, ``H'_kl = √2 H_kl``.  ``L₁`` and ``S`` are the rates of ``∂_k J̃(x)``
+and ``∂_k ∂_l J̃(x)``.
 
 The gap radius.  Weyl's bound lets every part of ``ΔJ̃`` lower ``σ_{r_g}``; most
 of it only turns the singular vectors.  With the SVD ``J̃(x) = U Σ Vᵀ`` and
@@ -366,8 +370,10 @@ def radii_and_sigmas(
         return (np.where(a > 0, np.inf, 0.0) if not keep.any() else base), s
     D = column_derivatives(robot, np.zeros((N, robot.n)), J6)[:, keep]  # (N, K, m, n)
     H = second_derivatives(robot, J6)[:, keep][:, :, keep]  # (N, K, K, m, n)
-    K = D.shape[1]
-    H = H.reshape(N, K * K, *H.shape[3:])
+    # Σ_kl u_k u_l H_kl = Σ_{k≤l} w_kl H'_kl with w = (u_k², √2 u_k u_l), ‖w‖ = 1, and
+    # H'_kl = H_kl (k = l) or √2 H_kl: the unordered pairs only (H_kl = H_lk).
+    k_i, l_i = np.triu_indices(D.shape[1])
+    H = H[:, k_i, l_i] * np.where(k_i == l_i, 1.0, math.sqrt(2.0))[None, :, None, None]
     L1, S = _rates([D, H])
     bounds = _Bounds(L1, S, np.full(N, plan.M2), np.full(N, plan.M3))
     terms = _gap_terms(U, s, np.transpose(Vt, (0, 2, 1)), D, H, rg)
@@ -476,7 +482,8 @@ def _gap_terms(
     Args:
         U, s, V: the SVD ``J̃ = U diag(s) Vᵀ`` of the ``N`` unit-free Jacobians.
         D: ``(N, K, m, n)`` their derivatives along the kept joints.
-        H: ``(N, K², m, n)`` their second derivatives along pairs of kept joints.
+        H: ``(N, K(K+1)/2, m, n)`` their second derivatives along unordered pairs of
+            kept joints, weighted as in :func:`radii_and_sigmas`.
         rg: the generic rank.
 
     Returns:
