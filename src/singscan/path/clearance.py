@@ -149,12 +149,11 @@ class ClearanceScan:
             )
         return fast, np.where(np.isfinite(fast), err, 0.0)
 
-    def _fast_radius(self, line: Line, params: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        s1, srg = np.empty(params.size), np.empty(params.size)
-        for a in range(0, params.size, CHUNK):
-            J, _, _ = jacobians(
-                self.robot, line.q_many(params[a : a + CHUNK]), self.settings.backend
-            )
+    def _fast_radius(self, Q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:meth:`_fast` at the configurations ``Q``."""
+        s1, srg = np.empty(len(Q)), np.empty(len(Q))
+        for a in range(0, len(Q), CHUNK):
+            J, _, _ = jacobians(self.robot, Q[a : a + CHUNK], self.settings.backend)
             s1[a : a + CHUNK], srg[a : a + CHUNK], _, _ = fast_measures(
                 J, self.rg, self.settings.tol, backend=self.settings.backend
             )
@@ -165,6 +164,7 @@ class ClearanceScan:
         line: Line,
         S: np.ndarray,
         sigmas: tuple[np.ndarray, np.ndarray] | None = None,
+        Q: np.ndarray | None = None,
     ) -> tuple[tuple[float, float, np.ndarray], tuple[float, float, np.ndarray] | None]:
         """The state after the checked points ``S`` (increasing path parameters on
         ``line``), without taking it (:meth:`commit` does; :meth:`add` does both).
@@ -172,6 +172,7 @@ class ClearanceScan:
         Args:
             line: the joint path.
             S: the checked points' path parameters.
+            Q: ``line.q_many(S)``, when the caller has it already.
             sigmas: ``(σ_1, σ_{r_g})`` at ``S`` from the batched screen
                 (:func:`singscan.kernels.fast_measures`), if at hand.  The radii
                 are then screened values with a bound of their error (the
@@ -212,11 +213,14 @@ class ClearanceScan:
             R, E = self._fast(*sigmas)  # type: ignore[misc]
         k = lowest(S, R, E) if S.size else 0
         found(float(R[k]), float(S[k]))
-        lo, hi, rlo, rhi = S[:-1], S[1:], R[:-1], R[1:]
+        Q = line.q_many(S) if Q is None else Q
+        # The intervals' ends, their configurations (carried, not recomputed:
+        # line.q_many is elementwise), radii and radius errors.
+        lo, hi, qlo, qhi, rlo, rhi = S[:-1], S[1:], Q[:-1], Q[1:], R[:-1], R[1:]
         elo, ehi = E[:-1].copy(), E[1:].copy()
         rlo, rhi = rlo.copy(), rhi.copy()
         for depth in range(PATH_DEPTH + 1):
-            d = np.linalg.norm((line.q_many(hi) - line.q_many(lo)) / scale, axis=1)
+            d = np.linalg.norm((qhi - qlo) / scale, axis=1)
             low = np.maximum(0.0, (rlo - elo + rhi - ehi - d) / 2)
             high = np.maximum(0.0, (rlo + elo + rhi + ehi - d) / 2)
             unsure = (low < best[0]) & ~(high < best[0])
@@ -224,11 +228,13 @@ class ClearanceScan:
             settle(hi, rhi, ehi, unsure)
             lb = np.maximum(0.0, (rlo + rhi - d) / 2)
             keep = np.where(unsure, lb < best[0], high < best[0])
-            lo, hi, rlo, rhi, elo, ehi = (x[keep] for x in (lo, hi, rlo, rhi, elo, ehi))
+            lo, hi, qlo, qhi, rlo, rhi, elo, ehi = (
+                x[keep] for x in (lo, hi, qlo, qhi, rlo, rhi, elo, ehi)
+            )
             if lo.size == 0:
                 break
             if depth == PATH_DEPTH:
-                d = np.linalg.norm((line.q_many(hi) - line.q_many(lo)) / scale, axis=1)
+                d = np.linalg.norm((qhi - qlo) / scale, axis=1)
                 low = np.maximum(0.0, (rlo - elo + rhi - ehi - d) / 2)
                 high = np.maximum(0.0, (rlo + elo + rhi + ehi - d) / 2)
                 cand = low <= np.min(high)
@@ -241,13 +247,15 @@ class ClearanceScan:
                     bound = (float(lb[j]), at, line.q(at))
                 break
             mid = (lo + hi) / 2
+            qm = line.q_many(mid)
             if exact:
                 rm, em = self._radius(line, mid), np.zeros(mid.size)
             else:
-                rm, em = self._fast_radius(line, mid)
+                rm, em = self._fast_radius(qm)
             j = lowest(mid, rm, em)
             found(float(rm[j]), float(mid[j]))
             lo, hi = np.concatenate([lo, mid]), np.concatenate([mid, hi])
+            qlo, qhi = np.concatenate([qlo, qm]), np.concatenate([qm, qhi])
             rlo, rhi = np.concatenate([rlo, rm]), np.concatenate([rm, rhi])
             elo, ehi = np.concatenate([elo, em]), np.concatenate([em, ehi])
         return best, bound

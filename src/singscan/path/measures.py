@@ -16,6 +16,7 @@ import numpy as np
 
 from singscan.classify.analysis import Settings
 from singscan.kernels import fast_measures, jacobians
+from singscan.kernels.backend import backend_for, numba_module
 from singscan.measures.euler import abs_det_T
 from singscan.measures.metrics import sigma_ratio
 from singscan.model.robot import Robot
@@ -24,6 +25,7 @@ from singscan.path.line import Line
 __all__ = [
     "CHUNK",
     "CheckedPoints",
+    "det_sign_changes",
     "ill_conditioned_length",
     "jacobians_and_rotations",
     "measure_checked",
@@ -77,34 +79,78 @@ class CheckedPoints:
     sigma_min: np.ndarray  # σ_{r_g} (likewise)
 
 
+def det_sign_changes(J: np.ndarray, backend: str | None = None) -> np.ndarray:
+    """``det J_k · det J_{k+1} < 0`` for consecutive square Jacobians ``J`` ``(N, n, n)``,
+    exactly as with ``numpy.linalg.det``'s values.
+
+    With numba (:func:`~singscan.kernels.backend.backend_for` by ``N``), the
+    determinants come from :mod:`singscan.kernels.determinant` (about 20 times
+    faster than LAPACK's batched ``det`` on 6×6 matrices), and LAPACK is asked
+    only for those whose sign is not certain and their neighbours; otherwise
+    all from ``numpy.linalg.det``.
+
+    Args:
+        J: ``(N, n, n)`` Jacobians, ``N ≥ 1``.
+        backend: as :func:`singscan.kernels.fast_measures`.
+
+    Returns:
+        ``(N - 1,)`` booleans.
+    """
+    if backend_for(backend, J.shape[0], reuse_loaded=True) == "numba" and numba_module():
+        from singscan.kernels.determinant import DET_MAX_N, determinants
+
+        if J.shape[-1] <= DET_MAX_N:
+            det, certain = determinants(J)
+            if not certain.all():
+                # An uncertain sign, and its neighbours', from LAPACK: an interval
+                # with an uncertain end then takes LAPACK's product itself; two
+                # certain ends have LAPACK's signs and a product far from underflow.
+                need = ~certain
+                need[1:] |= ~certain[:-1]
+                need[:-1] |= ~certain[1:]
+                det[need] = np.linalg.det(J[need])
+            return det[:-1] * det[1:] < 0
+    det = np.linalg.det(J)
+    return det[:-1] * det[1:] < 0
+
+
 def measure_checked(
-    robot: Robot, line: Line, S: np.ndarray, rg: int, settings: Settings, spectral: bool = False
+    robot: Robot,
+    line: Line,
+    S: np.ndarray,
+    rg: int,
+    settings: Settings,
+    spectral: bool = False,
+    Q: np.ndarray | None = None,
 ) -> CheckedPoints:
     """Evaluate every checked point, in chunks of :data:`CHUNK` configurations.
 
     ``spectral``: Weyl's bound with ``‖ΔJ‖₂`` itself (an SVD per interval)
     rather than ``‖ΔJ‖_F``; the search re-checks with ``‖ΔJ‖₂`` either way.
+    ``Q``: ``line.q_many(S)`` when the caller has it already.
     """
     M = S.size
-    smin, smax, gim, det = np.empty(M), np.empty(M), np.empty(M), np.empty(M)
+    smin, smax, gim = np.empty(M), np.empty(M), np.empty(M)
     rank = np.empty(M, dtype=int)
     dJ, theta = np.zeros(max(M - 1, 0)), np.zeros(max(M - 1, 0))
     square = robot.m == robot.n == rg
+    sign_change = np.zeros(max(M - 1, 0), bool)
     prev = None
     for start in range(0, M, CHUNK):
         stop = min(M, start + CHUNK)
-        J, R = jacobians_and_rotations(robot, line.q_many(S[start:stop]), settings.backend)
+        part = line.q_many(S[start:stop]) if Q is None else Q[start:stop]
+        J, R = jacobians_and_rotations(robot, part, settings.backend)
         # σ_1 and σ_{r_g} through the Gram screen (the full SVD only where needed).
         smax[start:stop], smin[start:stop], _, rank[start:stop] = fast_measures(
             J, rg, settings.tol, backend=settings.backend
         )
-        if square:
-            det[start:stop] = np.linalg.det(J)
         gim[start:stop] = abs_det_T(settings.euler, R)
         # Differences with the previous point, across the chunk boundary too.
         if prev is not None:
             J, R = np.concatenate([prev[0][None], J]), np.concatenate([prev[1][None], R])
         first = start - 1 if prev is not None else start
+        if square and J.shape[0] > 1:
+            sign_change[first : stop - 1] = det_sign_changes(J, settings.backend)
         if J.shape[0] > 1:
             # ‖ΔJ‖_F ≥ ‖ΔJ‖₂: a cheaper, weaker bound; the search's Weyl screen
             # takes ‖ΔJ‖₂ on the intervals it lets through, so the same are searched.
@@ -126,7 +172,7 @@ def measure_checked(
         singular=rank < rg,
         gimbal=gim,
         ratio_lb=weyl_bound(np.stack([smin[:-1], smin[1:]]), np.stack([smax[:-1], smax[1:]]), dJ),
-        sign_change=(det[:-1] * det[1:] < 0) if square else np.zeros(max(M - 1, 0), bool),
+        sign_change=sign_change,
         # (det T)² = 1 - R_ab² and |ΔR_ab| ≤ θ, so (det T)² moves by at most 2θ.
         gimbal_lb2=(g2[:-1] + g2[1:] - 2.0 * theta) / 2.0,
         length=np.diff(S) * line.seg_len[seg] if M > 1 else np.zeros(0),

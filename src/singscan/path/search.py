@@ -46,8 +46,10 @@ from collections.abc import Callable
 import numpy as np
 
 from singscan.classify.analysis import Settings
+from singscan.clearance.radius import lipschitz_bound
 from singscan.measures.euler import abs_det_T, euler_report
 from singscan.model.robot import Robot
+from singscan.path.clearance import SIGMA_FLOOR, SIGMA_SLACK
 from singscan.path.line import (
     BLOCK,
     MAX_CHECKED_POINTS,
@@ -78,6 +80,7 @@ __all__ = [
     "Line",
     "checked_blocks",
     "checked_counts",
+    "certified_ratio_floor",
     "checked_parameters",
     "dips",
     "ill_conditioned_length",
@@ -89,6 +92,9 @@ __all__ = [
 
 #: Halvings of an interval while Weyl's bound cannot clear it (down to step / 2⁴).
 SCREEN_DEPTH = 4
+#: Taken off :func:`certified_ratio_floor` for the rounding of the values it
+#: bounds (the search's SVD: ~1e-15) and of the bound itself.
+RATIO_SLACK = 1e-9
 
 
 def _run_targets(values: np.ndarray, threshold: float, settled: float) -> set[int]:
@@ -304,6 +310,29 @@ def dips(
     return dips
 
 
+def certified_ratio_floor(robot: Robot, line: Line, smp: CheckedPoints, j: int) -> float:
+    """A lower bound of ρ over the whole interval ``[S_j, S_{j+1}]``, not first order:
+    ρ as the search evaluates it there cannot be below it.
+
+    σ_i is ``L``-Lipschitz in the unit-free joint coordinates
+    (:func:`singscan.clearance.radius.lipschitz_bound`), so at a point of the
+    segment at distance ``δ`` from one end and ``d - δ`` from the other,
+    ``σ_min ≥ max(σ_min,a - Lδ, σ_min,b - L(d - δ)) ≥ (σ_min,a + σ_min,b - Ld)/2``
+    and likewise ``σ_max ≤ (σ_max,a + σ_max,b + Ld)/2``.  The checked points'
+    σ come from the Gram screen (within :data:`~singscan.path.clearance.SIGMA_SLACK`
+    relative and :data:`~singscan.path.clearance.SIGMA_FLOOR`), and the search's
+    own SVD rounds by ~1e-15: :data:`RATIO_SLACK` is taken off for both.
+    """
+    L = lipschitz_bound(robot)
+    d = float(np.linalg.norm((line.q(float(smp.s[j + 1])) - line.q(float(smp.s[j]))) / line.scale))
+    a, b = slice(j, j + 2), SIGMA_SLACK
+    low = float(np.sum(smp.sigma_min[a])) * (1.0 - b) - 2 * SIGMA_FLOOR - L * d
+    high = float(np.sum(smp.sigma_max[a])) * (1.0 + b) + 2 * SIGMA_FLOOR + L * d
+    if not (low > 0 and high > 0 and math.isfinite(high)):
+        return 0.0
+    return low / high - RATIO_SLACK
+
+
 def search_ratio(
     robot: Robot,
     line: Line,
@@ -312,8 +341,21 @@ def search_ratio(
     threshold: float,
     tol: float,
     backend: str | None = None,
+    lowest: float | None = None,
 ) -> list[tuple[float, float]]:
-    """Minima ``(s, ρ)`` of ρ between checked points wherever a dip may hide."""
+    """Minima ``(s, ρ)`` of ρ between checked points wherever a dip may hide.
+
+    Args:
+        robot: the robot; line: the joint path; smp: the checked points' measures.
+        rg: the generic rank; threshold: the event threshold on ρ; tol: the rank tolerance.
+        backend: the kernels' backend (the Weyl screen's Jacobians).
+        lowest: the lowest ρ found on the path before these points, or ``None``.
+            An interval next to the lowest checked point is searched for the
+            worst point only; where :func:`certified_ratio_floor` proves that
+            ρ stays above both ``lowest`` and ``threshold`` on it, what the
+            search would find could be neither the worst point nor an event,
+            so it is left out (the result of the path is the same).
+    """
     if rg == 0 or smp.s.size < 2:
         return []
     S, ratio = smp.s, smp.ratio
@@ -331,7 +373,13 @@ def search_ratio(
     direct = set(np.flatnonzero(smp.sign_change).tolist())
     direct |= _run_targets(ratio, threshold, tol)
     jmin = int(np.argmin(ratio))  # the worst point is searched for in any case
-    direct |= {j for j in (jmin - 1, jmin) if 0 <= j < S.size - 1}
+    for j in (jmin - 1, jmin):
+        if 0 <= j < S.size - 1 and j not in direct:
+            if lowest is not None:
+                floor = certified_ratio_floor(robot, line, smp, j)
+                if floor > lowest and floor >= threshold:
+                    continue
+            direct.add(j)
     found = [
         _bracket(ratio_at, S[j], S[j + 1], line.xatol(S[j]), det_at if smp.sign_change[j] else None)
         for j in sorted(direct)

@@ -230,7 +230,8 @@ class Walk:
 
     def block(self, win: Window, S: np.ndarray) -> None:
         robot, settings, rg, line, near = self.robot, self.settings, self.rg, win.line, self.near
-        smp = measure_checked(robot, line, S, rg, settings, spectral=self.per_point)
+        Q = line.q_many(S)  # the checked configurations, for the measures and the clearance
+        smp = measure_checked(robot, line, S, rg, settings, spectral=self.per_point, Q=Q)
         fresh = slice(0 if self.blocks == 0 else 1, None)  # the shared first point counted once
         wp = np.zeros(S.size, bool)
         wp[fresh] = S[fresh] == np.round(S[fresh])
@@ -240,7 +241,16 @@ class Walk:
             "ill-conditioned": int(np.sum(wp & (smp.ratio < 1.0 / settings.kappa))),
             "gimbal-lock": int(np.sum(wp & (smp.gimbal < settings.gimbal_tol))),
         }
-        refined = search_ratio(robot, line, smp, rg, self.threshold, settings.tol, settings.backend)
+        refined = search_ratio(
+            robot,
+            line,
+            smp,
+            rg,
+            self.threshold,
+            settings.tol,
+            settings.backend,
+            lowest=None if self.per_point or self.lowest is None else self.lowest[0],
+        )
         jmin = int(np.argmin(smp.ratio))
         low = min([(float(smp.ratio[jmin]), float(S[jmin]))] + [(v, s) for s, v in refined])
         lowest = self.lowest
@@ -255,7 +265,9 @@ class Walk:
         )
         first = self.first if self.first is not None else line.q(float(S[0]))
         scanned = (
-            self.scan.advance(line, S, None if self.per_point else (smp.sigma_max, smp.sigma_min))
+            self.scan.advance(
+                line, S, None if self.per_point else (smp.sigma_max, smp.sigma_min), Q
+            )
             if self.scan is not None
             else None
         )
