@@ -211,8 +211,11 @@ class ClearanceScan:
             R, E = self._radius(line, S), np.zeros(S.size)
         else:
             R, E = self._fast(*sigmas)  # type: ignore[misc]
-        k = lowest(S, R, E) if S.size else 0
-        found(float(R[k]), float(S[k]))
+        # A point can lower ``best`` only if its radius can be below it: exact
+        # radii are computed for the lowest only then (found changes nothing else).
+        if S.size and np.min(R - E) < best[0]:
+            k = lowest(S, R, E)
+            found(float(R[k]), float(S[k]))
         Q = line.q_many(S) if Q is None else Q
         # The intervals' ends, their configurations (carried, not recomputed:
         # line.q_many is elementwise), radii and radius errors.
@@ -252,8 +255,9 @@ class ClearanceScan:
                 rm, em = self._radius(line, mid), np.zeros(mid.size)
             else:
                 rm, em = self._fast_radius(qm)
-            j = lowest(mid, rm, em)
-            found(float(rm[j]), float(mid[j]))
+            if np.min(rm - em) < best[0]:
+                j = lowest(mid, rm, em)
+                found(float(rm[j]), float(mid[j]))
             lo, hi = np.concatenate([lo, mid]), np.concatenate([mid, hi])
             qlo, qhi = np.concatenate([qlo, qm]), np.concatenate([qm, qhi])
             rlo, rhi = np.concatenate([rlo, rm]), np.concatenate([rm, rhi])

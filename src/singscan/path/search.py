@@ -86,7 +86,9 @@ __all__ = [
     "ill_conditioned_length",
     "joint_distance",
     "measure_checked",
+    "ratio_at",
     "search_gimbal",
+    "search_interval",
     "search_ratio",
 ]
 
@@ -333,6 +335,20 @@ def certified_ratio_floor(robot: Robot, line: Line, smp: CheckedPoints, j: int) 
     return low / high - RATIO_SLACK
 
 
+def ratio_at(robot: Robot, line: Line, rg: int, s: float) -> float:
+    """ρ at ``s`` as the search evaluates it: Pinocchio's Jacobian and an SVD, in
+    Python floats (the same division as :func:`~singscan.path.measures.rank_ratio`)."""
+    sv = np.linalg.svd(robot.jacobian(line.q(s)), compute_uv=False)
+    top = float(sv[0])
+    return float(sv[rg - 1]) / top if top > 0 else 0.0
+
+
+def search_interval(robot: Robot, line: Line, rg: int, lo: float, hi: float) -> tuple[float, float]:
+    """The bounded Brent minimum ``(s, ρ)`` of ρ on ``[lo, hi]`` (no root search),
+    as :func:`search_ratio` searches an interval next to the lowest checked point."""
+    return _bracket(lambda x: ratio_at(robot, line, rg, x), lo, hi, line.xatol(lo))
+
+
 def search_ratio(
     robot: Robot,
     line: Line,
@@ -341,7 +357,7 @@ def search_ratio(
     threshold: float,
     tol: float,
     backend: str | None = None,
-    lowest: float | None = None,
+    deferred: list[tuple[int, float]] | None = None,
 ) -> list[tuple[float, float]]:
     """Minima ``(s, ρ)`` of ρ between checked points wherever a dip may hide.
 
@@ -349,22 +365,22 @@ def search_ratio(
         robot: the robot; line: the joint path; smp: the checked points' measures.
         rg: the generic rank; threshold: the event threshold on ρ; tol: the rank tolerance.
         backend: the kernels' backend (the Weyl screen's Jacobians).
-        lowest: the lowest ρ found on the path before these points, or ``None``.
-            An interval next to the lowest checked point is searched for the
-            worst point only; where :func:`certified_ratio_floor` proves that
-            ρ stays above both ``lowest`` and ``threshold`` on it, what the
-            search would find could be neither the worst point nor an event,
-            so it is left out (the result of the path is the same).
+        deferred: a list to take, instead of searching them, the intervals
+            searched only for the worst point (next to the lowest checked
+            point, none of the other reasons) on which
+            :func:`certified_ratio_floor` proves ρ ≥ ``threshold``: what the
+            search would find there cannot be an event, only the worst point,
+            and only if no lower ρ is found elsewhere on the path.  Appended
+            as ``(j, floor)``; the caller searches them
+            (:func:`search_interval`) once it knows the path's lowest ρ, and
+            leaves out those whose floor is above it.  ``None``: searched here.
     """
     if rg == 0 or smp.s.size < 2:
         return []
     S, ratio = smp.s, smp.ratio
 
-    def ratio_at(s: float) -> float:
-        # rank_ratio of one configuration, in Python floats (the same division).
-        sv = np.linalg.svd(robot.jacobian(line.q(s)), compute_uv=False)
-        top = float(sv[0])
-        return float(sv[rg - 1]) / top if top > 0 else 0.0
+    def at(s: float) -> float:
+        return ratio_at(robot, line, rg, s)
 
     def det_at(s: float) -> float:
         return float(np.linalg.det(robot.jacobian(line.q(s))))
@@ -373,15 +389,18 @@ def search_ratio(
     direct = set(np.flatnonzero(smp.sign_change).tolist())
     direct |= _run_targets(ratio, threshold, tol)
     jmin = int(np.argmin(ratio))  # the worst point is searched for in any case
+    later = set()  # of those, the ones left to the caller
     for j in (jmin - 1, jmin):
         if 0 <= j < S.size - 1 and j not in direct:
-            if lowest is not None:
+            if deferred is not None and searchable[j]:
                 floor = certified_ratio_floor(robot, line, smp, j)
-                if floor > lowest and floor >= threshold:
+                if floor >= threshold:
+                    deferred.append((j, floor))
+                    later.add(j)
                     continue
             direct.add(j)
     found = [
-        _bracket(ratio_at, S[j], S[j + 1], line.xatol(S[j]), det_at if smp.sign_change[j] else None)
+        _bracket(at, S[j], S[j + 1], line.xatol(S[j]), det_at if smp.sign_change[j] else None)
         for j in sorted(direct)
         if searchable[j]
     ]
@@ -392,9 +411,11 @@ def search_ratio(
         & searchable
         & (smp.ratio_lb < threshold)
     )
-    flagged = np.array([j for j in np.flatnonzero(outside) if j not in direct], dtype=int)
+    flagged = np.array(
+        [j for j in np.flatnonzero(outside) if j not in direct and j not in later], dtype=int
+    )
     for lo, hi in _weyl_screen(robot, line, rg, threshold, S[flagged], S[flagged + 1], backend):
-        found.append(_bracket(ratio_at, lo, hi, line.xatol(lo)))
+        found.append(_bracket(at, lo, hi, line.xatol(lo)))
     return found
 
 

@@ -36,6 +36,7 @@ from singscan.path.search import (
     joint_distance,
     measure_checked,
     search_gimbal,
+    search_interval,
     search_ratio,
 )
 from singscan.trajectory.waypoints import WAYPOINT_BLOCK, Trajectory, TrajectoryFile, WaypointSource
@@ -44,6 +45,8 @@ __all__ = ["Pending", "Place", "Walk", "Window", "waypoint_hint", "windows"]
 
 #: Events classified together at the end of the walk (one batch of probes).
 CLASSIFY_BATCH = 128
+#: Intervals searched only for the worst point kept waiting at most (bounds memory).
+DEFERRED_MAX = 64
 
 
 @dataclass(frozen=True)
@@ -93,6 +96,14 @@ class Window:
             j = i - line.offset
             time = float(T[j] + t * (T[j + 1] - T[j]))
         return Place(s, i, t, None, time, q)
+
+    def around(self, s: float) -> Window:
+        """The window of the one segment holding ``s``: its two waypoints, so that
+        :meth:`place` and the line's ``q`` and ``xatol`` on it are this window's."""
+        line = self.line
+        i = line.local(s)
+        T = None if self.times is None else self.times[i : i + 2]
+        return Window(Line(line.P[i : i + 2], line.scale, line.offset + i), T)
 
 
 def windows(
@@ -155,6 +166,10 @@ class Walk:
         self.known: dict[bytes, Analysis] = {}
         self.counts = dict.fromkeys(EVENT_KINDS, 0)
         self.lowest: tuple[float, float, Place] | None = None  # (ρ, s, where)
+        # Intervals to search for the worst point only, waiting until the path's
+        # lowest ρ says whether they can hold it: (certified floor of ρ, lo, hi,
+        # the window of their segment), see search_ratio's ``deferred``.
+        self.deferred: list[tuple[float, float, float, Window]] = []
         self.checked = 0
         self.ill_length = self.total_length = 0.0
         self.blocks = 0
@@ -170,6 +185,7 @@ class Walk:
         """What :meth:`result` will analyse in full (the events, the worst point),
         so that a caller may analyse many paths' together and hand them in
         (:attr:`analysed`, :attr:`known`); each analysis is that of the point alone."""
+        self.settle_worst()
         pending = self.events + self.dips[0].close() + self.dips[1].close()
         todo = [e for e in pending if e not in self.analysed]
         return todo, [] if self.lowest is None else [self.lowest[2].q]
@@ -227,6 +243,32 @@ class Walk:
             self.read = read
             for S in checked_blocks(win.line, step):
                 self.block(win, S)
+        self.settle_worst()
+
+    def settle_worst(self, keep: int = 0) -> None:
+        """Search the waiting intervals (:attr:`deferred`) that may still hold the
+        worst point, lowest floor first, until at most ``keep`` are left.
+
+        One whose floor is above the lowest ρ found is dropped unsearched: the
+        lowest ρ only goes down, so it can never hold the worst point.  The
+        lowest of all the values is the same whichever order they are found
+        in, so the worst point is the one of searching every block at once.
+        """
+        while True:
+            low = self.lowest
+            with held():
+                self.deferred = sorted(
+                    (c for c in self.deferred if low is None or not c[0] > low[0]),
+                    key=lambda c: c[0],
+                )
+            if len(self.deferred) <= keep:
+                return
+            _, lo, hi, win = self.deferred[0]
+            s, v = search_interval(self.robot, win.line, self.rg, lo, hi)
+            with held():
+                if low is None or (v, s) < low[:2]:
+                    self.lowest = (v, s, win.place(s))
+                self.deferred.pop(0)
 
     def block(self, win: Window, S: np.ndarray) -> None:
         robot, settings, rg, line, near = self.robot, self.settings, self.rg, win.line, self.near
@@ -241,6 +283,7 @@ class Walk:
             "ill-conditioned": int(np.sum(wp & (smp.ratio < 1.0 / settings.kappa))),
             "gimbal-lock": int(np.sum(wp & (smp.gimbal < settings.gimbal_tol))),
         }
+        later: list[tuple[int, float]] = []
         refined = search_ratio(
             robot,
             line,
@@ -249,8 +292,11 @@ class Walk:
             self.threshold,
             settings.tol,
             settings.backend,
-            lowest=None if self.per_point or self.lowest is None else self.lowest[0],
+            deferred=None if self.per_point else later,
         )
+        waiting = [
+            (floor, float(S[j]), float(S[j + 1]), win.around(float(S[j]))) for j, floor in later
+        ]
         jmin = int(np.argmin(smp.ratio))
         low = min([(float(smp.ratio[jmin]), float(S[jmin]))] + [(v, s) for s, v in refined])
         lowest = self.lowest
@@ -278,6 +324,7 @@ class Walk:
             for kind, n in counts.items():
                 self.counts[kind] += n
             self.lowest, self.first = lowest, first
+            self.deferred += waiting
             self.events += ratio_events + gimbal_events
             self.dips[0].commit(ratio_open)
             self.dips[1].commit(gimbal_open)
@@ -285,6 +332,7 @@ class Walk:
                 self.scan.commit(scanned)
             self.blocks += 1
             self.reached = float(S[-1])
+        self.settle_worst(DEFERRED_MAX)
 
     def result(
         self,
@@ -299,6 +347,7 @@ class Walk:
         :meth:`ClearanceScan.result <singscan.path.clearance.ClearanceScan.result>`)."""
         if self.lowest is None:  # stopped before the first block: waypoint 0 alone
             self.alone(traj)
+        self.settle_worst()
         assert self.lowest is not None and self.first is not None
         events = sorted(
             self.classify_events(self.events + self.dips[0].close() + self.dips[1].close()),
