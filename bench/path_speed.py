@@ -148,6 +148,8 @@ pw.measure_checked = timed("kernel", pw.measure_checked)
 pw.search_ratio = timed("search", pw.search_ratio)
 pw.search_gimbal = timed("search", pw.search_gimbal)
 pw.Dips.step = timed("search", pw.Dips.step)
+if hasattr(pw.Walk, "settle_worst"):  # the worst-point searches left to the end
+    pw.Walk.settle_worst = timed("search", pw.Walk.settle_worst)
 pw.Walk.classify_events = timed("classification", pw.Walk.classify_events)
 pc.ClearanceScan.advance = timed("clearance", pc.ClearanceScan.advance)
 pc.nearest_within = timed("nearest", pc.nearest_within)
@@ -321,6 +323,9 @@ def main() -> None:
             )
             if args.before:
                 old = export_tree(args.before, Path(tmp) / "before")
+                # Once to warm its caches: an exported tree has no numba cache,
+                # and its first run compiles every kernel (~10 s).
+                run(old, ["path", "ur5", str(csv), "--json"])
                 r = run(old, ["path", "ur5", str(csv), "--json", "--margin-deg", "1"])
                 print(
                     f"  {args.before}: {r['wall']:.2f} s wall ({r['cpu']:.2f} s CPU) = "
@@ -358,6 +363,7 @@ def main() -> None:
             )
             if args.before:
                 old = export_tree(args.before, Path(tmp) / "before")
+                run(old, ["path", "ur5", str(files[0]), "--json"])  # warm its caches
                 r = run(old, ["path", "ur5", str(folder), "--json"])
                 print(
                     f"  {args.before}: {r['wall']:.2f} s wall ({r['cpu']:.2f} s CPU) = "

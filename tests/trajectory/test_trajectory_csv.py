@@ -197,3 +197,38 @@ def test_the_compiled_route_falls_back_with_the_same_errors(tmp_path, robot_2r):
         TrajectoryError, match=r"late\.csv: line 37, joint2: 'oops' is not a number"
     ):
         next(it)
+
+
+@pytest.mark.parametrize(
+    ("tail", "skipped"),
+    [
+        ("\n", False),  # the usual last newline: nothing to skip
+        ("", False),  # no last newline
+        ("\n\n", True),  # a blank last line
+        ("\n   \n", True),  # a whitespace-only last line
+        ("\n# end\n", True),  # a comment last
+        ("\r\n", False),
+    ],
+)
+def test_the_numpy_reader_filters_lines_only_when_some_are_skipped(
+    tmp_path, robot_2r, monkeypatch, tail, skipped
+):
+    import singscan.trajectory.csv_rows as csv_rows
+
+    values = [(k / 10, -k / 7) for k in range(9)]
+    text = "\n".join(f"{a!r},{b!r}" for a, b in values) + tail
+    f = open_trajectory(write(tmp_path, "t.csv", text), robot_2r)
+    seen = []
+    real = csv_rows._SKIPPED
+
+    class Spy:
+        def search(self, chunk):
+            found = real.search(chunk)
+            seen.append(found is not None)
+            return found
+
+    monkeypatch.setattr(csv_rows, "_SKIPPED", Spy())
+    points = np.concatenate([b.points for b in f._loadtxt_blocks(4)])
+    # Truth by hand: the nine waypoints (no header: columns in joint order).
+    np.testing.assert_array_equal(points, np.array(values))
+    assert any(seen) == skipped

@@ -211,7 +211,9 @@ class TrajectoryFile:
                     text = "".join(chunk)
                     if '"' in text:
                         raise _Slow
-                    if _SKIPPED.search(text):
+                    # Without the chunk's last newline, which "\n$" would match
+                    # (a blank last line still leaves its own "\n" before it).
+                    if _SKIPPED.search(text[:-1] if text.endswith("\n") else text):
                         chunk = [t for t in chunk if t.strip() and not t.lstrip().startswith("#")]
                     if header and chunk:
                         chunk, header = chunk[1:], False
