@@ -213,3 +213,57 @@ def _has_numba() -> bool:
     except ImportError:
         return False
     return True
+
+
+def stretch_targets_by_definition(values, threshold, settled):
+    """The intervals next to each stretch's lowest point and to every strict local
+    minimum below the threshold, point by point (the definition, written out)."""
+    M, out, k = len(values), set(), 0
+    while k < M:
+        if not values[k] < threshold:
+            k += 1
+            continue
+        stop = k
+        while stop < M and values[stop] < threshold:
+            stop += 1
+        low = min(range(k, stop), key=lambda i: (values[i], i))
+        out |= {low - 1, low}
+        for i in range(k, stop):
+            others = [values[j] for j in (i - 1, i + 1) if 0 <= j < M]
+            if values[i] >= settled and others and values[i] < (1 - 1e-6) * min(others):
+                out |= {i - 1, i}
+        k = stop
+    return {j for j in out if 0 <= j < M - 1}
+
+
+def dips_by_definition(S, values, threshold, refined):
+    """Lowest candidate of each run not separated by a checked point at or above it."""
+    cands = sorted(
+        [(float(s), float(v)) for s, v in zip(S, values) if v < threshold]
+        + [c for c in refined if c[1] < threshold]
+    )
+    out = []
+    for i, (s, v) in enumerate(cands):
+        if i and not any(
+            not values[j] < threshold for j in range(len(S)) if cands[i - 1][0] < S[j] < s
+        ):
+            if v < out[-1][1]:
+                out[-1] = (s, v)
+            continue
+        out.append((s, v))
+    return out
+
+
+@pytest.mark.parametrize("seed", range(6))
+def test_stretch_targets_and_dips_are_their_definitions(seed):
+    from singscan.path.search import _run_targets, dips
+
+    rng = np.random.default_rng(seed)
+    M = int(rng.integers(1, 60))
+    values = np.round(rng.uniform(0.0, 0.03, M), 3)  # ties and flat stretches
+    if seed % 2:
+        values[rng.integers(0, M)] = np.nan
+    S = np.sort(rng.uniform(0, 10, M))
+    assert _run_targets(values, 0.01, 1e-3) == stretch_targets_by_definition(values, 0.01, 1e-3)
+    refined = [(float(s), float(v)) for s, v in zip(rng.uniform(0, 10, 5), rng.uniform(0, 0.02, 5))]
+    assert dips(S, values, 0.01, refined) == dips_by_definition(S, values, 0.01, refined)

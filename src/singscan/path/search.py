@@ -116,11 +116,14 @@ def _run_targets(values: np.ndarray, threshold: float, settled: float) -> set[in
     for start, stop in zip(edges[::2], edges[1::2]):
         k = start + int(np.argmin(values[start:stop]))
         out |= {k - 1, k}
-        for k in range(start, stop):
-            v = values[k]
-            others = np.delete(values[max(k - 1, 0) : k + 2], min(k, 1))
-            if v >= settled and others.size and v < (1 - 1e-6) * others.min():
-                out |= {k - 1, k}
+    if M > 1:
+        # Strict local minima among the points below, against their neighbours
+        # (one at either end of the path), all at once.
+        pad = np.concatenate([[np.inf], values, [np.inf]])
+        near = np.minimum(pad[:-2], pad[2:])
+        strict = below & (values >= settled) & (values < (1 - 1e-6) * near)
+        for k in np.flatnonzero(strict).tolist():
+            out |= {k - 1, k}
     return {j for j in out if 0 <= j < M - 1}
 
 
@@ -297,18 +300,21 @@ def dips(
     cands = [(float(S[j]), float(values[j])) for j in np.flatnonzero(values < threshold)]
     cands += [(s, v) for s, v in refined if v < threshold]
     cands.sort()
-    dips: list[tuple[float, float]] = []
-    prev_s = None
-    for s, v in cands:
-        if prev_s is not None:
-            between = values[np.searchsorted(S, prev_s, "right") : np.searchsorted(S, s, "left")]
-            if between.size == 0 or between.max() < threshold:
-                if v < dips[-1][1]:
-                    dips[-1] = (s, v)
-                prev_s = s
-                continue
-        dips.append((s, v))
-        prev_s = s
+    if not cands:
+        return []
+    # Checked points not below the threshold (NaN included, as ``max() <`` would
+    # say) counted up to each index: the ones strictly between two candidates.
+    up = np.concatenate([[0], np.cumsum(~(values < threshold))])
+    at = np.array([c[0] for c in cands])
+    lo = np.searchsorted(S, at[:-1], "right")
+    hi = np.searchsorted(S, at[1:], "left")
+    joined = ((hi <= lo) | (up[np.maximum(hi, lo)] == up[lo])).tolist()
+    dips: list[tuple[float, float]] = [cands[0]]
+    for (s, v), same in zip(cands[1:], joined):
+        if not same:
+            dips.append((s, v))
+        elif v < dips[-1][1]:
+            dips[-1] = (s, v)
     return dips
 
 
