@@ -46,8 +46,10 @@ from collections.abc import Callable
 import numpy as np
 
 from singscan.classify.analysis import Settings
+from singscan.clearance.radius import lipschitz_bound
 from singscan.measures.euler import abs_det_T, euler_report
 from singscan.model.robot import Robot
+from singscan.path.clearance import SIGMA_FLOOR, SIGMA_SLACK
 from singscan.path.line import (
     BLOCK,
     MAX_CHECKED_POINTS,
@@ -78,17 +80,23 @@ __all__ = [
     "Line",
     "checked_blocks",
     "checked_counts",
+    "certified_ratio_floor",
     "checked_parameters",
     "dips",
     "ill_conditioned_length",
     "joint_distance",
     "measure_checked",
+    "ratio_at",
     "search_gimbal",
+    "search_interval",
     "search_ratio",
 ]
 
 #: Halvings of an interval while Weyl's bound cannot clear it (down to step / 2⁴).
 SCREEN_DEPTH = 4
+#: Taken off :func:`certified_ratio_floor` for the rounding of the values it
+#: bounds (the search's SVD: ~1e-15) and of the bound itself.
+RATIO_SLACK = 1e-9
 
 
 def _run_targets(values: np.ndarray, threshold: float, settled: float) -> set[int]:
@@ -108,11 +116,14 @@ def _run_targets(values: np.ndarray, threshold: float, settled: float) -> set[in
     for start, stop in zip(edges[::2], edges[1::2]):
         k = start + int(np.argmin(values[start:stop]))
         out |= {k - 1, k}
-        for k in range(start, stop):
-            v = values[k]
-            others = np.delete(values[max(k - 1, 0) : k + 2], min(k, 1))
-            if v >= settled and others.size and v < (1 - 1e-6) * others.min():
-                out |= {k - 1, k}
+    if M > 1:
+        # Strict local minima among the points below, against their neighbours
+        # (one at either end of the path), all at once.
+        pad = np.concatenate([[np.inf], values, [np.inf]])
+        near = np.minimum(pad[:-2], pad[2:])
+        strict = below & (values >= settled) & (values < (1 - 1e-6) * near)
+        for k in np.flatnonzero(strict).tolist():
+            out |= {k - 1, k}
     return {j for j in out if 0 <= j < M - 1}
 
 
@@ -289,19 +300,59 @@ def dips(
     cands = [(float(S[j]), float(values[j])) for j in np.flatnonzero(values < threshold)]
     cands += [(s, v) for s, v in refined if v < threshold]
     cands.sort()
-    dips: list[tuple[float, float]] = []
-    prev_s = None
-    for s, v in cands:
-        if prev_s is not None:
-            between = values[np.searchsorted(S, prev_s, "right") : np.searchsorted(S, s, "left")]
-            if between.size == 0 or between.max() < threshold:
-                if v < dips[-1][1]:
-                    dips[-1] = (s, v)
-                prev_s = s
-                continue
-        dips.append((s, v))
-        prev_s = s
+    if not cands:
+        return []
+    # Checked points not below the threshold (NaN included, as ``max() <`` would
+    # say) counted up to each index: the ones strictly between two candidates.
+    up = np.concatenate([[0], np.cumsum(~(values < threshold))])
+    at = np.array([c[0] for c in cands])
+    lo = np.searchsorted(S, at[:-1], "right")
+    hi = np.searchsorted(S, at[1:], "left")
+    joined = ((hi <= lo) | (up[np.maximum(hi, lo)] == up[lo])).tolist()
+    dips: list[tuple[float, float]] = [cands[0]]
+    for (s, v), same in zip(cands[1:], joined):
+        if not same:
+            dips.append((s, v))
+        elif v < dips[-1][1]:
+            dips[-1] = (s, v)
     return dips
+
+
+def certified_ratio_floor(robot: Robot, line: Line, smp: CheckedPoints, j: int) -> float:
+    """A lower bound of ρ over the whole interval ``[S_j, S_{j+1}]``, not first order:
+    ρ as the search evaluates it there cannot be below it.
+
+    σ_i is ``L``-Lipschitz in the unit-free joint coordinates
+    (:func:`singscan.clearance.radius.lipschitz_bound`), so at a point of the
+    segment at distance ``δ`` from one end and ``d - δ`` from the other,
+    ``σ_min ≥ max(σ_min,a - Lδ, σ_min,b - L(d - δ)) ≥ (σ_min,a + σ_min,b - Ld)/2``
+    and likewise ``σ_max ≤ (σ_max,a + σ_max,b + Ld)/2``.  The checked points'
+    σ come from the Gram screen (within :data:`~singscan.path.clearance.SIGMA_SLACK`
+    relative and :data:`~singscan.path.clearance.SIGMA_FLOOR`), and the search's
+    own SVD rounds by ~1e-15: :data:`RATIO_SLACK` is taken off for both.
+    """
+    L = lipschitz_bound(robot)
+    d = float(np.linalg.norm((line.q(float(smp.s[j + 1])) - line.q(float(smp.s[j]))) / line.scale))
+    a, b = slice(j, j + 2), SIGMA_SLACK
+    low = float(np.sum(smp.sigma_min[a])) * (1.0 - b) - 2 * SIGMA_FLOOR - L * d
+    high = float(np.sum(smp.sigma_max[a])) * (1.0 + b) + 2 * SIGMA_FLOOR + L * d
+    if not (low > 0 and high > 0 and math.isfinite(high)):
+        return 0.0
+    return low / high - RATIO_SLACK
+
+
+def ratio_at(robot: Robot, line: Line, rg: int, s: float) -> float:
+    """ρ at ``s`` as the search evaluates it: Pinocchio's Jacobian and an SVD, in
+    Python floats (the same division as :func:`~singscan.path.measures.rank_ratio`)."""
+    sv = np.linalg.svd(robot.jacobian(line.q(s)), compute_uv=False)
+    top = float(sv[0])
+    return float(sv[rg - 1]) / top if top > 0 else 0.0
+
+
+def search_interval(robot: Robot, line: Line, rg: int, lo: float, hi: float) -> tuple[float, float]:
+    """The bounded Brent minimum ``(s, ρ)`` of ρ on ``[lo, hi]`` (no root search),
+    as :func:`search_ratio` searches an interval next to the lowest checked point."""
+    return _bracket(lambda x: ratio_at(robot, line, rg, x), lo, hi, line.xatol(lo))
 
 
 def search_ratio(
@@ -312,17 +363,30 @@ def search_ratio(
     threshold: float,
     tol: float,
     backend: str | None = None,
+    deferred: list[tuple[int, float]] | None = None,
 ) -> list[tuple[float, float]]:
-    """Minima ``(s, ρ)`` of ρ between checked points wherever a dip may hide."""
+    """Minima ``(s, ρ)`` of ρ between checked points wherever a dip may hide.
+
+    Args:
+        robot: the robot; line: the joint path; smp: the checked points' measures.
+        rg: the generic rank; threshold: the event threshold on ρ; tol: the rank tolerance.
+        backend: the kernels' backend (the Weyl screen's Jacobians).
+        deferred: a list to take, instead of searching them, the intervals
+            searched only for the worst point (next to the lowest checked
+            point, none of the other reasons) on which
+            :func:`certified_ratio_floor` proves ρ ≥ ``threshold``: what the
+            search would find there cannot be an event, only the worst point,
+            and only if no lower ρ is found elsewhere on the path.  Appended
+            as ``(j, floor)``; the caller searches them
+            (:func:`search_interval`) once it knows the path's lowest ρ, and
+            leaves out those whose floor is above it.  ``None``: searched here.
+    """
     if rg == 0 or smp.s.size < 2:
         return []
     S, ratio = smp.s, smp.ratio
 
-    def ratio_at(s: float) -> float:
-        # rank_ratio of one configuration, in Python floats (the same division).
-        sv = np.linalg.svd(robot.jacobian(line.q(s)), compute_uv=False)
-        top = float(sv[0])
-        return float(sv[rg - 1]) / top if top > 0 else 0.0
+    def at(s: float) -> float:
+        return ratio_at(robot, line, rg, s)
 
     def det_at(s: float) -> float:
         return float(np.linalg.det(robot.jacobian(line.q(s))))
@@ -331,9 +395,18 @@ def search_ratio(
     direct = set(np.flatnonzero(smp.sign_change).tolist())
     direct |= _run_targets(ratio, threshold, tol)
     jmin = int(np.argmin(ratio))  # the worst point is searched for in any case
-    direct |= {j for j in (jmin - 1, jmin) if 0 <= j < S.size - 1}
+    later = set()  # of those, the ones left to the caller
+    for j in (jmin - 1, jmin):
+        if 0 <= j < S.size - 1 and j not in direct:
+            if deferred is not None and searchable[j]:
+                floor = certified_ratio_floor(robot, line, smp, j)
+                if floor >= threshold:
+                    deferred.append((j, floor))
+                    later.add(j)
+                    continue
+            direct.add(j)
     found = [
-        _bracket(ratio_at, S[j], S[j + 1], line.xatol(S[j]), det_at if smp.sign_change[j] else None)
+        _bracket(at, S[j], S[j + 1], line.xatol(S[j]), det_at if smp.sign_change[j] else None)
         for j in sorted(direct)
         if searchable[j]
     ]
@@ -344,9 +417,11 @@ def search_ratio(
         & searchable
         & (smp.ratio_lb < threshold)
     )
-    flagged = np.array([j for j in np.flatnonzero(outside) if j not in direct], dtype=int)
+    flagged = np.array(
+        [j for j in np.flatnonzero(outside) if j not in direct and j not in later], dtype=int
+    )
     for lo, hi in _weyl_screen(robot, line, rg, threshold, S[flagged], S[flagged + 1], backend):
-        found.append(_bracket(ratio_at, lo, hi, line.xatol(lo)))
+        found.append(_bracket(at, lo, hi, line.xatol(lo)))
     return found
 
 
