@@ -248,3 +248,75 @@ def test_untested_fragments_merge_into_the_family_stating_their_equations(panda)
     assert len(out) == 3
     assert {m.sample for m in out[0].members} == {0, 1} and out[0].certificate.merged == 2
     assert [x.joint for x in out[0].fixed] == ["panda_joint2"]
+
+
+def _landings(robot, starts, seed):
+    """Independent points of the singular set: scipy's bounded minimisation of
+    σ_min/σ_1 over every joint from random starts (kept where it reaches 1e-7)."""
+    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(starts):
+        x0 = lo + (hi - lo) * rng.random(robot.n)
+        res = minimize(lambda q: _ratio(robot, q), x0, method="L-BFGS-B", bounds=list(zip(lo, hi)))
+        if res.fun < 1e-7:
+            out.append(res.x)
+    return out
+
+
+def test_panda_families_are_the_sets_an_independent_search_finds(panda, panda_sweep):
+    """The Panda's singular set, found independently (scipy from random starts,
+    plain SVD): every point of it has q2 = 0 (axes 1 and 3 collinear), or
+    q5 = ±π/2, or q5 = 0 with q4 at the one value where that slice is singular;
+    each is codimension 2 (a 6×7 Jacobian).  The sweep reports those sets, one
+    family each (four with the two signs of q5), and no "codimension-2 set
+    depending on …" collecting points of several (the old catch-all family held
+    83 q2 = 0 points and 18 q5 = ±π/2 ones); every member lies on its family's
+    equations and is singular by plain SVD.  At q5 = π/2 the further condition
+    moves q6 with q4 (derived here), so the label names both, not q6 alone."""
+    points = _landings(panda, 16, 11)
+    assert len(points) >= 10
+    res = panda_sweep(0)
+    fams = res.families
+    slice_ = [f for f in fams if [x.joint for x in f.fixed] == ["panda_joint4", "panda_joint5"]]
+    assert len(slice_) == 1
+    c4 = slice_[0].fixed[0].value
+    for q in points:
+        assert (
+            abs(q[1]) < 1e-3
+            or abs(abs(q[4]) - math.pi / 2) < 1e-3
+            or (abs(q[4]) < 1e-3 and abs(q[3] - c4) < 1e-3)
+        ), q
+    kinds = []
+    for f in fams:
+        assert f.fixed, f.label(panda)  # every family states an equation
+        assert f.certificate.codimension == 2
+        fixed = {x.index: x.value for x in f.fixed}
+        for m in f.members:
+            assert _ratio(panda, m.q) < 1e-6
+            assert all(
+                abs(math.remainder(m.q[j] - v, 2 * math.pi)) < 2e-3 for j, v in fixed.items()
+            )
+        kinds.append(tuple(sorted((j, round(v, 2)) for j, v in fixed.items())))
+    assert sorted(kinds) == sorted(
+        [((1, 0.0),), ((4, -1.57),), ((4, 1.57),), ((3, round(c4, 2)), (4, 0.0))]
+    )
+    # q5 = π/2: the q6 where the set is, at two values of q4 (the rest held).
+    from scipy.optimize import minimize_scalar
+
+    q = np.array([0.3, -0.5, 0.4, -2.0, math.pi / 2, 3.3, 0.2])
+    where = []
+    for q4 in (-2.0, -1.2):
+        q[3] = q4
+        lo, hi = panda.limits[5]
+        r = minimize_scalar(
+            lambda x: _ratio(panda, np.r_[q[:5], x, q[6:]]),
+            bounds=(2.8, hi),
+            method="bounded",
+            options={"xatol": 1e-10},
+        )
+        assert r.fun < 1e-6
+        where.append(r.x)
+    assert abs(where[0] - where[1]) > 0.01  # q6 on the set moves with q4
+    q5 = next(f for f in fams if [x.joint for x in f.fixed] == ["panda_joint5"])
+    assert {"panda_joint4", "panda_joint6"} <= set(q5.certificate.defining)

@@ -41,7 +41,16 @@ family inside a whole slice published as another (``q4 = 0 and q2 = 0`` inside
 ``q4 = 0``); and so is a fragment whose claims were all dropped for lack of
 landings (every draw that reached the set held them: never refuted; claims a
 draw refuted are left out) into the family of the same codimension publishing
-those equations, or into another such fragment with the same claims.
+those equations, or into another such fragment with the same claims.  Last, a
+member of a family publishing no fixed value (codimension ≥ 2) that satisfies the
+published equations of a family of the same codimension joins it: grouping read
+both sets' normal-space joints alike (the Panda's ``q2 = 0`` and ``q5 = ±π/2``
+points in one "codimension-2 set depending on q2, q4, q6").
+
+A further condition left on as many joints as it has equations would be fixed
+values; when a claim on one of them was refuted, the joints weakly involved
+(projector diagonal above ``WEAK_AXIS_TOL`` at a measured member) are named too:
+the Panda's ``q5 = ±π/2 and a surface in q4, q6``, not "in q6".
 """
 
 from __future__ import annotations
@@ -68,6 +77,11 @@ MIN_LANDED = 0.5
 OFFSET = (0.03, 0.15)
 #: Members at which the normal space is measured, per family.
 CODIM_POINTS = 3
+#: A joint weakly involved in a family's further condition (see ``_widened``).
+WEAK_AXIS_TOL = AXIS_TOL / 20
+#: A refined member satisfies a published fixed value within this (unit-free): members
+#: land on their equations to ~1e-5; chance points of another set within it are rare.
+MEMBER_TOL = VALUE_TOL / 20
 
 
 @dataclass(frozen=True)
@@ -214,9 +228,10 @@ def _shares(
 
 def _codimensions(
     robot: Robot, families: list[Family], rg: int, tol: float, backend: str | None
-) -> list[tuple[int, tuple[int, ...]]]:
-    """Per family: the codimension (most frequent over its spread members) and the
-    defining joints (median projector diagonal above ``AXIS_TOL``)."""
+) -> list[tuple[int, tuple[int, ...], np.ndarray]]:
+    """Per family: the codimension (most frequent over its spread members), the
+    defining joints (median projector diagonal above ``AXIS_TOL``) and the largest
+    projector diagonal per joint over those members."""
     picks = []
     for f in families:
         Q = np.array([m.q for m in f.members])
@@ -230,9 +245,33 @@ def _codimensions(
         a += len(P)
         dims = [N.shape[1] for N in Ns]
         codim = max(set(dims), key=lambda c: (dims.count(c), -c))
-        diag = median(np.array([np.einsum("jc,jc->j", N, N) for N in Ns]))
-        out.append((int(codim), tuple(int(j) for j in np.flatnonzero(diag > AXIS_TOL))))
+        diags = np.array([np.einsum("jc,jc->j", N, N) for N in Ns])
+        diag = median(diags)
+        out.append(
+            (int(codim), tuple(int(j) for j in np.flatnonzero(diag > AXIS_TOL)), diags.max(axis=0))
+        )
     return out
+
+
+def _widened(
+    defining: tuple[int, ...], kept: tuple, codim: int, refuted: set[int], weakest: np.ndarray
+) -> tuple[int, ...]:
+    """The defining joints, with the weakly involved ones added when the further
+    condition would otherwise read as one on too few joints.
+
+    A family publishing ``k`` fixed values with codimension ``c > k`` has ``c − k``
+    further conditions; on ``c − k`` joints only they would be fixed values, and a
+    claim on such a joint the draws refuted says they are not (the Panda's
+    ``q5 = ±π/2`` set: ``q6``'s value there moves with ``q4``, whose projector
+    diagonal is 0.002–0.03, below ``AXIS_TOL``).  Then every joint whose diagonal
+    reaches ``WEAK_AXIS_TOL`` at one of the measured members is named too.
+    """
+    fixed = {x.index for x in kept}
+    rest = [j for j in defining if j not in fixed]
+    if codim <= len(kept) or len(rest) > codim - len(kept) or not (set(rest) & refuted):
+        return defining
+    weak = {int(j) for j in np.flatnonzero(weakest > WEAK_AXIS_TOL)} - fixed
+    return tuple(sorted(set(defining) | weak))
 
 
 def certify(
@@ -264,10 +303,10 @@ def certify(
     # The family's own joints: its fixed ones and those its equations involve.
     moving = [
         tuple(sorted({x.index for x in f.fixed} | set(defining)))
-        for f, (_, defining) in zip(families, dims)
+        for f, (_, defining, _) in zip(families, dims)
     ]
     shares = _shares(robot, families, moving, rg, tol, backend, rng)
-    for f, counts, (codim, defining) in zip(families, shares, dims):
+    for f, counts, (codim, defining, weakest) in zip(families, shares, dims):
         landed = int(counts[0])
         claims = tuple(
             Claim(
@@ -281,6 +320,8 @@ def certify(
             for x, h in zip(f.fixed, counts[1:])
         )
         kept = tuple(x for x, c in zip(f.fixed, claims) if c.published)
+        refuted = {c.index for c in claims if c.landed and c.held < c.landed}
+        defining = _widened(defining, kept, codim, refuted, weakest)
         names = tuple(robot.joints[j] for j in sorted(set(defining) | {x.index for x in kept}))
         f.certificate = Certificate(DRAWS if f.fixed else 0, claims, codim, robot.n - codim, names)
         if len(kept) != len(f.fixed) or (not kept and codim >= 2 and defining):
@@ -289,7 +330,67 @@ def certify(
             f.fixed = kept
             f.key = _key(robot, kept, defining, f.key)
             f.depends_on = list(names)
-    return _merge(robot, families)
+    merged = _merge(robot, families)
+    return _claimed_members(robot, merged, rg, tol, backend)
+
+
+def _on_equations(robot: Robot, g: Family, q: np.ndarray) -> bool:
+    """Whether ``q`` satisfies every fixed value ``g`` publishes (within ``MEMBER_TOL``)."""
+    for x in g.fixed:
+        d = q[x.index] - x.value
+        d = abs(d) / robot.joint_scale[x.index] if robot.prismatic[x.index] else abs(wrap(d))
+        if d >= MEMBER_TOL:
+            return False
+    return True
+
+
+def _claimed_members(
+    robot: Robot, families: list[Family], rg: int, tol: float, backend: str | None
+) -> list[Family]:
+    """Members of a family publishing no fixed value (codimension ≥ 2) that satisfy the
+    published equations of a family of the same codimension join that family.
+
+    Grouping names a point of a codimension-2 set by the joints of its normal space;
+    points of different sets (the Panda's ``q2 = 0`` and ``q5 = ±π/2`` sets) can share
+    those joints and end in one "codimension-2 set depending on …" that is no set.  A
+    member singular (it was refined onto Σ) with ``q_F = c_F`` lies in
+    ``{q_F = c_F} ∩ Σ``, which is the family whose certified equations those are.  A
+    family left with members keeps them, its dimension measured again on them; one
+    left with none is gone.
+    """
+    hosts = [g for g in families if g.fixed and g.certificate is not None]
+    changed = []
+    for f in families:
+        c = f.certificate
+        if f.fixed or c is None or c.codimension < 2 or f in hosts:
+            continue
+        keep = []
+        for m in f.members:
+            g = next(
+                (
+                    g
+                    for g in hosts
+                    if g.certificate.codimension == c.codimension and _on_equations(robot, g, m.q)
+                ),
+                None,
+            )
+            if g is None:
+                keep.append(m)
+            else:
+                g.members.append(m)
+        if len(keep) < len(f.members):
+            f.members = keep
+            if keep:
+                changed.append(f)
+    out = [f for f in families if f.members]
+    for f, (codim, defining, _) in zip(changed, _codimensions(robot, changed, rg, tol, backend)):
+        c = f.certificate
+        names = tuple(robot.joints[j] for j in defining) or c.defining
+        f.certificate = Certificate(c.draws, c.claims, codim, robot.n - codim, names, c.merged)
+        f.key = _key(robot, (), defining, f.key)
+        f.depends_on = list(names)
+    out.sort(key=lambda f: (-len(f.members), f.key.sort_text()))
+    return out
 
 
 def _key(robot: Robot, kept: tuple, defining: tuple[int, ...], old: FamilyKey) -> FamilyKey:
