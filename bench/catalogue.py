@@ -1,7 +1,7 @@
 """The singularity catalogue of example-robot-data: every robot, every limb.
 
     nice python bench/catalogue.py [--samples N] [--seed S] [--out docs/catalogue.md]
-                                   [--robots NAME ...]
+                                   [--robots NAME ...] [--save DIR] [--no-aspects]
 
 Sweeps each limb of each robot that ``singscan robots`` lists under
 example-robot-data (the limbs :mod:`singscan.model.limbs` finds, each with its
@@ -9,13 +9,23 @@ default task) with the same seed and sample count, and writes a Markdown page:
 per robot and limb, the joints, the generic rank, the singular families (the
 equation of each, or the joints a surface depends on, and its class) and the
 time taken; robots that cannot be loaded here are listed with the one-line
-reason singscan gives.  Prints one line per limb and the total time, which the
-page records too.  CPU heavy (a few minutes): run it with ``nice``, one worker.
+reason singscan gives.  Each 6-joint arm (full 6-D task, frame not a foot, sole or
+ankle) also gets its aspects (``find_aspects`` with its default settings, what
+``singscan aspects ROBOT --limb LIMB --json`` runs): the count and whether it is
+certain.  Prints one line per limb and the total time, which the page records too.
+
+CPU heavy: about 25 minutes of sweeps on one core for the 167 limbs, plus up to a
+minute per 6-joint arm for the aspects (19 arms: about 15 more minutes); the page
+gives the total, the sum of every robot's own time.  Run it with ``nice``, one
+worker per process.  ``--save DIR`` keeps each robot's result in ``DIR/NAME.json``
+and reuses it on the next run, so a cut-off run resumes, and two processes given
+disjoint ``--robots`` can share the work before a last run writes the page from DIR.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import platform
 import sys
 import tempfile
@@ -61,13 +71,15 @@ def sweep_robot(
     method: str | None = None,
     max_joints: int | None = None,
     points: bool = False,
+    aspects: bool = False,
 ) -> dict:
     """Load and sweep every limb of one robot; a load failure is a reason, not a crash.
 
     ``method`` None is singscan's default (scrambled Sobol'), which the rerun line uses;
     ``max_joints``: only the limbs of at most that many joints; ``points``: keep each
     family's refined points (``entry["points"]``, one list per family, for
-    ``bench/coverage.py``).
+    ``bench/coverage.py``); ``aspects``: each 6-joint arm's aspect count and whether
+    it is certain (``entry["aspects"]``).
     """
     from singscan.classify.analysis import Settings
     from singscan.engines.driver import run_sweep
@@ -108,6 +120,8 @@ def sweep_robot(
             entry["error"] = f"unexpected {type(exc).__name__}: {exc}"
             entry["bug"] = True
         entry["time_s"] = time.perf_counter() - t1
+        if aspects and is_arm6(r) and "error" not in entry:
+            entry["aspects"] = _aspects(r)
         limbs.append(entry)
     return {
         "name": name,
@@ -116,6 +130,37 @@ def sweep_robot(
         "seed": seed,
         "shadowed": source != name,
     }
+
+
+LEG_TOKENS = frozenset({"foot", "sole", "ankle"})
+
+
+def is_arm6(robot) -> bool:
+    """A 6-joint arm: 6 moving joints, the full 6-D task, an end frame not a foot."""
+    from singscan.model.limbs import name_tokens
+
+    return robot.n == 6 and len(robot.task) == 6 and not LEG_TOKENS & set(name_tokens(robot.frame))
+
+
+def _aspects(robot) -> dict:
+    """The aspects of one arm with the defaults of ``singscan aspects``: count, certain."""
+    from singscan.aspects import find_aspects
+    from singscan.exceptions import SingscanError
+
+    t0 = time.perf_counter()
+    try:
+        res = find_aspects(robot)
+    except SingscanError as exc:
+        return {"error": str(exc), "time_s": time.perf_counter() - t0}
+    except Exception as exc:  # a bug: keep the catalogue, say so on the page
+        return {"error": f"unexpected {type(exc).__name__}: {exc}", "time_s": 0.0}
+    return {"count": res.count, "certain": res.certain, "time_s": time.perf_counter() - t0}
+
+
+def _aspects_text(a: dict) -> str:
+    if "error" in a:
+        return f"not counted: {a['error']}"
+    return f"{a['count']} ({'certain' if a['certain'] else 'not certain: a lower bound'})"
 
 
 def _limb_section(robot: dict, e: dict, samples: int) -> list[str]:
@@ -149,6 +194,12 @@ def _limb_section(robot: dict, e: dict, samples: int) -> list[str]:
         f"- samples: {sm['samples']:,} (Sobol), singular {sm['singular']:,}, "
         f"in band {sm['in_band']:,}; time {e['time_s']:.2f} s"
     )
+    if "aspects" in e:
+        a = e["aspects"]
+        lines.append(
+            f"- aspects: {_aspects_text(a)}; `singscan aspects {target} --limb {e['limb']} "
+            f"--json`, {a['time_s']:.1f} s"
+        )
     fams = res["families"]
     if not fams:
         lines += [
@@ -230,6 +281,16 @@ def _certificate(c: dict | None) -> str:
     return "; ".join(parts) + (f"; {c['merged']} fragments merged" if c["merged"] > 1 else "")
 
 
+def robot_time(r: dict) -> float:
+    """One robot's own time: loading, its sweeps and its aspect counts (s)."""
+    limbs = r.get("limbs", [])
+    return (
+        r.get("load_s", 0.0)
+        + sum(e["time_s"] for e in limbs)
+        + sum(e["aspects"]["time_s"] for e in limbs if "aspects" in e)
+    )
+
+
 def write_page(results: list[dict], samples: int, seed: int, total_s: float, out: Path) -> None:
     import singscan
 
@@ -257,7 +318,10 @@ def write_page(results: list[dict], samples: int, seed: int, total_s: float, out
         "held. Hits: the distinct samples whose refinement landed on the family; below 5, "
         "marked few (a sweep of this size misses such a set about e^-hits of the time: "
         "`bench/coverage.py` compares with a 10x larger sweep). Each limb's rerun line "
-        "reproduces its section (the default method, scrambled Sobol', for every joint count).",
+        "reproduces its section (the default method, scrambled Sobol', for every joint count). "
+        "Aspects (6-joint arms): the singularity-free regions of joint space within the "
+        "limits, as `singscan aspects` counts them with its defaults (4,000 samples, seed 0); "
+        "certain when the count is settled, else a lower bound.",
         "",
         f"Generated by `bench/catalogue.py` on {datetime.now(timezone.utc):%Y-%m-%d} with "
         f"singscan {singscan.__version__} (commit {_commit()}), Pinocchio {_version('pin')}, "
@@ -265,17 +329,22 @@ def write_page(results: list[dict], samples: int, seed: int, total_s: float, out
         f"{platform.python_version()}: {len(ok)} robots, {n_limbs} limbs swept, "
         f"{len(failed)} robots not loadable here; total {total_s:.0f} s on one core.",
         "",
-        "| robot | limbs (joints) | families | time (s) |",
-        "|---|---|---:|---:|",
+        "| robot | limbs (joints) | families | aspects (6-joint arms) | time (s) |",
+        "|---|---|---:|---|---:|",
     ]
     for r in results:
         if "error" in r:
-            lines.append(f"| {r['name']} | not loadable: {_cell(r['error'])} | – | – |")
+            lines.append(f"| {r['name']} | not loadable: {_cell(r['error'])} | – | – | – |")
             continue
         limbs = ", ".join(f"{e['limb']} ({len(e['joints'])})" for e in r["limbs"])
         fams = sum(len(e.get("result", {}).get("families", [])) for e in r["limbs"])
-        spent = r["load_s"] + sum(e["time_s"] for e in r["limbs"])
-        lines.append(f"| [{r['name']}](#{r['name']}) | {_cell(limbs)} | {fams} | {spent:.1f} |")
+        asp = "; ".join(
+            f"{e['limb']}: {_aspects_text(e['aspects'])}" for e in r["limbs"] if "aspects" in e
+        )
+        lines.append(
+            f"| [{r['name']}](#{r['name']}) | {_cell(limbs)} | {fams} | {_cell(asp or '–')} | "
+            f"{robot_time(r):.1f} |"
+        )
     lines.append("")
     for r in ok:
         lines += [f"## {r['name']}", ""]
@@ -296,28 +365,48 @@ def main() -> None:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=DEFAULT_OUT)
     ap.add_argument("--robots", nargs="*", help="only these example-robot-data names")
+    ap.add_argument("--save", type=Path, help="keep/reuse each robot's result in DIR/NAME.json")
+    ap.add_argument("--no-aspects", action="store_true", help="skip the aspect counts")
+    ap.add_argument("--no-page", action="store_true", help="only fill --save, write no page")
     args = ap.parse_args()
     from singscan.model.loading import _example_robot_data_names
 
     names = args.robots or _example_robot_data_names()
     t0 = time.perf_counter()
     results = []
+    if args.save:
+        args.save.mkdir(parents=True, exist_ok=True)
     for name in names:
-        r = sweep_robot(name, args.samples, args.seed)
+        kept = args.save / f"{name}.json" if args.save else None
+        if kept is not None and kept.exists():
+            r = json.loads(kept.read_text())
+            if r.get("samples") == args.samples and r.get("seed") in (None, args.seed):
+                results.append(r)
+                continue
+        r = sweep_robot(name, args.samples, args.seed, aspects=not args.no_aspects)
+        r["samples"] = args.samples
+        if kept is not None:
+            kept.write_text(json.dumps(r))
         results.append(r)
         if "error" in r:
             print(f"{name}: not loadable: {r['error']}", flush=True)
         for e in r["limbs"]:
             fams = len(e.get("result", {}).get("families", []))
             status = e.get("error") or f"{fams} families"
+            if "aspects" in e:
+                status += f", aspects {_aspects_text(e['aspects'])}"
             print(
                 f"{name} · {e['limb']}: {len(e['joints'])} joints, {status}, {e['time_s']:.2f} s",
                 flush=True,
             )
-    total = time.perf_counter() - t0
+    # The sum of every robot's own time: the same whether resumed or run in parts.
+    total = sum(robot_time(r) for r in results)
+    if args.no_page:
+        print(f"{len(names)} robots in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+        return
     args.out.parent.mkdir(parents=True, exist_ok=True)
     write_page(results, args.samples, args.seed, total, args.out)
-    print(f"{len(names)} robots in {total:.1f} s; wrote {args.out}", file=sys.stderr)
+    print(f"{len(names)} robots, {total:.1f} s of robot time; wrote {args.out}", file=sys.stderr)
 
 
 if __name__ == "__main__":
