@@ -64,6 +64,32 @@ def _cell(text: object) -> str:
     return str(text).replace("|", "\\|").replace("\n", " ")
 
 
+def _source(name: str) -> str | Path:
+    """What to load: the name, or a one-line spec when a built-in spec would shadow it."""
+    from singscan.model.loading import builtin_specs
+
+    if name not in builtin_specs():
+        return name
+    # A built-in spec of the same name would win; the catalogue is of the raw model.
+    spec = Path(tempfile.mkdtemp()) / f"{name}.yaml"
+    spec.write_text(f"name: {name}\ntype: example-robot-data\nrobot: {name}\n")
+    return spec
+
+
+def add_notes(robot: dict) -> None:
+    """Each limb's one-line notes, as ``singscan sweep`` prints them (planar task, a
+    frame on the last joint's axis, swept from the branch point); cheap, so results
+    kept by an older run get them on the next."""
+    from singscan.model.choices import robot_notes
+    from singscan.model.loading import load_limbs
+
+    if "error" in robot or all("notes" in e for e in robot["limbs"]):
+        return
+    notes = {r.frame: robot_notes(r) for r in load_limbs(_source(robot["name"]))}
+    for e in robot["limbs"]:
+        e["notes"] = notes.get(e["limb"], [])
+
+
 def sweep_robot(
     name: str,
     samples: int,
@@ -84,15 +110,11 @@ def sweep_robot(
     from singscan.classify.analysis import Settings
     from singscan.engines.driver import run_sweep
     from singscan.exceptions import SingscanError
-    from singscan.model.loading import builtin_specs, load_limbs
+    from singscan.model.choices import robot_notes
+    from singscan.model.loading import load_limbs
     from singscan.sampling.plan import make_plan
 
-    source: str | Path = name
-    if name in builtin_specs():
-        # A built-in spec of the same name would win; the catalogue is of the raw model.
-        spec = Path(tempfile.mkdtemp()) / f"{name}.yaml"
-        spec.write_text(f"name: {name}\ntype: example-robot-data\nrobot: {name}\n")
-        source = spec
+    source = _source(name)
     t0 = time.perf_counter()
     try:
         robots = load_limbs(source)
@@ -107,7 +129,12 @@ def sweep_robot(
         if max_joints is not None and r.n > max_joints:
             continue
         t1 = time.perf_counter()
-        entry: dict = {"limb": r.frame, "joints": list(r.joints), "task": list(r.task)}
+        entry: dict = {
+            "limb": r.frame,
+            "joints": list(r.joints),
+            "task": list(r.task),
+            "notes": robot_notes(r),
+        }
         try:
             plan = make_plan(r.limits, method, samples, None, seed)
             res = run_sweep(r, plan, Settings())
@@ -168,7 +195,11 @@ def _limb_section(robot: dict, e: dict, samples: int) -> list[str]:
     n = len(e["joints"])
     lines.append(f"- joints ({n}): {', '.join(f'`{j}`' for j in e['joints'])}")
     lines.append(f"- task: {' '.join(e['task'])}")
-    for note in (MODEL_NOTES.get(robot["name"]), LIMB_NOTES.get((robot["name"], e["limb"]))):
+    for note in (
+        MODEL_NOTES.get(robot["name"]),
+        LIMB_NOTES.get((robot["name"], e["limb"])),
+        *e.get("notes", []),
+    ):
         if note:
             lines.append(f"- note: {note}")
     # The command that reproduces this section (the default method, the catalogue's seed).
@@ -202,11 +233,17 @@ def _limb_section(robot: dict, e: dict, samples: int) -> list[str]:
         )
     fams = res["families"]
     if not fams:
+        blind = any("lies on the axis" in n for n in e.get("notes", []))
         lines += [
             "",
-            f"No singular family found in {samples:,} samples: either there is none in "
-            "this task, or the singular set has codimension 2 or more (as in redundant "
-            "arms) and samples rarely meet it.",
+            f"No singular family found in {samples:,} samples: "
+            + (
+                "the frame does not see its last joint (see the note), so the rank is "
+                "the same everywhere."
+                if blind
+                else "either there is none in this task, or the singular set has "
+                "codimension 2 or more (as in redundant arms) and samples rarely meet it."
+            ),
             "",
         ]
         return lines
@@ -399,6 +436,8 @@ def main() -> None:
                 f"{name} · {e['limb']}: {len(e['joints'])} joints, {status}, {e['time_s']:.2f} s",
                 flush=True,
             )
+    for r in results:
+        add_notes(r)
     # The sum of every robot's own time: the same whether resumed or run in parts.
     total = sum(robot_time(r) for r in results)
     if args.no_page:
