@@ -320,3 +320,23 @@ def test_panda_families_are_the_sets_an_independent_search_finds(panda, panda_sw
     assert abs(where[0] - where[1]) > 0.01  # q6 on the set moves with q4
     q5 = next(f for f in fams if [x.joint for x in f.fixed] == ["panda_joint5"])
     assert {"panda_joint4", "panda_joint6"} <= set(q5.certificate.defining)
+
+
+def test_alex_arm_publishes_no_slice_that_is_not_singular():
+    """Alex's arm (7 joints, offsets): the shoulder-roll set sits near 2.2 rad but
+    moves with the other joints (2.18-2.28 over an independent scipy search), so
+    'LeftShoulderRoll = 2.196 and LeftWristRoll = 0' (once published: the slice's
+    median σ ratio is 5e-4 by plain SVD) is no set.  Every family with as many fixed
+    values as its codimension is singular on the whole slice (plain SVD on random
+    draws), and LeftElbowPitch = 0 with LeftWristRoll = 0 (the elbow stretched, wrist
+    axes 5 and 7 aligned) is one of them."""
+    arm = load_robot("alex_nub_hands", frame="LeftGripperYawLink")
+    for q in _draws(arm, {1: 2.196, 5: 0.0}, 8, 4):
+        assert _ratio(arm, q) > 1e-5  # the old claim, refuted independently
+    res = run_sweep(arm, make_plan(arm.limits, "sobol", 2048, None, 0))
+    slices = [f for f in res.families if f.fixed and len(f.fixed) >= f.certificate.codimension]
+    assert any({x.joint for x in f.fixed} == {"LeftElbowPitch", "LeftWristRoll"} for f in slices)
+    for f in slices:
+        fixed = {x.index: x.value for x in f.fixed}
+        assert all(_ratio(arm, q) < 1e-5 for q in _draws(arm, fixed, 8, 5)), f.label(arm)
+    _check_published(arm, res.families)

@@ -161,16 +161,18 @@ def _shares(
     tol: float,
     backend: str | None,
     rng: np.random.Generator,
-) -> list[np.ndarray]:
+) -> tuple[list[np.ndarray], list[bool]]:
     """Per family: how many draws landed on the singular set, then per fixed value
-    how many of those landed on it (one refine per set of moving joints)."""
+    how many of those landed on it (one refine per set of moving joints); and whether
+    the family's slice ``q_F = c_F`` was singular on every draw."""
     lo, hi = robot.limits[:, 0], robot.limits[:, 1]
     out = [np.zeros(1 + len(f.fixed)) for f in families]
+    whole = [False] * len(families)
     # First the slice itself: with q_F = c_F and the others drawn, singular on every
     # draw means the family is the whole slice (q_j = c, or several such at once).
     claiming = [fi for fi, f in enumerate(families) if f.fixed]
     if not claiming:
-        return out
+        return out, whole
     on = lo + (hi - lo) * rng.random((len(claiming), DRAWS, robot.n))
     for k, fi in enumerate(claiming):
         for x in families[fi].fixed:
@@ -182,6 +184,7 @@ def _shares(
         f = families[fi]
         if singular[k].all():
             out[fi] = np.full(1 + len(f.fixed), float(DRAWS))
+            whole[fi] = True
             continue
         Q = lo + (hi - lo) * rng.random((DRAWS, robot.n))
         for x in f.fixed:
@@ -221,9 +224,9 @@ def _shares(
                         if robot.prismatic[x.index]
                         else abs(wrap(d))
                     )
-                    hits[i] += d < VALUE_TOL
+                    hits[i] += d < MEMBER_TOL
             out[owner[k]] = np.concatenate([[found], hits])
-    return out
+    return out, whole
 
 
 def _codimensions(
@@ -305,8 +308,8 @@ def certify(
         tuple(sorted({x.index for x in f.fixed} | set(defining)))
         for f, (_, defining, _) in zip(families, dims)
     ]
-    shares = _shares(robot, families, moving, rg, tol, backend, rng)
-    for f, counts, (codim, defining, weakest) in zip(families, shares, dims):
+    shares, whole = _shares(robot, families, moving, rg, tol, backend, rng)
+    for f, counts, slice_, (codim, defining, weakest) in zip(families, shares, whole, dims):
         landed = int(counts[0])
         claims = tuple(
             Claim(
@@ -319,8 +322,11 @@ def certify(
             )
             for x, h in zip(f.fixed, counts[1:])
         )
+        if not slice_ and codim >= 2 and sum(c.published for c in claims) >= codim:
+            claims = _not_the_slice(robot, f, claims, codim)
         kept = tuple(x for x, c in zip(f.fixed, claims) if c.published)
-        refuted = {c.index for c in claims if c.landed and c.held < c.landed}
+        # Claims the draws refuted, or dropped for the slice: no equation on that joint.
+        refuted = {c.index for c in claims if c.landed and not c.published}
         defining = _widened(defining, kept, codim, refuted, weakest)
         names = tuple(robot.joints[j] for j in sorted(set(defining) | {x.index for x in kept}))
         f.certificate = Certificate(DRAWS if f.fixed else 0, claims, codim, robot.n - codim, names)
@@ -332,6 +338,35 @@ def certify(
             f.depends_on = list(names)
     merged = _merge(robot, families)
     return _claimed_members(robot, merged, rg, tol, backend)
+
+
+def _not_the_slice(
+    robot: Robot, f: Family, claims: tuple[Claim, ...], codim: int
+) -> tuple[Claim, ...]:
+    """The claims of a family whose slice is not singular, as many published as can be.
+
+    As many fixed values as the codimension say the set *is* the slice
+    ``q_F = c_F``; when the slice test found a draw of it regular, one of them is
+    no equation, though the projections (moving the family's joints only, so few
+    ways to land) came back to it: Alex's arm's ``LeftShoulderRoll = 2.196 and
+    LeftWristRoll = 0`` (the slice's median σ ratio is 5e-4; the shoulder value
+    moves with the other joints, 2.16-2.26 over the fragments).  The published
+    claims whose members' values spread widest are dropped until ``codim − 1``
+    remain: a true fixed value holds on every member to refinement precision.
+    """
+
+    def spread_of(c: Claim) -> float:
+        Q = np.array([m.q[c.index] for m in f.members])
+        d = Q - c.value
+        d = np.abs(d) / robot.joint_scale[c.index] if robot.prismatic[c.index] else np.abs(wrap(d))
+        return float(np.max(d))
+
+    published = sorted((c for c in claims if c.published), key=spread_of)
+    drop = {c.index for c in published[codim - 1 :]}
+    return tuple(
+        Claim(c.index, c.joint, c.value, c.landed, c.held, False) if c.index in drop else c
+        for c in claims
+    )
 
 
 def _on_equations(robot: Robot, g: Family, q: np.ndarray) -> bool:
