@@ -555,7 +555,49 @@ def _merge(robot: Robot, families: list[Family]) -> list[Family]:
             c.draws, c.claims, c.codimension, c.dimension, defining, c.merged + d.merged
         )
         target.depends_on = list(defining)
+    out = _nested(robot, out)
     for f in out:
         f.fixed = tuple(held(robot, x.index, x.value) for x in f.fixed)
     out.sort(key=lambda f: (-len(f.members), f.key.sort_text()))
+    return out
+
+
+def _nested(robot: Robot, families: list[Family]) -> list[Family]:
+    """A family publishing no value whose defining joints are among another such
+    family's (same codimension) is a piece of it seen where a normal component is
+    small, as grouping merges nested surfaces; certify makes new surfaces (a claim
+    dropped), so the rule runs again here.  Kinova's 1-hit "surface depending on
+    j2s6s200_joint_2" (its claim refuted, so no equation on joint 2 alone) lies in
+    the shoulder surface depending on joints 2 and 3."""
+    out = list(families)
+    merged = True
+    while merged:
+        merged = False
+        loose = [f for f in out if not f.fixed and f.certificate is not None]
+        for a in loose:
+            ca = a.certificate
+            host = next(
+                (
+                    b
+                    for b in loose
+                    if b is not a
+                    and b.certificate.codimension == ca.codimension
+                    and set(ca.defining) <= set(b.certificate.defining)
+                    and (
+                        set(ca.defining) < set(b.certificate.defining)
+                        or len(b.members) > len(a.members)
+                    )
+                ),
+                None,
+            )
+            if host is None:
+                continue
+            host.members.extend(a.members)
+            c = host.certificate
+            host.certificate = Certificate(
+                c.draws, c.claims, c.codimension, c.dimension, c.defining, c.merged + ca.merged
+            )
+            out.remove(a)
+            merged = True
+            break
     return out
