@@ -19,7 +19,9 @@ minute per 6-joint arm for the aspects (19 arms: about 15 more minutes); the pag
 gives the total, the sum of every robot's own time.  Run it with ``nice``, one
 worker per process.  ``--save DIR`` keeps each robot's result in ``DIR/NAME.json``
 and reuses it on the next run, so a cut-off run resumes, and two processes given
-disjoint ``--robots`` can share the work before a last run writes the page from DIR.
+disjoint ``--robots`` can share the work before a last run writes the page from DIR;
+a kept result without aspects (``--no-aspects``) gets them on a run without that flag,
+so the sweeps can all be done first.
 """
 
 from __future__ import annotations
@@ -182,6 +184,26 @@ def _aspects(robot) -> dict:
     except Exception as exc:  # a bug: keep the catalogue, say so on the page
         return {"error": f"unexpected {type(exc).__name__}: {exc}", "time_s": 0.0}
     return {"count": res.count, "certain": res.certain, "time_s": time.perf_counter() - t0}
+
+
+def fill_aspects(robot: dict) -> bool:
+    """Count the aspects of the 6-joint arms of a kept result that has none (a run
+    with ``--no-aspects`` first, the aspects after); whether any was added."""
+    from singscan.model.loading import load_limbs
+
+    todo = [e for e in robot.get("limbs", []) if "aspects" not in e and "error" not in e]
+    if "error" in robot or not todo:
+        return False
+    arms = {r.frame: r for r in load_limbs(_source(robot["name"])) if is_arm6(r)}
+    added = False
+    for e in todo:
+        if e["limb"] in arms:
+            e["aspects"] = _aspects(arms[e["limb"]])
+            print(
+                f"{robot['name']} · {e['limb']}: aspects {_aspects_text(e['aspects'])}", flush=True
+            )
+            added = True
+    return added
 
 
 def _aspects_text(a: dict) -> str:
@@ -418,6 +440,8 @@ def main() -> None:
         if kept is not None and kept.exists():
             r = json.loads(kept.read_text())
             if r.get("samples") == args.samples and r.get("seed") in (None, args.seed):
+                if not args.no_aspects and fill_aspects(r):
+                    kept.write_text(json.dumps(r))
                 results.append(r)
                 continue
         r = sweep_robot(name, args.samples, args.seed, aspects=not args.no_aspects)
