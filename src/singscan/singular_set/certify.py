@@ -424,6 +424,8 @@ def _claimed_members(
         f.certificate = Certificate(c.draws, c.claims, codim, robot.n - codim, names, c.merged)
         f.key = _key(robot, (), defining, f.key)
         f.depends_on = list(names)
+    # Measured again on fewer members, a family's joints can now nest in another's.
+    out = _nested(robot, out) if changed else out
     out.sort(key=lambda f: (-len(f.members), f.key.sort_text()))
     return out
 
