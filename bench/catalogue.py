@@ -166,9 +166,22 @@ LEG_TOKENS = frozenset({"foot", "sole", "ankle"})
 
 def is_arm6(robot) -> bool:
     """A 6-joint arm: 6 moving joints, the full 6-D task, an end frame not a foot."""
+    return _arm6(robot.n, robot.task, robot.frame)
+
+
+def _arm6(n: int, task, frame: str) -> bool:
     from singscan.model.limbs import name_tokens
 
-    return robot.n == 6 and len(robot.task) == 6 and not LEG_TOKENS & set(name_tokens(robot.frame))
+    return n == 6 and len(task) == 6 and not LEG_TOKENS & set(name_tokens(frame))
+
+
+def _entry_aspects(e: dict) -> dict | None:
+    """A limb entry's aspects; for a 6-joint arm a run left without them, a reason."""
+    if "aspects" in e:
+        return e["aspects"]
+    if "error" not in e and _arm6(len(e["joints"]), e["task"], e["limb"]):
+        return {"error": "the run was cut for time", "time_s": 0.0}
+    return None
 
 
 def _aspects(robot) -> dict:
@@ -247,11 +260,11 @@ def _limb_section(robot: dict, e: dict, samples: int) -> list[str]:
         f"- samples: {sm['samples']:,} (Sobol), singular {sm['singular']:,}, "
         f"in band {sm['in_band']:,}; time {e['time_s']:.2f} s"
     )
-    if "aspects" in e:
-        a = e["aspects"]
+    a = _entry_aspects(e)
+    if a is not None:
         lines.append(
             f"- aspects: {_aspects_text(a)}; `singscan aspects {target} --limb {e['limb']} "
-            f"--json`, {a['time_s']:.1f} s"
+            f"--json`" + (f", {a['time_s']:.1f} s" if "count" in a else "")
         )
     fams = res["families"]
     if not fams:
@@ -398,7 +411,9 @@ def write_page(results: list[dict], samples: int, seed: int, total_s: float, out
         limbs = ", ".join(f"{e['limb']} ({len(e['joints'])})" for e in r["limbs"])
         fams = sum(len(e.get("result", {}).get("families", [])) for e in r["limbs"])
         asp = "; ".join(
-            f"{e['limb']}: {_aspects_text(e['aspects'])}" for e in r["limbs"] if "aspects" in e
+            f"{e['limb']}: {_aspects_text(a)}"
+            for e in r["limbs"]
+            if (a := _entry_aspects(e)) is not None
         )
         lines.append(
             f"| [{r['name']}](#{r['name']}) | {_cell(limbs)} | {fams} | {_cell(asp or '–')} | "
