@@ -340,3 +340,44 @@ def test_alex_arm_publishes_no_slice_that_is_not_singular():
         fixed = {x.index: x.value for x in f.fixed}
         assert all(_ratio(arm, q) < 1e-5 for q in _draws(arm, fixed, 8, 5)), f.label(arm)
     _check_published(arm, res.families)
+
+
+def test_baxter_wrist_set_names_the_joints_its_condition_moves_with():
+    """Baxter's wrist: at left_w1 = 0.027 (axes of w0 and w2 in line, the offset
+    between them making it 0.027, not 0) the slice is not singular (plain SVD); the
+    further condition is dominated by w0 (w0 near ±π/2 on an independent scipy search)
+    but w0 alone cannot meet it on most draws of the other joints (derived here:
+    scipy along w0 only), so the family reads 'left_w1 = 0.027 and a surface in'
+    joints beyond w0, not 'in left_w0' (a condition on w0 alone would be a fixed
+    value, and the certificate refuted that)."""
+    from scipy.optimize import minimize_scalar
+
+    arm = load_robot("baxter", frame="left_gripper_base_link")
+    w0, w1 = arm.joints.index("left_w0"), arm.joints.index("left_w1")
+    res = run_sweep(arm, make_plan(arm.limits, "sobol", 2048, None, 0))
+    fam = [f for f in res.families if [x.joint for x in f.fixed] == ["left_w1"]]
+    assert len(fam) == 1
+    c = fam[0].fixed[0].value
+    assert abs(c - 0.027) < 2e-3
+    ratios = [_ratio(arm, q) for q in _draws(arm, {w1: c}, 8, 6)]
+    assert np.median(ratios) > 1e-4  # not a whole slice
+    where = []
+    for q in _draws(arm, {w1: c}, 12, 8):
+        best = min(
+            (
+                minimize_scalar(
+                    lambda x: _ratio(arm, np.r_[q[:w0], x, q[w0 + 1 :]]),
+                    bounds=(a, a + 0.5),
+                    method="bounded",
+                    options={"xatol": 1e-10},
+                )
+                for a in np.arange(arm.limits[w0, 0], arm.limits[w0, 1] - 0.5, 0.5)
+            ),
+            key=lambda r: r.fun,
+        )
+        if best.fun < 1e-6:
+            where.append(best.x)
+    # Moving w0 alone reaches the set on few draws: the condition needs other joints.
+    assert len(where) <= 6, where
+    assert len(set(fam[0].certificate.defining) - {"left_w0", "left_w1"}) >= 1
+    _check_published(arm, [fam[0]])

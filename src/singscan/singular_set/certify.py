@@ -78,7 +78,7 @@ OFFSET = (0.03, 0.15)
 #: Members at which the normal space is measured, per family.
 CODIM_POINTS = 3
 #: A joint weakly involved in a family's further condition (see ``_widened``).
-WEAK_AXIS_TOL = AXIS_TOL / 20
+WEAK_AXIS_TOL = AXIS_TOL / 100
 #: A refined member satisfies a published fixed value within this (unit-free): members
 #: land on their equations to ~1e-5; chance points of another set within it are rare.
 MEMBER_TOL = VALUE_TOL / 20
