@@ -342,6 +342,14 @@ def _talos_elbow(side: str) -> str:
     )
 
 
+_SHORT_TURN = (
+    "every joint's range is ±3.14159265, 7.2e-9 rad short of a full turn: singscan takes "
+    "the joints as intervals, not circles, so the aspects are counted in a box cut at ±π "
+    "(the model without a gripper, ±2π, has circles)"
+)
+for _name in ("ur3_gripper", "ur5_gripper"):
+    MODEL_NOTES[_name] = (MODEL_NOTES[_name] + "; " if _name in MODEL_NOTES else "") + _SHORT_TURN
+
 #: What a row must say about one limb beyond its families.
 LIMB_NOTES = {
     ("talos", "gripper_left_base_link"): _talos_elbow("left"),
