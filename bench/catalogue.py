@@ -417,7 +417,8 @@ def write_page(results: list[dict], samples: int, seed: int, total_s: float, out
         f"singscan {singscan.__version__} (commit {_commit()}), Pinocchio {_version('pin')}, "
         f"example-robot-data {_version('example-robot-data')}, Python "
         f"{platform.python_version()}: {len(ok)} robots, {n_limbs} limbs swept, "
-        f"{len(failed)} robots not loadable here; total {total_s:.0f} s on one core.",
+        f"{len(failed)} robots not loadable here; total {total_s:.0f} s, the sum of the "
+        "robots' own wall times (one worker each; machine load makes them longer).",
         "",
         "| robot | limbs (joints) | families | aspects (6-joint arms) | time (s) |",
         "|---|---|---:|---|---:|",

@@ -14,12 +14,15 @@ import pytest
 from conftest import REPO, run_cli
 
 PAGE = REPO / "docs" / "catalogue.md"
-#: A sample of small, quick rows: a 2-DOF tip, a 3-DOF finger, a leg, a 6R arm.
+#: A sample of small, quick rows: a 2-DOF tip, a 3-DOF finger, a leg, a 6R arm, a
+#: 7R arm (codimension-2 sets) and a humanoid's arm swept from its branch point.
 SAMPLE = [
     ("asr_twodof", "Tip"),
     ("finger_edu", "finger_tip_link"),
     ("solo12", "FL_FOOT"),
     ("ur10", "tool0"),
+    ("xarm7", "link_eef"),
+    ("icub", "l_gripper"),
 ]
 
 
@@ -83,3 +86,47 @@ def test_catalogue_rows_reproduce(robot, limb):
                 q[x["index"]] = x["value"]
             s = sv(q)
             assert s[rank - 1] / max(s[0], 1.0) < 1e-5, f["label"]
+
+
+def test_every_family_row_has_a_dimension_and_a_certificate_cell():
+    """Every family row of the page gives its dimension and codimension (n − c, c)
+    and a certificate cell; the codimension is at least 1 and at most the joints."""
+    text = PAGE.read_text()
+    rows = 0
+    for section in text.split("\n### ")[1:]:
+        n = int(re.search(r"- joints \((\d+)\)", section).group(1))
+        for line in section.splitlines():
+            cells = [c.strip() for c in line.strip().strip("|").split("|")]
+            if len(cells) != 6 or cells[0] in ("family",) or cells[0].startswith("---"):
+                continue
+            m = re.fullmatch(r"(\d+) \((\d+)\)", cells[2])
+            assert m, line
+            dim, codim = int(m.group(1)), int(m.group(2))
+            assert dim + codim == n and 1 <= codim <= n, line
+            assert cells[3], line
+            rows += 1
+    assert rows > 100
+
+
+def test_ur3_rows_say_they_are_the_ur5_model():
+    """example-robot-data 5.0.0's ``ur3`` loads the UR5's URDF: its upper arm is the
+    UR5's 0.425 m and its forearm 0.39225 m (the UR3's are 0.24365 m and 0.21325 m),
+    read from the model's own joint placements."""
+    erd = pytest.importorskip("example_robot_data")
+    model = erd.load("ur3").model
+    elbow, wrist = (model.getJointId(j) for j in ("elbow_joint", "wrist_1_joint"))
+    assert model.jointPlacements[elbow].translation[2] == pytest.approx(0.425)
+    assert model.jointPlacements[wrist].translation[2] == pytest.approx(0.39225)
+    text = PAGE.read_text()
+    for name in ("ur3", "ur3_gripper", "ur3_limited"):
+        body = text.split(f"\n### {name} · tool0\n", 1)[1].split("\n### ", 1)[0]
+        assert f"maps `{name}` to the UR5 model" in body
+
+
+def test_ur5_row_counts_eight_aspects():
+    """The UR5's det J factors into shoulder, elbow (sin q3) and wrist (sin q5)
+    terms (tests/singular_set/test_grouping.py derives it), each changing sign across its
+    set within the limits: 2³ = 8 aspects, the count the row must give as certain."""
+    text = PAGE.read_text()
+    body = text.split("\n### ur5 · tool0\n", 1)[1].split("\n### ", 1)[0]
+    assert re.search(r"- aspects: 8 \(certain\)", body), body[:600]
