@@ -41,7 +41,16 @@ family inside a whole slice published as another (``q4 = 0 and q2 = 0`` inside
 ``q4 = 0``); and so is a fragment whose claims were all dropped for lack of
 landings (every draw that reached the set held them: never refuted; claims a
 draw refuted are left out) into the family of the same codimension publishing
-those equations, or into another such fragment with the same claims.
+those equations, or into another such fragment with the same claims.  Last, a
+member of a family publishing no fixed value (codimension ≥ 2) that satisfies the
+published equations of a family of the same codimension joins it: grouping read
+both sets' normal-space joints alike (the Panda's ``q2 = 0`` and ``q5 = ±π/2``
+points in one "codimension-2 set depending on q2, q4, q6").
+
+A further condition left on as many joints as it has equations would be fixed
+values; when a claim on one of them was refuted, the joints weakly involved
+(projector diagonal above ``WEAK_AXIS_TOL`` at a measured member) are named too:
+the Panda's ``q5 = ±π/2 and a surface in q4, q6``, not "in q6".
 """
 
 from __future__ import annotations
@@ -68,6 +77,11 @@ MIN_LANDED = 0.5
 OFFSET = (0.03, 0.15)
 #: Members at which the normal space is measured, per family.
 CODIM_POINTS = 3
+#: A joint weakly involved in a family's further condition (see ``_widened``).
+WEAK_AXIS_TOL = AXIS_TOL / 100
+#: A refined member satisfies a published fixed value within this (unit-free): members
+#: land on their equations to ~1e-5; chance points of another set within it are rare.
+MEMBER_TOL = VALUE_TOL / 20
 
 
 @dataclass(frozen=True)
@@ -147,16 +161,18 @@ def _shares(
     tol: float,
     backend: str | None,
     rng: np.random.Generator,
-) -> list[np.ndarray]:
+) -> tuple[list[np.ndarray], list[bool]]:
     """Per family: how many draws landed on the singular set, then per fixed value
-    how many of those landed on it (one refine per set of moving joints)."""
+    how many of those landed on it (one refine per set of moving joints); and whether
+    the family's slice ``q_F = c_F`` was singular on every draw."""
     lo, hi = robot.limits[:, 0], robot.limits[:, 1]
     out = [np.zeros(1 + len(f.fixed)) for f in families]
+    whole = [False] * len(families)
     # First the slice itself: with q_F = c_F and the others drawn, singular on every
     # draw means the family is the whole slice (q_j = c, or several such at once).
     claiming = [fi for fi, f in enumerate(families) if f.fixed]
     if not claiming:
-        return out
+        return out, whole
     on = lo + (hi - lo) * rng.random((len(claiming), DRAWS, robot.n))
     for k, fi in enumerate(claiming):
         for x in families[fi].fixed:
@@ -168,6 +184,7 @@ def _shares(
         f = families[fi]
         if singular[k].all():
             out[fi] = np.full(1 + len(f.fixed), float(DRAWS))
+            whole[fi] = True
             continue
         Q = lo + (hi - lo) * rng.random((DRAWS, robot.n))
         for x in f.fixed:
@@ -207,16 +224,17 @@ def _shares(
                         if robot.prismatic[x.index]
                         else abs(wrap(d))
                     )
-                    hits[i] += d < VALUE_TOL
+                    hits[i] += d < MEMBER_TOL
             out[owner[k]] = np.concatenate([[found], hits])
-    return out
+    return out, whole
 
 
 def _codimensions(
     robot: Robot, families: list[Family], rg: int, tol: float, backend: str | None
-) -> list[tuple[int, tuple[int, ...]]]:
-    """Per family: the codimension (most frequent over its spread members) and the
-    defining joints (median projector diagonal above ``AXIS_TOL``)."""
+) -> list[tuple[int, tuple[int, ...], np.ndarray]]:
+    """Per family: the codimension (most frequent over its spread members), the
+    defining joints (median projector diagonal above ``AXIS_TOL``) and the largest
+    projector diagonal per joint over those members."""
     picks = []
     for f in families:
         Q = np.array([m.q for m in f.members])
@@ -230,9 +248,33 @@ def _codimensions(
         a += len(P)
         dims = [N.shape[1] for N in Ns]
         codim = max(set(dims), key=lambda c: (dims.count(c), -c))
-        diag = median(np.array([np.einsum("jc,jc->j", N, N) for N in Ns]))
-        out.append((int(codim), tuple(int(j) for j in np.flatnonzero(diag > AXIS_TOL))))
+        diags = np.array([np.einsum("jc,jc->j", N, N) for N in Ns])
+        diag = median(diags)
+        out.append(
+            (int(codim), tuple(int(j) for j in np.flatnonzero(diag > AXIS_TOL)), diags.max(axis=0))
+        )
     return out
+
+
+def _widened(
+    defining: tuple[int, ...], kept: tuple, codim: int, refuted: set[int], weakest: np.ndarray
+) -> tuple[int, ...]:
+    """The defining joints, with the weakly involved ones added when the further
+    condition would otherwise read as one on too few joints.
+
+    A family publishing ``k`` fixed values with codimension ``c > k`` has ``c − k``
+    further conditions; on ``c − k`` joints only they would be fixed values, and a
+    claim on such a joint the draws refuted says they are not (the Panda's
+    ``q5 = ±π/2`` set: ``q6``'s value there moves with ``q4``, whose projector
+    diagonal is 0.002–0.03, below ``AXIS_TOL``).  Then every joint whose diagonal
+    reaches ``WEAK_AXIS_TOL`` at one of the measured members is named too.
+    """
+    fixed = {x.index for x in kept}
+    rest = [j for j in defining if j not in fixed]
+    if codim <= len(kept) or len(rest) > codim - len(kept) or not (set(rest) & refuted):
+        return defining
+    weak = {int(j) for j in np.flatnonzero(weakest > WEAK_AXIS_TOL)} - fixed
+    return tuple(sorted(set(defining) | weak))
 
 
 def certify(
@@ -264,10 +306,10 @@ def certify(
     # The family's own joints: its fixed ones and those its equations involve.
     moving = [
         tuple(sorted({x.index for x in f.fixed} | set(defining)))
-        for f, (_, defining) in zip(families, dims)
+        for f, (_, defining, _) in zip(families, dims)
     ]
-    shares = _shares(robot, families, moving, rg, tol, backend, rng)
-    for f, counts, (codim, defining) in zip(families, shares, dims):
+    shares, whole = _shares(robot, families, moving, rg, tol, backend, rng)
+    for f, counts, slice_, (codim, defining, weakest) in zip(families, shares, whole, dims):
         landed = int(counts[0])
         claims = tuple(
             Claim(
@@ -280,7 +322,12 @@ def certify(
             )
             for x, h in zip(f.fixed, counts[1:])
         )
+        if not slice_ and codim >= 2 and sum(c.published for c in claims) >= codim:
+            claims = _not_the_slice(robot, f, claims, codim)
         kept = tuple(x for x, c in zip(f.fixed, claims) if c.published)
+        # Claims the draws refuted, or dropped for the slice: no equation on that joint.
+        refuted = {c.index for c in claims if c.landed and not c.published}
+        defining = _widened(defining, kept, codim, refuted, weakest)
         names = tuple(robot.joints[j] for j in sorted(set(defining) | {x.index for x in kept}))
         f.certificate = Certificate(DRAWS if f.fixed else 0, claims, codim, robot.n - codim, names)
         if len(kept) != len(f.fixed) or (not kept and codim >= 2 and defining):
@@ -289,7 +336,98 @@ def certify(
             f.fixed = kept
             f.key = _key(robot, kept, defining, f.key)
             f.depends_on = list(names)
-    return _merge(robot, families)
+    merged = _merge(robot, families)
+    return _claimed_members(robot, merged, rg, tol, backend)
+
+
+def _not_the_slice(
+    robot: Robot, f: Family, claims: tuple[Claim, ...], codim: int
+) -> tuple[Claim, ...]:
+    """The claims of a family whose slice is not singular, as many published as can be.
+
+    As many fixed values as the codimension say the set *is* the slice
+    ``q_F = c_F``; when the slice test found a draw of it regular, one of them is
+    no equation, though the projections (moving the family's joints only, so few
+    ways to land) came back to it: Alex's arm's ``LeftShoulderRoll = 2.196 and
+    LeftWristRoll = 0`` (the slice's median σ ratio is 5e-4; the shoulder value
+    moves with the other joints, 2.16-2.26 over the fragments).  The published
+    claims whose members' values spread widest are dropped until ``codim − 1``
+    remain: a true fixed value holds on every member to refinement precision.
+    """
+
+    def spread_of(c: Claim) -> float:
+        Q = np.array([m.q[c.index] for m in f.members])
+        d = Q - c.value
+        d = np.abs(d) / robot.joint_scale[c.index] if robot.prismatic[c.index] else np.abs(wrap(d))
+        return float(np.max(d))
+
+    published = sorted((c for c in claims if c.published), key=spread_of)
+    drop = {c.index for c in published[codim - 1 :]}
+    return tuple(
+        Claim(c.index, c.joint, c.value, c.landed, c.held, False) if c.index in drop else c
+        for c in claims
+    )
+
+
+def _on_equations(robot: Robot, g: Family, q: np.ndarray) -> bool:
+    """Whether ``q`` satisfies every fixed value ``g`` publishes (within ``MEMBER_TOL``)."""
+    for x in g.fixed:
+        d = q[x.index] - x.value
+        d = abs(d) / robot.joint_scale[x.index] if robot.prismatic[x.index] else abs(wrap(d))
+        if d >= MEMBER_TOL:
+            return False
+    return True
+
+
+def _claimed_members(
+    robot: Robot, families: list[Family], rg: int, tol: float, backend: str | None
+) -> list[Family]:
+    """Members of a family publishing no fixed value (codimension ≥ 2) that satisfy the
+    published equations of a family of the same codimension join that family.
+
+    Grouping names a point of a codimension-2 set by the joints of its normal space;
+    points of different sets (the Panda's ``q2 = 0`` and ``q5 = ±π/2`` sets) can share
+    those joints and end in one "codimension-2 set depending on …" that is no set.  A
+    member singular (it was refined onto Σ) with ``q_F = c_F`` lies in
+    ``{q_F = c_F} ∩ Σ``, which is the family whose certified equations those are.  A
+    family left with members keeps them, its dimension measured again on them; one
+    left with none is gone.
+    """
+    hosts = [g for g in families if g.fixed and g.certificate is not None]
+    changed = []
+    for f in families:
+        c = f.certificate
+        if f.fixed or c is None or c.codimension < 2 or f in hosts:
+            continue
+        keep = []
+        for m in f.members:
+            g = next(
+                (
+                    g
+                    for g in hosts
+                    if g.certificate.codimension == c.codimension and _on_equations(robot, g, m.q)
+                ),
+                None,
+            )
+            if g is None:
+                keep.append(m)
+            else:
+                g.members.append(m)
+        if len(keep) < len(f.members):
+            f.members = keep
+            if keep:
+                changed.append(f)
+    out = [f for f in families if f.members]
+    for f, (codim, defining, _) in zip(changed, _codimensions(robot, changed, rg, tol, backend)):
+        c = f.certificate
+        names = tuple(robot.joints[j] for j in defining) or c.defining
+        f.certificate = Certificate(c.draws, c.claims, codim, robot.n - codim, names, c.merged)
+        f.key = _key(robot, (), defining, f.key)
+        f.depends_on = list(names)
+    # Measured again on fewer members, a family's joints can now nest in another's.
+    out = _nested(robot, out) if changed else out
+    out.sort(key=lambda f: (-len(f.members), f.key.sort_text()))
+    return out
 
 
 def _key(robot: Robot, kept: tuple, defining: tuple[int, ...], old: FamilyKey) -> FamilyKey:
@@ -419,7 +557,49 @@ def _merge(robot: Robot, families: list[Family]) -> list[Family]:
             c.draws, c.claims, c.codimension, c.dimension, defining, c.merged + d.merged
         )
         target.depends_on = list(defining)
+    out = _nested(robot, out)
     for f in out:
         f.fixed = tuple(held(robot, x.index, x.value) for x in f.fixed)
     out.sort(key=lambda f: (-len(f.members), f.key.sort_text()))
+    return out
+
+
+def _nested(robot: Robot, families: list[Family]) -> list[Family]:
+    """A family publishing no value whose defining joints are among another such
+    family's (same codimension) is a piece of it seen where a normal component is
+    small, as grouping merges nested surfaces; certify makes new surfaces (a claim
+    dropped), so the rule runs again here.  Kinova's 1-hit "surface depending on
+    j2s6s200_joint_2" (its claim refuted, so no equation on joint 2 alone) lies in
+    the shoulder surface depending on joints 2 and 3."""
+    out = list(families)
+    merged = True
+    while merged:
+        merged = False
+        loose = [f for f in out if not f.fixed and f.certificate is not None]
+        for a in loose:
+            ca = a.certificate
+            host = next(
+                (
+                    b
+                    for b in loose
+                    if b is not a
+                    and b.certificate.codimension == ca.codimension
+                    and set(ca.defining) <= set(b.certificate.defining)
+                    and (
+                        set(ca.defining) < set(b.certificate.defining)
+                        or len(b.members) > len(a.members)
+                    )
+                ),
+                None,
+            )
+            if host is None:
+                continue
+            host.members.extend(a.members)
+            c = host.certificate
+            host.certificate = Certificate(
+                c.draws, c.claims, c.codimension, c.dimension, c.defining, c.merged + ca.merged
+            )
+            out.remove(a)
+            merged = True
+            break
     return out
