@@ -100,5 +100,8 @@ def bundled(command: F) -> F:
     unfolded.__signature__ = signature.replace(  # type: ignore[attr-defined]
         parameters=parameters, return_annotation=None
     )
+    # Not a view of ``command``: its signature is another one, so tools that unwrap (Sphinx
+    # reading the defaults from the source) must read this function, not ``command``.
+    del unfolded.__wrapped__  # type: ignore[attr-defined]
     unfolded.__annotations__ = {p.name: p.annotation for p in parameters}
     return unfolded  # type: ignore[return-value]

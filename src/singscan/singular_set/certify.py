@@ -18,7 +18,7 @@ family only (:func:`singscan.singular_set.refinement.refine_many`, ``axes``: F a
 defining joints below).  The
 claim ``q_j = c_j`` (j ∈ F) *holds on a draw* when the projection lands with
 ``σ_{r_g}/σ_1 < tol/10`` (the rank tolerance of ``refine``) and ``q_j`` within
-``VALUE_TOL`` of ``c_j``; the share is taken over the draws whose projection
+``MEMBER_TOL`` (10⁻³) of ``c_j``; the share is taken over the draws whose projection
 reached the set at all (at least ``MIN_LANDED`` of them must).  A true set
 ``q_j = c_j`` (of any codimension) holds on every draw that lands: the draws are
 singular already, or become so moving the family's other joints.  A joint fixed
