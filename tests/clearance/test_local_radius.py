@@ -213,3 +213,29 @@ def test_rate_bounds_every_combination():
         best = min(minimize(neg, rng.normal(size=K), method="Nelder-Mead").fun for _ in range(5))
         assert -best <= bound * (1 + 1e-9)
         assert -best >= 0.5 * bound  # the bound is not vacuous here
+
+
+def test_long_chain_radius_without_the_third_order_bound(tmp_path):
+    # 14 revolute links in a plane (task x, y): the rank drops to 1 exactly when every
+    # link lies on one line, q_j ∈ {0, π} for j = 2..14 (by hand: each column of J is
+    # perpendicular to the vector from its joint to the tip; rank 1 iff all those are
+    # parallel).  The unit-free distance to that set is (Σ_j d(q_j, {0, π})²)^½.  Beyond
+    # THIRD_ORDER_MAX_JOINTS the radius runs on the second-order remainder alone (M₃ = ∞),
+    # still never past that distance, and finite.
+    from singscan.clearance.local_radius import THIRD_ORDER_MAX_JOINTS
+    from singscan.model.loading import load_robot
+
+    n = 14
+    assert n - 1 > THIRD_ORDER_MAX_JOINTS
+    spec = tmp_path / "long.yaml"
+    spec.write_text("name: long\ntype: planar\nlinks: [" + ", ".join(["0.1"] * n) + "]\n")
+    robot = load_robot(spec)
+    assert np.allclose(robot.joint_scale, 1.0)
+    plan = _plan(robot)
+    assert plan is not None and plan.M3 == np.inf
+    rng = np.random.default_rng(3)
+    Q = rng.uniform(0.2, 1.2, (6, n)) * rng.choice([-1.0, 1.0], (6, n))
+    a = np.abs(Q[:, 1:]) % np.pi
+    d = np.sqrt((np.minimum(a, np.pi - a) ** 2).sum(axis=1))
+    r = local_radii(robot, Q, TOL)
+    assert np.all(np.isfinite(r)) and np.all(r > 0) and np.all(r <= d)

@@ -203,11 +203,20 @@ def _derive(terms: list[tuple[tuple[int, ...], int | None]], l: int) -> list:
     return out
 
 
+#: Chains of more kept joints get no third-order bound (``M₃ = ∞``: the second-order
+#: remainder alone, still certified): its expansion costs O(n⁴) Python steps, 0.1 s at 12
+#: joints but 30 s at 40 and hours at 120.
+THIRD_ORDER_MAX_JOINTS = 12
+
+
 def _third_order(rho: np.ndarray, keep: np.ndarray, lin: bool, ang: bool) -> float:
     """``M₃ ≥ sup ‖d³J̃(x + su)/ds³‖₂`` over ``x`` and unit ``u``: the module docstring's
-    third-order bound from the chain bounds ``ρ`` (divided by ``ℓ``)."""
+    third-order bound from the chain bounds ``ρ`` (divided by ``ℓ``); ``inf`` beyond
+    :data:`THIRD_ORDER_MAX_JOINTS` kept joints."""
     n = rho.shape[0]
     kept = [k for k in range(n) if keep[k]]
+    if len(kept) > THIRD_ORDER_MAX_JOINTS:
+        return math.inf
     total = 0.0
     for i in range(n):
         B = np.zeros((n, n, n))
@@ -401,7 +410,11 @@ class _Bounds:
         """The bound of ``‖X(x + ρu) - X(x) - ρ D_u X(x)‖₂`` for a compression ``X`` of
         ``J̃`` whose second derivative at ``x`` is at most ``s2``: the least of the
         second-order and the third-order Taylor remainders."""
-        return np.minimum(0.5 * self.M2 * rho * rho, rho * rho * (0.5 * s2 + self.M3 * rho / 6.0))
+        # fmin: with M₃ = ∞ (a long chain) the third-order term is ∞, or NaN at ρ = 0,
+        # and the second-order one is the bound.
+        with np.errstate(invalid="ignore"):
+            third = rho * rho * (0.5 * s2 + self.M3 * rho / 6.0)
+        return np.fmin(0.5 * self.M2 * rho * rho, third)
 
 
 def _second_radii(

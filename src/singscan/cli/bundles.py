@@ -102,6 +102,6 @@ def bundled(command: F) -> F:
     )
     # Not a view of ``command``: its signature is another one, so tools that unwrap (Sphinx
     # reading the defaults from the source) must read this function, not ``command``.
-    del unfolded.__wrapped__  # type: ignore[attr-defined]
+    del unfolded.__wrapped__
     unfolded.__annotations__ = {p.name: p.annotation for p in parameters}
     return unfolded  # type: ignore[return-value]
