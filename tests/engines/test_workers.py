@@ -60,8 +60,15 @@ def test_plan_workers_splits_auto_between_chunks_and_classification(monkeypatch)
 
     monkeypatch.setattr(workers, "cores", lambda: 4)
     assert workers.plan_workers("auto", 1000, "numpy") == (1, 4)  # one chunk
-    assert workers.plan_workers(" AUTO ", 10**7, "numba")[1] == 4
-    assert workers.plan_workers("auto", 10**7, "numba")[0] > 1
+    from singscan.exceptions import MissingExtraError
+    from singscan.kernels.backend import numba_module
+
+    if numba_module() is not None:
+        assert workers.plan_workers(" AUTO ", 10**7, "numba")[1] == 4
+        assert workers.plan_workers("auto", 10**7, "numba")[0] > 1
+    else:  # the suite on the numpy path: asking for numba names the extra
+        with pytest.raises(MissingExtraError, match="singscan\\[fast\\]"):
+            workers.plan_workers("auto", 10**7, "numba")
     assert workers.plan_workers(3, 1000, "numpy") == (3, None)
     assert workers.plan_workers("2", 1000, "numpy") == (2, None)
     with pytest.raises(OptionError):
