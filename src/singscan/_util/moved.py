@@ -17,11 +17,10 @@ import sys
 import warnings
 from collections.abc import Callable, Mapping
 from types import ModuleType
-from typing import TYPE_CHECKING, cast
+from typing import TYPE_CHECKING, Any, cast
 
 if TYPE_CHECKING:
     from importlib.abc import Loader
-from typing import Any
 
 #: Old module path (under ``singscan.``) → new one.
 MOVED = {

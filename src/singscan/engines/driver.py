@@ -123,7 +123,7 @@ class LocalEngine(LocalPool):
                     yield run_task(task, [i])
             return
         # Forked workers inherit the robot (and its kernel) remembered by the caller.
-        pool = self._start(self.workers, _pool_init, (task,))
+        pool = self.start(self.workers, _pool_init, (task,))
         try:
             run = pool.imap if self.ordered else pool.imap_unordered
             yield from run(_pool_run, batches)

@@ -55,7 +55,7 @@ class LocalPool:
         self.interrupted = False
         self._pool: Any = None
 
-    def _start(
+    def start(
         self,
         processes: int,
         initializer: Callable[..., None],
@@ -136,7 +136,7 @@ class ClassifyPool(LocalPool):
             return probe_many(robot, points, rg, probe)
         parts = [list(points[k::w]) for k in range(w)]
         try:
-            pool = self._start(w - 1, _helper_init, (robot,), "fork")
+            pool = self.start(w - 1, _helper_init, (robot,), "fork")
             theirs = pool.starmap_async(_classify_part, [(p, rg, probe) for p in parts[1:]])
             results = [probe_many(robot, parts[0], rg, probe), *theirs.get()]
         finally:

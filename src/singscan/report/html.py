@@ -227,7 +227,7 @@ def _draw(d: _Drawing, jobs: list[_Job]) -> list[Any]:
         return [_run_job(d, job) for job in jobs]
     pool = LocalPool(w)
     try:
-        helpers = pool._start(w, _draw_init, (d,), "fork")
+        helpers = pool.start(w, _draw_init, (d,), "fork")
         out = helpers.map(_helper_job, jobs, chunksize=1)
     finally:
         pool.close()
