@@ -106,7 +106,7 @@ def sweep_robot(
     ``method`` None is singscan's default (scrambled Sobol'), which the rerun line uses;
     ``max_joints``: only the limbs of at most that many joints; ``points``: keep each
     family's refined points (``entry["points"]``, one list per family, for
-    ``bench/coverage.py``); ``aspects``: each 6-joint arm's aspect count and whether
+    ``bench/family_coverage.py``); ``aspects``: each 6-joint arm's aspect count and whether
     it is certain (``entry["aspects"]``).
     """
     from singscan.classify.analysis import Settings
@@ -406,7 +406,7 @@ def write_page(results: list[dict], samples: int, seed: int, total_s: float, out
         "sharing a torso with another limb are swept from the branch point, the torso "
         "held. Hits: the distinct samples whose refinement landed on the family; below 5, "
         "marked few (a sweep of this size misses such a set about e^-hits of the time: "
-        "`bench/coverage.py` compares with a 10x larger sweep). Each limb's rerun line "
+        "`bench/family_coverage.py` compares with a 10x larger sweep). Each limb's rerun line "
         "reproduces its section (the default method, scrambled Sobol', for every joint count). "
         "Aspects (6-joint arms): the singularity-free regions of joint space within the "
         "limits, as `singscan aspects` counts them with its defaults (4,000 samples, seed 0); "

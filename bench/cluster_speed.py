@@ -1,6 +1,6 @@
 """The same sweep on 1 local worker, 2 local workers and a 2-worker Dask LocalCluster.
 
-    python bench/distributed.py [--robot ur5] [--samples N] [--tasks M]
+    python bench/cluster_speed.py [--robot ur5] [--samples N] [--tasks M]
 
 Prints, measured in the same run:
 

@@ -1,6 +1,6 @@
 """Coverage that does not depend on the method: the default finds what Sobol' finds.
 
-    nice python bench/coverage.py [--samples N] [--factor F] [--seed S]
+    nice python bench/family_coverage.py [--samples N] [--factor F] [--seed S]
                                   [--robots NAME ...] [--max-joints J] [--grid]
 
 For every limb of every catalogue robot (the limbs ``bench/catalogue.py`` sweeps,
