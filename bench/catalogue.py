@@ -318,9 +318,10 @@ def _hits(f: dict) -> str:
 
 #: What a row must say about the model example-robot-data gives under that name.
 MODEL_NOTES = {
-    name: f"example-robot-data 5.0.0 maps `{name}` to the UR5 model (the UR5's link "
-    "lengths and limits): this row is the UR5's"
-    for name in ("ur3", "ur3_gripper", "ur3_limited")
+    # ur3_gripper and ur3_limited load UR3 files (ur3_gripper.urdf,
+    # ur3_joint_limited_robot.urdf); only ur3 loads ur5_robot.urdf.
+    "ur3": "example-robot-data 5.0.0 maps `ur3` to the UR5 model (ur5_robot.urdf: the UR5's "
+    "link lengths and limits): this row is the UR5's",
 }
 
 

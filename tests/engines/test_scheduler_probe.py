@@ -126,6 +126,7 @@ def test_probe_names_the_address(kind):
 
 def test_probe_lets_a_real_scheduler_through():
     from distributed import LocalCluster
+
     from singscan.engines.dask_contact import probe_scheduler
     from singscan.engines.driver import DaskEngine
 

@@ -381,3 +381,23 @@ def test_baxter_wrist_set_names_the_joints_its_condition_moves_with():
     assert len(where) <= 6, where
     assert len(set(fam[0].certificate.defining) - {"left_w0", "left_w1"}) >= 1
     _check_published(arm, [fam[0]])
+
+
+def test_tiago_arm_slice_read_a_little_off_its_set_is_published_at_the_set():
+    """TIAGo's arm (torso held): with the elbow q4 = 0 and the wrist q6 = 0 (axes 5
+    and 7 in line) the arm is singular whatever the other joints do (plain SVD on
+    random draws, below).  Its members' median reads q4 ≈ 1.4e-5, where the slice's
+    draws are regular at the rank tolerance: the family was published as "q6 = 0 and
+    a surface in q3…q5".  The certificate projects those draws moving q4, q6 only;
+    they land on q4 = q6 = 0, so the family is the fixed-joints slice, and the values
+    it publishes are singular on independent draws."""
+    arm = load_robot("tiago_dual", frame="arm_left_tool_link")
+    q4, q6 = arm.joints.index("arm_left_4_joint"), arm.joints.index("arm_left_6_joint")
+    assert all(_ratio(arm, q) < 1e-9 for q in _draws(arm, {q4: 0.0, q6: 0.0}, 8, 3))
+    assert np.median([_ratio(arm, q) for q in _draws(arm, {q6: 0.0}, 8, 3)]) > 1e-4
+    res = run_sweep(arm, make_plan(arm.limits, "sobol", 2048, None, 0))
+    both = [f for f in res.families if {x.index for x in f.fixed} == {q4, q6}]
+    assert len(both) == 1
+    fixed = {x.index: x.value for x in both[0].fixed}
+    assert max(abs(v) for v in fixed.values()) < 1e-4
+    assert all(_ratio(arm, q) < 10 * TOL for q in _draws(arm, fixed, 12, 9))

@@ -108,19 +108,24 @@ def test_every_family_row_has_a_dimension_and_a_certificate_cell():
     assert rows > 100
 
 
-def test_ur3_rows_say_they_are_the_ur5_model():
+def test_ur3_row_says_it_is_the_ur5_model_and_the_real_ur3s_do_not():
     """example-robot-data 5.0.0's ``ur3`` loads the UR5's URDF: its upper arm is the
     UR5's 0.425 m and its forearm 0.39225 m (the UR3's are 0.24365 m and 0.21325 m),
-    read from the model's own joint placements."""
+    read from the model's own joint placements; ``ur3_gripper`` and ``ur3_limited``
+    load UR3 files, and their rows must not call themselves the UR5."""
     erd = pytest.importorskip("example_robot_data")
-    model = erd.load("ur3").model
-    elbow, wrist = (model.getJointId(j) for j in ("elbow_joint", "wrist_1_joint"))
-    assert model.jointPlacements[elbow].translation[2] == pytest.approx(0.425)
-    assert model.jointPlacements[wrist].translation[2] == pytest.approx(0.39225)
     text = PAGE.read_text()
-    for name in ("ur3", "ur3_gripper", "ur3_limited"):
+    for name, (upper, fore) in {
+        "ur3": (0.425, 0.39225),
+        "ur3_gripper": (0.24365, 0.21325),
+        "ur3_limited": (0.24365, 0.21325),
+    }.items():
+        model = erd.load(name).model
+        elbow, wrist = (model.getJointId(j) for j in ("elbow_joint", "wrist_1_joint"))
+        assert abs(model.jointPlacements[elbow].translation).max() == pytest.approx(upper)
+        assert abs(model.jointPlacements[wrist].translation).max() == pytest.approx(fore)
         body = text.split(f"\n### {name} · tool0\n", 1)[1].split("\n### ", 1)[0]
-        assert f"maps `{name}` to the UR5 model" in body
+        assert ("to the UR5 model" in body) == (name == "ur3"), name
 
 
 def test_ur5_row_counts_eight_aspects():

@@ -14,17 +14,13 @@ import threading
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
+from typing import TYPE_CHECKING
 
-from rich.console import Console
-from rich.progress import (
-    BarColumn,
-    MofNCompleteColumn,
-    Progress,
-    SpinnerColumn,
-    TextColumn,
-    TimeElapsedColumn,
-    TimeRemainingColumn,
-)
+if TYPE_CHECKING:
+    from rich.console import Console
+
+# rich.progress is imported where a bar is drawn: a redirected or quiet run
+# (CI, --json) never draws one and need not pay for its import.
 
 Callback = Callable[[int, int], None]
 
@@ -70,6 +66,15 @@ def progress_bar(
     if not show:
         yield None
         return
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeRemainingColumn,
+    )
+
     bar = Progress(
         TextColumn("sweeping"),
         BarColumn(),
@@ -126,6 +131,16 @@ def activity(
     if not show:
         yield None
         return
+    from rich.console import Console
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        SpinnerColumn,
+        TextColumn,
+        TimeElapsedColumn,
+    )
+
     wait = _delay(delay)
     counted = [BarColumn(), MofNCompleteColumn(), TextColumn(unit)] if unit else []
     bar = Progress(

@@ -41,6 +41,7 @@ def main(argv: list[str] | None = None) -> None:
     The interrupt handlers come first, before Typer or any command's module is
     imported, so a Ctrl-C during start-up is an interrupt like any other.
     """
+    _one_blas_thread()
     try:
         import singscan._util.signals as signals
 
@@ -59,6 +60,22 @@ def main(argv: list[str] | None = None) -> None:
 
         signals.ignore_until_exit()
     sys.exit(code)
+
+
+def _one_blas_thread() -> None:
+    """One BLAS thread for the command, unless the user chose otherwise.
+
+    singscan's linear algebra is on stacks of small matrices (6 × 7 Jacobians,
+    their SVDs), which BLAS threads do not speed up; starting OpenBLAS's threads
+    costs ~75 ms of CPU with numpy's import (on 2 cores), and with ``--workers``
+    every worker's threads would compete for the same cores.  Effective only
+    before numpy is imported, which the entry point guarantees.
+    """
+    import os
+
+    if "numpy" not in sys.modules:
+        for var in ("OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
+            os.environ.setdefault(var, "1")
 
 
 def __getattr__(name: str) -> object:

@@ -499,13 +499,13 @@ def _declared_planar(source: str) -> bool:
     nothing to point out)."""
     from pathlib import Path
 
-    import yaml
-
     path = Path(source)
     if not source.endswith((".yaml", ".yml")):
         path = Path(__file__).parents[1] / "robots" / f"{source}.yaml"  # a shipped spec
         if not path.is_file():
             return False
+    import yaml  # only for a spec: a model file or a robot by name needs none
+
     try:
         with open(path, encoding="utf-8") as fh:
             spec = yaml.safe_load(fh)

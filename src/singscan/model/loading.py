@@ -28,7 +28,6 @@ from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
-import yaml
 
 import singscan.model.limbs as limbs_mod
 from singscan.exceptions import LimbChoiceError, RobotSpecError
@@ -222,6 +221,8 @@ def _read_spec(path: Path) -> dict[str, Any]:
         raise RobotSpecError(
             f"{path}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset {exc.start})"
         ) from None
+    import yaml  # here: a URDF, MJCF or example-robot-data model needs no YAML parser
+
     try:
         spec = yaml.safe_load(text)
     except yaml.YAMLError as exc:

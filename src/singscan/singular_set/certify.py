@@ -9,7 +9,10 @@ like a second fixed value.  This module checks each claim before it is published
 Fixed values.  For a family holding the joints ``F`` at values ``c_F``, first
 the slice: ``DRAWS`` configurations with ``q_F = c_F`` and every other joint
 uniform in its range.  When every one is singular (``σ_{r_g}/σ_1`` below the rank
-tolerance), the family is that whole slice and its claims hold.  Otherwise the
+tolerance), the family is that whole slice and its claims hold.  When some are
+not, those draws are projected moving the joints F only: all landing within
+``MEMBER_TOL`` of ``c_F``, and all singular held at the landings' median, they make
+the family the slice at that median (values read a little off the set).  Otherwise the
 set needs a further condition; ``DRAWS`` configurations are drawn with ``q_F`` a
 random ``OFFSET`` away from ``c_F`` (so that landing on ``c_F`` says something:
 a joint the projection need not move would stay where it started) and every other
@@ -62,7 +65,7 @@ import numpy as np
 from singscan._util.angles import wrap
 from singscan._util.median import median
 from singscan.model.robot import Robot
-from singscan.singular_set.families import VALUE_TOL, Family, FamilyKey, held, spread
+from singscan.singular_set.families import VALUE_TOL, Family, FamilyKey, FixedJoint, held, spread
 from singscan.singular_set.normal_space import AXIS_TOL, normal_spaces
 from singscan.singular_set.refinement import ratio_and_sigma, refine_many
 
@@ -179,12 +182,24 @@ def _shares(
             on[k, :, x.index] = x.value
     ratio, _ = ratio_and_sigma(robot, on.reshape(-1, robot.n), rg, tol, backend)
     singular = (ratio < tol).reshape(len(claiming), DRAWS)
+    onto = _slice_landings(
+        robot,
+        families,
+        [(k, fi) for k, fi in enumerate(claiming) if not singular[k].all()],
+        on,
+        rg,
+        tol,
+        backend,
+    )
     starts, owner = [], []
     for k, fi in enumerate(claiming):
         f = families[fi]
-        if singular[k].all():
+        if singular[k].all() or fi in onto:
             out[fi] = np.full(1 + len(f.fixed), float(DRAWS))
             whole[fi] = True
+            if fi in onto:
+                f.fixed = onto[fi]
+                f.key = _key(robot, f.fixed, (), f.key)
             continue
         Q = lo + (hi - lo) * rng.random((DRAWS, robot.n))
         for x in f.fixed:
@@ -227,6 +242,81 @@ def _shares(
                     hits[i] += d < MEMBER_TOL
             out[owner[k]] = np.concatenate([[found], hits])
     return out, whole
+
+
+def _distance(robot: Robot, j: int, q: np.ndarray, c: float) -> np.ndarray:
+    """Unit-free distance of joint ``j``'s values ``q`` from ``c`` (revolute: wrapped)."""
+    d = np.asarray(q, dtype=float) - c
+    return np.abs(d) / robot.joint_scale[j] if robot.prismatic[j] else np.abs(wrap(d))
+
+
+def _slice_landings(
+    robot: Robot,
+    families: list[Family],
+    failed: list[tuple[int, int]],
+    on: np.ndarray,
+    rg: int,
+    tol: float,
+    backend: str | None,
+) -> dict[int, tuple[FixedJoint, ...]]:
+    """The families whose slice is singular once its values are found to precision.
+
+    A value read off a few refined members can sit a little off its set (TIAGo's
+    ``arm_left_4_joint = 1.4e-5`` on ``q4 = 0``: the slice's draws are then
+    regular at the rank tolerance).  Each slice draw ``q_F = c_F`` that failed
+    (``failed``: (row of ``on``, family)) is projected moving the fixed joints
+    ``F`` only.  When every draw lands within ``MEMBER_TOL`` of ``c_F``, the set
+    is the slice at the landings' values — a fixed value the other joints move
+    (Alex's shoulder roll, 2.16–2.26 rad over the draws) lands away from it —
+    provided the same draws held at those values are all singular.
+
+    Returns:
+        Family index → its fixed values at the landings' median (in range).
+    """
+    by_fixed: dict[tuple[int, ...], list[tuple[int, int]]] = {}
+    for k, fi in failed:
+        by_fixed.setdefault(tuple(x.index for x in families[fi].fixed), []).append((k, fi))
+    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+    found: dict[int, tuple[FixedJoint, ...]] = {}
+    slices: dict[int, int] = {}
+    for axes, rows in by_fixed.items():
+        landed = refine_many(
+            robot,
+            np.concatenate([on[k] for k, _ in rows]),
+            rg,
+            tol,
+            axes=tuple(sorted(axes)),
+            backend=backend,
+        )
+        for b, (k, fi) in enumerate(rows):
+            qs = landed[b * DRAWS : (b + 1) * DRAWS]
+            if any(q is None for q in qs):
+                continue
+            L = np.array(qs)
+            fixed = families[fi].fixed
+            if any(
+                _distance(robot, x.index, L[:, x.index], x.value).max() >= MEMBER_TOL for x in fixed
+            ):
+                continue
+            values = []
+            for x in fixed:
+                d = L[:, x.index] - x.value
+                step = float(np.median(d if robot.prismatic[x.index] else wrap(d)))
+                values.append(float(np.clip(x.value + step, lo[x.index], hi[x.index])))
+            found[fi] = tuple(held(robot, x.index, v) for x, v in zip(fixed, values))
+            slices[fi] = k
+    # The landings' values are a claim too: the same draws, held at them, must all
+    # be singular (σ ratio below the rank tolerance), or the family stays as it was.
+    if not found:
+        return found
+    keys = list(found)
+    Q = np.concatenate([on[slices[fi]] for fi in keys])
+    for b, fi in enumerate(keys):
+        for x in found[fi]:
+            Q[b * DRAWS : (b + 1) * DRAWS, x.index] = x.value
+    ratio, _ = ratio_and_sigma(robot, Q, rg, tol, backend)
+    singular = np.all((ratio < tol).reshape(len(keys), DRAWS), axis=1).tolist()
+    return {fi: found[fi] for b, fi in enumerate(keys) if singular[b]}
 
 
 def _codimensions(

@@ -36,7 +36,6 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-import yaml
 
 from singscan._util.units import from_degrees
 from singscan.exceptions import TrajectoryError
@@ -221,6 +220,8 @@ def _read_document(path: Path, fmt: str, robot: Robot, deg: bool) -> Trajectory:
                 f"{src}: malformed JSON at line {exc.lineno} ({exc.msg})"
             ) from None
     else:
+        import yaml  # here: CSV and JSON trajectories need no YAML parser
+
         try:
             data = yaml.safe_load(text)
         except yaml.YAMLError as exc:
