@@ -401,3 +401,32 @@ def test_tiago_arm_slice_read_a_little_off_its_set_is_published_at_the_set():
     fixed = {x.index: x.value for x in both[0].fixed}
     assert max(abs(v) for v in fixed.values()) < 1e-4
     assert all(_ratio(arm, q) < 10 * TOL for q in _draws(arm, fixed, 12, 9))
+
+
+def test_refinement_lands_on_a_codimension_two_set_instead_of_zigzagging(tmp_path):
+    """The SRS arm's shoulder set q2 = 0 and q3 = ±π/2 (derived in
+    test_srs_arm_families: codimension 2, away from the elbow q4 = 0 and the wrist
+    q6 = 0).  There σ_6 grows cone-like and Newton's step on σ alone zigzags across
+    the set (4-6 of 60 starts 0.01-0.05 rad off it never landed in 34 iterations);
+    the second-order step on σ² lands every start, each on that set (to 1e-3) and
+    singular by a plain Pinocchio + numpy SVD."""
+    from singscan.singular_set.refinement import refine_many
+
+    robot = _srs(tmp_path)
+    rng = np.random.default_rng(3)
+    lo, hi = robot.limits[:, 0], robot.limits[:, 1]
+    P = 60
+    Q = lo + (hi - lo) * rng.random((P, 7))
+
+    def off(a, b):
+        return rng.choice([-1.0, 1.0], P) * rng.uniform(a, b, P)
+
+    Q[:, 1] = off(0.01, 0.05)
+    Q[:, 2] = math.pi / 2 + off(0.01, 0.05)
+    Q[:, 3], Q[:, 5] = off(0.6, 1.8), off(0.6, 1.8)
+    Q[:, 4] = rng.uniform(-1.0, 1.0, P)
+    landed = [q for q in refine_many(robot, Q, 6, TOL) if q is not None]
+    assert len(landed) >= P - 1
+    for q in landed:
+        assert abs(q[1]) < 1e-3 and abs(abs(q[2]) - math.pi / 2) < 1e-3, q
+        assert _ratio(robot, q) < TOL

@@ -9,7 +9,9 @@ is taken by forward differences.  A point counts as refined when
 ``POLISH_RATIO``): where two sets meet ``s`` is the product of two factors, below
 ``tol / 10`` up to ~1e-3 rad from both, and only a point on one of them has that
 one's normal.  Samples whose σ ratio has a positive local minimum (near-singular
-but no singular set nearby) are dropped.
+but no singular set nearby) are dropped.  Near a set of codimension ≥ 2 the step
+on the cone-like ``s`` zigzags across the set; a point whose σ ratio falls slowly
+takes a second-order step on the smooth ``s²`` instead (:func:`_second_order_steps`).
 
 Normal.  At a refined point of a codimension-1 set the normal has components
 ``|∂s/∂q_j|`` (:func:`normals`).  Where the set has codimension ≥ 2, ``σ`` grows
@@ -52,6 +54,12 @@ PROJECT_DONE = 1e-10
 #: A set lying at most this far (unit-free) past a joint limit is found on the
 #: limit when the limit itself passes the rank test (``σ_{r_g}/σ_1 < tol``).
 LIMIT_REACH = 1e-3
+#: Newton iterations after which a point whose σ ratio fell by less than
+#: ``SLOW_FACTOR`` over the last two takes a second-order step instead (see
+#: :func:`_second_order_steps`), at most ``SECOND_ORDER_STEPS`` times.
+SECOND_ORDER_AFTER = 3
+SLOW_FACTOR = 0.1
+SECOND_ORDER_STEPS = 3
 
 
 @dataclass
@@ -206,7 +214,10 @@ def refine_many(
     best = np.full(P, np.inf)
     polished = np.zeros(P, dtype=int)
     past: dict[int, np.ndarray] = {}  # landed, but beyond a limit
-    for _ in range(NEWTON_ITERATIONS + POLISH_ITERATIONS):
+    # σ ratios of the last two iterations, and second-order steps taken, per point.
+    before = np.full((P, 2), np.inf)
+    second = np.zeros(P, dtype=int)
+    for it in range(NEWTON_ITERATIONS + POLISH_ITERATIONS):
         if active.size == 0:
             break
         qa = q[active]
@@ -233,13 +244,68 @@ def refine_many(
         gg = np.einsum("ij,ij->i", g, g)
         with np.errstate(divide="ignore", invalid="ignore"):
             step = (s[:, 0] / gg)[:, None] * (g @ eye)  # back to q
+        slow = ~hit & (ratio[:, 0] > SLOW_FACTOR * before[active, 0]) & (it >= SECOND_ORDER_AFTER)
+        spent = slow & (second[active] >= SECOND_ORDER_STEPS)
+        slow &= ~spent
+        if slow.any():
+            step[slow] = _second_order_steps(robot, qa[slow], eye, rg, tol, backend)
+            second[active[slow]] += 1
+        before[active] = np.column_stack([before[active, 1], ratio[:, 0]])
+        with np.errstate(invalid="ignore"):
             # A long step means the linear model is poor here: no singular set is close.
             short = np.linalg.norm(step / scale, axis=1) <= 0.5
-        moving = ~done & (gg != 0.0) & short
+        moving = ~done & (gg != 0.0) & short & ~spent
         q[active[moving]] -= step[moving]
         active = active[moving]
     _onto_limits(robot, past, out, rg, tol, backend)
     return out
+
+
+def _second_order_steps(
+    robot: Robot, Q: np.ndarray, eye: np.ndarray, rg: int, tol: float, backend: str | None
+) -> np.ndarray:
+    """Steps onto the singular set from the second-order model of ``f = s²``.
+
+    Near a set of codimension c ≥ 2, ``s = σ_{r_g}`` grows cone-like and the
+    Newton step on ``s`` zigzags across it (the Panda: a σ ratio alternating
+    3e-4, 6e-5, 3e-4, … for 30 iterations).  ``f = s²`` is smooth there:
+    ``f ≈ ½ dᵀ H d`` with ``d`` the offset from the set, so ``∇f = H d`` and the
+    step ``−H⁺ ∇f`` (``H⁺`` on the eigenvalues above ``CODIM_TOL`` times the
+    largest: the normal space) lands on the set of the model at once.  ``H``
+    and ``∇f`` are central differences (:mod:`singscan._util.stencil`, step
+    ``HESS_STEP``) along the moving joints, ``σ`` from a full SVD
+    (:func:`sigma_near_set`), each point's as for the point alone.
+
+    Args:
+        robot: the robot; Q: ``(P, n)`` points (rad / length unit).
+        eye: ``(k, n)`` unit steps of the moving joints (rows, in joint units).
+        rg: generic rank; backend: evaluation backend.
+
+    Returns:
+        ``(P, n)`` steps to subtract from ``Q`` (zero where ``H`` vanishes).
+    """
+    P, n = Q.shape
+    k = len(eye)
+    h = HESS_STEP
+    a, b = np.triu_indices(k)
+    # Forward differences: q, q + h e_a, q + h e_a + h e_b (a ≤ b): 1 + k + k(k+1)/2
+    # points (36 for 7 joints; the central stencil takes 99).
+    steps = h * eye
+    offsets = np.concatenate([np.zeros((1, n)), steps, steps[a] + steps[b]])
+    K = len(offsets)
+    pts = Q[:, None, :] + offsets[None]
+    f = (ratio_and_sigma(robot, pts.reshape(-1, n), rg, tol, backend)[1] ** 2).reshape(P, K)
+    f0, f1, f2 = f[:, :1], f[:, 1 : 1 + k], f[:, 1 + k :]
+    H = np.zeros((P, k, k))
+    H[:, a, b] = (f2 - f1[:, a] - f1[:, b] + f0) / h**2
+    H[:, b, a] = H[:, a, b]
+    grad = (f1 - f0) / h - 0.5 * h * np.einsum("pkk->pk", H)
+    lam, V = np.linalg.eigh(H)
+    keep = lam > CODIM_TOL * np.maximum(lam[:, -1:], 1e-300)
+    coef = np.einsum("pkc,pk->pc", V, grad)
+    coef = np.where(keep, coef / np.where(keep, lam, 1.0), 0.0)
+    d = np.einsum("pkc,pc->pk", V, coef)  # unit-free, along the moving joints
+    return d @ eye
 
 
 def _onto_limits(
