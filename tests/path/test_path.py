@@ -340,3 +340,17 @@ def test_text_lists_waypoints_only_on_request(capsys, tmp_path):
     assert "summary" in out and last_rows(out) == []
     _, out, _ = run(capsys, "path", path, "--waypoints")
     assert len(last_rows(out)) == 1
+
+
+@pytest.mark.parametrize("step", [1e-12, 1e-300, 5e-324])
+def test_a_step_too_small_for_the_path_is_refused_however_small(step):
+    """A 0.1 rad path at ``step`` would check 0.1 / step points: above the cap of
+    1e8 for each of these.  1e-300 overflowed the count (0.1 / 1e-300 = 1e299 is
+    no int64) and the check ran silently on a wrapped count; 5e-324 divides to inf."""
+    from singscan.exceptions import OptionError
+
+    robot = load_robot("ur5")
+    Q = np.array([[0.0, -1.0, 1.0, 0.0, 0.5, 0.0], [0.1, -1.0, 1.0, 0.0, 0.6, 0.0]])
+    with pytest.raises(OptionError, match="points along the path") as err:
+        check_path(robot, Q, step=step)
+    assert err.value.parameter == "step"

@@ -122,14 +122,19 @@ def checked_counts(line: Line, step: float) -> np.ndarray:
     Raises:
         OptionError: a path of more than :data:`MAX_CHECKED_POINTS` checked points.
     """
-    counts = np.maximum(1, np.ceil(line.seg_len / step)).astype(np.int64)
-    total = int(counts.sum()) + 1
-    if total > MAX_CHECKED_POINTS:
+    # Counted in floats first: a tiny step (1e-300) overflows the division to inf,
+    # which no integer holds (the cast wrapped it to a negative count, unchecked).
+    with np.errstate(over="ignore"):
+        counts = np.maximum(1.0, np.ceil(line.seg_len / step))
+    total = float(counts.sum()) + 1
+    if not total <= MAX_CHECKED_POINTS:
+        many = f"{total:.3g}" if total < float("inf") else "more than 1e+308"
         raise OptionError(
-            f"--step {step:g} would check {total:.3g} points along the path "
-            f"(more than {MAX_CHECKED_POINTS:.3g}); use a larger --step"
+            f"{{step}} {step:g} would check {many} points along the path "
+            f"(more than {MAX_CHECKED_POINTS:.3g}); use a larger {{step}}",
+            parameter="step",
         )
-    return counts
+    return counts.astype(np.int64)
 
 
 def checked_blocks(line: Line, step: float, size: int = BLOCK) -> Iterator[np.ndarray]:
