@@ -327,19 +327,19 @@ MODEL_NOTES = {
 
 def _talos_elbow(side: str) -> str:
     return (
-        f"the arm has an elbow singular set this sweep does not meet: arm_{side}_4_joint = "
-        "-0.1487 (the elbow angle where the shoulder-to-wrist distance is largest, the "
-        "elbow axis being 0.02 m off the shoulder and wrist axes) and one more condition "
-        f"(arm_{side}_1_joint's axis misses the shoulder point by 0.137 m, so joint 1 moves "
-        "the wrist centre along the shoulder-wrist line unless its velocity there is "
-        "perpendicular to it): codimension 2. Checked with plain Pinocchio + SVD "
+        f"the arm's elbow set is arm_{side}_4_joint = -0.1487 (the elbow angle where the "
+        "shoulder-to-wrist distance is largest, the elbow axis being 0.02 m off the "
+        f"shoulder and wrist axes) and one more condition (arm_{side}_1_joint's axis misses "
+        "the shoulder point by 0.137 m, so joint 1 moves the wrist centre along the "
+        "shoulder-wrist line unless its velocity there is perpendicular to it): "
+        "codimension 2. Checked with plain Pinocchio + SVD "
         "(tests/singular_set/test_coverage.py): bounded minimisation of the sigma ratio "
-        "from random "
-        "starts reaches below 1e-8, always at that elbow angle; at that angle with the "
-        "other joints random the median sigma ratio is 6e-4. A sweep of 20,480 samples "
-        f"finds it from 3-4 samples ('surface depending on arm_{side}_4_joint', few hits, "
-        "at arm_4 = -0.1487, where its certificate reads codimension 1: singscan's "
-        "normal-space rank sees one direction there, the independent check two)"
+        "from random starts reaches below 1e-8, always at that elbow angle; at that angle "
+        "with the other joints random the median sigma ratio is 6e-4. This sweep meets it: "
+        f"the boundary members of 'surface depending on arm_{side}_4_joint' lie at "
+        "arm_4 = -0.1487 (its interior member lies off that angle, on another set); the "
+        "certificate reads codimension 1 there (singscan's normal-space rank sees one "
+        "direction, the independent check two)"
     )
 
 

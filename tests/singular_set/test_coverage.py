@@ -218,3 +218,38 @@ def test_talos_arm_has_a_codimension_2_elbow_set(side):
         q[3] = q4
         held.append(ratio(q))
     assert np.median(held) > 1e-4  # q4 = q4* alone is not singular: a second condition
+
+
+@pytest.mark.parametrize("side", ["left", "right"])
+def test_talos_elbow_appears_at_the_catalogue_budget(side):
+    """The elbow set above, q4 = q4* (where |SW| is largest, found here by a scalar
+    search on plain forward kinematics) and a second condition, is met by the
+    catalogue's sweep (2048 Sobol samples, seed 0, the arm from its branch point):
+    the boundary members of one family lie at q4*, each singular by a plain SVD.
+    (Before the second-order refinement step, 2048 samples found no family.)"""
+    from scipy.optimize import minimize_scalar
+
+    from singscan.engines.driver import run_sweep
+    from singscan.model.loading import load_robot
+    from singscan.sampling.plan import make_plan
+
+    r = load_robot("talos", limb=f"gripper_{side}_base_link")
+    m, data = r.model, r.model.createData()
+    ids = [m.getJointId(j) for j in r.joints]
+
+    def sw(t):
+        pin.forwardKinematics(m, data, r.to_pinocchio(np.r_[0, 0, 0, t, 0, 0, 0]))
+        return -float(np.linalg.norm(data.oMi[ids[4]].translation - data.oMi[ids[1]].translation))
+
+    q4 = minimize_scalar(sw, bounds=(-1, 1), method="bounded", options={"xatol": 1e-10}).x
+    res = run_sweep(r, make_plan(r.limits, "sobol", 2048, None, 0))
+    elbow = [
+        m_
+        for f in res.families
+        for m_, kind in zip(f.members, f.classes)
+        if kind == "boundary" and abs(m_.q[3] - q4) < 1e-3
+    ]
+    assert elbow
+    for m_ in elbow:
+        s = _sv(r, m_.q)
+        assert s[-1] / max(s[0], 1.0) < 1e-6
