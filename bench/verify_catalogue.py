@@ -35,7 +35,7 @@ scale and limits); a mismatch fails the limb, as then nothing here would be evid
 
 Usage::
 
-    python bench/verify_catalogue.py [--save DIR] [--robots NAME ...] [--draws N]
+    python bench/verify_catalogue.py --save DIR [--robots NAME ...] [--draws N]
 
 One line per family (robot · limb · label · verdict), progress per robot, a summary;
 exit status 1 when any family fails.
@@ -318,9 +318,13 @@ def _counts(c: Counter) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--save", type=Path, default=Path("/tmp/cat/save"))
+    ap.add_argument(
+        "--save", type=Path, required=True, help="the DIR of bench/catalogue.py --save DIR"
+    )
     ap.add_argument("--robots", nargs="+", default=None)
-    ap.add_argument("--draws", type=int, default=12)
+    # 24: with 12, a further condition that is a curve in two joints is met by too few
+    # projections from a 0.6 rad window (the Panda's q5 = -pi/2: 3 of 12, all holding).
+    ap.add_argument("--draws", type=int, default=24)
     ap.add_argument("--seed", type=int, default=7)
     args = ap.parse_args(argv)
 
