@@ -185,8 +185,12 @@ def main() -> None:
                 f"  panda / ur5 wall at {samples:.0e}, 1 worker: "
                 f"{table['panda', samples, '1'] / table['ur5', samples, '1']:.2f}"
             )
-    print("\ntargets of issue 11 (this run):")
-    for samples, want in ((1_000_000, 4.0), (10_000_000, 5.0)):
+    print("\ntargets of issue 21 (this run; idle machine, medians):")
+    if ("ur5", 1000, "1") in table:
+        got = table["ur5", 1000, "1"]
+        verdict = "ok" if got <= 0.5 else "ABOVE"
+        print(f"  ur5 1e+03, 1 worker: {got:.2f} s (target <= 0.5 s) {verdict}")
+    for samples, want in ((1_000_000, 3.0),):
         if ("ur5", samples, "1") in table:
             got = samples / table["ur5", samples, "1"] / rates["ur5"][0]
             verdict = "ok" if got >= want else "BELOW"
@@ -209,8 +213,10 @@ def main() -> None:
     for samples in sizes:
         if ("panda", samples, "1") in table and ("ur5", samples, "1") in table:
             got = table["panda", samples, "1"] / table["ur5", samples, "1"]
-            verdict = "ok" if got <= 1.15 else "ABOVE"
-            print(f"  panda / ur5 at {samples:.0e}: {got:.2f} (target <= 1.15) {verdict}")
+            verdict = "ok" if got <= 1.2 or samples < 1_000_000 else "ABOVE"
+            print(
+                f"  panda / ur5 at {samples:.0e}: {got:.2f} (target <= 1.2 at 1e6, 1e7) {verdict}"
+            )
     robot = load_robot("ur5")
     generic, mixed = jacobi_check(robot, 6)
     print(

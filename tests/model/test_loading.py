@@ -381,3 +381,29 @@ def test_a_missing_spec_named_like_a_built_in_one_says_its_name(tmp_path, monkey
         load_robot("robots/ur5.yaml")
     with pytest.raises(RobotSpecError, match=r"^robot spec not found: mine.yaml$"):
         load_robot("mine.yaml")
+
+
+@pytest.mark.parametrize("name", ["ur5", "panda", "solo12", "talos", "ur3_gripper", "baxter"])
+def test_example_robot_data_model_without_geometry_is_the_loaders_model(name):
+    """singscan builds an example-robot-data model without its meshes (a fixed-base
+    arm, free-flyer legged robots, SRDF rotor parameters, two-arm trees): the model
+    must equal, by Pinocchio's own comparison (names, placements, limits, inertias,
+    frames, rotor parameters), the one ``example_robot_data.load`` builds."""
+    erd = pytest.importorskip("example_robot_data")
+    from example_robot_data.robots_loader import ROBOTS
+
+    from singscan.model.loading import _kinematic_model
+
+    model = _kinematic_model(ROBOTS[name])
+    assert model is not None
+    assert model == erd.load(name).model
+
+
+def test_a_loader_with_its_own_construction_goes_through_example_robot_data():
+    """``human``'s loader builds its model its own way: no shortcut is taken for it."""
+    pytest.importorskip("example_robot_data")
+    from example_robot_data.robots_loader import ROBOTS
+
+    from singscan.model.loading import _kinematic_model
+
+    assert _kinematic_model(ROBOTS["human"]) is None

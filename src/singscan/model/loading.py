@@ -115,9 +115,8 @@ def _load_example_robot_data(name: str) -> pin.Model:
 def _example_robot_data_model(name: str) -> pin.Model:
     from singscan._util.cache import cached, distribution_versions
 
-    # Building the model parses its URDF and the meshes of its geometry (~0.3 s
-    # for a UR5); the model is a pure function of the name and the versions the
-    # cache key holds, and pickles in ~1 ms.
+    # The model is a pure function of the name and the versions the cache key
+    # holds, and pickles in ~1 ms (building it: ~10 ms without its geometry).
     key = name.encode() + distribution_versions("example-robot-data-loaders", "example-robot-data")
     return cached("erd-model", key, lambda: _build_example_robot_data(name))
 
@@ -134,7 +133,8 @@ def _build_example_robot_data(name: str) -> pin.Model:
             "(pinocchio.WITH_SDFORMAT is False)"
         )
     try:
-        return example_robot_data.load(name).model
+        model = _kinematic_model(loader)
+        return model if model is not None else example_robot_data.load(name).model
     except Exception as exc:  # the loaders raise assorted types
         text = str(exc).strip()
         first = text.splitlines()[0] if text else type(exc).__name__
@@ -144,6 +144,44 @@ def _build_example_robot_data(name: str) -> pin.Model:
                 f"is missing from this install ({first})"
             ) from None
         raise RobotSpecError(f"example-robot-data could not load {name!r}: {first}") from None
+
+
+def _kinematic_model(loader: Any) -> pin.Model | None:
+    """The model an example-robot-data loader builds, without its geometry.
+
+    ``example_robot_data.load`` builds a ``RobotWrapper``: the model, and the
+    visual and collision geometry, whose meshes take ~0.4 s of a UR5's 0.44 s.
+    For a loader that keeps ``RobotLoader``'s own construction (68 of the 72 in
+    example-robot-data 5.0.0; not ``human``, ``panda_collision``, ``talos_legs``,
+    nor the SDF ones) the same steps are taken on the model alone: its URDF
+    (free-flyer root when the loader has one), the SRDF's parameters, the
+    free-flyer limits.  ``tests/model/test_loading.py`` compares the two models
+    (``pin.Model.__eq__``) on a sample; all 68 were equal when this was written.
+
+    Returns:
+        The model, or ``None`` for a loader with its own construction.
+    """
+    from os.path import join
+
+    from example_robot_data.robots_loader import RobotLoader, getModelPath, readParamsFromSrdf
+
+    if loader.__init__ is not RobotLoader.__init__ or not loader.urdf_filename:
+        return None
+    urdf = join(loader.path, loader.urdf_subpath, loader.urdf_filename)
+    root = loader.model_path or getModelPath(urdf, False)
+    model = (
+        pin.buildModelFromUrdf(join(root, urdf), pin.JointModelFreeFlyer())
+        if loader.free_flyer
+        else pin.buildModelFromUrdf(join(root, urdf))
+    )
+    if loader.srdf_filename:
+        srdf = join(root, loader.path, loader.srdf_subpath, loader.srdf_filename)
+        readParamsFromSrdf(model, srdf, False, loader.has_rotor_parameters, loader.ref_posture)
+    if loader.free_flyer:  # as RobotLoader.addFreeFlyerJointLimits
+        upper, lower = model.upperPositionLimit, model.lowerPositionLimit
+        upper[:7], lower[:7] = 1, -1
+        model.upperPositionLimit, model.lowerPositionLimit = upper, lower
+    return model
 
 
 def _load_file_model(path: Path, kind: str) -> pin.Model:
