@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from singscan._util.stencil import hessians, points, stencil
+from singscan._util.stencil import forward_derivatives, forward_offsets, hessians, points, stencil
 
 
 def test_a_quadratic_form_along_arbitrary_directions():
@@ -52,3 +52,22 @@ def test_one_direction_has_no_pairs():
     assert st.pairs == () and st.size == 3
     f = np.array([[1.0, 1.0 + 1e-8, 1.0 + 1e-8]])  # f = 1 + t²: second derivative 2
     np.testing.assert_allclose(hessians(st, f)[0], [[2.0]], rtol=1e-6)
+
+
+def test_forward_stencil_is_exact_on_a_quadratic():
+    """f(x) = ½ xᵀAx + bᵀx: the forward second difference along s_a, s_b is
+    s_aᵀ A s_b exactly, and (f(q + s_a) − f(q))/h − (h/2)·H_aa is the directional
+    derivative (A q + b)·s_a / h exactly (no third derivative), up to rounding."""
+    rng = np.random.default_rng(4)
+    n, h = 5, 1e-3
+    M = rng.normal(size=(n, n))
+    A, b = M @ M.T, rng.normal(size=n)
+    dirs = rng.normal(size=(3, n))  # three directions in a 5-D space
+    q = rng.normal(size=n)
+    offsets = forward_offsets(h * dirs)
+    assert offsets.shape == (1 + 3 + 6, n)
+    x = q + offsets
+    f = 0.5 * np.einsum("pi,ij,pj->p", x, A, x) + x @ b
+    grad, H = forward_derivatives(f[None], 3, h)
+    np.testing.assert_allclose(H[0], dirs @ A @ dirs.T, rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(grad[0], dirs @ (A @ q + b), rtol=1e-6, atol=1e-6)

@@ -11,6 +11,14 @@ takes it of ``σ_{r_g}²`` along the joint axes (many points at once),
 :mod:`singscan.classify.secondorder` of the task error along the null space.  The points
 are formed as ``(q + first) + second``, in one fixed order, so a Hessian is the
 same, bit for bit, whichever caller or batch it is taken in.
+
+Where a Hessian only steers a step (the second-order refinement step of
+:mod:`singscan.singular_set.refinement`), the forward stencil is cheaper:
+
+    ∂²f/∂a∂b ≈ (f(q + s_a + s_b) − f(q + s_a) − f(q + s_b) + f(q)) / h²    (a ≤ b)
+    ∂f/∂a ≈ (f(q + s_a) − f(q)) / h − (h/2) ∂²f/∂a²
+
+(error O(h)), from ``1 + d + d(d+1)/2`` points (36 for 7 joints, against 99).
 """
 
 from __future__ import annotations
@@ -97,3 +105,35 @@ def hessians(st: Stencil, f: np.ndarray) -> np.ndarray:
         H[:, i, j] = off
         H[:, j, i] = off
     return H
+
+
+def forward_offsets(steps: np.ndarray) -> np.ndarray:
+    """Offsets of the forward stencil: ``0``, ``s_a``, then ``s_a + s_b`` for every
+    ``a ≤ b`` (``np.triu_indices`` order); ``steps`` as in :func:`stencil`.
+
+    Returns:
+        ``(1 + d + d(d+1)/2, n)`` offsets to add to a configuration.
+    """
+    steps = np.asarray(steps, dtype=float)
+    a, b = np.triu_indices(len(steps))
+    return np.concatenate([np.zeros((1, steps.shape[1])), steps, steps[a] + steps[b]])
+
+
+def forward_derivatives(f: np.ndarray, d: int, h: float) -> tuple[np.ndarray, np.ndarray]:
+    """Gradients and Hessians from the values at :func:`forward_offsets` points.
+
+    Args:
+        f: ``(P, 1 + d + d(d+1)/2)`` values of a scalar ``f``.
+        d: the number of step vectors; h: the unit-free step.
+
+    Returns:
+        ``(P, d)`` gradients and ``(P, d, d)`` symmetric Hessians.
+    """
+    f = np.asarray(f, dtype=float)
+    a, b = np.triu_indices(d)
+    f0, f1, f2 = f[:, :1], f[:, 1 : 1 + d], f[:, 1 + d :]
+    H = np.zeros((len(f), d, d))
+    H[:, a, b] = (f2 - f1[:, a] - f1[:, b] + f0) / h**2
+    H[:, b, a] = H[:, a, b]
+    grad = (f1 - f0) / h - 0.5 * h * np.einsum("pkk->pk", H)
+    return grad, H

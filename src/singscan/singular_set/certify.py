@@ -233,19 +233,15 @@ def _shares(
                     continue
                 found += 1
                 for i, x in enumerate(f.fixed):
-                    d = q[x.index] - x.value
-                    d = (
-                        abs(d) / robot.joint_scale[x.index]
-                        if robot.prismatic[x.index]
-                        else abs(wrap(d))
-                    )
-                    hits[i] += d < MEMBER_TOL
+                    hits[i] += _distance(robot, x.index, q[x.index], x.value) < MEMBER_TOL
             out[owner[k]] = np.concatenate([[found], hits])
     return out, whole
 
 
-def _distance(robot: Robot, j: int, q: np.ndarray, c: float) -> np.ndarray:
-    """Unit-free distance of joint ``j``'s values ``q`` from ``c`` (revolute: wrapped)."""
+def _distance(robot: Robot, j: int, q: np.ndarray | float, c: float) -> np.ndarray:
+    """Unit-free distance of joint ``j``'s value(s) ``q`` from ``c`` (revolute: wrapped;
+    prismatic: over the joint's length scale): the one measure every comparison of a
+    fixed value here uses."""
     d = np.asarray(q, dtype=float) - c
     return np.abs(d) / robot.joint_scale[j] if robot.prismatic[j] else np.abs(wrap(d))
 
@@ -447,9 +443,7 @@ def _not_the_slice(
 
     def spread_of(c: Claim) -> float:
         Q = np.array([m.q[c.index] for m in f.members])
-        d = Q - c.value
-        d = np.abs(d) / robot.joint_scale[c.index] if robot.prismatic[c.index] else np.abs(wrap(d))
-        return float(np.max(d))
+        return float(np.max(_distance(robot, c.index, Q, c.value)))
 
     published = sorted((c for c in claims if c.published), key=spread_of)
     drop = {c.index for c in published[codim - 1 :]}
@@ -461,12 +455,7 @@ def _not_the_slice(
 
 def _on_equations(robot: Robot, g: Family, q: np.ndarray) -> bool:
     """Whether ``q`` satisfies every fixed value ``g`` publishes (within ``MEMBER_TOL``)."""
-    for x in g.fixed:
-        d = q[x.index] - x.value
-        d = abs(d) / robot.joint_scale[x.index] if robot.prismatic[x.index] else abs(wrap(d))
-        if d >= MEMBER_TOL:
-            return False
-    return True
+    return all(_distance(robot, x.index, q[x.index], x.value) < MEMBER_TOL for x in g.fixed)
 
 
 def _claimed_members(
@@ -551,12 +540,9 @@ def _same(robot: Robot, a: Family, b: Family) -> bool:
         return False
     if a.key.kind == "surface":
         return ca.defining == cb.defining
-    for x, y in zip(a.fixed, b.fixed):
-        d = x.value - y.value
-        d = abs(d) / robot.joint_scale[x.index] if robot.prismatic[x.index] else abs(wrap(d))
-        if d >= VALUE_TOL:
-            return False
-    return True
+    return all(
+        _distance(robot, x.index, x.value, y.value) < VALUE_TOL for x, y in zip(a.fixed, b.fixed)
+    )
 
 
 def _inside(robot: Robot, a: Family, b: Family) -> bool:
@@ -572,9 +558,7 @@ def _inside(robot: Robot, a: Family, b: Family) -> bool:
     for y in b.fixed:
         if y.index not in mine:
             return False
-        d = mine[y.index] - y.value
-        d = abs(d) / robot.joint_scale[y.index] if robot.prismatic[y.index] else abs(wrap(d))
-        if d >= VALUE_TOL:
+        if _distance(robot, y.index, mine[y.index], y.value) >= VALUE_TOL:
             return False
     return True
 
@@ -600,12 +584,7 @@ def _same_claims(robot: Robot, claims: dict[int, float], g: Family) -> bool:
     theirs = {x.index: x.value for x in g.fixed} or (_untested(g) or {})
     if set(theirs) != set(claims):
         return False
-    for j, v in claims.items():
-        d = v - theirs[j]
-        d = abs(d) / robot.joint_scale[j] if robot.prismatic[j] else abs(wrap(d))
-        if d >= VALUE_TOL:
-            return False
-    return True
+    return all(_distance(robot, j, v, theirs[j]) < VALUE_TOL for j, v in claims.items())
 
 
 def _merge(robot: Robot, families: list[Family]) -> list[Family]:

@@ -27,6 +27,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from singscan._util.angles import RANGE_SLACK, into_range
+from singscan._util.stencil import forward_derivatives, forward_offsets
 from singscan.kernels import evaluate
 from singscan.measures.metrics import floored_ratio
 from singscan.model.robot import Robot
@@ -272,34 +273,24 @@ def _second_order_steps(
     ``f ≈ ½ dᵀ H d`` with ``d`` the offset from the set, so ``∇f = H d`` and the
     step ``−H⁺ ∇f`` (``H⁺`` on the eigenvalues above ``CODIM_TOL`` times the
     largest: the normal space) lands on the set of the model at once.  ``H``
-    and ``∇f`` are central differences (:mod:`singscan._util.stencil`, step
-    ``HESS_STEP``) along the moving joints, ``σ`` from a full SVD
-    (:func:`sigma_near_set`), each point's as for the point alone.
+    and ``∇f`` are forward differences along the moving joints
+    (:func:`singscan._util.stencil.forward_derivatives`, step ``HESS_STEP``), ``σ``
+    from :func:`ratio_and_sigma`: the model only steers the step, and the
+    iteration that follows decides whether the point landed.
 
     Args:
         robot: the robot; Q: ``(P, n)`` points (rad / length unit).
         eye: ``(k, n)`` unit steps of the moving joints (rows, in joint units).
-        rg: generic rank; backend: evaluation backend.
+        rg: generic rank; tol: rank tolerance; backend: evaluation backend.
 
     Returns:
         ``(P, n)`` steps to subtract from ``Q`` (zero where ``H`` vanishes).
     """
     P, n = Q.shape
-    k = len(eye)
-    h = HESS_STEP
-    a, b = np.triu_indices(k)
-    # Forward differences: q, q + h e_a, q + h e_a + h e_b (a ≤ b): 1 + k + k(k+1)/2
-    # points (36 for 7 joints; the central stencil takes 99).
-    steps = h * eye
-    offsets = np.concatenate([np.zeros((1, n)), steps, steps[a] + steps[b]])
-    K = len(offsets)
-    pts = Q[:, None, :] + offsets[None]
-    f = (ratio_and_sigma(robot, pts.reshape(-1, n), rg, tol, backend)[1] ** 2).reshape(P, K)
-    f0, f1, f2 = f[:, :1], f[:, 1 : 1 + k], f[:, 1 + k :]
-    H = np.zeros((P, k, k))
-    H[:, a, b] = (f2 - f1[:, a] - f1[:, b] + f0) / h**2
-    H[:, b, a] = H[:, a, b]
-    grad = (f1 - f0) / h - 0.5 * h * np.einsum("pkk->pk", H)
+    offsets = forward_offsets(HESS_STEP * eye)
+    pts = (Q[:, None, :] + offsets[None]).reshape(-1, n)
+    f = ratio_and_sigma(robot, pts, rg, tol, backend)[1].reshape(P, len(offsets)) ** 2
+    grad, H = forward_derivatives(f, len(eye), HESS_STEP)
     lam, V = np.linalg.eigh(H)
     keep = lam > CODIM_TOL * np.maximum(lam[:, -1:], 1e-300)
     coef = np.einsum("pkc,pk->pc", V, grad)
