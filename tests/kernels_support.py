@@ -111,16 +111,39 @@ def kernel_jacobians(kernel, Q, backend):
     return kernel.jacobians_numpy(Q) if backend == "numpy" else kernel.jacobians_numba(Q)
 
 
+#: What two backward-stable SVDs of one matrix may differ by, per σ_1: LAPACK's
+#: and the compiled one-sided Jacobi's (the screen's rejects) each have
+#: |Δσ_i| ≤ c·n·eps·σ_1, which is all the digits a σ_i near 0 has.
+SVD_NOISE = 1e-14
+
+
 def assert_measures_equal(got, J, rg, tol=TOL, where=""):
-    """``got`` (σ_max, σ_min, manipulability, rank) against a full SVD of ``J``."""
+    """``got`` (σ_max, σ_min, manipulability, rank) against LAPACK's SVD of ``J``:
+    within ``RTOL`` relative, or within the noise of any SVD (``SVD_NOISE·σ_1``,
+    and its effect on the product) where a σ is that small."""
     smax, smin, manip, rank = got
     s = np.linalg.svd(J, compute_uv=False)
     # σ_i counts above tol·max(σ_1, 1): the unit-free floor of metrics.RANK_FLOOR.
     ref = np.maximum(s[:, :1], 1.0)
-    np.testing.assert_array_equal(rank, np.sum(s > tol * ref, axis=1), err_msg=where)
+    noise = SVD_NOISE * s[:, 0]
+    # A σ within the noise of the threshold may count either way (it does so
+    # on the last bits of whichever SVD): the rank is then one of the two.
+    thr = tol * ref
+    low = np.sum(s > thr + noise[:, None], axis=1)
+    high = np.sum(s > thr - noise[:, None], axis=1)
+    sharp = low == high
+    np.testing.assert_array_equal(rank[sharp], low[sharp], err_msg=where)
+    assert np.all((rank >= low) & (rank <= high)), where
     np.testing.assert_allclose(smax, s[:, 0], rtol=RTOL, atol=0, err_msg=where)
-    np.testing.assert_allclose(smin, s[:, rg - 1], rtol=RTOL, atol=0, err_msg=where)
-    np.testing.assert_allclose(manip, np.prod(s[:, :rg], axis=1), rtol=RTOL, atol=0, err_msg=where)
+    _close(smin, s[:, rg - 1] if rg > 0 else np.zeros(len(s)), noise, where)
+    # Π σ_i moves by at most Σ_i Δσ_i Π_{j≠i} σ_j (first order).
+    others = np.array([[np.prod(np.delete(row[:rg], i)) for i in range(rg)] for row in s])
+    _close(manip, np.prod(s[:, :rg], axis=1), noise * others.sum(axis=1), where)
+
+
+def _close(got, want, noise, where):
+    bad = np.abs(got - want) > RTOL * np.abs(want) + noise
+    assert not bad.any(), f"{where}: {got[bad][:5]} vs {want[bad][:5]} (noise {noise[bad][:5]})"
 
 
 def ur5_configs(rng, count, **fixed):

@@ -30,6 +30,7 @@ from singscan.kernels.backend import (
     BACKENDS,
     NUMBA_MIN_SAMPLES,
     backend_for,
+    numba_module,
     requested_backend,
     resolve_backend,
 )
@@ -58,6 +59,7 @@ __all__ = [
     "prepare",
     "resolve_backend",
     "row_jacobians",
+    "singular_values",
     "unsupported_reason",
 ]
 
@@ -156,6 +158,35 @@ def jacobians(
     if name == "numba":
         return kernel.jacobians_numba(Q)
     return kernel.jacobians_numpy(Q)
+
+
+def singular_values(
+    robot: Robot, Q: np.ndarray, backend: str | None = None
+) -> tuple[np.ndarray, str]:
+    """Every singular value of the task Jacobians of ``Q``, from a full SVD (no screen).
+
+    For configurations next to the singular set, which the Gram screen of
+    :func:`evaluate` rejects anyway: its kinematics, Gram matrix and Jacobi
+    solve would be computed and thrown away before the SVD.  The compiled
+    backend uses its one-sided Jacobi SVD
+    (:func:`singscan.kernels.compiled.singular_values`), the others LAPACK's.
+
+    Args:
+        robot: the robot; Q: ``(N, n)`` joint values (rad / m).
+        backend: as in :func:`jacobians`.
+
+    Returns:
+        ``(s, name)``: ``s`` ``(N, min(m, n))`` descending, and the backend used.
+    """
+    Q = np.asarray(Q, dtype=float)
+    name = jacobian_source(robot, backend, Q.shape[0])
+    J, _, _ = jacobians(robot, Q, name)
+    nb = numba_module() if name == "numba" else None
+    if nb is not None and J.size:
+        return nb.singular_values(J), name
+    if J.shape[0] == 0:
+        return np.zeros((0, min(J.shape[1], J.shape[2]))), name
+    return np.linalg.svd(J, compute_uv=False), name
 
 
 def row_jacobians(

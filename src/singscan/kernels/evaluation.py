@@ -84,5 +84,5 @@ def evaluate_numba(kernel: ChainKernel, Q: np.ndarray, generic_rank: int, tol: f
         nb.chain_jacobians(
             Q[bad], *kernel.numba_args(), Jb, np.empty((bad.size, 3, 3)), np.empty((bad.size, 3))
         )
-        svd_into(Jb, generic_rank, tol, bad, out)
+        svd_into(Jb, generic_rank, tol, bad, out, nb.singular_values)
     return out

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import threading
 import weakref
+from collections.abc import Callable
 
 import numpy as np
 import pinocchio as pin
@@ -91,13 +92,21 @@ def jacobians_pinocchio(robot: Robot, Q: np.ndarray) -> tuple[np.ndarray, np.nda
     return J, R, p
 
 
-def measures(J: np.ndarray, generic_rank: int, tol: float) -> tuple[np.ndarray, ...]:
+def measures(
+    J: np.ndarray,
+    generic_rank: int,
+    tol: float,
+    singular_values: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> tuple[np.ndarray, ...]:
     """Reference measures of a stack of Jacobians from a full SVD.
 
     Args:
         J: ``(N, m, n)`` Jacobians.
         generic_rank: r_g (0 ≤ r_g ≤ min(m, n)).
         tol: relative rank tolerance.
+        singular_values: ``J ↦ (N, min(m, n))`` singular values, descending
+            (default: LAPACK's, ``numpy.linalg.svd``; the compiled backend
+            passes its Jacobi SVD).
 
     Returns:
         ``(σ_1, σ_{r_g}, Π_{i≤r_g} σ_i, rank)``, each ``(N,)``; rank counts
@@ -107,7 +116,10 @@ def measures(J: np.ndarray, generic_rank: int, tol: float) -> tuple[np.ndarray, 
     if N == 0:
         z = np.zeros(0)
         return z, z.copy(), z.copy(), np.zeros(0, dtype=int)
-    s = np.linalg.svd(J, compute_uv=False)
+    if singular_values is None:
+        s = np.linalg.svd(J, compute_uv=False)
+    else:
+        s = singular_values(J)
     rg = generic_rank
     sigma_max = s[:, 0]
     sigma_min = s[:, rg - 1] if rg > 0 else np.zeros(N)
@@ -134,9 +146,17 @@ def evaluate_reference(robot: Robot, Q: np.ndarray, generic_rank: int, tol: floa
     return Batch(smax, smin, manip, rank, R, p)
 
 
-def svd_into(J: np.ndarray, rg: int, tol: float, where: np.ndarray, out: Batch) -> None:
-    """Write the full-SVD measures of ``J`` into rows ``where`` of ``out``."""
-    smax, smin, manip, rank = measures(J, rg, tol)
+def svd_into(
+    J: np.ndarray,
+    rg: int,
+    tol: float,
+    where: np.ndarray,
+    out: Batch,
+    singular_values: Callable[[np.ndarray], np.ndarray] | None = None,
+) -> None:
+    """Write the full-SVD measures of ``J`` into rows ``where`` of ``out``
+    (``singular_values`` as in :func:`measures`)."""
+    smax, smin, manip, rank = measures(J, rg, tol, singular_values)
     out.sigma_max[where] = smax
     out.sigma_min[where] = smin
     out.manipulability[where] = manip

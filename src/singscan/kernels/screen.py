@@ -224,5 +224,5 @@ def fast_measures(
         )
     bad = np.flatnonzero(~ok)
     if bad.size:
-        svd_into(J[bad], generic_rank, tol, bad, out)
+        svd_into(J[bad], generic_rank, tol, bad, out, nb.singular_values if nb else None)
     return out.sigma_max, out.sigma_min, out.manipulability, out.rank

@@ -19,6 +19,7 @@ import numpy as np
 
 from singscan._util.stencil import Stencil, hessians, points, stencil
 from singscan.kernels import jacobian_source, jacobians
+from singscan.kernels.backend import numba_module
 from singscan.model.robot import Robot
 
 #: Eigenvalues of the Hessian of s² above this fraction of the largest are normal.
@@ -44,8 +45,8 @@ def sigma_near_set(
     (unit-free) of the set, such as the Hessian steps of :func:`normal_space`,
     would be certified only where ``|∇σ| ≳ 4``.  None was on the shipped robots
     (UR5, Panda, PUMA, planar arms at 10⁵ samples), so the screen is skipped and
-    ``σ`` is that same SVD's.  A certified point would differ from ``evaluate``
-    by at most the screen's bound.
+    ``σ`` is that same SVD's (the compiled one with the numba backend).  A
+    certified point would differ from ``evaluate`` by at most the screen's bound.
 
     Args:
         robot: the robot; Q: ``(P, n)`` configurations (rad / length unit).
@@ -67,9 +68,11 @@ def sigma_near_set(
     # Pinocchio where the others do not); blocks of equal size.
     name = jacobian_source(robot, backend, per_point or len(Q))
     size = -(-len(Q) // -(-len(Q) // SVD_BLOCK))
+    nb = numba_module() if name == "numba" else None
     for a in range(0, len(Q), size):
         J, _, _ = jacobians(robot, Q[a : a + size], name)
-        out[a : a + size] = np.linalg.svd(J, compute_uv=False)[:, rg - 1]
+        s = nb.singular_values(J) if nb is not None else np.linalg.svd(J, compute_uv=False)
+        out[a : a + size] = s[:, rg - 1]
     return out
 
 

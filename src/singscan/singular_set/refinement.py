@@ -28,7 +28,7 @@ import numpy as np
 
 from singscan._util.angles import RANGE_SLACK, into_range
 from singscan._util.stencil import forward_derivatives, forward_offsets
-from singscan.kernels import evaluate
+from singscan.kernels import evaluate, jacobian_source, singular_values
 from singscan.measures.metrics import floored_ratio
 from singscan.model.robot import Robot
 from singscan.singular_set.normal_space import AXIS_TOL as AXIS_TOL
@@ -82,6 +82,10 @@ def ratio_and_sigma(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``σ_{r_g}/max(σ_1, 1)`` and ``σ_{r_g}`` of many configurations (unit-free).
 
+    With the compiled backend every σ comes from a full SVD
+    (:func:`singscan.kernels.singular_values`), else from
+    :func:`singscan.kernels.evaluate` (the Gram screen, an SVD where it rejects).
+
     Args:
         robot: the robot; Q: ``(P, n)`` configurations (rad / length unit).
         rg: generic rank; tol: rank tolerance.
@@ -90,9 +94,17 @@ def ratio_and_sigma(
     Returns:
         ``(ratio, sigma)``, each ``(P,)``.
     """
-    b = evaluate(robot, Q, rg, tol, backend=backend)
+    if jacobian_source(robot, backend, len(Q)) == "numba":
+        # Refinement's points are next to the set, where the Gram screen certifies
+        # few: a full SVD of each (compiled), without the screen's work first.
+        s, _ = singular_values(robot, Q, "numba")
+        smax = s[:, 0]
+        smin = s[:, rg - 1] if rg > 0 else np.zeros(len(Q))
+    else:
+        b = evaluate(robot, Q, rg, tol, backend=backend)
+        smax, smin = b.sigma_max, b.sigma_min
     # Floored, so that a Jacobian with one singular value converges too.
-    return floored_ratio(b.sigma_min, b.sigma_max), b.sigma_min
+    return floored_ratio(smin, smax), smin
 
 
 def along_one_axis(normal: np.ndarray) -> bool:
