@@ -152,6 +152,29 @@ def test_aspects_section_only_when_asked(report, tmp_path):
     assert re.search(r'<h2 id="aspects">Aspects \(2[,)]', text), text[-3000:]
 
 
+def test_views_of_helpers_forked_before_the_sweep(monkeypatch):
+    """``build_report`` forks its drawing helpers before it sweeps (they import
+    matplotlib meanwhile): the views they draw are those of one process."""
+    import numpy as np
+
+    import singscan.report.html as html_report
+    from singscan.engines.driver import run_sweep
+    from singscan.model.loading import load_robot
+    from singscan.report.drawers import Drawers
+    from singscan.sampling.plan import make_plan
+
+    robot = load_robot("planar_3r")
+    with Drawers(robot, 2) as helpers:
+        data = run_sweep(robot, make_plan(robot.limits, None, 4000, None, 0)).to_json()
+        early = html_report.family_views(robot, data, helpers=helpers)
+        assert helpers._helpers is not None  # the jobs went to the helpers
+    monkeypatch.setattr(html_report, "cores", lambda: 1)
+    alone = html_report.family_views(robot, data)
+    for a, b in zip(early, alone, strict=True):
+        assert (a.plane, a.workspace, a.posture) == (b.plane, b.workspace, b.posture)
+        assert all(np.array_equal(x, y) for x, y in zip(a.examples, b.examples, strict=True))
+
+
 def test_views_drawn_in_helpers_are_those_of_one_process(monkeypatch):
     """The pictures shared out among forked helpers, and the projections run in
     step, give the views one process drawing family by family gives: the same

@@ -140,7 +140,8 @@ def report_command(
     from singscan.report.html import build_report
 
     target = check_writable(out_file, "out", (".html", ".htm"), ignore_case=True)
-    plot.require_matplotlib("singscan report (its pictures)")
+    # Looked for, not imported: the report's drawing helpers import it while it sweeps.
+    plot.require_matplotlib("singscan report (its pictures)", load=False)
     settings = tolerances.settings()
     n_samples = parse_count(samples, "--samples") if samples is not None else None
     r = source.load(chain)

@@ -74,19 +74,29 @@ INSTALL_HINT = "pip install 'singscan[plot]'"
 # ---------------------------------------------------------------------------
 # The optional dependency
 # ---------------------------------------------------------------------------
-def require_matplotlib(feature: str = "drawing maps") -> None:
+def require_matplotlib(feature: str = "drawing maps", load: bool = True) -> None:
     """Check that the ``plot`` extra is installed, before any work is done.
 
     Args:
         feature: what needs it, as the error names it (``"singscan report"``).
+        load: import it now; ``False`` only looks for the package (for a
+            command whose drawing happens in helper processes, which import it
+            meanwhile: an install that is found but broken is said when the
+            drawing imports it).
 
     Raises:
         MissingExtraError: matplotlib cannot be imported (exit code 2 in the CLI).
     """
     try:
-        import matplotlib  # noqa: F401
-        import matplotlib.figure  # noqa: F401
-    except ImportError:
+        if load:
+            import matplotlib  # noqa: F401
+            import matplotlib.figure  # noqa: F401
+        else:
+            import importlib.util
+
+            if importlib.util.find_spec("matplotlib") is None:
+                raise ImportError("matplotlib")
+    except (ImportError, ValueError):  # ValueError: find_spec of a half-imported module
         raise MissingExtraError(
             f"{feature} needs matplotlib (the 'plot' extra), which is not installed: {INSTALL_HINT}"
         ) from None

@@ -33,15 +33,16 @@ from typing import Any
 
 import numpy as np
 
-from singscan._util.signals import Interrupted, received, worker_init
+from singscan._util.signals import Interrupted, received
 from singscan.classify.analysis import Settings, generic_rank
 from singscan.clearance.distance import family_label
 from singscan.clearance.radius import lipschitz_bound
-from singscan.engines.pools import LocalPool
-from singscan.engines.workers import cores, start_method
+from singscan.engines.workers import cores
 from singscan.kernels import evaluate, jacobians
 from singscan.model.robot import Robot
+from singscan.plot.draw import require_matplotlib
 from singscan.plot.posture import posture_png
+from singscan.report.drawers import Drawers
 from singscan.singular_set.projection import SingularSearch, run_steps
 
 #: Grid points per axis of the joint-plane pictures.
@@ -76,8 +77,9 @@ def _uri(png: bytes) -> str:
 
 
 def _ratio(robot: Robot, Q: np.ndarray, rg: int, tol: float) -> np.ndarray:
-    # The batched kernels (σ within 5e-8 relative, plenty for a colour map).
-    b = evaluate(robot, Q, rg, tol)
+    # The batched kernels (σ within 5e-8 relative, plenty for a colour map), the
+    # numpy one named: a picture must not depend on what its process has loaded.
+    b = evaluate(robot, Q, rg, tol, backend="numpy")
     s1, s = b.sigma_max, b.sigma_min
     with np.errstate(divide="ignore", invalid="ignore"):
         return np.where(s1 > 0, s / np.where(s1 > 0, s1, 1.0), 0.0)
@@ -157,9 +159,9 @@ def _projections(robot: Robot, starts: list[np.ndarray], rg: int, tol: float) ->
 
 @dataclass(frozen=True)
 class _Drawing:
-    """What the pictures of a report are drawn from (a helper inherits it when forked)."""
+    """What the pictures of a report are drawn from, besides the robot (sent to
+    the helpers with each job)."""
 
-    robot: Robot
     families: list[dict[str, Any]]
     landed: list[Any]  # FAMILY_POINTS projections per family, in family order
     cloud: np.ndarray
@@ -174,10 +176,10 @@ _Job = tuple[str, int]
 _KINDS = ("points", "plane", "posture")
 
 
-def _run_job(d: _Drawing, job: _Job) -> Any:
+def _run_job(robot: Robot, task: tuple[_Drawing, _Job]) -> Any:
     """One piece: ``points`` gives ``(examples, workspace PNG)``, the others a PNG."""
-    kind, k = job
-    robot, entry = d.robot, d.families[k]
+    d, (kind, k) = task
+    entry = d.families[k]
     if kind == "plane":
         return _plane_picture(robot, entry, d.rg, d.tol)
     if kind == "posture":
@@ -199,46 +201,37 @@ def _run_job(d: _Drawing, job: _Job) -> Any:
     return tuple(examples), picture
 
 
-#: The drawing of a helper process (set once, in the helper only).
-_HELPER_DRAWING: list[_Drawing] = []
+def _draw(robot: Robot, d: _Drawing, jobs: list[_Job], helpers: Drawers | None) -> list[Any]:
+    """:func:`_run_job` of every job, in order, shared out among ``helpers``
+    (:class:`~singscan.report.drawers.Drawers`; ``None``: helpers started here).
 
-
-def _draw_init(drawing: _Drawing) -> None:
-    # Forked: the drawing, the robot, its kernels and matplotlib arrive with the process.
-    worker_init()
-    _HELPER_DRAWING[:] = [drawing]
-
-
-def _helper_job(job: _Job) -> Any:
-    return _run_job(_HELPER_DRAWING[0], job)
-
-
-def _draw(d: _Drawing, jobs: list[_Job]) -> list[Any]:
-    """:func:`_run_job` of every job, in order.
-
-    With several cores (and ``fork``), forked helpers, one per core, take the
-    jobs one at a time as they finish the last (the pieces cost alike, the
-    families do not): the pictures and the label tests are most of a report's
-    time, and each piece is a function of its job alone, so any process gives
-    the same bytes and points.
+    The pictures and the label tests are most of a report's time, and each
+    piece is a function of its job alone, so any process gives the same bytes
+    and points.
     """
-    w = min(cores(), len(jobs))
-    if w < 2 or start_method() != "fork":
-        return [_run_job(d, job) for job in jobs]
-    pool = LocalPool(w)
+    own = helpers is None
+    drawers = Drawers(robot, min(cores(), len(jobs))).start() if own else helpers
+    assert drawers is not None
     try:
-        helpers = pool.start(w, _draw_init, (d,), "fork")
-        out = helpers.map(_helper_job, jobs, chunksize=1)
+        out = drawers.map(_run_job, [(d, job) for job in jobs])
+    except ImportError:
+        require_matplotlib("singscan report (its pictures)")
+        raise
     finally:
-        pool.close()
-    if pool.interrupted or received() is not None:
+        if own:
+            drawers.close()
+    if drawers.interrupted or received() is not None:
         # An interrupt while the helpers stopped: no page of a stopped drawing.
         raise Interrupted(received() or signal.SIGINT)
     return out
 
 
 def family_views(
-    robot: Robot, sweep: dict[str, Any], settings: Settings | None = None, seed: int = 0
+    robot: Robot,
+    sweep: dict[str, Any],
+    settings: Settings | None = None,
+    seed: int = 0,
+    helpers: Drawers | None = None,
 ) -> list[FamilyView]:
     """Examples and pictures of every family of a ``singscan.sweep/1`` object.
 
@@ -247,6 +240,8 @@ def family_views(
         sweep: the sweep's JSON object (``SweepResult.to_json()``).
         settings: tolerances of the projections onto the singular set.
         seed: seed of the perturbations and of the grey sample cloud.
+        helpers: drawing helpers started earlier (:class:`~singscan.report.drawers.Drawers`,
+            not stopped here); default: helpers started for this call.
 
     Returns:
         One :class:`FamilyView` per family, in the sweep's order, its posture
@@ -270,9 +265,9 @@ def family_views(
         for _ in range(FAMILY_POINTS)
     ]
     landed = _projections(robot, starts, rg, settings.tol)
-    drawing = _Drawing(robot, families, landed, cloud, plane, rg, settings.tol)
+    drawing = _Drawing(families, landed, cloud, plane, rg, settings.tol)
     jobs = [(kind, k) for k in range(len(families)) for kind in _KINDS]
-    done = iter(_draw(drawing, jobs))
+    done = iter(_draw(robot, drawing, jobs, helpers))
     views = []
     for entry in families:
         (examples, workspace), plane_png, posture = next(done), next(done), next(done)
@@ -487,13 +482,18 @@ def build_report(
     plan = make_plan(robot.limits, None, samples, None, seed)
     # The family classification shared among the cores (the result does not
     # depend on it: singscan.engines.pools.ClassifyPool).
-    res = run_sweep(robot, plan, settings, SweepSettings(), classify_workers=cores())
-    if res.partial or received() is not None:
-        # A report is one artefact: a catalogue and pictures of part of a sweep
-        # would look complete (and drawing them would delay the exit).
+    # The drawing helpers are forked first: they import matplotlib while this
+    # process sweeps (singscan.report.drawers).
+    with Drawers(robot) as helpers:
+        res = run_sweep(robot, plan, settings, SweepSettings(), classify_workers=cores())
+        if res.partial or received() is not None:
+            # A report is one artefact: a catalogue and pictures of part of a sweep
+            # would look complete (and drawing them would delay the exit).
+            raise Interrupted(received() or signal.SIGINT)
+        data = res.to_json()
+        views = family_views(robot, data, settings, seed, helpers)
+    if helpers.interrupted or received() is not None:
         raise Interrupted(received() or signal.SIGINT)
-    data = res.to_json()
-    views = family_views(robot, data, settings, seed)
     text = render_html(
         robot,
         data,
