@@ -142,10 +142,17 @@ def test_a_sweep_uses_one_backend_for_all_its_chunks(monkeypatch):
         seen.add(backend)
         return real(robot, Q, rg, tol, backend=backend)
 
+    real_svd = kernels.singular_values
+
+    def svd_spy(robot, Q, backend=None):
+        seen.add(backend)
+        return real_svd(robot, Q, backend)
+
     import singscan.singular_set.refinement
     import singscan.sweep.chunk
 
     monkeypatch.setattr(singscan.sweep.chunk, "evaluate", spy)
-    monkeypatch.setattr(singscan.singular_set.refinement, "evaluate", spy)
+    # Refinement takes full SVDs (singscan.kernels.singular_values), with the same backend.
+    monkeypatch.setattr(singscan.singular_set.refinement, "singular_values", svd_spy)
     run_sweep(robot, make_plan(robot.limits, "random", 3000, None, 0, chunk=1000))
     assert len(seen) == 1 and seen <= {"numpy", "numba"}

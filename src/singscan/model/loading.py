@@ -250,6 +250,17 @@ def _spec_xacro(spec: dict[str, Any], where: str, base: Path, given: XacroOption
     return XacroOptions({**args, **given.args}, {**paths, **given.package_paths})
 
 
+def _parse_yaml(path: Path, text: str) -> Any:
+    import yaml  # here: a URDF, MJCF or example-robot-data model needs no YAML parser
+
+    try:
+        return yaml.safe_load(text)
+    except yaml.YAMLError as exc:
+        where = getattr(exc, "problem_mark", None)
+        at = f" at line {where.line + 1}" if where is not None else ""
+        raise RobotSpecError(f"{path}: malformed YAML{at}") from None
+
+
 def _read_spec(path: Path) -> dict[str, Any]:
     try:
         text = path.read_bytes().decode("utf-8")
@@ -259,14 +270,13 @@ def _read_spec(path: Path) -> dict[str, Any]:
         raise RobotSpecError(
             f"{path}: not UTF-8 text (byte {exc.object[exc.start]:#04x} at offset {exc.start})"
         ) from None
-    import yaml  # here: a URDF, MJCF or example-robot-data model needs no YAML parser
+    from singscan._util.cache import cached, distribution_versions
 
-    try:
-        spec = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        where = getattr(exc, "problem_mark", None)
-        at = f" at line {where.line + 1}" if where is not None else ""
-        raise RobotSpecError(f"{path}: malformed YAML{at}") from None
+    # The parsed text is a pure function of the text and PyYAML's version: kept
+    # in the on-disk cache, a later run skips importing PyYAML (~15 ms of a
+    # small spec's ~17 ms).  A text that fails to parse raises, and is not kept.
+    key = distribution_versions("PyYAML") + b"\0" + text.encode()
+    spec = cached("spec", key, lambda: _parse_yaml(path, text))
     if not isinstance(spec, dict):
         raise RobotSpecError(f"{path}: a robot spec must be a YAML mapping")
     unknown = sorted(set(spec) - SPEC_KEYS)

@@ -18,7 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from singscan._util.stencil import Stencil, hessians, points, stencil
-from singscan.kernels import jacobian_source, jacobians
+from singscan.kernels import NUMPY_MIN_BATCH, jacobian_source, jacobians
 from singscan.kernels.backend import numba_module
 from singscan.model.robot import Robot
 
@@ -53,7 +53,8 @@ def sigma_near_set(
         rg: generic rank (``σ_0 = 0``).
         backend: Jacobian backend (:func:`singscan.kernels.jacobians`).
         per_point: rows that belong to one point (its difference points); the
-            Jacobians are then computed as for that many rows alone
+            Jacobians then come from the source a batch of that many rows, and
+            at least :data:`~singscan.kernels.NUMPY_MIN_BATCH`, would use
             (:func:`singscan.kernels.jacobian_source`), so each point's σ is the
             same whatever else is in the batch.  0: as for the whole batch.
 
@@ -65,8 +66,11 @@ def sigma_near_set(
     if rg == 0 or len(Q) == 0:
         return out
     # One source for every block (a short last block must not fall back to
-    # Pinocchio where the others do not); blocks of equal size.
-    name = jacobian_source(robot, backend, per_point or len(Q))
+    # Pinocchio where the others do not); blocks of equal size.  A point's
+    # stencil is chosen as for a full batch: the chain kernels compute each row
+    # alone, so its rows are the same in any batch, and one call over many
+    # points costs a fraction of a Pinocchio loop.
+    name = jacobian_source(robot, backend, max(per_point, NUMPY_MIN_BATCH) if per_point else len(Q))
     size = -(-len(Q) // -(-len(Q) // SVD_BLOCK))
     nb = numba_module() if name == "numba" else None
     for a in range(0, len(Q), size):

@@ -28,7 +28,7 @@ import numpy as np
 
 from singscan._util.angles import RANGE_SLACK, into_range
 from singscan._util.stencil import forward_derivatives, forward_offsets
-from singscan.kernels import evaluate, jacobian_source, singular_values
+from singscan.kernels import singular_values
 from singscan.measures.metrics import floored_ratio
 from singscan.model.robot import Robot
 from singscan.singular_set.normal_space import AXIS_TOL as AXIS_TOL
@@ -82,9 +82,8 @@ def ratio_and_sigma(
 ) -> tuple[np.ndarray, np.ndarray]:
     """``σ_{r_g}/max(σ_1, 1)`` and ``σ_{r_g}`` of many configurations (unit-free).
 
-    With the compiled backend every σ comes from a full SVD
-    (:func:`singscan.kernels.singular_values`), else from
-    :func:`singscan.kernels.evaluate` (the Gram screen, an SVD where it rejects).
+    Every σ comes from a full SVD (:func:`singscan.kernels.singular_values`:
+    the compiled one with numba, LAPACK's otherwise), not the Gram screen.
 
     Args:
         robot: the robot; Q: ``(P, n)`` configurations (rad / length unit).
@@ -94,15 +93,11 @@ def ratio_and_sigma(
     Returns:
         ``(ratio, sigma)``, each ``(P,)``.
     """
-    if jacobian_source(robot, backend, len(Q)) == "numba":
-        # Refinement's points are next to the set, where the Gram screen certifies
-        # few: a full SVD of each (compiled), without the screen's work first.
-        s, _ = singular_values(robot, Q, "numba")
-        smax = s[:, 0]
-        smin = s[:, rg - 1] if rg > 0 else np.zeros(len(Q))
-    else:
-        b = evaluate(robot, Q, rg, tol, backend=backend)
-        smax, smin = b.sigma_max, b.sigma_min
+    # Refinement's points are next to the set, where the Gram screen certifies
+    # few: a full SVD of each, without the screen's work first.
+    s, _ = singular_values(robot, Q, backend)
+    smax = s[:, 0] if s.shape[1] else np.zeros(len(Q))
+    smin = s[:, rg - 1] if rg > 0 else np.zeros(len(Q))
     # Floored, so that a Jacobian with one singular value converges too.
     return floored_ratio(smin, smax), smin
 
