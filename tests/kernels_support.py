@@ -117,15 +117,17 @@ def kernel_jacobians(kernel, Q, backend):
 SVD_NOISE = 1e-14
 
 
-def assert_measures_equal(got, J, rg, tol=TOL, where=""):
+def assert_measures_equal(got, J, rg, tol=TOL, where="", backend=None):
     """``got`` (σ_max, σ_min, manipulability, rank) against LAPACK's SVD of ``J``:
-    within ``RTOL`` relative, or within the noise of any SVD (``SVD_NOISE·σ_1``,
-    and its effect on the product) where a σ is that small."""
+    within ``RTOL`` relative; with the numba backend (or an unnamed one, which may
+    be it) also within the noise of any SVD (``SVD_NOISE·σ_1``, and its effect on
+    the product) where a σ is that small, as its rejected rows take the compiled SVD."""
     smax, smin, manip, rank = got
     s = np.linalg.svd(J, compute_uv=False)
     # σ_i counts above tol·max(σ_1, 1): the unit-free floor of metrics.RANK_FLOOR.
     ref = np.maximum(s[:, :1], 1.0)
-    noise = SVD_NOISE * s[:, 0]
+    lapack = backend in ("numpy", "pinocchio")
+    noise = np.zeros(len(s)) if lapack else SVD_NOISE * s[:, 0]
     # A σ within the noise of the threshold may count either way (it does so
     # on the last bits of whichever SVD): the rank is then one of the two.
     thr = tol * ref

@@ -46,7 +46,11 @@ def test_evaluate_equals_reference_on_random_configurations(shipped, mixed, back
         rg = generic_rank(robot, J0)
         b = kernels.evaluate(robot, Q, rg, TOL, backend=backend)
         assert_measures_equal(
-            (b.sigma_max, b.sigma_min, b.manipulability, b.rank), J0, rg, where=name
+            (b.sigma_max, b.sigma_min, b.manipulability, b.rank),
+            J0,
+            rg,
+            where=name,
+            backend=backend,
         )
         np.testing.assert_allclose(b.rotation, R0, atol=1e-10, err_msg=name)
         np.testing.assert_allclose(b.position, p0, atol=1e-10, err_msg=name)
@@ -76,7 +80,9 @@ def test_exactly_singular_ur5(shipped, backend):
     np.testing.assert_allclose(b.sigma_min, ref.sigma_min, rtol=0, atol=1e-14)
     # ...and exactly against the SVD of the very Jacobians the kernel computed.
     J, _, _ = kernel_jacobians(kernels.chain_kernel(robot), Q, backend)
-    assert_measures_equal((b.sigma_max, b.sigma_min, b.manipulability, b.rank), J, 6)
+    assert_measures_equal(
+        (b.sigma_max, b.sigma_min, b.manipulability, b.rank), J, 6, backend=backend
+    )
 
 
 @pytest.mark.parametrize("joint", ["wrist_2_joint", "elbow_joint"])
@@ -97,7 +103,9 @@ def test_near_singular_ur5(shipped, backend, joint):
     # Reference σ_min itself is only good to ~1e-16·σ_max absolute (LAPACK):
     np.testing.assert_allclose(b.sigma_min, ref.sigma_min, rtol=RTOL, atol=1e-15)
     J, _, _ = kernel_jacobians(kernels.chain_kernel(robot), Q, backend)
-    assert_measures_equal((b.sigma_max, b.sigma_min, b.manipulability, b.rank), J, 6)
+    assert_measures_equal(
+        (b.sigma_max, b.sigma_min, b.manipulability, b.rank), J, 6, backend=backend
+    )
 
 
 def test_small_and_empty_batches(shipped, backend):

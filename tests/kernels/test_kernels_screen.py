@@ -93,10 +93,14 @@ def test_fast_measures_on_prescribed_singular_values(shape, backend):
     )
     J = synthetic(rng, 12, m, n, ratios)
     k = min(m, n)
-    assert_measures_equal(fast_measures(J, k, TOL, backend=backend), J, k, where=str(shape))
+    assert_measures_equal(
+        fast_measures(J, k, TOL, backend=backend), J, k, where=str(shape), backend=backend
+    )
     # other tolerances: the threshold moves, ranks stay exact
     for tol in (1e-3, 1e-9):
-        assert_measures_equal(fast_measures(J, k, tol, backend=backend), J, k, tol=tol)
+        assert_measures_equal(
+            fast_measures(J, k, tol, backend=backend), J, k, tol=tol, backend=backend
+        )
 
 
 def test_generic_rank_below_min_m_n(backend):
@@ -104,8 +108,10 @@ def test_generic_rank_below_min_m_n(backend):
     rng = np.random.default_rng(2)
     J = synthetic(rng, 40, 6, 6, [1e-1, 1e-2])
     J[:, :, 5] = J[:, :, 4]  # rank 5 exactly
-    assert_measures_equal(fast_measures(J, 5, TOL, backend=backend), J, 5)
-    assert_measures_equal(fast_measures(J, 5, 0.0, backend=backend), J, 5, tol=0.0)  # all to SVD
+    assert_measures_equal(fast_measures(J, 5, TOL, backend=backend), J, 5, backend=backend)
+    assert_measures_equal(
+        fast_measures(J, 5, 0.0, backend=backend), J, 5, tol=0.0, backend=backend
+    )  # all to SVD
     empty = fast_measures(np.zeros((0, 6, 6)), 6, TOL, backend=backend)
     assert all(len(a) == 0 for a in empty)
 
@@ -113,7 +119,7 @@ def test_generic_rank_below_min_m_n(backend):
 def test_zero_generic_rank_and_zero_jacobian(backend):
     J = np.zeros((5, 3, 3))
     J[2] = np.eye(3)
-    assert_measures_equal(fast_measures(J, 3, TOL, backend=backend), J, 3)
+    assert_measures_equal(fast_measures(J, 3, TOL, backend=backend), J, 3, backend=backend)
     got = fast_measures(J, 0, TOL, backend=backend)
     assert np.all(got[1] == 0.0) and np.all(got[2] == 1.0)
 

@@ -73,3 +73,14 @@ def test_rank_deficient_and_zero():
 def test_empty_stack():
     got = numba_module().singular_values(np.zeros((0, 6, 6)))
     assert got.shape == (0, 6)
+
+
+@pytest.mark.parametrize("scale", [1e-300, 1e-160, 1e80, 1e300])
+def test_any_finite_scale(scale):
+    """Squared norms of 1e160 would overflow and of 1e-160 underflow: each matrix
+    is scaled by a power of two first, so σ scales exactly with it."""
+    rng = np.random.default_rng(4)
+    J = rng.standard_normal((70, 6, 7))
+    want = np.linalg.svd(J, compute_uv=False)
+    got = numba_module().singular_values(J * scale) / scale
+    assert np.all(np.abs(got - want) <= SVD_NOISE * want[:, :1])

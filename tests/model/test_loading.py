@@ -407,3 +407,34 @@ def test_a_loader_with_its_own_construction_goes_through_example_robot_data():
     from singscan.model.loading import _kinematic_model
 
     assert _kinematic_model(ROBOTS["human"]) is None
+
+
+def test_a_spec_parse_is_kept_and_a_bad_one_is_not(tmp_path, monkeypatch):
+    """A YAML spec's parse comes from the on-disk cache on a later read (equal to
+    PyYAML's, without importing it); a text that fails to parse fails every time."""
+    import os
+    import subprocess
+    import sys
+
+    import yaml
+
+    from singscan.exceptions import RobotSpecError
+    from singscan.model.loading import _read_spec
+
+    monkeypatch.setenv("SINGSCAN_CACHE_DIR", str(tmp_path / "cache"))
+    spec = tmp_path / "arm.yaml"
+    spec.write_text("type: planar\nlinks: [1.0, 0.5]\nname: two links\n")
+    first = _read_spec(spec)
+    assert first == yaml.safe_load(spec.read_text())
+    code = (
+        "import sys; from pathlib import Path; from singscan.model.loading import _read_spec; "
+        f"s = _read_spec(Path({str(spec)!r})); print(s['links'], 'yaml' in sys.modules)"
+    )
+    env = {**os.environ, "SINGSCAN_CACHE_DIR": str(tmp_path / "cache")}
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env)
+    assert done.stdout.split() == ["[1.0,", "0.5]", "False"], done.stderr
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("type: planar\nlinks: [1.0, 0.5\n")
+    for _ in range(2):
+        with pytest.raises(RobotSpecError, match="malformed YAML"):
+            _read_spec(bad)

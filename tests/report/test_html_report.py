@@ -159,13 +159,20 @@ def test_views_of_helpers_forked_before_the_sweep(monkeypatch):
 
     import singscan.report.html as html_report
     from singscan.engines.driver import run_sweep
+    from singscan.engines.workers import start_method
+    from singscan.kernels.backend import numba_module
     from singscan.model.loading import load_robot
     from singscan.report.drawers import Drawers
     from singscan.sampling.plan import make_plan
 
+    if start_method() != "fork":
+        pytest.skip("helpers need fork")
     robot = load_robot("planar_3r")
     with Drawers(robot, 2) as helpers:
         data = run_sweep(robot, make_plan(robot.limits, None, 4000, None, 0)).to_json()
+        # This process now holds what the helpers do not (numba, when installed):
+        # the pictures must not depend on it.
+        numba_module()
         early = html_report.family_views(robot, data, helpers=helpers)
         assert helpers._helpers is not None  # the jobs went to the helpers
     monkeypatch.setattr(html_report, "cores", lambda: 1)

@@ -93,9 +93,10 @@ def test_sigma_near_set_is_the_evaluation_s_sigma_next_to_the_set():
 
 @pytest.mark.parametrize("name", ["ur5", "panda"])
 def test_a_batch_gives_each_point_its_own_normal_space_bit_for_bit(name, request):
-    """Default backend: a UR5 point's 73 difference points alone would run on
-    Pinocchio (fewer rows than the numpy kernel takes), 8 points' 584 on the kernel;
-    each point's basis must not depend on the others in the batch."""
+    """Default backend: a point's 73 difference points are fewer rows than the
+    numpy kernel takes for a batch, 8 points' 584 more; the stencils take the
+    source of a full batch either way, and each point's basis must not depend
+    on the others in the batch."""
     from singscan.singular_set.normal_space import normal_space, normal_spaces
 
     robot = request.getfixturevalue(name)

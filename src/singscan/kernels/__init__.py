@@ -3,7 +3,9 @@ singular-value measures, for sweeps and dense path checks.
 
 ``evaluate(robot, Q, generic_rank, tol, backend=None)`` is the one batched
 entry point.  Its result agrees with the per-configuration definitions of
-:mod:`singscan.measures.metrics` (σ within 1e-6 relative of a full SVD, identical ranks).
+:mod:`singscan.measures.metrics` (σ within 1e-6 relative of LAPACK's SVD, or within
+~1e-14·σ_1 where σ is that small; the same ranks, except a σ within that noise of the
+rank threshold, which no SVD decides).
 
 How it is fast: the kinematics of a serial chain are rewritten once per robot
 (:mod:`~singscan.kernels.chain`), the singular values come from the Gram
@@ -60,6 +62,7 @@ __all__ = [
     "resolve_backend",
     "row_jacobians",
     "singular_values",
+    "stack_singular_values",
     "unsupported_reason",
 ]
 
@@ -120,9 +123,19 @@ def prepare(robot: Robot, backend: str | None = None) -> str:
         MissingExtraError: ``numba`` asked for but not importable.
     """
     name = resolve_backend(backend)
-    if name != "pinocchio" and chain_kernel(robot) is not None:
+    kernel = chain_kernel(robot) if name != "pinocchio" else None
+    if kernel is not None:
         Q = robot.sample(np.random.default_rng(0), 2)
-        evaluate(robot, Q, min(robot.m, robot.n), 1e-6, backend=name)
+        rg = min(robot.m, robot.n)
+        evaluate(robot, Q, rg, 1e-6, backend=name)
+        if name == "numba":
+            # Every compiled function a sweep calls is loaded here, where an
+            # interrupt waits (singscan.engines.driver), not at its first use:
+            # an interrupt inside numba's loading leaves a half-made LLVM
+            # object whose clean-up prints a traceback.
+            J, _, _ = kernel.jacobians_numba(Q)
+            stack_singular_values(J, name)
+            fast_measures(J, rg, 1e-6, backend=name)
     return name
 
 
@@ -160,6 +173,29 @@ def jacobians(
     return kernel.jacobians_numpy(Q)
 
 
+def stack_singular_values(J: np.ndarray, backend: str) -> np.ndarray:
+    """Every singular value of a stack of Jacobians ``(N, m, n)``, descending.
+
+    The compiled one-sided Jacobi SVD (:func:`singscan.kernels.compiled.singular_values`)
+    when ``backend`` is ``numba``, LAPACK's (``numpy.linalg.svd``) otherwise; both
+    backward stable, ``|Δσ_i| ≲ n·eps·σ_1``.
+
+    Args:
+        J: ``(N, m, n)`` Jacobians.
+        backend: the backend the Jacobians came from (:func:`jacobian_source`).
+
+    Returns:
+        ``(N, min(m, n))`` singular values.
+    """
+    J = np.asarray(J, dtype=float)
+    if J.shape[0] == 0:
+        return np.zeros((0, min(J.shape[1], J.shape[2])))
+    nb = numba_module() if backend == "numba" else None
+    if nb is not None:
+        return np.asarray(nb.singular_values(J))
+    return np.linalg.svd(J, compute_uv=False)
+
+
 def singular_values(
     robot: Robot, Q: np.ndarray, backend: str | None = None
 ) -> tuple[np.ndarray, str]:
@@ -167,9 +203,8 @@ def singular_values(
 
     For configurations next to the singular set, which the Gram screen of
     :func:`evaluate` rejects anyway: its kinematics, Gram matrix and Jacobi
-    solve would be computed and thrown away before the SVD.  The compiled
-    backend uses its one-sided Jacobi SVD
-    (:func:`singscan.kernels.compiled.singular_values`), the others LAPACK's.
+    solve would be computed and thrown away before the SVD
+    (:func:`stack_singular_values`).
 
     Args:
         robot: the robot; Q: ``(N, n)`` joint values (rad / m).
@@ -177,16 +212,16 @@ def singular_values(
 
     Returns:
         ``(s, name)``: ``s`` ``(N, min(m, n))`` descending, and the backend used.
+
+    Raises:
+        ValueError: ``Q`` is not ``(N, n)``.
     """
     Q = np.asarray(Q, dtype=float)
+    if Q.ndim != 2 or Q.shape[1] != robot.n:
+        raise ValueError(f"Q must have shape (N, {robot.n}), got {Q.shape}")
     name = jacobian_source(robot, backend, Q.shape[0])
     J, _, _ = jacobians(robot, Q, name)
-    nb = numba_module() if name == "numba" else None
-    if nb is not None and J.size:
-        return nb.singular_values(J), name
-    if J.shape[0] == 0:
-        return np.zeros((0, min(J.shape[1], J.shape[2]))), name
-    return np.linalg.svd(J, compute_uv=False), name
+    return stack_singular_values(J, name), name
 
 
 def row_jacobians(
@@ -229,7 +264,8 @@ def evaluate(
     ``J(q)`` (see :func:`jacobians`): σ_1, σ_{r_g}, Π_{i≤r_g} σ_i, the
     numerical rank #{i : σ_i > tol·max(σ_1, 1)}, and the frame's pose.  Uses the
     chain kernel and the Gram screen when the robot allows (σ within 1e-6
-    relative of a full SVD, identical ranks), Pinocchio and a full SVD otherwise.
+    relative of LAPACK's SVD or ~1e-14·σ_1, ranks as in the module docstring),
+    Pinocchio and a full SVD otherwise.
 
     Args:
         robot: the robot.

@@ -507,12 +507,24 @@ def _singular_values(J3, out):
     g = np.empty(B)
     c = np.empty(B)
     s = np.empty(B)
+    scale = np.empty(B)
     for start in range(0, N, B):
         nb = min(B, N - start)
+        # Each matrix divided by its largest |entry| (a power of two: exact), so
+        # that the squared norms neither overflow nor underflow at any scale.
+        for ln in range(B):
+            scale[ln] = 0.0
+        for ln in range(nb):
+            big = 0.0
+            for r in range(m):
+                for q in range(n):
+                    big = max(big, abs(J3[start + ln, r, q]))
+            scale[ln] = 2.0 ** math.ceil(math.log2(big)) if 0.0 < big < math.inf else 1.0
         for i in range(k):
             for r in range(p):
                 for ln in range(nb):
-                    W[i, r, ln] = J3[start + ln, r, i] if tall else J3[start + ln, i, r]
+                    x = J3[start + ln, r, i] if tall else J3[start + ln, i, r]
+                    W[i, r, ln] = x / scale[ln]
                 for ln in range(nb, B):
                     W[i, r, ln] = 0.0
         for _sweep in range(JACOBI_SVD_SWEEPS):
@@ -558,7 +570,7 @@ def _singular_values(J3, out):
                 acc = 0.0
                 for r in range(p):
                     acc += W[i, r, ln] * W[i, r, ln]
-                out[row, i] = math.sqrt(acc)
+                out[row, i] = math.sqrt(acc) * scale[ln]
             for i in range(1, k):  # descending, as LAPACK returns them
                 v = out[row, i]
                 j = i - 1
@@ -569,8 +581,18 @@ def _singular_values(J3, out):
 
 
 def singular_values(J):
-    """The singular values ``(N, min(m, n))``, descending, of a stack ``(N, m, n)``
-    (what ``numpy.linalg.svd(J, compute_uv=False)`` returns, to ~n·eps·σ_1)."""
+    """The singular values of a stack of matrices, by one-sided Jacobi.
+
+    Args:
+        J: ``(N, m, n)`` matrices (any finite scale: each is scaled by a power of
+            two first).
+
+    Returns:
+        ``(N, min(m, n))`` singular values, descending: what
+        ``numpy.linalg.svd(J, compute_uv=False)`` returns, to ``~n·eps·σ_1``.  A
+        matrix with a NaN gets NaNs (LAPACK raises); a sweep count of
+        :data:`JACOBI_SVD_SWEEPS` is never reached on finite input (~6 suffice).
+    """
     J = np.ascontiguousarray(J, dtype=np.float64)
     out = np.empty((J.shape[0], min(J.shape[1], J.shape[2])))
     if out.size:

@@ -13,8 +13,10 @@ therefore *accepted* only if ``δ ≤ SCREEN_ACCURACY·λ_{r_g}`` (σ_min, σ_ma
 manipulability then within 5e-8 relative) and every ``λ_i`` is farther than
 ``2δ`` from the rank threshold ``tol²·λ_1`` (so the rank is the exact count).
 The others -- near-singular samples, ``σ_{r_g}/σ_1`` below ~4e-4 for a 6×6
-arm, about 1–2 % of a uniform UR5 sweep -- get a full ``numpy.linalg.svd`` of
-their Jacobian, exactly like the reference.
+arm, about 1–2 % of a uniform UR5 sweep -- get a full SVD of their Jacobian:
+``numpy.linalg.svd`` exactly like the reference, or with numba the compiled
+one-sided Jacobi SVD (:func:`singscan.kernels.compiled.singular_values`), as
+accurate (``|Δσ_i| ≲ n·eps·σ_1``) but not bit for bit LAPACK's.
 """
 
 from __future__ import annotations
@@ -177,7 +179,9 @@ def fast_measures(
 ) -> tuple[np.ndarray, ...]:
     """The reference :func:`~singscan.kernels.reference.measures` through the
     Gram screen, for Jacobians computed elsewhere: the same values within 1e-6
-    relative and identical ranks, an SVD only for the samples the screen rejects.
+    relative (or ~1e-14·σ_1 where σ is that small: the rejected samples' SVD is the
+    compiled one with numba) and the same ranks, an SVD only for the samples the
+    screen rejects.
 
     Args:
         J: ``(N, m, n)`` unit-free Jacobians.

@@ -41,7 +41,8 @@ def _warm() -> None:
 
 
 def _helper_init(robot: Robot, gate: Any) -> None:
-    # Forked: the robot (and its kernels) arrive with the process, not pickled.
+    # Forked: the robot (and what the parent built of its kernels) arrive with
+    # the process, not pickled.
     worker_init()
     _HELPER_ROBOT[:] = [robot]
     # At most cores - 1 helpers import at once: the sweep they wait for keeps
@@ -49,7 +50,9 @@ def _helper_init(robot: Robot, gate: Any) -> None:
     with gate:
         try:
             _warm()
-        except ImportError:  # said by the job that needs it (the parent maps it)
+        except Exception:  # noqa: BLE001
+            # Only a head start: a failing initializer would make the pool
+            # restart the helper for ever.  A job that needs matplotlib says why.
             pass
 
 
@@ -86,7 +89,11 @@ class Drawers:
         return self._pool.interrupted
 
     def start(self) -> Drawers:
-        """Fork the helpers (each imports matplotlib at once), if they help."""
+        """Fork the helpers (each imports matplotlib at once), if they help.
+
+        Build the robot's kernels (:func:`singscan.kernels.prepare`) first: the
+        helpers then inherit them, and compute with what this process uses.
+        """
         if self._helpers is None and self.workers >= 2 and start_method() == "fork":
             gate = mp.get_context("fork").Semaphore(max(1, cores() - 1))
             self._helpers = self._pool.start(self.workers, _helper_init, (self.robot, gate), "fork")

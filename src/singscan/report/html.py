@@ -38,7 +38,7 @@ from singscan.classify.analysis import Settings, generic_rank
 from singscan.clearance.distance import family_label
 from singscan.clearance.radius import lipschitz_bound
 from singscan.engines.workers import cores
-from singscan.kernels import evaluate, jacobians
+from singscan.kernels import backend_for, evaluate, jacobians, prepare
 from singscan.model.robot import Robot
 from singscan.plot.draw import require_matplotlib
 from singscan.plot.posture import posture_png
@@ -247,6 +247,8 @@ def family_views(
         One :class:`FamilyView` per family, in the sweep's order, its posture
         picture drawn.
     """
+    if helpers is not None and helpers.robot is not robot:
+        raise ValueError("helpers: started for another robot (they draw the one they forked with)")
     settings = settings or Settings()
     rg = generic_rank(robot, settings.tol)
     rng = np.random.default_rng(seed)
@@ -483,7 +485,10 @@ def build_report(
     # The family classification shared among the cores (the result does not
     # depend on it: singscan.engines.pools.ClassifyPool).
     # The drawing helpers are forked first: they import matplotlib while this
-    # process sweeps (singscan.report.drawers).
+    # process sweeps (singscan.report.drawers).  Whatever the sweep will load
+    # (the numba kernels at 3·10⁵ samples) is loaded before they fork, so that a
+    # picture's numbers come from the same code in a helper as here.
+    prepare(robot, backend_for(settings.backend, plan.total))
     with Drawers(robot) as helpers:
         res = run_sweep(robot, plan, settings, SweepSettings(), classify_workers=cores())
         if res.partial or received() is not None:

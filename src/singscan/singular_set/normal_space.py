@@ -18,8 +18,7 @@ from __future__ import annotations
 import numpy as np
 
 from singscan._util.stencil import Stencil, hessians, points, stencil
-from singscan.kernels import NUMPY_MIN_BATCH, jacobian_source, jacobians
-from singscan.kernels.backend import numba_module
+from singscan.kernels import NUMPY_MIN_BATCH, jacobian_source, jacobians, stack_singular_values
 from singscan.model.robot import Robot
 
 #: Eigenvalues of the Hessian of s² above this fraction of the largest are normal.
@@ -54,7 +53,7 @@ def sigma_near_set(
         backend: Jacobian backend (:func:`singscan.kernels.jacobians`).
         per_point: rows that belong to one point (its difference points); the
             Jacobians then come from the source a batch of that many rows, and
-            at least :data:`~singscan.kernels.NUMPY_MIN_BATCH`, would use
+            at least ``NUMPY_MIN_BATCH`` (:mod:`singscan.kernels`), would use
             (:func:`singscan.kernels.jacobian_source`), so each point's σ is the
             same whatever else is in the batch.  0: as for the whole batch.
 
@@ -67,16 +66,14 @@ def sigma_near_set(
         return out
     # One source for every block (a short last block must not fall back to
     # Pinocchio where the others do not); blocks of equal size.  A point's
-    # stencil is chosen as for a full batch: the chain kernels compute each row
-    # alone, so its rows are the same in any batch, and one call over many
-    # points costs a fraction of a Pinocchio loop.
+    # stencil is chosen as for a batch of at least NUMPY_MIN_BATCH rows: the
+    # chain kernels compute each row alone, so its rows are the same in any
+    # batch, and one call over many points costs a fraction of a Pinocchio loop.
     name = jacobian_source(robot, backend, max(per_point, NUMPY_MIN_BATCH) if per_point else len(Q))
     size = -(-len(Q) // -(-len(Q) // SVD_BLOCK))
-    nb = numba_module() if name == "numba" else None
     for a in range(0, len(Q), size):
         J, _, _ = jacobians(robot, Q[a : a + size], name)
-        s = nb.singular_values(J) if nb is not None else np.linalg.svd(J, compute_uv=False)
-        out[a : a + size] = s[:, rg - 1]
+        out[a : a + size] = stack_singular_values(J, name)[:, rg - 1]
     return out
 
 

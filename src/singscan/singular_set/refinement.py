@@ -221,6 +221,7 @@ def refine_many(
     active = np.arange(P)
     best = np.full(P, np.inf)
     polished = np.zeros(P, dtype=int)
+    landed: dict[int, np.ndarray] = {}  # the best point on the set so far
     past: dict[int, np.ndarray] = {}  # landed, but beyond a limit
     # σ ratios of the last two iterations, and second-order steps taken, per point.
     before = np.full((P, 2), np.inf)
@@ -236,13 +237,7 @@ def refine_many(
         for i, r in zip(active[hit], ratio[hit, 0]):
             if r < best[i]:
                 best[i] = r
-                # Periodic joints wrap into their range; a set on a limit is kept
-                # when the point lands a few ulps past it.
-                out[i] = into_range(q[i], robot.limits, robot.prismatic, RANGE_SLACK * scale)
-                if out[i] is None:
-                    past[i] = q[i].copy()
-                else:
-                    past.pop(i, None)
+                landed[i] = q[i].copy()
         # Singular by the rank test is not yet on the set: where two sets meet,
         # σ ∝ |f1| |f2| is below tol/10 up to ~1e-3 rad from both, and the normal
         # there is blurred.  A few more steps bring the point onto one of them.
@@ -265,6 +260,12 @@ def refine_many(
         moving = ~done & (gg != 0.0) & short & ~spent
         q[active[moving]] -= step[moving]
         active = active[moving]
+    for i, qi in landed.items():
+        # Periodic joints wrap into their range; a set on a limit is kept when
+        # the point lands a few ulps past it.
+        out[i] = into_range(qi, robot.limits, robot.prismatic, RANGE_SLACK * scale)
+        if out[i] is None:
+            past[i] = qi
     _onto_limits(robot, past, out, rg, tol, backend)
     return out
 
