@@ -25,7 +25,8 @@ measures, each a median of ``--repeat`` runs:
 * with ``--many N``, ``singscan path ur5 DIR`` on N files of
   ``--many-waypoints`` waypoints each, in one process (the many-trajectory
   form), a median of ``--many-repeat`` runs, beside the baseline on the same
-  waypoints, and where each file's time goes (the walk: reading, kernel,
+  waypoints, the same with ``--workers auto`` (files shared among the cores), and
+  where each file's time goes (the walk: reading, kernel,
   search and clearance; the classification of events and worst points; the
   nearest-singularity search), before (``--before``) and after.
 
@@ -360,6 +361,15 @@ def main() -> None:
                 f"  singscan path ur5 DIR in one process: {w:.2f} s wall ({c:.2f} s CPU) = "
                 f"{c / args.many * 1e3:.1f} ms CPU per file, exit {runs[0]['rc']}; "
                 f"{c / bc:.1f}x the baseline's CPU"
+            )
+            shared = [
+                run(REPO / "src", ["path", "ur5", str(folder), "--json", "--workers", "auto"])
+                for _ in range(args.many_repeat)
+            ]
+            ws = statistics.median(r["wall"] for r in shared)
+            print(
+                f"  the same with --workers auto ({os.cpu_count()} cores): {ws:.2f} s wall "
+                f"= {w / ws:.2f}x faster than one process"
             )
             if args.before:
                 old = export_tree(args.before, Path(tmp) / "before")

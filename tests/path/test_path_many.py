@@ -126,3 +126,36 @@ def test_ur5_entries_analysed_together_are_the_single_results(tmp_path):
         alone = check_path(robot, open_trajectory(f, robot), clearance=True, clearance_margin=0.02)
         assert o.result.to_json() == alone.to_json()
     assert sum(many.events.values()) >= 2
+
+
+def test_files_shared_among_helpers_give_one_process_results(capsys, tmp_path):
+    """`--workers 2`: runs of 25 files go to forked helpers and come back in order;
+    the JSON is byte for byte that of one process (the 2R facts: files whose θ2
+    crosses 0 are singular, the others are not), errors included."""
+    from singscan.engines.workers import start_method
+
+    if start_method() != "fork":
+        pytest.skip("helpers need fork")
+    d = tmp_path / "many"
+    d.mkdir()
+    for k in range(60):
+        write(d / f"m{k:02d}.csv", CROSS if k % 3 == 0 else CLEAR)
+    (d / "m07.csv").write_text("0.1,0.2\n0.1,oops\n")
+    one = run(capsys, "path", "planar_2r", d, "--json")
+    two = run(capsys, "path", "planar_2r", d, "--json", "--workers", "2")
+    assert one == two and one[0] == 2  # exit 2: one file could not be read
+    doc = json.loads(one[1])
+    assert doc["summary"]["trajectories"] == 60 and doc["summary"]["errors"] == 1
+    assert doc["summary"]["events"]["singular"] == 20  # k = 0, 3, …, 57
+    assert [t["source"] for t in doc["trajectories"]] == [str(f) for f in sorted(d.iterdir())]
+
+
+def test_workers_must_be_positive(capsys, tmp_path):
+    from singscan.exceptions import OptionError
+    from singscan.model.loading import load_robot
+    from singscan.path.many import check_paths
+
+    with pytest.raises(OptionError, match="workers"):
+        check_paths(load_robot("planar_2r"), [], workers=0)
+    code, out, err = run(capsys, "path", "planar_2r", tmp_path, "--workers", "0")
+    assert code == 2 and out == "" and err.startswith("error: --workers")

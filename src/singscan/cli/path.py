@@ -36,8 +36,8 @@ TrajectoriesArg = typer.Argument(
     show_default=False,
     help=opt.TrajectoryArg.help
     + " Several trajectories (after ROBOT), a directory of them or a quoted glob "
-    "pattern are checked in one process: a table (or singscan.paths/1 JSON) with "
-    "one row each and the totals.",
+    "pattern are checked in one command (--workers shares them among processes): a "
+    "table (or singscan.paths/1 JSON) with one row each and the totals.",
 )
 
 
@@ -60,6 +60,12 @@ def path_command(
     tolerances: SettingsOptions = opt.SETTINGS,
     json: bool = opt.JsonOpt,
     fail_on: str | None = opt.FailOpt,
+    workers: str = typer.Option(
+        "1",
+        "--workers",
+        help="Processes that share several trajectories (runs of 25 files each): a "
+        "positive integer, or auto (one per core). The results are those of one process.",
+    ),
 ) -> None:
     """Check a joint trajectory: waypoints and the straight segments between them.
 
@@ -69,10 +75,12 @@ def path_command(
     trajectories, exit 2 when one could not be read (the others are checked).
     """
     from singscan._util.progress import busy
+    from singscan.engines.workers import resolve_workers
     from singscan.path.check import check_path, validate_margin, validate_step
     from singscan.report import render_path, write_path_json
     from singscan.trajectory.waypoints import open_trajectory
 
+    n_workers = resolve_workers(workers)  # a bad value is refused before anything is loaded
     if first is None:
         raise OptionError("path needs a TRAJECTORY file: singscan path [ROBOT] TRAJECTORY")
     robot, sources = (None, [first]) if not rest else (first, list(rest))
@@ -87,7 +95,9 @@ def path_command(
             raise OptionError(
                 "--waypoints lists the waypoints of one trajectory: give a single TRAJECTORY"
             )
-        _many(r, sources, settings, step, margin, clearance_margin, deg, conditions, json)
+        _many(
+            r, sources, settings, step, margin, clearance_margin, deg, conditions, json, n_workers
+        )
         return
     trajectory = sources[0]
     # A CSV file is read block by block as it is checked; Ctrl-C / SIGTERM gives
@@ -130,15 +140,18 @@ def _many(
     deg: bool,
     conditions: set[str],
     json: bool,
+    workers: int = 1,
 ) -> None:
-    """Several trajectories in one process: a row each and the totals."""
+    """Several trajectories in one command: a row each and the totals."""
     from singscan._util.progress import busy
     from singscan.path.many import check_paths, expand_sources
     from singscan.report.paths import render_paths, write_paths_json
 
     files = expand_sources(sources)
     with busy(err.is_terminal, f"checking {len(files)} paths", err):
-        many = check_paths(r, files, settings, step, margin, clearance_margin, deg, conditions)
+        many = check_paths(
+            r, files, settings, step, margin, clearance_margin, deg, conditions, workers
+        )
     if json:
         write_paths_json(many, sys.stdout)
     else:

@@ -84,19 +84,27 @@ class LocalPool:
         self.close()
 
 
-# -- the classification pool --------------------------------------------------------
-#: The robot of a classification helper process (set once, in the helper only).
+# -- helpers that work for one robot ------------------------------------------------
+#: The robot of a helper process (set once, in the helper only).
 _HELPER_ROBOT: list[Robot] = []
 
 
-def _helper_init(robot: Robot) -> None:
-    # Forked: the robot (and its kernels) arrive with the process, not pickled.
+def helper_init(robot: Robot) -> None:
+    """Initializer of a forked helper that works for ``robot``: its signals
+    (``singscan._util.signals.worker_init``) and the robot, which arrives with
+    the process (and what was built of its kernels), not pickled."""
     worker_init()
     _HELPER_ROBOT[:] = [robot]
 
 
+def helper_robot() -> Robot:
+    """The robot of this helper process (:func:`helper_init`)."""
+    return _HELPER_ROBOT[0]
+
+
+# -- the classification pool --------------------------------------------------------
 def _classify_part(points: list[Point], rg: int, probe: ProbeSettings) -> list[Classification]:
-    return probe_many(_HELPER_ROBOT[0], points, rg, probe)
+    return probe_many(helper_robot(), points, rg, probe)
 
 
 class ClassifyPool(LocalPool):
@@ -136,7 +144,7 @@ class ClassifyPool(LocalPool):
             return probe_many(robot, points, rg, probe)
         parts = [list(points[k::w]) for k in range(w)]
         try:
-            pool = self.start(w - 1, _helper_init, (robot,), "fork")
+            pool = self.start(w - 1, helper_init, (robot,), "fork")
             theirs = pool.starmap_async(_classify_part, [(p, rg, probe) for p in parts[1:]])
             results = [probe_many(robot, parts[0], rg, probe), *theirs.get()]
         finally:

@@ -4,7 +4,8 @@ Each source is a trajectory file, a directory (its ``.csv``, ``.json``,
 ``.yaml`` and ``.yml`` files, sorted by name, not recursive) or a glob
 pattern (sorted matches).  Every trajectory is checked exactly as alone
 (:func:`singscan.path.check.check_path`, with the certified clearance) in the same
-process, so the robot, its kernels and the imports are paid for once.  A
+process, so the robot, its kernels and the imports are paid for once -- or, with
+``workers``, in forked helpers that inherit them, runs of :data:`SHARE` files each.  A
 trajectory that cannot be read is recorded with its error and the others go
 on; an interrupt stops the run after the trajectory being checked (its
 result covers the part checked, marked interrupted).
@@ -26,11 +27,13 @@ from typing import Any
 
 import numpy as np
 
-from singscan._util.signals import held
+from singscan._util.signals import held, received
 from singscan.classify.analysis import Settings, analyze_many
 from singscan.clearance.distance import Nearest, nearest_of, nearest_searches
 from singscan.defaults import DEFAULT_STEP
-from singscan.exceptions import SingscanError, TrajectoryError
+from singscan.engines.pools import LocalPool, helper_init, helper_robot
+from singscan.engines.workers import start_method
+from singscan.exceptions import OptionError, SingscanError, TrajectoryError
 from singscan.model.robot import Robot
 from singscan.path.check import Walked, walk_path
 from singscan.path.result import EVENT_KINDS, PathResult
@@ -152,6 +155,11 @@ def failed(res: PathResult, fail_on: Iterable[str]) -> bool:
     )
 
 
+#: Trajectories a helper process checks at a time (their events and nearest
+#: searches batched together, as in one process).
+SHARE = 25
+
+
 def check_paths(
     robot: Robot,
     files: Sequence[Path],
@@ -161,8 +169,9 @@ def check_paths(
     clearance_margin: float | None = None,
     deg: bool = False,
     fail_on: Iterable[str] = (),
+    workers: int = 1,
 ) -> ManyPaths:
-    """Check every trajectory file in one process, as ``singscan path`` checks one.
+    """Check every trajectory file, as ``singscan path`` checks one.
 
     Args:
         robot: the robot.
@@ -173,13 +182,75 @@ def check_paths(
         deg: the files' joint values are in degrees.
         fail_on: conditions (``singular``, ``ill-conditioned``, ``gimbal-lock``)
             that make a trajectory fail.
+        workers: processes that share the files (≥ 1): with ``fork`` and more
+            than :data:`SHARE` files, forked helpers check runs of ``SHARE``
+            files each, in order; each result is the one this process gives.
 
     Returns:
-        The :class:`ManyPaths`; after an interrupt, the trajectories up to the
-        one being checked (that one's result marked interrupted).
+        The :class:`ManyPaths`.  After an interrupt: in one process, the
+        trajectories up to the one being checked (that one's result marked
+        interrupted); shared, the runs of files finished before it (the files
+        being checked are counted as not checked).
+
+    Raises:
+        OptionError: ``workers`` is not a positive integer.
     """
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise OptionError(
+            f"{{workers}} must be a positive integer, got {workers!r}", parameter="workers"
+        )
+    files = list(files)
     conditions = list(fail_on)
     settings = settings or Settings()
+    runs = [files[lo : lo + SHARE] for lo in range(0, len(files), SHARE)]
+    w = min(workers, len(runs))
+    if w >= 2 and start_method() == "fork":
+        part = (settings, step, margin, clearance_margin, deg, tuple(conditions))
+        return _shared(robot, runs, part, w, len(files))
+    return _check_here(robot, files, settings, step, margin, clearance_margin, deg, conditions)
+
+
+def _run_part(task: tuple[list[Path], tuple[Any, ...]]) -> ManyPaths:
+    """One run of files in a helper (:func:`check_paths` there, in one process)."""
+    run, (settings, step, margin, clearance_margin, deg, conditions) = task
+    return _check_here(
+        helper_robot(), run, settings, step, margin, clearance_margin, deg, list(conditions)
+    )
+
+
+def _shared(
+    robot: Robot, runs: list[list[Path]], part: tuple[Any, ...], w: int, total: int
+) -> ManyPaths:
+    """The runs checked by ``w`` forked helpers, their results read in order."""
+    outcomes: list[Outcome] = []
+    interrupted = False
+    pool = LocalPool(w)
+    try:
+        helpers = pool.start(w, helper_init, (robot,), "fork")
+        for done in helpers.imap(_run_part, [(run, part) for run in runs]):
+            outcomes += done.outcomes
+            if done.interrupted:
+                interrupted = True
+                break
+    except KeyboardInterrupt:  # the runs finished are kept; the others not checked
+        interrupted = True
+    finally:
+        pool.close()
+    interrupted = interrupted or pool.interrupted or received() is not None
+    return ManyPaths(robot, tuple(outcomes), total, interrupted)
+
+
+def _check_here(
+    robot: Robot,
+    files: Sequence[Path],
+    settings: Settings,
+    step: float,
+    margin: float | None,
+    clearance_margin: float | None,
+    deg: bool,
+    conditions: list[str],
+) -> ManyPaths:
+    """:func:`check_paths` in this process."""
     walked: list[tuple[Path, Walked | str]] = []
     interrupted = False
     for f in files:

@@ -19,16 +19,12 @@ import multiprocessing as mp
 from collections.abc import Callable, Sequence
 from typing import Any, TypeVar
 
-from singscan._util.signals import worker_init
-from singscan.engines.pools import LocalPool
+from singscan.engines.pools import LocalPool, helper_init, helper_robot
 from singscan.engines.workers import cores, start_method
 from singscan.model.robot import Robot
 
 A = TypeVar("A")
 R = TypeVar("R")
-
-#: The robot of a helper process (set once, in the helper only).
-_HELPER_ROBOT: list[Robot] = []
 
 
 def _warm() -> None:
@@ -41,10 +37,7 @@ def _warm() -> None:
 
 
 def _helper_init(robot: Robot, gate: Any) -> None:
-    # Forked: the robot (and what the parent built of its kernels) arrive with
-    # the process, not pickled.
-    worker_init()
-    _HELPER_ROBOT[:] = [robot]
+    helper_init(robot)
     # At most cores - 1 helpers import at once: the sweep they wait for keeps
     # its core (one helper per core would otherwise take CPU from it).
     with gate:
@@ -58,7 +51,7 @@ def _helper_init(robot: Robot, gate: Any) -> None:
 
 def _helper_call(task: tuple[Callable[[Robot, Any], Any], Any]) -> Any:
     fn, arg = task
-    return fn(_HELPER_ROBOT[0], arg)
+    return fn(helper_robot(), arg)
 
 
 class Drawers:
