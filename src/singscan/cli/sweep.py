@@ -67,7 +67,7 @@ def sweep(
     from singscan.engines.driver import run_sweep
     from singscan.engines.shards import parse_shard
     from singscan.engines.workers import resolve_workers
-    from singscan.report import render_sweep, write_samples
+    from singscan.report import write_samples
     from singscan.sampling.plan import make_plan
     from singscan.sweep.result import SweepSettings
     from singscan.sweep.samples_file import SampleWriter
@@ -155,11 +155,17 @@ def sweep(
         if part["partial"]:
             raise typer.Exit(signals.exit_code())
         return
+
     # The report first: a file that fails to be written at the end (a full
     # disk) must not take the finished sweep with it.  An interrupt while it is
     # printed waits for its end (a report is never cut off); the files are then
     # still written and the exit code is the interrupt's.
-    interrupted = not _print_whole(res, json, lambda: render_sweep(res, out, deg))
+    def table() -> None:
+        from singscan.report import render_sweep  # rich's tables: not for --json
+
+        render_sweep(res, out, deg)
+
+    interrupted = not _print_whole(res, json, table)
     if out_file is not None:
         # The streamed file is assembled under a temporary name and renamed;
         # an interrupted sweep's goes to NAME.partial.EXT (see write_samples).

@@ -9,19 +9,34 @@ One module per renderer: :mod:`~singscan.report.check`,
 re-exported here, where the commands take them from.
 """
 
-from singscan._util.json_safe import dumps, json_safe
-from singscan.report.check import explain_lines, render_check
-from singscan.report.format import CLASS_STYLE, fmt, vec
-from singscan.report.info import (
-    end_effectors_json,
-    end_effectors_line,
-    info_json,
-    render_info,
-    render_robots,
-)
-from singscan.report.path import KIND_STYLE, WAYPOINT_BLOCK, render_path, write_path_json
-from singscan.report.sweep import render_sweep
-from singscan.sweep.samples_file import SAMPLES_SCHEMA, sample_arrays, write_samples
+from singscan._util.moved import served
+
+#: The module that defines each name (imported on first use: a ``--json`` run
+#: never loads the rich tables of the others).
+_HOMES = {
+    "dumps": "singscan._util.json_safe",
+    "json_safe": "singscan._util.json_safe",
+    "explain_lines": "singscan.report.check",
+    "render_check": "singscan.report.check",
+    "CLASS_STYLE": "singscan.report.format",
+    "fmt": "singscan.report.format",
+    "vec": "singscan.report.format",
+    "end_effectors_json": "singscan.report.info",
+    "end_effectors_line": "singscan.report.info",
+    "info_json": "singscan.report.info",
+    "render_info": "singscan.report.info",
+    "render_robots": "singscan.report.info",
+    "KIND_STYLE": "singscan.report.path",
+    "WAYPOINT_BLOCK": "singscan.report.path",
+    "render_path": "singscan.report.path",
+    "write_path_json": "singscan.report.path",
+    "render_sweep": "singscan.report.sweep",
+    "SAMPLES_SCHEMA": "singscan.sweep.samples_file",
+    "sample_arrays": "singscan.sweep.samples_file",
+    "write_samples": "singscan.sweep.samples_file",
+}
+
+__getattr__ = served(__name__, _HOMES)
 
 __all__ = [
     "CLASS_STYLE",
