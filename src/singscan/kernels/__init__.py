@@ -191,14 +191,10 @@ def stack_singular_values(J: np.ndarray, backend: str) -> np.ndarray:
     if J.shape[0] == 0:
         return np.zeros((0, min(J.shape[1], J.shape[2])))
     nb = numba_module() if backend == "numba" else None
-    if nb is not None:
-        return np.asarray(nb.singular_values(J))
-    return np.linalg.svd(J, compute_uv=False)
+    return nb.singular_values(J) if nb is not None else np.linalg.svd(J, compute_uv=False)
 
 
-def singular_values(
-    robot: Robot, Q: np.ndarray, backend: str | None = None
-) -> tuple[np.ndarray, str]:
+def singular_values(robot: Robot, Q: np.ndarray, backend: str | None = None) -> np.ndarray:
     """Every singular value of the task Jacobians of ``Q``, from a full SVD (no screen).
 
     For configurations next to the singular set, which the Gram screen of
@@ -211,7 +207,7 @@ def singular_values(
         backend: as in :func:`jacobians`.
 
     Returns:
-        ``(s, name)``: ``s`` ``(N, min(m, n))`` descending, and the backend used.
+        ``(N, min(m, n))`` singular values, descending.
 
     Raises:
         ValueError: ``Q`` is not ``(N, n)``.
@@ -221,7 +217,7 @@ def singular_values(
         raise ValueError(f"Q must have shape (N, {robot.n}), got {Q.shape}")
     name = jacobian_source(robot, backend, Q.shape[0])
     J, _, _ = jacobians(robot, Q, name)
-    return stack_singular_values(J, name), name
+    return stack_singular_values(J, name)
 
 
 def row_jacobians(

@@ -512,8 +512,6 @@ def _singular_values(J3, out):
         nb = min(B, N - start)
         # Each matrix divided by its largest |entry| (a power of two: exact), so
         # that the squared norms neither overflow nor underflow at any scale.
-        for ln in range(B):
-            scale[ln] = 0.0
         for ln in range(nb):
             big = 0.0
             for r in range(m):

@@ -20,8 +20,9 @@ checked; *ok* otherwise.
 from __future__ import annotations
 
 import glob
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -204,22 +205,33 @@ def check_paths(
     settings = settings or Settings()
     runs = [files[lo : lo + SHARE] for lo in range(0, len(files), SHARE)]
     w = min(workers, len(runs))
+    args = (settings, step, margin, clearance_margin, deg, conditions)
     if w >= 2 and start_method() == "fork":
-        part = (settings, step, margin, clearance_margin, deg, tuple(conditions))
-        return _shared(robot, runs, part, w, len(files))
-    return _check_here(robot, files, settings, step, margin, clearance_margin, deg, conditions)
+        return _shared(robot, runs, partial(_run_part, *args), w, len(files))
+    return _check_here(robot, files, *args)
 
 
-def _run_part(task: tuple[list[Path], tuple[Any, ...]]) -> ManyPaths:
-    """One run of files in a helper (:func:`check_paths` there, in one process)."""
-    run, (settings, step, margin, clearance_margin, deg, conditions) = task
+def _run_part(
+    settings: Settings,
+    step: float,
+    margin: float | None,
+    clearance_margin: float | None,
+    deg: bool,
+    conditions: list[str],
+    run: list[Path],
+) -> ManyPaths:
+    """One run of files in a helper: :func:`_check_here` there."""
     return _check_here(
-        helper_robot(), run, settings, step, margin, clearance_margin, deg, list(conditions)
+        helper_robot(), run, settings, step, margin, clearance_margin, deg, conditions
     )
 
 
 def _shared(
-    robot: Robot, runs: list[list[Path]], part: tuple[Any, ...], w: int, total: int
+    robot: Robot,
+    runs: list[list[Path]],
+    check: Callable[[list[Path]], ManyPaths],
+    w: int,
+    total: int,
 ) -> ManyPaths:
     """The runs checked by ``w`` forked helpers, their results read in order."""
     outcomes: list[Outcome] = []
@@ -227,7 +239,7 @@ def _shared(
     pool = LocalPool(w)
     try:
         helpers = pool.start(w, helper_init, (robot,), "fork")
-        for done in helpers.imap(_run_part, [(run, part) for run in runs]):
+        for done in helpers.imap(check, runs):
             outcomes += done.outcomes
             if done.interrupted:
                 interrupted = True

@@ -95,7 +95,7 @@ def ratio_and_sigma(
     """
     # Refinement's points are next to the set, where the Gram screen certifies
     # few: a full SVD of each, without the screen's work first.
-    s, _ = singular_values(robot, Q, backend)
+    s = singular_values(robot, Q, backend)
     smax = s[:, 0] if s.shape[1] else np.zeros(len(Q))
     smin = s[:, rg - 1] if rg > 0 else np.zeros(len(Q))
     # Floored, so that a Jacobian with one singular value converges too.
