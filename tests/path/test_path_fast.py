@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import io
 import json
+import math
 
 import numpy as np
 import pytest
@@ -221,3 +222,39 @@ def test_the_bounded_minimiser_is_scipys_bit_for_bit():
             xatol = float(10.0 ** rng.uniform(-12, -3))
             want = minimize_scalar(f, bounds=(lo, hi), method="bounded", options={"xatol": xatol})
             assert minimize_bounded(f, lo, hi, xatol) == float(want.x)
+
+
+def test_the_root_finder_is_scipys_brentq_bit_for_bit():
+    # The port of scipy's brentq (no scipy.optimize import on a path whose det J changes
+    # sign) must take the same steps: the same root, to the bit, and the same refusals.
+    from scipy.optimize import brentq
+
+    from singscan.path.brent import find_root
+
+    rng = np.random.default_rng(8)
+    funcs = [
+        lambda x: x - 0.3,
+        lambda x: (x - 0.1) ** 3,  # a triple root: many bisections
+        lambda x: math.tanh(50 * (x + 0.2)),  # steep
+        lambda x: math.sin(7 * x) + 0.3,
+        lambda x: x * abs(x) - 1e-10,  # a root at 1e-5, flat there
+        lambda x: math.copysign(1.0, x - 0.05),  # a jump: bisection only
+    ]
+    for f in funcs:
+        for _ in range(40):
+            lo = float(rng.uniform(-2, 0))
+            hi = float(rng.uniform(0, 2))
+            xtol = float(10.0 ** rng.uniform(-14, -3))
+            try:
+                want = brentq(f, lo, hi, xtol=xtol)
+            except (ValueError, RuntimeError) as exc:
+                with pytest.raises(type(exc)):
+                    find_root(f, lo, hi, xtol)
+                continue
+            assert find_root(f, lo, hi, xtol) == want
+    # A root at an end is that end; no sign change and a NaN are refused, as scipy refuses.
+    assert find_root(lambda x: x, 0.0, 1.0, 1e-12) == 0.0
+    with pytest.raises(ValueError):
+        find_root(lambda x: x * x + 1, -1.0, 1.0, 1e-12)
+    with pytest.raises(ValueError):
+        find_root(lambda x: math.nan, -1.0, 1.0, 1e-12)

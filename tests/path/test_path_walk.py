@@ -172,11 +172,12 @@ def _reading(pid: int, path) -> bool:
 
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_an_interrupted_path_command_prints_the_path_checked(tmp_path, signum):
-    # 200,000 waypoints crossing θ2 = 0 every 1,571: minutes of checking.
+    # 200,000 waypoints crossing θ2 = 0 every 157, each crossing located and
+    # classified: ~15 s of checking here, interrupted after one.
     K = 200_000
     k = np.arange(K)[:, None]
     path = (tmp_path / "long.csv").resolve()
-    np.savetxt(path, np.hstack([0.3 + 0 * k, 0.8 * np.sin(0.002 * k)]), fmt="%.9f", delimiter=",")
+    np.savetxt(path, np.hstack([0.3 + 0 * k, 0.8 * np.sin(0.02 * k)]), fmt="%.9f", delimiter=",")
     proc = subprocess.Popen(
         [str(SINGSCAN), "path", str(path), "--json"],
         stdout=subprocess.PIPE,

@@ -48,8 +48,9 @@ def test_systems_of_many_points_are_those_of_each_point(ur5, panda, planar_robot
         xs = list(rng.uniform(-2.5, 2.5, (5, robot.n)))
         for got, x in zip(search.systems(xs), xs):
             alone = search.system(x)
-            assert got[:2] == alone[:2]
-            assert np.array_equal(got[2], alone[2]) and np.array_equal(got[3], alone[3])
+            assert (got.s1, got.s) == (alone.s1, alone.s)
+            for a, b in zip(got[2:], alone[2:]):
+                assert np.array_equal(a, b)
 
 
 def test_system_of_the_2r_from_its_analytic_jacobian(robot_2r):
@@ -57,7 +58,8 @@ def test_system_of_the_2r_from_its_analytic_jacobian(robot_2r):
     σ_1, σ_2, r = v_2ᵀ Jᵀ u_2 = σ_2 and R = ∂(u_2ᵀ J v_2)/∂x with u_2, v_2 held."""
     L = robot_2r.length_scale
     q = np.array([0.4, 1.1])
-    s1, s2, r, R = SingularSearch(robot_2r, 2, 1e-6).system(q / robot_2r.joint_scale)
+    at = SingularSearch(robot_2r, 2, 1e-6).system(q / robot_2r.joint_scale)
+    s1, s2, r, R = at.s1, at.s, at.r, at.R
 
     def jac(t):
         t1, t2 = t
@@ -79,15 +81,38 @@ def test_system_of_the_2r_from_its_analytic_jacobian(robot_2r):
     assert R.shape == (1, 2)
     sign = math.copysign(1.0, r[0] * (U[:, 1] @ jac(q) @ Vt[1]))
     assert np.allclose(R[0], sign * np.array(grad), atol=1e-6)
+    # The Gauss–Newton step solves R Δ = r with least norm: Δ = Rᵀ r / ‖R‖² for one row,
+    # and the normal space of one condition is its gradient's direction.
+    want = R[0] * r[0] / (R[0] @ R[0])
+    assert np.allclose(at.step, want, rtol=1e-12, atol=1e-14 * np.linalg.norm(want))
+    g = np.array(grad) / np.linalg.norm(grad)
+    assert at.normal.shape == (1, 2) and math.isclose(abs(at.normal[0] @ g), 1.0, rel_tol=1e-6)
+
+
+def test_the_steps_are_the_least_squares_ones(ur5, panda):
+    """The batched step is numpy's lstsq solution of R Δ = r (gelsd, an independent
+    solver) to rounding, and the normal rows are orthonormal and span the rows of R."""
+    rng = np.random.default_rng(11)
+    for robot in (ur5, panda):
+        search = SingularSearch(robot, 6, 1e-6)
+        for at in search.systems(list(rng.uniform(-2.5, 2.5, (6, robot.n)))):
+            want = np.linalg.lstsq(at.R, at.r, rcond=None)[0]
+            assert np.allclose(at.step, want, rtol=1e-9, atol=1e-12 * np.linalg.norm(want))
+            W = at.normal
+            assert np.allclose(W @ W.T, np.eye(W.shape[0]), atol=1e-12)
+            assert np.allclose(at.R - (at.R @ W.T) @ W, 0, atol=1e-9 * np.linalg.norm(at.R))
 
 
 @pytest.mark.parametrize("name", ["ur5", "panda", "robot_2r"])
-def test_the_search_jacobians_are_the_reference_ones(name, request):
-    """SingularSearch keeps its own Pinocchio loop (no placements): its Jacobians
-    must stay those of kernels.jacobians_pinocchio, bit for bit."""
+def test_the_search_jacobians_are_pinocchios_row_by_row(name, request):
+    """SingularSearch's Jacobians (the numpy chain kernel) agree with Pinocchio's
+    to rounding, and a row is the same bits alone as in a batch."""
     from singscan.kernels import jacobians_pinocchio
 
     robot = request.getfixturevalue(name)
     X = robot.sample(np.random.default_rng(3), 7)
     search = SingularSearch(robot, robot.m if robot.m <= robot.n else robot.n, 1e-6)
-    assert np.array_equal(search._jacobians(X), jacobians_pinocchio(robot, X)[0])
+    got = search._jacobians(X)
+    assert np.allclose(got, jacobians_pinocchio(robot, X)[0], rtol=0, atol=1e-12)
+    for k in range(X.shape[0]):
+        assert np.array_equal(search._jacobians(X[k : k + 1])[0], got[k])

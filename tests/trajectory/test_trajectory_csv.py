@@ -213,6 +213,8 @@ def test_the_compiled_route_falls_back_with_the_same_errors(tmp_path, robot_2r):
         ("\n   \n", True),  # a whitespace-only last line
         ("\n# end\n", True),  # a comment last
         ("\r\n", False),
+        ("\n  # indented\n", True),
+        ("\n\t\n", True),  # a tab-only last line
     ],
 )
 def test_the_numpy_reader_filters_lines_only_when_some_are_skipped(
@@ -224,15 +226,14 @@ def test_the_numpy_reader_filters_lines_only_when_some_are_skipped(
     text = "\n".join(f"{a!r},{b!r}" for a, b in values) + tail
     f = open_trajectory(write(tmp_path, "t.csv", text), robot_2r)
     seen = []
-    real = csv_rows._SKIPPED
+    real = csv_rows._has_skipped
 
-    class Spy:
-        def search(self, chunk):
-            found = real.search(chunk)
-            seen.append(found is not None)
-            return found
+    def spy(chunk):
+        found = real(chunk)
+        seen.append(found)
+        return found
 
-    monkeypatch.setattr(csv_rows, "_SKIPPED", Spy())
+    monkeypatch.setattr(csv_rows, "_has_skipped", spy)
     points = np.concatenate([b.points for b in f._loadtxt_blocks(4)])
     # Truth by hand: the nine waypoints (no header: columns in joint order).
     np.testing.assert_array_equal(points, np.array(values))

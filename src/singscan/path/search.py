@@ -49,6 +49,7 @@ from singscan.classify.analysis import Settings
 from singscan.clearance.radius import lipschitz_bound
 from singscan.measures.euler import abs_det_T, euler_report
 from singscan.model.robot import Robot
+from singscan.path.brent import find_root, minimize_bounded
 from singscan.path.clearance import SIGMA_FLOOR, SIGMA_SLACK
 from singscan.path.line import (
     BLOCK,
@@ -178,90 +179,6 @@ def _weyl_screen(
     return found
 
 
-#: The bounded minimiser's constants, as scipy's ``_minimize_scalar_bounded``.
-_SQRT_EPS = math.sqrt(2.2e-16)
-_GOLDEN = 0.5 * (3.0 - math.sqrt(5.0))
-
-
-def _sign(x: float) -> float:
-    return 1.0 if x > 0 else -1.0 if x < 0 else 0.0 if x == 0 else x
-
-
-def minimize_bounded(
-    f: Callable[[float], float], x1: float, x2: float, xatol: float, maxiter: int = 500
-) -> float:
-    """The minimiser ``x`` of ``f`` on ``[x1, x2]`` by Brent's bounded method
-    (golden section with parabolic steps): the same operations, in the same
-    order, as ``scipy.optimize.minimize_scalar(f, bounds=(x1, x2),
-    method="bounded", options={"xatol": xatol})`` (scipy's
-    ``_minimize_scalar_bounded``), so the same ``x`` bit for bit, in plain
-    Python floats -- without importing scipy.optimize (~0.35 s) or paying
-    numpy's per-scalar overhead on a search that runs once per block.
-    """
-    a, b = x1, x2
-    fulc = a + _GOLDEN * (b - a)
-    nfc, xf = fulc, fulc
-    rat = e = 0.0
-    x = xf
-    fx = f(x)
-    num = 1
-    ffulc = fnfc = fx
-    xm = 0.5 * (a + b)
-    tol1 = _SQRT_EPS * abs(xf) + xatol / 3.0
-    tol2 = 2.0 * tol1
-    while abs(xf - xm) > (tol2 - 0.5 * (b - a)):
-        golden = True
-        if abs(e) > tol1:  # a parabolic fit
-            golden = False
-            r = (xf - nfc) * (fx - ffulc)
-            q = (xf - fulc) * (fx - fnfc)
-            p = (xf - fulc) * q - (xf - nfc) * r
-            q = 2.0 * (q - r)
-            if q > 0.0:
-                p = -p
-            q = abs(q)
-            r = e
-            e = rat
-            if (abs(p) < abs(0.5 * q * r)) and (p > q * (a - xf)) and (p < q * (b - xf)):
-                rat = (p + 0.0) / q
-                x = xf + rat
-                if ((x - a) < tol2) or ((b - x) < tol2):
-                    rat = tol1 * (_sign(xm - xf) + ((xm - xf) == 0))
-            else:
-                golden = True
-        if golden:
-            e = a - xf if xf >= xm else b - xf
-            rat = _GOLDEN * e
-        step = abs(rat)
-        x = xf + (_sign(rat) + (rat == 0)) * (step if step >= tol1 or step != step else tol1)
-        fu = f(x)
-        num += 1
-        if fu <= fx:
-            if x >= xf:
-                a = xf
-            else:
-                b = xf
-            fulc, ffulc = nfc, fnfc
-            nfc, fnfc = xf, fx
-            xf, fx = x, fu
-        else:
-            if x < xf:
-                a = x
-            else:
-                b = x
-            if (fu <= fnfc) or (nfc == xf):
-                fulc, ffulc = nfc, fnfc
-                nfc, fnfc = x, fu
-            elif (fu <= ffulc) or (fulc == xf) or (fulc == nfc):
-                fulc, ffulc = x, fu
-        xm = 0.5 * (a + b)
-        tol1 = _SQRT_EPS * abs(xf) + xatol / 3.0
-        tol2 = 2.0 * tol1
-        if num >= maxiter:
-            break
-    return xf
-
-
 def _bracket(
     f: Callable[[float], float],
     lo: float,
@@ -275,11 +192,8 @@ def _bracket(
     mid, half = (lo + hi) / 2.0, (hi - lo) / 2.0
     u = None
     if root is not None:
-        # Imported here: scipy.optimize takes longer to import than the CLI to start.
-        from scipy.optimize import brentq
-
         try:
-            u = brentq(lambda x: root(mid + x), -half, half, xtol=xatol)
+            u = find_root(lambda x: root(mid + x), -half, half, xatol)
         except ValueError:  # no sign change after all (rounding at the ends)
             u = None
     if u is None:

@@ -9,12 +9,14 @@ Jacobian evaluation per round; each follows exactly the path it follows alone.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Generator
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
 
+from singscan.kernels.chain import chain_kernel
 from singscan.kernels.reference import pinocchio_configurations
 from singscan.measures.metrics import RANK_FLOOR
 from singscan.model.robot import Robot
@@ -26,6 +28,58 @@ SLIDE_ITERATIONS = 40
 FD_STEP = 1e-7
 #: Distance off the singular set at which its normal is estimated (unit-free).
 NORMAL_OFFSET = 1e-4
+
+
+class System(NamedTuple):
+    """What a search receives at a point ``x`` (:meth:`SingularSearch.systems`).
+
+    Attributes:
+        s1: ``σ_1`` of the unit-free task Jacobian at ``x``.
+        s: ``σ_{r_g}`` there.
+        r: the residual ``Nᵀ J(x)ᵀ u``, ``(n - r_g + 1,)``.
+        R: its forward-difference derivative ``∂r/∂x``, ``(n - r_g + 1, n)``.
+        step: the minimum-norm least-squares solution of ``R Δ = r``, ``(n,)``
+            (the Gauss–Newton step is ``-step``; singular values of ``R`` at or
+            below ``eps · max(shape) · ‖R‖₂`` count as zero, LAPACK's ``gelsd`` rule).
+        normal: orthonormal rows spanning the row space of ``R`` (its right
+            singular vectors with ``σ > 1e-9 ‖R‖₂``): the normal space of the
+            set when ``x`` is next to it.
+    """
+
+    s1: float
+    s: float
+    r: np.ndarray
+    R: np.ndarray
+    step: np.ndarray
+    normal: np.ndarray
+
+
+def _min_norm_steps(R: np.ndarray, r: np.ndarray) -> tuple[np.ndarray, list[np.ndarray]]:
+    """Minimum-norm solutions of ``R_i Δ = r_i`` and row-space bases of ``R_i``, from one
+    stacked SVD ``R_i = U Σ Wᵀ``: ``Δ = W Σ⁺ Uᵀ r``.
+
+    Args:
+        R: ``(k, c, n)``; r: ``(k, c)``.
+
+    Returns:
+        ``(steps (k, n), rows)``; a point whose ``R`` or ``r`` is not finite gets a
+        NaN step and no rows.
+    """
+    k, c, n = R.shape
+    steps = np.full((k, n), np.nan)
+    rows: list[np.ndarray] = [np.empty((0, n))] * k
+    ok = np.isfinite(R).all(axis=(1, 2)) & np.isfinite(r).all(axis=1)
+    if not ok.any():
+        return steps, rows
+    UR, sv, Wt = np.linalg.svd(R[ok], full_matrices=False)
+    top = sv[:, :1]
+    inv = np.where(sv > np.finfo(float).eps * max(c, n) * top, 1.0 / np.where(sv > 0, sv, 1.0), 0.0)
+    coef = np.einsum("kdc,kd->kc", UR, r[ok]) * inv
+    steps[ok] = np.einsum("kcn,kc->kn", Wt, coef)
+    keep = sv > 1e-9 * np.maximum(top, 1e-300)
+    for i, w, m in zip(np.flatnonzero(ok).tolist(), Wt, keep):
+        rows[i] = w[m]
+    return steps, rows
 
 
 class SearchCut(Exception):
@@ -49,39 +103,50 @@ class SingularSearch:
         self.robot, self.rg, self.tol = robot, rg, tol
         self.scale = robot.joint_scale
         self.eye = np.eye(robot.n) * FD_STEP
+        self._kernel = chain_kernel(robot)
         self._data = robot.model.createData()  # own workspace: the robot's is not ours
 
-    def system(self, x: np.ndarray) -> tuple[float, float, np.ndarray, np.ndarray]:
-        """``σ_1``, ``σ_{r_g}``, ``r`` and ``R`` at ``x``."""
+    def system(self, x: np.ndarray) -> System:
+        """The :class:`System` at ``x``."""
         return self.systems([x])[0]
 
-    def systems(self, xs: list[np.ndarray]) -> list[tuple[float, float, np.ndarray, np.ndarray]]:
-        """:meth:`system` at many points: their Jacobians in one loop, their SVDs in one call.
+    def systems(self, xs: list[np.ndarray]) -> list[System]:
+        """:meth:`system` at many points, every step batched: their Jacobians in one
+        kernel call, the SVDs of ``J`` and of ``R`` in one call each.
 
-        The numbers are those of one point at a time (a stacked SVD factors each
-        matrix on its own), so a search's path does not depend on its company.
+        The numbers are those of one point at a time (the kernel is elementwise over
+        the batch, a stacked SVD factors each matrix on its own, the contractions
+        sum each point's terms in one fixed order), so a search's path does not
+        depend on its company.
         """
-        n, k = self.robot.n, len(xs)
+        n, k, rg = self.robot.n, len(xs), self.rg
         X = np.empty((k, n + 1, n))
         X[:, 0] = xs
         X[:, 1:] = np.asarray(xs)[:, None, :] + self.eye
         Js = self._jacobians(X.reshape(k * (n + 1), n) * self.scale)
         Js = Js.reshape(k, n + 1, *Js.shape[1:])
         U, S, Vt = np.linalg.svd(Js[:, 0])
-        out = []
-        for J, Uk, Sk, Vtk in zip(Js, U, S, Vt):
-            u, N = Uk[:, self.rg - 1], Vtk[self.rg - 1 :].T
-            r = np.einsum("kmn,m,nc->kc", J, u, N)  # rows: Nᵀ J(x_k)ᵀ u
-            out.append((float(Sk[0]), float(Sk[self.rg - 1]), r[0], ((r[1:] - r[0]) / FD_STEP).T))
-        return out
+        # rows Nᵀ J(x_j)ᵀ u of every point and stencil point x_j (u = u_{r_g}, N = [v_{r_g} …]).
+        Ju = np.einsum("kjmn,km->kjn", Js, U[:, :, rg - 1])
+        r = np.einsum("kjn,kcn->kjc", Ju, Vt[:, rg - 1 :])
+        r0 = r[:, 0]
+        R = ((r[:, 1:] - r0[:, None, :]) / FD_STEP).transpose(0, 2, 1)
+        steps, rows = _min_norm_steps(R, r0)
+        return [
+            System(float(S[i, 0]), float(S[i, rg - 1]), r0[i], R[i], steps[i], rows[i])
+            for i in range(k)
+        ]
 
     def _jacobians(self, Q: np.ndarray) -> np.ndarray:
         """The unit-free task Jacobians ``(N, m, n)`` at the rows of ``Q`` (rad / m).
 
-        The numbers of :func:`singscan.kernels.jacobians_pinocchio` (Pinocchio beats
-        the compiled kernel on a few rows), without the placements it also returns.
+        The numpy chain kernel when the robot has one (:func:`singscan.kernels.row_jacobians`:
+        every row the same in any batch, ~1 µs a row against Pinocchio's ~5), else one
+        Pinocchio call per row, without the placements it also returns.
         """
         robot = self.robot
+        if self._kernel is not None:
+            return self._kernel.jacobians_numpy(Q)[0]
         model, data, fid, nv = robot.model, self._data, robot.frame_id, robot.model.nv
         J6 = np.empty((Q.shape[0], 6, nv))
         # Pinocchio hands one column back as a 6-vector (see kinematics.frame_jacobian).
@@ -98,10 +163,9 @@ class SingularSearch:
     # The searches are generators: each ``yield x`` asks for :meth:`system` at x
     # and receives it, so that many of them can run in step (:func:`run_steps`).
     def normal_space_steps(self, x: np.ndarray, toward: np.ndarray) -> Steps:
-        norm = float(np.linalg.norm(toward))
-        _, _, _, R = yield (x + NORMAL_OFFSET * toward / norm if norm > 0 else x)
-        _, sv, Wt = np.linalg.svd(R, full_matrices=False)
-        return Wt[sv > 1e-9 * max(float(sv[0]), 1e-300)] if sv.size else Wt[:0]
+        norm = _norm(toward)
+        at = yield (x + NORMAL_OFFSET * toward / norm if norm > 0 else x)
+        return at.normal
 
     def normal_space(self, x: np.ndarray, toward: np.ndarray) -> np.ndarray:
         """Orthonormal rows spanning the normal space of the set at a singular ``x``.
@@ -113,12 +177,12 @@ class SingularSearch:
 
     def project_steps(self, x: np.ndarray) -> Steps:
         for _ in range(NEWTON_ITERATIONS):
-            s1, s, r, R = yield x
-            if s <= self.tol / 10 * max(s1, RANK_FLOOR):
+            at = yield x
+            if at.s <= self.tol / 10 * max(at.s1, RANK_FLOOR):
                 return x
-            step = np.linalg.lstsq(R, r, rcond=None)[0]
-            norm = float(np.linalg.norm(step))
-            if norm == 0.0 or not np.isfinite(norm):
+            step = at.step
+            norm = _norm(step)
+            if norm == 0.0 or not math.isfinite(norm):
                 return None
             x = x - (step if norm <= MAX_STEP else step * (MAX_STEP / norm))
         return None
@@ -133,7 +197,7 @@ class SingularSearch:
         First in the tangent space (the offset minus its part in the normal space),
         which stays on a flat set exactly; failing that a step back towards ``x0``.
         """
-        alpha, best = 0.5, float(np.linalg.norm(xs - x0))
+        alpha, best = 0.5, _norm(xs - x0)
         try:
             for _ in range(SLIDE_ITERATIONS):
                 if alpha < 1e-3 or best == 0.0:
@@ -146,7 +210,7 @@ class SingularSearch:
                     y = yield from self.project_steps(xs + alpha * move)
                     if y is None:
                         continue
-                    d = float(np.linalg.norm(y - x0))
+                    d = _norm(y - x0)
                     if d < best - 1e-12:
                         xs, best, improved = y, d, True
                         break
@@ -163,8 +227,14 @@ class SingularSearch:
         return (yield from self.slide_steps(x0, xs))
 
 
+def _norm(v: np.ndarray) -> float:
+    """``‖v‖₂`` as ``numpy.linalg.norm`` computes it for a real vector (``√(v·v)``),
+    without its dispatch."""
+    return math.sqrt(float(v.dot(v)))
+
+
 #: A search of :class:`SingularSearch` as a generator (see :func:`run_steps`).
-Steps = Generator[np.ndarray, tuple[float, float, np.ndarray, np.ndarray], Any]
+Steps = Generator[np.ndarray, System, Any]
 
 
 def run_steps(search: SingularSearch, steps: list[Steps]) -> list[Any]:

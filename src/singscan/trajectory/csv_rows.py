@@ -30,8 +30,16 @@ __all__ = ["TrajectoryFile", "data_lines", "open_csv"]
 
 #: Bytes read at a time by the compiled parser (bounds its memory).
 PARSE_BYTES = 1 << 20
-#: A line that is blank or a comment, as :func:`data_lines` skips them.
-_SKIPPED = re.compile(r"(?:^|\n)[^\S\n]*(?:#|\n|$)")
+#: A first line, and a later line (after its newline), that is blank or a comment, as
+#: :func:`data_lines` skips them.  Two patterns, not one ``(?:^|\n)…``: a pattern that
+#: starts with a literal newline is scanned from newline to newline (20× faster).
+_SKIPPED_FIRST = re.compile(r"[^\S\n]*(?:#|\n|$)")
+_SKIPPED_LATER = re.compile(r"\n[^\S\n]*(?:#|\n|$)")
+
+
+def _has_skipped(text: str) -> bool:
+    """Whether any line of ``text`` is blank or a comment."""
+    return bool(_SKIPPED_FIRST.match(text) or _SKIPPED_LATER.search(text))
 
 
 class _Slow(Exception):
@@ -213,7 +221,7 @@ class TrajectoryFile:
                         raise _Slow
                     # Without the chunk's last newline, which "\n$" would match
                     # (a blank last line still leaves its own "\n" before it).
-                    if _SKIPPED.search(text[:-1] if text.endswith("\n") else text):
+                    if _has_skipped(text[:-1] if text.endswith("\n") else text):
                         chunk = [t for t in chunk if t.strip() and not t.lstrip().startswith("#")]
                     if header and chunk:
                         chunk, header = chunk[1:], False
