@@ -91,21 +91,23 @@ def test_sigma_near_set_is_the_evaluation_s_sigma_next_to_the_set():
         assert np.array_equal(sigma_near_set(ur5, Q[:n], 6), b.sigma_min)
 
 
+@pytest.mark.parametrize("backend", [None, "numpy"])
 @pytest.mark.parametrize("name", ["ur5", "panda"])
-def test_a_batch_gives_each_point_its_own_normal_space_bit_for_bit(name, request):
-    """Default backend: a point's 73 difference points are fewer rows than the
-    numpy kernel takes for a batch, 8 points' 584 more; the stencils take the
-    source of a full batch either way, and each point's basis must not depend
-    on the others in the batch."""
+def test_a_batch_gives_each_point_its_own_normal_space_bit_for_bit(name, backend, request):
+    """A point's 73 difference points are fewer rows than the numpy kernel takes
+    for a batch, 8 points' 584 more; the stencils take the source of a full batch
+    either way, and each point's basis must not depend on the others in the batch.
+    The numpy backend named outright: the default is numba when an earlier test
+    has loaded it, where no batch size falls back to Pinocchio."""
     from singscan.singular_set.normal_space import normal_space, normal_spaces
 
     robot = request.getfixturevalue(name)
     rng = np.random.default_rng(5)
     Q = robot.sample(rng, 8)
     Q[:, 4 if name == "ur5" else 5] = 0.0  # on a wrist singular set
-    together = normal_spaces(robot, Q, 6, 1e-6)
+    together = normal_spaces(robot, Q, 6, 1e-6, backend)
     for q, basis in zip(Q, together):
-        assert np.array_equal(normal_space(robot, q, 6, 1e-6), basis)
+        assert np.array_equal(normal_space(robot, q, 6, 1e-6, backend), basis)
 
 
 def test_points_in_blocks_give_the_bases_of_one_batch(ur5, monkeypatch):
@@ -114,9 +116,9 @@ def test_points_in_blocks_give_the_bases_of_one_batch(ur5, monkeypatch):
 
     Q = ur5.sample(np.random.default_rng(9), 5)
     Q[:, 2] = 0.0  # elbow stretched: on the set
-    whole = ns.normal_spaces(ur5, Q, 6, 1e-6)
+    whole = ns.normal_spaces(ur5, Q, 6, 1e-6, "numpy")
     monkeypatch.setattr(ns, "SVD_BLOCK", 2 * 73)  # two points per block
-    blocked = ns.normal_spaces(ur5, Q, 6, 1e-6)
+    blocked = ns.normal_spaces(ur5, Q, 6, 1e-6, "numpy")
     assert len(blocked) == 5
     assert all(np.array_equal(a, b) for a, b in zip(whole, blocked))
     assert all(b.shape == (6, 1) for b in blocked)  # q3 = 0: a surface, one normal

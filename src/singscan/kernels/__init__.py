@@ -55,6 +55,7 @@ __all__ = [
     "evaluate_reference",
     "fast_measures",
     "jacobians",
+    "jacobians_from",
     "jacobians_pinocchio",
     "jacobian_source",
     "measures",
@@ -84,9 +85,9 @@ def jacobian_source(robot: Robot, backend: str | None, rows: int) -> str:
     """The backend :func:`jacobians` uses for a batch of ``rows`` configurations:
     ``numba``, ``numpy`` (the chain kernel) or ``pinocchio``.
 
-    Passing it back to :func:`jacobians` makes a larger batch compute its rows
-    exactly as a batch of ``rows`` would (each row of a kernel depends on its
-    own configuration only), so that a point's numbers do not depend on how
+    Passing it to :func:`jacobians_from` makes a batch of any size compute its
+    rows exactly as a batch of ``rows`` would (each row of a kernel depends on
+    its own configuration only), so that a point's numbers do not depend on how
     many other points share its batch.
 
     Args:
@@ -164,11 +165,27 @@ def jacobians(
         MissingExtraError: ``numba`` asked for but not importable.
     """
     Q = np.asarray(Q, dtype=float)
-    name = backend_for(backend, Q.shape[0], reuse_loaded=True)
-    kernel = _kernel_for(robot, name, Q.shape[0])
+    return jacobians_from(robot, Q, jacobian_source(robot, backend, Q.shape[0]))
+
+
+def jacobians_from(
+    robot: Robot, Q: np.ndarray, source: str
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """:func:`jacobians` from one source at any batch size.
+
+    Args:
+        robot: the robot; Q: ``(N, n)`` joint values (rad / m).
+        source: ``numba``, ``numpy`` or ``pinocchio``, as :func:`jacobian_source`
+            names it; ``numba`` and ``numpy`` need the robot's chain kernel.
+
+    Returns:
+        ``(J, R, p)`` as :func:`jacobians`.
+    """
+    Q = np.asarray(Q, dtype=float)
+    kernel = chain_kernel(robot) if source != "pinocchio" else None
     if kernel is None:
         return jacobians_pinocchio(robot, Q)
-    if name == "numba":
+    if source == "numba":
         return kernel.jacobians_numba(Q)
     return kernel.jacobians_numpy(Q)
 

@@ -18,7 +18,12 @@ from __future__ import annotations
 import numpy as np
 
 from singscan._util.stencil import Stencil, hessians, points, stencil
-from singscan.kernels import NUMPY_MIN_BATCH, jacobian_source, jacobians, stack_singular_values
+from singscan.kernels import (
+    NUMPY_MIN_BATCH,
+    jacobian_source,
+    jacobians_from,
+    stack_singular_values,
+)
 from singscan.model.robot import Robot
 
 #: Eigenvalues of the Hessian of s² above this fraction of the largest are normal.
@@ -72,7 +77,7 @@ def sigma_near_set(
     name = jacobian_source(robot, backend, max(per_point, NUMPY_MIN_BATCH) if per_point else len(Q))
     size = -(-len(Q) // -(-len(Q) // SVD_BLOCK))
     for a in range(0, len(Q), size):
-        J, _, _ = jacobians(robot, Q[a : a + size], name)
+        J, _, _ = jacobians_from(robot, Q[a : a + size], name)
         out[a : a + size] = stack_singular_values(J, name)[:, rg - 1]
     return out
 
