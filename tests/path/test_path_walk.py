@@ -128,6 +128,32 @@ def test_an_interrupt_keeps_the_blocks_finished(monkeypatch, robot_2r):
     assert doc["interrupted"] is True and doc["reached"] == {"s": 2.0, "waypoint": 2}
 
 
+def test_a_dip_open_at_the_cut_is_no_event_yet(monkeypatch, robot_2r):
+    """θ2 from 0.5 to -0.5: one crossing, at s = 0.5.  Cut after a first block of 48
+    of 100 intervals (θ2 = 0.02 at s = 0.48, ill-conditioned there): the stretch below
+    the threshold is still open, its lowest point (the crossing) beyond the cut, so
+    it is no event; the worst point still shows it."""
+    P = np.array([[0.3, 0.5], [0.3, -0.5]])
+    whole = check_path(robot_2r, P)
+    assert [(e.kind, e.s) for e in whole.events] == [("singular", pytest.approx(0.5, abs=1e-8))]
+    small(monkeypatch, 2, 48)
+    calls = {"n": 0}
+    measure = walk_module.measure_checked
+
+    def interrupted_on_the_second(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 2:
+            raise KeyboardInterrupt
+        return measure(*args, **kwargs)
+
+    monkeypatch.setattr(walk_module, "measure_checked", interrupted_on_the_second)
+    res = check_path(robot_2r, P)
+    assert res.interrupted and res.reached == pytest.approx(0.48)
+    assert res.events == []
+    assert res.worst.s == pytest.approx(0.48) and res.worst.ratio < 0.01
+    validate(res.to_json())
+
+
 def test_an_interrupt_before_the_first_block_reports_waypoint_0(monkeypatch, robot_2r):
     def interrupted(*args, **kwargs):
         raise KeyboardInterrupt

@@ -181,13 +181,22 @@ class Walk:
         known = self.known.get(q.tobytes())
         return known if known is not None else analyze(self.robot, q, self.settings)
 
-    def to_analyse(self) -> tuple[list[Pending], list[np.ndarray]]:
-        """What :meth:`result` will analyse in full (the events, the worst point),
-        so that a caller may analyse many paths' together and hand them in
-        (:attr:`analysed`, :attr:`known`); each analysis is that of the point alone."""
+    def _events(self, interrupted: bool) -> list[Pending]:
+        """The events found: those of the dips that ended and, at the path's end,
+        of the dips it ends in.  An interrupted walk leaves out a dip still open at
+        the cut: its lowest point (and so its kind) lies perhaps beyond it; the
+        worst point still counts it."""
+        if interrupted:
+            return list(self.events)
+        return self.events + self.dips[0].close() + self.dips[1].close()
+
+    def to_analyse(self, interrupted: bool = False) -> tuple[list[Pending], list[np.ndarray]]:
+        """What :meth:`result` (with the same ``interrupted``) will analyse in full
+        (the events, the worst point), so that a caller may analyse many paths'
+        together and hand them in (:attr:`analysed`, :attr:`known`); each analysis
+        is that of the point alone."""
         self.settle_worst()
-        pending = self.events + self.dips[0].close() + self.dips[1].close()
-        todo = [e for e in pending if e not in self.analysed]
+        todo = [e for e in self._events(interrupted) if e not in self.analysed]
         return todo, [] if self.lowest is None else [self.lowest[2].q]
 
     def ratio_kind(self, p: PathPoint) -> str | None:
@@ -350,7 +359,7 @@ class Walk:
         self.settle_worst()
         assert self.lowest is not None and self.first is not None
         events = sorted(
-            self.classify_events(self.events + self.dips[0].close() + self.dips[1].close()),
+            self.classify_events(self._events(interrupted)),
             key=lambda e: (e.s, EVENT_KINDS.index(str(e.kind))),
         )
         where = self.lowest[2]
