@@ -104,15 +104,12 @@ def test_the_steps_are_the_least_squares_ones(ur5, panda):
 
 
 @pytest.mark.parametrize("name", ["ur5", "panda", "robot_2r"])
-def test_the_search_jacobians_are_pinocchios_row_by_row(name, request):
-    """SingularSearch's Jacobians (the numpy chain kernel) agree with Pinocchio's
-    to rounding, and a row is the same bits alone as in a batch."""
+def test_the_search_jacobians_are_the_reference_ones(name, request):
+    """SingularSearch keeps its own Pinocchio loop (no placements): its Jacobians
+    must stay those of kernels.jacobians_pinocchio, bit for bit."""
     from singscan.kernels import jacobians_pinocchio
 
     robot = request.getfixturevalue(name)
     X = robot.sample(np.random.default_rng(3), 7)
     search = SingularSearch(robot, robot.m if robot.m <= robot.n else robot.n, 1e-6)
-    got = search._jacobians(X)
-    assert np.allclose(got, jacobians_pinocchio(robot, X)[0], rtol=0, atol=1e-12)
-    for k in range(X.shape[0]):
-        assert np.array_equal(search._jacobians(X[k : k + 1])[0], got[k])
+    assert np.array_equal(search._jacobians(X), jacobians_pinocchio(robot, X)[0])

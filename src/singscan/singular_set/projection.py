@@ -16,7 +16,6 @@ from typing import Any, NamedTuple
 import numpy as np
 import pinocchio as pin
 
-from singscan.kernels.chain import chain_kernel
 from singscan.kernels.reference import pinocchio_configurations
 from singscan.measures.metrics import RANK_FLOOR
 from singscan.model.robot import Robot
@@ -103,7 +102,6 @@ class SingularSearch:
         self.robot, self.rg, self.tol = robot, rg, tol
         self.scale = robot.joint_scale
         self.eye = np.eye(robot.n) * FD_STEP
-        self._kernel = chain_kernel(robot)
         self._data = robot.model.createData()  # own workspace: the robot's is not ours
 
     def system(self, x: np.ndarray) -> System:
@@ -112,12 +110,11 @@ class SingularSearch:
 
     def systems(self, xs: list[np.ndarray]) -> list[System]:
         """:meth:`system` at many points, every step batched: their Jacobians in one
-        kernel call, the SVDs of ``J`` and of ``R`` in one call each.
+        loop, the SVDs of ``J`` and of ``R`` in one call each.
 
-        The numbers are those of one point at a time (the kernel is elementwise over
-        the batch, a stacked SVD factors each matrix on its own, the contractions
-        sum each point's terms in one fixed order), so a search's path does not
-        depend on its company.
+        The numbers are those of one point at a time (a stacked SVD factors each
+        matrix on its own, the contractions sum each point's terms in one fixed
+        order), so a search's path does not depend on its company.
         """
         n, k, rg = self.robot.n, len(xs), self.rg
         X = np.empty((k, n + 1, n))
@@ -140,13 +137,12 @@ class SingularSearch:
     def _jacobians(self, Q: np.ndarray) -> np.ndarray:
         """The unit-free task Jacobians ``(N, m, n)`` at the rows of ``Q`` (rad / m).
 
-        The numpy chain kernel when the robot has one (:func:`singscan.kernels.row_jacobians`:
-        every row the same in any batch, ~1 µs a row against Pinocchio's ~5), else one
-        Pinocchio call per row, without the placements it also returns.
+        The numbers of :func:`singscan.kernels.jacobians_pinocchio`, without the
+        placements it also returns: ~2 µs a row at any batch size, where the numpy
+        chain kernel costs ~0.25 ms a call (more than a round of a few searches) and
+        saves little on large rounds.
         """
         robot = self.robot
-        if self._kernel is not None:
-            return self._kernel.jacobians_numpy(Q)[0]
         model, data, fid, nv = robot.model, self._data, robot.frame_id, robot.model.nv
         J6 = np.empty((Q.shape[0], 6, nv))
         # Pinocchio hands one column back as a 6-vector (see kinematics.frame_jacobian).
