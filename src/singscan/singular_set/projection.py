@@ -30,26 +30,22 @@ NORMAL_OFFSET = 1e-4
 
 
 class System(NamedTuple):
-    """What a search receives at a point ``x`` (:meth:`SingularSearch.systems`).
+    """What a search receives at a point ``x`` (:meth:`SingularSearch.systems`)."""
 
-    Attributes:
-        s1: ``σ_1`` of the unit-free task Jacobian at ``x``.
-        s: ``σ_{r_g}`` there.
-        r: the residual ``Nᵀ J(x)ᵀ u``, ``(n - r_g + 1,)``.
-        R: its forward-difference derivative ``∂r/∂x``, ``(n - r_g + 1, n)``.
-        step: the minimum-norm least-squares solution of ``R Δ = r``, ``(n,)``
-            (the Gauss–Newton step is ``-step``; singular values of ``R`` at or
-            below ``eps · max(shape) · ‖R‖₂`` count as zero, LAPACK's ``gelsd`` rule).
-        normal: orthonormal rows spanning the row space of ``R`` (its right
-            singular vectors with ``σ > 1e-9 ‖R‖₂``): the normal space of the
-            set when ``x`` is next to it.
-    """
-
+    #: ``σ_1`` of the unit-free task Jacobian at ``x``.
     s1: float
+    #: ``σ_{r_g}`` there.
     s: float
+    #: The residual ``Nᵀ J(x)ᵀ u``, ``(n - r_g + 1,)``.
     r: np.ndarray
+    #: Its forward-difference derivative ``∂r/∂x``, ``(n - r_g + 1, n)``.
     R: np.ndarray
+    #: The minimum-norm least-squares solution of ``R Δ = r``, ``(n,)`` (the
+    #: Gauss–Newton step is ``-step``); singular values of ``R`` at or below
+    #: ``eps · max(shape) · ‖R‖₂`` count as zero, LAPACK ``gelsd``'s rule.
     step: np.ndarray
+    #: Orthonormal rows spanning the row space of ``R`` (its right singular vectors
+    #: with ``σ > 1e-9 ‖R‖₂``): the normal space of the set when ``x`` is next to it.
     normal: np.ndarray
 
 
