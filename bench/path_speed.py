@@ -374,11 +374,17 @@ def main() -> None:
             if args.before:
                 old = export_tree(args.before, Path(tmp) / "before")
                 run(old, ["path", "ur5", str(files[0]), "--json"])  # warm its caches
-                r = run(old, ["path", "ur5", str(folder), "--json"])
+                # As many runs as this tree's: one run of either can be an outlier.
+                olds = [
+                    run(old, ["path", "ur5", str(folder), "--json"])
+                    for _ in range(args.many_repeat)
+                ]
+                ow = statistics.median(r["wall"] for r in olds)
+                oc = statistics.median(r["cpu"] for r in olds)
                 print(
-                    f"  {args.before}: {r['wall']:.2f} s wall ({r['cpu']:.2f} s CPU) = "
-                    f"{r['cpu'] / args.many * 1e3:.1f} ms CPU per file; this tree "
-                    f"{r['cpu'] / c:.1f}x less CPU"
+                    f"  {args.before}, median of {args.many_repeat}: {ow:.2f} s wall "
+                    f"({oc:.2f} s CPU) = {oc / args.many * 1e3:.1f} ms CPU per file; "
+                    f"this tree {oc / c:.1f}x less CPU"
                 )
                 show(f"where the time goes at {args.before}", many_stages(folder, old))
             show("where the time goes", many_stages(folder))
