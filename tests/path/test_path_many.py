@@ -159,3 +159,31 @@ def test_workers_must_be_positive(capsys, tmp_path):
         check_paths(load_robot("planar_2r"), [], workers=0)
     code, out, err = run(capsys, "path", "planar_2r", tmp_path, "--workers", "0")
     assert code == 2 and out == "" and err.startswith("error: --workers")
+
+
+def test_an_interrupt_after_the_walks_keeps_the_events_the_paths_end_in(
+    tmp_path, robot_2r, monkeypatch
+):
+    """2R paths whose last waypoint has θ2 = 0 (singular: det J = sin θ2): each ends in a
+    dip, whose event is the last waypoint.  A Ctrl-C in the nearest searches, after every
+    walk is done, cuts no path: each keeps that event, and its reached point is its end."""
+    import singscan.path.many as many
+    from singscan.classify.analysis import Settings
+
+    files = [
+        write(tmp_path / f"end_{i}.csv", [[0.1 * i, 0.6], [0.1 * i, 0.3], [0.1 * i, 0.0]])
+        for i in range(2)
+    ]
+    args = (Settings(), 0.05, None, None, False, [])
+    whole = many._check_here(robot_2r, files, *args)
+    kinds = [[(e.kind, e.waypoint) for e in o.result.events] for o in whole.outcomes]
+    assert kinds == [[("singular", 2)], [("singular", 2)]] and not whole.interrupted
+
+    def interrupted(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(many, "_search_nearest", interrupted)
+    cut = many._check_here(robot_2r, files, *args)
+    assert cut.interrupted
+    assert [[(e.kind, e.waypoint) for e in o.result.events] for o in cut.outcomes] == kinds
+    assert [o.result.reached for o in cut.outcomes] == [2.0, 2.0]

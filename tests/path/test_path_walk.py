@@ -230,3 +230,26 @@ def test_an_interrupted_path_command_prints_the_path_checked(tmp_path, signum):
     assert all(e["s"] <= reached["s"] and e["kind"] == "singular" for e in doc["events"])
     for e in doc["events"]:
         assert e["q"][1] == pytest.approx(0.0, abs=1e-8)
+
+
+def test_an_interrupt_in_the_analysis_after_the_walk_keeps_the_end_event(monkeypatch, robot_2r):
+    """The whole path walked (θ2 from 0.6 to 0, singular at its end), then a Ctrl-C
+    while its events are analysed: the retry still reports the dip the path ends in."""
+    from singscan.path.check import walk_path
+
+    P = np.array([[0.3, 0.6], [0.3, 0.0]])
+    w = walk_path(robot_2r, P)
+    assert not w.interrupted
+    calls = {"n": 0}
+    analyse = walk_module.analyze_many
+
+    def interrupted_once(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == 1:
+            raise KeyboardInterrupt
+        return analyse(*args, **kwargs)
+
+    monkeypatch.setattr(walk_module, "analyze_many", interrupted_once)
+    res = w.result()
+    assert res.interrupted and res.reached == 1.0
+    assert [(e.kind, e.waypoint) for e in res.events] == [("singular", 1)]

@@ -313,7 +313,7 @@ def _analyse_events(robot: Robot, settings: Settings, walks: list[Walked]) -> No
     to the walks."""
     items: list[tuple[Walk, Pending | None, np.ndarray]] = []
     for w in walks:
-        todo, worst = w.walk.to_analyse(w.interrupted)
+        todo, worst = w.walk.to_analyse()
         items += [(w.walk, e, e.where.q) for e in todo] + [(w.walk, None, q) for q in worst]
     for lo in range(0, len(items), CLASSIFY_BATCH):
         part = items[lo : lo + CLASSIFY_BATCH]

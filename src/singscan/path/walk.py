@@ -175,28 +175,30 @@ class Walk:
         self.blocks = 0
         self.read = 0
         self.reached = 0.0
+        # Every block walked: a dip still open then ends with the path (an interrupt
+        # afterwards, in the analysis or the nearest search, cuts nothing).
+        self.finished = False
         self.first: np.ndarray | None = None  # waypoint 0
 
     def analyse(self, q: np.ndarray) -> Analysis:
         known = self.known.get(q.tobytes())
         return known if known is not None else analyze(self.robot, q, self.settings)
 
-    def _events(self, interrupted: bool) -> list[Pending]:
-        """The events found: those of the dips that ended and, at the path's end,
-        of the dips it ends in.  An interrupted walk leaves out a dip still open at
-        the cut: its lowest point (and so its kind) lies perhaps beyond it; the
-        worst point still counts it."""
-        if interrupted:
+    def _events(self) -> list[Pending]:
+        """The events found: those of the dips that ended and, once every block is
+        walked, of the dips the path ends in.  A walk cut short leaves out a dip
+        still open at the cut: its lowest point (and so its kind) lies perhaps
+        beyond it; the worst point still counts it."""
+        if not self.finished:
             return list(self.events)
         return self.events + self.dips[0].close() + self.dips[1].close()
 
-    def to_analyse(self, interrupted: bool = False) -> tuple[list[Pending], list[np.ndarray]]:
-        """What :meth:`result` (with the same ``interrupted``) will analyse in full
-        (the events, the worst point), so that a caller may analyse many paths'
-        together and hand them in (:attr:`analysed`, :attr:`known`); each analysis
-        is that of the point alone."""
+    def to_analyse(self) -> tuple[list[Pending], list[np.ndarray]]:
+        """What :meth:`result` will analyse in full (the events, the worst point),
+        so that a caller may analyse many paths' together and hand them in
+        (:attr:`analysed`, :attr:`known`); each analysis is that of the point alone."""
         self.settle_worst()
-        todo = [e for e in self._events(interrupted) if e not in self.analysed]
+        todo = [e for e in self._events() if e not in self.analysed]
         return todo, [] if self.lowest is None else [self.lowest[2].q]
 
     def ratio_kind(self, p: PathPoint) -> str | None:
@@ -252,6 +254,7 @@ class Walk:
             self.read = read
             for S in checked_blocks(win.line, step):
                 self.block(win, S)
+        self.finished = True
         self.settle_worst()
 
     def settle_worst(self, keep: int = 0) -> None:
@@ -359,7 +362,7 @@ class Walk:
         self.settle_worst()
         assert self.lowest is not None and self.first is not None
         events = sorted(
-            self.classify_events(self._events(interrupted)),
+            self.classify_events(self._events()),
             key=lambda e: (e.s, EVENT_KINDS.index(str(e.kind))),
         )
         where = self.lowest[2]
