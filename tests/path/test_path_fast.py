@@ -239,6 +239,7 @@ def test_the_root_finder_is_scipys_brentq_bit_for_bit():
         lambda x: math.sin(7 * x) + 0.3,
         lambda x: x * abs(x) - 1e-10,  # a root at 1e-5, flat there
         lambda x: math.copysign(1.0, x - 0.05),  # a jump: bisection only
+        lambda x: 1e-110 * (x**3 - 0.2),  # tiny values: the extrapolation divides by 0
     ]
     for f in funcs:
         for _ in range(40):
@@ -258,3 +259,8 @@ def test_the_root_finder_is_scipys_brentq_bit_for_bit():
         find_root(lambda x: x * x + 1, -1.0, 1.0, 1e-12)
     with pytest.raises(ValueError):
         find_root(lambda x: math.nan, -1.0, 1.0, 1e-12)
+    for bad in ({"xtol": 0.0}, {"xtol": 1e-12, "rtol": 1e-17}, {"xtol": 1e-12, "maxiter": -1}):
+        with pytest.raises(ValueError):
+            brentq(lambda x: x, -1.0, 1.0, **bad)
+        with pytest.raises(ValueError):
+            find_root(lambda x: x, -1.0, 1.0, **bad)

@@ -136,10 +136,16 @@ def find_root(
         The root ``x``.
 
     Raises:
-        ValueError: ``f`` has the same sign at both ends, or a NaN value
-            (scipy's ``brentq`` raises it for both).
+        ValueError: ``f`` has the same sign at both ends or a NaN value, or a
+            tolerance or ``maxiter`` is out of range (as scipy's ``brentq``).
         RuntimeError: no convergence in ``maxiter`` iterations.
     """
+    if not xtol > 0:
+        raise ValueError(f"xtol too small ({xtol} <= 0)")
+    if not rtol >= _ROOT_RTOL:
+        raise ValueError(f"rtol too small ({rtol} < {_ROOT_RTOL})")
+    if maxiter < 0:
+        raise ValueError("maxiter must be >= 0")
     xpre, xcur = xa, xb
     xblk = fblk = spre = scur = 0.0
     fpre, fcur = _value(f, xpre), _value(f, xcur)
@@ -161,12 +167,16 @@ def find_root(
         if fcur == 0 or abs(sbis) < delta:
             return xcur
         if abs(spre) > delta and abs(fcur) < abs(fpre):
-            if xpre == xblk:  # interpolate
-                stry = -fcur * (xcur - xpre) / (fcur - fpre)
-            else:  # extrapolate
-                dpre = (fpre - fcur) / (xpre - xcur)
-                dblk = (fblk - fcur) / (xblk - xcur)
-                stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            try:
+                if xpre == xblk:  # interpolate
+                    stry = -fcur * (xcur - xpre) / (fcur - fpre)
+                else:  # extrapolate
+                    dpre = (fpre - fcur) / (xpre - xcur)
+                    dblk = (fblk - fcur) / (xblk - xcur)
+                    stry = -fcur * (fblk * dblk - fpre * dpre) / (dblk * dpre * (fblk - fpre))
+            except ZeroDivisionError:
+                # C's division gives ±inf or NaN there, which fails the test below.
+                stry = math.nan
             if 2 * abs(stry) < min(abs(spre), 3 * abs(sbis) - delta):  # a good short step
                 spre, scur = scur, stry
             else:
