@@ -174,8 +174,8 @@ def test_an_interrupt_after_the_walks_keeps_the_events_the_paths_end_in(
         write(tmp_path / f"end_{i}.csv", [[0.1 * i, 0.6], [0.1 * i, 0.3], [0.1 * i, 0.0]])
         for i in range(2)
     ]
-    args = (Settings(), 0.05, None, None, False, [])
-    whole = many._check_here(robot_2r, files, *args)
+    job = many._Job(Settings(), 0.05, None, None, False, ())
+    whole = many._check_here(robot_2r, files, job)
     kinds = [[(e.kind, e.waypoint) for e in o.result.events] for o in whole.outcomes]
     assert kinds == [[("singular", 2)], [("singular", 2)]] and not whole.interrupted
 
@@ -183,7 +183,7 @@ def test_an_interrupt_after_the_walks_keeps_the_events_the_paths_end_in(
         raise KeyboardInterrupt
 
     monkeypatch.setattr(many, "_search_nearest", interrupted)
-    cut = many._check_here(robot_2r, files, *args)
+    cut = many._check_here(robot_2r, files, job)
     assert cut.interrupted
     assert [[(e.kind, e.waypoint) for e in o.result.events] for o in cut.outcomes] == kinds
     assert [o.result.reached for o in cut.outcomes] == [2.0, 2.0]

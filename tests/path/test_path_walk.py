@@ -46,6 +46,20 @@ def small(monkeypatch, waypoints: int, intervals: int | None = None) -> None:
         )
 
 
+def interrupt_call(monkeypatch, name: str, n: int) -> None:
+    """The ``n``-th call of ``walk_module.<name>`` raises KeyboardInterrupt (a Ctrl-C there)."""
+    calls = {"n": 0}
+    real = getattr(walk_module, name)
+
+    def counted(*args, **kwargs):
+        calls["n"] += 1
+        if calls["n"] == n:
+            raise KeyboardInterrupt
+        return real(*args, **kwargs)
+
+    monkeypatch.setattr(walk_module, name, counted)
+
+
 def write_csv(path, P, times=None):
     with path.open("w") as fh:
         fh.write("joint1,joint2" + (",time" if times is not None else "") + "\n")
@@ -106,16 +120,7 @@ def test_memory_does_not_grow_with_the_trajectory(monkeypatch, robot_2r, tmp_pat
 
 def test_an_interrupt_keeps_the_blocks_finished(monkeypatch, robot_2r):
     small(monkeypatch, 2, 50)  # a window per segment, 100 checked intervals each
-    calls = {"n": 0}
-    measure = walk_module.measure_checked
-
-    def interrupted_on_the_fifth(*args, **kwargs):
-        calls["n"] += 1
-        if calls["n"] == 5:
-            raise KeyboardInterrupt
-        return measure(*args, **kwargs)
-
-    monkeypatch.setattr(walk_module, "measure_checked", interrupted_on_the_fifth)
+    interrupt_call(monkeypatch, "measure_checked", 5)
     res = check_path(robot_2r, SWING, clearance=True)
     # Four blocks of 50 intervals: segments 0 and 1, whose crossings are found.
     assert res.interrupted and res.reached == 2.0
@@ -137,16 +142,7 @@ def test_a_dip_open_at_the_cut_is_no_event_yet(monkeypatch, robot_2r):
     whole = check_path(robot_2r, P)
     assert [(e.kind, e.s) for e in whole.events] == [("singular", pytest.approx(0.5, abs=1e-8))]
     small(monkeypatch, 2, 48)
-    calls = {"n": 0}
-    measure = walk_module.measure_checked
-
-    def interrupted_on_the_second(*args, **kwargs):
-        calls["n"] += 1
-        if calls["n"] == 2:
-            raise KeyboardInterrupt
-        return measure(*args, **kwargs)
-
-    monkeypatch.setattr(walk_module, "measure_checked", interrupted_on_the_second)
+    interrupt_call(monkeypatch, "measure_checked", 2)
     res = check_path(robot_2r, P)
     assert res.interrupted and res.reached == pytest.approx(0.48)
     assert res.events == []
@@ -240,16 +236,7 @@ def test_an_interrupt_in_the_analysis_after_the_walk_keeps_the_end_event(monkeyp
     P = np.array([[0.3, 0.6], [0.3, 0.0]])
     w = walk_path(robot_2r, P)
     assert not w.interrupted
-    calls = {"n": 0}
-    analyse = walk_module.analyze_many
-
-    def interrupted_once(*args, **kwargs):
-        calls["n"] += 1
-        if calls["n"] == 1:
-            raise KeyboardInterrupt
-        return analyse(*args, **kwargs)
-
-    monkeypatch.setattr(walk_module, "analyze_many", interrupted_once)
+    interrupt_call(monkeypatch, "analyze_many", 1)
     res = w.result()
     assert res.interrupted and res.reached == 1.0
     assert [(e.kind, e.waypoint) for e in res.events] == [("singular", 1)]

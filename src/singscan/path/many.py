@@ -201,29 +201,30 @@ def check_paths(
             f"{{workers}} must be a positive integer, got {workers!r}", parameter="workers"
         )
     files = list(files)
-    conditions = list(fail_on)
     settings = settings or Settings()
     runs = [files[lo : lo + SHARE] for lo in range(0, len(files), SHARE)]
     w = min(workers, len(runs))
-    args = (settings, step, margin, clearance_margin, deg, conditions)
+    job = _Job(settings, step, margin, clearance_margin, deg, tuple(fail_on))
     if w >= 2 and start_method() == "fork":
-        return _shared(robot, runs, partial(_run_part, *args), w, len(files))
-    return _check_here(robot, files, *args)
+        return _shared(robot, runs, partial(_run_part, job), w, len(files))
+    return _check_here(robot, files, job)
 
 
-def _run_part(
-    settings: Settings,
-    step: float,
-    margin: float | None,
-    clearance_margin: float | None,
-    deg: bool,
-    conditions: list[str],
-    run: list[Path],
-) -> ManyPaths:
+@dataclass(frozen=True)
+class _Job:
+    """How each file is checked (the arguments of :func:`check_paths`)."""
+
+    settings: Settings
+    step: float
+    margin: float | None
+    clearance_margin: float | None
+    deg: bool
+    conditions: tuple[str, ...]
+
+
+def _run_part(job: _Job, run: list[Path]) -> ManyPaths:
     """One run of files in a helper: :func:`_check_here` there."""
-    return _check_here(
-        helper_robot(), run, settings, step, margin, clearance_margin, deg, conditions
-    )
+    return _check_here(helper_robot(), run, job)
 
 
 def _shared(
@@ -252,30 +253,22 @@ def _shared(
     return ManyPaths(robot, tuple(outcomes), total, interrupted)
 
 
-def _check_here(
-    robot: Robot,
-    files: Sequence[Path],
-    settings: Settings,
-    step: float,
-    margin: float | None,
-    clearance_margin: float | None,
-    deg: bool,
-    conditions: list[str],
-) -> ManyPaths:
+def _check_here(robot: Robot, files: Sequence[Path], job: _Job) -> ManyPaths:
     """:func:`check_paths` in this process."""
+    settings = job.settings
     walked: list[tuple[Path, Walked | str]] = []
     interrupted = False
     for f in files:
         try:
-            traj = open_trajectory(f, robot, deg)
+            traj = open_trajectory(f, robot, job.deg)
             w = walk_path(
                 robot,
                 traj,
                 settings,
-                step,
-                margin,
+                job.step,
+                job.margin,
                 clearance=True,
-                clearance_margin=clearance_margin,
+                clearance_margin=job.clearance_margin,
             )
         except SingscanError as exc:
             walked.append((f, str(exc)))
@@ -302,7 +295,7 @@ def _check_here(
             out.append(Outcome(str(f), None, done, False))
             continue
         res = done.result(found.get(id(done)))
-        out.append(Outcome(str(f), res, None, failed(res, conditions)))
+        out.append(Outcome(str(f), res, None, failed(res, job.conditions)))
     return ManyPaths(robot, tuple(out), len(files), interrupted)
 
 
